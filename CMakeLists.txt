@@ -1,0 +1,122 @@
+cmake_minimum_required(VERSION 3.10)
+project(wide_baseline_stereo)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+add_compile_options(-Wall -Wextra -Wpedantic)
+# -Werror only where CI asks for it (scripts/test passes -DWBS_WERROR=ON).
+option(WBS_WERROR "Treat warnings as errors" OFF)
+if(WBS_WERROR)
+  add_compile_options(-Werror)
+endif()
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+find_package(catkin REQUIRED COMPONENTS
+  roscpp rosbag std_msgs sensor_msgs stereo_msgs cv_bridge message_generation)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d)
+find_package(Eigen3 REQUIRED)
+
+add_message_files(FILES ScdqemPairScore.msg ScdqemDatasetScore.msg)
+generate_messages(DEPENDENCIES std_msgs)
+
+catkin_package(
+  INCLUDE_DIRS include
+  LIBRARIES wide_baseline_stereo_core
+  CATKIN_DEPENDS roscpp rosbag std_msgs sensor_msgs stereo_msgs cv_bridge message_runtime
+  DEPENDS OpenCV)
+
+# ---- ROS-free core: every algorithm lives here; it never links catkin libraries. ----
+add_library(wide_baseline_stereo_core
+  src/core/surf.cpp
+  src/core/features.cpp
+  src/core/scdqem.cpp
+  src/core/dataset_io.cpp
+  src/core/stamp_pairing.cpp
+  src/core/score_report.cpp
+  src/core/options_io.cpp)
+target_include_directories(wide_baseline_stereo_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_include_directories(wide_baseline_stereo_core SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(wide_baseline_stereo_core PUBLIC ${OpenCV_LIBS} Eigen3::Eigen)
+
+# ---- ROS adapters ----
+add_library(wide_baseline_stereo_ros
+  src/ros/image_conversions.cpp
+  src/ros/bag_scoring.cpp
+  src/ros/score_messages.cpp
+  src/ros/dataset_bag_writer.cpp)
+target_include_directories(wide_baseline_stereo_ros PUBLIC src/ros)
+target_include_directories(wide_baseline_stereo_ros SYSTEM PUBLIC ${catkin_INCLUDE_DIRS})
+target_link_libraries(wide_baseline_stereo_ros PUBLIC wide_baseline_stereo_core ${catkin_LIBRARIES})
+add_dependencies(wide_baseline_stereo_ros ${PROJECT_NAME}_generate_messages_cpp
+  ${catkin_EXPORTED_TARGETS})
+
+add_executable(scdqem_scorer src/ros/scdqem_scorer_main.cpp)
+target_link_libraries(scdqem_scorer wide_baseline_stereo_ros)
+
+add_executable(dataset_to_bag src/ros/dataset_to_bag_main.cpp)
+target_link_libraries(dataset_to_bag wide_baseline_stereo_ros)
+
+add_executable(scdqem_benchmark src/tools/scdqem_benchmark.cpp)
+target_link_libraries(scdqem_benchmark wide_baseline_stereo_core)
+
+install(TARGETS wide_baseline_stereo_core wide_baseline_stereo_ros scdqem_scorer dataset_to_bag
+        scdqem_benchmark
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
+install(DIRECTORY launch config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+
+if(CATKIN_ENABLE_TESTING)
+  find_package(rostest REQUIRED)
+  find_package(roslaunch REQUIRED)
+  roslaunch_add_file_check(launch)
+
+  set(WBS_FIXTURES ${CMAKE_CURRENT_SOURCE_DIR}/test/fixtures)
+  # ../shared/data when this checkout sits next to it; tests skip with a message otherwise.
+  get_filename_component(WBS_REAL_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR} REALPATH)
+  get_filename_component(WBS_SHARED_DATA ${WBS_REAL_SOURCE_DIR}/../shared/data ABSOLUTE)
+  if(DEFINED ENV{WBS_DATA_DIR})
+    set(WBS_SHARED_DATA $ENV{WBS_DATA_DIR})
+  endif()
+  set(WBS_TEST_OUT ${CMAKE_CURRENT_BINARY_DIR}/test_output)
+  file(MAKE_DIRECTORY ${WBS_TEST_OUT})
+
+  catkin_add_gtest(test_core
+    test/test_surf.cpp test/test_scdqem.cpp test/test_dataset_io.cpp
+    test/test_stamp_pairing.cpp test/test_options.cpp test/gtest_main.cpp)
+  target_link_libraries(test_core wide_baseline_stereo_core)
+  target_compile_definitions(test_core PRIVATE
+    WBS_FIXTURES="${WBS_FIXTURES}" WBS_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config"
+    WBS_TEST_OUT="${WBS_TEST_OUT}")
+
+  # Bags through the ROS adapter, no roscore: conversion, bad messages, real-data regression.
+  catkin_add_gtest(test_bag_scoring test/test_bag_scoring.cpp test/gtest_main.cpp)
+  target_link_libraries(test_bag_scoring wide_baseline_stereo_ros)
+  target_compile_definitions(test_bag_scoring PRIVATE
+    WBS_FIXTURES="${WBS_FIXTURES}" WBS_SHARED_DATA="${WBS_SHARED_DATA}"
+    WBS_TEST_OUT="${WBS_TEST_OUT}" WBS_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config")
+
+  # rostest: the scorer publishes its messages; a listener checks their values.
+  # The fixture bag is generated into the build tree by dataset_to_bag itself.
+  set(WBS_FIXTURE_BAG ${WBS_TEST_OUT}/middlebury2003_fixture.bag)
+  add_custom_command(OUTPUT ${WBS_FIXTURE_BAG}
+    COMMAND dataset_to_bag --format middlebury2003 ${WBS_FIXTURES}/middlebury2003 ${WBS_FIXTURE_BAG}
+    DEPENDS dataset_to_bag ${WBS_FIXTURES}/middlebury2003/tsukuba/imL.png
+    COMMENT "Writing the fixture bag ${WBS_FIXTURE_BAG}")
+  add_custom_target(wbs_fixture_bag DEPENDS ${WBS_FIXTURE_BAG})
+  # add_rostest_gtest takes no ARGS, so the test executable is declared by hand.
+  add_executable(test_scorer_publish EXCLUDE_FROM_ALL test/test_scorer_publish.cpp)
+  target_include_directories(test_scorer_publish SYSTEM PRIVATE ${GTEST_INCLUDE_DIRS})
+  target_link_libraries(test_scorer_publish wide_baseline_stereo_ros ${GTEST_LIBRARIES})
+  add_dependencies(tests test_scorer_publish wbs_fixture_bag scdqem_scorer)
+  add_rostest(test/scorer_publish.test ARGS bag:=${WBS_FIXTURE_BAG}
+    DEPENDENCIES test_scorer_publish wbs_fixture_bag scdqem_scorer)
+endif()

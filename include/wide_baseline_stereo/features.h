@@ -1,0 +1,44 @@
+#pragma once
+// Keypoint detection, description and brute-force matching behind one interface, so the
+// SCDQEM scorer can switch between our SURF and OpenCV's SIFT, AKAZE and ORB.
+
+#include "wide_baseline_stereo/surf.h"
+
+#include <opencv2/core.hpp>
+
+#include <string>
+#include <vector>
+
+namespace wide_baseline_stereo {
+
+enum class DetectorKind { kSurf, kSift, kAkaze, kOrb };
+
+/// "surf" | "sift" | "akaze" | "orb"; returns false for anything else.
+bool ParseDetectorKind(const std::string& name, DetectorKind* kind);
+std::string DetectorName(DetectorKind kind);
+
+struct FeatureOptions {
+  DetectorKind detector = DetectorKind::kSurf;  // paper 001 default
+  SurfOptions surf;                             // used when detector == kSurf
+  int max_features = 0;       // SIFT/ORB cap on keypoints; 0 = detector default (ORB: 5000)
+  double ratio_test = 0.0;    // Lowe ratio (e.g. 0.8) on the two best matches; 0 = plain best match
+  bool cross_check = false;   // keep only mutual best matches
+
+  std::string Check() const;
+  std::string Print() const;
+};
+
+struct FeatureSet {
+  std::vector<cv::KeyPoint> keypoints;
+  cv::Mat descriptors;  // one row per keypoint; CV_32F (SURF, SIFT) or CV_8U (AKAZE, ORB)
+};
+
+/// Detects and describes keypoints on a CV_8UC1 image.
+FeatureSet DetectAndDescribe(const cv::Mat& gray, const FeatureOptions& options);
+
+/// Brute-force matching: L2 for float descriptors, Hamming for binary ones.
+/// queryIdx indexes `left`, trainIdx indexes `right`.
+std::vector<cv::DMatch> MatchFeatures(const FeatureSet& left, const FeatureSet& right,
+                                      const FeatureOptions& options);
+
+}  // namespace wide_baseline_stereo

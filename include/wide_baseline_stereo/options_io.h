@@ -1,0 +1,38 @@
+#pragma once
+// One table of option names for the SCDQEM scorer, shared by the YAML in config/ and the
+// command line (where '_' may be written '-'), so every default lives in the structs only.
+
+#include "wide_baseline_stereo/scdqem.h"
+
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace wide_baseline_stereo {
+
+/// Sets one ScdqemOptions field from text, e.g. ("h_threshold_px", "5"). Returns "" on success,
+/// else what is wrong. Unknown keys are an error.
+std::string SetScdqemOption(const std::string& key, const std::string& value,
+                            ScdqemOptions* options);
+/// Every key SetScdqemOption accepts, with the current value of `options` as text.
+std::map<std::string, std::string> ScdqemOptionValues(const ScdqemOptions& options);
+
+/// Reads the scalar entries of top-level mapping `section` of a YAML file (ROS-style YAML, no
+/// %YAML directive needed) as key -> text. Returns "" on success, else the error naming the file.
+std::string ReadYamlSection(const std::string& path, const std::string& section,
+                            std::map<std::string, std::string>* values);
+
+/// Simple command-line parser: positional arguments and --key value / --key=value / --flag.
+struct CommandLine {
+  std::vector<std::string> positional;
+  std::map<std::string, std::string> options;  // key with '-' turned into '_'; flags map to "true"
+  std::string error;
+};
+/// `flags` lists the keys (with '_') that take no value.
+CommandLine ParseCommandLine(int argc, char** argv, const std::vector<std::string>& flags);
+
+/// Parses "true/false/1/0/yes/no".
+bool ParseBool(const std::string& text, bool* value);
+
+}  // namespace wide_baseline_stereo

@@ -1,0 +1,45 @@
+# Shared by scripts/demo and scripts/test: install what is missing, build the catkin workspace.
+# Sourced, not executed. Sets REPO, BUILD.
+set -euo pipefail
+REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+# Plain CMake on the package (no catkin workspace): the devel space lands in $BUILD/devel.
+# A workspace symlinking the repository would contain itself and confuse rosrun's search.
+BUILD="${WBS_BUILD_DIR:-$REPO/build}"
+# pyenv's python3 shim must not shadow Debian's python3 (catkin_pkg lives there).
+export PATH="/usr/bin:/bin:/usr/sbin:/sbin:$PATH"
+export ROS_HOME="${ROS_HOME:-$REPO/.ros_home}"
+mkdir -p "$ROS_HOME/log"
+
+WBS_APT_PACKAGES=(
+  build-essential cmake ccache libgtest-dev
+  ros-base-dev rosbash python3-rostest python3-sensor-msgs python3-stereo-msgs
+  libcv-bridge-dev libopencv-dev libeigen3-dev libceres-dev
+)
+
+wbs_install() {
+  local missing=()
+  for package in "${WBS_APT_PACKAGES[@]}"; do
+    dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q "install ok installed" ||
+      missing+=("$package")
+  done
+  if [ ${#missing[@]} -eq 0 ]; then
+    echo "== all ${#WBS_APT_PACKAGES[@]} Debian packages present"
+    return
+  fi
+  echo "== installing ${#missing[@]} missing Debian packages: ${missing[*]}"
+  local sudo=""
+  [ "$(id -u)" -eq 0 ] || sudo="sudo"
+  $sudo env DEBIAN_FRONTEND=noninteractive apt-get update -q
+  $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends \
+    "${missing[@]}"
+}
+
+wbs_check_hosts() {
+  getent hosts localhost >/dev/null || echo "warning: 'localhost' does not resolve; rostest needs it in /etc/hosts" >&2
+}
+
+# wbs_build [extra cmake args...]: idempotent; a second run rebuilds only what changed.
+wbs_build() {
+  cmake -S "$REPO" -B "$BUILD" -DCMAKE_BUILD_TYPE=Release "$@"
+  cmake --build "$BUILD" -j2
+}

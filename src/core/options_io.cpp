@@ -1,0 +1,190 @@
+#include "wide_baseline_stereo/options_io.h"
+
+#include <opencv2/core.hpp>
+
+#include <algorithm>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+
+namespace wide_baseline_stereo {
+namespace {
+
+std::string ToText(double value) {
+  std::ostringstream out;
+  out << std::setprecision(12) << value;
+  return out.str();
+}
+
+std::string ParseDouble(const std::string& key, const std::string& text, double* value) {
+  try {
+    size_t used = 0;
+    *value = std::stod(text, &used);
+    if (used == text.size()) return "";
+  } catch (const std::exception&) {
+  }
+  return key + ": '" + text + "' is not a number";
+}
+
+std::string ParseInt(const std::string& key, const std::string& text, int* value) {
+  try {
+    size_t used = 0;
+    *value = std::stoi(text, &used);
+    if (used == text.size()) return "";
+  } catch (const std::exception&) {
+  }
+  return key + ": '" + text + "' is not an integer";
+}
+
+}  // namespace
+
+bool ParseBool(const std::string& text, bool* value) {
+  std::string lower = text;
+  std::transform(lower.begin(), lower.end(), lower.begin(), ::tolower);
+  if (lower == "true" || lower == "1" || lower == "yes") *value = true;
+  else if (lower == "false" || lower == "0" || lower == "no") *value = false;
+  else return false;
+  return true;
+}
+
+std::string SetScdqemOption(const std::string& key, const std::string& value,
+                            ScdqemOptions* options) {
+  FeatureOptions& features = options->features;
+  if (key == "detector") {
+    return ParseDetectorKind(value, &features.detector)
+               ? ""
+               : "detector: '" + value + "' is not one of surf, sift, akaze, orb";
+  }
+  if (key == "hessian_threshold") return ParseDouble(key, value, &features.surf.hessian_threshold);
+  if (key == "surf_octaves") return ParseInt(key, value, &features.surf.octaves);
+  if (key == "surf_octave_layers") return ParseInt(key, value, &features.surf.octave_layers);
+  if (key == "surf_upright") {
+    return ParseBool(value, &features.surf.upright) ? "" : key + ": expected true or false";
+  }
+  if (key == "max_features") return ParseInt(key, value, &features.max_features);
+  if (key == "ratio_test") return ParseDouble(key, value, &features.ratio_test);
+  if (key == "cross_check") {
+    return ParseBool(value, &features.cross_check) ? "" : key + ": expected true or false";
+  }
+  if (key == "h_threshold_px") return ParseDouble(key, value, &options->h_threshold_px);
+  if (key == "occlusion_tolerance_px") {
+    return ParseDouble(key, value, &options->occlusion_tolerance_px);
+  }
+  if (key == "occlusion_min_fraction") {
+    return ParseDouble(key, value, &options->occlusion_min_fraction);
+  }
+  if (key == "gt_undefined_at_or_below") {
+    return ParseDouble(key, value, &options->gt_undefined_at_or_below);
+  }
+  if (key == "mask_occluded_value") return ParseInt(key, value, &options->mask_occluded_value);
+  if (key == "cpl_reading") {
+    return ParseCplReading(value, &options->cpl_reading)
+               ? ""
+               : "cpl_reading: '" + value + "' is not one of intersect, literal";
+  }
+  if (key == "sdc_formula") {
+    return ParseSdcFormula(value, &options->sdc_formula)
+               ? ""
+               : "sdc_formula: '" + value + "' is not one of stddev, printed";
+  }
+  return "unknown option '" + key + "'";
+}
+
+std::map<std::string, std::string> ScdqemOptionValues(const ScdqemOptions& options) {
+  const FeatureOptions& features = options.features;
+  return {
+      {"detector", DetectorName(features.detector)},
+      {"hessian_threshold", ToText(features.surf.hessian_threshold)},
+      {"surf_octaves", std::to_string(features.surf.octaves)},
+      {"surf_octave_layers", std::to_string(features.surf.octave_layers)},
+      {"surf_upright", features.surf.upright ? "true" : "false"},
+      {"max_features", std::to_string(features.max_features)},
+      {"ratio_test", ToText(features.ratio_test)},
+      {"cross_check", features.cross_check ? "true" : "false"},
+      {"h_threshold_px", ToText(options.h_threshold_px)},
+      {"occlusion_tolerance_px", ToText(options.occlusion_tolerance_px)},
+      {"occlusion_min_fraction", ToText(options.occlusion_min_fraction)},
+      {"gt_undefined_at_or_below", ToText(options.gt_undefined_at_or_below)},
+      {"mask_occluded_value", std::to_string(options.mask_occluded_value)},
+      {"cpl_reading", CplReadingName(options.cpl_reading)},
+      {"sdc_formula", SdcFormulaName(options.sdc_formula)},
+  };
+}
+
+std::string ReadYamlSection(const std::string& path, const std::string& section,
+                            std::map<std::string, std::string>* values) {
+  std::ifstream in(path);
+  if (!in) return path + ": cannot open";
+  // OpenCV's parser wants its %YAML directive (ROS YAML files have none) and keeps trailing
+  // comments in plain strings, so comments are stripped here first.
+  std::stringstream text;
+  text << "%YAML:1.0\n";
+  std::string line;
+  while (std::getline(in, line)) {
+    bool quoted = false;
+    for (size_t i = 0; i < line.size(); ++i) {
+      if (line[i] == '"' || line[i] == '\'') quoted = !quoted;
+      if (!quoted && line[i] == '#' && (i == 0 || line[i - 1] == ' ' || line[i - 1] == '\t')) {
+        line.resize(i);
+        break;
+      }
+    }
+    text << line << "\n";
+  }
+  try {
+    cv::FileStorage storage(text.str(), cv::FileStorage::READ | cv::FileStorage::MEMORY);
+    const cv::FileNode node = storage[section];
+    if (node.empty() || !node.isMap()) return path + ": no mapping '" + section + "'";
+    for (const cv::FileNode& entry : node) {
+      if (entry.isString()) {
+        (*values)[entry.name()] = static_cast<std::string>(entry);
+      } else if (entry.isInt()) {
+        (*values)[entry.name()] = std::to_string(static_cast<int>(entry));
+      } else if (entry.isReal()) {
+        (*values)[entry.name()] = ToText(static_cast<double>(entry));
+      } else {
+        return path + ": '" + section + "." + entry.name() + "' must be a scalar";
+      }
+    }
+  } catch (const cv::Exception& error) {
+    return path + ": malformed YAML (" + error.err + ")";
+  }
+  return "";
+}
+
+CommandLine ParseCommandLine(int argc, char** argv, const std::vector<std::string>& flags) {
+  CommandLine line;
+  for (int i = 1; i < argc; ++i) {
+    std::string argument = argv[i];
+    if (argument.rfind("--", 0) != 0 || argument.size() == 2) {
+      line.positional.push_back(argument);
+      continue;
+    }
+    std::string key = argument.substr(2);
+    std::string value;
+    bool has_value = false;
+    const size_t equals = key.find('=');
+    if (equals != std::string::npos) {
+      value = key.substr(equals + 1);
+      key = key.substr(0, equals);
+      has_value = true;
+    }
+    std::replace(key.begin(), key.end(), '-', '_');
+    const bool is_flag = std::find(flags.begin(), flags.end(), key) != flags.end();
+    if (is_flag) {
+      line.options[key] = has_value ? value : "true";
+      continue;
+    }
+    if (!has_value) {
+      if (i + 1 >= argc) {
+        line.error = "--" + key + " needs a value";
+        return line;
+      }
+      value = argv[++i];
+    }
+    line.options[key] = value;
+  }
+  return line;
+}
+
+}  // namespace wide_baseline_stereo

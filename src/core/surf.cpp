@@ -1,0 +1,322 @@
+#include "wide_baseline_stereo/surf.h"
+
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+namespace wide_baseline_stereo {
+namespace {
+
+constexpr int kBaseFilterSize = 9;    // 9x9 box filter approximates a Gaussian with sigma 1.2
+constexpr int kFilterSizeStep = 6;    // per layer, within the first octave
+constexpr double kOrientationSigma = 2.5;  // in units of scale s (as in OpenCV)
+constexpr double kDescriptorSigma = 3.3;   // in units of s (Bay et al.)
+
+// Sums of axis-aligned boxes on an integral image (CV_64F, (rows+1) x (cols+1)).
+class IntegralImage {
+ public:
+  explicit IntegralImage(const cv::Mat& image) {
+    cv::integral(image, sum_, CV_64F);
+    rows_ = image.rows;
+    cols_ = image.cols;
+  }
+  int rows() const { return rows_; }
+  int cols() const { return cols_; }
+
+  // Sum over rows [r0, r1) and columns [c0, c1), clipped to the image.
+  double Box(int r0, int c0, int r1, int c1) const {
+    r0 = std::clamp(r0, 0, rows_);
+    r1 = std::clamp(r1, 0, rows_);
+    c0 = std::clamp(c0, 0, cols_);
+    c1 = std::clamp(c1, 0, cols_);
+    if (r1 <= r0 || c1 <= c0) return 0.0;
+    return sum_.at<double>(r1, c1) - sum_.at<double>(r0, c1) - sum_.at<double>(r1, c0) +
+           sum_.at<double>(r0, c0);
+  }
+  // Unclipped version for the detector, whose loops keep every box inside the image.
+  double BoxInside(int r0, int c0, int r1, int c1) const {
+    const double* top = sum_.ptr<double>(r0);
+    const double* bottom = sum_.ptr<double>(r1);
+    return bottom[c1] - top[c1] - bottom[c0] + top[c0];
+  }
+
+  // Haar wavelet responses of side `size` centred at (x, y): right minus left, bottom minus top.
+  void Haar(double x, double y, int size, double* dx, double* dy) const {
+    const int half = size / 2;
+    const int c = static_cast<int>(std::lround(x));
+    const int r = static_cast<int>(std::lround(y));
+    *dx = Box(r - half, c, r + half, c + half) - Box(r - half, c - half, r + half, c);
+    *dy = Box(r, c - half, r + half, c + half) - Box(r - half, c - half, r, c + half);
+  }
+
+ private:
+  cv::Mat sum_;
+  int rows_ = 0;
+  int cols_ = 0;
+};
+
+// det(H) and trace sign on the sampling grid of one layer.
+struct ResponseLayer {
+  int filter_size = 0;
+  int step = 1;      // sampling step in pixels
+  int margin = 0;    // grid cells at the border without a response
+  cv::Mat det;       // CV_32F, grid rows x grid cols
+  cv::Mat laplacian_sign;  // CV_8S
+};
+
+void ComputeResponses(const IntegralImage& integral, ResponseLayer* layer) {
+  const int size = layer->filter_size;
+  const int lobe = size / 3;
+  const int half = size / 2;
+  // Each lobe is normalised by its own area, as in OpenCV, so responses are in intensity units
+  // and the same threshold means the same contrast at every scale.
+  const double inverse_lobe_area = 1.0 / (static_cast<double>(lobe) * (2 * lobe - 1));
+  const double inverse_square_area = 1.0 / (static_cast<double>(lobe) * lobe);
+  const int grid_rows = integral.rows() / layer->step;
+  const int grid_cols = integral.cols() / layer->step;
+  layer->det = cv::Mat::zeros(grid_rows, grid_cols, CV_32F);
+  layer->laplacian_sign = cv::Mat::zeros(grid_rows, grid_cols, CV_8S);
+  layer->margin = (half + 1) / layer->step + 1;
+  for (int gr = layer->margin; gr < grid_rows - layer->margin; ++gr) {
+    const int r = gr * layer->step;
+    if (r - half < 0 || r + half + 1 > integral.rows()) continue;
+    float* det_row = layer->det.ptr<float>(gr);
+    int8_t* sign_row = layer->laplacian_sign.ptr<int8_t>(gr);
+    for (int gc = layer->margin; gc < grid_cols - layer->margin; ++gc) {
+      const int c = gc * layer->step;
+      if (c - half < 0 || c + half + 1 > integral.cols()) continue;
+      // Dxx: lobes +1 -2 +1 side by side along x, each lobe x lobe wide, 2*lobe-1 tall.
+      const double dxx = integral.BoxInside(r - lobe + 1, c - half, r + lobe, c + half + 1) -
+                         3.0 * integral.BoxInside(r - lobe + 1, c - lobe / 2, r + lobe,
+                                                  c - lobe / 2 + lobe);
+      const double dyy = integral.BoxInside(r - half, c - lobe + 1, r + half + 1, c + lobe) -
+                         3.0 * integral.BoxInside(r - lobe / 2, c - lobe + 1, r - lobe / 2 + lobe,
+                                                  c + lobe);
+      // Dxy: four lobe x lobe squares around the centre, one pixel apart.
+      const double dxy = integral.BoxInside(r - lobe, c - lobe, r, c) +
+                         integral.BoxInside(r + 1, c + 1, r + lobe + 1, c + lobe + 1) -
+                         integral.BoxInside(r - lobe, c + 1, r, c + lobe + 1) -
+                         integral.BoxInside(r + 1, c - lobe, r + lobe + 1, c);
+      const double nxx = dxx * inverse_lobe_area;
+      const double nyy = dyy * inverse_lobe_area;
+      const double nxy = dxy * inverse_square_area;
+      // 0.9 balances the box approximation against the Gaussian (Bay et al., eq. 3).
+      det_row[gc] = static_cast<float>(nxx * nyy - 0.81 * nxy * nxy);
+      sign_row[gc] = (nxx + nyy) >= 0 ? 1 : -1;
+    }
+  }
+}
+
+// Value of a layer at the grid of a finer-or-equal layer: layers within an octave share a grid.
+inline float At(const ResponseLayer& layer, int gr, int gc) {
+  return layer.det.at<float>(gr, gc);
+}
+
+bool IsLocalMaximum(const ResponseLayer& below, const ResponseLayer& middle,
+                    const ResponseLayer& above, int gr, int gc, float value) {
+  for (int dr = -1; dr <= 1; ++dr) {
+    for (int dc = -1; dc <= 1; ++dc) {
+      if (At(below, gr + dr, gc + dc) >= value || At(above, gr + dr, gc + dc) >= value) return false;
+      if ((dr != 0 || dc != 0) && At(middle, gr + dr, gc + dc) >= value) return false;
+    }
+  }
+  return true;
+}
+
+// Quadratic fit of det(H) in (x, y, layer); returns false when the peak lies over a cell away.
+bool InterpolatePeak(const ResponseLayer& below, const ResponseLayer& middle,
+                     const ResponseLayer& above, int gr, int gc, cv::Vec3d* offset) {
+  const double v = At(middle, gr, gc);
+  const double dx = (At(middle, gr, gc + 1) - At(middle, gr, gc - 1)) / 2.0;
+  const double dy = (At(middle, gr + 1, gc) - At(middle, gr - 1, gc)) / 2.0;
+  const double ds = (At(above, gr, gc) - At(below, gr, gc)) / 2.0;
+  const double dxx = At(middle, gr, gc + 1) + At(middle, gr, gc - 1) - 2 * v;
+  const double dyy = At(middle, gr + 1, gc) + At(middle, gr - 1, gc) - 2 * v;
+  const double dss = At(above, gr, gc) + At(below, gr, gc) - 2 * v;
+  const double dxy = (At(middle, gr + 1, gc + 1) - At(middle, gr + 1, gc - 1) -
+                      At(middle, gr - 1, gc + 1) + At(middle, gr - 1, gc - 1)) / 4.0;
+  const double dxs = (At(above, gr, gc + 1) - At(above, gr, gc - 1) - At(below, gr, gc + 1) +
+                      At(below, gr, gc - 1)) / 4.0;
+  const double dys = (At(above, gr + 1, gc) - At(above, gr - 1, gc) - At(below, gr + 1, gc) +
+                      At(below, gr - 1, gc)) / 4.0;
+  const cv::Matx33d hessian(dxx, dxy, dxs, dxy, dyy, dys, dxs, dys, dss);
+  const cv::Vec3d gradient(dx, dy, ds);
+  cv::Vec3d solution;
+  if (!cv::solve(hessian, -gradient, solution, cv::DECOMP_LU)) return false;
+  if (std::abs(solution[0]) >= 1.0 || std::abs(solution[1]) >= 1.0 ||
+      std::abs(solution[2]) >= 1.0) {
+    return false;
+  }
+  *offset = solution;
+  return true;
+}
+
+float DominantOrientation(const IntegralImage& integral, const cv::KeyPoint& keypoint) {
+  const double s = keypoint.size * 1.2 / kBaseFilterSize;
+  const int haar_size = std::max(2, 2 * static_cast<int>(std::lround(2.0 * s)));  // ~4s, even
+  std::vector<double> angles;
+  std::vector<double> responses_x;
+  std::vector<double> responses_y;
+  const double inverse_two_sigma_sq = 1.0 / (2.0 * kOrientationSigma * kOrientationSigma);
+  for (int i = -6; i <= 6; ++i) {
+    for (int j = -6; j <= 6; ++j) {
+      if (i * i + j * j >= 36) continue;
+      double dx = 0.0;
+      double dy = 0.0;
+      integral.Haar(keypoint.pt.x + j * s, keypoint.pt.y + i * s, haar_size, &dx, &dy);
+      const double weight = std::exp(-(i * i + j * j) * inverse_two_sigma_sq);
+      responses_x.push_back(weight * dx);
+      responses_y.push_back(weight * dy);
+      angles.push_back(std::atan2(weight * dy, weight * dx));
+    }
+  }
+  // Sliding window of pi/3 in 5-degree steps; the longest summed vector gives the angle.
+  double best_norm = -1.0;
+  double best_angle = 0.0;
+  constexpr double kWindow = CV_PI / 3.0;
+  for (int step = 0; step < 72; ++step) {
+    const double start = -CV_PI + step * (CV_PI / 36.0);
+    double sum_x = 0.0;
+    double sum_y = 0.0;
+    for (size_t k = 0; k < angles.size(); ++k) {
+      double delta = angles[k] - start;
+      if (delta < 0) delta += 2 * CV_PI;
+      if (delta < kWindow) {
+        sum_x += responses_x[k];
+        sum_y += responses_y[k];
+      }
+    }
+    const double norm = sum_x * sum_x + sum_y * sum_y;
+    if (norm > best_norm) {
+      best_norm = norm;
+      best_angle = std::atan2(sum_y, sum_x);
+    }
+  }
+  double degrees = best_angle * 180.0 / CV_PI;
+  if (degrees < 0) degrees += 360.0;
+  return static_cast<float>(degrees);
+}
+
+// 4x4 sub-regions x (sum dx, sum dy, sum |dx|, sum |dy|) over a 20s square rotated to the angle.
+void Describe(const IntegralImage& integral, const cv::KeyPoint& keypoint, float* descriptor) {
+  const double s = keypoint.size * 1.2 / kBaseFilterSize;
+  const int haar_size = std::max(2, 2 * static_cast<int>(std::lround(s)));  // ~2s, even
+  const double angle = keypoint.angle * CV_PI / 180.0;
+  const double cos_a = std::cos(angle);
+  const double sin_a = std::sin(angle);
+  const double inverse_two_sigma_sq = 1.0 / (2.0 * kDescriptorSigma * kDescriptorSigma);
+  std::fill(descriptor, descriptor + 64, 0.0f);
+  for (int i = 0; i < 20; ++i) {      // rows of samples, v in units of s
+    for (int j = 0; j < 20; ++j) {    // columns, u in units of s
+      const double u = j - 9.5;
+      const double v = i - 9.5;
+      // Sample position rotated into the image.
+      const double x = keypoint.pt.x + s * (u * cos_a - v * sin_a);
+      const double y = keypoint.pt.y + s * (u * sin_a + v * cos_a);
+      double dx = 0.0;
+      double dy = 0.0;
+      integral.Haar(x, y, haar_size, &dx, &dy);
+      // Rotate the response into the keypoint frame.
+      const double rx = cos_a * dx + sin_a * dy;
+      const double ry = -sin_a * dx + cos_a * dy;
+      const double weight = std::exp(-(u * u + v * v) * inverse_two_sigma_sq);
+      float* cell = descriptor + 4 * ((i / 5) * 4 + (j / 5));
+      cell[0] += static_cast<float>(weight * rx);
+      cell[1] += static_cast<float>(weight * ry);
+      cell[2] += static_cast<float>(weight * std::abs(rx));
+      cell[3] += static_cast<float>(weight * std::abs(ry));
+    }
+  }
+  double norm = 0.0;
+  for (int k = 0; k < 64; ++k) norm += descriptor[k] * descriptor[k];
+  norm = std::sqrt(norm);
+  if (norm > 0) {
+    for (int k = 0; k < 64; ++k) descriptor[k] = static_cast<float>(descriptor[k] / norm);
+  }
+}
+
+}  // namespace
+
+std::string SurfOptions::Check() const {
+  if (!(hessian_threshold >= 0.0)) return "hessian_threshold must be >= 0";
+  if (octaves < 1 || octaves > 8) return "octaves must be in 1..8";
+  if (octave_layers < 1 || octave_layers > 8) return "octave_layers must be in 1..8";
+  if (max_keypoints < 0) return "max_keypoints must be >= 0 (0 = all)";
+  return "";
+}
+
+std::string SurfOptions::Print() const {
+  std::ostringstream out;
+  out << "SurfOptions{hessian_threshold=" << hessian_threshold << ", octaves=" << octaves
+      << ", octave_layers=" << octave_layers << ", upright=" << upright
+      << ", max_keypoints=" << max_keypoints << "}";
+  return out.str();
+}
+
+void DetectAndDescribeSurf(const cv::Mat& image, const SurfOptions& options,
+                           std::vector<cv::KeyPoint>* keypoints, cv::Mat* descriptors) {
+  CV_Assert(image.type() == CV_8UC1);
+  CV_Assert(keypoints != nullptr);
+  keypoints->clear();
+  const IntegralImage integral(image);
+  const int layers_per_octave = options.octave_layers + 2;
+
+  for (int octave = 0; octave < options.octaves; ++octave) {
+    const int step = 1 << octave;
+    const int largest = (kBaseFilterSize + kFilterSizeStep * (layers_per_octave - 1)) << octave;
+    if (largest + 2 * step > std::min(image.rows, image.cols)) break;
+    std::vector<ResponseLayer> layers(layers_per_octave);
+    for (int l = 0; l < layers_per_octave; ++l) {
+      layers[l].filter_size = (kBaseFilterSize + kFilterSizeStep * l) << octave;
+      layers[l].step = step;
+      ComputeResponses(integral, &layers[l]);
+    }
+    const int size_step = kFilterSizeStep << octave;
+    for (int l = 1; l + 1 < layers_per_octave; ++l) {
+      const ResponseLayer& below = layers[l - 1];
+      const ResponseLayer& middle = layers[l];
+      const ResponseLayer& above = layers[l + 1];
+      const int margin = above.margin + 1;  // the largest filter must fit, plus the 3x3 window
+      for (int gr = margin; gr < middle.det.rows - margin; ++gr) {
+        const float* row = middle.det.ptr<float>(gr);
+        for (int gc = margin; gc < middle.det.cols - margin; ++gc) {
+          const float value = row[gc];
+          if (value <= options.hessian_threshold) continue;
+          if (!IsLocalMaximum(below, middle, above, gr, gc, value)) continue;
+          cv::Vec3d offset;
+          if (!InterpolatePeak(below, middle, above, gr, gc, &offset)) continue;
+          cv::KeyPoint keypoint;
+          keypoint.pt.x = static_cast<float>((gc + offset[0]) * step);
+          keypoint.pt.y = static_cast<float>((gr + offset[1]) * step);
+          keypoint.size = static_cast<float>(middle.filter_size + offset[2] * size_step);
+          keypoint.response = value;
+          keypoint.octave = octave;
+          keypoint.class_id = middle.laplacian_sign.at<int8_t>(gr, gc);
+          keypoints->push_back(keypoint);
+        }
+      }
+    }
+  }
+
+  if (options.max_keypoints > 0 && static_cast<int>(keypoints->size()) > options.max_keypoints) {
+    std::nth_element(keypoints->begin(), keypoints->begin() + options.max_keypoints,
+                     keypoints->end(), [](const cv::KeyPoint& a, const cv::KeyPoint& b) {
+                       return a.response > b.response;
+                     });
+    keypoints->resize(options.max_keypoints);
+  }
+
+  for (cv::KeyPoint& keypoint : *keypoints) {
+    keypoint.angle = options.upright ? 0.0f : DominantOrientation(integral, keypoint);
+  }
+  if (descriptors != nullptr) {
+    descriptors->create(static_cast<int>(keypoints->size()), 64, CV_32F);
+    for (size_t k = 0; k < keypoints->size(); ++k) {
+      Describe(integral, (*keypoints)[k], descriptors->ptr<float>(static_cast<int>(k)));
+    }
+  }
+}
+
+}  // namespace wide_baseline_stereo

@@ -1,0 +1,98 @@
+#include "image_conversions.h"
+
+#include <cv_bridge/cv_bridge.h>
+#include <opencv2/imgproc.hpp>
+#include <sensor_msgs/image_encodings.h>
+
+#include <sstream>
+
+namespace wide_baseline_stereo {
+namespace enc = sensor_msgs::image_encodings;
+namespace {
+
+// The layout checks cv_bridge does not make: a short payload would otherwise be read past its end.
+bool CheckLayout(const sensor_msgs::Image& image, int bytes_per_pixel, std::string* error) {
+  std::ostringstream out;
+  if (image.width == 0 || image.height == 0) {
+    out << "empty image (" << image.width << "x" << image.height << ")";
+  } else if (image.step < static_cast<uint64_t>(image.width) * bytes_per_pixel) {
+    out << "step " << image.step << " is smaller than width " << image.width << " x "
+        << bytes_per_pixel << " bytes";
+  } else if (image.data.size() < static_cast<uint64_t>(image.step) * image.height) {
+    out << "payload is " << image.data.size() << " bytes but step x height is "
+        << static_cast<uint64_t>(image.step) * image.height;
+  } else {
+    return true;
+  }
+  *error = out.str();
+  return false;
+}
+
+bool ToCv(const sensor_msgs::Image& image, const std::string& encoding, cv::Mat* mat,
+          std::string* error) {
+  try {
+    *mat = cv_bridge::toCvCopy(image, encoding)->image;
+    return true;
+  } catch (const std::exception& exception) {
+    *error = std::string("cannot convert ") + image.encoding + ": " + exception.what();
+    return false;
+  }
+}
+
+}  // namespace
+
+bool ImageToGray8(const sensor_msgs::Image& image, cv::Mat* gray, std::string* error) {
+  const std::string& e = image.encoding;
+  int bytes = 0;
+  if (e == enc::MONO8) bytes = 1;
+  else if (e == enc::MONO16) bytes = 2;
+  else if (e == enc::RGB8 || e == enc::BGR8) bytes = 3;
+  else if (e == enc::RGBA8 || e == enc::BGRA8) bytes = 4;
+  else {
+    *error = "unsupported encoding '" + e + "' (expected mono8, mono16, rgb8, bgr8, rgba8, bgra8)";
+    return false;
+  }
+  if (!CheckLayout(image, bytes, error)) return false;
+  return ToCv(image, enc::MONO8, gray, error);
+}
+
+bool DisparityImageToMat(const sensor_msgs::Image& image, cv::Mat* disparity, std::string* error) {
+  const std::string& e = image.encoding;
+  if (e == enc::TYPE_32FC1) {
+    if (!CheckLayout(image, 4, error)) return false;
+    return ToCv(image, enc::TYPE_32FC1, disparity, error);
+  }
+  if (e == enc::TYPE_16UC1 || e == enc::MONO16) {
+    if (!CheckLayout(image, 2, error)) return false;
+    cv::Mat raw;
+    if (!ToCv(image, e, &raw, error)) return false;
+    raw.convertTo(*disparity, CV_32F, 1.0 / 256.0);
+    return true;
+  }
+  *error = "unsupported ground-truth encoding '" + e + "' (expected 32FC1, or 16UC1 in 1/256 px)";
+  return false;
+}
+
+bool MaskImageToMat(const sensor_msgs::Image& image, cv::Mat* mask, std::string* error) {
+  if (image.encoding != enc::MONO8 && image.encoding != enc::TYPE_8UC1) {
+    *error = "occlusion mask must be mono8, not '" + image.encoding + "'";
+    return false;
+  }
+  if (!CheckLayout(image, 1, error)) return false;
+  return ToCv(image, image.encoding, mask, error);
+}
+
+sensor_msgs::Image MatToImage(const cv::Mat& mat, const std_msgs::Header& header) {
+  std::string encoding;
+  switch (mat.type()) {
+    case CV_8UC1: encoding = enc::MONO8; break;
+    case CV_8UC3: encoding = enc::BGR8; break;
+    case CV_32FC1: encoding = enc::TYPE_32FC1; break;
+    default: CV_Error(cv::Error::StsUnsupportedFormat, "MatToImage: unsupported cv::Mat type");
+  }
+  sensor_msgs::Image image;
+  cv_bridge::CvImage(header, encoding, mat).toImageMsg(image);
+  return image;
+}
+
+}  // namespace wide_baseline_stereo

@@ -1,0 +1,26 @@
+#pragma once
+// sensor_msgs / stereo_msgs <-> cv::Mat for the scorer and the dataset importer. Every function
+// validates the message (encoding, size, step, payload length) and says what is wrong.
+
+#include <opencv2/core.hpp>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Image.h>
+#include <stereo_msgs/DisparityImage.h>
+
+#include <string>
+
+namespace wide_baseline_stereo {
+
+/// mono8, mono16, rgb8, bgr8, rgba8, bgra8 -> CV_8UC1. Returns false with `error` otherwise.
+bool ImageToGray8(const sensor_msgs::Image& image, cv::Mat* gray, std::string* error);
+
+/// 32FC1 (or 16UC1 / mono16 in 1/256 px, KITTI style) image -> CV_32F disparity.
+bool DisparityImageToMat(const sensor_msgs::Image& image, cv::Mat* disparity, std::string* error);
+
+/// mono8 occlusion mask -> CV_8U.
+bool MaskImageToMat(const sensor_msgs::Image& image, cv::Mat* mask, std::string* error);
+
+/// CV_8UC1 -> mono8, CV_8UC3 (BGR) -> bgr8, CV_32FC1 -> 32FC1.
+sensor_msgs::Image MatToImage(const cv::Mat& mat, const std_msgs::Header& header);
+
+}  // namespace wide_baseline_stereo

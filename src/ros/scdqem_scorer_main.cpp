@@ -1,0 +1,183 @@
+// scdqem_scorer BAG... [options]: SCDQEM scores of recorded stereo bags. No roscore needed,
+// except with --publish. Run with --help for the options.
+#include "bag_scoring.h"
+#include "score_messages.h"
+#include "wide_baseline_stereo/options_io.h"
+
+#include <ros/ros.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <iostream>
+
+namespace wbs = wide_baseline_stereo;
+
+namespace {
+
+const char kUsage[] = R"(usage: rosrun wide_baseline_stereo scdqem_scorer BAG... [options]
+
+Scores stereo pairs in bags with the SCDQEM metrics (DCB, SDC, POA, CPL).
+Input:
+  --left-topic T  --right-topic T          images (default /stereo/{left,right}/image_rect)
+  --disparity-topic T                       ground truth, DisparityImage or 32FC1 ("" = none)
+  --occlusion-mask-topic T                  mono8 mask ("" = none)
+  --stamp-tolerance-s S                     pairing tolerance (default 0.005 s)
+  --config FILE.yaml                        defaults to override (sections scdqem:, bag:)
+Metrics (defaults in config/scorer.yaml):
+  --detector surf|sift|akaze|orb  --hessian-threshold 400  --H / --h-threshold-px 5
+  --ratio-test 0  --cross-check  --max-features 0  --surf-octaves 4  --surf-octave-layers 3
+  --occlusion-tolerance-px 0  --occlusion-min-fraction 0  --gt-undefined-at-or-below 0
+  --mask-occluded-value 128  --cpl-reading intersect|literal  --sdc-formula stddev|printed
+Output:
+  --csv FILE  --json FILE  --plot FILE.png  --occlusion-map-dir DIR  --quiet
+  --publish            publish ~pair_score and ~dataset_score (latched; needs a roscore)
+  --wait-for-subscribers S  with --publish, wait up to S s for subscribers (default 2)
+  --linger S           with --publish, keep the node up S s after the last message
+                       (default 2; negative = until shutdown)
+Exit status: 0 when at least one pair was scored, 1 when none, 2 on bad options.
+)";
+
+void PrintProgress(int done, int total, const std::string& bag) {
+  const int width = 30;
+  const int filled = total > 0 ? done * width / total : width;
+  std::printf("\r[%s%s] %d/%d %s", std::string(filled, '#').c_str(),
+              std::string(width - filled, ' ').c_str(), done, total, bag.c_str());
+  if (done == total) std::printf("\r%s\r", std::string(width + 20 + bag.size(), ' ').c_str());
+  std::fflush(stdout);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // Strips ROS remapping arguments (__name:=, topic:=) that roslaunch adds; contacts no master.
+  ros::init(argc, argv, "scdqem_scorer", ros::init_options::NoSigintHandler);
+  const wbs::CommandLine line =
+      wbs::ParseCommandLine(argc, argv, {"publish", "quiet", "help", "cross_check", "surf_upright"});
+  if (line.options.count("help")) {
+    std::cout << kUsage;
+    return 0;
+  }
+  if (!line.error.empty()) {
+    std::cerr << "scdqem_scorer: " << line.error << "\n" << kUsage;
+    return 2;
+  }
+  wbs::ScdqemOptions scdqem;
+  wbs::BagScoringOptions bag_options;
+  std::map<std::string, std::string> settings;
+  if (line.options.count("config")) {
+    const std::string path = line.options.at("config");
+    std::map<std::string, std::string> section;
+    std::string error = wbs::ReadYamlSection(path, "scdqem", &section);
+    for (const auto& [key, value] : section) {
+      if (error.empty()) error = wbs::SetScdqemOption(key, value, &scdqem);
+    }
+    section.clear();
+    if (error.empty()) error = wbs::ReadYamlSection(path, "bag", &section);
+    for (const auto& [key, value] : section) {
+      if (error.empty()) error = wbs::SetBagOption(key, value, &bag_options);
+    }
+    if (!error.empty()) {
+      std::cerr << "scdqem_scorer: --config " << error << "\n";
+      return 2;
+    }
+  }
+  const std::vector<std::string> own = {"config",  "csv",    "json",  "plot",
+                                        "publish", "quiet",  "help",  "linger",
+                                        "wait_for_subscribers"};
+  for (const auto& [raw_key, value] : line.options) {
+    if (std::find(own.begin(), own.end(), raw_key) != own.end()) continue;
+    const std::string key = raw_key == "H" ? "h_threshold_px" : raw_key;
+    std::string error = wbs::SetScdqemOption(key, value, &scdqem);
+    if (error.rfind("unknown option", 0) == 0) error = wbs::SetBagOption(key, value, &bag_options);
+    if (!error.empty()) {
+      std::cerr << "scdqem_scorer: --" << raw_key << ": " << error << " (see --help)\n";
+      return 2;
+    }
+  }
+  for (const std::string& problem : {scdqem.Check(), bag_options.Check()}) {
+    if (!problem.empty()) {
+      std::cerr << "scdqem_scorer: invalid options: " << problem << "\n";
+      return 2;
+    }
+  }
+  if (line.positional.empty()) {
+    std::cerr << "scdqem_scorer: no bag given\n" << kUsage;
+    return 2;
+  }
+  double linger_s = 2.0;
+  double wait_s = 2.0;
+  try {
+    if (line.options.count("linger")) linger_s = std::stod(line.options.at("linger"));
+    if (line.options.count("wait_for_subscribers")) {
+      wait_s = std::stod(line.options.at("wait_for_subscribers"));
+    }
+  } catch (const std::exception&) {
+    std::cerr << "scdqem_scorer: --linger and --wait-for-subscribers take seconds\n";
+    return 2;
+  }
+
+  const bool publish = line.options.count("publish") > 0;
+  std::unique_ptr<ros::NodeHandle> node;
+  ros::Publisher pair_publisher, dataset_publisher;
+  if (publish) {
+    if (!ros::master::check()) {
+      std::cerr << "scdqem_scorer: --publish needs a ROS master at " << ros::master::getURI()
+                << " (start roscore, or drop --publish)\n";
+      return 2;
+    }
+    node = std::make_unique<ros::NodeHandle>("~");
+    pair_publisher = node->advertise<wbs::ScdqemPairScore>("pair_score", 100, true);
+    dataset_publisher = node->advertise<wbs::ScdqemDatasetScore>("dataset_score", 1, true);
+    const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(wait_s);
+    while (ros::ok() && ros::WallTime::now() < deadline &&
+           (pair_publisher.getNumSubscribers() == 0 ||
+            dataset_publisher.getNumSubscribers() == 0)) {
+      ros::WallDuration(0.05).sleep();
+    }
+  }
+
+  const bool quiet = line.options.count("quiet") > 0;
+  const bool show_progress = !quiet && isatty(STDOUT_FILENO);
+  wbs::BagScoringRun run;
+  for (const std::string& bag : line.positional) {
+    wbs::ScoreBag(bag, bag_options, scdqem, &run,
+                  [&](const wbs::PairRecord& record, int done, int total) {
+                    if (show_progress) PrintProgress(done, total, bag);
+                    if (publish) {
+                      pair_publisher.publish(
+                          wbs::ToPairScoreMsg(record, static_cast<int>(run.records.size()) - 1));
+                    }
+                  });
+  }
+  for (const std::string& issue : run.issues) std::cerr << "warning: " << issue << "\n";
+
+  std::vector<wbs::PairScore> scores;
+  for (const wbs::PairRecord& record : run.records) scores.push_back(record.score);
+  const wbs::DatasetScore dataset = wbs::AggregateScores(scores, scdqem);
+  if (!quiet) std::cout << wbs::FormatTable(run.records, dataset);
+
+  int status = dataset.pairs > 0 ? 0 : 1;
+  if (line.options.count("csv") && !wbs::WriteCsv(line.options.at("csv"), run.records)) {
+    std::cerr << "scdqem_scorer: cannot write " << line.options.at("csv") << "\n";
+    status = 1;
+  }
+  if (line.options.count("json") &&
+      !wbs::WriteJson(line.options.at("json"), run.records, dataset, scdqem)) {
+    std::cerr << "scdqem_scorer: cannot write " << line.options.at("json") << "\n";
+    status = 1;
+  }
+  if (line.options.count("plot") &&
+      !wbs::WriteAvdiscPlot(line.options.at("plot"), run.records, dataset, scdqem.h_threshold_px)) {
+    std::cerr << "scdqem_scorer: cannot write " << line.options.at("plot") << "\n";
+    status = 1;
+  }
+  if (publish) {
+    dataset_publisher.publish(wbs::ToDatasetScoreMsg(run.records, dataset, scdqem));
+    const ros::WallTime until = ros::WallTime::now() + ros::WallDuration(std::max(0.0, linger_s));
+    while (ros::ok() && (linger_s < 0 || ros::WallTime::now() < until)) {
+      ros::WallDuration(0.05).sleep();
+    }
+  }
+  if (dataset.pairs == 0) std::cerr << "scdqem_scorer: no pair could be scored\n";
+  return status;
+}

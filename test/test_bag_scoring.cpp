@@ -1,0 +1,210 @@
+// The ROS adapter on bags, without a roscore: message conversion, bad input named and skipped,
+// corrupt bags, and the regression figures on the real datasets in ../shared/data.
+#include "bag_scoring.h"
+#include "dataset_bag_writer.h"
+#include "image_conversions.h"
+#include "wide_baseline_stereo/options_io.h"
+
+#include "test_images.h"
+
+#include <gtest/gtest.h>
+#include <rosbag/bag.h>
+#include <sensor_msgs/image_encodings.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+namespace wbs = wide_baseline_stereo;
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr uint64_t kSeed = 42;
+
+std::string OutPath(const std::string& name) {
+  fs::create_directories(fs::path(WBS_TEST_OUT) / "bags");
+  return (fs::path(WBS_TEST_OUT) / "bags" / name).string();
+}
+
+sensor_msgs::Image Image(const cv::Mat& mat, double stamp) {
+  std_msgs::Header header;
+  header.stamp = ros::Time(stamp);
+  return wbs::MatToImage(mat, header);
+}
+
+bool AnyIssueContains(const wbs::BagScoringRun& run, const std::string& text) {
+  for (const std::string& issue : run.issues) {
+    if (issue.find(text) != std::string::npos) return true;
+  }
+  return false;
+}
+
+std::string Issues(const wbs::BagScoringRun& run) {
+  std::string all;
+  for (const std::string& issue : run.issues) all += issue + "\n";
+  return all;
+}
+
+}  // namespace
+
+TEST(BagScoring, ConfigYamlMirrorsBagDefaults) {
+  std::map<std::string, std::string> yaml;
+  ASSERT_EQ(wbs::ReadYamlSection(std::string(WBS_CONFIG_DIR) + "/scorer.yaml", "bag", &yaml), "");
+  wbs::BagScoringOptions from_yaml;
+  for (const auto& [key, value] : yaml) EXPECT_EQ(wbs::SetBagOption(key, value, &from_yaml), "");
+  EXPECT_EQ(wbs::BagOptionValues(from_yaml), wbs::BagOptionValues(wbs::BagScoringOptions()));
+  EXPECT_EQ(yaml.size(), wbs::BagOptionValues(wbs::BagScoringOptions()).size());
+}
+
+TEST(BagScoring, BadMessagesAreNamedAndTheGoodPairIsScored) {
+  ros::Time::init();
+  const std::string path = OutPath("bad_messages.bag");
+  const wbs::BagTopics topics;
+  const cv::Mat left = wbs::testing_images::TexturedImage(320, 240, kSeed);
+  const cv::Mat right = wbs::testing_images::Warp(
+      left, wbs::testing_images::Translation(-8, -1.0));
+  {
+    rosbag::Bag bag(path, rosbag::bagmode::Write);
+    // t=1: a good pair with ground truth.
+    bag.write(topics.left, ros::Time(1.0), Image(left, 1.0));
+    bag.write(topics.right, ros::Time(1.0), Image(right, 1.0));
+    cv::Mat gt(240, 320, CV_32F, cv::Scalar(8.0f));
+    bag.write(topics.disparity, ros::Time(1.0), Image(gt, 1.0));
+    // t=2: wrong encoding on the right.
+    bag.write(topics.left, ros::Time(2.0), Image(left, 2.0));
+    sensor_msgs::Image odd = Image(left, 2.0);
+    odd.encoding = "yuv422";
+    bag.write(topics.right, ros::Time(2.0), odd);
+    // t=3: size mismatch.
+    bag.write(topics.left, ros::Time(3.0), Image(left, 3.0));
+    bag.write(topics.right, ros::Time(3.0), Image(left(cv::Rect(0, 0, 300, 240)).clone(), 3.0));
+    // t=4: truncated payload.
+    bag.write(topics.left, ros::Time(4.0), Image(left, 4.0));
+    sensor_msgs::Image truncated = Image(left, 4.0);
+    truncated.data.resize(truncated.data.size() / 2);
+    bag.write(topics.right, ros::Time(4.0), truncated);
+    // t=5: no right image at all; and time that jumps back to t=0.5 for a textureless pair.
+    bag.write(topics.left, ros::Time(5.0), Image(left, 5.0));
+    const cv::Mat flat(240, 320, CV_8UC1, cv::Scalar(77));
+    bag.write(topics.left, ros::Time(5.5), Image(flat, 0.5));
+    bag.write(topics.right, ros::Time(5.5), Image(flat, 0.5));
+  }
+  wbs::BagScoringRun run;
+  EXPECT_TRUE(wbs::ScoreBag(path, wbs::BagScoringOptions(), wbs::ScdqemOptions(), &run));
+  EXPECT_TRUE(AnyIssueContains(run, "/stereo/right/image_rect #1 at 2.000000: unsupported encoding"))
+      << Issues(run);
+  EXPECT_TRUE(AnyIssueContains(run, "pair not scored: left is 320x240 but right is 300x240"))
+      << Issues(run);
+  EXPECT_TRUE(AnyIssueContains(run, "#3 at 4.000000: payload is")) << Issues(run);
+  EXPECT_TRUE(AnyIssueContains(run, "at 5.000000: no right image within tolerance")) << Issues(run);
+  // Scored in bag order: t=1 (good), t=3 (error record), t=0.5 (textureless: no matches).
+  ASSERT_EQ(run.records.size(), 3u) << Issues(run);
+  const wbs::PairScore& good = run.records[0].score;
+  EXPECT_EQ(good.error, "");
+  EXPECT_NEAR(good.calibration.avdisc, 1.0, 0.1);
+  EXPECT_TRUE(good.has_ground_truth);
+  EXPECT_NE(run.records[1].score.error, "");
+  EXPECT_EQ(run.records[2].score.error, "");
+  EXPECT_EQ(run.records[2].score.calibration.matches_kept, 0);
+  EXPECT_DOUBLE_EQ(run.records[2].stamp_s, 0.5);
+}
+
+TEST(BagScoring, CorruptAndMissingBagsAreReportedNotFatal) {
+  const std::string garbage = OutPath("garbage.bag");
+  std::ofstream(garbage) << "#ROSBAG V2.0\nthis is not a bag";
+  wbs::BagScoringRun run;
+  EXPECT_FALSE(wbs::ScoreBag(garbage, wbs::BagScoringOptions(), wbs::ScdqemOptions(), &run));
+  EXPECT_TRUE(AnyIssueContains(run, "garbage.bag")) << Issues(run);
+  EXPECT_FALSE(wbs::ScoreBag("/nonexistent.bag", wbs::BagScoringOptions(), wbs::ScdqemOptions(),
+                             &run));
+  EXPECT_TRUE(AnyIssueContains(run, "/nonexistent.bag: cannot open bag"));
+
+  // A good bag cut in half: whatever can be read is read, and nothing crashes.
+  const wbs::DatasetLoad load = wbs::LoadDataset(
+      wbs::DatasetFormat::kMiddlebury2003, std::string(WBS_FIXTURES) + "/middlebury2003");
+  const std::string whole = OutPath("whole.bag");
+  wbs::WriteDatasetBag(load.samples, whole, wbs::DatasetBagOptions());
+  const std::string cut = OutPath("cut.bag");
+  fs::copy_file(whole, cut, fs::copy_options::overwrite_existing);
+  fs::resize_file(cut, fs::file_size(whole) * 2 / 3);
+  wbs::BagScoringRun cut_run;
+  wbs::ScoreBag(cut, wbs::BagScoringOptions(), wbs::ScdqemOptions(), &cut_run);
+  EXPECT_FALSE(cut_run.issues.empty());
+  EXPECT_TRUE(AnyIssueContains(cut_run, "cut.bag")) << Issues(cut_run);
+}
+
+TEST(BagScoring, DatasetBagRoundTripKeepsGroundTruthAndMask) {
+  const wbs::DatasetLoad load = wbs::LoadDataset(
+      wbs::DatasetFormat::kMiddlebury2003, std::string(WBS_FIXTURES) + "/middlebury2003");
+  ASSERT_EQ(load.samples.size(), 2u);
+  const std::string path = OutPath("fixture.bag");
+  wbs::WriteDatasetBag(load.samples, path, wbs::DatasetBagOptions());
+  wbs::BagScoringRun run;
+  ASSERT_TRUE(wbs::ScoreBag(path, wbs::BagScoringOptions(), wbs::ScdqemOptions(), &run));
+  EXPECT_TRUE(run.issues.empty()) << Issues(run);
+  ASSERT_EQ(run.records.size(), 2u);
+  // Scoring the bag gives what scoring the files directly gives.
+  for (size_t i = 0; i < 2; ++i) {
+    const wbs::StereoSample& sample = load.samples[i];
+    cv::Mat left, right;
+    cv::cvtColor(sample.left, left, cv::COLOR_BGR2GRAY);
+    cv::cvtColor(sample.right, right, cv::COLOR_BGR2GRAY);
+    const wbs::PairScore direct = wbs::ScorePair(left, right, sample.disparity,
+                                                 sample.occlusion_mask, wbs::ScdqemOptions());
+    const wbs::PairScore& via_bag = run.records[i].score;
+    EXPECT_EQ(via_bag.calibration.matches_kept, direct.calibration.matches_kept) << sample.name;
+    EXPECT_DOUBLE_EQ(via_bag.calibration.avdisc, direct.calibration.avdisc) << sample.name;
+    EXPECT_EQ(via_bag.ground_truth.occluded_pixels, direct.ground_truth.occluded_pixels);
+    EXPECT_DOUBLE_EQ(via_bag.ground_truth.poa, direct.ground_truth.poa);
+    EXPECT_DOUBLE_EQ(via_bag.ground_truth.cpl, direct.ground_truth.cpl);
+  }
+}
+
+// ---- Regression on real data (skips where ../shared/data is absent) ----
+
+struct RegressionCase {
+  const char* folder;
+  wbs::DatasetFormat format;
+  int pairs;
+  double mean_avdisc, dcb, sdc, poa, cpl;  // expected
+  double tolerance;                        // on DCB, SDC, POA, CPL
+};
+
+class RealDataRegression : public ::testing::TestWithParam<RegressionCase> {};
+
+TEST_P(RealDataRegression, ScoresThroughABag) {
+  const RegressionCase& expected = GetParam();
+  const fs::path folder = fs::path(WBS_SHARED_DATA) / expected.folder;
+  if (!fs::is_directory(folder)) {
+    GTEST_SKIP() << folder << " is absent (set WBS_DATA_DIR to the folder holding the datasets)";
+  }
+  const wbs::DatasetLoad load = wbs::LoadDataset(expected.format, folder.string());
+  ASSERT_TRUE(load.errors.empty()) << load.errors.front();
+  const std::string path = OutPath(std::string(expected.folder) + ".bag");
+  wbs::WriteDatasetBag(load.samples, path, wbs::DatasetBagOptions());
+  wbs::BagScoringRun run;
+  ASSERT_TRUE(wbs::ScoreBag(path, wbs::BagScoringOptions(), wbs::ScdqemOptions(), &run));
+  EXPECT_TRUE(run.issues.empty()) << Issues(run);
+  std::vector<wbs::PairScore> scores;
+  for (const auto& record : run.records) scores.push_back(record.score);
+  const wbs::DatasetScore dataset = wbs::AggregateScores(scores, wbs::ScdqemOptions());
+  std::cout << wbs::FormatTable(run.records, dataset);
+  EXPECT_EQ(dataset.pairs, expected.pairs);
+  EXPECT_NEAR(dataset.mean_avdisc, expected.mean_avdisc, 0.05);
+  EXPECT_NEAR(dataset.dcb, expected.dcb, expected.tolerance);
+  EXPECT_NEAR(dataset.sdc, expected.sdc, expected.tolerance);
+  EXPECT_NEAR(dataset.poa, expected.poa, expected.tolerance);
+  EXPECT_NEAR(dataset.cpl, expected.cpl, expected.tolerance);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    SharedData, RealDataRegression,
+    ::testing::Values(
+        RegressionCase{"middlebury2014-MiddEval3-trainingQ", wbs::DatasetFormat::kMiddlebury2014,
+                       15, 0.0, 0.0, 0.0, 0.0, 0.0, 0.02},
+        RegressionCase{"kitti2012-stereo-m3n", wbs::DatasetFormat::kKitti, 6, 0.0, 0.0, 0.0, 0.0,
+                       0.0, 0.02}),
+    [](const ::testing::TestParamInfo<RegressionCase>& info) {
+      return info.param.format == wbs::DatasetFormat::kKitti ? "kitti2012" : "middlebury2014";
+    });

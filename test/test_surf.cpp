@@ -1,0 +1,186 @@
+#include "wide_baseline_stereo/features.h"
+#include "wide_baseline_stereo/surf.h"
+
+#include "test_images.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace wbs = wide_baseline_stereo;
+using wbs::testing_images::TexturedImage;
+using wbs::testing_images::Warp;
+
+namespace {
+
+constexpr uint64_t kSeed = 20261213;
+
+// Fraction of keypoints in `a` (mapped by `a_to_b`, landing well inside b) that have a keypoint
+// in `b` within `radius` px and a size within 30 %.
+double Repeatability(const std::vector<cv::KeyPoint>& a, const std::vector<cv::KeyPoint>& b,
+                     const cv::Matx23d& a_to_b, double scale, const cv::Size& size, double radius) {
+  int considered = 0;
+  int repeated = 0;
+  for (const cv::KeyPoint& ka : a) {
+    const cv::Point2d p(a_to_b(0, 0) * ka.pt.x + a_to_b(0, 1) * ka.pt.y + a_to_b(0, 2),
+                        a_to_b(1, 0) * ka.pt.x + a_to_b(1, 1) * ka.pt.y + a_to_b(1, 2));
+    if (p.x < 40 || p.y < 40 || p.x > size.width - 40 || p.y > size.height - 40) continue;
+    ++considered;
+    for (const cv::KeyPoint& kb : b) {
+      const double distance = std::hypot(kb.pt.x - p.x, kb.pt.y - p.y);
+      const double size_ratio = kb.size / (ka.size * scale);
+      if (distance <= radius && size_ratio > 0.7 && size_ratio < 1.3) {
+        ++repeated;
+        break;
+      }
+    }
+  }
+  return considered > 0 ? static_cast<double>(repeated) / considered : 0.0;
+}
+
+}  // namespace
+
+TEST(Surf, OptionsCheckNamesTheProblem) {
+  wbs::SurfOptions options;
+  EXPECT_EQ(options.Check(), "");
+  options.octaves = 0;
+  EXPECT_NE(options.Check().find("octaves"), std::string::npos);
+  options = wbs::SurfOptions();
+  options.hessian_threshold = -1;
+  EXPECT_NE(options.Check().find("hessian_threshold"), std::string::npos);
+}
+
+TEST(Surf, TexturelessImageHasNoKeypoints) {
+  const cv::Mat flat(240, 320, CV_8UC1, cv::Scalar(90));
+  std::vector<cv::KeyPoint> keypoints;
+  cv::Mat descriptors;
+  wbs::DetectAndDescribeSurf(flat, wbs::SurfOptions(), &keypoints, &descriptors);
+  EXPECT_TRUE(keypoints.empty());
+  EXPECT_EQ(descriptors.rows, 0);
+}
+
+TEST(Surf, DetectsBlobAtItsScale) {
+  // A dark disc of radius r on a bright background: the strongest response sits at its centre.
+  cv::Mat image(200, 200, CV_8UC1, cv::Scalar(200));
+  cv::circle(image, {100, 100}, 10, cv::Scalar(40), cv::FILLED, cv::LINE_AA);
+  std::vector<cv::KeyPoint> keypoints;
+  wbs::DetectAndDescribeSurf(image, wbs::SurfOptions(), &keypoints, nullptr);
+  ASSERT_FALSE(keypoints.empty());
+  const auto strongest = *std::max_element(
+      keypoints.begin(), keypoints.end(),
+      [](const cv::KeyPoint& a, const cv::KeyPoint& b) { return a.response < b.response; });
+  EXPECT_NEAR(strongest.pt.x, 100.0, 1.0);
+  EXPECT_NEAR(strongest.pt.y, 100.0, 1.0);
+  // A disc of radius r responds most at sigma ~ r / sqrt(2); s = 1.2 * size / 9.
+  const double sigma = 1.2 * strongest.size / 9.0;
+  EXPECT_GT(sigma, 4.0);
+  EXPECT_LT(sigma, 11.0);
+  EXPECT_EQ(strongest.class_id, 1);  // dark blob: positive Laplacian
+}
+
+TEST(Surf, DescriptorsAreUnitLength64) {
+  const cv::Mat image = TexturedImage(320, 240, kSeed);
+  std::vector<cv::KeyPoint> keypoints;
+  cv::Mat descriptors;
+  wbs::DetectAndDescribeSurf(image, wbs::SurfOptions(), &keypoints, &descriptors);
+  ASSERT_GT(keypoints.size(), 20u) << "seed " << kSeed;
+  ASSERT_EQ(descriptors.cols, 64);
+  ASSERT_EQ(descriptors.type(), CV_32F);
+  for (int r = 0; r < descriptors.rows; ++r) {
+    EXPECT_NEAR(cv::norm(descriptors.row(r)), 1.0, 1e-4);
+  }
+}
+
+TEST(Surf, SamePointsAfterKnownRotationAndScale) {
+  const cv::Mat image = TexturedImage(480, 480, kSeed);
+  const double angle_deg = 30.0;
+  const double scale = 1.3;
+  const cv::Mat transform = cv::getRotationMatrix2D({240, 240}, angle_deg, scale);
+  const cv::Mat warped = Warp(image, transform);
+  wbs::FeatureOptions options;  // SURF, Hessian 400
+  const wbs::FeatureSet a = wbs::DetectAndDescribe(image, options);
+  const wbs::FeatureSet b = wbs::DetectAndDescribe(warped, options);
+  ASSERT_GT(a.keypoints.size(), 50u) << "seed " << kSeed;
+  const cv::Matx23d a_to_b(transform);
+  const double repeatability =
+      Repeatability(a.keypoints, b.keypoints, a_to_b, scale, image.size(), 2.5);
+  EXPECT_GT(repeatability, 0.5) << "seed " << kSeed;
+
+  // Descriptor matches land where the transform says, and the angle turns by -30 degrees
+  // (getRotationMatrix2D turns the image content counter-clockwise, y pointing down).
+  const std::vector<cv::DMatch> matches = wbs::MatchFeatures(a, b, options);
+  int visible = 0;  // matches whose true position lies inside the warped image
+  int correct = 0;
+  int angle_ok = 0;
+  for (const cv::DMatch& match : matches) {
+    const cv::KeyPoint& ka = a.keypoints[match.queryIdx];
+    const cv::KeyPoint& kb = b.keypoints[match.trainIdx];
+    const double x = a_to_b(0, 0) * ka.pt.x + a_to_b(0, 1) * ka.pt.y + a_to_b(0, 2);
+    const double y = a_to_b(1, 0) * ka.pt.x + a_to_b(1, 1) * ka.pt.y + a_to_b(1, 2);
+    if (x < 20 || y < 20 || x > image.cols - 20 || y > image.rows - 20) continue;
+    ++visible;
+    if (std::hypot(kb.pt.x - x, kb.pt.y - y) > 3.0) continue;
+    ++correct;
+    double turn = kb.angle - ka.angle;
+    turn = std::fmod(turn + 720.0, 360.0);
+    if (std::abs(turn - (360.0 - angle_deg)) < 15.0) ++angle_ok;
+  }
+  ASSERT_GT(visible, 50);
+  EXPECT_GT(static_cast<double>(correct) / visible, 0.6) << "seed " << kSeed;
+  EXPECT_GT(static_cast<double>(angle_ok) / std::max(1, correct), 0.8) << "seed " << kSeed;
+}
+
+TEST(Surf, MaxKeypointsKeepsTheStrongest) {
+  const cv::Mat image = TexturedImage(320, 240, kSeed);
+  wbs::SurfOptions options;
+  std::vector<cv::KeyPoint> all, capped;
+  wbs::DetectAndDescribeSurf(image, options, &all, nullptr);
+  options.max_keypoints = 10;
+  wbs::DetectAndDescribeSurf(image, options, &capped, nullptr);
+  ASSERT_EQ(capped.size(), 10u);
+  std::vector<float> responses;
+  for (const auto& k : all) responses.push_back(k.response);
+  std::sort(responses.rbegin(), responses.rend());
+  for (const auto& k : capped) EXPECT_GE(k.response, responses[9]);
+}
+
+TEST(Features, EveryDetectorFindsAndMatchesPoints) {
+  const cv::Mat image = TexturedImage(320, 240, kSeed);
+  const cv::Mat shifted = Warp(image, wbs::testing_images::Translation(-7, 0));
+  for (const char* name : {"surf", "sift", "akaze", "orb"}) {
+    wbs::FeatureOptions options;
+    ASSERT_TRUE(wbs::ParseDetectorKind(name, &options.detector));
+    EXPECT_EQ(wbs::DetectorName(options.detector), name);
+    const wbs::FeatureSet a = wbs::DetectAndDescribe(image, options);
+    const wbs::FeatureSet b = wbs::DetectAndDescribe(shifted, options);
+    const auto matches = wbs::MatchFeatures(a, b, options);
+    int correct = 0;
+    for (const auto& m : matches) {
+      const auto& pa = a.keypoints[m.queryIdx].pt;
+      const auto& pb = b.keypoints[m.trainIdx].pt;
+      if (std::abs(pa.x - 7 - pb.x) < 1.5 && std::abs(pa.y - pb.y) < 1.5) ++correct;
+    }
+    EXPECT_GT(matches.size(), 20u) << name;
+    EXPECT_GT(static_cast<double>(correct) / matches.size(), 0.6) << name;
+  }
+  wbs::DetectorKind kind;
+  EXPECT_FALSE(wbs::ParseDetectorKind("brisk", &kind));
+}
+
+TEST(Features, RatioTestAndCrossCheckOnlyRemoveMatches) {
+  const cv::Mat image = TexturedImage(320, 240, kSeed);
+  const cv::Mat shifted = Warp(image, wbs::testing_images::Translation(-5, 0));
+  wbs::FeatureOptions plain;
+  const auto a = wbs::DetectAndDescribe(image, plain);
+  const auto b = wbs::DetectAndDescribe(shifted, plain);
+  const size_t all = wbs::MatchFeatures(a, b, plain).size();
+  wbs::FeatureOptions strict = plain;
+  strict.ratio_test = 0.8;
+  strict.cross_check = true;
+  const size_t kept = wbs::MatchFeatures(a, b, strict).size();
+  EXPECT_EQ(all, a.keypoints.size());
+  EXPECT_LT(kept, all);
+  EXPECT_GT(kept, 0u);
+  strict.ratio_test = 1.5;
+  EXPECT_NE(strict.Check(), "");
+}
