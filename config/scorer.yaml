@@ -11,6 +11,7 @@ scdqem:
   ratio_test: 0                  # 0 = plain best match (paper); e.g. 0.8 = Lowe ratio test
   cross_check: false             # keep only mutual best matches
   h_threshold_px: 5              # H in px (matches with |y_left - y_right| > H are discarded)
+  occlusion_rule: ordering       # ordering (u_c <= u + tol) | equality (|u_c - u| <= tol, Eq. 4 as printed)
   occlusion_tolerance_px: 0      # px, Eq. 4 slack (x occluded if some x_c > x has x_c - d_c <= x - d + tol)
   occlusion_min_fraction: 0      # C below this fraction of |G| counts as empty (0 = literal)
   gt_undefined_at_or_below: 0    # px; GT values <= this, NaN and inf are undefined

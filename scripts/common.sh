@@ -3,8 +3,9 @@
 set -euo pipefail
 REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 # Plain CMake on the package (no catkin workspace): the devel space lands in $BUILD/devel.
-# A workspace symlinking the repository would contain itself and confuse rosrun's search.
-BUILD="${WBS_BUILD_DIR:-$REPO/build}"
+# Not named build/: rosrun ignores executables under <package>/build/. And no catkin workspace
+# symlinking the repository: it would contain itself, which confuses rosrun's search.
+BUILD="${WBS_BUILD_DIR:-$REPO/ws}"
 # pyenv's python3 shim must not shadow Debian's python3 (catkin_pkg lives there).
 export PATH="/usr/bin:/bin:/usr/sbin:/sbin:$PATH"
 export ROS_HOME="${ROS_HOME:-$REPO/.ros_home}"
@@ -39,7 +40,8 @@ wbs_check_hosts() {
 }
 
 # wbs_build [extra cmake args...]: idempotent; a second run rebuilds only what changed.
+# -Werror only where WBS_WERROR=ON (CI sets it); demo and test share one configuration.
 wbs_build() {
-  cmake -S "$REPO" -B "$BUILD" -DCMAKE_BUILD_TYPE=Release "$@"
+  cmake -S "$REPO" -B "$BUILD" -DCMAKE_BUILD_TYPE=Release -DWBS_WERROR="${WBS_WERROR:-OFF}" "$@"
   cmake --build "$BUILD" -j2
 }

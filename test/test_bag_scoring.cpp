@@ -201,10 +201,12 @@ TEST_P(RealDataRegression, ScoresThroughABag) {
 INSTANTIATE_TEST_SUITE_P(
     SharedData, RealDataRegression,
     ::testing::Values(
+        // Measured with SURF (Hessian 400), H = 5 px, ordering rule with tolerance 0, on
+        // 2026-12-13; docs/scdqem.md compares them with the paper's Table 5.
         RegressionCase{"middlebury2014-MiddEval3-trainingQ", wbs::DatasetFormat::kMiddlebury2014,
-                       15, 0.0, 0.0, 0.0, 0.0, 0.0, 0.02},
-        RegressionCase{"kitti2012-stereo-m3n", wbs::DatasetFormat::kKitti, 6, 0.0, 0.0, 0.0, 0.0,
-                       0.0, 0.02}),
+                       15, 0.000, 1.000, 0.880, 0.861, 0.964, 0.02},
+        RegressionCase{"kitti2012-stereo-m3n", wbs::DatasetFormat::kKitti, 6, 0.273, 0.786,
+                       0.868, 0.000, 0.235, 0.02}),
     [](const ::testing::TestParamInfo<RegressionCase>& info) {
       return info.param.format == wbs::DatasetFormat::kKitti ? "kitti2012" : "middlebury2014";
     });

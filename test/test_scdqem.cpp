@@ -229,3 +229,26 @@ TEST(Scdqem, OptionsCheck) {
   EXPECT_NE(options.Check().find("surf"), std::string::npos);
   EXPECT_NE(options.Print().find("h_threshold_px=5"), std::string::npos);
 }
+
+TEST(Scdqem, EqualityRuleIsEq4AsPrinted) {
+  // Integer disparities: the band is found by exact equality as by the ordering rule.
+  const cv::Mat by_equality =
+      wbs::OcclusionFromGroundTruth(BlockDisparity(), 0.0, wbs::OcclusionRule::kEquality);
+  EXPECT_EQ(cv::countNonZero(by_equality != wbs::OcclusionFromGroundTruth(BlockDisparity(), 0.0)),
+            0);
+  // A foreground at a fractional disparity lands between background columns: exact equality
+  // never holds, the ordering rule still sees the occlusion, and a 0.5 px tolerance recovers it.
+  cv::Mat fractional = BlockDisparity();
+  fractional.colRange(100, 150).setTo(30.5f);
+  EXPECT_EQ(cv::countNonZero(wbs::OcclusionFromGroundTruth(fractional, 0.0,
+                                                           wbs::OcclusionRule::kEquality)),
+            0);
+  EXPECT_EQ(cv::countNonZero(wbs::OcclusionFromGroundTruth(fractional, 0.0)), 20 * 20);
+  // The two-sided 0.5 px window also takes x = 79 (u = 69 against u_c = 69.5): one column more.
+  EXPECT_EQ(cv::countNonZero(wbs::OcclusionFromGroundTruth(fractional, 0.5,
+                                                           wbs::OcclusionRule::kEquality)),
+            21 * 20);
+  wbs::OcclusionRule rule;
+  EXPECT_TRUE(wbs::ParseOcclusionRule("equality", &rule));
+  EXPECT_FALSE(wbs::ParseOcclusionRule("equal", &rule));
+}

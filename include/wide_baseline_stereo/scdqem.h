@@ -21,22 +21,29 @@ namespace wide_baseline_stereo {
 /// How CPL_e is computed. kIntersect: |G ∩ A| / |A| (stays in [0, 1]).
 /// kLiteral: |G \ C| / |A| as printed (Eq. 6), which can exceed 1.
 enum class CplReading { kIntersect, kLiteral };
+/// How Eq. 4 decides that ground-truth pixel x (side-image column u = x - d) is occluded by a
+/// defined pixel x_c > x on the same row with side column u_c = x_c - d_c.
+/// kOrdering: u_c <= u + tolerance (any ordering violation; robust for subpixel GT).
+/// kEquality: |u_c - u| <= tolerance (Eq. 4 as printed; with tolerance 0, exact equality).
+enum class OcclusionRule { kOrdering, kEquality };
 /// How SDC is computed. kStdDev: 1 / (1 + std of AVDISC) (the evident intent).
 /// kPrinted: Eq. 3 as printed, with DCB in place of the mean of AVDISC.
 enum class SdcFormula { kStdDev, kPrinted };
 
 bool ParseCplReading(const std::string& name, CplReading* reading);
 bool ParseSdcFormula(const std::string& name, SdcFormula* formula);
+bool ParseOcclusionRule(const std::string& name, OcclusionRule* rule);
+std::string OcclusionRuleName(OcclusionRule rule);
 std::string CplReadingName(CplReading reading);
 std::string SdcFormulaName(SdcFormula formula);
 
 struct ScdqemOptions {
   FeatureOptions features;             // detector (default SURF, Hessian 400) and matching
   double h_threshold_px = 5.0;         // H: matches with |y_left - y_right| > H are discarded
-  // Eq. 4 with a tolerance for subpixel ground truth: pixel x (right-image column u = x - d) is
-  // occluded when some defined pixel x_c > x on the same row lands at u_c <= u + tolerance.
-  // 0 reproduces the paper's equality for integer disparities and flags every ordering
-  // violation; 0.5 also flags surfaces slanted by more than 0.5 px of disparity per px.
+  // Eq. 4 with a tolerance for subpixel ground truth (see OcclusionRule). With the default
+  // ordering rule, 0 reproduces the paper's equality for integer disparities and flags every
+  // ordering violation; 0.5 also flags surfaces slanted by more than 0.5 px of disparity per px.
+  OcclusionRule occlusion_rule = OcclusionRule::kOrdering;
   double occlusion_tolerance_px = 0.0;
   // C smaller than this fraction of the defined ground-truth pixels counts as empty (POA_e = 1);
   // 0 is the literal reading. Sparse LiDAR ground truth needs a small value (e.g. 0.001).
@@ -95,7 +102,8 @@ struct DatasetScore {
 cv::Mat NormalizeGroundTruth(const cv::Mat& raw, double undefined_at_or_below);
 
 /// Eq. 4: CV_8U map, 255 where the pixel is occluded. `disparity` is CV_32F with NaN undefined.
-cv::Mat OcclusionFromGroundTruth(const cv::Mat& disparity, double tolerance_px);
+cv::Mat OcclusionFromGroundTruth(const cv::Mat& disparity, double tolerance_px,
+                                 OcclusionRule rule = OcclusionRule::kOrdering);
 
 /// Section 3.1 on one pair of CV_8UC1 images of equal size.
 CalibrationScore ScoreCalibration(const cv::Mat& left_gray, const cv::Mat& right_gray,

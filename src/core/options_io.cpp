@@ -67,6 +67,11 @@ std::string SetScdqemOption(const std::string& key, const std::string& value,
     return ParseBool(value, &features.cross_check) ? "" : key + ": expected true or false";
   }
   if (key == "h_threshold_px") return ParseDouble(key, value, &options->h_threshold_px);
+  if (key == "occlusion_rule") {
+    return ParseOcclusionRule(value, &options->occlusion_rule)
+               ? ""
+               : "occlusion_rule: '" + value + "' is not one of ordering, equality";
+  }
   if (key == "occlusion_tolerance_px") {
     return ParseDouble(key, value, &options->occlusion_tolerance_px);
   }
@@ -102,6 +107,7 @@ std::map<std::string, std::string> ScdqemOptionValues(const ScdqemOptions& optio
       {"ratio_test", ToText(features.ratio_test)},
       {"cross_check", features.cross_check ? "true" : "false"},
       {"h_threshold_px", ToText(options.h_threshold_px)},
+      {"occlusion_rule", OcclusionRuleName(options.occlusion_rule)},
       {"occlusion_tolerance_px", ToText(options.occlusion_tolerance_px)},
       {"occlusion_min_fraction", ToText(options.occlusion_min_fraction)},
       {"gt_undefined_at_or_below", ToText(options.gt_undefined_at_or_below)},

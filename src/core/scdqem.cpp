@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <set>
 #include <sstream>
 
 namespace wide_baseline_stereo {
@@ -21,6 +22,17 @@ bool ParseSdcFormula(const std::string& name, SdcFormula* formula) {
   else if (name == "printed") *formula = SdcFormula::kPrinted;
   else return false;
   return true;
+}
+
+bool ParseOcclusionRule(const std::string& name, OcclusionRule* rule) {
+  if (name == "ordering") *rule = OcclusionRule::kOrdering;
+  else if (name == "equality") *rule = OcclusionRule::kEquality;
+  else return false;
+  return true;
+}
+
+std::string OcclusionRuleName(OcclusionRule rule) {
+  return rule == OcclusionRule::kOrdering ? "ordering" : "equality";
 }
 
 std::string CplReadingName(CplReading reading) {
@@ -51,6 +63,7 @@ std::string ScdqemOptions::Check() const {
 std::string ScdqemOptions::Print() const {
   std::ostringstream out;
   out << "ScdqemOptions{" << features.Print() << ", h_threshold_px=" << h_threshold_px
+      << ", occlusion_rule=" << OcclusionRuleName(occlusion_rule)
       << ", occlusion_tolerance_px=" << occlusion_tolerance_px
       << ", occlusion_min_fraction=" << occlusion_min_fraction
       << ", gt_undefined_at_or_below=" << gt_undefined_at_or_below
@@ -73,9 +86,26 @@ cv::Mat NormalizeGroundTruth(const cv::Mat& raw, double undefined_at_or_below) {
   return disparity;
 }
 
-cv::Mat OcclusionFromGroundTruth(const cv::Mat& disparity, double tolerance_px) {
+cv::Mat OcclusionFromGroundTruth(const cv::Mat& disparity, double tolerance_px,
+                                 OcclusionRule rule) {
   CV_Assert(disparity.type() == CV_32FC1);
   cv::Mat occluded = cv::Mat::zeros(disparity.size(), CV_8U);
+  if (rule == OcclusionRule::kEquality) {
+    std::multiset<double> seen;  // side columns of the defined pixels to the right of x
+    for (int r = 0; r < disparity.rows; ++r) {
+      const float* d = disparity.ptr<float>(r);
+      uint8_t* out = occluded.ptr<uint8_t>(r);
+      seen.clear();
+      for (int x = disparity.cols - 1; x >= 0; --x) {
+        if (!std::isfinite(d[x])) continue;
+        const double side_column = x - static_cast<double>(d[x]);
+        const auto nearest = seen.lower_bound(side_column - tolerance_px);
+        if (nearest != seen.end() && *nearest <= side_column + tolerance_px) out[x] = 255;
+        seen.insert(side_column);
+      }
+    }
+    return occluded;
+  }
   for (int r = 0; r < disparity.rows; ++r) {
     const float* d = disparity.ptr<float>(r);
     uint8_t* out = occluded.ptr<uint8_t>(r);
@@ -119,7 +149,8 @@ GroundTruthScore ScoreGroundTruth(const cv::Mat& disparity, const cv::Mat& occlu
   CV_Assert(occlusion_mask.empty() ||
             (occlusion_mask.type() == CV_8UC1 && occlusion_mask.size() == disparity.size()));
   GroundTruthScore score;
-  const cv::Mat occluded = OcclusionFromGroundTruth(disparity, options.occlusion_tolerance_px);
+  const cv::Mat occluded = OcclusionFromGroundTruth(disparity, options.occlusion_tolerance_px,
+                                                    options.occlusion_rule);
   const bool has_mask = !occlusion_mask.empty();
   for (int r = 0; r < disparity.rows; ++r) {
     const float* d = disparity.ptr<float>(r);

@@ -125,6 +125,7 @@ std::string FormatJson(const std::vector<PairRecord>& records, const DatasetScor
       << "    \"CPL\": " << JsonNumber(dataset.cpl) << ",\n"
       << "    \"detector\": " << JsonString(DetectorName(options.features.detector)) << ",\n"
       << "    \"H\": " << JsonNumber(options.h_threshold_px) << ",\n"
+      << "    \"occlusion_rule\": " << JsonString(OcclusionRuleName(options.occlusion_rule)) << ",\n"
       << "    \"occlusion_tolerance_px\": " << JsonNumber(options.occlusion_tolerance_px) << ",\n"
       << "    \"cpl_reading\": " << JsonString(CplReadingName(options.cpl_reading)) << ",\n"
       << "    \"sdc_formula\": " << JsonString(SdcFormulaName(options.sdc_formula)) << "\n"

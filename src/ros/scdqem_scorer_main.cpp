@@ -26,7 +26,7 @@ Input:
 Metrics (defaults in config/scorer.yaml):
   --detector surf|sift|akaze|orb  --hessian-threshold 400  --H / --h-threshold-px 5
   --ratio-test 0  --cross-check  --max-features 0  --surf-octaves 4  --surf-octave-layers 3
-  --occlusion-tolerance-px 0  --occlusion-min-fraction 0  --gt-undefined-at-or-below 0
+  --occlusion-rule ordering|equality  --occlusion-tolerance-px 0  --occlusion-min-fraction 0  --gt-undefined-at-or-below 0
   --mask-occluded-value 128  --cpl-reading intersect|literal  --sdc-formula stddev|printed
 Output:
   --csv FILE  --json FILE  --plot FILE.png  --occlusion-map-dir DIR  --quiet
