@@ -153,23 +153,47 @@ bool InterpolatePeak(const ResponseLayer& below, const ResponseLayer& middle,
   return true;
 }
 
+// Gaussian weights by squared sample distance (in units of s), computed once.
+struct GaussianTables {
+  double orientation[37];   // i*i + j*j in 0..36
+  double descriptor[20][20];
+  GaussianTables() {
+    for (int d2 = 0; d2 <= 36; ++d2) {
+      orientation[d2] = std::exp(-d2 / (2.0 * kOrientationSigma * kOrientationSigma));
+    }
+    for (int i = 0; i < 20; ++i) {
+      for (int j = 0; j < 20; ++j) {
+        const double u = j - 9.5;
+        const double v = i - 9.5;
+        descriptor[i][j] = std::exp(-(u * u + v * v) / (2.0 * kDescriptorSigma * kDescriptorSigma));
+      }
+    }
+  }
+};
+const GaussianTables& Gaussians() {
+  static const GaussianTables tables;
+  return tables;
+}
+
 float DominantOrientation(const IntegralImage& integral, const cv::KeyPoint& keypoint) {
   const double s = keypoint.size * 1.2 / kBaseFilterSize;
   const int haar_size = std::max(2, 2 * static_cast<int>(std::lround(2.0 * s)));  // ~4s, even
-  std::vector<double> angles;
-  std::vector<double> responses_x;
-  std::vector<double> responses_y;
-  const double inverse_two_sigma_sq = 1.0 / (2.0 * kOrientationSigma * kOrientationSigma);
+  constexpr int kSamples = 109;  // integer (i, j) with i*i + j*j < 36
+  double angles[kSamples];
+  double responses_x[kSamples];
+  double responses_y[kSamples];
+  int count = 0;
   for (int i = -6; i <= 6; ++i) {
     for (int j = -6; j <= 6; ++j) {
       if (i * i + j * j >= 36) continue;
       double dx = 0.0;
       double dy = 0.0;
       integral.Haar(keypoint.pt.x + j * s, keypoint.pt.y + i * s, haar_size, &dx, &dy);
-      const double weight = std::exp(-(i * i + j * j) * inverse_two_sigma_sq);
-      responses_x.push_back(weight * dx);
-      responses_y.push_back(weight * dy);
-      angles.push_back(std::atan2(weight * dy, weight * dx));
+      const double weight = Gaussians().orientation[i * i + j * j];
+      responses_x[count] = weight * dx;
+      responses_y[count] = weight * dy;
+      angles[count] = std::atan2(dy, dx);
+      ++count;
     }
   }
   // Sliding window of pi/3 in 5-degree steps; the longest summed vector gives the angle.
@@ -180,7 +204,7 @@ float DominantOrientation(const IntegralImage& integral, const cv::KeyPoint& key
     const double start = -CV_PI + step * (CV_PI / 36.0);
     double sum_x = 0.0;
     double sum_y = 0.0;
-    for (size_t k = 0; k < angles.size(); ++k) {
+    for (int k = 0; k < count; ++k) {
       double delta = angles[k] - start;
       if (delta < 0) delta += 2 * CV_PI;
       if (delta < kWindow) {
@@ -206,7 +230,6 @@ void Describe(const IntegralImage& integral, const cv::KeyPoint& keypoint, float
   const double angle = keypoint.angle * CV_PI / 180.0;
   const double cos_a = std::cos(angle);
   const double sin_a = std::sin(angle);
-  const double inverse_two_sigma_sq = 1.0 / (2.0 * kDescriptorSigma * kDescriptorSigma);
   std::fill(descriptor, descriptor + 64, 0.0f);
   for (int i = 0; i < 20; ++i) {      // rows of samples, v in units of s
     for (int j = 0; j < 20; ++j) {    // columns, u in units of s
@@ -221,7 +244,7 @@ void Describe(const IntegralImage& integral, const cv::KeyPoint& keypoint, float
       // Rotate the response into the keypoint frame.
       const double rx = cos_a * dx + sin_a * dy;
       const double ry = -sin_a * dx + cos_a * dy;
-      const double weight = std::exp(-(u * u + v * v) * inverse_two_sigma_sq);
+      const double weight = Gaussians().descriptor[i][j];
       float* cell = descriptor + 4 * ((i / 5) * 4 + (j / 5));
       cell[0] += static_cast<float>(weight * rx);
       cell[1] += static_cast<float>(weight * ry);
@@ -271,8 +294,10 @@ void DetectAndDescribeSurf(const cv::Mat& image, const SurfOptions& options,
     for (int l = 0; l < layers_per_octave; ++l) {
       layers[l].filter_size = (kBaseFilterSize + kFilterSizeStep * l) << octave;
       layers[l].step = step;
-      ComputeResponses(integral, &layers[l]);
     }
+    cv::parallel_for_(cv::Range(0, layers_per_octave), [&](const cv::Range& range) {
+      for (int l = range.start; l < range.end; ++l) ComputeResponses(integral, &layers[l]);
+    });
     const int size_step = kFilterSizeStep << octave;
     for (int l = 1; l + 1 < layers_per_octave; ++l) {
       const ResponseLayer& below = layers[l - 1];
@@ -308,15 +333,15 @@ void DetectAndDescribeSurf(const cv::Mat& image, const SurfOptions& options,
     keypoints->resize(options.max_keypoints);
   }
 
-  for (cv::KeyPoint& keypoint : *keypoints) {
-    keypoint.angle = options.upright ? 0.0f : DominantOrientation(integral, keypoint);
-  }
-  if (descriptors != nullptr) {
-    descriptors->create(static_cast<int>(keypoints->size()), 64, CV_32F);
-    for (size_t k = 0; k < keypoints->size(); ++k) {
-      Describe(integral, (*keypoints)[k], descriptors->ptr<float>(static_cast<int>(k)));
+  // Keypoints are independent: orientation and description run in parallel (as OpenCV's do).
+  if (descriptors != nullptr) descriptors->create(static_cast<int>(keypoints->size()), 64, CV_32F);
+  cv::parallel_for_(cv::Range(0, static_cast<int>(keypoints->size())), [&](const cv::Range& range) {
+    for (int k = range.start; k < range.end; ++k) {
+      cv::KeyPoint& keypoint = (*keypoints)[k];
+      keypoint.angle = options.upright ? 0.0f : DominantOrientation(integral, keypoint);
+      if (descriptors != nullptr) Describe(integral, keypoint, descriptors->ptr<float>(k));
     }
-  }
+  });
 }
 
 }  // namespace wide_baseline_stereo
