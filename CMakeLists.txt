@@ -105,6 +105,13 @@ if(CATKIN_ENABLE_TESTING)
     WBS_TEST_OUT="${WBS_TEST_OUT}" WBS_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config")
 
   # rostest: the scorer publishes its messages; a listener checks their values.
+  # The executables as users run them.
+  catkin_add_gtest(test_scorer_cli test/test_scorer_cli.cpp test/gtest_main.cpp)
+  add_dependencies(test_scorer_cli scdqem_scorer dataset_to_bag)
+  target_compile_definitions(test_scorer_cli PRIVATE
+    WBS_SCORER="$<TARGET_FILE:scdqem_scorer>" WBS_IMPORTER="$<TARGET_FILE:dataset_to_bag>"
+    WBS_FIXTURES="${WBS_FIXTURES}" WBS_TEST_OUT="${WBS_TEST_OUT}")
+
   # The fixture bag is generated into the build tree by dataset_to_bag itself.
   set(WBS_FIXTURE_BAG ${WBS_TEST_OUT}/middlebury2003_fixture.bag)
   add_custom_command(OUTPUT ${WBS_FIXTURE_BAG}

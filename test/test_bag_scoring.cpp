@@ -210,3 +210,29 @@ INSTANTIATE_TEST_SUITE_P(
     [](const ::testing::TestParamInfo<RegressionCase>& info) {
       return info.param.format == wbs::DatasetFormat::kKitti ? "kitti2012" : "middlebury2014";
     });
+
+TEST(RealDataKnownAnswer, MotorcycleAvdiscMatchesItsYDisparityGroundTruth) {
+  // Middlebury ships Motorcycle's residual vertical disparity: disp0GTy = y_right - y_left per
+  // pixel (mean -0.23 px). AVDISC measures y_left - y_right from keypoints: it must be +0.23.
+  const fs::path folder = fs::path(WBS_SHARED_DATA) /
+                          "middlebury2014-MiddEval3-trainingQ-Motorcycle-extraGT";
+  if (!fs::is_directory(folder)) GTEST_SKIP() << folder << " is absent";
+  const cv::Mat y_truth = wbs::ReadPfm((folder / "trainingQ/Motorcycle/disp0GTy.pfm").string());
+  const cv::Mat finite = (y_truth == y_truth) & (y_truth < 1e30f);
+  const double mean_y_truth = cv::mean(y_truth, finite)[0];
+  EXPECT_NEAR(mean_y_truth, -0.229, 0.005);
+  const wbs::DatasetLoad load = wbs::LoadDataset(wbs::DatasetFormat::kMiddlebury2014, folder.string());
+  ASSERT_EQ(load.samples.size(), 1u);
+  const std::string path = OutPath("motorcycle.bag");
+  wbs::WriteDatasetBag(load.samples, path, wbs::DatasetBagOptions());
+  for (const char* detector : {"surf", "sift"}) {
+    wbs::ScdqemOptions options;
+    ASSERT_TRUE(wbs::ParseDetectorKind(detector, &options.features.detector));
+    wbs::BagScoringRun run;
+    ASSERT_TRUE(wbs::ScoreBag(path, wbs::BagScoringOptions(), options, &run));
+    ASSERT_EQ(run.records.size(), 1u);
+    const double avdisc = run.records[0].score.calibration.avdisc;
+    std::cout << detector << " AVDISC " << avdisc << " px, y-GT mean " << mean_y_truth << " px\n";
+    EXPECT_NEAR(avdisc, -mean_y_truth, 0.06) << detector;
+  }
+}

@@ -1,0 +1,141 @@
+// The scdqem_scorer and dataset_to_bag executables as a user runs them (no roscore).
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct CommandResult {
+  int status = -1;
+  std::string output;  // stdout and stderr
+};
+
+CommandResult Execute(const std::string& command) {
+  CommandResult run;
+  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
+  if (pipe == nullptr) return run;
+  char buffer[4096];
+  while (fgets(buffer, sizeof(buffer), pipe) != nullptr) run.output += buffer;
+  const int raw = pclose(pipe);
+  run.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  return run;
+}
+
+std::string ReadFile(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+const std::string kScorer = WBS_SCORER;
+const std::string kImporter = WBS_IMPORTER;
+const std::string kOut = std::string(WBS_TEST_OUT) + "/cli";
+
+std::string FixtureBag() {
+  fs::create_directories(kOut);
+  const std::string bag = kOut + "/fixture.bag";
+  if (!fs::exists(bag)) {
+    const CommandResult run = Execute(kImporter + " --format middlebury2003 " + WBS_FIXTURES +
+                            "/middlebury2003 " + bag);
+    EXPECT_EQ(run.status, 0) << run.output;
+  }
+  return bag;
+}
+
+}  // namespace
+
+TEST(ScorerCli, WritesTableJsonCsvPlotAndOcclusionMaps) {
+  const std::string bag = FixtureBag();
+  fs::create_directories(kOut + "/maps");
+  const CommandResult run = Execute(kScorer + " " + bag + " --json " + kOut + "/s.json --csv " + kOut +
+                          "/s.csv --plot " + kOut + "/s.png --occlusion-map-dir " + kOut + "/maps");
+  ASSERT_EQ(run.status, 0) << run.output;
+  EXPECT_NE(run.output.find("DCB"), std::string::npos) << run.output;
+  const std::string json = ReadFile(kOut + "/s.json");
+  for (const char* key : {"\"dataset\"", "\"pairs\"", "\"mean_avdisc\"", "\"DCB\"", "\"SDC\"",
+                          "\"POA\"", "\"CPL\"", "\"avdisc\"", "\"POA_e\"", "\"CPL_e\""}) {
+    EXPECT_NE(json.find(key), std::string::npos) << key << "\n" << json;
+  }
+  EXPECT_EQ(json.find("null"), std::string::npos) << "every figure exists with ground truth";
+  const std::string csv = ReadFile(kOut + "/s.csv");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 3) << csv;  // header + 2 pairs
+  EXPECT_GT(fs::file_size(kOut + "/s.png"), 1000u);
+  EXPECT_TRUE(fs::exists(kOut + "/maps/0_occlusion.png"));
+  EXPECT_TRUE(fs::exists(kOut + "/maps/1_occlusion.png"));
+}
+
+TEST(ScorerCli, WithoutGroundTruthPoaAndCplAreNull) {
+  const std::string bag = FixtureBag();
+  const CommandResult run = Execute(kScorer + " " + bag + " --disparity-topic '' --quiet --json " + kOut +
+                          "/nogt.json");
+  ASSERT_EQ(run.status, 0) << run.output;
+  const std::string json = ReadFile(kOut + "/nogt.json");
+  EXPECT_NE(json.find("\"POA\": null"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"CPL\": null"), std::string::npos) << json;
+}
+
+TEST(ScorerCli, BadOptionsExitTwoAndSayWhy) {
+  CommandResult run = Execute(kScorer + " x.bag --detector brisk");
+  EXPECT_EQ(run.status, 2);
+  EXPECT_NE(run.output.find("brisk"), std::string::npos) << run.output;
+  run = Execute(kScorer + " x.bag --H -1");
+  EXPECT_EQ(run.status, 2);
+  EXPECT_NE(run.output.find("h_threshold_px"), std::string::npos) << run.output;
+  run = Execute(kScorer + " x.bag --no-such-option 1");
+  EXPECT_EQ(run.status, 2);
+  EXPECT_NE(run.output.find("no_such_option"), std::string::npos) << run.output;
+  run = Execute(kScorer);
+  EXPECT_EQ(run.status, 2);
+  EXPECT_NE(run.output.find("no bag"), std::string::npos);
+}
+
+TEST(ScorerCli, CorruptBagIsNamedAndOtherBagsStillScored) {
+  const std::string bag = FixtureBag();
+  const std::string corrupt = kOut + "/corrupt.bag";
+  std::ofstream(corrupt) << "not a bag at all";
+  const CommandResult run = Execute(kScorer + " " + corrupt + " " + bag + " --quiet --json " + kOut +
+                          "/mixed.json");
+  EXPECT_EQ(run.status, 0) << run.output;
+  EXPECT_NE(run.output.find("corrupt.bag: cannot open bag"), std::string::npos) << run.output;
+  EXPECT_NE(ReadFile(kOut + "/mixed.json").find("\"pairs\": 2"), std::string::npos);
+  const CommandResult only_corrupt = Execute(kScorer + " " + corrupt + " --quiet");
+  EXPECT_EQ(only_corrupt.status, 1) << only_corrupt.output;
+}
+
+TEST(ScorerCli, PublishWithoutMasterIsAClearError) {
+  const CommandResult run = Execute("ROS_MASTER_URI=http://127.0.0.1:1 " + kScorer + " " + FixtureBag() +
+                          " --publish --quiet");
+  EXPECT_EQ(run.status, 2);
+  EXPECT_NE(run.output.find("needs a ROS master"), std::string::npos) << run.output;
+}
+
+TEST(DatasetToBagCli, MalformedInputIsNamedNeverACrash) {
+  const std::string dir = kOut + "/bad_dataset/Scene";
+  fs::create_directories(dir);
+  std::ofstream(dir + "/im0.png") << "garbage";
+  std::ofstream(dir + "/im1.png") << "garbage";
+  CommandResult run = Execute(kImporter + " --format middlebury2014 " + kOut + "/bad_dataset " + kOut +
+                    "/bad.bag");
+  EXPECT_EQ(run.status, 1);
+  EXPECT_NE(run.output.find("Scene/im0.png: cannot decode"), std::string::npos) << run.output;
+  run = Execute(kImporter + " --format nope a b");
+  EXPECT_EQ(run.status, 2);
+  run = Execute(kImporter + " --format folder " + std::string(WBS_FIXTURES) + " " + kOut +
+                "/f.bag --left-glob 'middlebury2003/*/imL.png'");
+  EXPECT_EQ(run.status, 1);
+  EXPECT_NE(run.output.find("--right-glob"), std::string::npos) << run.output;
+  run = Execute(kImporter + " --format folder " + std::string(WBS_FIXTURES) + " " + kOut +
+                "/f.bag --left-glob 'middlebury2003/*/imL.png' --right-glob "
+                "'middlebury2003/*/imR.png' --gt-glob 'middlebury2003/*/groundtruth.png' "
+                "--gt-scale 8");
+  EXPECT_EQ(run.status, 0) << run.output;
+  EXPECT_NE(run.output.find("wrote 2 pairs"), std::string::npos) << run.output;
+}
