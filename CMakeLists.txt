@@ -18,8 +18,9 @@ if(CCACHE_PROGRAM)
 endif()
 
 find_package(catkin REQUIRED COMPONENTS
-  roscpp rosbag std_msgs sensor_msgs stereo_msgs cv_bridge message_generation)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d)
+  roscpp roslib rosbag std_msgs sensor_msgs stereo_msgs geometry_msgs nav_msgs tf2_msgs cv_bridge
+  message_generation)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d)
 find_package(Eigen3 REQUIRED)
 
 add_message_files(FILES ScdqemPairScore.msg ScdqemDatasetScore.msg)
@@ -28,7 +29,8 @@ generate_messages(DEPENDENCIES std_msgs)
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES wide_baseline_stereo_core
-  CATKIN_DEPENDS roscpp rosbag std_msgs sensor_msgs stereo_msgs cv_bridge message_runtime
+  CATKIN_DEPENDS roscpp roslib rosbag std_msgs sensor_msgs stereo_msgs geometry_msgs nav_msgs
+    tf2_msgs cv_bridge message_runtime
   DEPENDS OpenCV)
 
 # ---- ROS-free core: every algorithm lives here; it never links catkin libraries. ----
@@ -39,7 +41,10 @@ add_library(wide_baseline_stereo_core
   src/core/dataset_io.cpp
   src/core/stamp_pairing.cpp
   src/core/score_report.cpp
-  src/core/options_io.cpp)
+  src/core/options_io.cpp
+  src/core/terrain_world.cpp
+  src/core/terrain_render.cpp
+  src/core/rover_path.cpp)
 target_include_directories(wide_baseline_stereo_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_include_directories(wide_baseline_stereo_core SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
@@ -63,10 +68,17 @@ target_link_libraries(scdqem_scorer wide_baseline_stereo_ros)
 add_executable(dataset_to_bag src/ros/dataset_to_bag_main.cpp)
 target_link_libraries(dataset_to_bag wide_baseline_stereo_ros)
 
+add_executable(terrain_simulator src/ros/terrain_simulator_main.cpp)
+target_link_libraries(terrain_simulator wide_baseline_stereo_ros)
+
 add_executable(scdqem_benchmark src/tools/scdqem_benchmark.cpp)
 target_link_libraries(scdqem_benchmark wide_baseline_stereo_core)
 
+add_executable(terrain_benchmark src/tools/terrain_benchmark.cpp)
+target_link_libraries(terrain_benchmark wide_baseline_stereo_core)
+
 install(TARGETS wide_baseline_stereo_core wide_baseline_stereo_ros scdqem_scorer dataset_to_bag
+        terrain_simulator terrain_benchmark
         scdqem_benchmark
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
@@ -91,7 +103,8 @@ if(CATKIN_ENABLE_TESTING)
 
   catkin_add_gtest(test_core
     test/test_surf.cpp test/test_scdqem.cpp test/test_dataset_io.cpp
-    test/test_stamp_pairing.cpp test/test_options.cpp test/gtest_main.cpp)
+    test/test_stamp_pairing.cpp test/test_options.cpp test/test_terrain_simulator.cpp
+    test/gtest_main.cpp)
   target_link_libraries(test_core wide_baseline_stereo_core)
   target_compile_definitions(test_core PRIVATE
     WBS_FIXTURES="${WBS_FIXTURES}" WBS_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config"

@@ -14,6 +14,10 @@
   <exec_depend>message_runtime</exec_depend>
 
   <depend>roscpp</depend>
+  <depend>roslib</depend>
+  <depend>geometry_msgs</depend>
+  <depend>nav_msgs</depend>
+  <depend>tf2_msgs</depend>
   <depend>rosbag</depend>
   <depend>std_msgs</depend>
   <depend>sensor_msgs</depend>

@@ -7,6 +7,7 @@
 #include <functional>
 #include <map>
 #include <string>
+#include <variant>
 #include <vector>
 
 namespace wide_baseline_stereo {
@@ -17,6 +18,17 @@ std::string SetScdqemOption(const std::string& key, const std::string& value,
                             ScdqemOptions* options);
 /// Every key SetScdqemOption accepts, with the current value of `options` as text.
 std::map<std::string, std::string> ScdqemOptionValues(const ScdqemOptions& options);
+
+/// One named field of an options struct, so that YAML, the command line and printing share one
+/// table per struct instead of one setter per field.
+struct OptionField {
+  std::string name;
+  std::variant<double*, int*, bool*, std::string*> target;
+};
+/// Sets the field called `key`; "" on success, "unknown option '<key>'" or the parse error.
+std::string SetOptionField(const std::vector<OptionField>& fields, const std::string& key,
+                           const std::string& value);
+std::map<std::string, std::string> OptionFieldValues(const std::vector<OptionField>& fields);
 
 /// Reads the scalar entries of top-level mapping `section` of a YAML file (ROS-style YAML, no
 /// %YAML directive needed) as key -> text. Returns "" on success, else the error naming the file.

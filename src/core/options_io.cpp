@@ -38,6 +38,32 @@ std::string ParseInt(const std::string& key, const std::string& text, int* value
 
 }  // namespace
 
+std::string SetOptionField(const std::vector<OptionField>& fields, const std::string& key,
+                           const std::string& value) {
+  for (const OptionField& field : fields) {
+    if (field.name != key) continue;
+    if (auto* target = std::get_if<double*>(&field.target)) return ParseDouble(key, value, *target);
+    if (auto* target = std::get_if<int*>(&field.target)) return ParseInt(key, value, *target);
+    if (auto* target = std::get_if<bool*>(&field.target)) {
+      return ParseBool(value, *target) ? "" : key + ": expected true or false";
+    }
+    *std::get<std::string*>(field.target) = value;
+    return "";
+  }
+  return "unknown option '" + key + "'";
+}
+
+std::map<std::string, std::string> OptionFieldValues(const std::vector<OptionField>& fields) {
+  std::map<std::string, std::string> values;
+  for (const OptionField& field : fields) {
+    if (auto* target = std::get_if<double*>(&field.target)) values[field.name] = ToText(**target);
+    else if (auto* target = std::get_if<int*>(&field.target)) values[field.name] = std::to_string(**target);
+    else if (auto* target = std::get_if<bool*>(&field.target)) values[field.name] = **target ? "true" : "false";
+    else values[field.name] = *std::get<std::string*>(field.target);
+  }
+  return values;
+}
+
 bool ParseBool(const std::string& text, bool* value) {
   std::string lower = text;
   std::transform(lower.begin(), lower.end(), lower.begin(), ::tolower);

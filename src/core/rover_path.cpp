@@ -1,0 +1,240 @@
+#include "wide_baseline_stereo/terrain_simulator.h"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <sstream>
+
+namespace wide_baseline_stereo {
+namespace {
+
+constexpr double kDegToRad = M_PI / 180.0;
+constexpr double kStartTime = 100.0;  // s, stamp of the first frame
+
+// "x,y; x,y" -> points; empty on a parse error.
+std::vector<Eigen::Vector2d> ParseWaypoints(const std::string& text, std::string* error) {
+  std::vector<Eigen::Vector2d> points;
+  std::stringstream all(text);
+  std::string item;
+  while (std::getline(all, item, ';')) {
+    if (item.find_first_not_of(" \t") == std::string::npos) continue;
+    std::replace(item.begin(), item.end(), ',', ' ');
+    std::istringstream in(item);
+    double x = 0, y = 0;
+    std::string rest;
+    if (!(in >> x >> y) || (in >> rest)) {
+      *error = "waypoints: '" + item + "' is not 'x,y'";
+      return {};
+    }
+    points.emplace_back(x, y);
+  }
+  return points;
+}
+
+// Position and heading at arc length s along the path; false beyond its end.
+bool PathAt(const PathOptions& path, double s, Eigen::Vector2d* position, double* yaw) {
+  const double heading = path.heading_deg * kDegToRad;
+  if (path.shape == "straight") {
+    *position = s * Eigen::Vector2d(std::cos(heading), std::sin(heading));
+    *yaw = heading;
+    return true;
+  }
+  if (path.shape == "arc") {
+    const double R = path.arc_radius_m;
+    const Eigen::Vector2d centre = R * Eigen::Vector2d(-std::sin(heading), std::cos(heading));
+    const double turned = s / R;
+    *position = centre + R * Eigen::Vector2d(std::sin(heading + turned), -std::cos(heading + turned));
+    *yaw = heading + turned;
+    return true;
+  }
+  std::string error;
+  std::vector<Eigen::Vector2d> points = ParseWaypoints(path.waypoints, &error);
+  points.insert(points.begin(), Eigen::Vector2d::Zero());
+  double remaining = s;
+  for (size_t i = 0; i + 1 < points.size(); ++i) {
+    const Eigen::Vector2d segment = points[i + 1] - points[i];
+    const double length = segment.norm();
+    if (length <= 0) continue;
+    if (remaining <= length + 1e-9 || i + 2 == points.size()) {
+      if (remaining > length + 1e-9) return false;
+      *position = points[i] + segment * (remaining / length);
+      *yaw = std::atan2(segment.y(), segment.x());
+      return true;
+    }
+    remaining -= length;
+  }
+  return false;
+}
+
+RoverPose PoseAt(const PathOptions& path, const TerrainWorld& world, double s) {
+  RoverPose pose;
+  Eigen::Vector2d xy;
+  PathAt(path, s, &xy, &pose.yaw_rad);
+  pose.distance_m = s;
+  pose.time_s = kStartTime + s / path.speed_mps;
+  pose.position = Eigen::Vector3d(xy.x(), xy.y(), world.Height(xy.x(), xy.y()));
+  return pose;
+}
+
+double WrapAngle(double angle) { return std::atan2(std::sin(angle), std::cos(angle)); }
+
+}  // namespace
+
+std::vector<OptionField> PathOptions::Fields() {
+  return {{"shape", &shape},         {"frames", &frames},
+          {"spacing_m", &spacing_m}, {"heading_deg", &heading_deg},
+          {"arc_radius_m", &arc_radius_m}, {"waypoints", &waypoints},
+          {"speed_mps", &speed_mps}};
+}
+
+std::string PathOptions::Check() const {
+  if (shape != "straight" && shape != "arc" && shape != "waypoints") {
+    return "shape must be straight, arc or waypoints, not '" + shape + "'";
+  }
+  if (frames < 1 || frames > 10000) return "frames must be in 1..10000";
+  if (!(spacing_m > 0)) return "spacing_m must be > 0 m";
+  if (!(speed_mps > 0)) return "speed_mps must be > 0 m/s";
+  if (shape == "arc" && !(std::abs(arc_radius_m) >= 1.0)) return "|arc_radius_m| must be >= 1 m";
+  if (shape == "waypoints") {
+    std::string error;
+    const auto points = ParseWaypoints(waypoints, &error);
+    if (!error.empty()) return error;
+    if (points.empty()) return "waypoints: need at least one 'x,y' point";
+    double length = points[0].norm();
+    for (size_t i = 0; i + 1 < points.size(); ++i) length += (points[i + 1] - points[i]).norm();
+    if ((frames - 1) * spacing_m > length + 1e-9) {
+      return "waypoints: the path is " + std::to_string(length) + " m, shorter than (frames - 1) x spacing_m";
+    }
+  }
+  return "";
+}
+
+std::vector<OptionField> OdometryOptions::Fields() {
+  return {{"drift_percent", &drift_percent},
+          {"heading_drift_deg_per_m", &heading_drift_deg_per_m},
+          {"noise_xy_m", &noise_xy_m},
+          {"noise_yaw_deg", &noise_yaw_deg},
+          {"rate_hz", &rate_hz}};
+}
+
+std::string OdometryOptions::Check() const {
+  if (!(std::abs(drift_percent) < 50)) return "|drift_percent| must be < 50";
+  if (!(std::abs(heading_drift_deg_per_m) < 45)) return "|heading_drift_deg_per_m| must be < 45";
+  if (!(noise_xy_m >= 0 && noise_yaw_deg >= 0)) return "noise_xy_m and noise_yaw_deg must be >= 0";
+  if (!(rate_hz > 0 && rate_hz <= 1000)) return "rate_hz must be in (0, 1000]";
+  return "";
+}
+
+std::string ScenarioOptions::LoadYaml(const std::string& yaml_path) {
+  struct Section {
+    const char* name;
+    std::vector<OptionField> fields;
+  };
+  std::vector<OptionField> scenario_fields = {{"name", &name}};
+  std::vector<Section> sections = {{"scenario", scenario_fields},
+                                   {"terrain", terrain.Fields()},
+                                   {"camera", camera.Fields()},
+                                   {"path", path.Fields()},
+                                   {"odometry", odometry.Fields()}};
+  for (const Section& section : sections) {
+    std::map<std::string, std::string> values;
+    const std::string error = ReadYamlSection(yaml_path, section.name, &values);
+    if (!error.empty()) {
+      if (error.find("no mapping") != std::string::npos) continue;  // section left at defaults
+      return error;
+    }
+    for (const auto& [key, value] : values) {
+      const std::string problem = SetOptionField(section.fields, key, value);
+      if (!problem.empty()) return yaml_path + ": " + section.name + "." + problem;
+    }
+  }
+  return "";
+}
+
+std::string ScenarioOptions::Check() const {
+  for (const auto& [section, problem] :
+       {std::make_pair("terrain", terrain.Check()), std::make_pair("camera", camera.Check()),
+        std::make_pair("path", path.Check()), std::make_pair("odometry", odometry.Check())}) {
+    if (!problem.empty()) return std::string(section) + ": " + problem;
+  }
+  return "";
+}
+
+Eigen::Isometry3d RoverPose::world_from_base() const {
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.linear() = Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  pose.translation() = position;
+  return pose;
+}
+
+std::vector<Eigen::Vector2d> PathPolyline(const PathOptions& path, double step_m) {
+  const double end = (path.frames - 1) * path.spacing_m;
+  std::vector<Eigen::Vector2d> points;
+  double yaw = 0.0;
+  for (double s = 0.0;; s = std::min(end, s + step_m)) {
+    Eigen::Vector2d point;
+    PathAt(path, s, &point, &yaw);
+    points.push_back(point);
+    if (s >= end) break;
+  }
+  return points;
+}
+
+std::vector<RoverPose> FramePoses(const PathOptions& path, const TerrainWorld& world) {
+  std::vector<RoverPose> poses;
+  for (int i = 0; i < path.frames; ++i) poses.push_back(PoseAt(path, world, i * path.spacing_m));
+  return poses;
+}
+
+std::vector<RoverPose> DensePoses(const PathOptions& path, const TerrainWorld& world,
+                                  double rate_hz) {
+  const double end = (path.frames - 1) * path.spacing_m;
+  const double step = path.speed_mps / rate_hz;
+  std::vector<double> distances;
+  for (double s = 0.0; s < end - 1e-9; s += step) distances.push_back(s);
+  for (int i = 0; i < path.frames; ++i) distances.push_back(i * path.spacing_m);  // frame stamps
+  std::sort(distances.begin(), distances.end());
+  distances.erase(std::unique(distances.begin(), distances.end(),
+                              [](double a, double b) { return std::abs(a - b) < 1e-9; }),
+                  distances.end());
+  std::vector<RoverPose> poses;
+  for (double s : distances) poses.push_back(PoseAt(path, world, s));
+  return poses;
+}
+
+std::vector<RoverPose> SimulateOdometry(const std::vector<RoverPose>& truth,
+                                        const OdometryOptions& options, uint64_t seed) {
+  std::vector<RoverPose> odometry;
+  if (truth.empty()) return odometry;
+  std::mt19937_64 random(seed * 6364136223846793005ull + 1442695040888963407ull);
+  std::normal_distribution<double> gaussian(0.0, 1.0);
+  // Dead reckoning with a scale error and a heading error that grows with distance; the white
+  // noise is added to each reported pose and does not accumulate.
+  Eigen::Vector2d position = truth[0].position.head<2>();
+  double yaw = truth[0].yaw_rad;
+  const double scale = 1.0 + options.drift_percent / 100.0;
+  const double drift_per_m = options.heading_drift_deg_per_m * kDegToRad;
+  for (size_t i = 0; i < truth.size(); ++i) {
+    if (i > 0) {
+      const Eigen::Vector2d step = truth[i].position.head<2>() - truth[i - 1].position.head<2>();
+      const double distance = step.norm();
+      const double turn = WrapAngle(truth[i].yaw_rad - truth[i - 1].yaw_rad);
+      // Direction of travel relative to the body, from the truth.
+      const double relative = distance > 0
+                                  ? WrapAngle(std::atan2(step.y(), step.x()) - truth[i - 1].yaw_rad)
+                                  : 0.0;
+      const double mid_yaw = yaw + 0.5 * (turn + drift_per_m * distance);
+      position += scale * distance * Eigen::Vector2d(std::cos(mid_yaw + relative),
+                                                     std::sin(mid_yaw + relative));
+      yaw += turn + drift_per_m * distance;
+    }
+    RoverPose reported = truth[i];
+    reported.position.x() = position.x() + options.noise_xy_m * gaussian(random);
+    reported.position.y() = position.y() + options.noise_xy_m * gaussian(random);
+    reported.yaw_rad = WrapAngle(yaw + options.noise_yaw_deg * kDegToRad * gaussian(random));
+    odometry.push_back(reported);
+  }
+  return odometry;
+}
+
+}  // namespace wide_baseline_stereo
