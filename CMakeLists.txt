@@ -113,7 +113,9 @@ if(CATKIN_ENABLE_TESTING)
   # Bags through the ROS adapter, no roscore: conversion, bad messages, real-data regression.
   catkin_add_gtest(test_bag_scoring test/test_bag_scoring.cpp test/gtest_main.cpp)
   target_link_libraries(test_bag_scoring wide_baseline_stereo_ros)
+  add_dependencies(test_bag_scoring terrain_simulator)
   target_compile_definitions(test_bag_scoring PRIVATE
+    WBS_SIMULATOR="$<TARGET_FILE:terrain_simulator>"
     WBS_FIXTURES="${WBS_FIXTURES}" WBS_SHARED_DATA="${WBS_SHARED_DATA}"
     WBS_TEST_OUT="${WBS_TEST_OUT}" WBS_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config")
 

@@ -8,7 +8,11 @@
 #include "test_images.h"
 
 #include <gtest/gtest.h>
+#include <geometry_msgs/PoseStamped.h>
+#include <nav_msgs/Odometry.h>
 #include <rosbag/bag.h>
+#include <rosbag/view.h>
+#include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/image_encodings.h>
 
 #include <cmath>
@@ -235,4 +239,61 @@ TEST(RealDataKnownAnswer, MotorcycleAvdiscMatchesItsYDisparityGroundTruth) {
     std::cout << detector << " AVDISC " << avdisc << " px, y-GT mean " << mean_y_truth << " px\n";
     EXPECT_NEAR(avdisc, -mean_y_truth, 0.06) << detector;
   }
+}
+
+TEST(TerrainSimulatorBag, WritesEveryTopicWithMatchingStamps) {
+  const std::string bag_path = OutPath("sim_small.bag");
+  const std::string png_dir = OutPath("sim_small_png");
+  const std::string command = std::string(WBS_SIMULATOR) + " --scenario " + WBS_CONFIG_DIR +
+                              "/scenarios/mars_yard.yaml --seed 3 --out " + bag_path +
+                              " --png-dir " + png_dir +
+                              " --frames 3 --camera.width 160 --camera.height 120 > /dev/null";
+  ASSERT_EQ(std::system(command.c_str()), 0) << command;
+  rosbag::Bag bag(bag_path, rosbag::bagmode::Read);
+  std::map<std::string, int> counts;
+  std::map<std::string, std::vector<double>> stamps;
+  for (const rosbag::MessageInstance& message : rosbag::View(bag)) {
+    ++counts[message.getTopic()];
+    if (auto image = message.instantiate<sensor_msgs::Image>()) {
+      stamps[message.getTopic()].push_back(image->header.stamp.toSec());
+      if (message.getTopic() == "/ground_truth/depth") {
+        EXPECT_EQ(image->encoding, "32FC1");
+        EXPECT_EQ(image->header.frame_id, "mast_camera_optical_frame");
+      } else {
+        EXPECT_EQ(image->encoding, "mono8");
+        EXPECT_EQ(image->width, 160u);
+      }
+    }
+    if (auto pose = message.instantiate<geometry_msgs::PoseStamped>()) {
+      stamps[message.getTopic()].push_back(pose->header.stamp.toSec());
+      EXPECT_EQ(pose->header.frame_id, "world");
+    }
+    if (auto odom = message.instantiate<nav_msgs::Odometry>()) {
+      EXPECT_EQ(odom->header.frame_id, "odom");
+      EXPECT_EQ(odom->child_frame_id, "base_link");
+      EXPECT_TRUE(std::isfinite(odom->pose.pose.position.x));
+    }
+    if (auto info = message.instantiate<sensor_msgs::CameraInfo>()) {
+      EXPECT_EQ(info->width, 160u);
+      EXPECT_GT(info->K[0], 100.0);
+    }
+  }
+  EXPECT_EQ(counts["/mast_camera/image_raw"], 3);
+  EXPECT_EQ(counts["/mast_camera/camera_info"], 3);
+  EXPECT_EQ(counts["/ground_truth/camera_pose"], 3);
+  EXPECT_EQ(counts["/ground_truth/depth"], 3);
+  EXPECT_EQ(counts["/tf_static"], 1);
+  EXPECT_GE(counts["/odom"], 3);
+  EXPECT_EQ(counts["/tf"], counts["/odom"]);
+  EXPECT_EQ(stamps["/mast_camera/image_raw"], stamps["/ground_truth/depth"]);
+  EXPECT_EQ(stamps["/mast_camera/image_raw"], stamps["/ground_truth/camera_pose"]);
+  for (const char* file : {"/frame_002.png", "/depth_002.pfm", "/depth_002.png", "/poses.txt",
+                           "/camera.txt"}) {
+    EXPECT_TRUE(fs::exists(png_dir + file)) << file;
+  }
+  const cv::Mat depth = wbs::ReadPfm(png_dir + "/depth_000.pfm");
+  EXPECT_EQ(depth.size(), cv::Size(160, 120));
+  // A bad option is refused with exit status 2.
+  EXPECT_NE(std::system((std::string(WBS_SIMULATOR) + " --scenario mars_yard --out /tmp/x.bag "
+                         "--camera.supersampling 9 2> /dev/null").c_str()), 0);
 }
