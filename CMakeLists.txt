@@ -22,6 +22,7 @@ find_package(catkin REQUIRED COMPONENTS
   message_generation)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d)
 find_package(Eigen3 REQUIRED)
+find_package(Ceres REQUIRED)
 
 add_message_files(FILES ScdqemPairScore.msg ScdqemDatasetScore.msg)
 generate_messages(DEPENDENCIES std_msgs)
@@ -31,7 +32,7 @@ catkin_package(
   LIBRARIES wide_baseline_stereo_core
   CATKIN_DEPENDS roscpp roslib rosbag std_msgs sensor_msgs stereo_msgs geometry_msgs nav_msgs
     tf2_msgs cv_bridge message_runtime
-  DEPENDS OpenCV)
+  DEPENDS OpenCV CERES)
 
 # ---- ROS-free core: every algorithm lives here; it never links catkin libraries. ----
 add_library(wide_baseline_stereo_core
@@ -44,11 +45,13 @@ add_library(wide_baseline_stereo_core
   src/core/options_io.cpp
   src/core/terrain_world.cpp
   src/core/terrain_render.cpp
-  src/core/rover_path.cpp)
+  src/core/rover_path.cpp
+  src/core/motion_features.cpp
+  src/core/motion_bundle.cpp)
 target_include_directories(wide_baseline_stereo_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_include_directories(wide_baseline_stereo_core SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(wide_baseline_stereo_core PUBLIC ${OpenCV_LIBS} Eigen3::Eigen)
+target_link_libraries(wide_baseline_stereo_core PUBLIC ${OpenCV_LIBS} Eigen3::Eigen Ceres::ceres)
 
 # ---- ROS adapters ----
 add_library(wide_baseline_stereo_ros
@@ -104,7 +107,7 @@ if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(test_core
     test/test_surf.cpp test/test_scdqem.cpp test/test_dataset_io.cpp
     test/test_stamp_pairing.cpp test/test_options.cpp test/test_terrain_simulator.cpp
-    test/gtest_main.cpp)
+    test/test_motion_refinement.cpp test/gtest_main.cpp)
   target_link_libraries(test_core wide_baseline_stereo_core)
   target_compile_definitions(test_core PRIVATE
     WBS_FIXTURES="${WBS_FIXTURES}" WBS_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config"

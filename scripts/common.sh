@@ -14,7 +14,7 @@ mkdir -p "$ROS_HOME/log"
 WBS_APT_PACKAGES=(
   build-essential cmake ccache libgtest-dev
   ros-base-dev rosbash python3-rostest python3-sensor-msgs python3-stereo-msgs
-  libcv-bridge-dev libopencv-dev libeigen3-dev libceres-dev
+  libcv-bridge-dev libcamera-calibration-parsers-dev libopencv-dev libeigen3-dev libceres-dev
 )
 
 wbs_install() {

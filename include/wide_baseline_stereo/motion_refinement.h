@@ -1,0 +1,174 @@
+#pragma once
+// Motion refinement (paper 000, sections 2-3): from an odometry prior to an accurate relative
+// pose of two views of one camera.
+//   high-pass -> Förstner features in image 0 -> hierarchical SAD matching into image 1, seeded
+//   by the prior and a depth range -> pruning (ambiguity, position std, neighbour disparity)
+//   -> RANSAC on the essential matrix -> Levenberg-Marquardt (Ceres) over rotation, baseline
+//   direction and one inverse depth per feature, robust loss; baseline length from odometry.
+// Poses: T_cam0_cam1 is camera 1 in camera 0's optical frame (x right, y down, z forward), m.
+
+#include "wide_baseline_stereo/options_io.h"
+
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include <string>
+#include <vector>
+
+namespace wide_baseline_stereo {
+
+struct PinholeCamera {
+  double fx = 0, fy = 0, cx = 0, cy = 0;  // px
+  int width = 0, height = 0;
+  Eigen::Matrix3d K() const;
+  std::string Check() const;
+};
+
+struct HighPassOptions {
+  double sigma_px = 6.0;  // Gaussian whose blur is subtracted; removes slow illumination changes
+  std::vector<OptionField> Fields();
+  std::string Check() const;
+};
+/// CV_8UC1 -> CV_32F: image minus its Gaussian blur.
+cv::Mat HighPass(const cv::Mat& gray, const HighPassOptions& options);
+
+struct ForstnerOptions {
+  int window_radius_px = 3;     // structure tensor summed over (2r+1)^2
+  double min_strength = 1.0;    // w = det N / tr N, (DN/px)^2 of the high-passed image; sensor
+                                // noise of 1 DN gives about 0.06
+  double min_roundness = 0.5;   // q = 4 det N / (tr N)^2 in [0, 1]
+  int max_features = 256;
+  int grid_columns = 16;        // the best feature of each grid cell is kept
+  int grid_rows = 16;
+  int border_px = 24;           // no feature closer to the border (matching templates fit)
+  std::vector<OptionField> Fields();
+  std::string Check() const;
+};
+
+struct Feature {
+  cv::Point2f position;  // px
+  float strength = 0;
+  float roundness = 0;
+};
+/// Förstner interest points on a CV_32F image, spread over a grid; a featureless image gives none.
+std::vector<Feature> DetectForstner(const cv::Mat& image, const ForstnerOptions& options);
+
+struct MatchingOptions {
+  int pyramid_levels = 4;        // level 0 is full resolution
+  int template_radius_px = 5;    // SAD template (2r+1)^2 at every level
+  double min_depth_m = 1.0;      // the depth range that, with the prior, predicts the search
+  double max_depth_m = 5000.0;
+  double prior_margin_px = 40.0; // full-resolution margin around the predicted segment
+  int candidates = 3;            // coarse-level candidates refined down the pyramid
+  int refine_radius_px = 2;      // search radius at each finer level
+  double max_ambiguity = 0.85;   // drop if best SAD > max_ambiguity * second-best SAD
+  double max_position_std_px = 2.0;  // drop if the subpixel fit is this uncertain
+  int neighbours = 6;            // disparity check against this many nearest matches
+  double max_neighbour_deviation_px = 25.0;  // |d - median of neighbours' d| (x and y) may be
+  double max_neighbour_deviation_ratio = 0.3;  // this many px plus this fraction of |median d|
+  std::vector<OptionField> Fields();
+  std::string Check() const;
+};
+
+struct Match {
+  cv::Point2f position0;
+  cv::Point2f position1;
+  float sad = 0;           // per-pixel mean absolute difference at full resolution
+  float ambiguity = 0;     // best / second-best SAD
+  float position_std = 0;  // px
+};
+
+struct MatchingStats {
+  int features = 0;
+  int searched = 0;          // features whose predicted region lay in image 1
+  int matched = 0;
+  int after_ambiguity = 0;
+  int after_position_std = 0;
+  int after_neighbours = 0;
+};
+
+/// Matches features of image 0 into image 1 (both high-passed CV_32F) around where the prior
+/// and the depth range predict them.
+std::vector<Match> MatchFeatures(const cv::Mat& image0, const cv::Mat& image1,
+                                 const std::vector<Feature>& features,
+                                 const PinholeCamera& camera,
+                                 const Eigen::Isometry3d& prior_T_cam0_cam1,
+                                 const MatchingOptions& options, MatchingStats* stats);
+
+struct RansacOptions {
+  bool enabled = true;
+  double threshold_px = 1.0;  // Sampson distance threshold
+  double confidence = 0.999;
+  std::vector<OptionField> Fields();
+  std::string Check() const;
+};
+
+struct BundleOptions {
+  std::string loss = "cauchy";  // cauchy | huber | none
+  double loss_scale_px = 4.0;   // deliberately large (paper 000, section 3)
+  int max_iterations = 50;
+  double inlier_threshold_px = 2.0;  // residual for counting inliers after the solve
+  // The odometry prior as soft constraints (0 = off): weak geometry (short baselines, distant
+  // or planar scenes) then falls back on odometry instead of sliding along its ambiguity.
+  double prior_rotation_sigma_deg = 2.0;
+  double prior_direction_sigma_deg = 5.0;
+  double match_sigma_px = 0.5;  // expected match noise; weighs the prior against the matches
+  std::vector<OptionField> Fields();
+  std::string Check() const;
+};
+
+struct MotionOptions {
+  HighPassOptions high_pass;
+  ForstnerOptions forstner;
+  MatchingOptions matching;
+  RansacOptions ransac;
+  BundleOptions bundle;
+  int min_matches = 12;
+
+  /// All fields, keyed "section.field" (e.g. "forstner.min_strength").
+  std::vector<OptionField> Fields();
+  std::string Check() const;
+};
+
+struct MotionDiagnostics {
+  MatchingStats matching;
+  int ransac_inliers = 0;
+  int bundle_inliers = 0;
+  double rms_residual_px = 0.0;       // over bundle inliers
+  int iterations = 0;
+  bool converged = false;
+  bool covariance_valid = false;      // false: the 5x5 covariance could not be computed (zeros)
+  std::string failure;                // empty on success
+  double seconds_high_pass = 0, seconds_features = 0, seconds_matching = 0,
+         seconds_ransac = 0, seconds_bundle = 0;
+};
+
+struct MotionResult {
+  bool ok = false;
+  Eigen::Isometry3d T_cam0_cam1 = Eigen::Isometry3d::Identity();
+  /// 5x5 covariance in the tangent space of (rotation [rad, 3], baseline direction [rad, 2]).
+  Eigen::Matrix<double, 5, 5> covariance = Eigen::Matrix<double, 5, 5>::Zero();
+  std::vector<Match> matches;         // those the bundle kept as inliers
+  MotionDiagnostics diagnostics;
+};
+
+/// Refines the relative pose from correspondences alone (the last two stages); `matches` in px.
+/// The baseline length is the prior's.
+MotionResult RefineFromMatches(const std::vector<Match>& matches, const PinholeCamera& camera,
+                               const Eigen::Isometry3d& prior_T_cam0_cam1,
+                               const MotionOptions& options);
+
+/// The whole pipeline on two CV_8UC1 images of one camera.
+MotionResult RefineMotion(const cv::Mat& gray0, const cv::Mat& gray1, const PinholeCamera& camera,
+                          const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionOptions& options);
+
+/// Angle of the rotation between two poses, and angle between their baseline directions, deg.
+double RotationErrorDeg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b);
+double DirectionErrorDeg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b);
+
+/// Mean distance (px) of correspondences (x0 in image 0, x1 in image 1) from the epipolar lines
+/// that T_cam0_cam1 predicts in image 1.
+double MeanEpipolarErrorPx(const std::vector<cv::Point2f>& x0, const std::vector<cv::Point2f>& x1,
+                           const PinholeCamera& camera, const Eigen::Isometry3d& T_cam0_cam1);
+
+}  // namespace wide_baseline_stereo

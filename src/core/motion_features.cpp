@@ -1,0 +1,350 @@
+// High-pass filter, Förstner interest operator and hierarchical SAD matching.
+#include "wide_baseline_stereo/motion_refinement.h"
+
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace wide_baseline_stereo {
+namespace {
+
+// Mean absolute difference between the (2r+1)^2 template of `a` at (ax, ay) and `b` at (bx, by),
+// integer positions; +inf if either window leaves its image.
+float Sad(const cv::Mat& a, int ax, int ay, const cv::Mat& b, int bx, int by, int r) {
+  if (ax - r < 0 || ay - r < 0 || ax + r >= a.cols || ay + r >= a.rows || bx - r < 0 ||
+      by - r < 0 || bx + r >= b.cols || by + r >= b.rows) {
+    return std::numeric_limits<float>::infinity();
+  }
+  float sum = 0.0f;
+  for (int dy = -r; dy <= r; ++dy) {
+    const float* pa = a.ptr<float>(ay + dy) + ax - r;
+    const float* pb = b.ptr<float>(by + dy) + bx - r;
+    for (int k = 0; k < 2 * r + 1; ++k) sum += std::abs(pa[k] - pb[k]);
+  }
+  return sum / static_cast<float>((2 * r + 1) * (2 * r + 1));
+}
+
+struct Candidate {
+  cv::Point position;  // at the current level
+  float sad = 0;
+};
+
+// Local minima of a SAD map, best first.
+std::vector<Candidate> LocalMinima(const cv::Mat& sad, const cv::Point& origin, int count) {
+  std::vector<Candidate> minima;
+  for (int y = 0; y < sad.rows; ++y) {
+    for (int x = 0; x < sad.cols; ++x) {
+      const float value = sad.at<float>(y, x);
+      if (!std::isfinite(value)) continue;
+      bool minimum = true;
+      for (int dy = -1; dy <= 1 && minimum; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) {
+          if (dx == 0 && dy == 0) continue;
+          const int nx = x + dx, ny = y + dy;
+          if (nx < 0 || ny < 0 || nx >= sad.cols || ny >= sad.rows) continue;
+          const float other = sad.at<float>(ny, nx);
+          // Ties break towards the first in scan order so plateaus give one minimum.
+          if (other < value || (other == value && (dy < 0 || (dy == 0 && dx < 0)))) {
+            minimum = false;
+            break;
+          }
+        }
+      }
+      if (minimum) minima.push_back({origin + cv::Point(x, y), value});
+    }
+  }
+  std::sort(minima.begin(), minima.end(),
+            [](const Candidate& a, const Candidate& b) { return a.sad < b.sad; });
+  if (static_cast<int>(minima.size()) > count) minima.resize(count);
+  return minima;
+}
+
+// Projects the point at `depth` along the ray of pixel x0 into camera 1; false if behind it.
+bool ProjectAtDepth(const PinholeCamera& camera, const Eigen::Isometry3d& cam1_from_cam0,
+                    const cv::Point2f& x0, double depth, Eigen::Vector2d* x1) {
+  const Eigen::Vector3d ray((x0.x - camera.cx) / camera.fx, (x0.y - camera.cy) / camera.fy, 1.0);
+  const Eigen::Vector3d p = cam1_from_cam0 * (depth * ray);
+  if (p.z() <= 1e-6) return false;
+  *x1 = Eigen::Vector2d(camera.fx * p.x() / p.z() + camera.cx, camera.fy * p.y() / p.z() + camera.cy);
+  return true;
+}
+
+}  // namespace
+
+std::vector<OptionField> HighPassOptions::Fields() { return {{"sigma_px", &sigma_px}}; }
+std::string HighPassOptions::Check() const {
+  return sigma_px > 0.5 && sigma_px < 100 ? "" : "sigma_px must be in (0.5, 100)";
+}
+
+cv::Mat HighPass(const cv::Mat& gray, const HighPassOptions& options) {
+  CV_Assert(gray.type() == CV_8UC1);
+  cv::Mat image, blurred;
+  gray.convertTo(image, CV_32F);
+  cv::GaussianBlur(image, blurred, cv::Size(0, 0), options.sigma_px);
+  return image - blurred;
+}
+
+std::vector<OptionField> ForstnerOptions::Fields() {
+  return {{"window_radius_px", &window_radius_px}, {"min_strength", &min_strength},
+          {"min_roundness", &min_roundness},       {"max_features", &max_features},
+          {"grid_columns", &grid_columns},         {"grid_rows", &grid_rows},
+          {"border_px", &border_px}};
+}
+
+std::string ForstnerOptions::Check() const {
+  if (window_radius_px < 1 || window_radius_px > 15) return "window_radius_px must be in 1..15";
+  if (!(min_strength >= 0)) return "min_strength must be >= 0";
+  if (!(min_roundness >= 0 && min_roundness <= 1)) return "min_roundness must be in [0, 1]";
+  if (max_features < 1) return "max_features must be >= 1";
+  if (grid_columns < 1 || grid_rows < 1) return "grid_columns and grid_rows must be >= 1";
+  if (border_px < 0) return "border_px must be >= 0";
+  return "";
+}
+
+std::vector<Feature> DetectForstner(const cv::Mat& image, const ForstnerOptions& options) {
+  CV_Assert(image.type() == CV_32FC1);
+  cv::Mat gx, gy;
+  // Sobel / 8: gradients in intensity units per pixel.
+  cv::Sobel(image, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
+  cv::Sobel(image, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
+  cv::Mat nxx, nyy, nxy;
+  const int size = 2 * options.window_radius_px + 1;
+  cv::boxFilter(gx.mul(gx), nxx, CV_32F, {size, size}, {-1, -1}, false);
+  cv::boxFilter(gy.mul(gy), nyy, CV_32F, {size, size}, {-1, -1}, false);
+  cv::boxFilter(gx.mul(gy), nxy, CV_32F, {size, size}, {-1, -1}, false);
+  const float area = static_cast<float>(size * size);
+  cv::Mat strength(image.size(), CV_32F, cv::Scalar(0)), roundness(image.size(), CV_32F, cv::Scalar(0));
+  for (int r = 0; r < image.rows; ++r) {
+    for (int c = 0; c < image.cols; ++c) {
+      // Mean structure tensor N over the window.
+      const float a = nxx.at<float>(r, c) / area, b = nyy.at<float>(r, c) / area,
+                  d = nxy.at<float>(r, c) / area;
+      const float det = a * b - d * d;
+      const float trace = a + b;
+      if (trace <= 1e-6f || det <= 0) continue;
+      strength.at<float>(r, c) = det / trace;              // w
+      roundness.at<float>(r, c) = 4.0f * det / (trace * trace);  // q
+    }
+  }
+  cv::Mat dilated;
+  cv::dilate(strength, dilated, cv::Mat::ones(5, 5, CV_8U));
+  const int border = std::max(options.border_px, options.window_radius_px + 1);
+  const double cell_w = static_cast<double>(image.cols) / options.grid_columns;
+  const double cell_h = static_cast<double>(image.rows) / options.grid_rows;
+  std::vector<Feature> best(static_cast<size_t>(options.grid_columns) * options.grid_rows);
+  for (int r = border; r < image.rows - border; ++r) {
+    for (int c = border; c < image.cols - border; ++c) {
+      const float w = strength.at<float>(r, c);
+      if (w < options.min_strength || w < dilated.at<float>(r, c)) continue;
+      if (roundness.at<float>(r, c) < options.min_roundness) continue;
+      const int cell = std::min(options.grid_rows - 1, static_cast<int>(r / cell_h)) *
+                           options.grid_columns +
+                       std::min(options.grid_columns - 1, static_cast<int>(c / cell_w));
+      if (w > best[cell].strength) {
+        best[cell] = {cv::Point2f(static_cast<float>(c), static_cast<float>(r)), w,
+                      roundness.at<float>(r, c)};
+      }
+    }
+  }
+  std::vector<Feature> features;
+  for (const Feature& feature : best) {
+    if (feature.strength > 0) features.push_back(feature);
+  }
+  std::sort(features.begin(), features.end(),
+            [](const Feature& a, const Feature& b) { return a.strength > b.strength; });
+  if (static_cast<int>(features.size()) > options.max_features) features.resize(options.max_features);
+  return features;
+}
+
+std::vector<OptionField> MatchingOptions::Fields() {
+  return {{"pyramid_levels", &pyramid_levels},
+          {"template_radius_px", &template_radius_px},
+          {"min_depth_m", &min_depth_m},
+          {"max_depth_m", &max_depth_m},
+          {"prior_margin_px", &prior_margin_px},
+          {"candidates", &candidates},
+          {"refine_radius_px", &refine_radius_px},
+          {"max_ambiguity", &max_ambiguity},
+          {"max_position_std_px", &max_position_std_px},
+          {"neighbours", &neighbours},
+          {"max_neighbour_deviation_px", &max_neighbour_deviation_px},
+          {"max_neighbour_deviation_ratio", &max_neighbour_deviation_ratio}};
+}
+
+std::string MatchingOptions::Check() const {
+  if (pyramid_levels < 1 || pyramid_levels > 8) return "pyramid_levels must be in 1..8";
+  if (template_radius_px < 2 || template_radius_px > 20) return "template_radius_px must be in 2..20";
+  if (!(min_depth_m > 0 && max_depth_m > min_depth_m)) {
+    return "depth range must satisfy 0 < min_depth_m < max_depth_m";
+  }
+  if (!(prior_margin_px >= 0)) return "prior_margin_px must be >= 0";
+  if (candidates < 1 || refine_radius_px < 1) return "candidates and refine_radius_px must be >= 1";
+  if (!(max_ambiguity > 0 && max_ambiguity <= 1)) return "max_ambiguity must be in (0, 1]";
+  if (!(max_position_std_px > 0)) return "max_position_std_px must be > 0";
+  if (neighbours < 0) return "neighbours must be >= 0 (0 = no neighbour check)";
+  return "";
+}
+
+std::vector<Match> MatchFeatures(const cv::Mat& image0, const cv::Mat& image1,
+                                 const std::vector<Feature>& features,
+                                 const PinholeCamera& camera,
+                                 const Eigen::Isometry3d& prior_T_cam0_cam1,
+                                 const MatchingOptions& options, MatchingStats* stats) {
+  CV_Assert(image0.type() == CV_32FC1 && image1.type() == CV_32FC1);
+  MatchingStats local;
+  MatchingStats& s = stats != nullptr ? *stats : local;
+  s = MatchingStats();
+  s.features = static_cast<int>(features.size());
+  std::vector<cv::Mat> pyramid0, pyramid1;
+  cv::buildPyramid(image0, pyramid0, options.pyramid_levels - 1);
+  cv::buildPyramid(image1, pyramid1, options.pyramid_levels - 1);
+  const int top = static_cast<int>(pyramid0.size()) - 1;
+  const int r = options.template_radius_px;
+  const Eigen::Isometry3d cam1_from_cam0 = prior_T_cam0_cam1.inverse();
+
+  std::vector<Match> raw(features.size());
+  std::vector<char> found(features.size(), 0);
+  std::vector<char> searched(features.size(), 0);
+  cv::parallel_for_(cv::Range(0, static_cast<int>(features.size())), [&](const cv::Range& range) {
+    for (int i = range.start; i < range.end; ++i) {
+      const cv::Point2f& x0 = features[i].position;
+      // The segment the prior predicts for depths in [min, max], plus a margin.
+      Eigen::Vector2d near_point, far_point;
+      const bool near_ok = ProjectAtDepth(camera, cam1_from_cam0, x0, options.min_depth_m, &near_point);
+      const bool far_ok = ProjectAtDepth(camera, cam1_from_cam0, x0, options.max_depth_m, &far_point);
+      if (!near_ok && !far_ok) continue;
+      if (!near_ok) near_point = far_point;
+      if (!far_ok) far_point = near_point;
+      const double margin = options.prior_margin_px;
+      const double x_low = std::max(0.0, std::min(near_point.x(), far_point.x()) - margin);
+      const double x_high = std::min(camera.width - 1.0, std::max(near_point.x(), far_point.x()) + margin);
+      const double y_low = std::max(0.0, std::min(near_point.y(), far_point.y()) - margin);
+      const double y_high = std::min(camera.height - 1.0, std::max(near_point.y(), far_point.y()) + margin);
+      if (x_low > x_high || y_low > y_high) continue;
+      searched[i] = 1;
+      // Coarsest level: SAD over the whole predicted region.
+      const double scale = 1 << top;
+      const cv::Point template_top(cvRound(x0.x / scale), cvRound(x0.y / scale));
+      const cv::Point origin(static_cast<int>(std::floor(x_low / scale)),
+                             static_cast<int>(std::floor(y_low / scale)));
+      const cv::Point end(static_cast<int>(std::ceil(x_high / scale)),
+                          static_cast<int>(std::ceil(y_high / scale)));
+      cv::Mat sad(end.y - origin.y + 1, end.x - origin.x + 1, CV_32F);
+      for (int y = 0; y < sad.rows; ++y) {
+        for (int x = 0; x < sad.cols; ++x) {
+          sad.at<float>(y, x) = Sad(pyramid0[top], template_top.x, template_top.y, pyramid1[top],
+                                    origin.x + x, origin.y + y, r);
+        }
+      }
+      std::vector<Candidate> candidates = LocalMinima(sad, origin, options.candidates);
+      if (candidates.empty()) continue;
+      // Refine every candidate level by level; keep the best two at full resolution.
+      float best = std::numeric_limits<float>::infinity(), second = best;
+      cv::Point best_position;
+      for (Candidate candidate : candidates) {
+        cv::Mat window;
+        for (int level = top - 1; level >= 0; --level) {
+          const double level_scale = 1 << level;
+          const cv::Point t(cvRound(x0.x / level_scale), cvRound(x0.y / level_scale));
+          const cv::Point centre = candidate.position * 2;
+          const int radius = options.refine_radius_px;
+          window.create(2 * radius + 1, 2 * radius + 1, CV_32F);
+          Candidate refined{centre, std::numeric_limits<float>::infinity()};
+          for (int dy = -radius; dy <= radius; ++dy) {
+            for (int dx = -radius; dx <= radius; ++dx) {
+              const float value = Sad(pyramid0[level], t.x, t.y, pyramid1[level], centre.x + dx,
+                                      centre.y + dy, r);
+              window.at<float>(dy + radius, dx + radius) = value;
+              if (value < refined.sad) refined = {centre + cv::Point(dx, dy), value};
+            }
+          }
+          candidate = refined;
+        }
+        if (candidate.sad < best) {
+          second = best;
+          best = candidate.sad;
+          best_position = candidate.position;
+        } else if (candidate.sad < second) {
+          second = candidate.sad;
+        }
+      }
+      if (!std::isfinite(best)) continue;
+      // Subpixel: parabola through the neighbours; std from the curvature of the score.
+      auto score = [&](int dx, int dy) {
+        const float value = Sad(pyramid0[0], cvRound(x0.x), cvRound(x0.y), pyramid1[0],
+                                best_position.x + dx, best_position.y + dy, r);
+        return static_cast<double>(value);
+      };
+      const double s0 = best, sxm = score(-1, 0), sxp = score(1, 0), sym = score(0, -1),
+                   syp = score(0, 1);
+      if (!std::isfinite(sxm + sxp + sym + syp)) continue;
+      const double ax = 0.5 * (sxm + sxp - 2 * s0), ay = 0.5 * (sym + syp - 2 * s0);
+      if (ax <= 1e-6 || ay <= 1e-6) continue;
+      const double offset_x = std::clamp((sxm - sxp) / (4 * ax), -0.5, 0.5);
+      const double offset_y = std::clamp((sym - syp) / (4 * ay), -0.5, 0.5);
+      Match match;
+      match.position0 = cv::Point2f(static_cast<float>(cvRound(x0.x)), static_cast<float>(cvRound(x0.y)));
+      match.position1 = cv::Point2f(static_cast<float>(best_position.x + offset_x),
+                                    static_cast<float>(best_position.y + offset_y));
+      match.sad = best;
+      match.ambiguity = std::isfinite(second) && second > 0 ? best / second : 0.0f;
+      // Position std of a template of N pixels: residual level over the score's rise per px,
+      // averaged over the template (s0 / (a sqrt N)); large where the minimum is flat.
+      const double pixels = (2.0 * r + 1) * (2.0 * r + 1);
+      match.position_std =
+          static_cast<float>(std::max(s0, 0.5) / (std::min(ax, ay) * std::sqrt(pixels)));
+      raw[i] = match;
+      found[i] = 1;
+    }
+  });
+
+  std::vector<Match> matches;
+  for (size_t i = 0; i < raw.size(); ++i) {
+    s.searched += searched[i];
+    if (!found[i]) continue;
+    ++s.matched;
+    if (raw[i].ambiguity > options.max_ambiguity) continue;
+    ++s.after_ambiguity;
+    if (raw[i].position_std > options.max_position_std_px) continue;
+    ++s.after_position_std;
+    matches.push_back(raw[i]);
+  }
+  // Neighbour check: a match's disparity must agree with the median of its nearest matches.
+  if (options.neighbours > 0 && static_cast<int>(matches.size()) > options.neighbours) {
+    std::vector<Match> kept;
+    for (size_t i = 0; i < matches.size(); ++i) {
+      std::vector<std::pair<float, size_t>> by_distance;
+      for (size_t j = 0; j < matches.size(); ++j) {
+        if (j == i) continue;
+        const cv::Point2f d = matches[j].position0 - matches[i].position0;
+        by_distance.emplace_back(d.dot(d), j);
+      }
+      std::partial_sort(by_distance.begin(), by_distance.begin() + options.neighbours,
+                        by_distance.end());
+      std::vector<float> dx, dy;
+      for (int k = 0; k < options.neighbours; ++k) {
+        const Match& other = matches[by_distance[k].second];
+        dx.push_back(other.position1.x - other.position0.x);
+        dy.push_back(other.position1.y - other.position0.y);
+      }
+      std::nth_element(dx.begin(), dx.begin() + dx.size() / 2, dx.end());
+      std::nth_element(dy.begin(), dy.begin() + dy.size() / 2, dy.end());
+      const float own_dx = matches[i].position1.x - matches[i].position0.x;
+      const float own_dy = matches[i].position1.y - matches[i].position0.y;
+      const float median_dx = dx[dx.size() / 2], median_dy = dy[dy.size() / 2];
+      // Wide baselines see neighbours at other depths: allow a fraction of the disparity.
+      const double allowed = options.max_neighbour_deviation_px +
+                             options.max_neighbour_deviation_ratio * std::hypot(median_dx, median_dy);
+      if (std::abs(own_dx - median_dx) <= allowed && std::abs(own_dy - median_dy) <= allowed) {
+        kept.push_back(matches[i]);
+      }
+    }
+    matches.swap(kept);
+  }
+  s.after_neighbours = static_cast<int>(matches.size());
+  return matches;
+}
+
+}  // namespace wide_baseline_stereo

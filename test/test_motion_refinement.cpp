@@ -1,0 +1,292 @@
+#include "wide_baseline_stereo/motion_cost.h"
+#include "wide_baseline_stereo/motion_refinement.h"
+#include "wide_baseline_stereo/terrain_simulator.h"
+
+#include "test_images.h"
+
+#include <ceres/gradient_checker.h>
+#include <ceres/sphere_manifold.h>
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include <random>
+
+namespace wbs = wide_baseline_stereo;
+
+namespace {
+
+constexpr uint64_t kSeed = 99;
+
+// The data alone: the soft odometry prior off, so exact data must give the exact motion.
+wbs::MotionOptions WithoutPrior() {
+  wbs::MotionOptions options;
+  options.bundle.prior_rotation_sigma_deg = 0.0;
+  options.bundle.prior_direction_sigma_deg = 0.0;
+  return options;
+}
+
+wbs::PinholeCamera Camera640() {
+  wbs::PinholeCamera camera;
+  camera.fx = camera.fy = 500.0;
+  camera.cx = 319.5;
+  camera.cy = 239.5;
+  camera.width = 640;
+  camera.height = 480;
+  return camera;
+}
+
+Eigen::Isometry3d Pose(const Eigen::Vector3d& axis_angle_deg, const Eigen::Vector3d& translation) {
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  const Eigen::Vector3d radians = axis_angle_deg * M_PI / 180.0;
+  if (radians.norm() > 0) pose.linear() = Eigen::AngleAxisd(radians.norm(), radians.normalized()).toRotationMatrix();
+  pose.translation() = translation;
+  return pose;
+}
+
+// Exact correspondences of random points 3-60 m in front of camera 0, seen by both cameras.
+std::vector<wbs::Match> ExactMatches(const wbs::PinholeCamera& camera,
+                                     const Eigen::Isometry3d& T_cam0_cam1, int count,
+                                     std::mt19937_64* random) {
+  std::uniform_real_distribution<double> u(0, camera.width), v(0, camera.height), depth(3, 60);
+  const Eigen::Isometry3d cam1_from_cam0 = T_cam0_cam1.inverse();
+  std::vector<wbs::Match> matches;
+  while (static_cast<int>(matches.size()) < count) {
+    const double x = u(*random), y = v(*random), z = depth(*random);
+    const Eigen::Vector3d p0((x - camera.cx) / camera.fx * z, (y - camera.cy) / camera.fy * z, z);
+    const Eigen::Vector3d p1 = cam1_from_cam0 * p0;
+    if (p1.z() < 0.5) continue;
+    const double x1 = camera.fx * p1.x() / p1.z() + camera.cx, y1 = camera.fy * p1.y() / p1.z() + camera.cy;
+    if (x1 < 0 || y1 < 0 || x1 >= camera.width || y1 >= camera.height) continue;
+    wbs::Match match;
+    match.position0 = cv::Point2f(static_cast<float>(x), static_cast<float>(y));
+    match.position1 = cv::Point2f(static_cast<float>(x1), static_cast<float>(y1));
+    matches.push_back(match);
+  }
+  return matches;
+}
+
+}  // namespace
+
+TEST(HighPass, RemovesSlowIllumination) {
+  cv::Mat ramp(100, 100, CV_8UC1);
+  for (int r = 0; r < 100; ++r) {
+    for (int c = 0; c < 100; ++c) ramp.at<uint8_t>(r, c) = static_cast<uint8_t>(50 + c);
+  }
+  const cv::Mat filtered = wbs::HighPass(ramp, wbs::HighPassOptions());
+  // A linear ramp survives a Gaussian blur unchanged (away from the border), so it is removed.
+  EXPECT_LT(cv::norm(filtered(cv::Rect(30, 30, 40, 40)), cv::NORM_INF), 0.5);
+}
+
+TEST(Forstner, FindsTheCornersOfASquareAndNothingOnFlatImages) {
+  cv::Mat image(200, 200, CV_8UC1, cv::Scalar(200));
+  cv::rectangle(image, {60, 70}, {139, 149}, cv::Scalar(40), cv::FILLED);
+  // The strength peaks about 2 px inside an L-corner (the window must hold both edges).
+  wbs::ForstnerOptions options;
+  options.border_px = 10;
+  options.grid_columns = options.grid_rows = 4;
+  const auto features = wbs::DetectForstner(wbs::HighPass(image, wbs::HighPassOptions()), options);
+  const std::vector<cv::Point2f> corners = {{60, 70}, {139, 70}, {60, 149}, {139, 149}};
+  for (const cv::Point2f& corner : corners) {
+    double nearest = 1e9;
+    for (const auto& f : features) nearest = std::min<double>(nearest, cv::norm(f.position - corner));
+    EXPECT_LT(nearest, 3.0) << corner;
+  }
+  // Straight edges are not round: no feature sits mid-edge.
+  for (const auto& f : features) {
+    double nearest = 1e9;
+    for (const auto& corner : corners) nearest = std::min<double>(nearest, cv::norm(f.position - corner));
+    EXPECT_LT(nearest, 6.0) << f.position;
+  }
+  const cv::Mat flat(200, 200, CV_8UC1, cv::Scalar(90));
+  EXPECT_TRUE(wbs::DetectForstner(wbs::HighPass(flat, wbs::HighPassOptions()), options).empty());
+  EXPECT_NE(wbs::ForstnerOptions{0}.Check(), "");
+}
+
+TEST(Forstner, SpreadsUpTo256FeaturesOverTheGrid) {
+  const cv::Mat image = wbs::testing_images::TexturedImage(640, 480, kSeed);
+  const auto features = wbs::DetectForstner(wbs::HighPass(image, wbs::HighPassOptions()),
+                                            wbs::ForstnerOptions());
+  EXPECT_GT(features.size(), 150u) << "seed " << kSeed;
+  EXPECT_LE(features.size(), 256u);
+  int left = 0;
+  for (const auto& f : features) left += f.position.x < 320;
+  EXPECT_GT(left, static_cast<int>(features.size()) / 3);
+  EXPECT_LT(left, 2 * static_cast<int>(features.size()) / 3);
+}
+
+TEST(Matching, RecoversAKnownWarp) {
+  const wbs::PinholeCamera camera = Camera640();
+  const cv::Mat image0 = wbs::testing_images::TexturedImage(640, 480, kSeed);
+  // Content moves 23.4 px left and 1.3 px down, as from a camera moving right past a wall.
+  const cv::Mat image1 = wbs::testing_images::Warp(image0, wbs::testing_images::Translation(-23.4, 1.3));
+  const Eigen::Isometry3d prior = Pose({0, 0, 0}, {1.0, 0, 0});
+  wbs::MatchingOptions options;
+  options.min_depth_m = 5.0;     // disparity 100 px at most
+  options.max_depth_m = 1000.0;  // 0.5 px at least
+  wbs::MatchingStats stats;
+  const cv::Mat h0 = wbs::HighPass(image0, wbs::HighPassOptions());
+  const cv::Mat h1 = wbs::HighPass(image1, wbs::HighPassOptions());
+  const auto features = wbs::DetectForstner(h0, wbs::ForstnerOptions());
+  const auto matches = wbs::MatchFeatures(h0, h1, features, camera, prior, options, &stats);
+  ASSERT_GT(matches.size(), 0.6 * features.size())
+      << "seed " << kSeed << ": features " << stats.features << ", searched " << stats.searched
+      << ", matched " << stats.matched << ", unambiguous " << stats.after_ambiguity
+      << ", precise " << stats.after_position_std << ", coherent " << stats.after_neighbours;
+  EXPECT_LE(stats.after_neighbours, stats.after_position_std);
+  EXPECT_LE(stats.after_position_std, stats.after_ambiguity);
+  EXPECT_LE(stats.after_ambiguity, stats.matched);
+  std::vector<double> errors;
+  for (const auto& m : matches) {
+    errors.push_back(cv::norm(m.position1 - (m.position0 + cv::Point2f(-23.4f, 1.3f))));
+  }
+  std::sort(errors.begin(), errors.end());
+  EXPECT_LT(errors[errors.size() / 2], 0.2) << "median px";
+  EXPECT_LT(errors[errors.size() * 9 / 10], 0.5) << "90th percentile px";
+}
+
+TEST(ReprojectionCost, HandWorkedResidual) {
+  // R = I, t = (1, 0, 0), B = 2, rho = 0.5, x0 = (0.1, 0.2): p ~ (1.1, 0.2, 1).
+  const wbs::ReprojectionCost cost({0.1, 0.2}, {860.0, 345.0}, 500, 500, 320, 240, 2.0);
+  const double rotation[3] = {0, 0, 0}, direction[3] = {1, 0, 0}, inverse_depth[1] = {0.5};
+  double residual[2];
+  ASSERT_TRUE(cost(rotation, direction, inverse_depth, residual));
+  EXPECT_DOUBLE_EQ(residual[0], 500 * 1.1 + 320 - 860);  // 10
+  EXPECT_DOUBLE_EQ(residual[1], 500 * 0.2 + 240 - 345);  // -5
+  // A point at infinity (rho = 0) projects by the rotation alone.
+  const double at_infinity[1] = {0.0};
+  ASSERT_TRUE(cost(rotation, direction, at_infinity, residual));
+  EXPECT_DOUBLE_EQ(residual[0], 500 * 0.1 + 320 - 860);
+}
+
+TEST(ReprojectionCost, GradientCheckerAgreesWithAutodiff) {
+  std::unique_ptr<ceres::CostFunction> cost(
+      wbs::ReprojectionCost::Create({0.05, -0.12}, {400.0, 250.0}, 800, 790, 320, 240, 1.5));
+  ceres::SphereManifold<3> sphere;
+  const std::vector<const ceres::Manifold*> manifolds = {nullptr, &sphere, nullptr};
+  ceres::NumericDiffOptions numeric;
+  ceres::GradientChecker checker(cost.get(), &manifolds, numeric);
+  const Eigen::Vector3d direction = Eigen::Vector3d(0.9, 0.1, -0.2).normalized();
+  const double rotation[3] = {0.02, -0.05, 0.1}, inverse_depth[1] = {0.07};
+  const double* parameters[3] = {rotation, direction.data(), inverse_depth};
+  ceres::GradientChecker::ProbeResults results;
+  EXPECT_TRUE(checker.Probe(parameters, 1e-7, &results)) << results.error_log;
+}
+
+TEST(RefineFromMatches, ExactCorrespondencesGiveTheMotionTo1e6) {
+  std::mt19937_64 random(kSeed);
+  const wbs::PinholeCamera camera = Camera640();
+  const Eigen::Isometry3d truth = Pose({0.5, 12.0, -1.0}, {2.0, 0.1, 0.3});
+  const auto matches = ExactMatches(camera, truth, 150, &random);
+  // The prior is off by 1-2 degrees in rotation and ~3 degrees in direction.
+  Eigen::Isometry3d prior = Pose({1.2, 13.5, -0.2}, {2.0, 0.0, 0.4});
+  prior.translation() = prior.translation().normalized() * truth.translation().norm();
+  const wbs::MotionResult result = wbs::RefineFromMatches(matches, camera, prior, WithoutPrior());
+  ASSERT_TRUE(result.ok) << result.diagnostics.failure;
+  EXPECT_LT(wbs::RotationErrorDeg(result.T_cam0_cam1, truth) * M_PI / 180, 1e-6);
+  EXPECT_LT(wbs::DirectionErrorDeg(result.T_cam0_cam1, truth) * M_PI / 180, 1e-6);
+  EXPECT_GE(result.diagnostics.bundle_inliers, 120);
+  EXPECT_LT(result.diagnostics.rms_residual_px, 1e-3);
+  EXPECT_GT(wbs::RotationErrorDeg(prior, truth), 1.0);
+  // With the soft prior (the default) the data still dominate: well under 0.01 degrees.
+  const wbs::MotionResult soft = wbs::RefineFromMatches(matches, camera, prior, wbs::MotionOptions());
+  ASSERT_TRUE(soft.ok);
+  EXPECT_LT(wbs::RotationErrorDeg(soft.T_cam0_cam1, truth), 0.01);
+  EXPECT_LT(wbs::DirectionErrorDeg(soft.T_cam0_cam1, truth), 0.05);
+}
+
+TEST(RefineFromMatches, ThirtyPercentOutliersStillGiveTheMotionTo1e6) {
+  std::mt19937_64 random(kSeed + 1);
+  const wbs::PinholeCamera camera = Camera640();
+  const Eigen::Isometry3d truth = Pose({-0.3, 4.0, 0.5}, {1.0, -0.05, 0.1});
+  auto matches = ExactMatches(camera, truth, 140, &random);
+  std::uniform_real_distribution<double> u(0, camera.width), v(0, camera.height);
+  for (int i = 0; i < 60; ++i) {  // 60 / 200 = 30 %
+    wbs::Match outlier;
+    outlier.position0 = cv::Point2f(static_cast<float>(u(random)), static_cast<float>(v(random)));
+    outlier.position1 = cv::Point2f(static_cast<float>(u(random)), static_cast<float>(v(random)));
+    matches.push_back(outlier);
+  }
+  std::shuffle(matches.begin(), matches.end(), random);
+  const Eigen::Isometry3d prior =
+      Pose({0.5, 5.5, 0.0}, Eigen::Vector3d(1.0, 0.0, 0.15).normalized() * truth.translation().norm());
+  const wbs::MotionResult result = wbs::RefineFromMatches(matches, camera, prior, WithoutPrior());
+  ASSERT_TRUE(result.ok) << result.diagnostics.failure;
+  EXPECT_LT(wbs::RotationErrorDeg(result.T_cam0_cam1, truth) * M_PI / 180, 1e-6);
+  EXPECT_LT(wbs::DirectionErrorDeg(result.T_cam0_cam1, truth) * M_PI / 180, 1e-6);
+  // The last pass keeps matches within 6 x the median residual, which here is float rounding:
+  // a few true matches go too, and no false one stays.
+  EXPECT_GE(result.diagnostics.bundle_inliers, 110);
+  EXPECT_LE(result.diagnostics.bundle_inliers, 140);
+  EXPECT_TRUE(result.diagnostics.covariance_valid);
+}
+
+TEST(RefineFromMatches, RefusesWithAReason) {
+  const wbs::PinholeCamera camera = Camera640();
+  std::mt19937_64 random(kSeed);
+  const Eigen::Isometry3d truth = Pose({0, 3, 0}, {1, 0, 0});
+  const auto matches = ExactMatches(camera, truth, 50, &random);
+  auto result = wbs::RefineFromMatches(matches, camera, Pose({0, 3, 0}, {0, 0, 0}), wbs::MotionOptions());
+  EXPECT_FALSE(result.ok);
+  EXPECT_NE(result.diagnostics.failure.find("zero baseline"), std::string::npos);
+  result = wbs::RefineFromMatches({matches.begin(), matches.begin() + 5}, camera, truth,
+                                  wbs::MotionOptions());
+  EXPECT_NE(result.diagnostics.failure.find("too few matches"), std::string::npos);
+  const cv::Mat flat(480, 640, CV_8UC1, cv::Scalar(128));
+  result = wbs::RefineMotion(flat, flat, camera, truth, wbs::MotionOptions());
+  EXPECT_NE(result.diagnostics.failure.find("no features"), std::string::npos);
+  result = wbs::RefineMotion(flat, flat(cv::Rect(0, 0, 320, 240)).clone(), camera, truth,
+                             wbs::MotionOptions());
+  EXPECT_NE(result.diagnostics.failure.find("same size"), std::string::npos);
+  Eigen::Isometry3d nan_prior = truth;
+  nan_prior.translation().x() = std::nan("");
+  result = wbs::RefineMotion(flat, flat, camera, nan_prior, wbs::MotionOptions());
+  EXPECT_NE(result.diagnostics.failure.find("not finite"), std::string::npos);
+}
+
+TEST(RefineMotion, SimulatedMarsYardPairBeatsItsPrior) {
+  wbs::ScenarioOptions scenario;
+  ASSERT_EQ(scenario.LoadYaml(std::string(WBS_CONFIG_DIR) + "/scenarios/mars_yard.yaml"), "");
+  scenario.terrain.seed = 4;
+  scenario.camera.width = 640;
+  scenario.camera.height = 480;
+  const wbs::TerrainWorld world(scenario.terrain, wbs::PathPolyline(scenario.path, 0.5));
+  const auto poses = wbs::FramePoses(scenario.path, world);
+  const Eigen::Isometry3d base_from_camera = wbs::BaseFromCamera(scenario.camera);
+  const Eigen::Isometry3d w0 = poses[0].world_from_base() * base_from_camera;
+  const Eigen::Isometry3d w1 = poses[4].world_from_base() * base_from_camera;  // 0.8 m
+  const auto frame0 = wbs::RenderFrame(world, scenario.camera, w0, 1);
+  const auto frame1 = wbs::RenderFrame(world, scenario.camera, w1, 2);
+  const Eigen::Isometry3d truth = w0.inverse() * w1;
+  // Prior: 1 degree of heading and 3 % of length off, as drifting odometry would be.
+  Eigen::Isometry3d prior = truth;
+  prior.linear() = Eigen::AngleAxisd(1.0 * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix() *
+                   truth.linear();
+  prior.translation() = Eigen::AngleAxisd(3.0 * M_PI / 180, Eigen::Vector3d::UnitY()) *
+                        truth.translation() * 1.03;
+  wbs::PinholeCamera camera;
+  const Eigen::Matrix3d K = scenario.camera.K();
+  camera.fx = K(0, 0);
+  camera.fy = K(1, 1);
+  camera.cx = K(0, 2);
+  camera.cy = K(1, 2);
+  camera.width = 640;
+  camera.height = 480;
+  const wbs::MotionResult result = wbs::RefineMotion(frame0.mono, frame1.mono, camera, prior,
+                                                     wbs::MotionOptions());
+  const wbs::MatchingStats& stats = result.diagnostics.matching;
+  ASSERT_TRUE(result.ok) << result.diagnostics.failure << "; features " << stats.features
+                         << ", matched " << stats.matched << ", unambiguous "
+                         << stats.after_ambiguity << ", precise " << stats.after_position_std
+                         << ", coherent " << stats.after_neighbours << ", RANSAC "
+                         << result.diagnostics.ransac_inliers;
+  const double rotation_error = wbs::RotationErrorDeg(result.T_cam0_cam1, truth);
+  const double direction_error = wbs::DirectionErrorDeg(result.T_cam0_cam1, truth);
+  std::cout << "mars_yard 0.8 m pair: rotation error " << rotation_error << " deg (prior "
+            << wbs::RotationErrorDeg(prior, truth) << "), direction error " << direction_error
+            << " deg (prior " << wbs::DirectionErrorDeg(prior, truth) << "), "
+            << result.diagnostics.bundle_inliers << " inliers, rms "
+            << result.diagnostics.rms_residual_px << " px\n";
+  // Both errors well under the prior's 1 and 3 degrees (measured 0.06 and 1.3 degrees).
+  EXPECT_LT(rotation_error, 0.3);
+  EXPECT_LT(direction_error, 2.0);
+}
