@@ -19,7 +19,7 @@ endif()
 
 find_package(catkin REQUIRED COMPONENTS
   roscpp roslib rosbag std_msgs sensor_msgs stereo_msgs geometry_msgs nav_msgs tf2_msgs cv_bridge
-  message_generation)
+  camera_calibration_parsers message_generation)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d)
 find_package(Eigen3 REQUIRED)
 find_package(Ceres REQUIRED)
@@ -31,7 +31,7 @@ catkin_package(
   INCLUDE_DIRS include
   LIBRARIES wide_baseline_stereo_core
   CATKIN_DEPENDS roscpp roslib rosbag std_msgs sensor_msgs stereo_msgs geometry_msgs nav_msgs
-    tf2_msgs cv_bridge message_runtime
+    tf2_msgs cv_bridge camera_calibration_parsers message_runtime
   DEPENDS OpenCV CERES)
 
 # ---- ROS-free core: every algorithm lives here; it never links catkin libraries. ----
@@ -47,7 +47,8 @@ add_library(wide_baseline_stereo_core
   src/core/terrain_render.cpp
   src/core/rover_path.cpp
   src/core/motion_features.cpp
-  src/core/motion_bundle.cpp)
+  src/core/motion_bundle.cpp
+  src/core/motion_io.cpp)
 target_include_directories(wide_baseline_stereo_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_include_directories(wide_baseline_stereo_core SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
@@ -74,6 +75,9 @@ target_link_libraries(dataset_to_bag wide_baseline_stereo_ros)
 add_executable(terrain_simulator src/ros/terrain_simulator_main.cpp)
 target_link_libraries(terrain_simulator wide_baseline_stereo_ros)
 
+add_executable(wide_baseline_pair src/ros/wide_baseline_pair_main.cpp)
+target_link_libraries(wide_baseline_pair wide_baseline_stereo_ros)
+
 add_executable(scdqem_benchmark src/tools/scdqem_benchmark.cpp)
 target_link_libraries(scdqem_benchmark wide_baseline_stereo_core)
 
@@ -81,7 +85,7 @@ add_executable(terrain_benchmark src/tools/terrain_benchmark.cpp)
 target_link_libraries(terrain_benchmark wide_baseline_stereo_core)
 
 install(TARGETS wide_baseline_stereo_core wide_baseline_stereo_ros scdqem_scorer dataset_to_bag
-        terrain_simulator terrain_benchmark
+        terrain_simulator terrain_benchmark wide_baseline_pair
         scdqem_benchmark
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
@@ -116,9 +120,9 @@ if(CATKIN_ENABLE_TESTING)
   # Bags through the ROS adapter, no roscore: conversion, bad messages, real-data regression.
   catkin_add_gtest(test_bag_scoring test/test_bag_scoring.cpp test/gtest_main.cpp)
   target_link_libraries(test_bag_scoring wide_baseline_stereo_ros)
-  add_dependencies(test_bag_scoring terrain_simulator)
+  add_dependencies(test_bag_scoring terrain_simulator wide_baseline_pair)
   target_compile_definitions(test_bag_scoring PRIVATE
-    WBS_SIMULATOR="$<TARGET_FILE:terrain_simulator>"
+    WBS_SIMULATOR="$<TARGET_FILE:terrain_simulator>" WBS_PAIR_TOOL="$<TARGET_FILE:wide_baseline_pair>"
     WBS_FIXTURES="${WBS_FIXTURES}" WBS_SHARED_DATA="${WBS_SHARED_DATA}"
     WBS_TEST_OUT="${WBS_TEST_OUT}" WBS_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config")
 

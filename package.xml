@@ -23,6 +23,7 @@
   <depend>sensor_msgs</depend>
   <depend>stereo_msgs</depend>
   <depend>cv_bridge</depend>
+  <depend>camera_calibration_parsers</depend>
   <depend>libopencv-dev</depend>
   <depend>eigen</depend>
   <depend>libceres-dev</depend>

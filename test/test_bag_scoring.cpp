@@ -8,6 +8,10 @@
 #include "test_images.h"
 
 #include <gtest/gtest.h>
+#include "wide_baseline_stereo/motion_refinement.h"
+#include "wide_baseline_stereo/terrain_simulator.h"
+
+#include <camera_calibration_parsers/parse.h>
 #include <geometry_msgs/PoseStamped.h>
 #include <nav_msgs/Odometry.h>
 #include <rosbag/bag.h>
@@ -18,6 +22,8 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <regex>
+#include <sstream>
 
 namespace wbs = wide_baseline_stereo;
 namespace fs = std::filesystem;
@@ -296,4 +302,73 @@ TEST(TerrainSimulatorBag, WritesEveryTopicWithMatchingStamps) {
   // A bad option is refused with exit status 2.
   EXPECT_NE(std::system((std::string(WBS_SIMULATOR) + " --scenario mars_yard --out /tmp/x.bag "
                          "--camera.supersampling 9 2> /dev/null").c_str()), 0);
+}
+
+TEST(WideBaselinePairTool, RefinesASimulatedPairFromFiles) {
+  // Two mars_yard frames 0.8 m apart, written by the simulator as PNG with their true poses.
+  const std::string dir = OutPath("pair_tool");
+  const std::string render = std::string(WBS_SIMULATOR) + " --scenario " + WBS_CONFIG_DIR +
+                             "/scenarios/mars_yard.yaml --seed 4 --out " + dir + "/sim.bag" +
+                             " --png-dir " + dir + " --frames 5 --camera.width 640" +
+                             " --camera.height 480 > /dev/null";
+  ASSERT_EQ(std::system(render.c_str()), 0);
+  wbs::CameraOptions camera_options;
+  camera_options.width = 640;
+  camera_options.height = 480;
+  camera_options.hfov_deg = 45;  // as in mars_yard.yaml
+  const Eigen::Matrix3d K = camera_options.K();
+  sensor_msgs::CameraInfo info;
+  info.width = 640;
+  info.height = 480;
+  info.distortion_model = "plumb_bob";
+  info.D = {0, 0, 0, 0, 0};
+  info.K = {K(0, 0), 0, K(0, 2), 0, K(1, 1), K(1, 2), 0, 0, 1};
+  info.R = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  info.P = {K(0, 0), 0, K(0, 2), 0, 0, K(1, 1), K(1, 2), 0, 0, 0, 1, 0};
+  ASSERT_TRUE(camera_calibration_parsers::writeCalibration(dir + "/K.yaml", "mast_camera", info));
+  // True poses from poses.txt: index stamp tx ty tz qx qy qz qw.
+  std::ifstream poses(dir + "/poses.txt");
+  std::string header;
+  std::getline(poses, header);
+  std::vector<Eigen::Isometry3d> world_from_camera;
+  double index, stamp, tx, ty, tz, qx, qy, qz, qw;
+  while (poses >> index >> stamp >> tx >> ty >> tz >> qx >> qy >> qz >> qw) {
+    Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+    pose.linear() = Eigen::Quaterniond(qw, qx, qy, qz).toRotationMatrix();
+    pose.translation() = Eigen::Vector3d(tx, ty, tz);
+    world_from_camera.push_back(pose);
+  }
+  ASSERT_EQ(world_from_camera.size(), 5u);
+  const Eigen::Isometry3d truth = world_from_camera[0].inverse() * world_from_camera[4];
+  Eigen::Isometry3d prior = truth;
+  prior.linear() = Eigen::AngleAxisd(M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix() * truth.linear();
+  const Eigen::Quaterniond q(prior.rotation());
+  std::ofstream(dir + "/prior.yaml") << "rotation: [" << q.x() << ", " << q.y() << ", " << q.z()
+                                      << ", " << q.w() << "]\ntranslation: [" << prior.translation().x()
+                                      << ", " << prior.translation().y() << ", "
+                                      << prior.translation().z() << "]\n";
+  const std::string command = std::string(WBS_PAIR_TOOL) + " --left " + dir + "/frame_000.png --right " +
+                              dir + "/frame_004.png --camera " + dir + "/K.yaml --prior " + dir +
+                              "/prior.yaml --out " + dir + "/out --config " + WBS_CONFIG_DIR +
+                              "/motion.yaml > /dev/null";
+  ASSERT_EQ(std::system(command.c_str()), 0) << command;
+  std::ifstream json_file(dir + "/out/motion.json");
+  std::stringstream json;
+  json << json_file.rdbuf();
+  const std::regex refined(R"("refined": \{"rotation": \[([-0-9.e]+), ([-0-9.e]+), ([-0-9.e]+), ([-0-9.e]+)\])");
+  std::smatch found;
+  const std::string text = json.str();
+  ASSERT_TRUE(std::regex_search(text, found, refined)) << text;
+  Eigen::Isometry3d estimate = Eigen::Isometry3d::Identity();
+  estimate.linear() = Eigen::Quaterniond(std::stod(found[4]), std::stod(found[1]), std::stod(found[2]),
+                                         std::stod(found[3])).toRotationMatrix();
+  EXPECT_LT(wbs::RotationErrorDeg(estimate, truth), 0.3) << text;
+  EXPECT_NE(text.find("\"ok\": true"), std::string::npos);
+  // A camera file of the wrong size is refused.
+  info.width = 320;
+  ASSERT_TRUE(camera_calibration_parsers::writeCalibration(dir + "/small.yaml", "mast_camera", info));
+  const std::string bad = std::string(WBS_PAIR_TOOL) + " --left " + dir + "/frame_000.png --right " +
+                          dir + "/frame_004.png --camera " + dir + "/small.yaml --prior " + dir +
+                          "/prior.yaml --out " + dir + "/bad 2> /dev/null";
+  EXPECT_EQ(WEXITSTATUS(std::system(bad.c_str())), 2);
 }

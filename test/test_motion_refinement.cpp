@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include <fstream>
 #include <random>
 
 namespace wbs = wide_baseline_stereo;
@@ -289,4 +290,40 @@ TEST(RefineMotion, SimulatedMarsYardPairBeatsItsPrior) {
   // Both errors well under the prior's 1 and 3 degrees (measured 0.06 and 1.3 degrees).
   EXPECT_LT(rotation_error, 0.3);
   EXPECT_LT(direction_error, 2.0);
+}
+
+TEST(MotionOptions, ConfigYamlMirrorsTheStructDefaults) {
+  wbs::MotionOptions from_yaml;
+  ASSERT_EQ(wbs::LoadMotionOptions(std::string(WBS_CONFIG_DIR) + "/motion.yaml", &from_yaml), "");
+  wbs::MotionOptions defaults;
+  EXPECT_EQ(wbs::OptionFieldValues(from_yaml.Fields()), wbs::OptionFieldValues(defaults.Fields()));
+  // Every field is spelled out in the YAML: a changed default there would show.
+  wbs::MotionOptions changed;
+  changed.bundle.loss = "huber";
+  changed.forstner.max_features = 7;
+  ASSERT_EQ(wbs::LoadMotionOptions(std::string(WBS_CONFIG_DIR) + "/motion.yaml", &changed), "");
+  EXPECT_EQ(changed.bundle.loss, "cauchy");
+  EXPECT_EQ(changed.forstner.max_features, 256);
+}
+
+TEST(MotionOptions, PoseYamlAndJson) {
+  const std::string path = std::string(WBS_TEST_OUT) + "/prior.yaml";
+  std::ofstream(path) << "# prior\nrotation: [0, 0.0871557, 0, 0.9961947]  # 10 deg about y\n"
+                         "translation: [1.0, 0.0, 0.1]\n";
+  Eigen::Isometry3d pose;
+  ASSERT_EQ(wbs::ReadPoseYaml(path, &pose), "");
+  EXPECT_NEAR(Eigen::AngleAxisd(pose.rotation()).angle() * 180 / M_PI, 10.0, 1e-4);
+  EXPECT_DOUBLE_EQ(pose.translation().z(), 0.1);
+  std::ofstream(path) << "rotation: [0, 0, 0]\ntranslation: [1, 0, 0]\n";
+  EXPECT_NE(wbs::ReadPoseYaml(path, &pose).find("qx, qy, qz, qw"), std::string::npos);
+  std::ofstream(path) << "rotation: [0, 0, 0, 2]\ntranslation: [1, 0, 0]\n";
+  EXPECT_NE(wbs::ReadPoseYaml(path, &pose).find("unit"), std::string::npos);
+  wbs::MotionResult result;
+  result.ok = true;
+  result.T_cam0_cam1 = pose;
+  const std::string json = wbs::MotionJson(pose, result);
+  for (const char* key : {"\"prior\"", "\"refined\"", "\"covariance\"", "\"diagnostics\"",
+                          "\"rotation\"", "\"translation\"", "\"bundle_inliers\""}) {
+    EXPECT_NE(json.find(key), std::string::npos) << key;
+  }
 }

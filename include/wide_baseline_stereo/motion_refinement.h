@@ -162,6 +162,17 @@ MotionResult RefineFromMatches(const std::vector<Match>& matches, const PinholeC
 MotionResult RefineMotion(const cv::Mat& gray0, const cv::Mat& gray1, const PinholeCamera& camera,
                           const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionOptions& options);
 
+/// Loads sections high_pass:, forstner:, matching:, ransac:, bundle: (and min_matches under
+/// motion:) of a YAML file over `options`; "" or the error naming the file and key.
+std::string LoadMotionOptions(const std::string& path, MotionOptions* options);
+
+/// Reads `rotation: [qx, qy, qz, qw]` and `translation: [tx, ty, tz]` (T_cam0_cam1).
+std::string ReadPoseYaml(const std::string& path, Eigen::Isometry3d* pose);
+
+/// {"prior": {...}, "refined": {"rotation": [qx, qy, qz, qw], "translation": [...]},
+///  "covariance": [25 numbers, row-major], "diagnostics": {...}}
+std::string MotionJson(const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionResult& result);
+
 /// Angle of the rotation between two poses, and angle between their baseline directions, deg.
 double RotationErrorDeg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b);
 double DirectionErrorDeg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b);

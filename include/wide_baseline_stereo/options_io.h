@@ -4,6 +4,8 @@
 
 #include "wide_baseline_stereo/scdqem.h"
 
+#include <opencv2/core/persistence.hpp>
+
 #include <functional>
 #include <map>
 #include <string>
@@ -34,6 +36,10 @@ std::map<std::string, std::string> OptionFieldValues(const std::vector<OptionFie
 /// %YAML directive needed) as key -> text. Returns "" on success, else the error naming the file.
 std::string ReadYamlSection(const std::string& path, const std::string& section,
                             std::map<std::string, std::string>* values);
+
+/// Reads a YAML file for cv::FileStorage (adds the %YAML directive, strips comments).
+/// Returns "" and fills `storage`, or the error naming the file.
+std::string OpenYaml(const std::string& path, cv::FileStorage* storage);
 
 /// Simple command-line parser: positional arguments and --key value / --key=value / --flag.
 struct CommandLine {

@@ -143,8 +143,7 @@ std::map<std::string, std::string> ScdqemOptionValues(const ScdqemOptions& optio
   };
 }
 
-std::string ReadYamlSection(const std::string& path, const std::string& section,
-                            std::map<std::string, std::string>* values) {
+std::string OpenYaml(const std::string& path, cv::FileStorage* storage) {
   std::ifstream in(path);
   if (!in) return path + ": cannot open";
   // OpenCV's parser wants its %YAML directive (ROS YAML files have none) and keeps trailing
@@ -164,22 +163,30 @@ std::string ReadYamlSection(const std::string& path, const std::string& section,
     text << line << "\n";
   }
   try {
-    cv::FileStorage storage(text.str(), cv::FileStorage::READ | cv::FileStorage::MEMORY);
-    const cv::FileNode node = storage[section];
-    if (node.empty() || !node.isMap()) return path + ": no mapping '" + section + "'";
-    for (const cv::FileNode& entry : node) {
-      if (entry.isString()) {
-        (*values)[entry.name()] = static_cast<std::string>(entry);
-      } else if (entry.isInt()) {
-        (*values)[entry.name()] = std::to_string(static_cast<int>(entry));
-      } else if (entry.isReal()) {
-        (*values)[entry.name()] = ToText(static_cast<double>(entry));
-      } else {
-        return path + ": '" + section + "." + entry.name() + "' must be a scalar";
-      }
-    }
+    storage->open(text.str(), cv::FileStorage::READ | cv::FileStorage::MEMORY);
   } catch (const cv::Exception& error) {
     return path + ": malformed YAML (" + error.err + ")";
+  }
+  return storage->isOpened() ? "" : path + ": malformed YAML";
+}
+
+std::string ReadYamlSection(const std::string& path, const std::string& section,
+                            std::map<std::string, std::string>* values) {
+  cv::FileStorage storage;
+  const std::string error = OpenYaml(path, &storage);
+  if (!error.empty()) return error;
+  const cv::FileNode node = storage[section];
+  if (node.empty() || !node.isMap()) return path + ": no mapping '" + section + "'";
+  for (const cv::FileNode& entry : node) {
+    if (entry.isString()) {
+      (*values)[entry.name()] = static_cast<std::string>(entry);
+    } else if (entry.isInt()) {
+      (*values)[entry.name()] = std::to_string(static_cast<int>(entry));
+    } else if (entry.isReal()) {
+      (*values)[entry.name()] = ToText(static_cast<double>(entry));
+    } else {
+      return path + ": '" + section + "." + entry.name() + "' must be a scalar";
+    }
   }
   return "";
 }

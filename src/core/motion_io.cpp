@@ -1,0 +1,107 @@
+// Motion options from YAML, pose files, and the motion.json report.
+#include "wide_baseline_stereo/motion_refinement.h"
+
+#include <cmath>
+#include <iomanip>
+#include <sstream>
+
+namespace wide_baseline_stereo {
+namespace {
+
+std::string Number(double value) {
+  if (!std::isfinite(value)) return "null";
+  std::ostringstream out;
+  out << std::setprecision(12) << value;
+  return out.str();
+}
+
+std::string PoseJson(const Eigen::Isometry3d& pose) {
+  const Eigen::Quaterniond q(pose.rotation());
+  const Eigen::Vector3d& t = pose.translation();
+  return "{\"rotation\": [" + Number(q.x()) + ", " + Number(q.y()) + ", " + Number(q.z()) + ", " +
+         Number(q.w()) + "], \"translation\": [" + Number(t.x()) + ", " + Number(t.y()) + ", " +
+         Number(t.z()) + "]}";
+}
+
+}  // namespace
+
+std::string LoadMotionOptions(const std::string& path, MotionOptions* options) {
+  struct Section {
+    const char* name;
+    std::vector<OptionField> fields;
+  };
+  std::vector<OptionField> top = {{"min_matches", &options->min_matches}};
+  const std::vector<Section> sections = {{"high_pass", options->high_pass.Fields()},
+                                         {"forstner", options->forstner.Fields()},
+                                         {"matching", options->matching.Fields()},
+                                         {"ransac", options->ransac.Fields()},
+                                         {"bundle", options->bundle.Fields()},
+                                         {"motion", top}};
+  for (const Section& section : sections) {
+    std::map<std::string, std::string> values;
+    const std::string error = ReadYamlSection(path, section.name, &values);
+    if (!error.empty()) {
+      if (error.find("no mapping") != std::string::npos) continue;
+      return error;
+    }
+    for (const auto& [key, value] : values) {
+      const std::string problem = SetOptionField(section.fields, key, value);
+      if (!problem.empty()) return path + ": " + section.name + "." + problem;
+    }
+  }
+  return "";
+}
+
+std::string ReadPoseYaml(const std::string& path, Eigen::Isometry3d* pose) {
+  cv::FileStorage storage;
+  const std::string error = OpenYaml(path, &storage);
+  if (!error.empty()) return error;
+  std::vector<double> rotation, translation;
+  try {
+    storage["rotation"] >> rotation;
+    storage["translation"] >> translation;
+  } catch (const cv::Exception&) {
+    return path + ": rotation and translation must be lists of numbers";
+  }
+  if (rotation.size() != 4) return path + ": 'rotation' must be [qx, qy, qz, qw]";
+  if (translation.size() != 3) return path + ": 'translation' must be [tx, ty, tz]";
+  Eigen::Quaterniond q(rotation[3], rotation[0], rotation[1], rotation[2]);
+  if (!(std::abs(q.norm() - 1.0) < 1e-3)) return path + ": 'rotation' is not a unit quaternion";
+  for (double v : translation) {
+    if (!std::isfinite(v)) return path + ": 'translation' is not finite";
+  }
+  *pose = Eigen::Isometry3d::Identity();
+  pose->linear() = q.normalized().toRotationMatrix();
+  pose->translation() = Eigen::Vector3d(translation[0], translation[1], translation[2]);
+  return "";
+}
+
+std::string MotionJson(const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionResult& result) {
+  const MotionDiagnostics& d = result.diagnostics;
+  const MatchingStats& m = d.matching;
+  std::ostringstream out;
+  out << "{\n  \"convention\": \"T_cam0_cam1: camera 1 in camera 0's optical frame, metres\",\n"
+      << "  \"prior\": " << PoseJson(prior_T_cam0_cam1) << ",\n"
+      << "  \"refined\": " << (result.ok ? PoseJson(result.T_cam0_cam1) : "null") << ",\n"
+      << "  \"covariance\": [";
+  for (int i = 0; i < 25; ++i) out << (i ? ", " : "") << Number(result.covariance(i / 5, i % 5));
+  out << "],\n  \"covariance_order\": [\"rotation_x\", \"rotation_y\", \"rotation_z\", "
+         "\"direction_a\", \"direction_b\"],\n"
+      << "  \"diagnostics\": {\"ok\": " << (result.ok ? "true" : "false")
+      << ", \"failure\": \"" << d.failure << "\", \"features\": " << m.features
+      << ", \"searched\": " << m.searched << ", \"matched\": " << m.matched
+      << ", \"after_ambiguity\": " << m.after_ambiguity
+      << ", \"after_position_std\": " << m.after_position_std
+      << ", \"after_neighbours\": " << m.after_neighbours
+      << ", \"ransac_inliers\": " << d.ransac_inliers << ", \"bundle_inliers\": " << d.bundle_inliers
+      << ", \"rms_residual_px\": " << Number(d.rms_residual_px)
+      << ", \"iterations\": " << d.iterations << ", \"converged\": " << (d.converged ? "true" : "false")
+      << ", \"covariance_valid\": " << (d.covariance_valid ? "true" : "false")
+      << ", \"seconds\": {\"high_pass\": " << Number(d.seconds_high_pass)
+      << ", \"features\": " << Number(d.seconds_features)
+      << ", \"matching\": " << Number(d.seconds_matching) << ", \"ransac\": " << Number(d.seconds_ransac)
+      << ", \"bundle\": " << Number(d.seconds_bundle) << "}}\n}\n";
+  return out.str();
+}
+
+}  // namespace wide_baseline_stereo
