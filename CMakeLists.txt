@@ -84,8 +84,11 @@ target_link_libraries(scdqem_benchmark wide_baseline_stereo_core)
 add_executable(terrain_benchmark src/tools/terrain_benchmark.cpp)
 target_link_libraries(terrain_benchmark wide_baseline_stereo_core)
 
+add_executable(motion_benchmark src/tools/motion_benchmark.cpp)
+target_link_libraries(motion_benchmark wide_baseline_stereo_core)
+
 install(TARGETS wide_baseline_stereo_core wide_baseline_stereo_ros scdqem_scorer dataset_to_bag
-        terrain_simulator terrain_benchmark wide_baseline_pair
+        terrain_simulator terrain_benchmark wide_baseline_pair motion_benchmark
         scdqem_benchmark
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}

@@ -21,7 +21,9 @@ matching:
   candidates: 3                  # coarse candidates refined down the pyramid
   refine_radius_px: 2
   max_ambiguity: 0.85            # best / second-best SAD
-  max_position_std_px: 2
+  max_position_std_px: 0.3
+  affine_refinement: true        # least-squares affine refinement; its covariance gives the std
+  affine_radius_px: 7
   neighbours: 6
   max_neighbour_deviation_px: 25
   max_neighbour_deviation_ratio: 0.3

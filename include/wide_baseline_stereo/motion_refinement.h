@@ -62,7 +62,10 @@ struct MatchingOptions {
   int candidates = 3;            // coarse-level candidates refined down the pyramid
   int refine_radius_px = 2;      // search radius at each finer level
   double max_ambiguity = 0.85;   // drop if best SAD > max_ambiguity * second-best SAD
-  double max_position_std_px = 2.0;  // drop if the subpixel fit is this uncertain
+  double max_position_std_px = 0.3;  // drop if the sub-pixel position is this uncertain
+  bool affine_refinement = true; // least-squares affine refinement of the SAD match (sub-pixel,
+                                 // robust to foreshortening); its covariance gives the std
+  int affine_radius_px = 7;      // template radius of the affine refinement
   int neighbours = 6;            // disparity check against this many nearest matches
   double max_neighbour_deviation_px = 25.0;  // |d - median of neighbours' d| (x and y) may be
   double max_neighbour_deviation_ratio = 0.3;  // this many px plus this fraction of |median d|

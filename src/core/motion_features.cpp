@@ -71,6 +71,61 @@ bool ProjectAtDepth(const PinholeCamera& camera, const Eigen::Isometry3d& cam1_f
   return true;
 }
 
+inline float Bilinear(const cv::Mat& image, double x, double y) {
+  const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+  const float tx = static_cast<float>(x - x0), ty = static_cast<float>(y - y0);
+  const float* row0 = image.ptr<float>(y0);
+  const float* row1 = image.ptr<float>(y0 + 1);
+  return (1 - ty) * ((1 - tx) * row0[x0] + tx * row0[x0 + 1]) +
+         ty * ((1 - tx) * row1[x0] + tx * row1[x0 + 1]);
+}
+
+// Gauss-Newton on an affine warp x1 = t + A (x0 - c0) of the template of image 0 around c0
+// into image 1 (forward additive Lucas-Kanade). Returns false if it leaves the image, shears
+// or shrinks implausibly, or moves more than 2 px from the start. `std_px` from the covariance
+// of the translation: sigma_r^2 (J^T J)^-1.
+bool RefineAffine(const cv::Mat& image0, const cv::Mat& image1, const cv::Mat& gx1,
+                  const cv::Mat& gy1, const cv::Point& c0, int radius, cv::Point2d* t,
+                  double* std_px) {
+  const cv::Point2d start = *t;
+  double a[4] = {1, 0, 0, 1};  // A row-major
+  const int n = (2 * radius + 1) * (2 * radius + 1);
+  for (int iteration = 0; iteration < 15; ++iteration) {
+    Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
+    double squares = 0.0;
+    for (int v = -radius; v <= radius; ++v) {
+      for (int u = -radius; u <= radius; ++u) {
+        const double x = t->x + a[0] * u + a[1] * v, y = t->y + a[2] * u + a[3] * v;
+        if (x < 1 || y < 1 || x > image1.cols - 3 || y > image1.rows - 3) return false;
+        const double r = Bilinear(image1, x, y) - image0.at<float>(c0.y + v, c0.x + u);
+        const double gx = Bilinear(gx1, x, y), gy = Bilinear(gy1, x, y);
+        Eigen::Matrix<double, 6, 1> J;
+        J << gx * u, gx * v, gy * u, gy * v, gx, gy;
+        H += J * J.transpose();
+        g += J * r;
+        squares += r * r;
+      }
+    }
+    const Eigen::Matrix<double, 6, 1> step = -H.ldlt().solve(g);
+    if (!step.allFinite()) return false;
+    a[0] += step[0];
+    a[1] += step[1];
+    a[2] += step[2];
+    a[3] += step[3];
+    t->x += step[4];
+    t->y += step[5];
+    const double det = a[0] * a[3] - a[1] * a[2];
+    if (!(det > 0.4 && det < 2.5) || std::hypot(t->x - start.x, t->y - start.y) > 2.0) return false;
+    if (std::hypot(step[4], step[5]) < 1e-3 || iteration == 14) {
+      const Eigen::Matrix<double, 6, 6> covariance = H.inverse() * (squares / std::max(1, n - 6));
+      *std_px = std::sqrt(std::max(covariance(4, 4), covariance(5, 5)));
+      return std::isfinite(*std_px);
+    }
+  }
+  return false;
+}
+
 }  // namespace
 
 std::vector<OptionField> HighPassOptions::Fields() { return {{"sigma_px", &sigma_px}}; }
@@ -168,6 +223,8 @@ std::vector<OptionField> MatchingOptions::Fields() {
           {"refine_radius_px", &refine_radius_px},
           {"max_ambiguity", &max_ambiguity},
           {"max_position_std_px", &max_position_std_px},
+          {"affine_refinement", &affine_refinement},
+          {"affine_radius_px", &affine_radius_px},
           {"neighbours", &neighbours},
           {"max_neighbour_deviation_px", &max_neighbour_deviation_px},
           {"max_neighbour_deviation_ratio", &max_neighbour_deviation_ratio}};
@@ -184,6 +241,7 @@ std::string MatchingOptions::Check() const {
   if (!(max_ambiguity > 0 && max_ambiguity <= 1)) return "max_ambiguity must be in (0, 1]";
   if (!(max_position_std_px > 0)) return "max_position_std_px must be > 0";
   if (neighbours < 0) return "neighbours must be >= 0 (0 = no neighbour check)";
+  if (affine_radius_px < 3 || affine_radius_px > 25) return "affine_radius_px must be in 3..25";
   return "";
 }
 
@@ -203,6 +261,11 @@ std::vector<Match> MatchFeatures(const cv::Mat& image0, const cv::Mat& image1,
   const int top = static_cast<int>(pyramid0.size()) - 1;
   const int r = options.template_radius_px;
   const Eigen::Isometry3d cam1_from_cam0 = prior_T_cam0_cam1.inverse();
+  cv::Mat gx1, gy1;
+  if (options.affine_refinement) {
+    cv::Sobel(image1, gx1, CV_32F, 1, 0, 3, 1.0 / 8.0);
+    cv::Sobel(image1, gy1, CV_32F, 0, 1, 3, 1.0 / 8.0);
+  }
 
   std::vector<Match> raw(features.size());
   std::vector<char> found(features.size(), 0);
@@ -295,6 +358,18 @@ std::vector<Match> MatchFeatures(const cv::Mat& image0, const cv::Mat& image1,
       const double pixels = (2.0 * r + 1) * (2.0 * r + 1);
       match.position_std =
           static_cast<float>(std::max(s0, 0.5) / (std::min(ax, ay) * std::sqrt(pixels)));
+      if (options.affine_refinement) {
+        const cv::Point c0(cvRound(x0.x), cvRound(x0.y));
+        const int ar = options.affine_radius_px;
+        if (c0.x - ar < 0 || c0.y - ar < 0 || c0.x + ar >= image0.cols || c0.y + ar >= image0.rows) {
+          continue;
+        }
+        cv::Point2d t(match.position1.x, match.position1.y);
+        double std_px = 0.0;
+        if (!RefineAffine(image0, image1, gx1, gy1, c0, ar, &t, &std_px)) continue;
+        match.position1 = cv::Point2f(static_cast<float>(t.x), static_cast<float>(t.y));
+        match.position_std = static_cast<float>(std_px);
+      }
       raw[i] = match;
       found[i] = 1;
     }
