@@ -327,3 +327,21 @@ TEST(MotionOptions, PoseYamlAndJson) {
     EXPECT_NE(json.find(key), std::string::npos) << key;
   }
 }
+
+TEST(PriorCost, HandWorkedResidualAndGradientChecker) {
+  const double prior[3] = {0.1, -0.2, 0.3};
+  const wbs::PriorCost<3> cost(prior, 10.0);
+  const double value[3] = {0.15, -0.2, 0.0};
+  double residual[3];
+  ASSERT_TRUE(cost(value, residual));
+  EXPECT_DOUBLE_EQ(residual[0], 0.5);
+  EXPECT_DOUBLE_EQ(residual[1], 0.0);
+  EXPECT_DOUBLE_EQ(residual[2], -3.0);
+  std::unique_ptr<ceres::CostFunction> function(wbs::PriorCost<3>::Create(prior, 10.0));
+  ceres::NumericDiffOptions numeric;
+  const std::vector<const ceres::Manifold*> no_manifolds = {nullptr};
+  ceres::GradientChecker checker(function.get(), &no_manifolds, numeric);
+  const double* parameters[1] = {value};
+  ceres::GradientChecker::ProbeResults results;
+  EXPECT_TRUE(checker.Probe(parameters, 1e-7, &results)) << results.error_log;
+}
