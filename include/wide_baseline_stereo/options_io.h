@@ -37,6 +37,17 @@ std::map<std::string, std::string> OptionFieldValues(const std::vector<OptionFie
 std::string ReadYamlSection(const std::string& path, const std::string& section,
                             std::map<std::string, std::string>* values);
 
+/// Applies the scalar entries of several top-level mappings of a YAML file to their field
+/// tables; a missing section keeps its defaults. "" or "<path>: <section>.<problem>".
+struct YamlSection {
+  std::string name;
+  std::vector<OptionField> fields;
+};
+std::string LoadYamlSections(const std::string& path, const std::vector<YamlSection>& sections);
+
+/// Text of a number for JSON: up to 12 significant digits, `null` for NaN and infinity.
+std::string JsonNumber(double value);
+
 /// Reads a YAML file for cv::FileStorage (adds the %YAML directive, strips comments).
 /// Returns "" and fills `storage`, or the error naming the file.
 std::string OpenYaml(const std::string& path, cv::FileStorage* storage);

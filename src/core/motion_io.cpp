@@ -8,48 +8,23 @@
 namespace wide_baseline_stereo {
 namespace {
 
-std::string Number(double value) {
-  if (!std::isfinite(value)) return "null";
-  std::ostringstream out;
-  out << std::setprecision(12) << value;
-  return out.str();
-}
-
 std::string PoseJson(const Eigen::Isometry3d& pose) {
   const Eigen::Quaterniond q(pose.rotation());
   const Eigen::Vector3d& t = pose.translation();
-  return "{\"rotation\": [" + Number(q.x()) + ", " + Number(q.y()) + ", " + Number(q.z()) + ", " +
-         Number(q.w()) + "], \"translation\": [" + Number(t.x()) + ", " + Number(t.y()) + ", " +
-         Number(t.z()) + "]}";
+  return "{\"rotation\": [" + JsonNumber(q.x()) + ", " + JsonNumber(q.y()) + ", " + JsonNumber(q.z()) + ", " +
+         JsonNumber(q.w()) + "], \"translation\": [" + JsonNumber(t.x()) + ", " + JsonNumber(t.y()) + ", " +
+         JsonNumber(t.z()) + "]}";
 }
 
 }  // namespace
 
 std::string LoadMotionOptions(const std::string& path, MotionOptions* options) {
-  struct Section {
-    const char* name;
-    std::vector<OptionField> fields;
-  };
-  std::vector<OptionField> top = {{"min_matches", &options->min_matches}};
-  const std::vector<Section> sections = {{"high_pass", options->high_pass.Fields()},
-                                         {"forstner", options->forstner.Fields()},
-                                         {"matching", options->matching.Fields()},
-                                         {"ransac", options->ransac.Fields()},
-                                         {"bundle", options->bundle.Fields()},
-                                         {"motion", top}};
-  for (const Section& section : sections) {
-    std::map<std::string, std::string> values;
-    const std::string error = ReadYamlSection(path, section.name, &values);
-    if (!error.empty()) {
-      if (error.find("no mapping") != std::string::npos) continue;
-      return error;
-    }
-    for (const auto& [key, value] : values) {
-      const std::string problem = SetOptionField(section.fields, key, value);
-      if (!problem.empty()) return path + ": " + section.name + "." + problem;
-    }
-  }
-  return "";
+  return LoadYamlSections(path, {{"high_pass", options->high_pass.Fields()},
+                                 {"forstner", options->forstner.Fields()},
+                                 {"matching", options->matching.Fields()},
+                                 {"ransac", options->ransac.Fields()},
+                                 {"bundle", options->bundle.Fields()},
+                                 {"motion", {{"min_matches", &options->min_matches}}}});
 }
 
 std::string ReadPoseYaml(const std::string& path, Eigen::Isometry3d* pose) {
@@ -84,7 +59,7 @@ std::string MotionJson(const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionR
       << "  \"prior\": " << PoseJson(prior_T_cam0_cam1) << ",\n"
       << "  \"refined\": " << (result.ok ? PoseJson(result.T_cam0_cam1) : "null") << ",\n"
       << "  \"covariance\": [";
-  for (int i = 0; i < 25; ++i) out << (i ? ", " : "") << Number(result.covariance(i / 5, i % 5));
+  for (int i = 0; i < 25; ++i) out << (i ? ", " : "") << JsonNumber(result.covariance(i / 5, i % 5));
   out << "],\n  \"covariance_order\": [\"rotation_x\", \"rotation_y\", \"rotation_z\", "
          "\"direction_a\", \"direction_b\"],\n"
       << "  \"diagnostics\": {\"ok\": " << (result.ok ? "true" : "false")
@@ -94,13 +69,13 @@ std::string MotionJson(const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionR
       << ", \"after_position_std\": " << m.after_position_std
       << ", \"after_neighbours\": " << m.after_neighbours
       << ", \"ransac_inliers\": " << d.ransac_inliers << ", \"bundle_inliers\": " << d.bundle_inliers
-      << ", \"rms_residual_px\": " << Number(d.rms_residual_px)
+      << ", \"rms_residual_px\": " << JsonNumber(d.rms_residual_px)
       << ", \"iterations\": " << d.iterations << ", \"converged\": " << (d.converged ? "true" : "false")
       << ", \"covariance_valid\": " << (d.covariance_valid ? "true" : "false")
-      << ", \"seconds\": {\"high_pass\": " << Number(d.seconds_high_pass)
-      << ", \"features\": " << Number(d.seconds_features)
-      << ", \"matching\": " << Number(d.seconds_matching) << ", \"ransac\": " << Number(d.seconds_ransac)
-      << ", \"bundle\": " << Number(d.seconds_bundle) << "}}\n}\n";
+      << ", \"seconds\": {\"high_pass\": " << JsonNumber(d.seconds_high_pass)
+      << ", \"features\": " << JsonNumber(d.seconds_features)
+      << ", \"matching\": " << JsonNumber(d.seconds_matching) << ", \"ransac\": " << JsonNumber(d.seconds_ransac)
+      << ", \"bundle\": " << JsonNumber(d.seconds_bundle) << "}}\n}\n";
   return out.str();
 }
 

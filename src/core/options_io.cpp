@@ -3,6 +3,7 @@
 #include <opencv2/core.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <iomanip>
 #include <sstream>
@@ -168,6 +169,29 @@ std::string OpenYaml(const std::string& path, cv::FileStorage* storage) {
     return path + ": malformed YAML (" + error.err + ")";
   }
   return storage->isOpened() ? "" : path + ": malformed YAML";
+}
+
+std::string LoadYamlSections(const std::string& path, const std::vector<YamlSection>& sections) {
+  for (const YamlSection& section : sections) {
+    std::map<std::string, std::string> values;
+    const std::string error = ReadYamlSection(path, section.name, &values);
+    if (!error.empty()) {
+      if (error.find("no mapping") != std::string::npos) continue;  // section left at defaults
+      return error;
+    }
+    for (const auto& [key, value] : values) {
+      const std::string problem = SetOptionField(section.fields, key, value);
+      if (!problem.empty()) return path + ": " + section.name + "." + problem;
+    }
+  }
+  return "";
+}
+
+std::string JsonNumber(double value) {
+  if (!std::isfinite(value)) return "null";
+  std::ostringstream out;
+  out << std::setprecision(12) << value;
+  return out.str();
 }
 
 std::string ReadYamlSection(const std::string& path, const std::string& section,

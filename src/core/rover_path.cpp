@@ -126,29 +126,11 @@ std::string OdometryOptions::Check() const {
 }
 
 std::string ScenarioOptions::LoadYaml(const std::string& yaml_path) {
-  struct Section {
-    const char* name;
-    std::vector<OptionField> fields;
-  };
-  std::vector<OptionField> scenario_fields = {{"name", &name}};
-  std::vector<Section> sections = {{"scenario", scenario_fields},
-                                   {"terrain", terrain.Fields()},
-                                   {"camera", camera.Fields()},
-                                   {"path", path.Fields()},
-                                   {"odometry", odometry.Fields()}};
-  for (const Section& section : sections) {
-    std::map<std::string, std::string> values;
-    const std::string error = ReadYamlSection(yaml_path, section.name, &values);
-    if (!error.empty()) {
-      if (error.find("no mapping") != std::string::npos) continue;  // section left at defaults
-      return error;
-    }
-    for (const auto& [key, value] : values) {
-      const std::string problem = SetOptionField(section.fields, key, value);
-      if (!problem.empty()) return yaml_path + ": " + section.name + "." + problem;
-    }
-  }
-  return "";
+  return LoadYamlSections(yaml_path, {{"scenario", {{"name", &name}}},
+                                      {"terrain", terrain.Fields()},
+                                      {"camera", camera.Fields()},
+                                      {"path", path.Fields()},
+                                      {"odometry", odometry.Fields()}});
 }
 
 std::string ScenarioOptions::Check() const {

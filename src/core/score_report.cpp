@@ -1,5 +1,7 @@
 #include "wide_baseline_stereo/score_report.h"
 
+#include "wide_baseline_stereo/options_io.h"
+
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -16,13 +18,6 @@ std::string Number(double value, int precision = 4) {
   if (!std::isfinite(value)) return "-";
   std::ostringstream out;
   out << std::fixed << std::setprecision(precision) << value;
-  return out.str();
-}
-
-std::string JsonNumber(double value) {
-  if (!std::isfinite(value)) return "null";
-  std::ostringstream out;
-  out << std::setprecision(10) << value;
   return out.str();
 }
 
