@@ -48,7 +48,8 @@ add_library(wide_baseline_stereo_core
   src/core/rover_path.cpp
   src/core/motion_features.cpp
   src/core/motion_bundle.cpp
-  src/core/motion_io.cpp)
+  src/core/motion_io.cpp
+  src/core/dense_matching.cpp)
 target_include_directories(wide_baseline_stereo_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_include_directories(wide_baseline_stereo_core SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
@@ -84,11 +85,18 @@ target_link_libraries(scdqem_benchmark wide_baseline_stereo_core)
 add_executable(terrain_benchmark src/tools/terrain_benchmark.cpp)
 target_link_libraries(terrain_benchmark wide_baseline_stereo_core)
 
+add_executable(stereo_match src/tools/stereo_match.cpp)
+target_link_libraries(stereo_match wide_baseline_stereo_core)
+
+add_executable(dense_benchmark src/tools/dense_benchmark.cpp)
+target_link_libraries(dense_benchmark wide_baseline_stereo_core)
+
 add_executable(motion_benchmark src/tools/motion_benchmark.cpp)
 target_link_libraries(motion_benchmark wide_baseline_stereo_core)
 
 install(TARGETS wide_baseline_stereo_core wide_baseline_stereo_ros scdqem_scorer dataset_to_bag
-        terrain_simulator terrain_benchmark wide_baseline_pair motion_benchmark
+        terrain_simulator terrain_benchmark wide_baseline_pair motion_benchmark stereo_match
+        dense_benchmark
         scdqem_benchmark
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
@@ -114,7 +122,7 @@ if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(test_core
     test/test_surf.cpp test/test_scdqem.cpp test/test_dataset_io.cpp
     test/test_stamp_pairing.cpp test/test_options.cpp test/test_terrain_simulator.cpp
-    test/test_motion_refinement.cpp test/gtest_main.cpp)
+    test/test_motion_refinement.cpp test/test_dense_matching.cpp test/gtest_main.cpp)
   target_link_libraries(test_core wide_baseline_stereo_core)
   target_compile_definitions(test_core PRIVATE
     WBS_FIXTURES="${WBS_FIXTURES}" WBS_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config"
@@ -132,9 +140,10 @@ if(CATKIN_ENABLE_TESTING)
   # rostest: the scorer publishes its messages; a listener checks their values.
   # The executables as users run them.
   catkin_add_gtest(test_scorer_cli test/test_scorer_cli.cpp test/gtest_main.cpp)
-  add_dependencies(test_scorer_cli scdqem_scorer dataset_to_bag)
+  add_dependencies(test_scorer_cli scdqem_scorer dataset_to_bag stereo_match)
   target_compile_definitions(test_scorer_cli PRIVATE
     WBS_SCORER="$<TARGET_FILE:scdqem_scorer>" WBS_IMPORTER="$<TARGET_FILE:dataset_to_bag>"
+    WBS_STEREO_MATCH="$<TARGET_FILE:stereo_match>"
     WBS_FIXTURES="${WBS_FIXTURES}" WBS_TEST_OUT="${WBS_TEST_OUT}")
 
   # The fixture bag is generated into the build tree by dataset_to_bag itself.

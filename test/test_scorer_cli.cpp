@@ -139,3 +139,28 @@ TEST(DatasetToBagCli, MalformedInputIsNamedNeverACrash) {
   EXPECT_EQ(run.status, 0) << run.output;
   EXPECT_NE(run.output.find("wrote 2 pairs"), std::string::npos) << run.output;
 }
+
+TEST(StereoMatchCli, WritesAPfmThatReadsBack) {
+  const std::string out = kOut + "/tsukuba_ml.pfm";
+  const CommandResult run = Execute(std::string(WBS_STEREO_MATCH) + " --left " + WBS_FIXTURES +
+                                    "/middlebury2003/tsukuba/imL.png --right " + WBS_FIXTURES +
+                                    "/middlebury2003/tsukuba/imR.png --max-disparity 15 "
+                                    "--algorithm ml --out " + out);
+  ASSERT_EQ(run.status, 0) << run.output;
+  EXPECT_TRUE(fs::exists(kOut + "/tsukuba_ml_sigma.pfm"));
+  EXPECT_TRUE(fs::exists(kOut + "/tsukuba_ml.png"));
+  // PFM header as Middlebury writes it: Pf, size, negative scale (little-endian).
+  std::ifstream in(out, std::ios::binary);
+  std::string magic;
+  int width = 0, height = 0;
+  double scale = 0;
+  in >> magic >> width >> height >> scale;
+  EXPECT_EQ(magic, "Pf");
+  EXPECT_EQ(width, 384);
+  EXPECT_EQ(height, 288);
+  EXPECT_LT(scale, 0);
+  const CommandResult bad = Execute(std::string(WBS_STEREO_MATCH) + " --left x.png --right y.png "
+                                    "--max-disparity 15 --algorithm census --out /tmp/z.pfm");
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_NE(bad.output.find("algorithm"), std::string::npos) << bad.output;
+}

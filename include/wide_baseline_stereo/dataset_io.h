@@ -41,6 +41,7 @@ struct StereoSample {
   cv::Mat disparity;         // CV_32F left disparity in px, undefined = 0 or inf; may be empty
   cv::Mat occlusion_mask;    // CV_8U canonical (kMask*); may be empty
   StereoCalibration calibration;
+  int disparity_range = 0;   // search range the dataset states (calib ndisp, info.txt); 0 = unknown
 };
 
 /// Parses a PFM file (Pf or PF, either endianness, bottom-to-top rows) into CV_32FC1/CV_32FC3.

@@ -114,6 +114,9 @@ StereoSample LoadMiddlebury2014Scene(const fs::path& dir) {
   if (Exists(calib)) {
     sample.calibration = ReadMiddleburyCalib(calib.string());
     const auto values = ParseCalibText(ReadText(calib.string()));
+    if (values.count("ndisp")) {
+      sample.disparity_range = static_cast<int>(ParseNumber(values.at("ndisp"), calib, "ndisp"));
+    }
     if (values.count("width") && values.count("height")) {
       const int width = static_cast<int>(ParseNumber(values.at("width"), calib, "width"));
       const int height = static_cast<int>(ParseNumber(values.at("height"), calib, "height"));
@@ -147,6 +150,10 @@ StereoSample LoadMiddlebury2003Scene(const fs::path& dir) {
       if (!(in >> first)) throw DatasetError(info.string() + ": empty, expected the GT scale");
       scale = ParseNumber(first, info.string(), "scale");
       if (!(scale > 0)) throw DatasetError(info.string() + ": GT scale must be > 0");
+      std::string second;
+      if (in >> second) {
+        sample.disparity_range = static_cast<int>(ParseNumber(second, info.string(), "max disparity"));
+      }
     }
     const cv::Mat raw = ReadImageFile(gt, cv::IMREAD_GRAYSCALE);
     raw.convertTo(sample.disparity, CV_32F, 1.0 / scale);

@@ -1,0 +1,67 @@
+#pragma once
+// Dense disparity on a rectified pair behind one interface:
+//   ml    maximum-likelihood template matching (Olson; DESIGN.md): per pixel the distance
+//         D = min over q near (x - d, y) of |(x - d, y) - q| + alpha |I_L(x, y) - I_R(q)|, a
+//         likelihood mixing a Gaussian in D with a constant for pixels without a match, and
+//         the log-likelihood summed over a window with running sums. Sub-pixel disparity and
+//         its standard deviation come from a parabola through the window sums of the Gaussian
+//         term alone at the best disparity and its neighbours (sigma_d = 1 / sqrt(curvature),
+//         the Fisher information); that term is quadratic in the shift and does not lock to
+//         whole pixels as the mixture's peak does. The cost volume
+//         is streamed one disparity at a time: memory is O(W H), never O(W H D).
+//   sgbm  OpenCV StereoSGBM (MODE_SGBM_3WAY), as in ../shared/ANCHORS.md
+//   bm    OpenCV StereoBM with the x-Sobel prefilter
+// Disparity d = x_left - x_right, px; NaN where there is no estimate.
+
+#include "wide_baseline_stereo/options_io.h"
+
+#include <opencv2/core.hpp>
+
+#include <string>
+#include <vector>
+
+namespace wide_baseline_stereo {
+
+struct DenseMatchOptions {
+  std::string algorithm = "ml";      // ml | sgbm | bm
+  int min_disparity = 0;             // px
+  int num_disparities = 128;         // px searched from min_disparity (sgbm/bm: rounded up to 16)
+  int window_radius_px = 7;          // ml window (2r+1)^2 (sgbm uses a 5 px block, bm 15 px)
+  double prefilter_sigma_px = 4.0;   // ml: subtract a Gaussian blur first (illumination); 0 = off
+  double alpha_px_per_dn = 0.25;     // ml: intensity difference in px of image distance
+  double match_sigma_px = 0.7;       // ml: sigma of the matched density of D
+  double outlier_probability = 0.15; // ml: weight of the constant density (occlusion, no match)
+  double min_mean_log_likelihood = -1.0;  // ml: prune where the window's mean is lower; the
+                                          // floor is log(outlier_probability) = -1.9
+  double max_sigma_px = 0.6;         // ml: prune where sigma_d is larger
+  double min_likelihood_margin = 0.005; // ml: prune where the best disparity's mean
+                                        // log-likelihood beats the next non-adjacent peak by less
+  int speckle_window_px = 100;       // all: regions smaller than this (px) are removed
+  double speckle_range_px = 2.0;     //   when their disparity varies within this range
+  bool left_right_check = false;     // ml: drop pixels whose right-view match disagrees
+  double left_right_tolerance_px = 1.0;
+  int uniqueness_ratio = 10;         // sgbm/bm, OpenCV percent
+
+  std::vector<OptionField> Fields();
+  std::string Check() const;
+};
+
+struct DisparityResult {
+  cv::Mat disparity;  // CV_32F, NaN where undefined
+  cv::Mat sigma;      // CV_32F, px (ml); NaN where undefined or unknown (sgbm, bm)
+  int valid = 0;
+  int pruned_likelihood = 0, pruned_ambiguous = 0, pruned_sigma = 0, pruned_speckle = 0,
+      pruned_left_right = 0;
+  double seconds = 0.0;
+  std::string error;  // non-empty: nothing was computed, and why
+};
+
+/// `left`, `right`: CV_8UC1 of the same size, rectified.
+DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
+                                 const DenseMatchOptions& options);
+
+/// Removes 4-connected regions smaller than `max_size` px whose neighbours differ by at most
+/// `max_difference`; returns how many pixels became NaN.
+int RemoveSpeckles(cv::Mat* disparity, int max_size, double max_difference);
+
+}  // namespace wide_baseline_stereo

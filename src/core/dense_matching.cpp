@@ -1,0 +1,346 @@
+#include "wide_baseline_stereo/dense_matching.h"
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+namespace wide_baseline_stereo {
+namespace {
+
+const float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+// Best log-likelihood sum per pixel, and the sums one disparity either side of it.
+struct Peak {
+  cv::Mat best;                // CV_32F
+  // Sums of the Gaussian term alone (-a^2 / 2 sigma_I^2) at best - 1, best, best + 1: a
+  // quadratic in the shift, so the parabola through them does not lock to whole pixels.
+  cv::Mat below, centre, above;
+  cv::Mat second;              // best sum at a disparity not adjacent to the best
+  cv::Mat best_d;              // CV_32S
+};
+
+// Maximum-likelihood matching of rows [row0, row1) (of `left`), disparities streamed.
+void MatchBand(const cv::Mat& left, const cv::Mat& right_padded, int row0, int row1,
+               const DenseMatchOptions& options, const cv::Mat& table_centre,
+               const cv::Mat& table_neighbour, const cv::Mat& table_quadratic,
+               float floor_value, cv::Mat* disparity,
+               cv::Mat* sigma, cv::Mat* mean_log_likelihood, cv::Mat* margin) {
+  const int r = options.window_radius_px;
+  // The band plus the window's reach, clipped to the image.
+  const int top = std::max(0, row0 - r), bottom = std::min(left.rows, row1 + r);
+  const int rows = bottom - top, cols = left.cols;
+  const cv::Mat band = left.rowRange(top, bottom);
+  const int window = 2 * r + 1;
+  Peak peak;
+  peak.best = cv::Mat(rows, cols, CV_32F, cv::Scalar(-std::numeric_limits<float>::infinity()));
+  peak.below = cv::Mat(rows, cols, CV_32F, cv::Scalar(kNaN));
+  peak.centre = cv::Mat(rows, cols, CV_32F, cv::Scalar(kNaN));
+  peak.above = cv::Mat(rows, cols, CV_32F, cv::Scalar(kNaN));
+  peak.best_d = cv::Mat(rows, cols, CV_32S, cv::Scalar(-1));
+  peak.second = cv::Mat(rows, cols, CV_32F, cv::Scalar(-std::numeric_limits<float>::infinity()));
+  cv::Mat previous, previous_quadratic;  // window sums at d - 1
+  cv::Mat difference, likelihood, neighbour, sums, quadratic, quadratic_sums;
+  for (int d = options.min_disparity; d < options.min_disparity + options.num_disparities; ++d) {
+    likelihood.create(rows, cols, CV_32F);
+    likelihood.setTo(floor_value);
+    quadratic.create(rows, cols, CV_32F);
+    quadratic.setTo(table_quadratic.at<float>(255));
+    // Columns x with x - d - 1 >= 0 and x - d + 1 <= W - 1 compare against the right image.
+    const int x0 = std::max(0, d + 1), x1 = std::min(cols, cols + d - 1);
+    if (x1 > x0) {
+      const cv::Mat l = band.colRange(x0, x1);
+      // right_padded has one replicated pixel on every side: (x, y) is at (x + 1, y + 1).
+      auto right_at = [&](int dx, int dy) {
+        return right_padded(cv::Rect(x0 - d + dx + 1, top + dy + 1, x1 - x0, rows));
+      };
+      cv::Mat out = likelihood.colRange(x0, x1);
+      cv::absdiff(l, right_at(0, 0), difference);
+      cv::LUT(difference, table_centre, out);
+      cv::Mat quadratic_out = quadratic.colRange(x0, x1);
+      cv::LUT(difference, table_quadratic, quadratic_out);
+      for (const cv::Point& q : {cv::Point(-1, 0), cv::Point(1, 0), cv::Point(0, -1), cv::Point(0, 1)}) {
+        cv::absdiff(l, right_at(q.x, q.y), difference);
+        cv::LUT(difference, table_neighbour, neighbour);
+        cv::max(out, neighbour, out);
+      }
+    }
+    cv::boxFilter(likelihood, sums, CV_32F, {window, window}, {-1, -1}, false, cv::BORDER_REPLICATE);
+    cv::boxFilter(quadratic, quadratic_sums, CV_32F, {window, window}, {-1, -1}, false,
+                  cv::BORDER_REPLICATE);
+    for (int y = 0; y < rows; ++y) {
+      const float* s = sums.ptr<float>(y);
+      const float* q = quadratic_sums.ptr<float>(y);
+      const float* pq = previous_quadratic.empty() ? nullptr : previous_quadratic.ptr<float>(y);
+      float* best = peak.best.ptr<float>(y);
+      float* below = peak.below.ptr<float>(y);
+      float* centre = peak.centre.ptr<float>(y);
+      float* above = peak.above.ptr<float>(y);
+      int* best_d = peak.best_d.ptr<int>(y);
+      float* second = peak.second.ptr<float>(y);
+      for (int x = 0; x < cols; ++x) {
+        if (best_d[x] == d - 1) above[x] = q[x];
+        if (s[x] > best[x]) {
+          if (d - best_d[x] > 1) second[x] = std::max(second[x], best[x]);
+          best[x] = s[x];
+          best_d[x] = d;
+          below[x] = pq != nullptr ? pq[x] : kNaN;
+          centre[x] = q[x];
+          above[x] = kNaN;
+        } else if (d - best_d[x] > 1) {
+          second[x] = std::max(second[x], s[x]);
+        }
+      }
+    }
+    std::swap(previous, sums);
+    std::swap(previous_quadratic, quadratic_sums);
+  }
+  const float area = static_cast<float>(window * window);
+  for (int y = row0; y < row1; ++y) {
+    const int by = y - top;
+    float* out_d = disparity->ptr<float>(y);
+    float* out_sigma = sigma->ptr<float>(y);
+    float* out_mean = mean_log_likelihood->ptr<float>(y);
+    float* out_margin = margin->ptr<float>(y);
+    for (int x = 0; x < cols; ++x) {
+      const float b = peak.best.at<float>(by, x), lo = peak.below.at<float>(by, x),
+                  hi = peak.above.at<float>(by, x), c = peak.centre.at<float>(by, x);
+      out_mean[x] = b / area;
+      out_margin[x] = (b - peak.second.at<float>(by, x)) / area;  // +inf if no other peak
+      const float curvature = 2.0f * c - lo - hi;
+      if (!std::isfinite(lo) || !std::isfinite(hi) || !(curvature > 0)) {
+        out_d[x] = out_sigma[x] = kNaN;  // peak at the end of the range, or flat
+        continue;
+      }
+      const float offset = std::clamp(0.5f * (hi - lo) / curvature, -0.5f, 0.5f);
+      out_d[x] = static_cast<float>(peak.best_d.at<int>(by, x)) + offset;
+      // sigma_d^2 = (residual variance) / sum g^2 = -2 c / (N curvature): the residual at the
+      // peak measures the noise, so sigma_d does not depend on match_sigma_px.
+      out_sigma[x] = std::sqrt(std::max(0.0f, -2.0f * c) / (area * curvature));
+    }
+  }
+}
+
+DisparityResult MaximumLikelihood(const cv::Mat& left, const cv::Mat& right,
+                                  const DenseMatchOptions& options) {
+  // Log-likelihood of D through lookup tables on the 8-bit absolute difference a:
+  // centre D = alpha a, neighbours D = 1 + alpha a; ll(D) = log((1 - P) exp(-D^2 / 2 s^2) + P).
+  cv::Mat centre(1, 256, CV_32F), neighbour(1, 256, CV_32F);
+  const double p = options.outlier_probability, s = options.match_sigma_px;
+  for (int a = 0; a < 256; ++a) {
+    const double d0 = options.alpha_px_per_dn * a, d1 = 1.0 + options.alpha_px_per_dn * a;
+    centre.at<float>(a) = static_cast<float>(std::log((1 - p) * std::exp(-d0 * d0 / (2 * s * s)) + p));
+    neighbour.at<float>(a) = static_cast<float>(std::log((1 - p) * std::exp(-d1 * d1 / (2 * s * s)) + p));
+  }
+  const float floor_value = static_cast<float>(std::log(p));
+  // The matched density in intensity units: sigma_I = match_sigma / alpha (DN).
+  cv::Mat quadratic(1, 256, CV_32F);
+  const double sigma_intensity = s / options.alpha_px_per_dn;
+  for (int a = 0; a < 256; ++a) {
+    quadratic.at<float>(a) = static_cast<float>(-(a * a) / (2 * sigma_intensity * sigma_intensity));
+  }
+  cv::Mat right_padded;
+  cv::copyMakeBorder(right, right_padded, 1, 1, 1, 1, cv::BORDER_REPLICATE);
+  DisparityResult result;
+  result.disparity.create(left.size(), CV_32F);
+  result.sigma.create(left.size(), CV_32F);
+  cv::Mat mean(left.size(), CV_32F), margin(left.size(), CV_32F);
+  // Two bands of rows, one per core; each streams all disparities.
+  const int bands = std::max(1, std::min(cv::getNumThreads(), left.rows / 32));
+  cv::parallel_for_(cv::Range(0, bands), [&](const cv::Range& range) {
+    for (int b = range.start; b < range.end; ++b) {
+      const int row0 = left.rows * b / bands, row1 = left.rows * (b + 1) / bands;
+      MatchBand(left, right_padded, row0, row1, options, centre, neighbour, quadratic, floor_value,
+                &result.disparity, &result.sigma, &mean, &margin);
+    }
+  });
+  for (int y = 0; y < left.rows; ++y) {
+    float* d = result.disparity.ptr<float>(y);
+    float* sigma = result.sigma.ptr<float>(y);
+    const float* m = mean.ptr<float>(y);
+    const float* g = margin.ptr<float>(y);
+    for (int x = 0; x < left.cols; ++x) {
+      if (!std::isfinite(d[x])) continue;
+      if (m[x] < options.min_mean_log_likelihood) {
+        d[x] = sigma[x] = kNaN;
+        ++result.pruned_likelihood;
+      } else if (g[x] < options.min_likelihood_margin) {
+        d[x] = sigma[x] = kNaN;
+        ++result.pruned_ambiguous;
+      } else if (sigma[x] > options.max_sigma_px) {
+        d[x] = sigma[x] = kNaN;
+        ++result.pruned_sigma;
+      }
+    }
+  }
+  return result;
+}
+
+DisparityResult OpenCvMatcher(const cv::Mat& left, const cv::Mat& right,
+                              const DenseMatchOptions& options) {
+  const int count = (options.num_disparities + 15) / 16 * 16;
+  cv::Ptr<cv::StereoMatcher> matcher;
+  if (options.algorithm == "sgbm") {
+    const int block = 5;
+    auto sgbm = cv::StereoSGBM::create(options.min_disparity, count, block, 8 * block * block,
+                                       32 * block * block, 1, 0, options.uniqueness_ratio,
+                                       options.speckle_window_px,
+                                       static_cast<int>(std::ceil(options.speckle_range_px)),
+                                       cv::StereoSGBM::MODE_SGBM_3WAY);
+    matcher = sgbm;
+  } else {
+    auto bm = cv::StereoBM::create(count, 15);
+    bm->setPreFilterType(cv::StereoBM::PREFILTER_XSOBEL);
+    bm->setMinDisparity(options.min_disparity);
+    bm->setUniquenessRatio(options.uniqueness_ratio);
+    bm->setSpeckleWindowSize(options.speckle_window_px);
+    bm->setSpeckleRange(static_cast<int>(std::ceil(options.speckle_range_px)));
+    bm->setDisp12MaxDiff(1);
+    matcher = bm;
+  }
+  cv::Mat fixed_point;
+  matcher->compute(left, right, fixed_point);
+  DisparityResult result;
+  fixed_point.convertTo(result.disparity, CV_32F, 1.0 / 16.0);
+  result.disparity.setTo(kNaN, fixed_point < options.min_disparity * 16);
+  result.sigma = cv::Mat(left.size(), CV_32F, cv::Scalar(kNaN));
+  return result;
+}
+
+}  // namespace
+
+std::vector<OptionField> DenseMatchOptions::Fields() {
+  return {{"algorithm", &algorithm},
+          {"min_disparity", &min_disparity},
+          {"num_disparities", &num_disparities},
+          {"window_radius_px", &window_radius_px},
+          {"prefilter_sigma_px", &prefilter_sigma_px},
+          {"alpha_px_per_dn", &alpha_px_per_dn},
+          {"match_sigma_px", &match_sigma_px},
+          {"outlier_probability", &outlier_probability},
+          {"min_mean_log_likelihood", &min_mean_log_likelihood},
+          {"max_sigma_px", &max_sigma_px},
+          {"min_likelihood_margin", &min_likelihood_margin},
+          {"speckle_window_px", &speckle_window_px},
+          {"speckle_range_px", &speckle_range_px},
+          {"left_right_check", &left_right_check},
+          {"left_right_tolerance_px", &left_right_tolerance_px},
+          {"uniqueness_ratio", &uniqueness_ratio}};
+}
+
+std::string DenseMatchOptions::Check() const {
+  if (algorithm != "ml" && algorithm != "sgbm" && algorithm != "bm") {
+    return "algorithm must be ml, sgbm or bm, not '" + algorithm + "'";
+  }
+  if (min_disparity < 0) return "min_disparity must be >= 0";
+  if (num_disparities < 2 || num_disparities > 2048) return "num_disparities must be in 2..2048";
+  if (window_radius_px < 1 || window_radius_px > 15) return "window_radius_px must be in 1..15";
+  if (!(alpha_px_per_dn > 0)) return "alpha_px_per_dn must be > 0";
+  if (!(prefilter_sigma_px >= 0)) return "prefilter_sigma_px must be >= 0 (0 = off)";
+  if (!(match_sigma_px > 0)) return "match_sigma_px must be > 0";
+  if (!(outlier_probability > 0 && outlier_probability < 1)) return "outlier_probability must be in (0, 1)";
+  if (!(max_sigma_px > 0)) return "max_sigma_px must be > 0";
+  if (speckle_window_px < 0 || !(speckle_range_px >= 0)) return "speckle settings must be >= 0";
+  if (!(left_right_tolerance_px > 0)) return "left_right_tolerance_px must be > 0";
+  if (uniqueness_ratio < 0 || uniqueness_ratio > 100) return "uniqueness_ratio must be in 0..100";
+  return "";
+}
+
+int RemoveSpeckles(cv::Mat* disparity, int max_size, double max_difference) {
+  CV_Assert(disparity->type() == CV_32FC1);
+  if (max_size <= 0) return 0;
+  const int rows = disparity->rows, cols = disparity->cols;
+  std::vector<int> label(static_cast<size_t>(rows) * cols, -1);
+  std::vector<int> stack, region;
+  int removed = 0, next = 0;
+  for (int start = 0; start < rows * cols; ++start) {
+    const float value = disparity->at<float>(start / cols, start % cols);
+    if (label[start] >= 0 || !std::isfinite(value)) continue;
+    region.clear();
+    stack.assign(1, start);
+    label[start] = next;
+    while (!stack.empty()) {
+      const int i = stack.back();
+      stack.pop_back();
+      region.push_back(i);
+      const int y = i / cols, x = i % cols;
+      const float here = disparity->at<float>(y, x);
+      const int neighbours[4][2] = {{x - 1, y}, {x + 1, y}, {x, y - 1}, {x, y + 1}};
+      for (const auto& n : neighbours) {
+        if (n[0] < 0 || n[1] < 0 || n[0] >= cols || n[1] >= rows) continue;
+        const int j = n[1] * cols + n[0];
+        const float there = disparity->at<float>(n[1], n[0]);
+        if (label[j] >= 0 || !std::isfinite(there) || std::abs(there - here) > max_difference) continue;
+        label[j] = next;
+        stack.push_back(j);
+      }
+    }
+    ++next;
+    if (static_cast<int>(region.size()) < max_size) {
+      for (int i : region) disparity->at<float>(i / cols, i % cols) = kNaN;
+      removed += static_cast<int>(region.size());
+    }
+  }
+  return removed;
+}
+
+DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
+                                 const DenseMatchOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  DisparityResult result;
+  std::string problem = options.Check();
+  if (problem.empty() && (left.type() != CV_8UC1 || right.type() != CV_8UC1)) {
+    problem = "images must be 8-bit single channel";
+  }
+  if (problem.empty() && left.size() != right.size()) problem = "left and right differ in size";
+  if (problem.empty() && left.cols <= options.min_disparity + 2) problem = "image narrower than the disparity range";
+  if (!problem.empty()) {
+    result.error = problem;
+    return result;
+  }
+  if (options.algorithm == "ml") {
+    // High-pass both images around mid-grey: what remains is texture, not illumination.
+    auto prefilter = [&](const cv::Mat& image) {
+      if (options.prefilter_sigma_px <= 0) return image;
+      cv::Mat blurred, out;
+      cv::GaussianBlur(image, blurred, cv::Size(0, 0), options.prefilter_sigma_px);
+      cv::addWeighted(image, 1.0, blurred, -1.0, 128.0, out, CV_8U);
+      return out;
+    };
+    const cv::Mat left_filtered = prefilter(left), right_filtered = prefilter(right);
+    result = MaximumLikelihood(left_filtered, right_filtered, options);
+    result.pruned_speckle = RemoveSpeckles(&result.disparity, options.speckle_window_px,
+                                           options.speckle_range_px);
+    if (options.left_right_check) {
+      // The right view's disparities from the mirrored pair: flip both, swap them.
+      cv::Mat flipped_left, flipped_right;
+      cv::flip(right_filtered, flipped_left, 1);
+      cv::flip(left_filtered, flipped_right, 1);
+      DisparityResult mirrored = MaximumLikelihood(flipped_left, flipped_right, options);
+      cv::Mat right_disparity;
+      cv::flip(mirrored.disparity, right_disparity, 1);
+      for (int y = 0; y < left.rows; ++y) {
+        float* d = result.disparity.ptr<float>(y);
+        for (int x = 0; x < left.cols; ++x) {
+          if (!std::isfinite(d[x])) continue;
+          const int xr = static_cast<int>(std::lround(x - d[x]));
+          const float other = xr >= 0 && xr < left.cols ? right_disparity.at<float>(y, xr) : kNaN;
+          if (!std::isfinite(other) || std::abs(other - d[x]) > options.left_right_tolerance_px) {
+            d[x] = kNaN;
+            ++result.pruned_left_right;
+          }
+        }
+      }
+    }
+    result.sigma.setTo(kNaN, ~(result.disparity == result.disparity));
+  } else {
+    result = OpenCvMatcher(left, right, options);
+  }
+  result.valid = cv::countNonZero(result.disparity == result.disparity);
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return result;
+}
+
+}  // namespace wide_baseline_stereo
