@@ -77,4 +77,11 @@ DatasetLoad LoadDataset(DatasetFormat format, const std::string& input_dir,
 /// Reads an image file or raises DatasetError naming it.
 cv::Mat ReadImageFile(const std::string& path, int flags);
 
+/// Reads two images as CV_8UC1; "" or the error naming the file.
+std::string ReadGrayPair(const std::string& left_path, const std::string& right_path,
+                         cv::Mat* left, cv::Mat* right);
+
+/// CV_8UC3 (BGR) -> CV_8UC1; single-channel images are returned as they are.
+cv::Mat ToGray(const cv::Mat& image);
+
 }  // namespace wide_baseline_stereo

@@ -61,6 +61,11 @@ struct CommandLine {
 /// `flags` lists the keys (with '_') that take no value.
 CommandLine ParseCommandLine(int argc, char** argv, const std::vector<std::string>& flags);
 
+/// Applies every command-line option except the `reserved` keys to `fields`; "" or the first
+/// error.
+std::string ApplyCommandLine(const CommandLine& line, const std::vector<std::string>& reserved,
+                             const std::vector<OptionField>& fields);
+
 /// Parses "true/false/1/0/yes/no".
 bool ParseBool(const std::string& text, bool* value);
 

@@ -1,6 +1,7 @@
 #include "wide_baseline_stereo/dataset_io.h"
 
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include <glob.h>
 
@@ -265,6 +266,24 @@ cv::Mat ReadImageFile(const std::string& path, int flags) {
   }
   if (image.empty()) throw DatasetError(path + ": cannot decode image (corrupt or not an image)");
   return image;
+}
+
+std::string ReadGrayPair(const std::string& left_path, const std::string& right_path,
+                         cv::Mat* left, cv::Mat* right) {
+  try {
+    *left = ReadImageFile(left_path, cv::IMREAD_GRAYSCALE);
+    *right = ReadImageFile(right_path, cv::IMREAD_GRAYSCALE);
+  } catch (const DatasetError& error) {
+    return error.what();
+  }
+  return "";
+}
+
+cv::Mat ToGray(const cv::Mat& image) {
+  if (image.channels() == 1) return image;
+  cv::Mat gray;
+  cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
+  return gray;
 }
 
 cv::Mat ReadPfm(const std::string& path) {

@@ -215,6 +215,16 @@ std::string ReadYamlSection(const std::string& path, const std::string& section,
   return "";
 }
 
+std::string ApplyCommandLine(const CommandLine& line, const std::vector<std::string>& reserved,
+                             const std::vector<OptionField>& fields) {
+  for (const auto& [key, value] : line.options) {
+    if (std::find(reserved.begin(), reserved.end(), key) != reserved.end()) continue;
+    const std::string error = SetOptionField(fields, key, value);
+    if (!error.empty()) return error;
+  }
+  return "";
+}
+
 CommandLine ParseCommandLine(int argc, char** argv, const std::vector<std::string>& flags) {
   CommandLine line;
   for (int i = 1; i < argc; ++i) {

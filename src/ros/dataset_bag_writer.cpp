@@ -38,11 +38,8 @@ void WriteDatasetBag(const std::vector<StereoSample>& samples, const std::string
     header.stamp = ros::Time(options.start_time_s + static_cast<double>(i));
     header.seq = static_cast<uint32_t>(i);
     header.frame_id = "stereo_left_optical_frame";
-    cv::Mat left = sample.left, right = sample.right;
-    if (!options.color && left.channels() == 3) {
-      cv::cvtColor(sample.left, left, cv::COLOR_BGR2GRAY);
-      cv::cvtColor(sample.right, right, cv::COLOR_BGR2GRAY);
-    }
+    const cv::Mat left = options.color ? sample.left : ToGray(sample.left);
+    const cv::Mat right = options.color ? sample.right : ToGray(sample.right);
     bag.write(topics.left, header.stamp, MatToImage(left, header));
     std_msgs::Header right_header = header;
     right_header.frame_id = "stereo_right_optical_frame";

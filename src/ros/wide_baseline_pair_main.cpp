@@ -52,14 +52,9 @@ int main(int argc, char** argv) {
                            ? line.options.at("config")
                            : ros::package::getPath("wide_baseline_stereo") + "/config/motion.yaml";
   std::string error = std::filesystem::exists(config) ? wbs::LoadMotionOptions(config, &options) : "";
-  const auto fields = options.Fields();
-  for (const auto& [key, value] : line.options) {
-    if (!error.empty()) break;
-    if (key == "left" || key == "right" || key == "camera" || key == "prior" || key == "out" ||
-        key == "config") {
-      continue;
-    }
-    error = wbs::SetOptionField(fields, key, value);
+  if (error.empty()) {
+    error = wbs::ApplyCommandLine(line, {"left", "right", "camera", "prior", "out", "config"},
+                                  options.Fields());
   }
   if (error.empty()) error = options.Check();
   if (!error.empty()) {
@@ -67,11 +62,9 @@ int main(int argc, char** argv) {
     return 2;
   }
   cv::Mat left, right;
-  try {
-    left = wbs::ReadImageFile(line.options.at("left"), cv::IMREAD_GRAYSCALE);
-    right = wbs::ReadImageFile(line.options.at("right"), cv::IMREAD_GRAYSCALE);
-  } catch (const wbs::DatasetError& exception) {
-    std::cerr << "wide_baseline_pair: " << exception.what() << "\n";
+  error = wbs::ReadGrayPair(line.options.at("left"), line.options.at("right"), &left, &right);
+  if (!error.empty()) {
+    std::cerr << "wide_baseline_pair: " << error << "\n";
     return 2;
   }
   sensor_msgs::CameraInfo info;

@@ -26,13 +26,6 @@ struct Totals {
   int pairs = 0;
 };
 
-cv::Mat Gray(const cv::Mat& image) {
-  if (image.channels() == 1) return image;
-  cv::Mat gray;
-  cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
-  return gray;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -75,17 +68,14 @@ int main(int argc, char** argv) {
       for (const wbs::StereoSample& sample : load.samples) {
         wbs::DenseMatchOptions options;
         options.algorithm = algorithm;
-        for (const auto& [key, value] : line.options) {
-          if (key == "algorithms") continue;
-          const std::string problem = wbs::SetOptionField(options.Fields(), key, value);
-          if (!problem.empty()) {
-            std::cerr << problem << "\n";
-            return 2;
-          }
+        const std::string problem = wbs::ApplyCommandLine(line, {"algorithms"}, options.Fields());
+        if (!problem.empty()) {
+          std::cerr << problem << "\n";
+          return 2;
         }
         options.num_disparities = sample.disparity_range > 0 ? sample.disparity_range : 128;
         const wbs::DisparityResult result =
-            wbs::ComputeDisparity(Gray(sample.left), Gray(sample.right), options);
+            wbs::ComputeDisparity(wbs::ToGray(sample.left), wbs::ToGray(sample.right), options);
         if (!result.error.empty()) {
           std::cerr << sample.name << ": " << result.error << "\n";
           continue;

@@ -21,13 +21,6 @@ double Seconds(const std::function<void()>& work, int repeat) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() / repeat;
 }
 
-cv::Mat Gray(const cv::Mat& image) {
-  if (image.channels() == 1) return image;
-  cv::Mat gray;
-  cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
-  return gray;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -42,7 +35,7 @@ int main(int argc, char** argv) {
   if (!kitti_dir.empty()) {
     const wbs::DatasetLoad load = wbs::LoadDataset(wbs::DatasetFormat::kKitti, kitti_dir);
     for (const auto& error : load.errors) std::cerr << "error: " << error << "\n";
-    for (const auto& sample : load.samples) pairs.emplace_back(Gray(sample.left), Gray(sample.right));
+    for (const auto& sample : load.samples) pairs.emplace_back(wbs::ToGray(sample.left), wbs::ToGray(sample.right));
   }
   if (pairs.empty()) {
     std::cout << "(synthetic 1242x375 pairs, seed 1)\n";

@@ -37,10 +37,8 @@ int main(int argc, char** argv) {
   } catch (const std::exception&) {
     error = "--max-disparity must be an integer";
   }
-  for (const auto& [key, value] : line.options) {
-    if (!error.empty()) break;
-    if (key == "left" || key == "right" || key == "max_disparity" || key == "out") continue;
-    error = wbs::SetOptionField(options.Fields(), key, value);
+  if (error.empty()) {
+    error = wbs::ApplyCommandLine(line, {"left", "right", "max_disparity", "out"}, options.Fields());
   }
   options.num_disparities = max_disparity - options.min_disparity + 1;
   if (error.empty()) error = options.Check();
@@ -49,11 +47,9 @@ int main(int argc, char** argv) {
     return 2;
   }
   cv::Mat left, right;
-  try {
-    left = wbs::ReadImageFile(line.options.at("left"), cv::IMREAD_GRAYSCALE);
-    right = wbs::ReadImageFile(line.options.at("right"), cv::IMREAD_GRAYSCALE);
-  } catch (const wbs::DatasetError& exception) {
-    std::cerr << "stereo_match: " << exception.what() << "\n";
+  error = wbs::ReadGrayPair(line.options.at("left"), line.options.at("right"), &left, &right);
+  if (!error.empty()) {
+    std::cerr << "stereo_match: " << error << "\n";
     return 2;
   }
   const wbs::DisparityResult result = wbs::ComputeDisparity(left, right, options);
