@@ -1,0 +1,45 @@
+#pragma once
+// Fusiello–Trucco–Verri rectification of two views of one camera from their relative pose.
+// Both views get the same new orientation, whose x axis is the baseline, and the same new
+// camera matrix, so corresponding points share a row and d = x_left - x_right = f B / Z.
+// Poses: T_cam0_cam1 is camera 1 in camera 0's optical frame (metres).
+
+#include "wide_baseline_stereo/motion_refinement.h"
+
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include <string>
+#include <vector>
+
+namespace wide_baseline_stereo {
+
+struct RectifyOptions {
+  double min_baseline_angle_deg = 15.0;  // refuse when the baseline is closer to the optical
+                                         // axis than this (the epipole is near the image)
+  double min_overlap = 0.25;             // refuse when the rectified views share less area
+  std::vector<OptionField> Fields();
+  std::string Check() const;
+};
+
+struct Rectification {
+  bool ok = false;
+  std::string refusal;                // why not, when !ok
+  bool swapped = false;               // camera 1 is left of camera 0: view 1 became "left"
+  Eigen::Matrix3d K_rectified = Eigen::Matrix3d::Identity();  // shared new camera matrix
+  Eigen::Matrix3d rectified_from_camera[2];  // R_rect_cam for the left and right views
+  Eigen::Matrix3d homography[2];             // original pixel -> rectified pixel
+  double baseline_m = 0.0;
+  double overlap = 0.0;               // shared fraction of the rectified image area
+  cv::Mat map_x[2], map_y[2];         // CV_32F remap tables, rectified pixel -> original pixel
+};
+
+/// Rectifies from the camera (pinhole K plus plumb_bob distortion `distortion`, may be empty)
+/// and the relative pose. Distortion is undone by the remap tables.
+Rectification Rectify(const PinholeCamera& camera, const std::vector<double>& distortion,
+                      const Eigen::Isometry3d& T_cam0_cam1, const RectifyOptions& options);
+
+/// Applies the remap tables of view `index` (0 = left) to an image of the original camera.
+cv::Mat RemapView(const Rectification& rectification, int index, const cv::Mat& image);
+
+}  // namespace wide_baseline_stereo

@@ -1,0 +1,113 @@
+#include "wide_baseline_stereo/rectification.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+namespace wbs = wide_baseline_stereo;
+
+namespace {
+
+wbs::PinholeCamera Camera() {
+  wbs::PinholeCamera camera;
+  camera.fx = camera.fy = 800.0;
+  camera.cx = 511.5;
+  camera.cy = 383.5;
+  camera.width = 1024;
+  camera.height = 768;
+  return camera;
+}
+
+Eigen::Isometry3d Pose(const Eigen::Vector3d& axis_angle_deg, const Eigen::Vector3d& translation) {
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  const Eigen::Vector3d r = axis_angle_deg * M_PI / 180.0;
+  if (r.norm() > 0) pose.linear() = Eigen::AngleAxisd(r.norm(), r.normalized()).toRotationMatrix();
+  pose.translation() = translation;
+  return pose;
+}
+
+Eigen::Vector2d Apply(const Eigen::Matrix3d& H, const Eigen::Vector2d& p) {
+  const Eigen::Vector3d q = H * Eigen::Vector3d(p.x(), p.y(), 1.0);
+  return q.head<2>() / q.z();
+}
+
+}  // namespace
+
+TEST(Rectification, PureSidewaysTranslationIsTheIdentity) {
+  const wbs::Rectification r =
+      wbs::Rectify(Camera(), {}, Pose({0, 0, 0}, {0.5, 0, 0}), wbs::RectifyOptions());
+  ASSERT_TRUE(r.ok) << r.refusal;
+  EXPECT_FALSE(r.swapped);
+  EXPECT_LT((r.homography[0] - Eigen::Matrix3d::Identity()).norm(), 1e-9);
+  EXPECT_LT((r.homography[1] - Eigen::Matrix3d::Identity()).norm(), 1e-9);
+  for (int y = 0; y < 768; y += 97) {
+    for (int x = 0; x < 1024; x += 101) {
+      EXPECT_NEAR(r.map_x[0].at<float>(y, x), x, 1e-3);
+      EXPECT_NEAR(r.map_y[1].at<float>(y, x), y, 1e-3);
+    }
+  }
+  EXPECT_DOUBLE_EQ(r.baseline_m, 0.5);
+}
+
+TEST(Rectification, ExactPosesPutCorrespondencesOnOneRow) {
+  std::mt19937_64 random(7);
+  std::uniform_real_distribution<double> u(0, 1024), v(0, 768), depth(3, 500);
+  const wbs::PinholeCamera camera = Camera();
+  for (const bool to_the_left : {false, true}) {
+    const Eigen::Isometry3d T = Pose({1.5, -4.0, 2.0}, {to_the_left ? -2.0 : 2.0, 0.15, 0.4});
+    const wbs::Rectification r = wbs::Rectify(camera, {}, T, wbs::RectifyOptions());
+    ASSERT_TRUE(r.ok) << r.refusal;
+    EXPECT_EQ(r.swapped, to_the_left);
+    const Eigen::Matrix3d K = camera.K();
+    int tested = 0;
+    double worst = 0;
+    for (int k = 0; k < 2000; ++k) {
+      const double z = depth(random);
+      const Eigen::Vector3d p0 = z * K.inverse() * Eigen::Vector3d(u(random), v(random), 1.0);
+      const Eigen::Vector3d p1 = T.inverse() * p0;
+      if (p1.z() < 0.5) continue;
+      const Eigen::Vector2d x0 = (K * p0 / p0.z()).head<2>(), x1 = (K * p1 / p1.z()).head<2>();
+      const Eigen::Vector2d left = Apply(r.homography[0], r.swapped ? x1 : x0);
+      const Eigen::Vector2d right = Apply(r.homography[1], r.swapped ? x0 : x1);
+      worst = std::max(worst, std::abs(left.y() - right.y()));
+      // d = x_left - x_right = f B / Z_rect > 0 (index 0 is the left view, camera 1 if swapped).
+      const Eigen::Vector3d in_rect = r.rectified_from_camera[0] * (r.swapped ? p1 : p0);
+      EXPECT_NEAR(left.x() - right.x(), r.K_rectified(0, 0) * r.baseline_m / in_rect.z(), 1e-6);
+      ++tested;
+    }
+    ASSERT_GT(tested, 1000);
+    EXPECT_LT(worst, 0.05) << "px";
+  }
+}
+
+TEST(Rectification, RemapTablesInvertTheHomographies) {
+  const wbs::Rectification r = wbs::Rectify(Camera(), {0, 0, 0, 0, 0},
+                                            Pose({0.5, 3.0, -1.0}, {1.0, 0.05, 0.2}),
+                                            wbs::RectifyOptions());
+  ASSERT_TRUE(r.ok) << r.refusal;
+  for (int i = 0; i < 2; ++i) {
+    for (int y = 50; y < 700; y += 131) {
+      for (int x = 50; x < 1000; x += 137) {
+        const Eigen::Vector2d original(r.map_x[i].at<float>(y, x), r.map_y[i].at<float>(y, x));
+        const Eigen::Vector2d back = Apply(r.homography[i], original);
+        EXPECT_NEAR(back.x(), x, 0.01);
+        EXPECT_NEAR(back.y(), y, 0.01);
+      }
+    }
+  }
+  const cv::Mat image(768, 1024, CV_8UC1, cv::Scalar(200));
+  EXPECT_EQ(wbs::RemapView(r, 1, image).size(), image.size());
+}
+
+TEST(Rectification, RefusesDegenerateGeometryWithAReason) {
+  const wbs::PinholeCamera camera = Camera();
+  wbs::Rectification r = wbs::Rectify(camera, {}, Pose({0, 0, 0}, {0.1, 0, 1.0}), wbs::RectifyOptions());
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.refusal.find("epipole"), std::string::npos) << r.refusal;
+  r = wbs::Rectify(camera, {}, Pose({0, 5, 0}, {0, 0, 0}), wbs::RectifyOptions());
+  EXPECT_NE(r.refusal.find("zero baseline"), std::string::npos);
+  // Views turned 60 degrees apart hardly overlap.
+  r = wbs::Rectify(camera, {}, Pose({0, 60, 0}, {1, 0, 0}), wbs::RectifyOptions());
+  EXPECT_FALSE(r.ok);
+  EXPECT_FALSE(r.refusal.empty());
+}
