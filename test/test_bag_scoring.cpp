@@ -364,6 +364,22 @@ TEST(WideBaselinePairTool, RefinesASimulatedPairFromFiles) {
                                          std::stod(found[3])).toRotationMatrix();
   EXPECT_LT(wbs::RotationErrorDeg(estimate, truth), 0.3) << text;
   EXPECT_NE(text.find("\"ok\": true"), std::string::npos);
+  // The rectified pair, its camera_info and the disparity, which must mostly exist and be
+  // positive (the wall at about 20 m, 0.8 m baseline: about 30 px).
+  for (const char* file : {"/left_rect.png", "/right_rect.png", "/left_rect.yaml", "/right_rect.yaml",
+                           "/disparity.pfm", "/disparity.png", "/sigma.pfm"}) {
+    EXPECT_TRUE(fs::exists(dir + "/out" + file)) << file;
+  }
+  std::string name;
+  sensor_msgs::CameraInfo rectified;
+  ASSERT_TRUE(camera_calibration_parsers::readCalibration(dir + "/out/right_rect.yaml", name, rectified));
+  EXPECT_LT(rectified.P[3], 0.0);  // Tx = -f B
+  const cv::Mat disparity = wbs::ReadPfm(dir + "/out/disparity.pfm");
+  const cv::Mat valid = disparity == disparity;
+  EXPECT_GT(cv::countNonZero(valid), 0.2 * disparity.total());
+  double low = 0, high = 0;
+  cv::minMaxLoc(disparity, &low, &high, nullptr, nullptr, valid);
+  EXPECT_GE(low, 0.0);
   // A camera file of the wrong size is refused.
   info.width = 320;
   ASSERT_TRUE(camera_calibration_parsers::writeCalibration(dir + "/small.yaml", "mast_camera", info));

@@ -3,6 +3,8 @@
 // DIR/motion.json. K.yaml is a ROS camera_info YAML (camera_calibration_parsers); PRIOR.yaml
 // holds rotation: [qx, qy, qz, qw] and translation: [tx, ty, tz] of T_cam0_cam1.
 #include "wide_baseline_stereo/dataset_io.h"
+#include "wide_baseline_stereo/dense_matching.h"
+#include "wide_baseline_stereo/rectification.h"
 #include "wide_baseline_stereo/motion_refinement.h"
 #include "wide_baseline_stereo/options_io.h"
 
@@ -27,8 +29,13 @@ const char kUsage[] = R"(usage: rosrun wide_baseline_stereo wide_baseline_pair -
   PRIOR.yaml  rotation: [qx, qy, qz, qw]  translation: [tx, ty, tz]   (T_cam0_cam1, metres:
               camera 1 in camera 0's optical frame); the baseline length is taken from it
   --config FILE.yaml     motion options (default config/motion.yaml)
-  --section.key VALUE    override one, e.g. --matching.min_depth_m 5 --bundle.loss huber
-Writes DIR/motion.json. Exit status: 0 refined, 1 refinement failed (reason in the JSON), 2 bad input.
+  --section.key VALUE    override one, e.g. --matching.min_depth_m 5 --bundle.loss huber;
+                         also --rectify.* (RectifyOptions), --dense.* (DenseMatchOptions) and
+                         --dense.min_depth_m / --dense.max_depth_m (disparity search range)
+Writes DIR/motion.json, and with the refined motion: left_rect.png, right_rect.png,
+left_rect.yaml, right_rect.yaml (camera_info), disparity.pfm (Middlebury PFM, NaN undefined),
+disparity.png (colour map) and sigma.pfm (ml). Exit status: 0 done, 1 refinement or
+rectification refused (reason printed and in the JSON), 2 bad input.
 )";
 
 }  // namespace
@@ -52,11 +59,27 @@ int main(int argc, char** argv) {
                            ? line.options.at("config")
                            : ros::package::getPath("wide_baseline_stereo") + "/config/motion.yaml";
   std::string error = std::filesystem::exists(config) ? wbs::LoadMotionOptions(config, &options) : "";
+  wbs::RectifyOptions rectify_options;
+  wbs::DenseMatchOptions dense_options;
+  double min_depth_m = 3.0, max_depth_m = 5000.0;  // dense search range
+  std::vector<wbs::OptionField> fields = options.Fields();
+  for (auto [prefix, more] : {std::make_pair(std::string("rectify."), rectify_options.Fields()),
+                              std::make_pair(std::string("dense."), dense_options.Fields())}) {
+    for (wbs::OptionField& field : more) {
+      field.name = prefix + field.name;
+      fields.push_back(field);
+    }
+  }
+  fields.push_back({"dense.min_depth_m", &min_depth_m});
+  fields.push_back({"dense.max_depth_m", &max_depth_m});
   if (error.empty()) {
-    error = wbs::ApplyCommandLine(line, {"left", "right", "camera", "prior", "out", "config"},
-                                  options.Fields());
+    error = wbs::ApplyCommandLine(line, {"left", "right", "camera", "prior", "out", "config"}, fields);
   }
   if (error.empty()) error = options.Check();
+  if (error.empty()) error = rectify_options.Check();
+  if (error.empty() && !(min_depth_m > 0 && max_depth_m > min_depth_m)) {
+    error = "dense.min_depth_m and dense.max_depth_m must satisfy 0 < min < max";
+  }
   if (!error.empty()) {
     std::cerr << "wide_baseline_pair: " << error << "\n";
     return 2;
@@ -111,5 +134,55 @@ int main(int argc, char** argv) {
             << " features, " << d.matching.after_neighbours << " matches, " << d.ransac_inliers
             << " RANSAC inliers, " << d.bundle_inliers << " bundle inliers, rms " << d.rms_residual_px
             << " px; wrote " << path << "\n";
-  return result.ok ? 0 : 1;
+  if (!result.ok) return 1;
+
+  // Rectify with the refined motion (the images are undistorted already) and match densely.
+  const wbs::Rectification rectification =
+      wbs::Rectify(camera, {}, result.T_cam0_cam1, rectify_options);
+  if (!rectification.ok) {
+    std::cerr << "wide_baseline_pair: not rectified: " << rectification.refusal << "\n";
+    return 1;
+  }
+  const cv::Mat left_rect = wbs::RemapView(rectification, 0, rectification.swapped ? right : left);
+  const cv::Mat right_rect = wbs::RemapView(rectification, 1, rectification.swapped ? left : right);
+  // d = f B / Z over the depth range, within the image width.
+  const double fB = rectification.K_rectified(0, 0) * rectification.baseline_m;
+  dense_options.min_disparity = std::max(0, static_cast<int>(std::floor(fB / max_depth_m)));
+  const int max_disparity = std::min(camera.width / 2, static_cast<int>(std::ceil(fB / min_depth_m)));
+  dense_options.num_disparities = std::max(2, max_disparity - dense_options.min_disparity + 1);
+  const wbs::DisparityResult disparity = wbs::ComputeDisparity(left_rect, right_rect, dense_options);
+  if (!disparity.error.empty()) {
+    std::cerr << "wide_baseline_pair: no disparity: " << disparity.error << "\n";
+    return 1;
+  }
+  const std::string out = line.options.at("out");
+  cv::imwrite(out + "/left_rect.png", left_rect);
+  cv::imwrite(out + "/right_rect.png", right_rect);
+  const Eigen::Matrix3d& Kr = rectification.K_rectified;
+  for (int i = 0; i < 2; ++i) {
+    sensor_msgs::CameraInfo rectified;
+    rectified.width = camera.width;
+    rectified.height = camera.height;
+    rectified.distortion_model = "plumb_bob";
+    rectified.D = {0, 0, 0, 0, 0};
+    rectified.K = {Kr(0, 0), 0, Kr(0, 2), 0, Kr(1, 1), Kr(1, 2), 0, 0, 1};
+    rectified.R = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    // The right view's P carries Tx = -f B, as stereo_image_proc expects.
+    rectified.P = {Kr(0, 0), 0, Kr(0, 2), i == 0 ? 0.0 : -fB, 0, Kr(1, 1), Kr(1, 2), 0, 0, 0, 1, 0};
+    camera_calibration_parsers::writeCalibration(out + (i == 0 ? "/left_rect.yaml" : "/right_rect.yaml"),
+                                                 i == 0 ? "left_rect" : "right_rect", rectified);
+  }
+  wbs::WritePfm(out + "/disparity.pfm", disparity.disparity);
+  wbs::WritePfm(out + "/sigma.pfm", disparity.sigma);
+  cv::Mat scaled, colour;
+  disparity.disparity.convertTo(scaled, CV_8U, 255.0 / std::max(1, max_disparity));
+  cv::applyColorMap(scaled, colour, cv::COLORMAP_TURBO);
+  colour.setTo(cv::Scalar(0, 0, 0), ~(disparity.disparity == disparity.disparity));
+  cv::imwrite(out + "/disparity.png", colour);
+  std::cout << "rectified (baseline " << rectification.baseline_m << " m, overlap "
+            << rectification.overlap << (rectification.swapped ? ", views swapped" : "")
+            << "); " << dense_options.algorithm << " disparity " << dense_options.min_disparity
+            << ".." << max_disparity << " px: " << disparity.valid << " pixels in "
+            << disparity.seconds << " s\n";
+  return 0;
 }
