@@ -2,6 +2,7 @@
 #include "wide_baseline_stereo/motion_refinement.h"
 #include "wide_baseline_stereo/terrain_simulator.h"
 
+#include "test_geometry.h"
 #include "test_images.h"
 
 #include <ceres/gradient_checker.h>
@@ -13,6 +14,7 @@
 #include <random>
 
 namespace wbs = wide_baseline_stereo;
+using wbs::testing_geometry::Pose;
 
 namespace {
 
@@ -34,14 +36,6 @@ wbs::PinholeCamera Camera640() {
   camera.width = 640;
   camera.height = 480;
   return camera;
-}
-
-Eigen::Isometry3d Pose(const Eigen::Vector3d& axis_angle_deg, const Eigen::Vector3d& translation) {
-  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
-  const Eigen::Vector3d radians = axis_angle_deg * M_PI / 180.0;
-  if (radians.norm() > 0) pose.linear() = Eigen::AngleAxisd(radians.norm(), radians.normalized()).toRotationMatrix();
-  pose.translation() = translation;
-  return pose;
 }
 
 // Exact correspondences of random points 3-60 m in front of camera 0, seen by both cameras.

@@ -1,10 +1,13 @@
 #include "wide_baseline_stereo/rectification.h"
 
+#include "test_geometry.h"
+
 #include <gtest/gtest.h>
 
 #include <random>
 
 namespace wbs = wide_baseline_stereo;
+using wbs::testing_geometry::Pose;
 
 namespace {
 
@@ -16,14 +19,6 @@ wbs::PinholeCamera Camera() {
   camera.width = 1024;
   camera.height = 768;
   return camera;
-}
-
-Eigen::Isometry3d Pose(const Eigen::Vector3d& axis_angle_deg, const Eigen::Vector3d& translation) {
-  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
-  const Eigen::Vector3d r = axis_angle_deg * M_PI / 180.0;
-  if (r.norm() > 0) pose.linear() = Eigen::AngleAxisd(r.norm(), r.normalized()).toRotationMatrix();
-  pose.translation() = translation;
-  return pose;
 }
 
 Eigen::Vector2d Apply(const Eigen::Matrix3d& H, const Eigen::Vector2d& p) {

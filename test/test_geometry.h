@@ -1,0 +1,23 @@
+#pragma once
+// Poses for the geometry tests.
+
+#include <Eigen/Geometry>
+
+#include <cmath>
+
+namespace wide_baseline_stereo {
+namespace testing_geometry {
+
+/// A pose from an axis-angle vector in degrees and a translation in metres.
+inline Eigen::Isometry3d Pose(const Eigen::Vector3d& axis_angle_deg, const Eigen::Vector3d& translation) {
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  const Eigen::Vector3d radians = axis_angle_deg * M_PI / 180.0;
+  if (radians.norm() > 0) {
+    pose.linear() = Eigen::AngleAxisd(radians.norm(), radians.normalized()).toRotationMatrix();
+  }
+  pose.translation() = translation;
+  return pose;
+}
+
+}  // namespace testing_geometry
+}  // namespace wide_baseline_stereo
