@@ -29,5 +29,6 @@
   <depend>libceres-dev</depend>
 
   <test_depend>rostest</test_depend>
+  <test_depend>roslaunch</test_depend>
   <test_depend>gtest</test_depend>
 </package>
