@@ -23,6 +23,7 @@ find_package(catkin REQUIRED COMPONENTS
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d)
 find_package(Eigen3 REQUIRED)
 find_package(Ceres REQUIRED)
+find_package(PCL REQUIRED COMPONENTS common io)
 
 add_message_files(FILES ScdqemPairScore.msg ScdqemDatasetScore.msg)
 generate_messages(DEPENDENCIES std_msgs)
@@ -32,7 +33,7 @@ catkin_package(
   LIBRARIES wide_baseline_stereo_core
   CATKIN_DEPENDS roscpp roslib rosbag std_msgs sensor_msgs stereo_msgs geometry_msgs nav_msgs
     tf2_msgs cv_bridge camera_calibration_parsers message_runtime
-  DEPENDS OpenCV CERES)
+  DEPENDS OpenCV CERES PCL)
 
 # ---- ROS-free core: every algorithm lives here; it never links catkin libraries. ----
 add_library(wide_baseline_stereo_core
@@ -50,11 +51,14 @@ add_library(wide_baseline_stereo_core
   src/core/motion_bundle.cpp
   src/core/motion_io.cpp
   src/core/dense_matching.cpp
-  src/core/rectification.cpp)
+  src/core/rectification.cpp
+  src/core/triangulation.cpp)
 target_include_directories(wide_baseline_stereo_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
-target_include_directories(wide_baseline_stereo_core SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(wide_baseline_stereo_core PUBLIC ${OpenCV_LIBS} Eigen3::Eigen Ceres::ceres)
+target_include_directories(wide_baseline_stereo_core SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS}
+  ${PCL_INCLUDE_DIRS})
+target_link_libraries(wide_baseline_stereo_core PUBLIC ${OpenCV_LIBS} Eigen3::Eigen Ceres::ceres
+  ${PCL_LIBRARIES})
 
 # ---- ROS adapters ----
 add_library(wide_baseline_stereo_ros
@@ -124,7 +128,7 @@ if(CATKIN_ENABLE_TESTING)
     test/test_surf.cpp test/test_scdqem.cpp test/test_dataset_io.cpp
     test/test_stamp_pairing.cpp test/test_options.cpp test/test_terrain_simulator.cpp
     test/test_motion_refinement.cpp test/test_dense_matching.cpp test/test_rectification.cpp
-    test/gtest_main.cpp)
+    test/test_triangulation.cpp test/gtest_main.cpp)
   target_link_libraries(test_core wide_baseline_stereo_core)
   target_compile_definitions(test_core PRIVATE
     WBS_FIXTURES="${WBS_FIXTURES}" WBS_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config"

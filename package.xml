@@ -27,6 +27,7 @@
   <depend>libopencv-dev</depend>
   <depend>eigen</depend>
   <depend>libceres-dev</depend>
+  <depend>libpcl-all-dev</depend>
 
   <test_depend>rostest</test_depend>
   <test_depend>roslaunch</test_depend>

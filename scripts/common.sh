@@ -15,6 +15,7 @@ WBS_APT_PACKAGES=(
   build-essential cmake ccache libgtest-dev
   ros-base-dev rosbash python3-rostest python3-sensor-msgs python3-stereo-msgs
   libcv-bridge-dev libcamera-calibration-parsers-dev libopencv-dev libeigen3-dev libceres-dev
+  libpcl-dev
 )
 
 wbs_install() {

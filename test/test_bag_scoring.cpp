@@ -367,7 +367,7 @@ TEST(WideBaselinePairTool, RefinesASimulatedPairFromFiles) {
   // The rectified pair, its camera_info and the disparity, which must mostly exist and be
   // positive (the wall at about 20 m, 0.8 m baseline: about 30 px).
   for (const char* file : {"/left_rect.png", "/right_rect.png", "/left_rect.yaml", "/right_rect.yaml",
-                           "/disparity.pfm", "/disparity.png", "/sigma.pfm"}) {
+                           "/disparity.pfm", "/disparity.png", "/sigma.pfm", "/points.ply"}) {
     EXPECT_TRUE(fs::exists(dir + "/out" + file)) << file;
   }
   std::string name;

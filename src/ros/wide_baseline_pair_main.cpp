@@ -5,6 +5,7 @@
 #include "wide_baseline_stereo/dataset_io.h"
 #include "wide_baseline_stereo/dense_matching.h"
 #include "wide_baseline_stereo/rectification.h"
+#include "wide_baseline_stereo/triangulation.h"
 #include "wide_baseline_stereo/motion_refinement.h"
 #include "wide_baseline_stereo/options_io.h"
 
@@ -34,7 +35,8 @@ const char kUsage[] = R"(usage: rosrun wide_baseline_stereo wide_baseline_pair -
                          --dense.min_depth_m / --dense.max_depth_m (disparity search range)
 Writes DIR/motion.json, and with the refined motion: left_rect.png, right_rect.png,
 left_rect.yaml, right_rect.yaml (camera_info), disparity.pfm (Middlebury PFM, NaN undefined),
-disparity.png (colour map) and sigma.pfm (ml). Exit status: 0 done, 1 refinement or
+disparity.png (colour map), sigma.pfm (ml) and points.ply (x y z intensity range_sigma in
+the left rectified optical frame). Exit status: 0 done, 1 refinement or
 rectification refused (reason printed and in the JSON), 2 bad input.
 )";
 
@@ -179,6 +181,14 @@ int main(int argc, char** argv) {
   cv::applyColorMap(scaled, colour, cv::COLORMAP_TURBO);
   colour.setTo(cv::Scalar(0, 0, 0), ~(disparity.disparity == disparity.disparity));
   cv::imwrite(out + "/disparity.png", colour);
+  // Points in the left rectified optical frame, with sigma_Z.
+  const std::vector<wbs::TriangulatedPoint> points =
+      wbs::Triangulate(disparity.disparity, disparity.sigma, left_rect, Kr(0, 0), Kr(0, 2), Kr(1, 2),
+                       rectification.baseline_m, wbs::TriangulationOptions());
+  if (!points.empty() && !wbs::WritePly(out + "/points.ply", points)) {
+    std::cerr << "wide_baseline_pair: cannot write " << out << "/points.ply\n";
+    return 1;
+  }
   std::cout << "rectified (baseline " << rectification.baseline_m << " m, overlap "
             << rectification.overlap << (rectification.swapped ? ", views swapped" : "")
             << "); " << dense_options.algorithm << " disparity " << dense_options.min_disparity

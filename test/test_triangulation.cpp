@@ -1,0 +1,51 @@
+#include "wide_baseline_stereo/triangulation.h"
+#include "wide_baseline_stereo/triangulation_pcl.h"
+
+#include <gtest/gtest.h>
+#include <pcl/io/ply_io.h>
+
+#include <cmath>
+
+namespace wbs = wide_baseline_stereo;
+
+TEST(Triangulation, DepthAndRangeSigmaFromDisparity) {
+  cv::Mat disparity(20, 30, CV_32F, cv::Scalar(10.0f));
+  disparity.at<float>(0, 0) = std::nanf("");
+  disparity.at<float>(0, 1) = 0.2f;  // below min_disparity_px
+  const cv::Mat sigma(20, 30, CV_32F, cv::Scalar(0.1f));
+  const cv::Mat image(20, 30, CV_8UC1, cv::Scalar(77));
+  // f = 500 px, B = 0.5 m: Z = f B / d = 25 m, sigma_Z = Z^2 sigma_d / (f B) = 0.25 m.
+  const auto points = wbs::Triangulate(disparity, sigma, image, 500.0, 14.5, 9.5, 0.5,
+                                       wbs::TriangulationOptions());
+  ASSERT_EQ(points.size(), 20u * 30u - 2u);
+  for (const auto& p : points) {
+    EXPECT_FLOAT_EQ(p.z, 25.0f);
+    EXPECT_FLOAT_EQ(p.range_sigma, 0.25f);
+    EXPECT_FLOAT_EQ(p.intensity, 77.0f);
+  }
+  // The pixel (u, v) = (29, 19) sees x = (29 - 14.5) Z / f.
+  EXPECT_FLOAT_EQ(points.back().x, static_cast<float>(14.5 * 25.0 / 500.0));
+  EXPECT_FLOAT_EQ(points.back().y, static_cast<float>(9.5 * 25.0 / 500.0));
+  wbs::TriangulationOptions near_only;
+  near_only.max_range_m = 20.0;
+  EXPECT_TRUE(wbs::Triangulate(disparity, sigma, image, 500.0, 14.5, 9.5, 0.5, near_only).empty());
+}
+
+TEST(Triangulation, PlyRoundTripThroughPcl) {
+  std::vector<wbs::TriangulatedPoint> points(3);
+  for (int i = 0; i < 3; ++i) {
+    points[i].x = static_cast<float>(i);
+    points[i].z = 10.0f + i;
+    points[i].intensity = 100.0f + i;
+    points[i].range_sigma = 0.5f * i;
+  }
+  const std::string path = std::string(WBS_TEST_OUT) + "/points.ply";
+  ASSERT_TRUE(wbs::WritePly(path, points));
+  pcl::PointCloud<wbs::PointXYZIRangeSigma> cloud;
+  ASSERT_EQ(pcl::io::loadPLYFile(path, cloud), 0);
+  ASSERT_EQ(cloud.size(), 3u);
+  EXPECT_FLOAT_EQ(cloud[2].z, 12.0f);
+  EXPECT_FLOAT_EQ(cloud[2].intensity, 102.0f);
+  EXPECT_FLOAT_EQ(cloud[2].range_sigma, 1.0f);
+  EXPECT_FALSE(wbs::WritePly(path, {}));
+}
