@@ -96,12 +96,15 @@ target_link_libraries(stereo_match wide_baseline_stereo_core)
 add_executable(dense_benchmark src/tools/dense_benchmark.cpp)
 target_link_libraries(dense_benchmark wide_baseline_stereo_core)
 
+add_executable(range_benchmark src/tools/range_benchmark.cpp)
+target_link_libraries(range_benchmark wide_baseline_stereo_core)
+
 add_executable(motion_benchmark src/tools/motion_benchmark.cpp)
 target_link_libraries(motion_benchmark wide_baseline_stereo_core)
 
 install(TARGETS wide_baseline_stereo_core wide_baseline_stereo_ros scdqem_scorer dataset_to_bag
         terrain_simulator terrain_benchmark wide_baseline_pair motion_benchmark stereo_match
-        dense_benchmark
+        dense_benchmark range_benchmark
         scdqem_benchmark
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}

@@ -112,7 +112,9 @@ TEST(DenseMatching, TexturelessAndOccludedPixelsGetNoEstimate) {
       wbs::ComputeDisparity(Noisy(left, 5), Noisy(right, 6), wbs::DenseMatchOptions());
   const cv::Mat inside = result.disparity(cv::Rect(120, 80, 40, 40));
   EXPECT_LT(cv::countNonZero(inside == inside), 0.1 * inside.total());
-  EXPECT_GT(result.pruned_likelihood + result.pruned_sigma + result.pruned_speckle, 1000);
+  EXPECT_GT(result.pruned_likelihood + result.pruned_ambiguous + result.pruned_sigma +
+                result.pruned_speckle,
+            1000);
 }
 
 TEST(DenseMatching, LeftRightCheckAndOpenCvBaselinesBehindTheSameInterface) {

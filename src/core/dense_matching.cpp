@@ -114,7 +114,13 @@ void MatchBand(const cv::Mat& left, const cv::Mat& right_padded, int row0, int r
         out_d[x] = out_sigma[x] = kNaN;  // peak at the end of the range, or flat
         continue;
       }
-      const float offset = std::clamp(0.5f * (hi - lo) / curvature, -0.5f, 0.5f);
+      const float offset = 0.5f * (hi - lo) / curvature;
+      if (std::abs(offset) > 0.5f) {
+        // The Gaussian term peaks at a neighbour of the mixture's best disparity: the two
+        // disagree, and clamping would pile estimates up at x.5. No estimate.
+        out_d[x] = out_sigma[x] = kNaN;
+        continue;
+      }
       out_d[x] = static_cast<float>(peak.best_d.at<int>(by, x)) + offset;
       // sigma_d^2 = (residual variance) / sum g^2 = -2 c / (N curvature): the residual at the
       // peak measures the noise, so sigma_d does not depend on match_sigma_px.
