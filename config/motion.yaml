@@ -36,6 +36,6 @@ bundle:
   loss_scale_px: 4               # deliberately large
   max_iterations: 50
   inlier_threshold_px: 2
-  prior_rotation_sigma_deg: 2    # soft odometry prior; 0 = off
+  prior_rotation_sigma_deg: 0    # soft odometry prior; 0 = off (it biased rotation on far scenes)
   prior_direction_sigma_deg: 5
   match_sigma_px: 0.5

@@ -113,7 +113,8 @@ struct BundleOptions {
   double inlier_threshold_px = 2.0;  // residual for counting inliers after the solve
   // The odometry prior as soft constraints (0 = off): weak geometry (short baselines, distant
   // or planar scenes) then falls back on odometry instead of sliding along its ambiguity.
-  double prior_rotation_sigma_deg = 2.0;
+  double prior_rotation_sigma_deg = 0.0;   // off: the data fix rotation well, and a prior
+                                           // pulled it 0.1 deg off on distant scenes
   double prior_direction_sigma_deg = 5.0;
   double match_sigma_px = 0.5;  // expected match noise; weighs the prior against the matches
   std::vector<OptionField> Fields();

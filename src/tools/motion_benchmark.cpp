@@ -158,6 +158,8 @@ void Report(const std::string& name, const Tally& t) {
               t.seconds[5] / n);
 }
 
+wbs::MotionOptions g_options;  // the defaults, with any --section.key value of the command line
+
 void Simulated(const std::string& yaml, int first_frame, int second_frame, int pairs, Tally* tally) {
   for (int seed = 1; seed <= pairs; ++seed) {
     wbs::ScenarioOptions scenario;
@@ -213,7 +215,7 @@ void Simulated(const std::string& yaml, int first_frame, int second_frame, int p
         gt1.emplace_back(static_cast<float>(x), static_cast<float>(y));
       }
     }
-    Score(frame_a.mono, frame_b.mono, camera, truth, prior, wbs::MotionOptions(), gt0, gt1, tally);
+    Score(frame_a.mono, frame_b.mono, camera, truth, prior, g_options, gt0, gt1, tally);
     std::fprintf(stderr, "\r%s seed %d/%d", yaml.c_str(), seed, pairs);
   }
   std::fprintf(stderr, "\n");
@@ -267,7 +269,7 @@ void HerzJesu(const std::string& dir, Tally* tally) {
     prior.linear() = Eigen::AngleAxisd(2.0 * M_PI / 180, random_axis()).toRotationMatrix() * truth.linear();
     Eigen::Vector3d axis = random_axis().cross(truth.translation()).normalized();
     prior.translation() = Eigen::AngleAxisd(3.0 * M_PI / 180, axis) * truth.translation() * 1.05;
-    wbs::MotionOptions options;
+    wbs::MotionOptions options = g_options;
     options.matching.min_depth_m = 2.0;  // a facade a few metres to tens of metres away
     options.matching.max_depth_m = 200.0;
     Score(a, b, camera, truth, prior, options, {}, {}, tally);
@@ -279,6 +281,12 @@ void HerzJesu(const std::string& dir, Tally* tally) {
 int main(int argc, char** argv) {
   const wbs::CommandLine line = wbs::ParseCommandLine(argc, argv, {});
   const int pairs = line.options.count("pairs") ? std::stoi(line.options.at("pairs")) : 50;
+  const std::string problem =
+      wbs::ApplyCommandLine(line, {"pairs", "config_dir", "herzjesu"}, g_options.Fields());
+  if (!problem.empty() || !g_options.Check().empty()) {
+    std::cerr << "motion_benchmark: " << problem << g_options.Check() << "\n";
+    return 2;
+  }
   const std::string config = line.options.count("config_dir") ? line.options.at("config_dir") : "config";
   std::printf("motion_benchmark: %d seeded pairs per scenario, OpenCV threads %d\n", pairs,
               cv::getNumThreads());
