@@ -281,7 +281,7 @@ TEST(RefineMotion, SimulatedMarsYardPairBeatsItsPrior) {
             << " deg (prior " << wbs::DirectionErrorDeg(prior, truth) << "), "
             << result.diagnostics.bundle_inliers << " inliers, rms "
             << result.diagnostics.rms_residual_px << " px\n";
-  // Both errors well under the prior's 1 and 3 degrees (measured 0.04 and 0.10 degrees).
+  // Both errors well under the prior's 1 and 3 degrees (measured 0.03 and 0.10 degrees).
   EXPECT_LT(rotation_error, 0.2);
   EXPECT_LT(direction_error, 0.6);
 }
