@@ -72,40 +72,32 @@ target_link_libraries(wide_baseline_stereo_ros PUBLIC wide_baseline_stereo_core 
 add_dependencies(wide_baseline_stereo_ros ${PROJECT_NAME}_generate_messages_cpp
   ${catkin_EXPORTED_TARGETS})
 
-add_executable(scdqem_scorer src/ros/scdqem_scorer_main.cpp)
-target_link_libraries(scdqem_scorer wide_baseline_stereo_ros)
+# Executables: ROS tools link the adapter library, the others only the core.
+set(WBS_ROS_TOOLS scdqem_scorer:src/ros/scdqem_scorer_main.cpp
+  dataset_to_bag:src/ros/dataset_to_bag_main.cpp
+  terrain_simulator:src/ros/terrain_simulator_main.cpp
+  wide_baseline_pair:src/ros/wide_baseline_pair_main.cpp)
+set(WBS_CORE_TOOLS stereo_match:src/tools/stereo_match.cpp
+  scdqem_benchmark:src/tools/scdqem_benchmark.cpp
+  terrain_benchmark:src/tools/terrain_benchmark.cpp
+  motion_benchmark:src/tools/motion_benchmark.cpp
+  dense_benchmark:src/tools/dense_benchmark.cpp
+  range_benchmark:src/tools/range_benchmark.cpp)
+set(WBS_EXECUTABLES)
+foreach(entry IN LISTS WBS_ROS_TOOLS WBS_CORE_TOOLS)
+  string(REPLACE ":" ";" parts ${entry})
+  list(GET parts 0 name)
+  list(GET parts 1 source)
+  add_executable(${name} ${source})
+  if(entry IN_LIST WBS_ROS_TOOLS)
+    target_link_libraries(${name} wide_baseline_stereo_ros)
+  else()
+    target_link_libraries(${name} wide_baseline_stereo_core)
+  endif()
+  list(APPEND WBS_EXECUTABLES ${name})
+endforeach()
 
-add_executable(dataset_to_bag src/ros/dataset_to_bag_main.cpp)
-target_link_libraries(dataset_to_bag wide_baseline_stereo_ros)
-
-add_executable(terrain_simulator src/ros/terrain_simulator_main.cpp)
-target_link_libraries(terrain_simulator wide_baseline_stereo_ros)
-
-add_executable(wide_baseline_pair src/ros/wide_baseline_pair_main.cpp)
-target_link_libraries(wide_baseline_pair wide_baseline_stereo_ros)
-
-add_executable(scdqem_benchmark src/tools/scdqem_benchmark.cpp)
-target_link_libraries(scdqem_benchmark wide_baseline_stereo_core)
-
-add_executable(terrain_benchmark src/tools/terrain_benchmark.cpp)
-target_link_libraries(terrain_benchmark wide_baseline_stereo_core)
-
-add_executable(stereo_match src/tools/stereo_match.cpp)
-target_link_libraries(stereo_match wide_baseline_stereo_core)
-
-add_executable(dense_benchmark src/tools/dense_benchmark.cpp)
-target_link_libraries(dense_benchmark wide_baseline_stereo_core)
-
-add_executable(range_benchmark src/tools/range_benchmark.cpp)
-target_link_libraries(range_benchmark wide_baseline_stereo_core)
-
-add_executable(motion_benchmark src/tools/motion_benchmark.cpp)
-target_link_libraries(motion_benchmark wide_baseline_stereo_core)
-
-install(TARGETS wide_baseline_stereo_core wide_baseline_stereo_ros scdqem_scorer dataset_to_bag
-        terrain_simulator terrain_benchmark wide_baseline_pair motion_benchmark stereo_match
-        dense_benchmark range_benchmark
-        scdqem_benchmark
+install(TARGETS wide_baseline_stereo_core wide_baseline_stereo_ros ${WBS_EXECUTABLES}
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

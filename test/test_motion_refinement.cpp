@@ -339,3 +339,11 @@ TEST(PriorCost, HandWorkedResidualAndGradientChecker) {
   ceres::GradientChecker::ProbeResults results;
   EXPECT_TRUE(checker.Probe(parameters, 1e-7, &results)) << results.error_log;
 }
+
+TEST(MotionOptions, FailureReasonsAreEscapedInTheJson) {
+  wbs::MotionResult result;
+  result.diagnostics.failure = "solver said \"no\" \\ stop";
+  const std::string json = wbs::MotionJson(Eigen::Isometry3d::Identity(), result);
+  EXPECT_NE(json.find(R"("failure": "solver said \"no\" \\ stop")"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"refined\": null"), std::string::npos);
+}

@@ -164,3 +164,14 @@ TEST(StereoMatchCli, WritesAPfmThatReadsBack) {
   EXPECT_EQ(bad.status, 2);
   EXPECT_NE(bad.output.find("algorithm"), std::string::npos) << bad.output;
 }
+
+TEST(ScorerCli, ProgressBarOnATerminalOnly) {
+  const std::string bag = FixtureBag();
+  // `script` gives the scorer a pseudo-terminal as stdout.
+  const CommandResult terminal =
+      Execute("script -qec '" + kScorer + " " + bag + "' /dev/null");
+  ASSERT_EQ(terminal.status, 0) << terminal.output;
+  EXPECT_NE(terminal.output.find("] 2/2"), std::string::npos) << terminal.output;
+  const CommandResult piped = Execute(kScorer + " " + bag);
+  EXPECT_EQ(piped.output.find("] 2/2"), std::string::npos) << piped.output;
+}

@@ -47,6 +47,8 @@ std::string LoadYamlSections(const std::string& path, const std::vector<YamlSect
 
 /// Text of a number for JSON: up to 12 significant digits, `null` for NaN and infinity.
 std::string JsonNumber(double value);
+/// A JSON string literal with quotes, backslashes and control characters escaped.
+std::string JsonString(const std::string& text);
 
 /// Reads a YAML file for cv::FileStorage (adds the %YAML directive, strips comments).
 /// Returns "" and fills `storage`, or the error naming the file.

@@ -63,7 +63,7 @@ std::string MotionJson(const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionR
   out << "],\n  \"covariance_order\": [\"rotation_x\", \"rotation_y\", \"rotation_z\", "
          "\"direction_a\", \"direction_b\"],\n"
       << "  \"diagnostics\": {\"ok\": " << (result.ok ? "true" : "false")
-      << ", \"failure\": \"" << d.failure << "\", \"features\": " << m.features
+      << ", \"failure\": " << JsonString(d.failure) << ", \"features\": " << m.features
       << ", \"searched\": " << m.searched << ", \"matched\": " << m.matched
       << ", \"after_ambiguity\": " << m.after_ambiguity
       << ", \"after_position_std\": " << m.after_position_std
