@@ -52,7 +52,9 @@ add_library(wide_baseline_stereo_core
   src/core/motion_io.cpp
   src/core/dense_matching.cpp
   src/core/rectification.cpp
-  src/core/triangulation.cpp)
+  src/core/triangulation.cpp
+  src/core/pair_pipeline.cpp
+  src/core/frame_buffer.cpp)
 target_include_directories(wide_baseline_stereo_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_include_directories(wide_baseline_stereo_core SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS}
@@ -123,7 +125,7 @@ if(CATKIN_ENABLE_TESTING)
     test/test_surf.cpp test/test_scdqem.cpp test/test_dataset_io.cpp
     test/test_stamp_pairing.cpp test/test_options.cpp test/test_terrain_simulator.cpp
     test/test_motion_refinement.cpp test/test_dense_matching.cpp test/test_rectification.cpp
-    test/test_triangulation.cpp test/gtest_main.cpp)
+    test/test_triangulation.cpp test/test_pair_pipeline.cpp test/gtest_main.cpp)
   target_link_libraries(test_core wide_baseline_stereo_core)
   target_compile_definitions(test_core PRIVATE
     WBS_FIXTURES="${WBS_FIXTURES}" WBS_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config"

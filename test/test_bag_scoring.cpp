@@ -350,7 +350,7 @@ TEST(WideBaselinePairTool, RefinesASimulatedPairFromFiles) {
   const std::string command = std::string(WBS_PAIR_TOOL) + " --left " + dir + "/frame_000.png --right " +
                               dir + "/frame_004.png --camera " + dir + "/K.yaml --prior " + dir +
                               "/prior.yaml --out " + dir + "/out --config " + WBS_CONFIG_DIR +
-                              "/motion.yaml > /dev/null";
+                              "/wide_baseline_stereo.yaml > /dev/null";
   ASSERT_EQ(std::system(command.c_str()), 0) << command;
   std::ifstream json_file(dir + "/out/motion.json");
   std::stringstream json;

@@ -286,20 +286,6 @@ TEST(RefineMotion, SimulatedMarsYardPairBeatsItsPrior) {
   EXPECT_LT(direction_error, 0.6);
 }
 
-TEST(MotionOptions, ConfigYamlMirrorsTheStructDefaults) {
-  wbs::MotionOptions from_yaml;
-  ASSERT_EQ(wbs::LoadMotionOptions(std::string(WBS_CONFIG_DIR) + "/motion.yaml", &from_yaml), "");
-  wbs::MotionOptions defaults;
-  EXPECT_EQ(wbs::OptionFieldValues(from_yaml.Fields()), wbs::OptionFieldValues(defaults.Fields()));
-  // Every field is spelled out in the YAML: a changed default there would show.
-  wbs::MotionOptions changed;
-  changed.bundle.loss = "huber";
-  changed.forstner.max_features = 7;
-  ASSERT_EQ(wbs::LoadMotionOptions(std::string(WBS_CONFIG_DIR) + "/motion.yaml", &changed), "");
-  EXPECT_EQ(changed.bundle.loss, "cauchy");
-  EXPECT_EQ(changed.forstner.max_features, 256);
-}
-
 TEST(MotionOptions, PoseYamlAndJson) {
   const std::string path = std::string(WBS_TEST_OUT) + "/prior.yaml";
   std::ofstream(path) << "# prior\nrotation: [0, 0.0871557, 0, 0.9961947]  # 10 deg about y\n"

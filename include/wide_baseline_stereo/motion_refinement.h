@@ -129,8 +129,10 @@ struct MotionOptions {
   BundleOptions bundle;
   int min_matches = 12;
 
-  /// All fields, keyed "section.field" (e.g. "forstner.min_strength").
+  /// All fields, keyed "section.field" (e.g. "forstner.min_strength"); min_matches unprefixed.
   std::vector<OptionField> Fields();
+  /// The YAML sections high_pass, forstner, matching, ransac, bundle and motion (min_matches).
+  std::vector<YamlSection> Sections();
   std::string Check() const;
 };
 

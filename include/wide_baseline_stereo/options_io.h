@@ -44,6 +44,8 @@ struct YamlSection {
   std::vector<OptionField> fields;
 };
 std::string LoadYamlSections(const std::string& path, const std::vector<YamlSection>& sections);
+/// One flat table of every section's fields, named "<section>.<field>".
+std::vector<OptionField> FlattenSections(const std::vector<YamlSection>& sections);
 
 /// Text of a number for JSON: up to 12 significant digits, `null` for NaN and infinity.
 std::string JsonNumber(double value);

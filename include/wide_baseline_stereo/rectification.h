@@ -30,6 +30,8 @@ struct Rectification {
   Eigen::Matrix3d rectified_from_camera[2];  // R_rect_cam for the left and right views
   Eigen::Matrix3d homography[2];             // original pixel -> rectified pixel
   double baseline_m = 0.0;
+  /// The left rectified optical frame in camera 0's frame: triangulated points map through it.
+  Eigen::Isometry3d T_cam0_left_rectified = Eigen::Isometry3d::Identity();
   double overlap = 0.0;               // shared fraction of the rectified image area
   cv::Mat map_x[2], map_y[2];         // CV_32F remap tables, rectified pixel -> original pixel
 };

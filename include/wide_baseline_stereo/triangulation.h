@@ -3,6 +3,8 @@
 // rectified optical frame with their range standard deviation sigma_Z = Z^2 sigma_d / (f B).
 // PCL stays out of this header; triangulation_pcl.h converts to a PCL cloud.
 
+#include "wide_baseline_stereo/options_io.h"
+
 #include <opencv2/core.hpp>
 
 #include <string>
@@ -13,6 +15,7 @@ namespace wide_baseline_stereo {
 struct TriangulationOptions {
   double min_disparity_px = 0.5;   // smaller disparities are too far to be useful
   double max_range_m = 5000.0;     // drop points beyond
+  std::vector<OptionField> Fields();
   std::string Check() const;
 };
 

@@ -82,19 +82,16 @@ std::string BundleOptions::Check() const {
   return "";
 }
 
+std::vector<YamlSection> MotionOptions::Sections() {
+  return {{"high_pass", high_pass.Fields()}, {"forstner", forstner.Fields()},
+          {"matching", matching.Fields()},   {"ransac", ransac.Fields()},
+          {"bundle", bundle.Fields()},       {"motion", {{"min_matches", &min_matches}}}};
+}
+
 std::vector<OptionField> MotionOptions::Fields() {
-  std::vector<OptionField> all;
-  auto add = [&all](const std::string& prefix, std::vector<OptionField> fields) {
-    for (OptionField& field : fields) {
-      field.name = prefix + "." + field.name;
-      all.push_back(field);
-    }
-  };
-  add("high_pass", high_pass.Fields());
-  add("forstner", forstner.Fields());
-  add("matching", matching.Fields());
-  add("ransac", ransac.Fields());
-  add("bundle", bundle.Fields());
+  std::vector<YamlSection> sections = Sections();
+  sections.pop_back();  // min_matches keeps its short name on the command line
+  std::vector<OptionField> all = FlattenSections(sections);
   all.push_back({"min_matches", &min_matches});
   return all;
 }

@@ -19,12 +19,7 @@ std::string PoseJson(const Eigen::Isometry3d& pose) {
 }  // namespace
 
 std::string LoadMotionOptions(const std::string& path, MotionOptions* options) {
-  return LoadYamlSections(path, {{"high_pass", options->high_pass.Fields()},
-                                 {"forstner", options->forstner.Fields()},
-                                 {"matching", options->matching.Fields()},
-                                 {"ransac", options->ransac.Fields()},
-                                 {"bundle", options->bundle.Fields()},
-                                 {"motion", {{"min_matches", &options->min_matches}}}});
+  return LoadYamlSections(path, options->Sections());
 }
 
 std::string ReadPoseYaml(const std::string& path, Eigen::Isometry3d* pose) {

@@ -188,6 +188,17 @@ std::string LoadYamlSections(const std::string& path, const std::vector<YamlSect
   return "";
 }
 
+std::vector<OptionField> FlattenSections(const std::vector<YamlSection>& sections) {
+  std::vector<OptionField> all;
+  for (const YamlSection& section : sections) {
+    for (OptionField field : section.fields) {
+      field.name = section.name + "." + field.name;
+      all.push_back(field);
+    }
+  }
+  return all;
+}
+
 std::string JsonNumber(double value) {
   if (!std::isfinite(value)) return "null";
   std::ostringstream out;

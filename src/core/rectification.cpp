@@ -113,6 +113,8 @@ Rectification Rectify(const PinholeCamera& camera, const std::vector<double>& di
     return result;
   }
   result.baseline_m = baseline.norm();
+  result.T_cam0_left_rectified.linear() = rectified_from_reference.transpose();
+  result.T_cam0_left_rectified.translation() = result.swapped ? baseline : Eigen::Vector3d::Zero();
   cv::Mat K_cv, K_new, distortion_cv(distortion, true);
   cv::eigen2cv(K, K_cv);
   cv::eigen2cv(result.K_rectified, K_new);

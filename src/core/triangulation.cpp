@@ -8,6 +8,10 @@
 
 namespace wide_baseline_stereo {
 
+std::vector<OptionField> TriangulationOptions::Fields() {
+  return {{"min_disparity_px", &min_disparity_px}, {"max_range_m", &max_range_m}};
+}
+
 std::string TriangulationOptions::Check() const {
   if (!(min_disparity_px > 0)) return "min_disparity_px must be > 0";
   if (!(max_range_m > 0)) return "max_range_m must be > 0";

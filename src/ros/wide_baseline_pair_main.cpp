@@ -3,11 +3,8 @@
 // DIR/motion.json. K.yaml is a ROS camera_info YAML (camera_calibration_parsers); PRIOR.yaml
 // holds rotation: [qx, qy, qz, qw] and translation: [tx, ty, tz] of T_cam0_cam1.
 #include "wide_baseline_stereo/dataset_io.h"
-#include "wide_baseline_stereo/dense_matching.h"
-#include "wide_baseline_stereo/rectification.h"
-#include "wide_baseline_stereo/triangulation.h"
-#include "wide_baseline_stereo/motion_refinement.h"
 #include "wide_baseline_stereo/options_io.h"
+#include "wide_baseline_stereo/pair_pipeline.h"
 
 #include <camera_calibration_parsers/parse.h>
 #include <opencv2/calib3d.hpp>
@@ -29,10 +26,11 @@ const char kUsage[] = R"(usage: rosrun wide_baseline_stereo wide_baseline_pair -
               camera is undistorted first with its K
   PRIOR.yaml  rotation: [qx, qy, qz, qw]  translation: [tx, ty, tz]   (T_cam0_cam1, metres:
               camera 1 in camera 0's optical frame); the baseline length is taken from it
-  --config FILE.yaml     motion options (default config/motion.yaml)
-  --section.key VALUE    override one, e.g. --matching.min_depth_m 5 --bundle.loss huber;
-                         also --rectify.* (RectifyOptions), --dense.* (DenseMatchOptions) and
-                         --dense.min_depth_m / --dense.max_depth_m (disparity search range)
+  --config FILE.yaml     pipeline options (default config/wide_baseline_stereo.yaml; its
+                         buffer: and ROS keys are the nodelet's and are ignored here)
+  --section.key VALUE    override one, e.g. --matching.min_depth_m 5 --bundle.loss huber
+                         --rectify.min_overlap 0.3 --dense.algorithm sgbm
+                         --range.min_depth_m 10 (the disparity search range)
 Writes DIR/motion.json, and with the refined motion: left_rect.png, right_rect.png,
 left_rect.yaml, right_rect.yaml (camera_info), disparity.pfm (Middlebury PFM, NaN undefined),
 disparity.png (colour map), sigma.pfm (ml) and points.ply (x y z intensity range_sigma in
@@ -56,32 +54,15 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  wbs::MotionOptions options;
-  std::string config = line.options.count("config")
-                           ? line.options.at("config")
-                           : ros::package::getPath("wide_baseline_stereo") + "/config/motion.yaml";
-  std::string error = std::filesystem::exists(config) ? wbs::LoadMotionOptions(config, &options) : "";
-  wbs::RectifyOptions rectify_options;
-  wbs::DenseMatchOptions dense_options;
-  double min_depth_m = 3.0, max_depth_m = 5000.0;  // dense search range
-  std::vector<wbs::OptionField> fields = options.Fields();
-  for (auto [prefix, more] : {std::make_pair(std::string("rectify."), rectify_options.Fields()),
-                              std::make_pair(std::string("dense."), dense_options.Fields())}) {
-    for (wbs::OptionField& field : more) {
-      field.name = prefix + field.name;
-      fields.push_back(field);
-    }
-  }
-  fields.push_back({"dense.min_depth_m", &min_depth_m});
-  fields.push_back({"dense.max_depth_m", &max_depth_m});
+  wbs::PairPipelineOptions options;
+  const std::string config = line.options.count("config")
+                                 ? line.options.at("config")
+                                 : ros::package::getPath("wide_baseline_stereo") + "/config/wide_baseline_stereo.yaml";
+  std::string error = wbs::LoadYamlSections(config, options.Sections());
   if (error.empty()) {
-    error = wbs::ApplyCommandLine(line, {"left", "right", "camera", "prior", "out", "config"}, fields);
+    error = wbs::ApplyCommandLine(line, {"left", "right", "camera", "prior", "out", "config"}, options.Fields());
   }
   if (error.empty()) error = options.Check();
-  if (error.empty()) error = rectify_options.Check();
-  if (error.empty() && !(min_depth_m > 0 && max_depth_m > min_depth_m)) {
-    error = "dense.min_depth_m and dense.max_depth_m must satisfy 0 < min < max";
-  }
   if (!error.empty()) {
     std::cerr << "wide_baseline_pair: " << error << "\n";
     return 2;
@@ -118,49 +99,32 @@ int main(int argc, char** argv) {
   camera.cy = info.K[5];
   camera.width = left.cols;
   camera.height = left.rows;
-  const bool distorted = std::any_of(info.D.begin(), info.D.end(), [](double d) { return d != 0.0; });
-  if (distorted) {
-    const cv::Mat K = (cv::Mat_<double>(3, 3) << camera.fx, 0, camera.cx, 0, camera.fy, camera.cy, 0, 0, 1);
-    cv::Mat undistorted;
-    cv::undistort(left, undistorted, K, info.D);
-    left = undistorted.clone();
-    cv::undistort(right, undistorted, K, info.D);
-    right = undistorted.clone();
-  }
-  const wbs::MotionResult result = wbs::RefineMotion(left, right, camera, prior, options);
+  const wbs::PairResult pair = wbs::ProcessPair(left, right, camera, info.D, prior, options);
   std::filesystem::create_directories(line.options.at("out"));
-  const std::string path = line.options.at("out") + "/motion.json";
+  const std::string out = line.options.at("out");
+  const std::string path = out + "/motion.json";
+  const wbs::MotionResult& result = pair.motion;
   std::ofstream(path) << wbs::MotionJson(prior, result);
   const auto& d = result.diagnostics;
   std::cout << (result.ok ? "refined" : "not refined: " + d.failure) << "; " << d.matching.features
             << " features, " << d.matching.after_neighbours << " matches, " << d.ransac_inliers
             << " RANSAC inliers, " << d.bundle_inliers << " bundle inliers, rms " << d.rms_residual_px
             << " px; wrote " << path << "\n";
-  if (!result.ok) return 1;
-
-  // Rectify with the refined motion (the images are undistorted already) and match densely.
-  const wbs::Rectification rectification =
-      wbs::Rectify(camera, {}, result.T_cam0_cam1, rectify_options);
-  if (!rectification.ok) {
-    std::cerr << "wide_baseline_pair: not rectified: " << rectification.refusal << "\n";
+  if (pair.failed_stage == "input") {
+    std::cerr << "wide_baseline_pair: " << pair.failure << "\n";
+    return 2;
+  }
+  if (!pair.ok) {
+    if (pair.failed_stage != "motion") {
+      std::cerr << "wide_baseline_pair: no " << pair.failed_stage << ": " << pair.failure << "\n";
+    }
     return 1;
   }
-  const cv::Mat left_rect = wbs::RemapView(rectification, 0, rectification.swapped ? right : left);
-  const cv::Mat right_rect = wbs::RemapView(rectification, 1, rectification.swapped ? left : right);
-  // d = f B / Z over the depth range, within the image width.
-  const double fB = rectification.K_rectified(0, 0) * rectification.baseline_m;
-  dense_options.min_disparity = std::max(0, static_cast<int>(std::floor(fB / max_depth_m)));
-  const int max_disparity = std::min(camera.width / 2, static_cast<int>(std::ceil(fB / min_depth_m)));
-  dense_options.num_disparities = std::max(2, max_disparity - dense_options.min_disparity + 1);
-  const wbs::DisparityResult disparity = wbs::ComputeDisparity(left_rect, right_rect, dense_options);
-  if (!disparity.error.empty()) {
-    std::cerr << "wide_baseline_pair: no disparity: " << disparity.error << "\n";
-    return 1;
-  }
-  const std::string out = line.options.at("out");
-  cv::imwrite(out + "/left_rect.png", left_rect);
-  cv::imwrite(out + "/right_rect.png", right_rect);
+  const wbs::Rectification& rectification = pair.rectification;
+  cv::imwrite(out + "/left_rect.png", pair.left_rect);
+  cv::imwrite(out + "/right_rect.png", pair.right_rect);
   const Eigen::Matrix3d& Kr = rectification.K_rectified;
+  const double fB = Kr(0, 0) * rectification.baseline_m;
   for (int i = 0; i < 2; ++i) {
     sensor_msgs::CameraInfo rectified;
     rectified.width = camera.width;
@@ -174,25 +138,18 @@ int main(int argc, char** argv) {
     camera_calibration_parsers::writeCalibration(out + (i == 0 ? "/left_rect.yaml" : "/right_rect.yaml"),
                                                  i == 0 ? "left_rect" : "right_rect", rectified);
   }
+  const wbs::DisparityResult& disparity = pair.disparity;
   wbs::WritePfm(out + "/disparity.pfm", disparity.disparity);
   wbs::WritePfm(out + "/sigma.pfm", disparity.sigma);
-  cv::Mat scaled, colour;
-  disparity.disparity.convertTo(scaled, CV_8U, 255.0 / std::max(1, max_disparity));
-  cv::applyColorMap(scaled, colour, cv::COLORMAP_TURBO);
-  colour.setTo(cv::Scalar(0, 0, 0), ~(disparity.disparity == disparity.disparity));
-  cv::imwrite(out + "/disparity.png", colour);
-  // Points in the left rectified optical frame, with sigma_Z.
-  const std::vector<wbs::TriangulatedPoint> points =
-      wbs::Triangulate(disparity.disparity, disparity.sigma, left_rect, Kr(0, 0), Kr(0, 2), Kr(1, 2),
-                       rectification.baseline_m, wbs::TriangulationOptions());
-  if (!points.empty() && !wbs::WritePly(out + "/points.ply", points)) {
+  cv::imwrite(out + "/disparity.png", wbs::ColourDisparity(disparity.disparity, pair.max_disparity));
+  if (!pair.points.empty() && !wbs::WritePly(out + "/points.ply", pair.points)) {
     std::cerr << "wide_baseline_pair: cannot write " << out << "/points.ply\n";
     return 1;
   }
   std::cout << "rectified (baseline " << rectification.baseline_m << " m, overlap "
             << rectification.overlap << (rectification.swapped ? ", views swapped" : "")
-            << "); " << dense_options.algorithm << " disparity " << dense_options.min_disparity
-            << ".." << max_disparity << " px: " << disparity.valid << " pixels in "
-            << disparity.seconds << " s\n";
+            << "); " << options.dense.algorithm << " disparity " << pair.min_disparity
+            << ".." << pair.max_disparity << " px: " << disparity.valid << " pixels in "
+            << disparity.seconds << " s; " << pair.points.size() << " points\n";
   return 0;
 }

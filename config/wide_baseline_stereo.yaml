@@ -1,0 +1,109 @@
+# Parameters of the wide-baseline stereo nodelet (WideBaselineStereoNodelet) and of the
+# wide_baseline_pair tool. The pipeline sections mirror the option structs of the core library
+# (test_core keeps them equal, so a default lives in one place); units are in the key names.
+# Loaded into the nodelet's private namespace by launch/rover.launch; overlay with
+# params:=FILE.yaml. Offline tools take --section.key VALUE overrides of the same keys.
+
+# ---- ROS interface (nodelet only) ----
+odom_source: topic               # topic: nav_msgs/Odometry on odom; tf: odom_frame -> camera frame
+odom_frame: odom                 # frame of the odometry and of the published cloud
+camera_frame: ""                 # optical frame of the mast camera; "" = the image's frame_id
+base_frame: ""                   # odometry child frame; "" = the Odometry's child_frame_id
+image_transport: raw             # raw (compressed needs a plugin Debian does not ship)
+queue_size: 5                    # subscriber queues, messages
+odom_history_s: 60               # odometry kept for interpolation at image stamps, s
+max_odom_extrapolation_s: 0.2    # image stamps this far outside the odometry span still work, s
+tf_timeout_s: 0.1                # wait for tf at an image stamp, s
+max_image_pixels: 16777216       # larger images are refused (or scaled down, below), px
+scale_down_large_images: false   # true: images above max_image_pixels are halved until they fit
+diagnostics_period_s: 1.0        # diagnostic_updater period, s
+warn_throttle_s: 5.0             # same bad-input warning at most this often, s
+
+# ---- Frame buffer and baseline policy (FrameBufferOptions) ----
+buffer:
+  policy: fixed                  # fixed: baseline in [min_baseline_m, max_baseline_m];
+                                 # accuracy: B = Z^2 sigma_d / (f sigma_Z) at the target
+  min_baseline_m: 1
+  max_baseline_m: 10
+  target_distance_m: 500         # accuracy: Z
+  target_range_std_m: 25         # accuracy: sigma_Z wanted at Z
+  disparity_std_px: 0.3          # accuracy: sigma_d of the matcher
+  max_rotation_deg: 20           # pairs whose views turn more are skipped
+  min_predicted_overlap: 0.4     # pairs sharing less of the image (at overlap_depth_m) are skipped
+  overlap_depth_m: 50
+  keyframe_spacing_m: 0.1        # frames closer than this to the last kept one are not kept
+  min_pair_spacing_m: 0.5        # newer frames of successive pairs at least this far apart
+  max_frames: 60
+  max_age_s: 600
+
+# ---- Motion refinement (MotionOptions) ----
+motion:
+  min_matches: 12
+high_pass:
+  sigma_px: 6                    # Gaussian blur subtracted from the image (illumination)
+forstner:
+  window_radius_px: 3            # structure tensor over (2r+1)^2 px
+  min_strength: 1                # w = det N / tr N in (DN/px)^2; 1 DN noise gives ~0.06
+  min_roundness: 0.5             # q = 4 det N / (tr N)^2
+  max_features: 256
+  grid_columns: 16               # best feature per grid cell
+  grid_rows: 16
+  border_px: 24
+matching:
+  pyramid_levels: 4
+  template_radius_px: 5          # SAD template (2r+1)^2 px at every level
+  min_depth_m: 1                 # with the prior, predicts the search region
+  max_depth_m: 5000
+  prior_margin_px: 40
+  candidates: 3                  # coarse candidates refined down the pyramid
+  refine_radius_px: 2
+  max_ambiguity: 0.85            # best / second-best SAD
+  max_position_std_px: 0.3
+  affine_refinement: true        # least-squares affine refinement; its covariance gives the std
+  affine_radius_px: 7
+  neighbours: 6
+  max_neighbour_deviation_px: 25
+  max_neighbour_deviation_ratio: 0.3
+ransac:
+  enabled: true
+  threshold_px: 1
+  confidence: 0.999
+bundle:
+  loss: cauchy                   # cauchy | huber | none
+  loss_scale_px: 4               # deliberately large
+  max_iterations: 50
+  inlier_threshold_px: 2
+  prior_rotation_sigma_deg: 0    # soft odometry prior; 0 = off (it biased rotation on far scenes)
+  prior_direction_sigma_deg: 5
+  match_sigma_px: 0.5
+
+# ---- Rectification (RectifyOptions) ----
+rectify:
+  min_baseline_angle_deg: 15     # refuse motion closer to the optical axis (epipole in view)
+  min_overlap: 0.25              # refuse rectified views sharing less of the image
+
+# ---- Dense matching (DenseMatchOptions; the disparity range comes from range:) ----
+dense:
+  algorithm: ml                  # ml | sgbm | bm
+  window_radius_px: 7            # ml window (2r+1)^2
+  prefilter_sigma_px: 4          # ml: Gaussian blur subtracted first; 0 = off
+  alpha_px_per_dn: 0.25          # ml: intensity difference in px of image distance
+  match_sigma_px: 0.7            # ml: sigma of the matched density
+  outlier_probability: 0.15      # ml: weight of the constant (no match) density
+  min_mean_log_likelihood: -1    # ml: prune below; the floor is log(0.15) = -1.9
+  max_sigma_px: 0.6              # ml: prune where sigma_d is larger
+  min_likelihood_margin: 0.005   # ml: prune where the next peak is this close
+  speckle_window_px: 100         # regions smaller than this are removed
+  speckle_range_px: 2
+  left_right_check: false
+  left_right_tolerance_px: 1
+  uniqueness_ratio: 10           # sgbm/bm, percent
+
+# ---- Search range and triangulation ----
+range:
+  min_depth_m: 3                 # nearest terrain: the largest disparity f B / min_depth_m
+  max_depth_m: 5000              # farthest terrain: the smallest disparity
+  max_disparity_fraction: 0.5    # of the image width, at most
+triangulation:
+  min_disparity_px: 0.5
+  max_range_m: 5000

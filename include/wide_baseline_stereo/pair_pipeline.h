@@ -1,0 +1,81 @@
+#pragma once
+// Paper 000, steps 1-4 on one pair of frames of one camera: motion refinement from the odometry
+// prior, Fusiello rectification, dense disparity over the search range that the depth limits
+// and the refined baseline give, and triangulation. The offline tool and the nodelet both run
+// exactly this, so what the tests measure is what the rover runs.
+
+#include "wide_baseline_stereo/dense_matching.h"
+#include "wide_baseline_stereo/motion_refinement.h"
+#include "wide_baseline_stereo/rectification.h"
+#include "wide_baseline_stereo/triangulation.h"
+
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include <string>
+#include <vector>
+
+namespace wide_baseline_stereo {
+
+struct PairPipelineOptions {
+  MotionOptions motion;
+  RectifyOptions rectify;
+  DenseMatchOptions dense;          // min_disparity / num_disparities are set from the range
+  TriangulationOptions triangulation;
+  double min_depth_m = 3.0;         // nearest terrain searched densely: the largest disparity
+  double max_depth_m = 5000.0;      // farthest: the smallest disparity
+  double max_disparity_fraction = 0.5;  // never search more than this fraction of the width
+
+  /// Keys "high_pass.*", "forstner.*", "matching.*", "ransac.*", "bundle.*", "motion.min_matches",
+  /// "rectify.*", "dense.*" (without the two disparity counts), "triangulation.*", "range.*".
+  std::vector<OptionField> Fields();
+  std::vector<YamlSection> Sections();
+  std::string Check() const;
+};
+
+/// Which stages run: a caller with nobody listening to clouds skips the dense stages.
+enum class PairStages { kMotionOnly, kRectify, kDisparity, kAll };
+
+struct PairResult {
+  bool ok = false;                  // every requested stage succeeded
+  std::string failed_stage;         // "", "input", "motion", "rectification" or "disparity"
+  std::string failure;              // why, when !ok
+  MotionResult motion;
+  Rectification rectification;
+  cv::Mat left_rect, right_rect;    // CV_8UC1 rectified views (left may be frame 1: see swapped)
+  int min_disparity = 0, max_disparity = 0;  // px, the searched range
+  DisparityResult disparity;
+  std::vector<TriangulatedPoint> points;  // left rectified optical frame
+  double seconds_motion = 0, seconds_rectify = 0, seconds_disparity = 0, seconds_triangulate = 0;
+};
+
+/// `gray0`, `gray1`: CV_8UC1 frames of `camera` (distortion: plumb_bob, may be empty or zero).
+/// `prior_T_cam0_cam1` from odometry; its length fixes the scale.
+PairResult ProcessPair(const cv::Mat& gray0, const cv::Mat& gray1, const PinholeCamera& camera,
+                       const std::vector<double>& distortion, const Eigen::Isometry3d& prior_T_cam0_cam1,
+                       const PairPipelineOptions& options, PairStages stages = PairStages::kAll);
+
+/// Points compared with a ground-truth depth image (the simulator's) of the camera they are
+/// expressed in after `T_truth_points`. Depth error = estimated z - true z at the pixel.
+struct DepthComparison {
+  int compared = 0;                 // points that project onto a finite truth depth
+  int outside = 0;                  // points that project outside the image or onto sky
+  double median_abs_relative = 0;   // median |dz| / z_true
+  double within_5_percent = 0;      // fraction with |dz| / z_true <= 0.05
+  double rms_m = 0, bias_m = 0;     // of dz
+  double within_3_sigma = 0;        // fraction with |dz| <= 3 range_sigma (finite sigma only)
+  struct Bin {
+    double min_depth_m = 0, max_depth_m = 0;
+    int count = 0;
+    double rms_m = 0, bias_m = 0, median_predicted_sigma_m = 0;
+  };
+  std::vector<Bin> bins;            // by true depth, doubling from 1 m
+};
+DepthComparison CompareToTruthDepth(const std::vector<TriangulatedPoint>& points,
+                                    const Eigen::Isometry3d& T_truth_points, const PinholeCamera& camera,
+                                    const cv::Mat& truth_depth);
+
+/// Disparity colour map for people: TURBO over [0, max_disparity], black where undefined.
+cv::Mat ColourDisparity(const cv::Mat& disparity, double max_disparity);
+
+}  // namespace wide_baseline_stereo

@@ -1,0 +1,233 @@
+#include "wide_baseline_stereo/frame_buffer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+namespace wide_baseline_stereo {
+namespace {
+
+std::string Format(double value, int precision = 2) {
+  std::ostringstream out;
+  out.setf(std::ios::fixed);
+  out.precision(precision);
+  out << value;
+  return out.str();
+}
+
+double RotationAngleDeg(const Eigen::Matrix3d& rotation) {
+  return Eigen::AngleAxisd(rotation).angle() * 180.0 / M_PI;
+}
+
+}  // namespace
+
+std::vector<OptionField> FrameBufferOptions::Fields() {
+  return {{"policy", &policy},
+          {"min_baseline_m", &min_baseline_m},
+          {"max_baseline_m", &max_baseline_m},
+          {"target_distance_m", &target_distance_m},
+          {"target_range_std_m", &target_range_std_m},
+          {"disparity_std_px", &disparity_std_px},
+          {"max_rotation_deg", &max_rotation_deg},
+          {"min_predicted_overlap", &min_predicted_overlap},
+          {"overlap_depth_m", &overlap_depth_m},
+          {"keyframe_spacing_m", &keyframe_spacing_m},
+          {"min_pair_spacing_m", &min_pair_spacing_m},
+          {"max_frames", &max_frames},
+          {"max_age_s", &max_age_s}};
+}
+
+std::string FrameBufferOptions::Check() const {
+  if (policy != "fixed" && policy != "accuracy") {
+    return "policy must be fixed or accuracy, not '" + policy + "'";
+  }
+  if (!(min_baseline_m > 0 && max_baseline_m > min_baseline_m)) {
+    return "min_baseline_m and max_baseline_m must satisfy 0 < min < max";
+  }
+  if (!(target_distance_m > 0 && target_range_std_m > 0 && disparity_std_px > 0)) {
+    return "target_distance_m, target_range_std_m and disparity_std_px must be > 0";
+  }
+  if (!(max_rotation_deg > 0 && max_rotation_deg <= 90)) return "max_rotation_deg must be in (0, 90]";
+  if (!(min_predicted_overlap >= 0 && min_predicted_overlap < 1)) {
+    return "min_predicted_overlap must be in [0, 1)";
+  }
+  if (!(overlap_depth_m > 0)) return "overlap_depth_m must be > 0";
+  if (!(keyframe_spacing_m >= 0 && min_pair_spacing_m >= 0)) return "spacings must be >= 0";
+  if (max_frames < 2 || max_frames > 10000) return "max_frames must be in 2..10000";
+  if (!(max_age_s > 0)) return "max_age_s must be > 0";
+  return "";
+}
+
+double RequiredBaselineM(const FrameBufferOptions& options, double focal_px) {
+  if (options.policy == "fixed") return options.min_baseline_m;
+  // sigma_Z = Z^2 sigma_d / (f B)  =>  B = Z^2 sigma_d / (f sigma_Z)
+  return options.target_distance_m * options.target_distance_m * options.disparity_std_px /
+         (focal_px * options.target_range_std_m);
+}
+
+double PredictedOverlap(const PinholeCamera& camera, const Eigen::Isometry3d& T_cam0_cam1, double depth_m) {
+  const Eigen::Isometry3d T_cam1_cam0 = T_cam0_cam1.inverse();
+  constexpr int kColumns = 16, kRows = 12;
+  int inside = 0;
+  for (int row = 0; row < kRows; ++row) {
+    for (int column = 0; column < kColumns; ++column) {
+      const double u = (column + 0.5) * camera.width / kColumns;
+      const double v = (row + 0.5) * camera.height / kRows;
+      const Eigen::Vector3d ray((u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy, 1.0);
+      const Eigen::Vector3d in1 = T_cam1_cam0 * (ray * depth_m);
+      if (in1.z() <= 0) continue;
+      const double u1 = camera.fx * in1.x() / in1.z() + camera.cx;
+      const double v1 = camera.fy * in1.y() / in1.z() + camera.cy;
+      if (u1 >= 0 && u1 < camera.width && v1 >= 0 && v1 < camera.height) ++inside;
+    }
+  }
+  return static_cast<double>(inside) / (kColumns * kRows);
+}
+
+FrameBuffer::FrameBuffer(const FrameBufferOptions& options, const PinholeCamera& camera)
+    : options_(options), camera_(camera) {}
+
+void FrameBuffer::Clear() {
+  frames_.clear();
+  have_last_pair_ = false;
+  newest_stamp_s_ = -1e300;
+}
+
+PairDecision FrameBuffer::Add(const BufferedFrame& frame) {
+  PairDecision decision;
+  auto say = [&decision](const std::string& key, const std::string& reason) {
+    decision.reason_key = key;
+    decision.reason = reason;
+    return decision;
+  };
+  if (!frame.T_odom_camera.matrix().allFinite() || !std::isfinite(frame.stamp_s)) {
+    return say("bad_pose", "the frame's pose or stamp is not finite: frame dropped");
+  }
+  if (frame.stamp_s == newest_stamp_s_) {
+    return say("duplicate_stamp", "a frame with stamp " + Format(frame.stamp_s, 3) +
+                                      " s was seen already: frame dropped");
+  }
+  std::string cleared;
+  if (frame.stamp_s < newest_stamp_s_) {
+    cleared = "time went backwards by " + Format(newest_stamp_s_ - frame.stamp_s, 3) +
+              " s (bag loop or clock reset): buffer cleared; ";
+    Clear();
+  }
+  newest_stamp_s_ = frame.stamp_s;
+  while (!frames_.empty() && (frame.stamp_s - frames_.front().stamp_s > options_.max_age_s ||
+                              static_cast<int>(frames_.size()) >= options_.max_frames)) {
+    frames_.pop_front();
+  }
+  const Eigen::Vector3d position = frame.T_odom_camera.translation();
+  const bool keep = frames_.empty() || (position - frames_.back().T_odom_camera.translation()).norm() >=
+                                           options_.keyframe_spacing_m;
+  const std::string waiting_key = cleared.empty() ? "" : "time_backwards";
+
+  if (frames_.empty()) {
+    frames_.push_back(frame);
+    return say(cleared.empty() ? "first_frame" : "time_backwards", cleared + "first frame buffered");
+  }
+  const double required = RequiredBaselineM(options_, camera_.fx);
+  if (have_last_pair_ && (position - last_pair_position_).norm() < options_.min_pair_spacing_m) {
+    if (keep) frames_.push_back(frame);
+    return say("pair_spacing", "moved " + Format((position - last_pair_position_).norm()) +
+                                   " m since the last pair, less than min_pair_spacing_m");
+  }
+  // The narrowest eligible baseline at or above the requirement: most overlap, and appearance
+  // changes least, for the accuracy asked.
+  const BufferedFrame* best = nullptr;
+  double widest = 0.0;
+  std::string refusal_key = "baseline_short", refusal;
+  for (const BufferedFrame& candidate : frames_) {
+    const Eigen::Isometry3d T_cam0_cam1 = candidate.T_odom_camera.inverse() * frame.T_odom_camera;
+    const double baseline = T_cam0_cam1.translation().norm();
+    widest = std::max(widest, baseline);
+    if (baseline < required) continue;
+    if (baseline > options_.max_baseline_m) {
+      if (refusal.empty()) {
+        refusal_key = "baseline_wide";
+        refusal = "baseline " + Format(baseline) + " m exceeds max_baseline_m " + Format(options_.max_baseline_m);
+      }
+      continue;
+    }
+    const double rotation = RotationAngleDeg(T_cam0_cam1.rotation());
+    if (rotation > options_.max_rotation_deg) {
+      refusal_key = "rotation";
+      refusal = "the views turn " + Format(rotation, 1) + " deg over a " + Format(baseline) +
+                " m baseline, more than max_rotation_deg";
+      continue;
+    }
+    const double overlap = PredictedOverlap(camera_, T_cam0_cam1, options_.overlap_depth_m);
+    if (overlap < options_.min_predicted_overlap) {
+      refusal_key = "overlap";
+      refusal = "predicted overlap " + Format(overlap) + " at " + Format(options_.overlap_depth_m, 0) +
+                " m is below min_predicted_overlap";
+      continue;
+    }
+    if (best == nullptr || baseline < decision.baseline_m) {
+      best = &candidate;
+      decision.baseline_m = baseline;
+      decision.rotation_deg = rotation;
+      decision.predicted_overlap = overlap;
+    }
+  }
+  if (best != nullptr) {
+    decision.formed = true;
+    decision.earlier = *best;
+    decision.later = frame;
+    have_last_pair_ = true;
+    last_pair_position_ = position;
+    if (keep) frames_.push_back(frame);
+    return say("formed", cleared + "pair over a " + Format(decision.baseline_m) + " m baseline");
+  }
+  if (keep) frames_.push_back(frame);
+  if (refusal.empty()) {
+    refusal = "widest baseline " + Format(widest) + " m is below the " + Format(required) + " m required";
+  }
+  return say(waiting_key.empty() ? refusal_key : waiting_key, cleared + refusal);
+}
+
+std::string PoseHistory::Add(double stamp_s, const Eigen::Isometry3d& pose) {
+  if (!std::isfinite(stamp_s) || !pose.matrix().allFinite()) return "the odometry pose or stamp is not finite";
+  const Eigen::Matrix3d R = pose.rotation();
+  if (!((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() < 1e-3)) {
+    return "the odometry orientation is not a unit quaternion";
+  }
+  std::string note;
+  if (!poses_.empty() && stamp_s <= poses_.back().first) {
+    if (stamp_s == poses_.back().first) return "duplicate odometry stamp: pose ignored";
+    note = "odometry time went backwards by " + Format(poses_.back().first - stamp_s, 3) +
+           " s: history cleared";
+    poses_.clear();
+  }
+  poses_.emplace_back(stamp_s, pose);
+  while (poses_.size() > max_poses_ || (poses_.size() > 2 && stamp_s - poses_.front().first > max_span_s_)) {
+    poses_.pop_front();
+  }
+  return note;
+}
+
+bool PoseHistory::Interpolate(double stamp_s, Eigen::Isometry3d* pose, double max_extrapolation_s) const {
+  if (poses_.empty()) return false;
+  if (stamp_s <= poses_.front().first) {
+    if (poses_.front().first - stamp_s > max_extrapolation_s) return false;
+    *pose = poses_.front().second;
+    return true;
+  }
+  if (stamp_s >= poses_.back().first) {
+    if (stamp_s - poses_.back().first > max_extrapolation_s) return false;
+    *pose = poses_.back().second;
+    return true;
+  }
+  const auto after = std::lower_bound(poses_.begin(), poses_.end(), stamp_s,
+                                      [](const auto& entry, double t) { return entry.first < t; });
+  const auto before = std::prev(after);
+  const double w = (stamp_s - before->first) / (after->first - before->first);
+  const Eigen::Quaterniond q0(before->second.rotation()), q1(after->second.rotation());
+  pose->setIdentity();
+  pose->linear() = q0.slerp(w, q1).toRotationMatrix();
+  pose->translation() = (1 - w) * before->second.translation() + w * after->second.translation();
+  return true;
+}
+
+}  // namespace wide_baseline_stereo

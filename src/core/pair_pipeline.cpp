@@ -1,0 +1,221 @@
+#include "wide_baseline_stereo/pair_pipeline.h"
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+namespace wide_baseline_stereo {
+namespace {
+
+double SecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+bool AnyNonZero(const std::vector<double>& values) {
+  return std::any_of(values.begin(), values.end(), [](double v) { return v != 0.0; });
+}
+
+}  // namespace
+
+std::vector<YamlSection> PairPipelineOptions::Sections() {
+  std::vector<YamlSection> sections = motion.Sections();
+  std::vector<OptionField> dense_fields;
+  for (const OptionField& field : dense.Fields()) {
+    // The searched range follows from range.* and the refined baseline, never from a count.
+    if (field.name != "min_disparity" && field.name != "num_disparities") dense_fields.push_back(field);
+  }
+  sections.push_back({"rectify", rectify.Fields()});
+  sections.push_back({"dense", dense_fields});
+  sections.push_back({"triangulation", triangulation.Fields()});
+  sections.push_back({"range",
+                      {{"min_depth_m", &min_depth_m},
+                       {"max_depth_m", &max_depth_m},
+                       {"max_disparity_fraction", &max_disparity_fraction}}});
+  return sections;
+}
+
+std::vector<OptionField> PairPipelineOptions::Fields() { return FlattenSections(Sections()); }
+
+std::string PairPipelineOptions::Check() const {
+  for (const auto& [name, problem] :
+       {std::make_pair("motion", motion.Check()), std::make_pair("rectify", rectify.Check()),
+        std::make_pair("dense", dense.Check()),
+        std::make_pair("triangulation", triangulation.Check())}) {
+    if (!problem.empty()) return std::string(name) + ": " + problem;
+  }
+  if (!(min_depth_m > 0 && max_depth_m > min_depth_m)) {
+    return "range: min_depth_m and max_depth_m must satisfy 0 < min_depth_m < max_depth_m";
+  }
+  if (!(max_disparity_fraction > 0 && max_disparity_fraction <= 1)) {
+    return "range: max_disparity_fraction must be in (0, 1]";
+  }
+  return "";
+}
+
+PairResult ProcessPair(const cv::Mat& gray0, const cv::Mat& gray1, const PinholeCamera& camera,
+                       const std::vector<double>& distortion, const Eigen::Isometry3d& prior_T_cam0_cam1,
+                       const PairPipelineOptions& options, PairStages stages) {
+  PairResult result;
+  auto fail = [&result](const std::string& stage, const std::string& why) {
+    result.failed_stage = stage;
+    result.failure = why;
+    return result;
+  };
+  std::string problem = options.Check();
+  if (problem.empty()) problem = camera.Check();
+  if (problem.empty() && (gray0.type() != CV_8UC1 || gray1.type() != CV_8UC1)) {
+    problem = "both frames must be 8-bit single-channel";
+  }
+  if (problem.empty() && (gray0.cols != camera.width || gray0.rows != camera.height ||
+                          gray1.size() != gray0.size())) {
+    problem = "frames of " + std::to_string(gray0.cols) + "x" + std::to_string(gray0.rows) + " and " +
+              std::to_string(gray1.cols) + "x" + std::to_string(gray1.rows) + " for a camera of " +
+              std::to_string(camera.width) + "x" + std::to_string(camera.height);
+  }
+  if (problem.empty() && !prior_T_cam0_cam1.matrix().allFinite()) problem = "the prior is not finite";
+  if (problem.empty() && !(prior_T_cam0_cam1.translation().norm() > 1e-6)) {
+    problem = "zero baseline in the prior: the pair has no stereo";
+  }
+  if (!problem.empty()) return fail("input", problem);
+
+  // Motion refinement works on undistorted pixels; rectification undoes distortion itself.
+  auto start = std::chrono::steady_clock::now();
+  cv::Mat undistorted0 = gray0, undistorted1 = gray1;
+  if (AnyNonZero(distortion)) {
+    cv::Mat K;
+    cv::eigen2cv(camera.K(), K);
+    cv::undistort(gray0, undistorted0, K, distortion);
+    cv::undistort(gray1, undistorted1, K, distortion);
+  }
+  result.motion = RefineMotion(undistorted0, undistorted1, camera, prior_T_cam0_cam1, options.motion);
+  result.seconds_motion = SecondsSince(start);
+  if (!result.motion.ok) return fail("motion", result.motion.diagnostics.failure);
+  if (stages == PairStages::kMotionOnly) {
+    result.ok = true;
+    return result;
+  }
+
+  start = std::chrono::steady_clock::now();
+  result.rectification = Rectify(camera, distortion, result.motion.T_cam0_cam1, options.rectify);
+  if (!result.rectification.ok) return fail("rectification", result.rectification.refusal);
+  const int left = result.rectification.swapped ? 1 : 0;
+  result.left_rect = RemapView(result.rectification, 0, left == 0 ? gray0 : gray1);
+  result.right_rect = RemapView(result.rectification, 1, left == 0 ? gray1 : gray0);
+  result.seconds_rectify = SecondsSince(start);
+  if (stages == PairStages::kRectify) {
+    result.ok = true;
+    return result;
+  }
+
+  // d = f B / Z over the depth range, within a fraction of the width.
+  const double fB = result.rectification.K_rectified(0, 0) * result.rectification.baseline_m;
+  result.min_disparity = std::max(0, static_cast<int>(std::floor(fB / options.max_depth_m)));
+  const int widest = static_cast<int>(camera.width * options.max_disparity_fraction);
+  result.max_disparity = std::min(widest, static_cast<int>(std::ceil(fB / options.min_depth_m)));
+  if (result.max_disparity <= result.min_disparity + 1) {
+    return fail("disparity", "the depth range " + std::to_string(options.min_depth_m) + ".." +
+                                 std::to_string(options.max_depth_m) + " m gives no disparity to search at a " +
+                                 std::to_string(result.rectification.baseline_m) + " m baseline");
+  }
+  DenseMatchOptions dense = options.dense;
+  dense.min_disparity = result.min_disparity;
+  dense.num_disparities = std::min(2048, result.max_disparity - result.min_disparity + 1);
+  start = std::chrono::steady_clock::now();
+  result.disparity = ComputeDisparity(result.left_rect, result.right_rect, dense);
+  result.seconds_disparity = SecondsSince(start);
+  if (!result.disparity.error.empty()) return fail("disparity", result.disparity.error);
+  if (stages == PairStages::kDisparity) {
+    result.ok = true;
+    return result;
+  }
+
+  start = std::chrono::steady_clock::now();
+  const Eigen::Matrix3d& K = result.rectification.K_rectified;
+  result.points = Triangulate(result.disparity.disparity, result.disparity.sigma, result.left_rect, K(0, 0),
+                              K(0, 2), K(1, 2), result.rectification.baseline_m, options.triangulation);
+  result.seconds_triangulate = SecondsSince(start);
+  result.ok = true;
+  return result;
+}
+
+DepthComparison CompareToTruthDepth(const std::vector<TriangulatedPoint>& points,
+                                    const Eigen::Isometry3d& T_truth_points, const PinholeCamera& camera,
+                                    const cv::Mat& truth_depth) {
+  CV_Assert(truth_depth.type() == CV_32FC1);
+  DepthComparison comparison;
+  std::vector<double> relative;
+  double sum = 0, sum_squares = 0;
+  int with_sigma = 0, within = 0;
+  struct Accumulator {
+    int count = 0;
+    double sum = 0, sum_squares = 0;
+    std::vector<double> sigmas;
+  };
+  std::vector<Accumulator> bins;
+  for (const TriangulatedPoint& point : points) {
+    const Eigen::Vector3d p = T_truth_points * Eigen::Vector3d(point.x, point.y, point.z);
+    const int u = static_cast<int>(std::lround(camera.fx * p.x() / p.z() + camera.cx));
+    const int v = static_cast<int>(std::lround(camera.fy * p.y() / p.z() + camera.cy));
+    if (!(p.z() > 0) || u < 0 || v < 0 || u >= truth_depth.cols || v >= truth_depth.rows ||
+        !std::isfinite(truth_depth.at<float>(v, u))) {
+      ++comparison.outside;
+      continue;
+    }
+    const double truth = truth_depth.at<float>(v, u);
+    const double error = p.z() - truth;
+    ++comparison.compared;
+    relative.push_back(std::abs(error) / truth);
+    sum += error;
+    sum_squares += error * error;
+    if (std::isfinite(point.range_sigma)) {
+      ++with_sigma;
+      if (std::abs(error) <= 3.0 * point.range_sigma) ++within;
+    }
+    const size_t bin = static_cast<size_t>(std::max(0.0, std::floor(std::log2(std::max(truth, 1.0)))));
+    if (bins.size() <= bin) bins.resize(bin + 1);
+    bins[bin].count++;
+    bins[bin].sum += error;
+    bins[bin].sum_squares += error * error;
+    if (std::isfinite(point.range_sigma)) bins[bin].sigmas.push_back(point.range_sigma);
+  }
+  if (comparison.compared == 0) return comparison;
+  comparison.within_5_percent =
+      std::count_if(relative.begin(), relative.end(), [](double r) { return r <= 0.05; }) /
+      static_cast<double>(relative.size());
+  std::nth_element(relative.begin(), relative.begin() + relative.size() / 2, relative.end());
+  comparison.median_abs_relative = relative[relative.size() / 2];
+  comparison.bias_m = sum / comparison.compared;
+  comparison.rms_m = std::sqrt(sum_squares / comparison.compared);
+  comparison.within_3_sigma = with_sigma > 0 ? static_cast<double>(within) / with_sigma : 0.0;
+  for (size_t i = 0; i < bins.size(); ++i) {
+    if (bins[i].count == 0) continue;
+    DepthComparison::Bin bin;
+    bin.min_depth_m = std::pow(2.0, static_cast<double>(i));
+    bin.max_depth_m = 2 * bin.min_depth_m;
+    bin.count = bins[i].count;
+    bin.bias_m = bins[i].sum / bin.count;
+    bin.rms_m = std::sqrt(bins[i].sum_squares / bin.count);
+    std::vector<double>& sigmas = bins[i].sigmas;
+    if (!sigmas.empty()) {
+      std::nth_element(sigmas.begin(), sigmas.begin() + sigmas.size() / 2, sigmas.end());
+      bin.median_predicted_sigma_m = sigmas[sigmas.size() / 2];
+    }
+    comparison.bins.push_back(bin);
+  }
+  return comparison;
+}
+
+cv::Mat ColourDisparity(const cv::Mat& disparity, double max_disparity) {
+  CV_Assert(disparity.type() == CV_32FC1);
+  cv::Mat scaled, colour;
+  disparity.convertTo(scaled, CV_8U, 255.0 / std::max(1.0, max_disparity));
+  cv::applyColorMap(scaled, colour, cv::COLORMAP_TURBO);
+  colour.setTo(cv::Scalar(0, 0, 0), ~(disparity == disparity));
+  return colour;
+}
+
+}  // namespace wide_baseline_stereo

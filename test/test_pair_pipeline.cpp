@@ -1,0 +1,242 @@
+// The pair pipeline (motion, rectification, dense matching, triangulation) end to end on a
+// simulated pair, the frame buffer's baseline policy, and the odometry history.
+#include "test_geometry.h"
+#include "wide_baseline_stereo/frame_buffer.h"
+#include "wide_baseline_stereo/pair_pipeline.h"
+#include "wide_baseline_stereo/terrain_simulator.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <iostream>
+
+namespace wbs = wide_baseline_stereo;
+using wbs::testing_geometry::Pose;
+
+namespace {
+
+wbs::PinholeCamera TestCamera() {
+  wbs::PinholeCamera camera;
+  camera.fx = camera.fy = 1000;
+  camera.cx = 511.5;
+  camera.cy = 383.5;
+  camera.width = 1024;
+  camera.height = 768;
+  return camera;
+}
+
+// A camera looking along odom +y (optical z), moving along odom +x (its optical x: sideways).
+wbs::BufferedFrame FrameAt(double stamp_s, double x_m, double yaw_deg = 0.0) {
+  wbs::BufferedFrame frame;
+  frame.stamp_s = stamp_s;
+  Eigen::Matrix3d looking_along_y;
+  looking_along_y << 1, 0, 0, 0, 0, 1, 0, -1, 0;  // columns: optical x, y, z in odom
+  frame.T_odom_camera.linear() =
+      Eigen::AngleAxisd(yaw_deg * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix() * looking_along_y;
+  frame.T_odom_camera.translation() = Eigen::Vector3d(x_m, 0, 0);
+  return frame;
+}
+
+}  // namespace
+
+TEST(PipelineOptions, ConfigYamlMirrorsTheStructDefaults) {
+  const std::string path = std::string(WBS_CONFIG_DIR) + "/wide_baseline_stereo.yaml";
+  wbs::PairPipelineOptions from_yaml, defaults;
+  wbs::FrameBufferOptions buffer_from_yaml, buffer_defaults;
+  std::vector<wbs::YamlSection> sections = from_yaml.Sections();
+  sections.push_back({"buffer", buffer_from_yaml.Fields()});
+  ASSERT_EQ(wbs::LoadYamlSections(path, sections), "");
+  EXPECT_EQ(wbs::OptionFieldValues(from_yaml.Fields()), wbs::OptionFieldValues(defaults.Fields()));
+  EXPECT_EQ(wbs::OptionFieldValues(buffer_from_yaml.Fields()), wbs::OptionFieldValues(buffer_defaults.Fields()));
+  // Every field is spelled out in the YAML: a changed default there would show.
+  wbs::PairPipelineOptions changed;
+  changed.motion.bundle.loss = "huber";
+  changed.dense.max_sigma_px = 9;
+  changed.max_depth_m = 7;
+  ASSERT_EQ(wbs::LoadYamlSections(path, changed.Sections()), "");
+  EXPECT_EQ(changed.motion.bundle.loss, "cauchy");
+  EXPECT_DOUBLE_EQ(changed.dense.max_sigma_px, 0.6);
+  EXPECT_DOUBLE_EQ(changed.max_depth_m, 5000);
+  // The fields a YAML cannot hold do not appear: the disparity range comes from range.*.
+  for (const wbs::OptionField& field : defaults.Fields()) {
+    EXPECT_NE(field.name, "dense.num_disparities");
+  }
+  changed.min_depth_m = 10;
+  changed.max_depth_m = 5;
+  EXPECT_NE(changed.Check().find("range"), std::string::npos);
+}
+
+TEST(FrameBuffer, FormsAPairOnlyOnceTheBaselineIsReached) {
+  wbs::FrameBufferOptions options;  // fixed, 1..10 m, pairs 0.5 m apart
+  wbs::FrameBuffer buffer(options, TestCamera());
+  EXPECT_EQ(buffer.Add(FrameAt(0.0, 0.0)).reason_key, "first_frame");
+  for (int i = 1; i < 5; ++i) {
+    const wbs::PairDecision decision = buffer.Add(FrameAt(i, 0.2 * i));
+    EXPECT_FALSE(decision.formed) << i;
+    EXPECT_EQ(decision.reason_key, "baseline_short") << decision.reason;
+  }
+  wbs::PairDecision decision = buffer.Add(FrameAt(5, 1.0));
+  ASSERT_TRUE(decision.formed) << decision.reason;
+  EXPECT_NEAR(decision.baseline_m, 1.0, 1e-9);
+  EXPECT_EQ(decision.earlier.stamp_s, 0.0);
+  EXPECT_EQ(decision.later.stamp_s, 5.0);
+  EXPECT_GT(decision.predicted_overlap, 0.9);
+  // The next pair waits for min_pair_spacing_m of travel, then takes the narrowest >= 1 m.
+  decision = buffer.Add(FrameAt(6, 1.2));
+  EXPECT_EQ(decision.reason_key, "pair_spacing") << decision.reason;
+  decision = buffer.Add(FrameAt(7, 1.6));
+  ASSERT_TRUE(decision.formed) << decision.reason;
+  EXPECT_EQ(decision.earlier.stamp_s, 3.0);  // 0.6 m -> 1.6 m: exactly 1 m
+}
+
+TEST(FrameBuffer, AccuracyPolicyDerivesTheBaseline) {
+  wbs::FrameBufferOptions options;
+  options.policy = "accuracy";
+  options.target_distance_m = 500;
+  options.target_range_std_m = 25;
+  options.disparity_std_px = 0.3;
+  // B = Z^2 sigma_d / (f sigma_Z) = 250000 * 0.3 / (1000 * 25) = 3 m
+  EXPECT_NEAR(wbs::RequiredBaselineM(options, 1000), 3.0, 1e-12);
+  wbs::FrameBuffer buffer(options, TestCamera());
+  buffer.Add(FrameAt(0, 0));
+  EXPECT_FALSE(buffer.Add(FrameAt(1, 2.9)).formed);
+  EXPECT_TRUE(buffer.Add(FrameAt(2, 3.1)).formed);
+}
+
+TEST(FrameBuffer, SkipsTurnsAndPoorOverlapWithTheReason) {
+  wbs::FrameBufferOptions options;
+  options.max_baseline_m = 100;
+  wbs::FrameBuffer turning(options, TestCamera());
+  turning.Add(FrameAt(0, 0));
+  wbs::PairDecision decision = turning.Add(FrameAt(1, 2.0, 30.0));
+  EXPECT_EQ(decision.reason_key, "rotation") << decision.reason;
+  EXPECT_NE(decision.reason.find("30.0 deg"), std::string::npos) << decision.reason;
+
+  wbs::FrameBuffer far(options, TestCamera());
+  far.Add(FrameAt(0, 0));
+  decision = far.Add(FrameAt(1, 40.0));  // 40 m sideways at 50 m: the views barely share
+  EXPECT_EQ(decision.reason_key, "overlap") << decision.reason;
+  EXPECT_LT(wbs::PredictedOverlap(TestCamera(), FrameAt(0, 0).T_odom_camera.inverse() *
+                                                     FrameAt(1, 40).T_odom_camera, 50.0),
+            0.4);
+  options.max_baseline_m = 10;
+  wbs::FrameBuffer wide(options, TestCamera());
+  wide.Add(FrameAt(0, 0));
+  EXPECT_EQ(wide.Add(FrameAt(1, 12.0)).reason_key, "baseline_wide");
+}
+
+TEST(FrameBuffer, BadTimeAndPosesAreNamedAndMemoryStaysBounded) {
+  wbs::FrameBufferOptions options;
+  options.max_frames = 5;
+  wbs::FrameBuffer buffer(options, TestCamera());
+  buffer.Add(FrameAt(0, 0));
+  EXPECT_EQ(buffer.Add(FrameAt(0, 0.5)).reason_key, "duplicate_stamp");
+  wbs::BufferedFrame nan_frame = FrameAt(1, 0.5);
+  nan_frame.T_odom_camera.translation().x() = std::nan("");
+  EXPECT_EQ(buffer.Add(nan_frame).reason_key, "bad_pose");
+  for (int i = 1; i < 20; ++i) buffer.Add(FrameAt(i, 0.01 + 0.2 * i));
+  EXPECT_LE(buffer.size(), 5u);
+  const wbs::PairDecision decision = buffer.Add(FrameAt(3, 0.0));
+  EXPECT_EQ(decision.reason_key, "time_backwards") << decision.reason;
+  EXPECT_NE(decision.reason.find("buffer cleared"), std::string::npos);
+  EXPECT_EQ(buffer.size(), 1u);
+  // Frames closer than keyframe_spacing_m still pair, but are not kept.
+  wbs::FrameBuffer spaced(wbs::FrameBufferOptions(), TestCamera());
+  spaced.Add(FrameAt(0, 0));
+  for (int i = 1; i <= 30; ++i) spaced.Add(FrameAt(i, 0.01 * i));
+  EXPECT_LE(spaced.size(), 4u);
+}
+
+TEST(PoseHistory, InterpolatesAndRefusesBadPoses) {
+  wbs::PoseHistory history(10.0);
+  EXPECT_EQ(history.Add(0.0, Pose({0, 0, 0}, {0, 0, 0})), "");
+  EXPECT_EQ(history.Add(1.0, Pose({0, 0, 10}, {1, 0, 0})), "");
+  Eigen::Isometry3d pose;
+  ASSERT_TRUE(history.Interpolate(0.5, &pose));
+  EXPECT_NEAR(pose.translation().x(), 0.5, 1e-12);
+  EXPECT_NEAR(Eigen::AngleAxisd(pose.rotation()).angle() * 180 / M_PI, 5.0, 1e-9);
+  EXPECT_FALSE(history.Interpolate(2.0, &pose));
+  EXPECT_TRUE(history.Interpolate(1.05, &pose));
+  Eigen::Isometry3d bad = Pose({0, 0, 0}, {std::nan(""), 0, 0});
+  EXPECT_NE(history.Add(2.0, bad).find("not finite"), std::string::npos);
+  Eigen::Isometry3d skewed = Eigen::Isometry3d::Identity();
+  skewed.linear() *= 2.0;
+  EXPECT_NE(history.Add(2.0, skewed).find("unit quaternion"), std::string::npos);
+  EXPECT_NE(history.Add(1.0, Pose({0, 0, 0}, {0, 0, 0})).find("duplicate"), std::string::npos);
+  EXPECT_NE(history.Add(0.5, Pose({0, 0, 0}, {0, 0, 0})).find("backwards"), std::string::npos);
+  EXPECT_EQ(history.size(), 1u);
+  for (int i = 1; i <= 100; ++i) history.Add(0.5 + i, Pose({0, 0, 0}, {0, 0, 0}));
+  EXPECT_LE(history.size(), 12u);  // 10 s span
+}
+
+TEST(ProcessPair, SimulatedPairGivesRangeWithinItsPredictedSigma) {
+  wbs::ScenarioOptions scenario;
+  ASSERT_EQ(scenario.LoadYaml(std::string(WBS_CONFIG_DIR) + "/scenarios/mars_yard.yaml"), "");
+  scenario.terrain.seed = 4;
+  scenario.camera.width = 640;
+  scenario.camera.height = 480;
+  const wbs::TerrainWorld world(scenario.terrain, wbs::PathPolyline(scenario.path, 0.5));
+  const auto poses = wbs::FramePoses(scenario.path, world);
+  const Eigen::Isometry3d base_from_camera = wbs::BaseFromCamera(scenario.camera);
+  const Eigen::Isometry3d w0 = poses[0].world_from_base() * base_from_camera;
+  const Eigen::Isometry3d w1 = poses[5].world_from_base() * base_from_camera;  // 1 m
+  const auto frame0 = wbs::RenderFrame(world, scenario.camera, w0, 1);
+  const auto frame1 = wbs::RenderFrame(world, scenario.camera, w1, 2);
+  const Eigen::Isometry3d truth = w0.inverse() * w1;
+  Eigen::Isometry3d prior = truth;
+  prior.linear() = Eigen::AngleAxisd(1.0 * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix() *
+                   truth.linear();
+  wbs::PinholeCamera camera;
+  const Eigen::Matrix3d K = scenario.camera.K();
+  camera.fx = K(0, 0);
+  camera.fy = K(1, 1);
+  camera.cx = K(0, 2);
+  camera.cy = K(1, 2);
+  camera.width = scenario.camera.width;
+  camera.height = scenario.camera.height;
+  const wbs::PairResult pair =
+      wbs::ProcessPair(frame0.mono, frame1.mono, camera, {}, prior, wbs::PairPipelineOptions());
+  ASSERT_TRUE(pair.ok) << pair.failed_stage << ": " << pair.failure;
+  EXPECT_LT(wbs::RotationErrorDeg(pair.motion.T_cam0_cam1, truth), 0.3);
+  ASSERT_GT(pair.points.size(), 20000u);
+  const wbs::DepthComparison comparison = wbs::CompareToTruthDepth(
+      pair.points, pair.rectification.T_cam0_left_rectified, camera, frame0.depth);
+  std::cout << "mars_yard 1 m pair at 640x480: " << pair.points.size() << " points, depth error median "
+            << 100 * comparison.median_abs_relative << " %, rms " << comparison.rms_m << " m, bias "
+            << comparison.bias_m << " m, within 5 % " << comparison.within_5_percent << ", within 3 sigma "
+            << comparison.within_3_sigma << "\n";
+  for (const auto& bin : comparison.bins) {
+    std::cout << "  true depth " << bin.min_depth_m << "-" << bin.max_depth_m << " m: " << bin.count
+              << " points, rms " << bin.rms_m << " m, bias " << bin.bias_m << " m, predicted sigma "
+              << bin.median_predicted_sigma_m << " m\n";
+  }
+  EXPECT_GT(comparison.compared, static_cast<int>(pair.points.size() * 0.9));
+  // 3-28 m at a 1 m baseline. Measured: median 1.8 %; mismatches on the wall give a long tail
+  // (rms 48 m), which the within-5 % fraction bounds.
+  EXPECT_LT(comparison.median_abs_relative, 0.03);
+  EXPECT_GT(comparison.within_5_percent, 0.85);  // measured 0.95
+
+  // Nothing but the motion when the caller asks for no more.
+  const wbs::PairResult motion_only = wbs::ProcessPair(frame0.mono, frame1.mono, camera, {}, prior,
+                                                       wbs::PairPipelineOptions(), wbs::PairStages::kMotionOnly);
+  EXPECT_TRUE(motion_only.ok);
+  EXPECT_TRUE(motion_only.left_rect.empty());
+}
+
+TEST(ProcessPair, BadInputIsNamedByStage) {
+  const wbs::PinholeCamera camera = TestCamera();
+  const cv::Mat image(768, 1024, CV_8UC1, cv::Scalar(100));
+  const Eigen::Isometry3d sideways = Pose({0, 0, 0}, {1, 0, 0});
+  wbs::PairResult result = wbs::ProcessPair(image, image, camera, {}, Pose({0, 0, 0}, {0, 0, 0}),
+                                            wbs::PairPipelineOptions());
+  EXPECT_EQ(result.failed_stage, "input");
+  EXPECT_NE(result.failure.find("zero baseline"), std::string::npos);
+  result = wbs::ProcessPair(image(cv::Rect(0, 0, 512, 384)).clone(), image, camera, {}, sideways,
+                            wbs::PairPipelineOptions());
+  EXPECT_EQ(result.failed_stage, "input");
+  EXPECT_NE(result.failure.find("512x384"), std::string::npos);
+  // A textureless pair fails in motion refinement with its reason.
+  result = wbs::ProcessPair(image, image, camera, {}, sideways, wbs::PairPipelineOptions());
+  EXPECT_EQ(result.failed_stage, "motion");
+  EXPECT_NE(result.failure.find("no features"), std::string::npos) << result.failure;
+}
