@@ -19,20 +19,23 @@ endif()
 
 find_package(catkin REQUIRED COMPONENTS
   roscpp roslib rosbag std_msgs sensor_msgs stereo_msgs geometry_msgs nav_msgs tf2_msgs cv_bridge
-  camera_calibration_parsers message_generation)
+  camera_calibration_parsers message_generation nodelet pluginlib image_transport tf2_ros tf2_eigen
+  diagnostic_updater dynamic_reconfigure)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d)
 find_package(Eigen3 REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(PCL REQUIRED COMPONENTS common io)
 
-add_message_files(FILES ScdqemPairScore.msg ScdqemDatasetScore.msg)
-generate_messages(DEPENDENCIES std_msgs)
+add_message_files(FILES ScdqemPairScore.msg ScdqemDatasetScore.msg WideBaselineMotion.msg)
+generate_messages(DEPENDENCIES std_msgs geometry_msgs)
+generate_dynamic_reconfigure_options(cfg/WideBaselineStereo.cfg)
 
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES wide_baseline_stereo_core
+  LIBRARIES wide_baseline_stereo_core wide_baseline_stereo_nodelet
   CATKIN_DEPENDS roscpp roslib rosbag std_msgs sensor_msgs stereo_msgs geometry_msgs nav_msgs
-    tf2_msgs cv_bridge camera_calibration_parsers message_runtime
+    tf2_msgs cv_bridge camera_calibration_parsers message_runtime nodelet image_transport tf2_ros
+    diagnostic_updater dynamic_reconfigure
   DEPENDS OpenCV CERES PCL)
 
 # ---- ROS-free core: every algorithm lives here; it never links catkin libraries. ----
@@ -67,18 +70,26 @@ add_library(wide_baseline_stereo_ros
   src/ros/image_conversions.cpp
   src/ros/bag_scoring.cpp
   src/ros/score_messages.cpp
-  src/ros/dataset_bag_writer.cpp)
+  src/ros/dataset_bag_writer.cpp
+  src/ros/ros_parameters.cpp
+  src/ros/stereo_output_evaluation.cpp)
 target_include_directories(wide_baseline_stereo_ros PUBLIC src/ros)
 target_include_directories(wide_baseline_stereo_ros SYSTEM PUBLIC ${catkin_INCLUDE_DIRS})
 target_link_libraries(wide_baseline_stereo_ros PUBLIC wide_baseline_stereo_core ${catkin_LIBRARIES})
 add_dependencies(wide_baseline_stereo_ros ${PROJECT_NAME}_generate_messages_cpp
-  ${catkin_EXPORTED_TARGETS})
+  ${PROJECT_NAME}_gencfg ${catkin_EXPORTED_TARGETS})
+
+# The nodelet (a plugin, nodelet_plugins.xml) and the same class as a standalone node.
+add_library(wide_baseline_stereo_nodelet src/ros/wide_baseline_stereo_nodelet.cpp)
+target_link_libraries(wide_baseline_stereo_nodelet wide_baseline_stereo_ros)
 
 # Executables: ROS tools link the adapter library, the others only the core.
 set(WBS_ROS_TOOLS scdqem_scorer:src/ros/scdqem_scorer_main.cpp
   dataset_to_bag:src/ros/dataset_to_bag_main.cpp
   terrain_simulator:src/ros/terrain_simulator_main.cpp
-  wide_baseline_pair:src/ros/wide_baseline_pair_main.cpp)
+  wide_baseline_pair:src/ros/wide_baseline_pair_main.cpp
+  wide_baseline_stereo_node:src/ros/wide_baseline_stereo_node.cpp
+  demo_summary:src/ros/demo_summary_main.cpp)
 set(WBS_CORE_TOOLS stereo_match:src/tools/stereo_match.cpp
   scdqem_benchmark:src/tools/scdqem_benchmark.cpp
   terrain_benchmark:src/tools/terrain_benchmark.cpp
@@ -92,19 +103,21 @@ foreach(entry IN LISTS WBS_ROS_TOOLS WBS_CORE_TOOLS)
   list(GET parts 1 source)
   add_executable(${name} ${source})
   if(entry IN_LIST WBS_ROS_TOOLS)
-    target_link_libraries(${name} wide_baseline_stereo_ros)
+    target_link_libraries(${name} wide_baseline_stereo_ros wide_baseline_stereo_nodelet)
   else()
     target_link_libraries(${name} wide_baseline_stereo_core)
   endif()
   list(APPEND WBS_EXECUTABLES ${name})
 endforeach()
 
-install(TARGETS wide_baseline_stereo_core wide_baseline_stereo_ros ${WBS_EXECUTABLES}
+install(TARGETS wide_baseline_stereo_core wide_baseline_stereo_ros wide_baseline_stereo_nodelet
+  ${WBS_EXECUTABLES}
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(DIRECTORY launch config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)

@@ -24,6 +24,13 @@
   <depend>stereo_msgs</depend>
   <depend>cv_bridge</depend>
   <depend>camera_calibration_parsers</depend>
+  <depend>nodelet</depend>
+  <depend>pluginlib</depend>
+  <depend>image_transport</depend>
+  <depend>tf2_ros</depend>
+  <depend>tf2_eigen</depend>
+  <depend>diagnostic_updater</depend>
+  <depend>dynamic_reconfigure</depend>
   <depend>libopencv-dev</depend>
   <depend>eigen</depend>
   <depend>libceres-dev</depend>
@@ -32,4 +39,8 @@
   <test_depend>rostest</test_depend>
   <test_depend>roslaunch</test_depend>
   <test_depend>gtest</test_depend>
+
+  <export>
+    <nodelet plugin="${prefix}/nodelet_plugins.xml"/>
+  </export>
 </package>

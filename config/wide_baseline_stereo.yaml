@@ -9,7 +9,9 @@ odom_source: topic               # topic: nav_msgs/Odometry on odom; tf: odom_fr
 odom_frame: odom                 # frame of the odometry and of the published cloud
 camera_frame: ""                 # optical frame of the mast camera; "" = the image's frame_id
 base_frame: ""                   # odometry child frame; "" = the Odometry's child_frame_id
-image_transport: raw             # raw (compressed needs a plugin Debian does not ship)
+image_transport: raw             # image_transport hint (Debian ships only the raw plugin)
+compressed_input: false          # true: subscribe sensor_msgs/CompressedImage on image/compressed
+                                 # and decode it with OpenCV
 queue_size: 5                    # subscriber queues, messages
 odom_history_s: 60               # odometry kept for interpolation at image stamps, s
 max_odom_extrapolation_s: 0.2    # image stamps this far outside the odometry span still work, s

@@ -67,6 +67,8 @@ class FrameBuffer {
   PairDecision Add(const BufferedFrame& frame);
 
   void Clear();
+  /// New thresholds; the buffered frames stay (a checked `options`).
+  void SetOptions(const FrameBufferOptions& options) { options_ = options; }
   size_t size() const { return frames_.size(); }
   const FrameBufferOptions& options() const { return options_; }
 

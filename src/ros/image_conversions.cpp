@@ -4,6 +4,8 @@
 #include <opencv2/imgproc.hpp>
 #include <sensor_msgs/image_encodings.h>
 
+#include <algorithm>
+#include <cmath>
 #include <sstream>
 
 namespace wide_baseline_stereo {
@@ -93,6 +95,55 @@ sensor_msgs::Image MatToImage(const cv::Mat& mat, const std_msgs::Header& header
   sensor_msgs::Image image;
   cv_bridge::CvImage(header, encoding, mat).toImageMsg(image);
   return image;
+}
+
+bool CameraFromInfo(const sensor_msgs::CameraInfo& info, PinholeCamera* camera,
+                    std::vector<double>* distortion, std::string* error) {
+  std::ostringstream out;
+  const bool finite = std::all_of(info.K.begin(), info.K.end(), [](double v) { return std::isfinite(v); });
+  if (info.width == 0 || info.height == 0) {
+    out << "camera_info has size " << info.width << "x" << info.height;
+  } else if (!finite || !(info.K[0] > 0) || !(info.K[4] > 0)) {
+    out << "camera_info K has no focal length (fx " << info.K[0] << ", fy " << info.K[4]
+        << "): the camera is not calibrated";
+  } else if (!info.distortion_model.empty() && info.distortion_model != "plumb_bob" &&
+             info.distortion_model != "rational_polynomial") {
+    out << "camera_info distortion model '" << info.distortion_model
+        << "' is not supported (plumb_bob or rational_polynomial)";
+  } else if (!info.distortion_model.empty() && info.D.size() != 5 && info.D.size() != 8 && !info.D.empty()) {
+    out << "camera_info has " << info.D.size() << " distortion coefficients (5 or 8 expected)";
+  } else if (!std::all_of(info.D.begin(), info.D.end(), [](double v) { return std::isfinite(v); })) {
+    out << "camera_info distortion is not finite";
+  }
+  if (!out.str().empty()) {
+    *error = out.str();
+    return false;
+  }
+  camera->fx = info.K[0];
+  camera->fy = info.K[4];
+  camera->cx = info.K[2];
+  camera->cy = info.K[5];
+  camera->width = static_cast<int>(info.width);
+  camera->height = static_cast<int>(info.height);
+  // No model: the images are taken as undistorted.
+  *distortion = info.distortion_model.empty() ? std::vector<double>()
+                                              : std::vector<double>(info.D.begin(), info.D.end());
+  return true;
+}
+
+sensor_msgs::CameraInfo RectifiedCameraInfo(const Eigen::Matrix3d& K, int width, int height, double baseline_m,
+                                            bool right, const std_msgs::Header& header) {
+  sensor_msgs::CameraInfo info;
+  info.header = header;
+  info.width = static_cast<uint32_t>(width);
+  info.height = static_cast<uint32_t>(height);
+  info.distortion_model = "plumb_bob";
+  info.D = {0, 0, 0, 0, 0};
+  info.K = {K(0, 0), 0, K(0, 2), 0, K(1, 1), K(1, 2), 0, 0, 1};
+  info.R = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  const double Tx = right ? -K(0, 0) * baseline_m : 0.0;
+  info.P = {K(0, 0), 0, K(0, 2), Tx, 0, K(1, 1), K(1, 2), 0, 0, 0, 1, 0};
+  return info;
 }
 
 }  // namespace wide_baseline_stereo

@@ -2,6 +2,9 @@
 // sensor_msgs / stereo_msgs <-> cv::Mat for the scorer and the dataset importer. Every function
 // validates the message (encoding, size, step, payload length) and says what is wrong.
 
+#include "wide_baseline_stereo/motion_refinement.h"
+
+#include <Eigen/Core>
 #include <opencv2/core.hpp>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
@@ -22,5 +25,16 @@ bool MaskImageToMat(const sensor_msgs::Image& image, cv::Mat* mask, std::string*
 
 /// CV_8UC1 -> mono8, CV_8UC3 (BGR) -> bgr8, CV_32FC1 -> 32FC1.
 sensor_msgs::Image MatToImage(const cv::Mat& mat, const std_msgs::Header& header);
+
+/// The pinhole camera and plumb_bob distortion of a camera_info, checked: a zero or non-finite
+/// K, a size of zero, or a distortion model other than plumb_bob (or none, meaning zero) with
+/// its 5 coefficients gives false and `error`.
+bool CameraFromInfo(const sensor_msgs::CameraInfo& info, PinholeCamera* camera,
+                    std::vector<double>* distortion, std::string* error);
+
+/// The camera_info of a rectified view: K_rectified, no distortion, identity R, and for the
+/// right view P's Tx = -f B (as stereo_image_proc expects).
+sensor_msgs::CameraInfo RectifiedCameraInfo(const Eigen::Matrix3d& K_rectified, int width, int height,
+                                            double baseline_m, bool right, const std_msgs::Header& header);
 
 }  // namespace wide_baseline_stereo

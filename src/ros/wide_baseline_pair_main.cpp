@@ -5,6 +5,7 @@
 #include "wide_baseline_stereo/dataset_io.h"
 #include "wide_baseline_stereo/options_io.h"
 #include "wide_baseline_stereo/pair_pipeline.h"
+#include "image_conversions.h"
 
 #include <camera_calibration_parsers/parse.h>
 #include <opencv2/calib3d.hpp>
@@ -93,13 +94,12 @@ int main(int argc, char** argv) {
     return 2;
   }
   wbs::PinholeCamera camera;
-  camera.fx = info.K[0];
-  camera.fy = info.K[4];
-  camera.cx = info.K[2];
-  camera.cy = info.K[5];
-  camera.width = left.cols;
-  camera.height = left.rows;
-  const wbs::PairResult pair = wbs::ProcessPair(left, right, camera, info.D, prior, options);
+  std::vector<double> distortion;
+  if (!wbs::CameraFromInfo(info, &camera, &distortion, &error)) {
+    std::cerr << "wide_baseline_pair: " << line.options.at("camera") << ": " << error << "\n";
+    return 2;
+  }
+  const wbs::PairResult pair = wbs::ProcessPair(left, right, camera, distortion, prior, options);
   std::filesystem::create_directories(line.options.at("out"));
   const std::string out = line.options.at("out");
   const std::string path = out + "/motion.json";
@@ -123,20 +123,11 @@ int main(int argc, char** argv) {
   const wbs::Rectification& rectification = pair.rectification;
   cv::imwrite(out + "/left_rect.png", pair.left_rect);
   cv::imwrite(out + "/right_rect.png", pair.right_rect);
-  const Eigen::Matrix3d& Kr = rectification.K_rectified;
-  const double fB = Kr(0, 0) * rectification.baseline_m;
   for (int i = 0; i < 2; ++i) {
-    sensor_msgs::CameraInfo rectified;
-    rectified.width = camera.width;
-    rectified.height = camera.height;
-    rectified.distortion_model = "plumb_bob";
-    rectified.D = {0, 0, 0, 0, 0};
-    rectified.K = {Kr(0, 0), 0, Kr(0, 2), 0, Kr(1, 1), Kr(1, 2), 0, 0, 1};
-    rectified.R = {1, 0, 0, 0, 1, 0, 0, 0, 1};
-    // The right view's P carries Tx = -f B, as stereo_image_proc expects.
-    rectified.P = {Kr(0, 0), 0, Kr(0, 2), i == 0 ? 0.0 : -fB, 0, Kr(1, 1), Kr(1, 2), 0, 0, 0, 1, 0};
-    camera_calibration_parsers::writeCalibration(out + (i == 0 ? "/left_rect.yaml" : "/right_rect.yaml"),
-                                                 i == 0 ? "left_rect" : "right_rect", rectified);
+    camera_calibration_parsers::writeCalibration(
+        out + (i == 0 ? "/left_rect.yaml" : "/right_rect.yaml"), i == 0 ? "left_rect" : "right_rect",
+        wbs::RectifiedCameraInfo(rectification.K_rectified, camera.width, camera.height,
+                                 rectification.baseline_m, i == 1, std_msgs::Header()));
   }
   const wbs::DisparityResult& disparity = pair.disparity;
   wbs::WritePfm(out + "/disparity.pfm", disparity.disparity);

@@ -1,0 +1,34 @@
+<launch>
+  <!-- The wide-baseline stereo nodelet in a nodelet manager, as on the rover:
+         roslaunch wide_baseline_stereo rover.launch image:=/mast_camera/image_raw
+       Outputs under /$(arg name)/: left/image_rect, right/image_rect (+ camera_info),
+       disparity, disparity_std, points2, motion, matches; diagnostics on /diagnostics. -->
+  <arg name="name" default="wide_baseline_stereo" doc="nodelet name: the outputs' namespace"/>
+  <arg name="manager" default="wide_baseline_stereo_manager" doc="nodelet manager to load into"/>
+  <arg name="start_manager" default="true" doc="false: load into a manager that already runs"/>
+  <arg name="image" default="/mast_camera/image_raw" doc="camera image topic"/>
+  <arg name="camera_info" default="/mast_camera/camera_info" doc="its camera_info topic"/>
+  <arg name="odom" default="/odom" doc="nav_msgs/Odometry topic (odom_source topic)"/>
+  <arg name="odom_source" default="topic" doc="topic | tf"/>
+  <arg name="odom_frame" default="odom" doc="odometry frame; the cloud is published in it"/>
+  <arg name="camera_frame" default="" doc="camera optical frame; empty = the image's frame_id"/>
+  <arg name="base_frame" default="" doc="odometry child frame; empty = the Odometry's child_frame_id"/>
+  <arg name="params" default="" doc="YAML overlay over config/wide_baseline_stereo.yaml, loaded last"/>
+  <arg name="output" default="screen"/>
+
+  <node if="$(arg start_manager)" pkg="nodelet" type="nodelet" name="$(arg manager)" args="manager"
+        output="$(arg output)"/>
+  <node pkg="nodelet" type="nodelet" name="$(arg name)"
+        args="load wide_baseline_stereo/WideBaselineStereoNodelet $(arg manager)" output="$(arg output)">
+    <rosparam command="load" file="$(find wide_baseline_stereo)/config/wide_baseline_stereo.yaml"/>
+    <param name="odom_source" value="$(arg odom_source)"/>
+    <param name="odom_frame" value="$(arg odom_frame)"/>
+    <param name="camera_frame" value="$(arg camera_frame)"/>
+    <param name="base_frame" value="$(arg base_frame)"/>
+    <rosparam if="$(eval arg('params') != '')" command="load" file="$(arg params)"/>
+    <remap from="image" to="$(arg image)"/>
+    <remap from="image/compressed" to="$(arg image)/compressed"/>
+    <remap from="camera_info" to="$(arg camera_info)"/>
+    <remap from="odom" to="$(arg odom)"/>
+  </node>
+</launch>

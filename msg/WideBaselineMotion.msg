@@ -1,0 +1,33 @@
+# One wide-baseline pair as WideBaselineStereoNodelet processed it: the odometry prior, the
+# refined relative motion, its covariance and the pipeline's diagnostics.
+# Poses T_cam0_cam1: camera 1 (the later frame) in camera 0's optical frame, metres.
+Header header                   # stamp of the later frame; frame_id: the odometry frame
+time earlier_stamp              # camera 0
+time later_stamp                # camera 1
+string camera_frame             # the optical frame both images were taken in
+bool ok                         # false: failed_stage and failure say why; refined = prior
+string failed_stage             # "", "input", "motion", "rectification" or "disparity"
+string failure
+geometry_msgs/Pose prior        # T_cam0_cam1 from odometry
+geometry_msgs/Pose refined      # T_cam0_cam1 refined from the feature matches
+float64[25] covariance          # rotation [rad, 3] and baseline direction [rad, 2], row-major
+geometry_msgs/Pose camera0_in_odom  # the odometry poses of the two optical frames
+geometry_msgs/Pose camera1_in_odom
+bool views_swapped              # camera 1 was left of camera 0: the left rectified view is camera 1
+float64 baseline_m
+float64 rotation_change_deg     # angle between the prior's and the refined rotation
+float64 direction_change_deg    # angle between the prior's and the refined baseline direction
+int32 features
+int32 matches
+int32 ransac_inliers
+int32 bundle_inliers
+float64 rms_residual_px
+int32 min_disparity_px          # the searched disparity range
+int32 max_disparity_px
+int32 valid_disparities
+int32 points
+float64 seconds_motion
+float64 seconds_rectify
+float64 seconds_disparity
+float64 seconds_triangulate
+float64 latency_s               # arrival of the later image to the publication of the outputs

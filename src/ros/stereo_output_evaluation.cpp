@@ -1,0 +1,287 @@
+#include "stereo_output_evaluation.h"
+
+#include "image_conversions.h"
+#include "wide_baseline_stereo/options_io.h"
+
+#include <cv_bridge/cv_bridge.h>
+#include <geometry_msgs/PoseStamped.h>
+#include <rosbag/bag.h>
+#include <rosbag/view.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/point_cloud2_iterator.h>
+#include <tf2_eigen/tf2_eigen.h>
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+namespace wide_baseline_stereo {
+namespace {
+
+Eigen::Isometry3d FromPose(const geometry_msgs::Pose& pose) {
+  Eigen::Isometry3d transform;
+  tf2::fromMsg(pose, transform);
+  return transform;
+}
+
+double Median(std::vector<double> values) {
+  values.erase(std::remove_if(values.begin(), values.end(), [](double v) { return !std::isfinite(v); }),
+               values.end());
+  if (values.empty()) return NAN;
+  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+  return values[values.size() / 2];
+}
+
+cv::Mat ToFloat(const sensor_msgs::Image& image) {
+  try {
+    return cv_bridge::toCvCopy(image, "32FC1")->image;
+  } catch (const std::exception&) {
+    return cv::Mat();
+  }
+}
+
+}  // namespace
+
+std::string SimulatorTruth::Load(const std::string& bag_path) {
+  path_ = bag_path;
+  try {
+    rosbag::Bag bag(bag_path, rosbag::bagmode::Read);
+    rosbag::View view(bag, rosbag::TopicQuery(std::vector<std::string>{"/ground_truth/camera_pose", "/mast_camera/camera_info"}));
+    bool have_camera = false;
+    for (const rosbag::MessageInstance& message : view) {
+      if (const auto pose = message.instantiate<geometry_msgs::PoseStamped>()) {
+        poses_[pose->header.stamp.toSec()] = FromPose(pose->pose);
+        last_image_stamp_s_ = std::max(last_image_stamp_s_, pose->header.stamp.toSec());
+      } else if (const auto info = message.instantiate<sensor_msgs::CameraInfo>(); info && !have_camera) {
+        std::vector<double> distortion;
+        std::string error;
+        if (!CameraFromInfo(*info, &camera_, &distortion, &error)) return bag_path + ": " + error;
+        have_camera = true;
+      }
+    }
+    if (poses_.empty() || !have_camera) {
+      return bag_path + ": no /ground_truth/camera_pose or /mast_camera/camera_info (not a simulator bag?)";
+    }
+  } catch (const std::exception& exception) {
+    return bag_path + ": " + exception.what();
+  }
+  return "";
+}
+
+bool SimulatorTruth::Pose(double stamp_s, Eigen::Isometry3d* world_from_camera) const {
+  const auto found = poses_.lower_bound(stamp_s - 1e-6);
+  if (found == poses_.end() || std::abs(found->first - stamp_s) > 1e-6) return false;
+  *world_from_camera = found->second;
+  return true;
+}
+
+std::string SimulatorTruth::Depth(double stamp_s, cv::Mat* depth) const {
+  try {
+    rosbag::Bag bag(path_, rosbag::bagmode::Read);
+    rosbag::View view(bag, rosbag::TopicQuery(std::string("/ground_truth/depth")), ros::Time(stamp_s) - ros::Duration(1e-3),
+                      ros::Time(stamp_s) + ros::Duration(1e-3));
+    for (const rosbag::MessageInstance& message : view) {
+      if (const auto image = message.instantiate<sensor_msgs::Image>()) {
+        *depth = ToFloat(*image);
+        if (!depth->empty()) return "";
+      }
+    }
+  } catch (const std::exception& exception) {
+    return path_ + ": " + exception.what();
+  }
+  return path_ + ": no ground_truth/depth at " + std::to_string(stamp_s) + " s";
+}
+
+OutputCollector::OutputCollector(ros::NodeHandle& node, const std::string& ns) {
+  subscribers_.push_back(node.subscribe(ns + "/motion", 20, &OutputCollector::OnMotion, this));
+  subscribers_.push_back(node.subscribe(ns + "/points2", 5, &OutputCollector::OnCloud, this));
+  subscribers_.push_back(node.subscribe(ns + "/left/image_rect", 5, &OutputCollector::OnLeft, this));
+  subscribers_.push_back(node.subscribe(ns + "/right/image_rect", 5, &OutputCollector::OnRight, this));
+  subscribers_.push_back(node.subscribe(ns + "/disparity", 5, &OutputCollector::OnDisparity, this));
+  subscribers_.push_back(node.subscribe("/diagnostics", 20, &OutputCollector::OnDiagnostics, this));
+}
+
+void OutputCollector::OnMotion(const WideBaselineMotion::ConstPtr& motion) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  pairs_[motion->later_stamp.toSec()].motion = *motion;
+}
+void OutputCollector::OnCloud(const sensor_msgs::PointCloud2ConstPtr& cloud) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  pairs_[cloud->header.stamp.toSec()].cloud = cloud;
+}
+void OutputCollector::OnLeft(const sensor_msgs::ImageConstPtr& image) {
+  std::string error;
+  cv::Mat gray;
+  if (!ImageToGray8(*image, &gray, &error)) return;
+  std::lock_guard<std::mutex> lock(mutex_);
+  pairs_[image->header.stamp.toSec()].left_rect = gray;
+}
+void OutputCollector::OnRight(const sensor_msgs::ImageConstPtr& image) {
+  std::string error;
+  cv::Mat gray;
+  if (!ImageToGray8(*image, &gray, &error)) return;
+  std::lock_guard<std::mutex> lock(mutex_);
+  pairs_[image->header.stamp.toSec()].right_rect = gray;
+}
+void OutputCollector::OnDisparity(const stereo_msgs::DisparityImageConstPtr& disparity) {
+  cv::Mat values = ToFloat(disparity->image);
+  if (values.empty()) return;
+  values.setTo(std::numeric_limits<float>::quiet_NaN(), values < disparity->min_disparity);
+  std::lock_guard<std::mutex> lock(mutex_);
+  pairs_[disparity->header.stamp.toSec()].disparity = values;
+}
+void OutputCollector::OnDiagnostics(const diagnostic_msgs::DiagnosticArrayConstPtr& array) {
+  for (const auto& status : array->status) {
+    if (status.name.find("wide-baseline stereo") == std::string::npos) continue;
+    std::lock_guard<std::mutex> lock(mutex_);
+    diagnostics_.clear();
+    diagnostics_["level"] = std::to_string(static_cast<int>(status.level));
+    diagnostics_["message"] = status.message;
+    for (const auto& value : status.values) diagnostics_[value.key] = value.value;
+  }
+}
+
+bool OutputCollector::Idle(long frames) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto count = [this](const std::string& key) {
+    const auto found = diagnostics_.find(key);
+    return found == diagnostics_.end() ? -1L : std::stol(found->second);
+  };
+  const long formed = count("pairs formed"), processed = count("pairs processed"),
+             dropped = count("pairs dropped (worker busy)");
+  if (count("frames received") < frames || formed < 0 || processed + dropped < formed) return false;
+  long motions = 0;
+  for (const auto& [stamp, pair] : pairs_) motions += pair.motion.later_stamp.isZero() ? 0 : 1;
+  return motions >= processed;
+}
+
+std::map<double, PairOutputs> OutputCollector::Pairs() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::map<double, PairOutputs> complete;
+  for (const auto& [stamp, pair] : pairs_) {
+    if (!pair.motion.later_stamp.isZero()) complete[stamp] = pair;
+  }
+  return complete;
+}
+
+std::map<std::string, std::string> OutputCollector::LatestDiagnostics() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return diagnostics_;
+}
+
+std::vector<TriangulatedPoint> CloudPoints(const sensor_msgs::PointCloud2& cloud) {
+  std::vector<TriangulatedPoint> points;
+  points.reserve(static_cast<size_t>(cloud.width) * cloud.height);
+  sensor_msgs::PointCloud2ConstIterator<float> x(cloud, "x"), y(cloud, "y"), z(cloud, "z"),
+      intensity(cloud, "intensity"), range_std(cloud, "range_std");
+  for (; x != x.end(); ++x, ++y, ++z, ++intensity, ++range_std) {
+    TriangulatedPoint point;
+    point.x = *x;
+    point.y = *y;
+    point.z = *z;
+    point.intensity = *intensity;
+    point.range_sigma = *range_std;
+    points.push_back(point);
+  }
+  return points;
+}
+
+PairEvaluation EvaluatePair(const PairOutputs& outputs, const SimulatorTruth& truth, const ScdqemOptions& scdqem) {
+  PairEvaluation evaluation;
+  const WideBaselineMotion& motion = outputs.motion;
+  evaluation.earlier_stamp_s = motion.earlier_stamp.toSec();
+  evaluation.later_stamp_s = motion.later_stamp.toSec();
+  evaluation.baseline_m = motion.baseline_m;
+  evaluation.latency_s = motion.latency_s;
+  evaluation.ok = motion.ok;
+  evaluation.failure = motion.failure;
+  Eigen::Isometry3d world_cam0, world_cam1;
+  if (truth.Pose(evaluation.earlier_stamp_s, &world_cam0) && truth.Pose(evaluation.later_stamp_s, &world_cam1)) {
+    const Eigen::Isometry3d true_motion = world_cam0.inverse() * world_cam1;
+    evaluation.rotation_error_deg = RotationErrorDeg(FromPose(motion.refined), true_motion);
+    evaluation.direction_error_deg = DirectionErrorDeg(FromPose(motion.refined), true_motion);
+    evaluation.prior_rotation_error_deg = RotationErrorDeg(FromPose(motion.prior), true_motion);
+    evaluation.prior_direction_error_deg = DirectionErrorDeg(FromPose(motion.prior), true_motion);
+  }
+  if (outputs.cloud) {
+    const std::vector<TriangulatedPoint> points = CloudPoints(*outputs.cloud);
+    evaluation.points = static_cast<int>(points.size());
+    // The cloud is in odom through the left camera's odometry pose: undo exactly that pose, so
+    // the comparison measures stereo, not odometry drift.
+    const bool left_is_later = motion.views_swapped;
+    const Eigen::Isometry3d odom_from_left = FromPose(left_is_later ? motion.camera1_in_odom : motion.camera0_in_odom);
+    cv::Mat depth;
+    if (truth.Depth(left_is_later ? evaluation.later_stamp_s : evaluation.earlier_stamp_s, &depth).empty()) {
+      evaluation.depth = CompareToTruthDepth(points, odom_from_left.inverse(), truth.camera(), depth);
+    }
+  }
+  if (!outputs.left_rect.empty() && !outputs.right_rect.empty()) {
+    evaluation.scdqem = ScorePair(outputs.left_rect, outputs.right_rect, cv::Mat(), cv::Mat(), scdqem);
+  } else {
+    evaluation.scdqem.error = "no rectified pair received";
+  }
+  return evaluation;
+}
+
+std::string SummaryJson(const std::string& bag, const std::vector<PairEvaluation>& pairs,
+                        const DatasetScore& scdqem, const std::map<std::string, std::string>& diagnostics) {
+  std::ostringstream json;
+  std::vector<double> rotation, direction, prior_rotation, prior_direction, depth_median, latency;
+  long points = 0;
+  int ok = 0;
+  json << "{\n  \"bag\": " << JsonString(bag) << ",\n  \"pairs\": [";
+  for (size_t i = 0; i < pairs.size(); ++i) {
+    const PairEvaluation& p = pairs[i];
+    json << (i ? "," : "") << "\n    {\"earlier_stamp\": " << JsonNumber(p.earlier_stamp_s)
+         << ", \"later_stamp\": " << JsonNumber(p.later_stamp_s) << ", \"baseline_m\": " << JsonNumber(p.baseline_m)
+         << ", \"ok\": " << (p.ok ? "true" : "false") << ", \"failure\": " << JsonString(p.failure)
+         << ",\n     \"rotation_error_deg\": " << JsonNumber(p.rotation_error_deg)
+         << ", \"direction_error_deg\": " << JsonNumber(p.direction_error_deg)
+         << ", \"prior_rotation_error_deg\": " << JsonNumber(p.prior_rotation_error_deg)
+         << ", \"prior_direction_error_deg\": " << JsonNumber(p.prior_direction_error_deg)
+         << ",\n     \"points\": " << p.points << ", \"depth_compared\": " << p.depth.compared
+         << ", \"depth_median_abs_relative\": " << JsonNumber(p.depth.compared ? p.depth.median_abs_relative : NAN)
+         << ", \"depth_within_5_percent\": " << JsonNumber(p.depth.compared ? p.depth.within_5_percent : NAN)
+         << ", \"depth_rms_m\": " << JsonNumber(p.depth.compared ? p.depth.rms_m : NAN)
+         << ", \"depth_bias_m\": " << JsonNumber(p.depth.compared ? p.depth.bias_m : NAN)
+         << ", \"depth_within_3_sigma\": " << JsonNumber(p.depth.compared ? p.depth.within_3_sigma : NAN)
+         << ",\n     \"depth_bins\": [";
+    for (size_t b = 0; b < p.depth.bins.size(); ++b) {
+      const auto& bin = p.depth.bins[b];
+      json << (b ? ", " : "") << "{\"min_depth_m\": " << JsonNumber(bin.min_depth_m) << ", \"count\": " << bin.count
+           << ", \"rms_m\": " << JsonNumber(bin.rms_m) << ", \"bias_m\": " << JsonNumber(bin.bias_m)
+           << ", \"predicted_sigma_m\": " << JsonNumber(bin.median_predicted_sigma_m) << "}";
+    }
+    json << "],\n     \"avdisc_px\": "
+         << JsonNumber(p.scdqem.error.empty() ? p.scdqem.calibration.avdisc : NAN)
+         << ", \"rectified_matches_kept\": " << p.scdqem.calibration.matches_kept
+         << ", \"latency_s\": " << JsonNumber(p.latency_s) << "}";
+    if (p.ok) ++ok;
+    rotation.push_back(p.rotation_error_deg);
+    direction.push_back(p.direction_error_deg);
+    prior_rotation.push_back(p.prior_rotation_error_deg);
+    prior_direction.push_back(p.prior_direction_error_deg);
+    if (p.depth.compared) depth_median.push_back(p.depth.median_abs_relative);
+    latency.push_back(p.latency_s);
+    points += p.points;
+  }
+  json << "\n  ],\n  \"pairs_processed\": " << pairs.size() << ",\n  \"pairs_ok\": " << ok
+       << ",\n  \"point_count\": " << points
+       << ",\n  \"motion_rotation_error_deg_median\": " << JsonNumber(Median(rotation))
+       << ",\n  \"motion_direction_error_deg_median\": " << JsonNumber(Median(direction))
+       << ",\n  \"prior_rotation_error_deg_median\": " << JsonNumber(Median(prior_rotation))
+       << ",\n  \"prior_direction_error_deg_median\": " << JsonNumber(Median(prior_direction))
+       << ",\n  \"range_error_median_relative\": " << JsonNumber(Median(depth_median))
+       << ",\n  \"latency_s_median\": " << JsonNumber(Median(latency))
+       << ",\n  \"rectified_dcb\": " << JsonNumber(scdqem.pairs ? scdqem.dcb : NAN)
+       << ",\n  \"rectified_sdc\": " << JsonNumber(scdqem.pairs ? scdqem.sdc : NAN)
+       << ",\n  \"diagnostics\": {";
+  size_t i = 0;
+  for (const auto& [key, value] : diagnostics) {
+    json << (i++ ? ", " : "") << "\n    " << JsonString(key) << ": " << JsonString(value);
+  }
+  json << "\n  }\n}\n";
+  return json.str();
+}
+
+}  // namespace wide_baseline_stereo

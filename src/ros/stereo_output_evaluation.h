@@ -1,0 +1,94 @@
+#pragma once
+// Collects what WideBaselineStereoNodelet publishes while a simulator bag plays, and scores it
+// against the bag's ground truth: motion error, depth error against ground_truth/depth, point
+// count, and SCDQEM DCB/SDC of the published rectified pairs. Shared by the demo_summary node
+// and the end-to-end rostests, so the demo and the regression measure the same way.
+
+#include "wide_baseline_stereo/motion_refinement.h"
+#include "wide_baseline_stereo/pair_pipeline.h"
+#include "wide_baseline_stereo/scdqem.h"
+
+#include <diagnostic_msgs/DiagnosticArray.h>
+#include <ros/ros.h>
+#include <sensor_msgs/Image.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <stereo_msgs/DisparityImage.h>
+#include <wide_baseline_stereo/WideBaselineMotion.h>
+
+#include <map>
+#include <mutex>
+#include <string>
+#include <vector>
+
+namespace wide_baseline_stereo {
+
+/// The simulator's truth: camera poses (world frame) by stamp, the camera, and depth images.
+class SimulatorTruth {
+ public:
+  /// "" or why the bag has no usable truth (topics ground_truth/camera_pose, mast_camera/camera_info).
+  std::string Load(const std::string& bag_path);
+  bool Pose(double stamp_s, Eigen::Isometry3d* world_from_camera) const;
+  /// The ground_truth/depth image at `stamp_s` (read from the bag on demand), CV_32F metres.
+  std::string Depth(double stamp_s, cv::Mat* depth) const;
+  const PinholeCamera& camera() const { return camera_; }
+  double last_image_stamp_s() const { return last_image_stamp_s_; }
+  size_t image_count() const { return poses_.size(); }
+
+ private:
+  std::string path_;
+  std::map<double, Eigen::Isometry3d> poses_;
+  PinholeCamera camera_;
+  double last_image_stamp_s_ = 0.0;
+};
+
+struct PairOutputs {
+  WideBaselineMotion motion;
+  sensor_msgs::PointCloud2ConstPtr cloud;
+  cv::Mat left_rect, right_rect, disparity;  // disparity CV_32F with NaN undefined
+};
+
+/// Subscribes to a nodelet's outputs under `nodelet_namespace` and to /diagnostics.
+class OutputCollector {
+ public:
+  OutputCollector(ros::NodeHandle& node, const std::string& nodelet_namespace);
+  /// The nodelet has received `frames` images, its diagnostics say no pair is pending, and a
+  /// motion message has arrived for every pair it processed.
+  bool Idle(long frames) const;
+  std::map<double, PairOutputs> Pairs() const;  // by the later frame's stamp
+  std::map<std::string, std::string> LatestDiagnostics() const;
+
+ private:
+  void OnMotion(const WideBaselineMotion::ConstPtr& motion);
+  void OnCloud(const sensor_msgs::PointCloud2ConstPtr& cloud);
+  void OnLeft(const sensor_msgs::ImageConstPtr& image);
+  void OnRight(const sensor_msgs::ImageConstPtr& image);
+  void OnDisparity(const stereo_msgs::DisparityImageConstPtr& disparity);
+  void OnDiagnostics(const diagnostic_msgs::DiagnosticArrayConstPtr& array);
+
+  mutable std::mutex mutex_;
+  std::map<double, PairOutputs> pairs_;
+  std::map<std::string, std::string> diagnostics_;
+  std::vector<ros::Subscriber> subscribers_;
+};
+
+struct PairEvaluation {
+  double earlier_stamp_s = 0, later_stamp_s = 0, baseline_m = 0, latency_s = 0;
+  bool ok = false;
+  std::string failure;
+  double rotation_error_deg = NAN, direction_error_deg = NAN;            // refined vs truth
+  double prior_rotation_error_deg = NAN, prior_direction_error_deg = NAN;  // odometry vs truth
+  int points = 0;
+  DepthComparison depth;
+  PairScore scdqem;  // of the published rectified pair (no ground truth: DCB/SDC inputs only)
+};
+
+PairEvaluation EvaluatePair(const PairOutputs& outputs, const SimulatorTruth& truth, const ScdqemOptions& scdqem);
+
+/// The demo's summary.json: per pair and over all pairs (medians, DCB/SDC, total points).
+std::string SummaryJson(const std::string& bag, const std::vector<PairEvaluation>& pairs,
+                        const DatasetScore& scdqem, const std::map<std::string, std::string>& diagnostics);
+
+/// A cloud's points (x y z intensity range_std) as core points, for PLY output.
+std::vector<TriangulatedPoint> CloudPoints(const sensor_msgs::PointCloud2& cloud);
+
+}  // namespace wide_baseline_stereo

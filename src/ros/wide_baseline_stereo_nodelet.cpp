@@ -1,0 +1,579 @@
+#include "wide_baseline_stereo_nodelet.h"
+
+#include "image_conversions.h"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <pluginlib/class_list_macros.hpp>
+#include <sensor_msgs/point_cloud2_iterator.h>
+#include <stereo_msgs/DisparityImage.h>
+#include <tf2_eigen/tf2_eigen.h>
+#include <wide_baseline_stereo/WideBaselineMotion.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace wide_baseline_stereo {
+namespace {
+
+geometry_msgs::Pose ToPoseMessage(const Eigen::Isometry3d& transform) { return tf2::toMsg(transform); }
+
+std::vector<YamlSection> BufferSections(FrameBufferOptions* buffer) { return {{"buffer", buffer->Fields()}}; }
+
+// The flat table dynamic_reconfigure writes into: the pipeline's fields and the buffer's.
+std::vector<OptionField> ReconfigurableFields(PairPipelineOptions* pipeline, FrameBufferOptions* buffer) {
+  std::vector<OptionField> fields = pipeline->Fields();
+  for (const OptionField& field : FlattenSections(BufferSections(buffer))) fields.push_back(field);
+  return fields;
+}
+
+}  // namespace
+
+WideBaselineStereoNodelet::~WideBaselineStereoNodelet() {
+  {
+    std::lock_guard<std::mutex> lock(job_mutex_);
+    stopping_ = true;
+  }
+  job_ready_.notify_all();
+  if (worker_.joinable()) worker_.join();
+}
+
+void WideBaselineStereoNodelet::onInit() {
+  ros::NodeHandle& node = getNodeHandle();
+  ros::NodeHandle& private_node = getPrivateNodeHandle();
+  std::vector<YamlSection> sections = pipeline_.Sections();
+  sections.push_back({"buffer", buffer_options_.Fields()});
+  sections.push_back({"", interface_.Fields()});
+  std::string problem = LoadRosParameters(private_node, sections);
+  if (problem.empty()) problem = interface_.Check();
+  if (problem.empty()) problem = pipeline_.Check();
+  if (problem.empty()) problem = buffer_options_.Check();
+  if (!problem.empty()) {
+    // A wrong parameter is a set-up error: say it once, loudly, and do not run half-configured.
+    NODELET_FATAL("bad parameter: %s; the nodelet does not start", problem.c_str());
+    throw std::runtime_error("wide_baseline_stereo: bad parameter: " + problem);
+  }
+  odometry_ = PoseHistory(interface_.odom_history_s, 100000);
+
+  tf_buffer_ = std::make_unique<tf2_ros::Buffer>(ros::Duration(std::max(30.0, interface_.odom_history_s)));
+  tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_, node);
+  transport_ = std::make_unique<image_transport::ImageTransport>(node);
+  private_transport_ = std::make_unique<image_transport::ImageTransport>(private_node);
+
+  left_publisher_ = private_transport_->advertiseCamera("left/image_rect", 1);
+  right_publisher_ = private_transport_->advertiseCamera("right/image_rect", 1);
+  matches_publisher_ = private_transport_->advertise("matches", 1);
+  disparity_publisher_ = private_node.advertise<stereo_msgs::DisparityImage>("disparity", 1);
+  disparity_std_publisher_ = private_node.advertise<sensor_msgs::Image>("disparity_std", 1);
+  points_publisher_ = private_node.advertise<sensor_msgs::PointCloud2>("points2", 1);
+  motion_publisher_ = private_node.advertise<WideBaselineMotion>("motion", 10);
+
+  diagnostics_ = std::make_unique<diagnostic_updater::Updater>(node, private_node, getName());
+  diagnostics_->setHardwareID("mast_camera");
+  diagnostics_->add("wide-baseline stereo", this, &WideBaselineStereoNodelet::Diagnose);
+  // Wall time: with use_sim_time the clock stops when a bag ends, and diagnostics must not.
+  diagnostics_timer_ = private_node.createWallTimer(ros::WallDuration(interface_.diagnostics_period_s),
+                                                    [this](const ros::WallTimerEvent&) { diagnostics_->force_update(); });
+
+  reconfigure_ = std::make_unique<dynamic_reconfigure::Server<WideBaselineStereoConfig>>(reconfigure_mutex_,
+                                                                                      private_node);
+  // Start from the loaded YAML, not from the .cfg's nominal defaults.
+  WideBaselineStereoConfig initial;
+  dynamic_reconfigure::Config message;
+  initial.__toMessage__(message);
+  FillReconfigure(ReconfigurableFields(&pipeline_, &buffer_options_), &message);
+  initial.__fromMessage__(message);
+  reconfigure_->updateConfig(initial);
+  reconfigure_->setCallback(
+      [this](WideBaselineStereoConfig& config, uint32_t level) { OnReconfigure(config, level); });
+
+  worker_ = std::thread(&WideBaselineStereoNodelet::WorkerLoop, this);
+
+  const int queue = interface_.queue_size;
+  if (interface_.compressed_input) {
+    compressed_subscriber_ = node.subscribe("image/compressed", queue, &WideBaselineStereoNodelet::OnCompressedImage, this);
+  } else {
+    image_subscriber_ = transport_->subscribe("image", queue, &WideBaselineStereoNodelet::OnImage, this,
+                                              image_transport::TransportHints(interface_.image_transport));
+  }
+  camera_info_subscriber_ = node.subscribe("camera_info", queue, &WideBaselineStereoNodelet::OnCameraInfo, this);
+  if (interface_.odom_source == "topic") {
+    odometry_subscriber_ = node.subscribe("odom", 200, &WideBaselineStereoNodelet::OnOdometry, this);
+  }
+  NODELET_INFO("wide-baseline stereo on %s (%s), camera_info %s, odometry from %s; %s policy, "
+               "baseline %.2f..%.2f m; %s matcher",
+               interface_.compressed_input ? compressed_subscriber_.getTopic().c_str()
+                                           : image_subscriber_.getTopic().c_str(),
+               interface_.compressed_input ? "compressed" : interface_.image_transport.c_str(),
+               camera_info_subscriber_.getTopic().c_str(),
+               interface_.odom_source == "topic" ? odometry_subscriber_.getTopic().c_str()
+                                                 : ("tf " + interface_.odom_frame).c_str(),
+               buffer_options_.policy.c_str(), buffer_options_.min_baseline_m, buffer_options_.max_baseline_m, pipeline_.dense.algorithm.c_str());
+}
+
+void WideBaselineStereoNodelet::Reject(const std::string& key, const std::string& reason) {
+  bool warn = false;
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    ++rejections_[key];
+    last_reason_[key] = reason;
+    last_problem_ = reason;
+    last_problem_time_ = ros::WallTime::now();
+    ros::WallTime& last = last_warned_[key];
+    if (last.isZero() || (last_problem_time_ - last).toSec() >= interface_.warn_throttle_s) {
+      last = last_problem_time_;
+      warn = true;
+    }
+  }
+  // Throttled per reason, so one noisy fault does not hide another.
+  if (warn) NODELET_WARN("%s", reason.c_str());
+}
+
+void WideBaselineStereoNodelet::OnCameraInfo(const sensor_msgs::CameraInfoConstPtr& info) {
+  camera_info_ = info;
+}
+
+void WideBaselineStereoNodelet::OnOdometry(const nav_msgs::OdometryConstPtr& odometry) {
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    ++odometry_received_;
+  }
+  Eigen::Isometry3d pose;
+  tf2::fromMsg(odometry->pose.pose, pose);
+  const Eigen::Quaterniond q(odometry->pose.pose.orientation.w, odometry->pose.pose.orientation.x,
+                             odometry->pose.pose.orientation.y, odometry->pose.pose.orientation.z);
+  if (!std::isfinite(q.norm()) || std::abs(q.norm() - 1.0) > 1e-3) {
+    Reject("bad_odometry", "odometry at " + std::to_string(odometry->header.stamp.toSec()) +
+                               " s: orientation is not a finite unit quaternion (norm " +
+                               std::to_string(q.norm()) + "): ignored");
+    return;
+  }
+  const std::string problem = odometry_.Add(odometry->header.stamp.toSec(), pose);
+  if (!problem.empty()) {
+    const bool kept = problem.find("cleared") != std::string::npos;
+    Reject(kept ? "odometry_time_backwards" : "bad_odometry",
+           "odometry at " + std::to_string(odometry->header.stamp.toSec()) + " s: " + problem +
+               (kept ? "" : ": ignored"));
+  }
+  if (odometry->header.frame_id != interface_.odom_frame && !odometry->header.frame_id.empty() &&
+      !warned_odometry_frame_) {
+    warned_odometry_frame_ = true;
+    Reject("odometry_frame", "odometry is in frame '" + odometry->header.frame_id + "' but odom_frame is '" +
+                                 interface_.odom_frame + "': the cloud is published in '" + interface_.odom_frame +
+                                 "' regardless");
+  }
+  odometry_child_frame_ = odometry->child_frame_id;
+}
+
+bool WideBaselineStereoNodelet::CameraPose(const std_msgs::Header& header, Eigen::Isometry3d* T_odom_camera,
+                                           std::string* why) {
+  const std::string camera_frame = interface_.camera_frame.empty() ? header.frame_id : interface_.camera_frame;
+  if (camera_frame.empty()) {
+    *why = "the image has no frame_id and camera_frame is not set";
+    return false;
+  }
+  try {
+    if (interface_.odom_source == "tf") {
+      const auto transform = tf_buffer_->lookupTransform(interface_.odom_frame, camera_frame, header.stamp,
+                                                         ros::Duration(interface_.tf_timeout_s));
+      *T_odom_camera = tf2::transformToEigen(transform);
+      return true;
+    }
+    Eigen::Isometry3d T_odom_base;
+    if (!odometry_.Interpolate(header.stamp.toSec(), &T_odom_base, interface_.max_odom_extrapolation_s)) {
+      *why = odometry_.size() == 0 ? "no odometry received yet"
+                                   : "no odometry within " + std::to_string(interface_.max_odom_extrapolation_s) +
+                                         " s of the image stamp " + std::to_string(header.stamp.toSec());
+      return false;
+    }
+    const std::string base_frame = interface_.base_frame.empty() ? odometry_child_frame_ : interface_.base_frame;
+    // The mast is fixed on the rover: the latest base -> camera transform holds.
+    const auto mount = tf_buffer_->lookupTransform(base_frame, camera_frame, ros::Time(0),
+                                                   ros::Duration(interface_.tf_timeout_s));
+    *T_odom_camera = T_odom_base * tf2::transformToEigen(mount);
+    return true;
+  } catch (const tf2::TransformException& exception) {
+    *why = std::string("no transform to ") + camera_frame + ": " + exception.what();
+    return false;
+  }
+}
+
+void WideBaselineStereoNodelet::OnImage(const sensor_msgs::ImageConstPtr& image) {
+  const ros::WallTime arrival = ros::WallTime::now();
+  cv::Mat gray;
+  std::string error;
+  if (!ImageToGray8(*image, &gray, &error)) {
+    {
+      std::lock_guard<std::mutex> lock(stats_mutex_);
+      ++frames_received_;
+    }
+    Reject("encoding", "image at " + std::to_string(image->header.stamp.toSec()) + " s: " + error + ": frame dropped");
+    return;
+  }
+  OnGrayFrame(image->header, gray, arrival);
+}
+
+void WideBaselineStereoNodelet::OnCompressedImage(const sensor_msgs::CompressedImageConstPtr& image) {
+  const ros::WallTime arrival = ros::WallTime::now();
+  cv::Mat gray;
+  try {
+    gray = cv::imdecode(image->data, cv::IMREAD_GRAYSCALE);
+  } catch (const cv::Exception& exception) {
+    gray.release();
+  }
+  if (gray.empty()) {
+    {
+      std::lock_guard<std::mutex> lock(stats_mutex_);
+      ++frames_received_;
+    }
+    Reject("encoding", "compressed image at " + std::to_string(image->header.stamp.toSec()) + " s (format '" +
+                           image->format + "', " + std::to_string(image->data.size()) +
+                           " bytes) does not decode: frame dropped");
+    return;
+  }
+  OnGrayFrame(image->header, gray, arrival);
+}
+
+void WideBaselineStereoNodelet::OnGrayFrame(const std_msgs::Header& header, cv::Mat gray, ros::WallTime arrival) {
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    ++frames_received_;
+  }
+  const std::string at = "image at " + std::to_string(header.stamp.toSec()) + " s: ";
+  if (!camera_info_) {
+    Reject("no_camera_info", at + "no camera_info received on " + camera_info_subscriber_.getTopic() +
+                                 " yet: frame dropped");
+    return;
+  }
+  PinholeCamera camera;
+  std::vector<double> distortion;
+  std::string error;
+  if (!CameraFromInfo(*camera_info_, &camera, &distortion, &error)) {
+    Reject("bad_camera_info", at + error + ": frame dropped");
+    return;
+  }
+  // Huge frames: refuse, or halve until they fit (the camera model with them).
+  int halvings = 0;
+  while (static_cast<double>(gray.cols) * gray.rows > interface_.max_image_pixels) {
+    if (!interface_.scale_down_large_images) {
+      Reject("image_too_large", at + std::to_string(gray.cols) + "x" + std::to_string(gray.rows) +
+                                    " exceeds max_image_pixels " + std::to_string(interface_.max_image_pixels) +
+                                    " (set scale_down_large_images): frame dropped");
+      return;
+    }
+    cv::Mat half;
+    cv::pyrDown(gray, half);
+    gray = half;
+    ++halvings;
+  }
+  if (halvings > 0) {
+    const double scale = std::ldexp(1.0, -halvings);
+    camera.fx *= scale;
+    camera.fy *= scale;
+    camera.cx = (camera.cx + 0.5) * scale - 0.5;
+    camera.cy = (camera.cy + 0.5) * scale - 0.5;
+    camera.width = gray.cols;
+    camera.height = gray.rows;
+    if (!distortion.empty()) {
+      Reject("image_scaled", at + "scaled down with a distorted camera: distortion is ignored");
+      distortion.clear();
+    }
+  }
+  if (camera.width != gray.cols || camera.height != gray.rows) {
+    Reject("size_mismatch", at + std::to_string(gray.cols) + "x" + std::to_string(gray.rows) +
+                                " but camera_info says " + std::to_string(camera.width) + "x" +
+                                std::to_string(camera.height) + ": frame dropped");
+    return;
+  }
+  const double stamp = header.stamp.toSec();
+  if (stamp < last_image_stamp_s_) tf_buffer_->clear();  // a bag loop: old transforms are wrong now
+  last_image_stamp_s_ = stamp;
+
+  BufferedFrame frame;
+  frame.stamp_s = stamp;
+  frame.image = gray;
+  frame.frame_id = interface_.camera_frame.empty() ? header.frame_id : interface_.camera_frame;
+  if (!CameraPose(header, &frame.T_odom_camera, &error)) {
+    Reject("no_pose", at + error + ": frame dropped");
+    return;
+  }
+  // A new image size (or calibration) mid-stream: the buffered frames cannot pair with it.
+  const PinholeCamera& old = buffered_camera_;
+  if (!buffer_ || old.width != camera.width || old.height != camera.height || old.fx != camera.fx ||
+      old.fy != camera.fy || old.cx != camera.cx || old.cy != camera.cy) {
+    if (buffer_ && buffer_->size() > 0) {
+      Reject("camera_changed", at + "the image size or calibration changed to " + std::to_string(camera.width) +
+                                   "x" + std::to_string(camera.height) + ": frame buffer cleared");
+    }
+    buffer_ = std::make_unique<FrameBuffer>(buffer_options_, camera);
+    buffered_camera_ = camera;
+  }
+  const PairDecision decision = buffer_->Add(frame);
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    ++decisions_[decision.reason_key];
+    last_reason_["buffer " + decision.reason_key] = decision.reason;
+  }
+  if (decision.reason_key == "duplicate_stamp" || decision.reason_key == "time_backwards" ||
+      decision.reason_key == "bad_pose") {
+    Reject(decision.reason_key, at + decision.reason);
+  }
+  if (!decision.formed) {
+    NODELET_DEBUG("%s%s", at.c_str(), decision.reason.c_str());
+    return;
+  }
+  PairJob job;
+  job.earlier = decision.earlier;
+  job.later = decision.later;
+  job.camera = camera;
+  job.distortion = distortion;
+  job.options = pipeline_;
+  job.arrival = arrival;
+  bool dropped = false;
+  {
+    std::lock_guard<std::mutex> lock(job_mutex_);
+    dropped = pending_.has_value();
+    pending_ = std::move(job);
+  }
+  job_ready_.notify_one();
+  std::lock_guard<std::mutex> lock(stats_mutex_);
+  ++pairs_formed_;
+  if (dropped) ++pairs_dropped_;
+}
+
+void WideBaselineStereoNodelet::OnReconfigure(WideBaselineStereoConfig& config, uint32_t /*level*/) {
+  PairPipelineOptions pipeline = pipeline_;
+  FrameBufferOptions buffer = buffer_options_;
+  dynamic_reconfigure::Config message;
+  config.__toMessage__(message);
+  std::string problem = ApplyReconfigure(message, ReconfigurableFields(&pipeline, &buffer));
+  if (problem.empty()) problem = pipeline.Check();
+  if (problem.empty()) problem = buffer.Check();
+  if (!problem.empty()) {
+    NODELET_ERROR("dynamic_reconfigure refused: %s; the previous values stay", problem.c_str());
+    FillReconfigure(ReconfigurableFields(&pipeline_, &buffer_options_), &message);
+    config.__fromMessage__(message);
+    return;
+  }
+  pipeline_ = pipeline;
+  buffer_options_ = buffer;
+  if (buffer_) buffer_->SetOptions(buffer_options_);
+}
+
+bool WideBaselineStereoNodelet::HeavyOutputsWanted(PairStages* stages) const {
+  if (points_publisher_.getNumSubscribers() > 0) {
+    *stages = PairStages::kAll;
+  } else if (disparity_publisher_.getNumSubscribers() > 0 || disparity_std_publisher_.getNumSubscribers() > 0) {
+    *stages = PairStages::kDisparity;
+  } else if (left_publisher_.getNumSubscribers() > 0 || right_publisher_.getNumSubscribers() > 0) {
+    *stages = PairStages::kRectify;
+  } else {
+    *stages = PairStages::kMotionOnly;
+    return false;
+  }
+  return true;
+}
+
+void WideBaselineStereoNodelet::WorkerLoop() {
+  while (true) {
+    PairJob job;
+    {
+      std::unique_lock<std::mutex> lock(job_mutex_);
+      job_ready_.wait(lock, [this] { return stopping_ || pending_.has_value(); });
+      if (stopping_) return;
+      job = std::move(*pending_);
+      pending_.reset();
+    }
+    PairStages stages = PairStages::kAll;
+    HeavyOutputsWanted(&stages);
+    const Eigen::Isometry3d prior = job.earlier.T_odom_camera.inverse() * job.later.T_odom_camera;
+    PairResult result;
+    try {
+      result = ProcessPair(job.earlier.image, job.later.image, job.camera, job.distortion, prior, job.options, stages);
+    } catch (const std::exception& exception) {
+      // The core checks its input; this is the last line, so one bad pair never ends the traverse.
+      result.failed_stage = "exception";
+      result.failure = exception.what();
+    }
+    Publish(job, result);
+  }
+}
+
+void WideBaselineStereoNodelet::Publish(const PairJob& job, const PairResult& result) {
+  const ros::Time stamp(job.later.stamp_s);
+  const std::string& camera_frame = job.later.frame_id;
+  const Eigen::Isometry3d prior = job.earlier.T_odom_camera.inverse() * job.later.T_odom_camera;
+  const Eigen::Isometry3d refined = result.motion.ok ? result.motion.T_cam0_cam1 : prior;
+
+  std_msgs::Header rectified_header;
+  rectified_header.stamp = stamp;
+  rectified_header.frame_id = camera_frame + "_rectified";
+  const bool rectified = !result.left_rect.empty();
+  if (rectified) {
+    const Rectification& r = result.rectification;
+    if (left_publisher_.getNumSubscribers() > 0 || right_publisher_.getNumSubscribers() > 0) {
+      left_publisher_.publish(MatToImage(result.left_rect, rectified_header),
+                              RectifiedCameraInfo(r.K_rectified, job.camera.width, job.camera.height, r.baseline_m,
+                                                  false, rectified_header));
+      right_publisher_.publish(MatToImage(result.right_rect, rectified_header),
+                               RectifiedCameraInfo(r.K_rectified, job.camera.width, job.camera.height, r.baseline_m,
+                                                   true, rectified_header));
+    }
+  }
+  const cv::Mat& disparity = result.disparity.disparity;
+  if (!disparity.empty()) {
+    if (disparity_publisher_.getNumSubscribers() > 0) {
+      stereo_msgs::DisparityImage message;
+      message.header = rectified_header;
+      cv::Mat marked = disparity.clone();
+      // stereo_msgs convention: values below min_disparity are invalid.
+      marked.setTo(static_cast<float>(result.min_disparity - 1), ~(disparity == disparity));
+      message.image = MatToImage(marked, rectified_header);
+      message.f = static_cast<float>(result.rectification.K_rectified(0, 0));
+      message.T = static_cast<float>(result.rectification.baseline_m);
+      message.valid_window.width = static_cast<uint32_t>(disparity.cols);
+      message.valid_window.height = static_cast<uint32_t>(disparity.rows);
+      message.min_disparity = static_cast<float>(result.min_disparity);
+      message.max_disparity = static_cast<float>(result.max_disparity);
+      message.delta_d = 1.0f / 16;
+      disparity_publisher_.publish(message);
+    }
+    if (disparity_std_publisher_.getNumSubscribers() > 0 && !result.disparity.sigma.empty()) {
+      disparity_std_publisher_.publish(MatToImage(result.disparity.sigma, rectified_header));
+    }
+  }
+  if (result.ok && points_publisher_.getNumSubscribers() > 0 && !result.left_rect.empty() &&
+      !disparity.empty()) {
+    // Left rectified optical frame -> odometry frame, through the pose the pair was formed with.
+    const Eigen::Isometry3d T_odom_points =
+        job.earlier.T_odom_camera * result.rectification.T_cam0_left_rectified;
+    sensor_msgs::PointCloud2 cloud;
+    cloud.header.stamp = stamp;
+    cloud.header.frame_id = interface_.odom_frame;
+    sensor_msgs::PointCloud2Modifier modifier(cloud);
+    modifier.setPointCloud2Fields(5, "x", 1, sensor_msgs::PointField::FLOAT32, "y", 1,
+                                  sensor_msgs::PointField::FLOAT32, "z", 1, sensor_msgs::PointField::FLOAT32,
+                                  "intensity", 1, sensor_msgs::PointField::FLOAT32, "range_std", 1,
+                                  sensor_msgs::PointField::FLOAT32);
+    modifier.resize(result.points.size());
+    sensor_msgs::PointCloud2Iterator<float> x(cloud, "x"), y(cloud, "y"), z(cloud, "z"),
+        intensity(cloud, "intensity"), range_std(cloud, "range_std");
+    for (const TriangulatedPoint& point : result.points) {
+      const Eigen::Vector3d p = T_odom_points * Eigen::Vector3d(point.x, point.y, point.z);
+      *x = static_cast<float>(p.x());
+      *y = static_cast<float>(p.y());
+      *z = static_cast<float>(p.z());
+      *intensity = point.intensity;
+      *range_std = point.range_sigma;
+      ++x, ++y, ++z, ++intensity, ++range_std;
+    }
+    cloud.is_dense = false;
+    points_publisher_.publish(cloud);
+  }
+  if (result.motion.ok && matches_publisher_.getNumSubscribers() > 0) {
+    cv::Mat side_by_side;
+    cv::hconcat(job.earlier.image, job.later.image, side_by_side);
+    cv::cvtColor(side_by_side, side_by_side, cv::COLOR_GRAY2BGR);
+    const float offset = static_cast<float>(job.earlier.image.cols);
+    for (const Match& match : result.motion.matches) {
+      cv::line(side_by_side, match.position0, match.position1 + cv::Point2f(offset, 0), cv::Scalar(0, 255, 0), 1,
+               cv::LINE_AA);
+      cv::circle(side_by_side, match.position0, 3, cv::Scalar(0, 0, 255), 1, cv::LINE_AA);
+      cv::circle(side_by_side, match.position1 + cv::Point2f(offset, 0), 3, cv::Scalar(0, 0, 255), 1, cv::LINE_AA);
+    }
+    std_msgs::Header header;
+    header.stamp = stamp;
+    header.frame_id = camera_frame;
+    matches_publisher_.publish(MatToImage(side_by_side, header));
+  }
+
+  WideBaselineMotion motion;
+  motion.header.stamp = stamp;
+  motion.header.frame_id = interface_.odom_frame;
+  motion.earlier_stamp = ros::Time(job.earlier.stamp_s);
+  motion.later_stamp = stamp;
+  motion.camera_frame = camera_frame;
+  motion.ok = result.ok;
+  motion.failed_stage = result.failed_stage;
+  motion.failure = result.failure;
+  motion.prior = ToPoseMessage(prior);
+  motion.refined = ToPoseMessage(refined);
+  for (int i = 0; i < 25; ++i) motion.covariance[i] = result.motion.covariance(i / 5, i % 5);
+  motion.camera0_in_odom = ToPoseMessage(job.earlier.T_odom_camera);
+  motion.camera1_in_odom = ToPoseMessage(job.later.T_odom_camera);
+  motion.views_swapped = rectified && result.rectification.swapped;
+  motion.baseline_m = prior.translation().norm();
+  motion.rotation_change_deg = RotationErrorDeg(prior, refined);
+  motion.direction_change_deg = DirectionErrorDeg(prior, refined);
+  const MotionDiagnostics& d = result.motion.diagnostics;
+  motion.features = d.matching.features;
+  motion.matches = d.matching.after_neighbours;
+  motion.ransac_inliers = d.ransac_inliers;
+  motion.bundle_inliers = d.bundle_inliers;
+  motion.rms_residual_px = d.rms_residual_px;
+  motion.min_disparity_px = result.min_disparity;
+  motion.max_disparity_px = result.max_disparity;
+  motion.valid_disparities = result.disparity.valid;
+  motion.points = static_cast<int>(result.points.size());
+  motion.seconds_motion = result.seconds_motion;
+  motion.seconds_rectify = result.seconds_rectify;
+  motion.seconds_disparity = result.seconds_disparity;
+  motion.seconds_triangulate = result.seconds_triangulate;
+  motion.latency_s = (ros::WallTime::now() - job.arrival).toSec();
+  motion_publisher_.publish(motion);
+
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    ++pairs_processed_;
+    if (result.ok) ++pairs_published_ok_;
+    latencies_s_.push_back(motion.latency_s);
+    if (latencies_s_.size() > 200) latencies_s_.pop_front();
+  }
+  if (!result.ok) {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    ++failures_[result.failed_stage];
+    last_reason_["pair " + result.failed_stage] = result.failure;
+  }
+  if (!result.ok) {
+    Reject("pair_" + result.failed_stage, "pair " + std::to_string(job.earlier.stamp_s) + " -> " +
+                                              std::to_string(job.later.stamp_s) + " s failed in " +
+                                              result.failed_stage + ": " + result.failure);
+  }
+}
+
+void WideBaselineStereoNodelet::Diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
+  std::lock_guard<std::mutex> lock(stats_mutex_);
+  const bool recent_problem = !last_problem_time_.isZero() && (ros::WallTime::now() - last_problem_time_).toSec() < 10.0;
+  if (frames_received_ > 0 && !camera_info_) {
+    status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "images arrive but no camera_info");
+  } else if (recent_problem) {
+    status.summary(diagnostic_msgs::DiagnosticStatus::WARN, last_problem_);
+  } else if (frames_received_ == 0) {
+    status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "no images received yet");
+  } else {
+    status.summary(diagnostic_msgs::DiagnosticStatus::OK, "running");
+  }
+  status.add("frames received", frames_received_);
+  status.add("odometry received", odometry_received_);
+  status.add("frames buffered", buffer_ ? static_cast<long>(buffer_->size()) : 0L);
+  status.add("pairs formed", pairs_formed_);
+  status.add("pairs dropped (worker busy)", pairs_dropped_);
+  status.add("pairs processed", pairs_processed_);
+  status.add("pairs succeeded", pairs_published_ok_);
+  for (const auto& [key, count] : rejections_) status.add("rejected " + key, count);
+  for (const auto& [key, count] : decisions_) status.add("buffer " + key, count);
+  for (const auto& [stage, count] : failures_) status.add("failed in " + stage, count);
+  for (const auto& [key, reason] : last_reason_) status.add("last " + key, reason);
+  if (!latencies_s_.empty()) {
+    std::vector<double> sorted(latencies_s_.begin(), latencies_s_.end());
+    std::sort(sorted.begin(), sorted.end());
+    status.add("latency last s", latencies_s_.back());
+    status.add("latency median s", sorted[sorted.size() / 2]);
+    status.add("latency p99 s", sorted[std::min(sorted.size() - 1, sorted.size() * 99 / 100)]);
+    status.add("latency max s", sorted.back());
+  }
+}
+
+}  // namespace wide_baseline_stereo
+
+PLUGINLIB_EXPORT_CLASS(wide_baseline_stereo::WideBaselineStereoNodelet, nodelet::Nodelet)

@@ -1,0 +1,111 @@
+#pragma once
+// WideBaselineStereoNodelet: buffers a mast camera's frames with their odometry poses until a
+// pair's baseline is wide enough, then runs the core pair pipeline on a worker thread and
+// publishes the rectified pair, the disparity, its standard deviation, the cloud in the
+// odometry frame, the refined motion and diagnostics. Every algorithm is in the core library;
+// this class only converts messages, keeps time and counts.
+
+#include "ros_parameters.h"
+#include "wide_baseline_stereo/frame_buffer.h"
+#include "wide_baseline_stereo/pair_pipeline.h"
+
+#include <diagnostic_updater/diagnostic_updater.h>
+#include <dynamic_reconfigure/server.h>
+#include <image_transport/image_transport.h>
+#include <nav_msgs/Odometry.h>
+#include <nodelet/nodelet.h>
+#include <ros/ros.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/CompressedImage.h>
+#include <sensor_msgs/Image.h>
+#include <tf2_ros/buffer.h>
+#include <tf2_ros/transform_listener.h>
+#include <wide_baseline_stereo/WideBaselineStereoConfig.h>
+
+#include <boost/thread/recursive_mutex.hpp>
+
+#include <condition_variable>
+#include <deque>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+
+namespace wide_baseline_stereo {
+
+class WideBaselineStereoNodelet : public nodelet::Nodelet {
+ public:
+  WideBaselineStereoNodelet() = default;
+  ~WideBaselineStereoNodelet() override;
+
+ private:
+  struct PairJob {
+    BufferedFrame earlier, later;
+    PinholeCamera camera;
+    std::vector<double> distortion;
+    PairPipelineOptions options;
+    ros::WallTime arrival;  // of the later image
+  };
+
+  void onInit() override;
+  void OnImage(const sensor_msgs::ImageConstPtr& image);
+  void OnCompressedImage(const sensor_msgs::CompressedImageConstPtr& image);
+  void OnGrayFrame(const std_msgs::Header& header, cv::Mat gray, ros::WallTime arrival);
+  void OnCameraInfo(const sensor_msgs::CameraInfoConstPtr& info);
+  void OnOdometry(const nav_msgs::OdometryConstPtr& odometry);
+  void OnReconfigure(WideBaselineStereoConfig& config, uint32_t level);
+  bool CameraPose(const std_msgs::Header& header, Eigen::Isometry3d* T_odom_camera, std::string* why);
+  void WorkerLoop();
+  void Publish(const PairJob& job, const PairResult& result);
+  void Reject(const std::string& key, const std::string& reason);
+  void Diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
+  bool HeavyOutputsWanted(PairStages* stages) const;
+
+  NodeInterfaceOptions interface_;
+  PairPipelineOptions pipeline_;
+  FrameBufferOptions buffer_options_;
+  std::unique_ptr<FrameBuffer> buffer_;
+  PinholeCamera buffered_camera_;  // the camera buffer_ was made for
+  bool warned_odometry_frame_ = false;
+  PoseHistory odometry_;
+  std::string odometry_child_frame_;
+  sensor_msgs::CameraInfoConstPtr camera_info_;
+  double last_image_stamp_s_ = -1e300;
+
+  std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
+  std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
+  std::unique_ptr<image_transport::ImageTransport> transport_, private_transport_;
+  image_transport::Subscriber image_subscriber_;
+  ros::Subscriber compressed_subscriber_, camera_info_subscriber_, odometry_subscriber_;
+  image_transport::CameraPublisher left_publisher_, right_publisher_;
+  image_transport::Publisher matches_publisher_;
+  ros::Publisher disparity_publisher_, disparity_std_publisher_, points_publisher_, motion_publisher_;
+  std::unique_ptr<diagnostic_updater::Updater> diagnostics_;
+  ros::WallTimer diagnostics_timer_;
+  boost::recursive_mutex reconfigure_mutex_;
+  std::unique_ptr<dynamic_reconfigure::Server<WideBaselineStereoConfig>> reconfigure_;
+
+  // Worker: one pending pair; a newer pair replaces it (the newest wins) and the drop is counted.
+  std::thread worker_;
+  std::mutex job_mutex_;
+  std::condition_variable job_ready_;
+  std::optional<PairJob> pending_;
+  bool stopping_ = false;
+
+  // Counters for diagnostics, under stats_mutex_.
+  mutable std::mutex stats_mutex_;
+  long frames_received_ = 0, odometry_received_ = 0, pairs_formed_ = 0, pairs_dropped_ = 0,
+       pairs_processed_ = 0, pairs_published_ok_ = 0;
+  std::map<std::string, long> rejections_;        // bad input, by key
+  std::map<std::string, long> decisions_;         // frame buffer outcomes, by key
+  std::map<std::string, long> failures_;          // pipeline failures, by stage
+  std::map<std::string, std::string> last_reason_;  // by key
+  std::map<std::string, ros::WallTime> last_warned_;
+  std::string last_problem_;
+  ros::WallTime last_problem_time_;
+  std::deque<double> latencies_s_;                // the last 200 pairs
+};
+
+}  // namespace wide_baseline_stereo
