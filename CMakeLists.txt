@@ -176,4 +176,22 @@ if(CATKIN_ENABLE_TESTING)
   add_dependencies(tests test_scorer_publish wbs_fixture_bag scdqem_scorer)
   add_rostest(test/scorer_publish.test ARGS bag:=${WBS_FIXTURE_BAG}
     DEPENDENCIES test_scorer_publish wbs_fixture_bag scdqem_scorer)
+
+  # The nodelet end to end on simulator bags, generated into the build tree.
+  foreach(scenario mars_yard desert_ridge)
+    set(bag ${WBS_TEST_OUT}/${scenario}.bag)
+    add_custom_command(OUTPUT ${bag}
+      COMMAND terrain_simulator --scenario ${CMAKE_CURRENT_SOURCE_DIR}/config/scenarios/${scenario}.yaml
+        --seed 1 --out ${bag}
+      DEPENDS terrain_simulator ${CMAKE_CURRENT_SOURCE_DIR}/config/scenarios/${scenario}.yaml
+      COMMENT "Simulating ${bag}")
+    add_custom_target(wbs_${scenario}_bag DEPENDS ${bag})
+    add_dependencies(tests wbs_${scenario}_bag)
+    add_rostest(test/nodelet_${scenario}.test ARGS bag:=${bag}
+      DEPENDENCIES test_nodelet_e2e wbs_${scenario}_bag wide_baseline_stereo_nodelet)
+  endforeach()
+  add_executable(test_nodelet_e2e EXCLUDE_FROM_ALL test/test_nodelet_e2e.cpp)
+  target_include_directories(test_nodelet_e2e SYSTEM PRIVATE ${GTEST_INCLUDE_DIRS})
+  target_link_libraries(test_nodelet_e2e wide_baseline_stereo_ros ${GTEST_LIBRARIES})
+  add_dependencies(tests test_nodelet_e2e wide_baseline_stereo_nodelet)
 endif()

@@ -12,6 +12,7 @@
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -71,9 +72,11 @@ struct DepthComparison {
   };
   std::vector<Bin> bins;            // by true depth, doubling from 1 m
 };
+/// Only points whose true depth lies in [min_truth_depth_m, max_truth_depth_m] are compared.
 DepthComparison CompareToTruthDepth(const std::vector<TriangulatedPoint>& points,
                                     const Eigen::Isometry3d& T_truth_points, const PinholeCamera& camera,
-                                    const cv::Mat& truth_depth);
+                                    const cv::Mat& truth_depth, double min_truth_depth_m = 0.0,
+                                    double max_truth_depth_m = std::numeric_limits<double>::infinity());
 
 /// Disparity colour map for people: TURBO over [0, max_disparity], black where undefined.
 cv::Mat ColourDisparity(const cv::Mat& disparity, double max_disparity);

@@ -144,7 +144,8 @@ PairResult ProcessPair(const cv::Mat& gray0, const cv::Mat& gray1, const Pinhole
 
 DepthComparison CompareToTruthDepth(const std::vector<TriangulatedPoint>& points,
                                     const Eigen::Isometry3d& T_truth_points, const PinholeCamera& camera,
-                                    const cv::Mat& truth_depth) {
+                                    const cv::Mat& truth_depth, double min_truth_depth_m,
+                                    double max_truth_depth_m) {
   CV_Assert(truth_depth.type() == CV_32FC1);
   DepthComparison comparison;
   std::vector<double> relative;
@@ -166,6 +167,7 @@ DepthComparison CompareToTruthDepth(const std::vector<TriangulatedPoint>& points
       continue;
     }
     const double truth = truth_depth.at<float>(v, u);
+    if (truth < min_truth_depth_m || truth > max_truth_depth_m) continue;
     const double error = p.z() - truth;
     ++comparison.compared;
     relative.push_back(std::abs(error) / truth);

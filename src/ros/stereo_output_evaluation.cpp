@@ -186,7 +186,8 @@ std::vector<TriangulatedPoint> CloudPoints(const sensor_msgs::PointCloud2& cloud
   return points;
 }
 
-PairEvaluation EvaluatePair(const PairOutputs& outputs, const SimulatorTruth& truth, const ScdqemOptions& scdqem) {
+PairEvaluation EvaluatePair(const PairOutputs& outputs, const SimulatorTruth& truth, const ScdqemOptions& scdqem,
+                            double min_truth_depth_m, double max_truth_depth_m) {
   PairEvaluation evaluation;
   const WideBaselineMotion& motion = outputs.motion;
   evaluation.earlier_stamp_s = motion.earlier_stamp.toSec();
@@ -212,7 +213,9 @@ PairEvaluation EvaluatePair(const PairOutputs& outputs, const SimulatorTruth& tr
     const Eigen::Isometry3d odom_from_left = FromPose(left_is_later ? motion.camera1_in_odom : motion.camera0_in_odom);
     cv::Mat depth;
     if (truth.Depth(left_is_later ? evaluation.later_stamp_s : evaluation.earlier_stamp_s, &depth).empty()) {
-      evaluation.depth = CompareToTruthDepth(points, odom_from_left.inverse(), truth.camera(), depth);
+      evaluation.depth =
+          CompareToTruthDepth(points, odom_from_left.inverse(), truth.camera(), depth, min_truth_depth_m,
+                              max_truth_depth_m);
     }
   }
   if (!outputs.left_rect.empty() && !outputs.right_rect.empty()) {

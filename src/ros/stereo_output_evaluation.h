@@ -15,6 +15,7 @@
 #include <stereo_msgs/DisparityImage.h>
 #include <wide_baseline_stereo/WideBaselineMotion.h>
 
+#include <limits>
 #include <map>
 #include <mutex>
 #include <string>
@@ -82,7 +83,10 @@ struct PairEvaluation {
   PairScore scdqem;  // of the published rectified pair (no ground truth: DCB/SDC inputs only)
 };
 
-PairEvaluation EvaluatePair(const PairOutputs& outputs, const SimulatorTruth& truth, const ScdqemOptions& scdqem);
+/// The depth comparison covers true depths in [min_truth_depth_m, max_truth_depth_m].
+PairEvaluation EvaluatePair(const PairOutputs& outputs, const SimulatorTruth& truth, const ScdqemOptions& scdqem,
+                            double min_truth_depth_m = 0.0,
+                            double max_truth_depth_m = std::numeric_limits<double>::infinity());
 
 /// The demo's summary.json: per pair and over all pairs (medians, DCB/SDC, total points).
 std::string SummaryJson(const std::string& bag, const std::vector<PairEvaluation>& pairs,

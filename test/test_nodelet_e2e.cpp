@@ -1,0 +1,153 @@
+// rostest: the nodelet on a simulator bag played through roslaunch (test/nodelet_*.test).
+// Bounds on the motion error, the point count, the depth error against ground_truth/depth,
+// the DCB of the published rectified pairs through the offline scorer, and the baseline policy.
+#include "bag_scoring.h"
+#include "image_conversions.h"
+#include "stereo_output_evaluation.h"
+
+#include <gtest/gtest.h>
+#include <ros/ros.h>
+#include <rosbag/bag.h>
+
+#include <cmath>
+#include <iostream>
+
+namespace wbs = wide_baseline_stereo;
+
+namespace {
+
+struct NodeletRun {
+  wbs::SimulatorTruth truth;
+  std::vector<wbs::PairEvaluation> pairs;
+  std::vector<wbs::PairEvaluation> band_pairs;  // depth compared in [band_min_depth_m, band_max_depth_m]
+  std::map<double, wbs::PairOutputs> outputs;
+  std::map<std::string, std::string> diagnostics;
+};
+
+double Param(const std::string& name, double fallback) {
+  double value = fallback;
+  ros::NodeHandle("~").param(name, value, fallback);
+  return value;
+}
+
+// Collects once, for every test in this process.
+const NodeletRun& CollectedRun() {
+  static NodeletRun* run = nullptr;
+  if (run) return *run;
+  run = new NodeletRun;
+  std::string bag, ns;
+  ros::NodeHandle private_node("~");
+  private_node.param<std::string>("truth_bag", bag, "");
+  private_node.param<std::string>("nodelet", ns, "/wide_baseline_stereo");
+  const std::string error = run->truth.Load(bag);
+  EXPECT_EQ(error, "");
+  ros::NodeHandle node;
+  wbs::OutputCollector collector(node, ns);
+  ros::AsyncSpinner spinner(2);
+  spinner.start();
+  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(Param("wait_s", 240));
+  int stable = 0;
+  while (ros::ok() && stable < 3 && ros::WallTime::now() < deadline) {
+    ros::WallDuration(1.0).sleep();
+    stable = collector.Idle(static_cast<long>(run->truth.image_count())) ? stable + 1 : 0;
+  }
+  spinner.stop();
+  EXPECT_EQ(stable, 3) << "the nodelet did not finish the bag in time";
+  run->outputs = collector.Pairs();
+  run->diagnostics = collector.LatestDiagnostics();
+  for (const auto& [stamp, pair] : run->outputs) {
+    run->pairs.push_back(wbs::EvaluatePair(pair, run->truth, wbs::ScdqemOptions()));
+    run->band_pairs.push_back(wbs::EvaluatePair(pair, run->truth, wbs::ScdqemOptions(), Param("band_min_depth_m", 0),
+                                                Param("band_max_depth_m", 1e9)));
+    const wbs::PairEvaluation& e = run->pairs.back();
+    const wbs::PairEvaluation& band = run->band_pairs.back();
+    std::cout << "pair " << e.earlier_stamp_s << " -> " << e.later_stamp_s << " s, baseline " << e.baseline_m
+              << " m: " << (e.ok ? "ok" : e.failure) << ", rotation error " << e.rotation_error_deg
+              << " deg (odometry " << e.prior_rotation_error_deg << "), direction error " << e.direction_error_deg
+              << " deg (odometry " << e.prior_direction_error_deg << "), " << e.points
+              << " points, depth error median " << 100 * e.depth.median_abs_relative << " %, within 5 % "
+              << e.depth.within_5_percent << "; in " << Param("band_min_depth_m", 0) << "-"
+              << Param("band_max_depth_m", 1e9) << " m: median " << 100 * band.depth.median_abs_relative
+              << " %, within 5 % " << band.depth.within_5_percent
+              << "; latency " << e.latency_s << " s\n";
+    for (const auto& bin : e.depth.bins) {
+      std::cout << "  true depth " << bin.min_depth_m << "-" << bin.max_depth_m << " m: " << bin.count
+                << " points, rms " << bin.rms_m << " m, bias " << bin.bias_m << " m, predicted sigma "
+                << bin.median_predicted_sigma_m << " m\n";
+    }
+  }
+  return *run;
+}
+
+}  // namespace
+
+TEST(EndToEnd, MotionPointsAndRangeWithinBounds) {
+  const NodeletRun& run = CollectedRun();
+  ASSERT_GE(static_cast<double>(run.pairs.size()), Param("min_pairs", 1));
+  for (size_t i = 0; i < run.pairs.size(); ++i) {
+    const wbs::PairEvaluation& pair = run.pairs[i];
+    const wbs::PairEvaluation& band = run.band_pairs[i];
+    SCOPED_TRACE("pair ending at " + std::to_string(pair.later_stamp_s));
+    ASSERT_TRUE(pair.ok) << pair.failure;
+    EXPECT_LT(pair.rotation_error_deg, Param("max_rotation_error_deg", 0.3));
+    EXPECT_LT(pair.direction_error_deg, Param("max_direction_error_deg", 2.0));
+    EXPECT_GE(pair.points, Param("min_points", 50000));
+    ASSERT_GT(pair.depth.compared, pair.points / 2);
+    EXPECT_LT(pair.depth.median_abs_relative, Param("max_depth_error_relative", 0.05));
+    EXPECT_GT(pair.depth.within_5_percent, Param("min_within_5_percent", 0.8));
+    ASSERT_GT(band.depth.compared, Param("min_band_points", 1000));
+    EXPECT_LT(band.depth.median_abs_relative, Param("max_band_depth_error_relative", 0.05));
+    EXPECT_GT(band.depth.within_5_percent, Param("min_band_within_5_percent", 0.8));
+  }
+}
+
+TEST(EndToEnd, PublishedRectifiedPairsScoreThroughTheOfflineScorer) {
+  const NodeletRun& run = CollectedRun();
+  // Record the rectified pairs as a rover bag would hold them, then score that bag.
+  const std::string bag_path = ros::NodeHandle("~").param<std::string>("scored_bag", "/tmp/wbs_rectified.bag");
+  {
+    rosbag::Bag bag(bag_path, rosbag::bagmode::Write);
+    for (const auto& [stamp, pair] : run.outputs) {
+      if (pair.left_rect.empty() || pair.right_rect.empty()) continue;
+      std_msgs::Header header;
+      header.stamp = ros::Time(stamp);
+      header.frame_id = "rectified";
+      bag.write("/wide_baseline_stereo/left/image_rect", header.stamp, wbs::MatToImage(pair.left_rect, header));
+      bag.write("/wide_baseline_stereo/right/image_rect", header.stamp, wbs::MatToImage(pair.right_rect, header));
+    }
+  }
+  wbs::BagScoringOptions options;
+  options.topics.left = "/wide_baseline_stereo/left/image_rect";
+  options.topics.right = "/wide_baseline_stereo/right/image_rect";
+  options.topics.disparity = "";
+  options.topics.occlusion_mask = "";
+  wbs::BagScoringRun scored;
+  ASSERT_TRUE(wbs::ScoreBag(bag_path, options, wbs::ScdqemOptions(), &scored));
+  ASSERT_EQ(scored.records.size(), run.pairs.size());
+  std::vector<wbs::PairScore> scores;
+  for (const wbs::PairRecord& record : scored.records) scores.push_back(record.score);
+  const wbs::DatasetScore dataset = wbs::AggregateScores(scores, wbs::ScdqemOptions());
+  std::cout << "rectified pairs through the scorer: DCB " << dataset.dcb << ", SDC " << dataset.sdc
+            << ", mean AVDISC " << dataset.mean_avdisc << " px\n";
+  EXPECT_GT(dataset.dcb, Param("min_dcb", 0.9));
+}
+
+TEST(BaselinePolicy, NoPairBelowTheMinimumAndOneOnceReached) {
+  if (!ros::NodeHandle("~").param("check_policy", true)) GTEST_SKIP() << "frames are wider apart than the minimum";
+  const NodeletRun& run = CollectedRun();
+  const double min_baseline = Param("min_baseline_m", 1.0);
+  const double frame_spacing = Param("frame_spacing_m", 0.2);
+  ASSERT_FALSE(run.pairs.empty());
+  for (const wbs::PairEvaluation& pair : run.pairs) EXPECT_GE(pair.baseline_m, min_baseline);
+  // The first pair forms at the first frame that reaches the minimum (odometry drifts a few %).
+  EXPECT_LT(run.pairs.front().baseline_m, min_baseline + 0.6 * frame_spacing);
+  const auto waited = run.diagnostics.find("buffer baseline_short");
+  ASSERT_NE(waited, run.diagnostics.end()) << "no frame was held back for a short baseline";
+  EXPECT_GE(std::stol(waited->second), 1);
+}
+
+int main(int argc, char** argv) {
+  testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "test_nodelet_e2e");
+  return RUN_ALL_TESTS();
+}
