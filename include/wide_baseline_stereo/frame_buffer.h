@@ -92,6 +92,7 @@ class PoseHistory {
   /// false when `stamp_s` is outside the span held (beyond `max_extrapolation_s`).
   bool Interpolate(double stamp_s, Eigen::Isometry3d* pose, double max_extrapolation_s = 0.1) const;
   size_t size() const { return poses_.size(); }
+  double newest_stamp_s() const { return poses_.empty() ? -1e300 : poses_.back().first; }
   void Clear() { poses_.clear(); }
 
  private:

@@ -24,6 +24,7 @@ std::vector<OptionField> NodeInterfaceOptions::Fields() {
           {"queue_size", &queue_size},
           {"odom_history_s", &odom_history_s},
           {"max_odom_extrapolation_s", &max_odom_extrapolation_s},
+          {"max_odom_wait_s", &max_odom_wait_s},
           {"tf_timeout_s", &tf_timeout_s},
           {"max_image_pixels", &max_image_pixels},
           {"scale_down_large_images", &scale_down_large_images},
@@ -37,8 +38,8 @@ std::string NodeInterfaceOptions::Check() const {
   }
   if (odom_frame.empty()) return "odom_frame must not be empty";
   if (queue_size < 1) return "queue_size must be >= 1";
-  if (!(odom_history_s > 0 && max_odom_extrapolation_s >= 0 && tf_timeout_s >= 0)) {
-    return "odom_history_s must be > 0, max_odom_extrapolation_s and tf_timeout_s >= 0";
+  if (!(odom_history_s > 0 && max_odom_extrapolation_s >= 0 && tf_timeout_s >= 0 && max_odom_wait_s >= 0)) {
+    return "odom_history_s must be > 0; max_odom_extrapolation_s, max_odom_wait_s and tf_timeout_s >= 0";
   }
   if (max_image_pixels < 64) return "max_image_pixels must be >= 64";
   if (!(diagnostics_period_s > 0 && warn_throttle_s >= 0)) {

@@ -23,6 +23,7 @@ struct NodeInterfaceOptions {
   int queue_size = 5;
   double odom_history_s = 60.0;
   double max_odom_extrapolation_s = 0.2;
+  double max_odom_wait_s = 1.0;          // a frame waits this long (wall) for its odometry
   double tf_timeout_s = 0.1;
   int max_image_pixels = 16777216;
   bool scale_down_large_images = false;

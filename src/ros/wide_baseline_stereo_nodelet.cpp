@@ -149,6 +149,8 @@ void WideBaselineStereoNodelet::OnOdometry(const nav_msgs::OdometryConstPtr& odo
     return;
   }
   const std::string problem = odometry_.Add(odometry->header.stamp.toSec(), pose);
+  odometry_child_frame_ = odometry->child_frame_id;
+  if (!waiting_for_odometry_.empty()) RetryWaitingFrames();
   if (!problem.empty()) {
     const bool kept = problem.find("cleared") != std::string::npos;
     Reject(kept ? "odometry_time_backwards" : "bad_odometry",
@@ -162,7 +164,6 @@ void WideBaselineStereoNodelet::OnOdometry(const nav_msgs::OdometryConstPtr& odo
                                  interface_.odom_frame + "': the cloud is published in '" + interface_.odom_frame +
                                  "' regardless");
   }
-  odometry_child_frame_ = odometry->child_frame_id;
 }
 
 bool WideBaselineStereoNodelet::CameraPose(const std_msgs::Header& header, Eigen::Isometry3d* T_odom_camera,
@@ -289,14 +290,47 @@ void WideBaselineStereoNodelet::OnGrayFrame(const std_msgs::Header& header, cv::
   if (stamp < last_image_stamp_s_) tf_buffer_->clear();  // a bag loop: old transforms are wrong now
   last_image_stamp_s_ = stamp;
 
-  BufferedFrame frame;
-  frame.stamp_s = stamp;
-  frame.image = gray;
-  frame.frame_id = interface_.camera_frame.empty() ? header.frame_id : interface_.camera_frame;
-  if (!CameraPose(header, &frame.T_odom_camera, &error)) {
-    Reject("no_pose", at + error + ": frame dropped");
+  WaitingFrame waiting;
+  waiting.frame.stamp_s = stamp;
+  waiting.frame.image = gray;
+  waiting.frame.frame_id = interface_.camera_frame.empty() ? header.frame_id : interface_.camera_frame;
+  waiting.header = header;
+  waiting.camera = camera;
+  waiting.distortion = distortion;
+  waiting.arrival = arrival;
+  BufferFrame(waiting, false);
+}
+
+void WideBaselineStereoNodelet::RetryWaitingFrames() {
+  std::deque<WaitingFrame> retry;
+  retry.swap(waiting_for_odometry_);
+  for (WaitingFrame& waiting : retry) BufferFrame(waiting, true);
+}
+
+void WideBaselineStereoNodelet::BufferFrame(WaitingFrame waiting, bool retried) {
+  const std::string at = "image at " + std::to_string(waiting.frame.stamp_s) + " s: ";
+  std::string error;
+  BufferedFrame& frame = waiting.frame;
+  const PinholeCamera& camera = waiting.camera;
+  if (!CameraPose(waiting.header, &frame.T_odom_camera, &error)) {
+    // The image often arrives before the odometry that covers its stamp: wait for it, briefly.
+    const bool odometry_behind = interface_.odom_source == "topic" &&
+                                 (odometry_.size() == 0 || odometry_.newest_stamp_s() < frame.stamp_s);
+    const double waited_s = (ros::WallTime::now() - waiting.arrival).toSec();
+    if (odometry_behind && waited_s < interface_.max_odom_wait_s) {
+      waiting_for_odometry_.push_back(std::move(waiting));
+      while (waiting_for_odometry_.size() > 3) {
+        Reject("no_pose", "image at " + std::to_string(waiting_for_odometry_.front().frame.stamp_s) +
+                              " s: still no odometry for it, and newer frames wait: frame dropped");
+        waiting_for_odometry_.pop_front();
+      }
+      return;
+    }
+    Reject("no_pose", at + error + (retried ? " (after waiting for odometry)" : "") + ": frame dropped");
     return;
   }
+  const std::vector<double>& distortion = waiting.distortion;
+  const ros::WallTime arrival = waiting.arrival;
   // A new image size (or calibration) mid-stream: the buffered frames cannot pair with it.
   const PinholeCamera& old = buffered_camera_;
   if (!buffer_ || old.width != camera.width || old.height != camera.height || old.fx != camera.fx ||

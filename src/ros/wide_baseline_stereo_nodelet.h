@@ -49,7 +49,18 @@ class WideBaselineStereoNodelet : public nodelet::Nodelet {
     ros::WallTime arrival;  // of the later image
   };
 
+  // A valid frame whose odometry pose is not known yet.
+  struct WaitingFrame {
+    BufferedFrame frame;
+    std_msgs::Header header;
+    PinholeCamera camera;
+    std::vector<double> distortion;
+    ros::WallTime arrival;
+  };
+
   void onInit() override;
+  void BufferFrame(WaitingFrame waiting, bool retried);
+  void RetryWaitingFrames();
   void OnImage(const sensor_msgs::ImageConstPtr& image);
   void OnCompressedImage(const sensor_msgs::CompressedImageConstPtr& image);
   void OnGrayFrame(const std_msgs::Header& header, cv::Mat gray, ros::WallTime arrival);
@@ -71,6 +82,7 @@ class WideBaselineStereoNodelet : public nodelet::Nodelet {
   bool warned_odometry_frame_ = false;
   PoseHistory odometry_;
   std::string odometry_child_frame_;
+  std::deque<WaitingFrame> waiting_for_odometry_;  // at most 3
   sensor_msgs::CameraInfoConstPtr camera_info_;
   double last_image_stamp_s_ = -1e300;
 
