@@ -63,6 +63,7 @@ void WideBaselineStereoNodelet::onInit() {
   left_publisher_ = private_transport_->advertiseCamera("left/image_rect", 1);
   right_publisher_ = private_transport_->advertiseCamera("right/image_rect", 1);
   matches_publisher_ = private_transport_->advertise("matches", 1);
+  disparity_color_publisher_ = private_transport_->advertise("disparity_color", 1);  // for people and rviz
   disparity_publisher_ = private_node.advertise<stereo_msgs::DisparityImage>("disparity", 1);
   disparity_std_publisher_ = private_node.advertise<sensor_msgs::Image>("disparity_std", 1);
   points_publisher_ = private_node.advertise<sensor_msgs::PointCloud2>("points2", 1);
@@ -397,7 +398,8 @@ void WideBaselineStereoNodelet::OnReconfigure(WideBaselineStereoConfig& config, 
 bool WideBaselineStereoNodelet::HeavyOutputsWanted(PairStages* stages) const {
   if (points_publisher_.getNumSubscribers() > 0) {
     *stages = PairStages::kAll;
-  } else if (disparity_publisher_.getNumSubscribers() > 0 || disparity_std_publisher_.getNumSubscribers() > 0) {
+  } else if (disparity_publisher_.getNumSubscribers() > 0 || disparity_std_publisher_.getNumSubscribers() > 0 ||
+             disparity_color_publisher_.getNumSubscribers() > 0) {
     *stages = PairStages::kDisparity;
   } else if (left_publisher_.getNumSubscribers() > 0 || right_publisher_.getNumSubscribers() > 0) {
     *stages = PairStages::kRectify;
@@ -472,6 +474,9 @@ void WideBaselineStereoNodelet::Publish(const PairJob& job, const PairResult& re
       message.delta_d = 1.0f / 16;
       disparity_publisher_.publish(message);
     }
+    if (disparity_color_publisher_.getNumSubscribers() > 0) {
+      disparity_color_publisher_.publish(MatToImage(ColourDisparity(disparity, result.max_disparity), rectified_header));
+    }
     if (disparity_std_publisher_.getNumSubscribers() > 0 && !result.disparity.sigma.empty()) {
       disparity_std_publisher_.publish(MatToImage(result.disparity.sigma, rectified_header));
     }
@@ -485,21 +490,23 @@ void WideBaselineStereoNodelet::Publish(const PairJob& job, const PairResult& re
     cloud.header.stamp = stamp;
     cloud.header.frame_id = interface_.odom_frame;
     sensor_msgs::PointCloud2Modifier modifier(cloud);
-    modifier.setPointCloud2Fields(5, "x", 1, sensor_msgs::PointField::FLOAT32, "y", 1,
+    // range (from the left camera) lets rviz colour the cloud by distance.
+    modifier.setPointCloud2Fields(6, "x", 1, sensor_msgs::PointField::FLOAT32, "y", 1,
                                   sensor_msgs::PointField::FLOAT32, "z", 1, sensor_msgs::PointField::FLOAT32,
-                                  "intensity", 1, sensor_msgs::PointField::FLOAT32, "range_std", 1,
-                                  sensor_msgs::PointField::FLOAT32);
+                                  "intensity", 1, sensor_msgs::PointField::FLOAT32, "range", 1,
+                                  sensor_msgs::PointField::FLOAT32, "range_std", 1, sensor_msgs::PointField::FLOAT32);
     modifier.resize(result.points.size());
     sensor_msgs::PointCloud2Iterator<float> x(cloud, "x"), y(cloud, "y"), z(cloud, "z"),
-        intensity(cloud, "intensity"), range_std(cloud, "range_std");
+        intensity(cloud, "intensity"), range(cloud, "range"), range_std(cloud, "range_std");
     for (const TriangulatedPoint& point : result.points) {
       const Eigen::Vector3d p = T_odom_points * Eigen::Vector3d(point.x, point.y, point.z);
       *x = static_cast<float>(p.x());
       *y = static_cast<float>(p.y());
       *z = static_cast<float>(p.z());
       *intensity = point.intensity;
+      *range = std::sqrt(point.x * point.x + point.y * point.y + point.z * point.z);
       *range_std = point.range_sigma;
-      ++x, ++y, ++z, ++intensity, ++range_std;
+      ++x, ++y, ++z, ++intensity, ++range, ++range_std;
     }
     cloud.is_dense = false;
     points_publisher_.publish(cloud);

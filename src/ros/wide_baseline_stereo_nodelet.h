@@ -92,7 +92,7 @@ class WideBaselineStereoNodelet : public nodelet::Nodelet {
   image_transport::Subscriber image_subscriber_;
   ros::Subscriber compressed_subscriber_, camera_info_subscriber_, odometry_subscriber_;
   image_transport::CameraPublisher left_publisher_, right_publisher_;
-  image_transport::Publisher matches_publisher_;
+  image_transport::Publisher matches_publisher_, disparity_color_publisher_;
   ros::Publisher disparity_publisher_, disparity_std_publisher_, points_publisher_, motion_publisher_;
   std::unique_ptr<diagnostic_updater::Updater> diagnostics_;
   ros::WallTimer diagnostics_timer_;
