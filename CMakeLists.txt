@@ -145,7 +145,7 @@ if(CATKIN_ENABLE_TESTING)
     WBS_TEST_OUT="${WBS_TEST_OUT}")
 
   # Bags through the ROS adapter, no roscore: conversion, bad messages, real-data regression.
-  catkin_add_gtest(test_bag_scoring test/test_bag_scoring.cpp test/gtest_main.cpp)
+  catkin_add_gtest(test_bag_scoring test/test_bag_scoring.cpp test/test_ros_conversions.cpp test/gtest_main.cpp)
   target_link_libraries(test_bag_scoring wide_baseline_stereo_ros)
   add_dependencies(test_bag_scoring terrain_simulator wide_baseline_pair)
   target_compile_definitions(test_bag_scoring PRIVATE

@@ -16,6 +16,7 @@ queue_size: 5                    # subscriber queues, messages
 odom_history_s: 60               # odometry kept for interpolation at image stamps, s
 max_odom_extrapolation_s: 0.2    # image stamps this far outside the odometry span still work, s
 max_odom_wait_s: 1.0             # a frame newer than the odometry waits this long for it (wall), s
+max_odom_speed_mps: 5            # faster odometry is a jump (reset): history and buffer cleared, m/s
 tf_timeout_s: 0.1                # wait for tf at an image stamp, s
 max_image_pixels: 16777216       # larger images are refused (or scaled down, below), px
 scale_down_large_images: false   # true: images above max_image_pixels are halved until they fit

@@ -3,7 +3,7 @@
        with summary_dir, writes the demo outputs scored against the bag's ground truth:
          roslaunch wide_baseline_stereo demo.launch bag:=/tmp/mars_yard.bag summary_dir:=/tmp/out
        rviz:=true also opens config/wide_baseline_stereo.rviz. -->
-  <arg name="bag" doc="simulator bag (absolute path)"/>
+  <arg name="bag" default="" doc="simulator bag (absolute path)"/>
   <arg name="rate" default="1" doc="rosbag play rate"/>
   <arg name="record" default="" doc="bag to record the outputs into; empty = none"/>
   <arg name="summary_dir" default="" doc="folder for summary.json, points.ply, disparity.png, rectified pair"/>

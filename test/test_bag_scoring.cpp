@@ -108,16 +108,60 @@ TEST(BagScoring, BadMessagesAreNamedAndTheGoodPairIsScored) {
       << Issues(run);
   EXPECT_TRUE(AnyIssueContains(run, "#3 at 4.000000: payload is")) << Issues(run);
   EXPECT_TRUE(AnyIssueContains(run, "at 5.000000: no right image within tolerance")) << Issues(run);
-  // Scored in bag order: t=1 (good), t=3 (error record), t=0.5 (textureless: no matches).
-  ASSERT_EQ(run.records.size(), 3u) << Issues(run);
+  // Every pair read is reported, in bag order: t=1 (good), t=2, t=3 and t=4 (records with the
+  // reason), t=0.5 (textureless: no matches).
+  ASSERT_EQ(run.records.size(), 5u) << Issues(run);
   const wbs::PairScore& good = run.records[0].score;
   EXPECT_EQ(good.error, "");
   EXPECT_NEAR(good.calibration.avdisc, 1.0, 0.1);
   EXPECT_TRUE(good.has_ground_truth);
-  EXPECT_NE(run.records[1].score.error, "");
-  EXPECT_EQ(run.records[2].score.error, "");
-  EXPECT_EQ(run.records[2].score.calibration.matches_kept, 0);
-  EXPECT_DOUBLE_EQ(run.records[2].stamp_s, 0.5);
+  EXPECT_NE(run.records[1].score.error.find("right image: unsupported encoding"), std::string::npos);
+  EXPECT_NE(run.records[2].score.error.find("300x240"), std::string::npos);
+  EXPECT_NE(run.records[3].score.error.find("payload"), std::string::npos);
+  EXPECT_EQ(run.records[4].score.error, "");
+  EXPECT_EQ(run.records[4].score.calibration.matches_kept, 0);
+  EXPECT_DOUBLE_EQ(run.records[4].stamp_s, 0.5);
+}
+
+namespace {
+
+double ResidentMiB() {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
+  }
+  return 0.0;
+}
+
+}  // namespace
+
+TEST(BagScoring, AThousandPairsAreAllReportedWithBoundedMemory) {
+  ros::Time::init();
+  const std::string path = OutPath("thousand_pairs.bag");
+  const wbs::BagTopics topics;
+  const cv::Mat left = wbs::testing_images::TexturedImage(200, 150, kSeed);
+  const cv::Mat right = wbs::testing_images::Warp(left, wbs::testing_images::Translation(-6, 0.0));
+  constexpr int kPairs = 1000;
+  {
+    rosbag::Bag bag(path, rosbag::bagmode::Write);
+    for (int i = 0; i < kPairs; ++i) {
+      const double stamp = 1.0 + 0.1 * i;
+      bag.write(topics.left, ros::Time(stamp), Image(left, stamp));
+      bag.write(topics.right, ros::Time(stamp), Image(right, stamp));
+    }
+  }
+  // Decoded, the bag's images are 1000 x 2 x 30 kB = 60 MB; streaming holds about one pair.
+  const double before = ResidentMiB();
+  double peak = before;
+  wbs::BagScoringRun run;
+  ASSERT_TRUE(wbs::ScoreBag(path, wbs::BagScoringOptions(), wbs::ScdqemOptions(), &run,
+                            [&peak](const wbs::PairRecord&, int, int) { peak = std::max(peak, ResidentMiB()); }));
+  std::cout << "1000 pairs: resident " << before << " MiB before, peak " << peak << " MiB while scoring\n";
+  ASSERT_EQ(run.records.size(), static_cast<size_t>(kPairs));
+  for (const wbs::PairRecord& record : run.records) ASSERT_EQ(record.score.error, "") << record.label;
+  EXPECT_LT(peak - before, 30.0);
+  std::filesystem::remove(path);
 }
 
 TEST(BagScoring, CorruptAndMissingBagsAreReportedNotFatal) {

@@ -10,6 +10,7 @@
 #include <ros/ros.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
+#include <opencv2/imgproc.hpp>
 #include <tf2_ros/static_transform_broadcaster.h>
 
 #include <cmath>
@@ -59,26 +60,43 @@ class BadInputTest : public ::testing::Test {
     return found == diagnostics.end() ? "" : found->second;
   }
 
-  sensor_msgs::Image Image(const std::string& encoding = "mono8") const {
+  // A random image in `encoding`; its payload is laid out for that encoding.
+  sensor_msgs::Image Image(const std::string& encoding = "mono8", int width = 320, int height = 240) const {
     std_msgs::Header header;
     header.stamp = ros::Time::now();
     header.frame_id = "mast_camera_optical_frame";
-    cv::Mat gray(240, 320, CV_8UC1);
+    cv::Mat gray(height, width, CV_8UC1);
     cv::randu(gray, 0, 255);
-    sensor_msgs::Image image = wbs::MatToImage(gray, header);
+    cv::Mat payload = gray;
+    if (encoding == "rgb8" || encoding == "bgr8") cv::cvtColor(gray, payload, cv::COLOR_GRAY2BGR);
+    if (encoding == "mono16") gray.convertTo(payload, CV_16U, 256.0);
+    if (encoding == "32FC1") gray.convertTo(payload, CV_32F, 1.0 / 255.0);
+    sensor_msgs::Image image;
+    image.header = header;
+    image.width = width;
+    image.height = height;
     image.encoding = encoding;
+    image.step = static_cast<uint32_t>(width * payload.elemSize());
+    image.data.assign(payload.datastart, payload.dataend);
     return image;
   }
-  sensor_msgs::CameraInfo Info(double focal = 300, int width = 320) const {
+  sensor_msgs::CameraInfo Info(double focal = 300, int width = 320, int height = 240) const {
     sensor_msgs::CameraInfo info;
     info.header.stamp = ros::Time::now();
     info.header.frame_id = "mast_camera_optical_frame";
     info.width = width;
-    info.height = 240;
+    info.height = height;
     info.distortion_model = "plumb_bob";
     info.D = {0, 0, 0, 0, 0};
     info.K = {focal, 0, 159.5, 0, focal, 119.5, 0, 0, 1};
     return info;
+  }
+  static long BufferDecisions(const std::map<std::string, std::string>& diagnostics) {
+    long total = 0;
+    for (const auto& [key, value] : diagnostics) {
+      if (key.rfind("buffer ", 0) == 0) total += std::stol(value);
+    }
+    return total;
   }
   nav_msgs::Odometry Odometry(double x) const {
     nav_msgs::Odometry odometry;
@@ -147,6 +165,40 @@ TEST_F(BadInputTest, EachFaultIsNamedInDiagnosticsAndTheNodeletKeepsRunning) {
   for (const auto& [key, value] : collector_->LatestDiagnostics()) all += key + ": " + value + "\n";
   ASSERT_TRUE(accepted) << "the nodelet did not accept a good frame after the faults; diagnostics:\n" << all;
   EXPECT_GE(Count(collector_->LatestDiagnostics(), "frames received"), 5);
+
+  // Every encoding the nodelet accepts reaches the buffer (5 cm apart: no pair forms).
+  const long decisions = BufferDecisions(collector_->LatestDiagnostics());
+  double x = 0.01;
+  for (const char* encoding : {"rgb8", "bgr8", "mono16", "32FC1", "bayer_rggb8"}) {
+    x += 0.05;
+    odom_.publish(Odometry(x));
+    image_.publish(Image(encoding));
+    odom_.publish(Odometry(x + 0.001));
+    Pause();
+  }
+  ASSERT_TRUE(WaitFor([decisions](const auto& d) { return BufferDecisions(d) >= decisions + 5; }))
+      << "not every accepted encoding reached the buffer";
+  EXPECT_EQ(Count(collector_->LatestDiagnostics(), "rejected encoding"), 1);
+
+  // A huge image (max_image_pixels is 200000 in this test), then a size change mid-stream.
+  info_.publish(Info(600, 640, 480));
+  Pause();
+  odom_.publish(Odometry(x));
+  image_.publish(Image("mono8", 640, 480));
+  ASSERT_TRUE(WaitFor([](const auto& d) { return Count(d, "rejected image_too_large") >= 1; }));
+  EXPECT_NE(Text(collector_->LatestDiagnostics(), "last image_too_large").find("max_image_pixels"), std::string::npos);
+  info_.publish(Info(150, 160, 120));
+  Pause();
+  odom_.publish(Odometry(x));
+  image_.publish(Image("mono8", 160, 120));
+  odom_.publish(Odometry(x + 0.001));
+  ASSERT_TRUE(WaitFor([](const auto& d) { return Count(d, "rejected camera_changed") >= 1; }));
+
+  // Odometry that jumps 1 km: a reset, named, and the buffer starts again.
+  odom_.publish(Odometry(1000.0));
+  ASSERT_TRUE(WaitFor([](const auto& d) { return Count(d, "rejected odometry_jump") >= 1; }));
+  EXPECT_NE(Text(collector_->LatestDiagnostics(), "last odometry_jump").find("jumped"), std::string::npos);
+  EXPECT_EQ(Count(collector_->LatestDiagnostics(), "frames buffered"), 0);
 }
 
 int main(int argc, char** argv) {

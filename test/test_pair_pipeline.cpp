@@ -167,6 +167,11 @@ TEST(PoseHistory, InterpolatesAndRefusesBadPoses) {
   EXPECT_EQ(history.size(), 1u);
   for (int i = 1; i <= 100; ++i) history.Add(0.5 + i, Pose({0, 0, 0}, {0, 0, 0}));
   EXPECT_LE(history.size(), 12u);  // 10 s span
+  // A 50 m jump in 0.1 s is an odometry reset, not motion.
+  const std::string jump = history.Add(100.6, Pose({0, 0, 0}, {50, 0, 0}));
+  EXPECT_NE(jump.find("jumped 50.00 m"), std::string::npos) << jump;
+  EXPECT_NE(jump.find("cleared"), std::string::npos);
+  EXPECT_EQ(history.size(), 1u);
 }
 
 TEST(ProcessPair, SimulatedPairGivesRangeWithinItsPredictedSigma) {

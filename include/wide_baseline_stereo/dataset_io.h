@@ -46,6 +46,8 @@ struct StereoSample {
 
 /// Parses a PFM file (Pf or PF, either endianness, bottom-to-top rows) into CV_32FC1/CV_32FC3.
 cv::Mat ReadPfm(const std::string& path);
+/// The same from the file's bytes; `name` names it in the DatasetError.
+cv::Mat ParsePfm(const std::string& bytes, const std::string& name);
 /// Writes a single-channel little-endian PFM.
 void WritePfm(const std::string& path, const cv::Mat& image);
 
@@ -55,6 +57,8 @@ std::map<std::string, std::string> ParseCalibText(const std::string& text);
 /// Interprets calib.txt (cam0, cam1, baseline in mm) into a StereoCalibration; `path` names the
 /// file in errors.
 StereoCalibration ReadMiddleburyCalib(const std::string& path);
+/// The same from the file's text; `path` names it in the DatasetError.
+StereoCalibration CalibFromText(const std::string& text, const std::string& path);
 
 struct FolderOptions {
   std::string left_glob;   // relative to INPUT_DIR, e.g. "left/*.png"

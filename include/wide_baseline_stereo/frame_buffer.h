@@ -84,10 +84,12 @@ class FrameBuffer {
 /// Odometry poses over time, bounded, interpolated at image stamps (slerp and lerp).
 class PoseHistory {
  public:
-  explicit PoseHistory(double max_span_s = 30.0, size_t max_poses = 2000)
-      : max_span_s_(max_span_s), max_poses_(max_poses) {}
-  /// "" or why the pose was refused: not finite, not a rotation, or older than the newest
-  /// (then the history is cleared first and the pose kept: a bag loop or a clock reset).
+  explicit PoseHistory(double max_span_s = 30.0, size_t max_poses = 2000, double max_speed_mps = 5.0)
+      : max_span_s_(max_span_s), max_poses_(max_poses), max_speed_mps_(max_speed_mps) {}
+  /// "" or why the pose was refused: not finite, not a rotation, or a duplicate stamp. A pose
+  /// older than the newest (a bag loop or a clock reset) or more than 0.5 m beyond what
+  /// `max_speed_mps` allows from it (a jump: an odometry reset or relocalisation) clears the history first and is kept; the
+  /// text then contains "cleared".
   std::string Add(double stamp_s, const Eigen::Isometry3d& pose);
   /// false when `stamp_s` is outside the span held (beyond `max_extrapolation_s`).
   bool Interpolate(double stamp_s, Eigen::Isometry3d* pose, double max_extrapolation_s = 0.1) const;
@@ -98,6 +100,7 @@ class PoseHistory {
  private:
   double max_span_s_;
   size_t max_poses_;
+  double max_speed_mps_;
   std::deque<std::pair<double, Eigen::Isometry3d>> poses_;
 };
 

@@ -33,7 +33,7 @@ std::string SetOptionField(const std::vector<OptionField>& fields, const std::st
 std::map<std::string, std::string> OptionFieldValues(const std::vector<OptionField>& fields);
 
 /// Reads the scalar entries of top-level mapping `section` of a YAML file (ROS-style YAML, no
-/// %YAML directive needed) as key -> text. Returns "" on success, else the error naming the file.
+/// %YAML directive needed) as key -> text; section "" reads the top-level scalars. Returns "" on success, else the error naming the file.
 std::string ReadYamlSection(const std::string& path, const std::string& section,
                             std::map<std::string, std::string>* values);
 

@@ -286,32 +286,36 @@ cv::Mat ToGray(const cv::Mat& image) {
   return gray;
 }
 
-cv::Mat ReadPfm(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw DatasetError(path + ": cannot open");
+cv::Mat ParsePfm(const std::string& bytes, const std::string& name) {
+  std::istringstream in(bytes);
   std::string magic;
-  int width = 0;
-  int height = 0;
+  long width = 0;
+  long height = 0;
   double scale = 0.0;
-  if (!(in >> magic)) throw DatasetError(path + ": empty file");
+  if (!(in >> magic)) throw DatasetError(name + ": empty file");
   if (magic != "Pf" && magic != "PF") {
-    throw DatasetError(path + ": not a PFM file (magic '" + magic.substr(0, 8) + "')");
+    throw DatasetError(name + ": not a PFM file (magic '" + magic.substr(0, 8) + "')");
   }
-  if (!(in >> width >> height >> scale)) throw DatasetError(path + ": malformed PFM header");
-  if (width <= 0 || height <= 0 || width > 100000 || height > 100000 || scale == 0.0) {
-    throw DatasetError(path + ": invalid PFM size or scale");
+  if (!(in >> width >> height >> scale)) throw DatasetError(name + ": malformed PFM header");
+  if (width <= 0 || height <= 0 || width > 100000 || height > 100000 || scale == 0.0 || !std::isfinite(scale)) {
+    throw DatasetError(name + ": invalid PFM size or scale");
   }
   in.get();  // the single whitespace byte that ends the header
   const int channels = magic == "PF" ? 3 : 1;
-  cv::Mat image(height, width, CV_32FC(channels));
   const size_t row_bytes = static_cast<size_t>(width) * channels * sizeof(float);
+  // Check the payload before allocating: a forged header must not claim gigabytes.
+  const std::streamoff header = in.tellg();
+  if (header < 0 || bytes.size() - static_cast<size_t>(header) < row_bytes * static_cast<size_t>(height)) {
+    throw DatasetError(name + ": truncated PFM data (expected " + std::to_string(width) + "x" +
+                       std::to_string(height) + "x" + std::to_string(channels) + " floats)");
+  }
+  cv::Mat image(static_cast<int>(height), static_cast<int>(width), CV_32FC(channels));
   const bool swap_bytes = (scale > 0);  // positive scale = big-endian; this host is little-endian
-  for (int r = height - 1; r >= 0; --r) {  // PFM stores the bottom row first
+  const char* data = bytes.data() + header;
+  for (int r = static_cast<int>(height) - 1; r >= 0; --r) {  // PFM stores the bottom row first
     char* row = reinterpret_cast<char*>(image.ptr<float>(r));
-    if (!in.read(row, static_cast<std::streamsize>(row_bytes))) {
-      throw DatasetError(path + ": truncated PFM data (expected " + std::to_string(width) + "x" +
-                         std::to_string(height) + "x" + std::to_string(channels) + " floats)");
-    }
+    std::memcpy(row, data, row_bytes);
+    data += row_bytes;
     if (swap_bytes) {
       for (size_t k = 0; k < row_bytes; k += 4) {
         std::swap(row[k], row[k + 3]);
@@ -320,6 +324,14 @@ cv::Mat ReadPfm(const std::string& path) {
     }
   }
   return image;
+}
+
+cv::Mat ReadPfm(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw DatasetError(path + ": cannot open");
+  std::ostringstream bytes;
+  bytes << in.rdbuf();
+  return ParsePfm(bytes.str(), path);
 }
 
 void WritePfm(const std::string& path, const cv::Mat& image) {
@@ -343,8 +355,8 @@ std::map<std::string, std::string> ParseCalibText(const std::string& text) {
   return values;
 }
 
-StereoCalibration ReadMiddleburyCalib(const std::string& path) {
-  const auto values = ParseCalibText(ReadText(path));
+StereoCalibration CalibFromText(const std::string& text, const std::string& path) {
+  const auto values = ParseCalibText(text);
   for (const char* key : {"cam0", "cam1", "baseline"}) {
     if (!values.count(key)) throw DatasetError(path + ": missing '" + key + "'");
   }
@@ -362,6 +374,8 @@ StereoCalibration ReadMiddleburyCalib(const std::string& path) {
   calibration.valid = true;
   return calibration;
 }
+
+StereoCalibration ReadMiddleburyCalib(const std::string& path) { return CalibFromText(ReadText(path), path); }
 
 std::string FolderOptions::Check() const {
   if (left_glob.empty() || right_glob.empty()) return "--left-glob and --right-glob are required";

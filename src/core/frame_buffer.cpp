@@ -199,6 +199,15 @@ std::string PoseHistory::Add(double stamp_s, const Eigen::Isometry3d& pose) {
     note = "odometry time went backwards by " + Format(poses_.back().first - stamp_s, 3) +
            " s: history cleared";
     poses_.clear();
+  } else if (!poses_.empty()) {
+    const double jump_m = (pose.translation() - poses_.back().second.translation()).norm();
+    const double dt = stamp_s - poses_.back().first;
+    // 0.5 m of slack: stamps of messages sent together may differ by microseconds only.
+    if (jump_m > max_speed_mps_ * dt + 0.5) {
+      note = "odometry jumped " + Format(jump_m) + " m in " + Format(dt, 3) + " s (faster than " +
+             Format(max_speed_mps_, 1) + " m/s): history cleared";
+      poses_.clear();
+    }
   }
   poses_.emplace_back(stamp_s, pose);
   while (poses_.size() > max_poses_ || (poses_.size() > 2 && stamp_s - poses_.front().first > max_span_s_)) {

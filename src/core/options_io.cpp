@@ -228,9 +228,11 @@ std::string ReadYamlSection(const std::string& path, const std::string& section,
   cv::FileStorage storage;
   const std::string error = OpenYaml(path, &storage);
   if (!error.empty()) return error;
-  const cv::FileNode node = storage[section];
+  // Section "": the top-level scalars (the mappings are other sections).
+  const cv::FileNode node = section.empty() ? storage.root() : storage[section];
   if (node.empty() || !node.isMap()) return path + ": no mapping '" + section + "'";
   for (const cv::FileNode& entry : node) {
+    if (section.empty() && (entry.isMap() || entry.isSeq())) continue;
     if (entry.isString()) {
       (*values)[entry.name()] = static_cast<std::string>(entry);
     } else if (entry.isInt()) {

@@ -11,29 +11,18 @@
 #include <stereo_msgs/DisparityImage.h>
 
 #include <cmath>
+#include <memory>
 #include <iomanip>
 #include <sstream>
 
 namespace wide_baseline_stereo {
 namespace {
 
-struct StampedMat {
-  double stamp_s = 0.0;
-  int message_index = 0;  // index of the message on its topic, for error messages
-  cv::Mat mat;
-};
-
 std::string Where(const std::string& bag, const std::string& topic, int index, double stamp) {
   std::ostringstream out;
   out << bag << ": " << topic << " #" << index << " at " << std::fixed << std::setprecision(6)
       << stamp;
   return out.str();
-}
-
-std::vector<double> Stamps(const std::vector<StampedMat>& items) {
-  std::vector<double> stamps;
-  for (const StampedMat& item : items) stamps.push_back(item.stamp_s);
-  return stamps;
 }
 
 }  // namespace
@@ -77,67 +66,95 @@ std::map<std::string, std::string> BagOptionValues(const BagScoringOptions& opti
           {"stamp_tolerance_s", tolerance.str()}};
 }
 
+namespace {
+
+// One message of a topic, from the first pass: its stamp, and its position on the topic.
+struct MessageStamp {
+  double stamp_s = 0.0;
+  int message_index = 0;
+};
+
+enum class Role { kLeft, kRight, kDisparity, kMask };
+
+// Decodes one message of `role`; "" or why not.
+std::string Decode(const rosbag::MessageInstance& message, Role role, cv::Mat* mat) {
+  std::string error;
+  try {
+    if (role == Role::kDisparity && message.isType<stereo_msgs::DisparityImage>()) {
+      const auto disparity = message.instantiate<stereo_msgs::DisparityImage>();
+      return DisparityImageToMat(disparity->image, mat, &error) ? "" : error;
+    }
+    if (!message.isType<sensor_msgs::Image>()) return "unexpected message type " + message.getDataType();
+    const auto image = message.instantiate<sensor_msgs::Image>();
+    bool ok = false;
+    if (role == Role::kLeft || role == Role::kRight) ok = ImageToGray8(*image, mat, &error);
+    else if (role == Role::kDisparity) ok = DisparityImageToMat(*image, mat, &error);
+    else ok = MaskImageToMat(*image, mat, &error);
+    return ok ? "" : error;
+  } catch (const std::exception& exception) {
+    return std::string("cannot deserialize: ") + exception.what();
+  }
+}
+
+// The header stamp of a message without decoding its pixels (the payload is not converted).
+bool HeaderStamp(const rosbag::MessageInstance& message, double* stamp, std::string* error) {
+  try {
+    if (const auto disparity = message.instantiate<stereo_msgs::DisparityImage>()) {
+      *stamp = disparity->header.stamp.toSec();
+      return true;
+    }
+    if (const auto image = message.instantiate<sensor_msgs::Image>()) {
+      *stamp = image->header.stamp.toSec();
+      return true;
+    }
+    *error = "unexpected message type " + message.getDataType();
+  } catch (const std::exception& exception) {
+    *error = std::string("cannot deserialize: ") + exception.what();
+  }
+  return false;
+}
+
+}  // namespace
+
+// Two passes keep memory bounded: the first reads only stamps and pairs them; the second
+// decodes each message when the bag reaches it, scores a pair as soon as its parts are in,
+// and frees them. Only pairs whose messages are far apart in the bag are held meanwhile.
 bool ScoreBag(const std::string& bag_path, const BagScoringOptions& options,
               const ScdqemOptions& scdqem, BagScoringRun* run, const PairProgress& progress) {
-  std::vector<StampedMat> lefts, rights, disparities, masks;
-  std::map<std::string, int> counts;
+  std::map<std::string, Role> roles = {{options.topics.left, Role::kLeft}, {options.topics.right, Role::kRight}};
+  if (!options.topics.disparity.empty()) roles[options.topics.disparity] = Role::kDisparity;
+  if (!options.topics.occlusion_mask.empty()) roles[options.topics.occlusion_mask] = Role::kMask;
+  std::vector<std::string> topics;
+  for (const auto& [topic, role] : roles) topics.push_back(topic);
+  std::map<Role, std::vector<MessageStamp>> stamps;
   bool bag_ok = true;
+  long readable = 0;  // messages before a corrupt record, if any
+  std::unique_ptr<rosbag::Bag> bag;
   try {
-    rosbag::Bag bag(bag_path, rosbag::bagmode::Read);
-    std::vector<std::string> topics = {options.topics.left, options.topics.right};
-    if (!options.topics.disparity.empty()) topics.push_back(options.topics.disparity);
-    if (!options.topics.occlusion_mask.empty()) topics.push_back(options.topics.occlusion_mask);
-    rosbag::View view(bag, rosbag::TopicQuery(topics));
+    bag = std::make_unique<rosbag::Bag>(bag_path, rosbag::bagmode::Read);
+    rosbag::View view(*bag, rosbag::TopicQuery(topics));
     if (view.size() == 0) {
       run->issues.push_back(bag_path + ": no messages on " + options.topics.left + " or " +
                             options.topics.right + " (see `rosbag info`; set --left-topic/"
                             "--right-topic)");
     }
+    std::map<std::string, int> counts;
     try {
       for (const rosbag::MessageInstance& message : view) {
         const std::string& topic = message.getTopic();
         const int index = counts[topic]++;
+        ++readable;
         double stamp = message.getTime().toSec();
         std::string error;
-        StampedMat item;
-        item.message_index = index;
-        bool ok = false;
-        try {
-          if (topic == options.topics.disparity &&
-              message.isType<stereo_msgs::DisparityImage>()) {
-            const auto disparity = message.instantiate<stereo_msgs::DisparityImage>();
-            stamp = disparity->header.stamp.toSec();
-            ok = DisparityImageToMat(disparity->image, &item.mat, &error);
-          } else if (message.isType<sensor_msgs::Image>()) {
-            const auto image = message.instantiate<sensor_msgs::Image>();
-            stamp = image->header.stamp.toSec();
-            if (topic == options.topics.left || topic == options.topics.right) {
-              ok = ImageToGray8(*image, &item.mat, &error);
-            } else if (topic == options.topics.disparity) {
-              ok = DisparityImageToMat(*image, &item.mat, &error);
-            } else {
-              ok = MaskImageToMat(*image, &item.mat, &error);
-            }
-          } else {
-            error = "unexpected message type " + message.getDataType();
-          }
-        } catch (const std::exception& exception) {
-          error = std::string("cannot deserialize: ") + exception.what();
-        }
-        if (!ok) {
+        if (!HeaderStamp(message, &stamp, &error)) {
           run->issues.push_back(Where(bag_path, topic, index, stamp) + ": " + error + "; skipped");
           continue;
         }
-        item.stamp_s = stamp;
-        if (topic == options.topics.left) lefts.push_back(std::move(item));
-        else if (topic == options.topics.right) rights.push_back(std::move(item));
-        else if (topic == options.topics.disparity) disparities.push_back(std::move(item));
-        else masks.push_back(std::move(item));
+        stamps[roles.at(topic)].push_back({stamp, index});
       }
     } catch (const std::exception& exception) {
       // A corrupt chunk ends the read; what was read before it is still scored.
-      run->issues.push_back(bag_path + ": read stopped by a corrupt record (" +
-                            std::string(exception.what()) + ")");
+      run->issues.push_back(bag_path + ": read stopped by a corrupt record (" + std::string(exception.what()) + ")");
       bag_ok = false;
     }
   } catch (const std::exception& exception) {
@@ -145,53 +162,130 @@ bool ScoreBag(const std::string& bag_path, const BagScoringOptions& options,
     return false;
   }
 
+  auto stamps_of = [&stamps](Role role) {
+    std::vector<double> values;
+    for (const MessageStamp& m : stamps[role]) values.push_back(m.stamp_s);
+    return values;
+  };
+  const std::vector<MessageStamp>& lefts = stamps[Role::kLeft];
+  const std::vector<MessageStamp>& rights = stamps[Role::kRight];
   std::vector<int> lonely_left, lonely_right;
-  const std::vector<StampPair> pairs = PairByStamp(
-      Stamps(lefts), Stamps(rights), options.stamp_tolerance_s, &lonely_left, &lonely_right);
+  const std::vector<StampPair> pairs = PairByStamp(stamps_of(Role::kLeft), stamps_of(Role::kRight),
+                                                   options.stamp_tolerance_s, &lonely_left, &lonely_right);
   for (int i : lonely_left) {
-    run->issues.push_back(Where(bag_path, options.topics.left, lefts[i].message_index,
-                                lefts[i].stamp_s) + ": no right image within tolerance; skipped");
+    run->issues.push_back(Where(bag_path, options.topics.left, lefts[i].message_index, lefts[i].stamp_s) +
+                          ": no right image within tolerance; skipped");
   }
   for (int j : lonely_right) {
-    run->issues.push_back(Where(bag_path, options.topics.right, rights[j].message_index,
-                                rights[j].stamp_s) + ": no left image within tolerance; skipped");
+    run->issues.push_back(Where(bag_path, options.topics.right, rights[j].message_index, rights[j].stamp_s) +
+                          ": no left image within tolerance; skipped");
   }
-  const std::vector<double> disparity_stamps = Stamps(disparities);
-  const std::vector<double> mask_stamps = Stamps(masks);
+
+  // What each pair needs, by (role, message index on the topic).
+  struct PairState {
+    int parts_needed = 0;
+    cv::Mat left, right, disparity, mask;
+    std::string left_error, right_error;
+    bool wants_disparity = false, wants_mask = false;
+  };
+  std::vector<PairState> states(pairs.size());
+  std::map<std::pair<Role, int>, std::vector<size_t>> needed_by;
+  const std::vector<double> disparity_stamps = stamps_of(Role::kDisparity);
+  const std::vector<double> mask_stamps = stamps_of(Role::kMask);
+  for (size_t p = 0; p < pairs.size(); ++p) {
+    const double stamp = lefts[pairs[p].first].stamp_s;
+    needed_by[{Role::kLeft, lefts[pairs[p].first].message_index}].push_back(p);
+    needed_by[{Role::kRight, rights[pairs[p].second].message_index}].push_back(p);
+    states[p].parts_needed = 2;
+    const int d = NearestStamp(disparity_stamps, stamp, options.stamp_tolerance_s);
+    if (d >= 0) {
+      needed_by[{Role::kDisparity, stamps[Role::kDisparity][d].message_index}].push_back(p);
+      states[p].wants_disparity = true;
+      ++states[p].parts_needed;
+      const int m = NearestStamp(mask_stamps, stamp, options.stamp_tolerance_s);
+      if (m >= 0) {
+        needed_by[{Role::kMask, stamps[Role::kMask][m].message_index}].push_back(p);
+        states[p].wants_mask = true;
+        ++states[p].parts_needed;
+      }
+    } else if (!disparity_stamps.empty()) {
+      run->issues.push_back(Where(bag_path, options.topics.left, lefts[pairs[p].first].message_index, stamp) +
+                            ": no ground truth within tolerance; scored without it");
+    }
+  }
+
+  std::vector<PairRecord> records(pairs.size());
+  std::vector<bool> scored(pairs.size(), false);
   int done = 0;
-  for (const StampPair& pair : pairs) {
-    const StampedMat& left = lefts[pair.first];
-    const StampedMat& right = rights[pair.second];
-    PairRecord record;
+  auto score = [&](size_t p) {
+    PairState& state = states[p];
+    const MessageStamp& left = lefts[pairs[p].first];
+    PairRecord& record = records[p];
     record.source = bag_path;
     record.stamp_s = left.stamp_s;
     std::ostringstream label;
     label << "t=" << std::fixed << std::setprecision(3) << left.stamp_s;
     record.label = label.str();
-    cv::Mat disparity, mask;
-    const int d = NearestStamp(disparity_stamps, left.stamp_s, options.stamp_tolerance_s);
-    if (d >= 0) disparity = disparities[d].mat;
-    const int m = NearestStamp(mask_stamps, left.stamp_s, options.stamp_tolerance_s);
-    if (m >= 0 && d >= 0) mask = masks[m].mat;
-    if (d < 0 && !disparities.empty()) {
-      run->issues.push_back(Where(bag_path, options.topics.left, left.message_index, left.stamp_s) +
-                            ": no ground truth within tolerance; scored without it");
-    }
+    const std::string where = Where(bag_path, options.topics.left, left.message_index, left.stamp_s);
     cv::Mat occlusion_map;
-    record.score = ScorePair(left.mat, right.mat, disparity, mask, scdqem,
-                             options.occlusion_map_dir.empty() ? nullptr : &occlusion_map);
+    if (!state.left_error.empty() || !state.right_error.empty()) {
+      // Read but not scorable: reported as a record with its reason, like any failed pair.
+      record.score.error = !state.left_error.empty() ? "left image: " + state.left_error
+                                                     : "right image: " + state.right_error;
+    } else {
+      record.score = ScorePair(state.left, state.right, state.disparity, state.disparity.empty() ? cv::Mat() : state.mask,
+                               scdqem, options.occlusion_map_dir.empty() ? nullptr : &occlusion_map);
+    }
     if (!record.score.error.empty()) {
-      run->issues.push_back(Where(bag_path, options.topics.left, left.message_index, left.stamp_s) +
-                            ": pair not scored: " + record.score.error);
+      run->issues.push_back(where + ": pair not scored: " + record.score.error);
     } else if (!occlusion_map.empty()) {
-      const std::string path = options.occlusion_map_dir + "/" +
-                               std::to_string(run->records.size()) + "_occlusion.png";
+      const std::string path = options.occlusion_map_dir + "/" + std::to_string(p) + "_occlusion.png";
       if (!cv::imwrite(path, occlusion_map)) run->issues.push_back(path + ": cannot write");
     }
-    run->records.push_back(record);
+    state = PairState();  // free the images
+    scored[p] = true;
     ++done;
-    if (progress) progress(run->records.back(), done, static_cast<int>(pairs.size()));
+    if (progress) progress(record, done, static_cast<int>(pairs.size()));
+  };
+  try {
+    rosbag::View view(*bag, rosbag::TopicQuery(topics));
+    std::map<std::string, int> counts;
+    long seen = 0;
+    for (const rosbag::MessageInstance& message : view) {
+      if (seen++ >= readable) break;
+      const std::string& topic = message.getTopic();
+      const Role role = roles.at(topic);
+      const int index = counts[topic]++;
+      const auto wanted = needed_by.find({role, index});
+      if (wanted == needed_by.end()) continue;
+      cv::Mat mat;
+      const std::string error = Decode(message, role, &mat);
+      if (!error.empty()) {
+        double stamp = message.getTime().toSec();
+        std::string ignored;
+        HeaderStamp(message, &stamp, &ignored);
+        const char* what = role == Role::kDisparity ? "; scored without ground truth"
+                           : role == Role::kMask    ? "; scored without the mask"
+                                                    : "";
+        run->issues.push_back(Where(bag_path, topic, index, stamp) + ": " + error + what);
+      }
+      for (size_t p : wanted->second) {
+        PairState& state = states[p];
+        if (role == Role::kLeft) state.left = mat, state.left_error = error;
+        else if (role == Role::kRight) state.right = mat, state.right_error = error;
+        else if (role == Role::kDisparity) state.disparity = mat;
+        else state.mask = mat;
+        if (--state.parts_needed == 0) score(p);
+      }
+    }
+  } catch (const std::exception& exception) {
+    run->issues.push_back(bag_path + ": second read stopped (" + std::string(exception.what()) + ")");
+    bag_ok = false;
   }
+  for (size_t p = 0; p < pairs.size(); ++p) {
+    if (!scored[p]) score(p);  // parts lost to a corrupt record: scored with what arrived
+  }
+  for (PairRecord& record : records) run->records.push_back(std::move(record));
   return bag_ok;
 }
 

@@ -4,7 +4,10 @@
 #include <opencv2/imgproc.hpp>
 #include <sensor_msgs/image_encodings.h>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include <algorithm>
+#include <map>
 #include <cmath>
 #include <sstream>
 
@@ -45,17 +48,72 @@ bool ToCv(const sensor_msgs::Image& image, const std::string& encoding, cv::Mat*
 
 bool ImageToGray8(const sensor_msgs::Image& image, cv::Mat* gray, std::string* error) {
   const std::string& e = image.encoding;
+  // ROS Bayer names give the top-left 2x2 pattern; OpenCV names the pattern one step in.
+  static const std::map<std::string, int> kBayer = {{enc::BAYER_RGGB8, cv::COLOR_BayerBG2GRAY},
+                                                    {enc::BAYER_BGGR8, cv::COLOR_BayerRG2GRAY},
+                                                    {enc::BAYER_GBRG8, cv::COLOR_BayerGR2GRAY},
+                                                    {enc::BAYER_GRBG8, cv::COLOR_BayerGB2GRAY}};
   int bytes = 0;
-  if (e == enc::MONO8) bytes = 1;
+  if (e == enc::MONO8 || kBayer.count(e)) bytes = 1;
   else if (e == enc::MONO16) bytes = 2;
   else if (e == enc::RGB8 || e == enc::BGR8) bytes = 3;
-  else if (e == enc::RGBA8 || e == enc::BGRA8) bytes = 4;
+  else if (e == enc::RGBA8 || e == enc::BGRA8 || e == enc::TYPE_32FC1) bytes = 4;
   else {
-    *error = "unsupported encoding '" + e + "' (expected mono8, mono16, rgb8, bgr8, rgba8, bgra8)";
+    *error = "unsupported encoding '" + e +
+             "' (expected mono8, mono16, rgb8, bgr8, rgba8, bgra8, 32FC1 or bayer_*8)";
     return false;
   }
   if (!CheckLayout(image, bytes, error)) return false;
+  if (kBayer.count(e)) {
+    if (image.width < 2 || image.height < 2) {
+      *error = "a Bayer image needs at least 2x2 pixels";
+      return false;
+    }
+    const cv::Mat raw(static_cast<int>(image.height), static_cast<int>(image.width), CV_8UC1,
+                      const_cast<uint8_t*>(image.data.data()), image.step);
+    cv::cvtColor(raw, *gray, kBayer.at(e));
+    return true;
+  }
+  if (e == enc::MONO16) {
+    // 16-bit DN to 8 bits by the top byte: fixed, so a frame's gain does not depend on its content.
+    cv::Mat wide;
+    if (!ToCv(image, enc::MONO16, &wide, error)) return false;
+    wide.convertTo(*gray, CV_8U, 1.0 / 256.0);
+    return true;
+  }
+  if (e == enc::TYPE_32FC1) {
+    // Float intensity: 0..1 when no finite value exceeds 1, else 0..255. NaN becomes 0.
+    cv::Mat values;
+    if (!ToCv(image, enc::TYPE_32FC1, &values, error)) return false;
+    values.setTo(0.0f, ~(values == values));
+    double low = 0, high = 0;
+    cv::minMaxLoc(values, &low, &high);
+    if (!std::isfinite(low) || !std::isfinite(high)) {
+      *error = "32FC1 image holds infinite values";
+      return false;
+    }
+    values.convertTo(*gray, CV_8U, high <= 1.0 ? 255.0 : 1.0);
+    return true;
+  }
   return ToCv(image, enc::MONO8, gray, error);
+}
+
+bool CompressedToGray8(const sensor_msgs::CompressedImage& image, cv::Mat* gray, std::string* error) {
+  if (image.data.empty()) {
+    *error = "compressed image is empty";
+    return false;
+  }
+  try {
+    *gray = cv::imdecode(image.data, cv::IMREAD_GRAYSCALE);
+  } catch (const cv::Exception& exception) {
+    gray->release();
+  }
+  if (gray->empty()) {
+    *error = "compressed image (format '" + image.format + "', " + std::to_string(image.data.size()) +
+             " bytes) does not decode";
+    return false;
+  }
+  return true;
 }
 
 bool DisparityImageToMat(const sensor_msgs::Image& image, cv::Mat* disparity, std::string* error) {

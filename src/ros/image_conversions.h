@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 #include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/CompressedImage.h>
 #include <sensor_msgs/Image.h>
 #include <stereo_msgs/DisparityImage.h>
 
@@ -14,8 +15,12 @@
 
 namespace wide_baseline_stereo {
 
-/// mono8, mono16, rgb8, bgr8, rgba8, bgra8 -> CV_8UC1. Returns false with `error` otherwise.
+/// mono8, mono16 (top byte), rgb8, bgr8, rgba8, bgra8, 32FC1 (0..1 or 0..255) and the four
+/// bayer_*8 patterns (demosaiced) -> CV_8UC1. Returns false with `error` otherwise.
 bool ImageToGray8(const sensor_msgs::Image& image, cv::Mat* gray, std::string* error);
+
+/// JPEG, PNG or any format OpenCV decodes -> CV_8UC1; false with `error` if it does not decode.
+bool CompressedToGray8(const sensor_msgs::CompressedImage& image, cv::Mat* gray, std::string* error);
 
 /// 32FC1 (or 16UC1 / mono16 in 1/256 px, KITTI style) image -> CV_32F disparity.
 bool DisparityImageToMat(const sensor_msgs::Image& image, cv::Mat* disparity, std::string* error);

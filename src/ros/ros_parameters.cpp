@@ -25,6 +25,7 @@ std::vector<OptionField> NodeInterfaceOptions::Fields() {
           {"odom_history_s", &odom_history_s},
           {"max_odom_extrapolation_s", &max_odom_extrapolation_s},
           {"max_odom_wait_s", &max_odom_wait_s},
+          {"max_odom_speed_mps", &max_odom_speed_mps},
           {"tf_timeout_s", &tf_timeout_s},
           {"max_image_pixels", &max_image_pixels},
           {"scale_down_large_images", &scale_down_large_images},
@@ -41,6 +42,7 @@ std::string NodeInterfaceOptions::Check() const {
   if (!(odom_history_s > 0 && max_odom_extrapolation_s >= 0 && tf_timeout_s >= 0 && max_odom_wait_s >= 0)) {
     return "odom_history_s must be > 0; max_odom_extrapolation_s, max_odom_wait_s and tf_timeout_s >= 0";
   }
+  if (!(max_odom_speed_mps > 0)) return "max_odom_speed_mps must be > 0";
   if (max_image_pixels < 64) return "max_image_pixels must be >= 64";
   if (!(diagnostics_period_s > 0 && warn_throttle_s >= 0)) {
     return "diagnostics_period_s must be > 0 and warn_throttle_s >= 0";

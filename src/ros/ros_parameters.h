@@ -24,6 +24,7 @@ struct NodeInterfaceOptions {
   double odom_history_s = 60.0;
   double max_odom_extrapolation_s = 0.2;
   double max_odom_wait_s = 1.0;          // a frame waits this long (wall) for its odometry
+  double max_odom_speed_mps = 5.0;       // faster odometry is a jump: history and buffer cleared
   double tf_timeout_s = 0.1;
   int max_image_pixels = 16777216;
   bool scale_down_large_images = false;

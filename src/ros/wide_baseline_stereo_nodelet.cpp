@@ -53,7 +53,7 @@ void WideBaselineStereoNodelet::onInit() {
     NODELET_FATAL("bad parameter: %s; the nodelet does not start", problem.c_str());
     throw std::runtime_error("wide_baseline_stereo: bad parameter: " + problem);
   }
-  odometry_ = PoseHistory(interface_.odom_history_s, 100000);
+  odometry_ = PoseHistory(interface_.odom_history_s, 100000, interface_.max_odom_speed_mps);
 
   tf_buffer_ = std::make_unique<tf2_ros::Buffer>(ros::Duration(std::max(30.0, interface_.odom_history_s)));
   tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_, node);
@@ -154,7 +154,9 @@ void WideBaselineStereoNodelet::OnOdometry(const nav_msgs::OdometryConstPtr& odo
   if (!waiting_for_odometry_.empty()) RetryWaitingFrames();
   if (!problem.empty()) {
     const bool kept = problem.find("cleared") != std::string::npos;
-    Reject(kept ? "odometry_time_backwards" : "bad_odometry",
+    if (kept && buffer_) buffer_->Clear();  // buffered poses are on the other side of the jump
+    const bool jumped = problem.find("jumped") != std::string::npos;
+    Reject(kept ? (jumped ? "odometry_jump" : "odometry_time_backwards") : "bad_odometry",
            "odometry at " + std::to_string(odometry->header.stamp.toSec()) + " s: " + problem +
                (kept ? "" : ": ignored"));
   }
@@ -218,19 +220,13 @@ void WideBaselineStereoNodelet::OnImage(const sensor_msgs::ImageConstPtr& image)
 void WideBaselineStereoNodelet::OnCompressedImage(const sensor_msgs::CompressedImageConstPtr& image) {
   const ros::WallTime arrival = ros::WallTime::now();
   cv::Mat gray;
-  try {
-    gray = cv::imdecode(image->data, cv::IMREAD_GRAYSCALE);
-  } catch (const cv::Exception& exception) {
-    gray.release();
-  }
-  if (gray.empty()) {
+  std::string error;
+  if (!CompressedToGray8(*image, &gray, &error)) {
     {
       std::lock_guard<std::mutex> lock(stats_mutex_);
       ++frames_received_;
     }
-    Reject("encoding", "compressed image at " + std::to_string(image->header.stamp.toSec()) + " s (format '" +
-                           image->format + "', " + std::to_string(image->data.size()) +
-                           " bytes) does not decode: frame dropped");
+    Reject("encoding", "image at " + std::to_string(image->header.stamp.toSec()) + " s: " + error + ": frame dropped");
     return;
   }
   OnGrayFrame(image->header, gray, arrival);

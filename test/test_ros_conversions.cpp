@@ -1,0 +1,181 @@
+// Message conversion and ROS parameter plumbing, without roscore: every image encoding the
+// nodelet and the scorer accept, compressed images, camera_info checks, the interface options
+// in config/wide_baseline_stereo.yaml, and the dynamic_reconfigure mapping.
+#include "image_conversions.h"
+#include "ros_parameters.h"
+#include "wide_baseline_stereo/frame_buffer.h"
+#include "wide_baseline_stereo/pair_pipeline.h"
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <sensor_msgs/image_encodings.h>
+
+namespace wbs = wide_baseline_stereo;
+namespace enc = sensor_msgs::image_encodings;
+
+namespace {
+
+sensor_msgs::Image Raw(const cv::Mat& mat, const std::string& encoding) {
+  sensor_msgs::Image image;
+  image.width = mat.cols;
+  image.height = mat.rows;
+  image.encoding = encoding;
+  image.step = static_cast<uint32_t>(mat.cols * mat.elemSize());
+  image.data.assign(mat.datastart, mat.dataend);
+  return image;
+}
+
+cv::Mat Gradient() {
+  cv::Mat gray(32, 48, CV_8UC1);
+  for (int v = 0; v < gray.rows; ++v) {
+    for (int u = 0; u < gray.cols; ++u) gray.at<uint8_t>(v, u) = static_cast<uint8_t>(4 * u + v);
+  }
+  return gray;
+}
+
+}  // namespace
+
+TEST(ImageConversion, EveryAcceptedEncodingGivesTheSameGray) {
+  const cv::Mat gray = Gradient();
+  cv::Mat out;
+  std::string error;
+  auto expect_close = [&](const sensor_msgs::Image& image, double tolerance) {
+    ASSERT_TRUE(wbs::ImageToGray8(image, &out, &error)) << image.encoding << ": " << error;
+    ASSERT_EQ(out.size(), gray.size());
+    EXPECT_LE(cv::norm(out, gray, cv::NORM_INF), tolerance) << image.encoding;
+  };
+  expect_close(Raw(gray, enc::MONO8), 0);
+  cv::Mat bgr, rgb;
+  cv::cvtColor(gray, bgr, cv::COLOR_GRAY2BGR);
+  cv::cvtColor(gray, rgb, cv::COLOR_GRAY2RGB);
+  expect_close(Raw(bgr, enc::BGR8), 1);
+  expect_close(Raw(rgb, enc::RGB8), 1);
+  cv::Mat wide;
+  gray.convertTo(wide, CV_16U, 256.0);
+  expect_close(Raw(wide, enc::MONO16), 0);
+  cv::Mat unit;
+  gray.convertTo(unit, CV_32F, 1.0 / 255.0);
+  expect_close(Raw(unit, enc::TYPE_32FC1), 1);
+  // A uniform grey Bayer mosaic demosaics to the same grey, whatever the pattern.
+  const cv::Mat flat(32, 48, CV_8UC1, cv::Scalar(90));
+  for (const char* bayer : {"bayer_rggb8", "bayer_bggr8", "bayer_gbrg8", "bayer_grbg8"}) {
+    ASSERT_TRUE(wbs::ImageToGray8(Raw(flat, bayer), &out, &error)) << bayer << ": " << error;
+    EXPECT_LE(cv::norm(out, flat, cv::NORM_INF), 1) << bayer;
+  }
+}
+
+TEST(ImageConversion, BadImagesAreRefusedWithTheReason) {
+  cv::Mat out;
+  std::string error;
+  sensor_msgs::Image image = Raw(Gradient(), "yuv422");
+  EXPECT_FALSE(wbs::ImageToGray8(image, &out, &error));
+  EXPECT_NE(error.find("unsupported encoding 'yuv422'"), std::string::npos);
+  image = Raw(Gradient(), enc::MONO8);
+  image.data.resize(image.data.size() / 2);
+  EXPECT_FALSE(wbs::ImageToGray8(image, &out, &error));
+  EXPECT_NE(error.find("payload"), std::string::npos) << error;
+  cv::Mat infinite(4, 4, CV_32FC1, cv::Scalar(std::numeric_limits<float>::infinity()));
+  EXPECT_FALSE(wbs::ImageToGray8(Raw(infinite, enc::TYPE_32FC1), &out, &error));
+  EXPECT_NE(error.find("infinite"), std::string::npos);
+}
+
+TEST(ImageConversion, CompressedImagesDecodeOrSayWhyNot) {
+  const cv::Mat gray = Gradient();
+  sensor_msgs::CompressedImage compressed;
+  compressed.format = "png";
+  cv::imencode(".png", gray, compressed.data);
+  cv::Mat out;
+  std::string error;
+  ASSERT_TRUE(wbs::CompressedToGray8(compressed, &out, &error)) << error;
+  EXPECT_EQ(cv::norm(out, gray, cv::NORM_INF), 0);
+  compressed.format = "jpeg";
+  cv::imencode(".jpg", gray, compressed.data);
+  ASSERT_TRUE(wbs::CompressedToGray8(compressed, &out, &error)) << error;
+  EXPECT_LE(cv::norm(out, gray, cv::NORM_L1) / gray.total(), 3.0);
+  compressed.data.resize(compressed.data.size() / 3);
+  compressed.data[0] = 0;  // not even a JPEG header
+  EXPECT_FALSE(wbs::CompressedToGray8(compressed, &out, &error));
+  EXPECT_NE(error.find("does not decode"), std::string::npos);
+  compressed.data.clear();
+  EXPECT_FALSE(wbs::CompressedToGray8(compressed, &out, &error));
+}
+
+TEST(CameraInfoCheck, ZeroKWrongModelAndCoefficientsAreNamed) {
+  sensor_msgs::CameraInfo info;
+  info.width = 640;
+  info.height = 480;
+  info.K = {500, 0, 319.5, 0, 500, 239.5, 0, 0, 1};
+  wbs::PinholeCamera camera;
+  std::vector<double> distortion;
+  std::string error;
+  EXPECT_TRUE(wbs::CameraFromInfo(info, &camera, &distortion, &error)) << error;  // no model: none
+  EXPECT_TRUE(distortion.empty());
+  info.distortion_model = "plumb_bob";
+  info.D = {0.1, -0.01, 0, 0, 0};
+  ASSERT_TRUE(wbs::CameraFromInfo(info, &camera, &distortion, &error)) << error;
+  EXPECT_EQ(distortion.size(), 5u);
+  EXPECT_DOUBLE_EQ(camera.cx, 319.5);
+  info.D = {0.1, 0.2};
+  EXPECT_FALSE(wbs::CameraFromInfo(info, &camera, &distortion, &error));
+  EXPECT_NE(error.find("2 distortion coefficients"), std::string::npos);
+  info.D = {0, 0, 0, 0, 0};
+  info.distortion_model = "equidistant";
+  EXPECT_FALSE(wbs::CameraFromInfo(info, &camera, &distortion, &error));
+  EXPECT_NE(error.find("equidistant"), std::string::npos);
+  info.distortion_model = "plumb_bob";
+  info.K = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+  EXPECT_FALSE(wbs::CameraFromInfo(info, &camera, &distortion, &error));
+  EXPECT_NE(error.find("not calibrated"), std::string::npos);
+  info.K = {500, 0, 319.5, 0, 500, 239.5, 0, 0, 1};
+  info.width = 0;
+  EXPECT_FALSE(wbs::CameraFromInfo(info, &camera, &distortion, &error));
+  EXPECT_NE(error.find("size 0x480"), std::string::npos);
+}
+
+TEST(NodeParameters, ConfigYamlMirrorsTheInterfaceDefaults) {
+  const std::string path = std::string(WBS_CONFIG_DIR) + "/wide_baseline_stereo.yaml";
+  wbs::NodeInterfaceOptions from_yaml, defaults;
+  ASSERT_EQ(wbs::LoadYamlSections(path, {{"", from_yaml.Fields()}}), "");
+  EXPECT_EQ(wbs::OptionFieldValues(from_yaml.Fields()), wbs::OptionFieldValues(defaults.Fields()));
+  EXPECT_EQ(defaults.Check(), "");
+  from_yaml.odom_source = "gps";
+  EXPECT_NE(from_yaml.Check().find("odom_source"), std::string::npos);
+}
+
+TEST(NodeParameters, ReconfigureNamesMapOntoTheOptionTables) {
+  wbs::PairPipelineOptions pipeline;
+  wbs::FrameBufferOptions buffer;
+  std::vector<wbs::OptionField> fields = pipeline.Fields();
+  for (const wbs::OptionField& field : wbs::FlattenSections({{"buffer", buffer.Fields()}})) fields.push_back(field);
+  dynamic_reconfigure::Config config;
+  dynamic_reconfigure::DoubleParameter strength;
+  strength.name = "forstner_min_strength";
+  strength.value = 2.5;
+  config.doubles.push_back(strength);
+  dynamic_reconfigure::StrParameter algorithm;
+  algorithm.name = "dense_algorithm";
+  algorithm.value = "sgbm";
+  config.strs.push_back(algorithm);
+  dynamic_reconfigure::BoolParameter check;
+  check.name = "dense_left_right_check";
+  check.value = true;
+  config.bools.push_back(check);
+  dynamic_reconfigure::DoubleParameter baseline;
+  baseline.name = "buffer_min_baseline_m";
+  baseline.value = 2.0;
+  config.doubles.push_back(baseline);
+  ASSERT_EQ(wbs::ApplyReconfigure(config, fields), "");
+  EXPECT_DOUBLE_EQ(pipeline.motion.forstner.min_strength, 2.5);
+  EXPECT_EQ(pipeline.dense.algorithm, "sgbm");
+  EXPECT_TRUE(pipeline.dense.left_right_check);
+  EXPECT_DOUBLE_EQ(buffer.min_baseline_m, 2.0);
+  // And back: the values of the tables fill a Config.
+  pipeline.motion.forstner.min_strength = 7.0;
+  wbs::FillReconfigure(fields, &config);
+  EXPECT_DOUBLE_EQ(config.doubles[0].value, 7.0);
+  dynamic_reconfigure::IntParameter unknown;
+  unknown.name = "no_such_thing";
+  config.ints.push_back(unknown);
+  EXPECT_NE(wbs::ApplyReconfigure(config, fields).find("unknown option"), std::string::npos);
+}
