@@ -3,6 +3,7 @@
 #include "image_conversions.h"
 
 #include <cstdint>
+#include <cstdio>
 #include <string>
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
@@ -21,6 +22,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   namespace wbs = wide_baseline_stereo;
   if (wbs::ImageToGray8(image, &out, &error)) {
     if (out.type() != CV_8UC1 || out.cols != static_cast<int>(image.width) || out.rows != static_cast<int>(image.height)) {
+      fprintf(stderr, "%s %ux%u -> type %d %dx%d\n", image.encoding.c_str(), image.width, image.height, out.type(),
+              out.cols, out.rows);
       __builtin_trap();
     }
   } else if (error.empty()) {

@@ -11,6 +11,8 @@
 #include <opencv2/imgproc.hpp>
 #include <sensor_msgs/image_encodings.h>
 
+#include <cstring>
+
 namespace wbs = wide_baseline_stereo;
 namespace enc = sensor_msgs::image_encodings;
 
@@ -63,6 +65,36 @@ TEST(ImageConversion, EveryAcceptedEncodingGivesTheSameGray) {
     ASSERT_TRUE(wbs::ImageToGray8(Raw(flat, bayer), &out, &error)) << bayer << ": " << error;
     EXPECT_LE(cv::norm(out, flat, cv::NORM_INF), 1) << bayer;
   }
+}
+
+TEST(ImageConversion, PaddedBigEndianRowsKeepOneChannel) {
+  // The input fuzzing found: cv_bridge gave two channels for a 2x2 big-endian mono16 image
+  // with 6-byte rows (and four for a padded 32FC1). Our copy honours step and byte order.
+  sensor_msgs::Image image;
+  image.width = 2;
+  image.height = 2;
+  image.encoding = enc::MONO16;
+  image.is_bigendian = 1;
+  image.step = 6;
+  image.data = {0x10, 0x00, 0x20, 0x00, 0xff, 0xff, 0x30, 0x00, 0x40, 0x00, 0xff, 0xff};
+  cv::Mat out;
+  std::string error;
+  ASSERT_TRUE(wbs::ImageToGray8(image, &out, &error)) << error;
+  ASSERT_EQ(out.type(), CV_8UC1);
+  EXPECT_EQ(out.at<uint8_t>(0, 0), 0x10);
+  EXPECT_EQ(out.at<uint8_t>(1, 1), 0x40);
+  image.encoding = enc::TYPE_32FC1;
+  image.width = 1;
+  image.step = 6;
+  image.is_bigendian = 0;
+  const float values[2] = {0.5f, 1.0f};
+  image.data.assign(12, 0);
+  std::memcpy(image.data.data(), &values[0], 4);
+  std::memcpy(image.data.data() + 6, &values[1], 4);
+  ASSERT_TRUE(wbs::ImageToGray8(image, &out, &error)) << error;
+  ASSERT_EQ(out.type(), CV_8UC1);
+  EXPECT_EQ(out.at<uint8_t>(0, 0), 128);
+  EXPECT_EQ(out.at<uint8_t>(1, 0), 255);
 }
 
 TEST(ImageConversion, BadImagesAreRefusedWithTheReason) {

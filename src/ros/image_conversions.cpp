@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <map>
 #include <cmath>
+#include <cstring>
 #include <sstream>
 
 namespace wide_baseline_stereo {
@@ -33,15 +34,21 @@ bool CheckLayout(const sensor_msgs::Image& image, int bytes_per_pixel, std::stri
   return false;
 }
 
-bool ToCv(const sensor_msgs::Image& image, const std::string& encoding, cv::Mat* mat,
-          std::string* error) {
-  try {
-    *mat = cv_bridge::toCvCopy(image, encoding)->image;
-    return true;
-  } catch (const std::exception& exception) {
-    *error = std::string("cannot convert ") + image.encoding + ": " + exception.what();
-    return false;
+// Copies the payload (layout checked) into a Mat of `type`, row by row through `step`, and
+// swaps bytes of big-endian data. Done here rather than by cv_bridge: fuzzing found cv_bridge
+// returning the wrong channel count for padded rows of mono16 and 32FC1.
+cv::Mat RawCopy(const sensor_msgs::Image& image, int type) {
+  cv::Mat mat(static_cast<int>(image.height), static_cast<int>(image.width), type);
+  const size_t row_bytes = static_cast<size_t>(mat.cols) * mat.elemSize();
+  const size_t word = mat.elemSize1();
+  for (int v = 0; v < mat.rows; ++v) {
+    uint8_t* out = mat.ptr<uint8_t>(v);
+    std::memcpy(out, image.data.data() + static_cast<size_t>(v) * image.step, row_bytes);
+    if (image.is_bigendian && word > 1) {
+      for (size_t k = 0; k + word <= row_bytes; k += word) std::reverse(out + k, out + k + word);
+    }
   }
+  return mat;
 }
 
 }  // namespace
@@ -69,22 +76,17 @@ bool ImageToGray8(const sensor_msgs::Image& image, cv::Mat* gray, std::string* e
       *error = "a Bayer image needs at least 2x2 pixels";
       return false;
     }
-    const cv::Mat raw(static_cast<int>(image.height), static_cast<int>(image.width), CV_8UC1,
-                      const_cast<uint8_t*>(image.data.data()), image.step);
-    cv::cvtColor(raw, *gray, kBayer.at(e));
+    cv::cvtColor(RawCopy(image, CV_8UC1), *gray, kBayer.at(e));
     return true;
   }
   if (e == enc::MONO16) {
     // 16-bit DN to 8 bits by the top byte: fixed, so a frame's gain does not depend on its content.
-    cv::Mat wide;
-    if (!ToCv(image, enc::MONO16, &wide, error)) return false;
-    wide.convertTo(*gray, CV_8U, 1.0 / 256.0);
+    RawCopy(image, CV_16UC1).convertTo(*gray, CV_8U, 1.0 / 256.0);
     return true;
   }
   if (e == enc::TYPE_32FC1) {
     // Float intensity: 0..1 when no finite value exceeds 1, else 0..255. NaN becomes 0.
-    cv::Mat values;
-    if (!ToCv(image, enc::TYPE_32FC1, &values, error)) return false;
+    cv::Mat values = RawCopy(image, CV_32FC1);
     values.setTo(0.0f, ~(values == values));
     double low = 0, high = 0;
     cv::minMaxLoc(values, &low, &high);
@@ -95,7 +97,14 @@ bool ImageToGray8(const sensor_msgs::Image& image, cv::Mat* gray, std::string* e
     values.convertTo(*gray, CV_8U, high <= 1.0 ? 255.0 : 1.0);
     return true;
   }
-  return ToCv(image, enc::MONO8, gray, error);
+  if (e == enc::MONO8) {
+    *gray = RawCopy(image, CV_8UC1);
+  } else if (e == enc::RGB8 || e == enc::BGR8) {
+    cv::cvtColor(RawCopy(image, CV_8UC3), *gray, e == enc::RGB8 ? cv::COLOR_RGB2GRAY : cv::COLOR_BGR2GRAY);
+  } else {
+    cv::cvtColor(RawCopy(image, CV_8UC4), *gray, e == enc::RGBA8 ? cv::COLOR_RGBA2GRAY : cv::COLOR_BGRA2GRAY);
+  }
+  return true;
 }
 
 bool CompressedToGray8(const sensor_msgs::CompressedImage& image, cv::Mat* gray, std::string* error) {
@@ -120,13 +129,12 @@ bool DisparityImageToMat(const sensor_msgs::Image& image, cv::Mat* disparity, st
   const std::string& e = image.encoding;
   if (e == enc::TYPE_32FC1) {
     if (!CheckLayout(image, 4, error)) return false;
-    return ToCv(image, enc::TYPE_32FC1, disparity, error);
+    *disparity = RawCopy(image, CV_32FC1);
+    return true;
   }
   if (e == enc::TYPE_16UC1 || e == enc::MONO16) {
     if (!CheckLayout(image, 2, error)) return false;
-    cv::Mat raw;
-    if (!ToCv(image, e, &raw, error)) return false;
-    raw.convertTo(*disparity, CV_32F, 1.0 / 256.0);
+    RawCopy(image, CV_16UC1).convertTo(*disparity, CV_32F, 1.0 / 256.0);
     return true;
   }
   *error = "unsupported ground-truth encoding '" + e + "' (expected 32FC1, or 16UC1 in 1/256 px)";
@@ -139,7 +147,8 @@ bool MaskImageToMat(const sensor_msgs::Image& image, cv::Mat* mask, std::string*
     return false;
   }
   if (!CheckLayout(image, 1, error)) return false;
-  return ToCv(image, image.encoding, mask, error);
+  *mask = RawCopy(image, CV_8UC1);
+  return true;
 }
 
 sensor_msgs::Image MatToImage(const cv::Mat& mat, const std_msgs::Header& header) {
