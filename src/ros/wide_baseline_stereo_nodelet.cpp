@@ -12,11 +12,22 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 
 namespace wide_baseline_stereo {
 namespace {
 
 geometry_msgs::Pose ToPoseMessage(const Eigen::Isometry3d& transform) { return tf2::toMsg(transform); }
+
+// Resident memory of this process (the nodelet manager), for the soak test and operators.
+double ResidentMiB() {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
+  }
+  return 0.0;
+}
 
 std::vector<YamlSection> BufferSections(FrameBufferOptions* buffer) { return {{"buffer", buffer->Fields()}}; }
 
@@ -593,6 +604,8 @@ void WideBaselineStereoNodelet::Diagnose(diagnostic_updater::DiagnosticStatusWra
   status.add("frames received", frames_received_);
   status.add("odometry received", odometry_received_);
   status.add("frames buffered", buffer_ ? static_cast<long>(buffer_->size()) : 0L);
+  status.add("frames waiting for odometry", static_cast<long>(waiting_for_odometry_.size()));
+  status.add("resident MiB", ResidentMiB());
   status.add("pairs formed", pairs_formed_);
   status.add("pairs dropped (worker busy)", pairs_dropped_);
   status.add("pairs processed", pairs_processed_);

@@ -1,0 +1,138 @@
+// rostest (test/nodelet_soak.test): 1024x768 images and odometry at 30 Hz for `duration_s`,
+// of a textured plane 20 m away seen by a camera moving sideways at 0.5 m/s. Asserts that no
+// queue grows, that resident memory stays bounded after warm-up, that latency stays bounded,
+// and that every frame is accounted for (received, paired or dropped and counted).
+#include "image_conversions.h"
+#include "stereo_output_evaluation.h"
+
+#include <geometry_msgs/TransformStamped.h>
+#include <gtest/gtest.h>
+#include <nav_msgs/Odometry.h>
+#include <opencv2/imgproc.hpp>
+#include <ros/ros.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <tf2_ros/static_transform_broadcaster.h>
+
+#include <algorithm>
+#include <iostream>
+
+namespace wbs = wide_baseline_stereo;
+
+namespace {
+
+double Value(const std::map<std::string, std::string>& diagnostics, const std::string& key) {
+  const auto found = diagnostics.find(key);
+  return found == diagnostics.end() ? -1.0 : std::stod(found->second);
+}
+
+}  // namespace
+
+TEST(Soak, ThirtyHertzForAMinuteHoldsQueuesMemoryAndLatency) {
+  ros::NodeHandle node, private_node("~");
+  const double duration_s = private_node.param("duration_s", 60.0);
+  const double rate_hz = private_node.param("rate_hz", 30.0);
+  const double speed_mps = 0.5, depth_m = 20.0, focal_px = 800.0;
+  const int width = 1024, height = 768;
+  ros::Publisher image_publisher = node.advertise<sensor_msgs::Image>("/mast_camera/image_raw", 5);
+  ros::Publisher info_publisher = node.advertise<sensor_msgs::CameraInfo>("/mast_camera/camera_info", 5);
+  ros::Publisher odom_publisher = node.advertise<nav_msgs::Odometry>("/odom", 50);
+  tf2_ros::StaticTransformBroadcaster broadcaster;
+  geometry_msgs::TransformStamped mount;  // optical z along odom +y, optical x along odom +x
+  mount.header.stamp = ros::Time::now();
+  mount.header.frame_id = "base_link";
+  mount.child_frame_id = "mast_camera_optical_frame";
+  mount.transform.rotation.x = -std::sqrt(0.5);
+  mount.transform.rotation.w = std::sqrt(0.5);
+  broadcaster.sendTransform(mount);
+  wbs::OutputCollector collector(node, "/wide_baseline_stereo");
+  ros::AsyncSpinner spinner(1);
+  spinner.start();
+  while (image_publisher.getNumSubscribers() == 0 && ros::ok()) ros::WallDuration(0.1).sleep();
+
+  // A plane of blurred noise, wide enough for the whole traverse: x moves f x / Z px.
+  const int travel_px = static_cast<int>(focal_px * speed_mps * duration_s / depth_m) + 16;
+  cv::Mat texture(height, width + travel_px, CV_8UC1);
+  cv::randu(texture, 0, 255);
+  cv::GaussianBlur(texture, texture, cv::Size(0, 0), 1.2);
+  cv::normalize(texture, texture, 0, 255, cv::NORM_MINMAX);
+  sensor_msgs::CameraInfo info;
+  info.header.frame_id = "mast_camera_optical_frame";
+  info.width = width;
+  info.height = height;
+  info.distortion_model = "plumb_bob";
+  info.D = {0, 0, 0, 0, 0};
+  info.K = {focal_px, 0, (width - 1) / 2.0, 0, focal_px, (height - 1) / 2.0, 0, 0, 1};
+
+  const ros::WallTime start = ros::WallTime::now();
+  ros::WallRate rate(rate_hz);
+  long frames_sent = 0;
+  double rss_after_warmup = -1, rss_max = 0, buffered_max = 0, waiting_max = 0;
+  while (ros::ok()) {
+    const double elapsed = (ros::WallTime::now() - start).toSec();
+    if (elapsed > duration_s) break;
+    const double x = speed_mps * elapsed;
+    std_msgs::Header header;
+    header.stamp = ros::Time::now();
+    header.frame_id = "mast_camera_optical_frame";
+    nav_msgs::Odometry odometry;
+    odometry.header.stamp = header.stamp;
+    odometry.header.frame_id = "odom";
+    odometry.child_frame_id = "base_link";
+    odometry.pose.pose.position.x = x;
+    odometry.pose.pose.orientation.w = 1.0;
+    odom_publisher.publish(odometry);
+    info.header.stamp = header.stamp;
+    info_publisher.publish(info);
+    const int offset = static_cast<int>(std::lround(focal_px * x / depth_m));
+    image_publisher.publish(wbs::MatToImage(texture(cv::Rect(offset, 0, width, height)).clone(), header));
+    ++frames_sent;
+    const auto diagnostics = collector.LatestDiagnostics();
+    buffered_max = std::max(buffered_max, Value(diagnostics, "frames buffered"));
+    waiting_max = std::max(waiting_max, Value(diagnostics, "frames waiting for odometry"));
+    const double rss = Value(diagnostics, "resident MiB");
+    if (elapsed > 15.0 && rss_after_warmup < 0 && rss > 0) rss_after_warmup = rss;
+    rss_max = std::max(rss_max, rss);
+    rate.sleep();
+  }
+  // Let the worker finish and diagnostics catch up.
+  std::map<std::string, std::string> diagnostics;
+  for (int i = 0; i < 30; ++i) {
+    ros::WallDuration(1.0).sleep();
+    diagnostics = collector.LatestDiagnostics();
+    const double formed = Value(diagnostics, "pairs formed");
+    if (Value(diagnostics, "frames received") >= frames_sent &&
+        Value(diagnostics, "pairs processed") + Value(diagnostics, "pairs dropped (worker busy)") >= formed) {
+      break;
+    }
+  }
+  spinner.stop();
+  const double received = Value(diagnostics, "frames received");
+  const double formed = Value(diagnostics, "pairs formed");
+  const double processed = Value(diagnostics, "pairs processed");
+  const double dropped = Value(diagnostics, "pairs dropped (worker busy)");
+  const double succeeded = Value(diagnostics, "pairs succeeded");
+  const double p99 = Value(diagnostics, "latency p99 s");
+  const double rss_end = Value(diagnostics, "resident MiB");
+  std::cout << "soak: " << frames_sent << " frames sent in " << duration_s << " s, " << received
+            << " received; pairs formed " << formed << ", processed " << processed << " (" << succeeded
+            << " succeeded), dropped " << dropped << " (" << 100.0 * dropped / std::max(1.0, formed)
+            << " %); frames buffered at most " << buffered_max << ", waiting at most " << waiting_max
+            << "; resident " << rss_after_warmup << " MiB after warm-up, " << rss_end << " MiB at the end, "
+            << rss_max << " at most; latency p99 " << p99 << " s, median " << Value(diagnostics, "latency median s")
+            << " s\n";
+  EXPECT_GE(received, 0.95 * frames_sent) << "frames lost before the nodelet";
+  EXPECT_GT(processed, 5);
+  EXPECT_GT(succeeded, 0.8 * processed);
+  EXPECT_EQ(processed + dropped, formed) << "every pair formed is processed or counted as dropped";
+  EXPECT_LE(buffered_max, 60);  // max_frames
+  EXPECT_LE(waiting_max, 3);
+  ASSERT_GT(rss_after_warmup, 0);
+  EXPECT_LT(rss_end - rss_after_warmup, 150.0) << "resident memory grew after warm-up";
+  EXPECT_LT(p99, 10.0);
+}
+
+int main(int argc, char** argv) {
+  testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "test_nodelet_soak");
+  return RUN_ALL_TESTS();
+}
