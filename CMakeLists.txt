@@ -144,6 +144,16 @@ if(CATKIN_ENABLE_TESTING)
     WBS_FIXTURES="${WBS_FIXTURES}" WBS_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config"
     WBS_TEST_OUT="${WBS_TEST_OUT}")
 
+  # Leaks: the buffer, pipeline and geometry tests under valgrind (about 20 s).
+  find_program(VALGRIND_PROGRAM valgrind)
+  if(VALGRIND_PROGRAM)
+    add_test(NAME valgrind_core_leaks COMMAND ${VALGRIND_PROGRAM} --leak-check=full
+      --errors-for-leak-kinds=definite --error-exitcode=3 $<TARGET_FILE:test_core>
+      --gtest_filter=FrameBuffer*:PoseHistory*:PipelineOptions*:ProcessPair.BadInput*:Rectification*:Triangulation*:StampPairing*)
+  else()
+    message(WARNING "valgrind not found: the leak test is skipped")
+  endif()
+
   # Bags through the ROS adapter, no roscore: conversion, bad messages, real-data regression.
   catkin_add_gtest(test_bag_scoring test/test_bag_scoring.cpp test/test_ros_conversions.cpp test/gtest_main.cpp)
   target_link_libraries(test_bag_scoring wide_baseline_stereo_ros)
@@ -198,5 +208,7 @@ if(CATKIN_ENABLE_TESTING)
   endforeach()
   add_rostest(test/nodelet_bad_input.test DEPENDENCIES test_nodelet_bad_input wide_baseline_stereo_nodelet)
   add_rostest(test/nodelet_soak.test DEPENDENCIES test_nodelet_soak wide_baseline_stereo_nodelet)
+  # Alone, so its latency and drop figures are not the other tests' load.
+  set_tests_properties(_ctest_wide_baseline_stereo_rostest_test_nodelet_soak.test PROPERTIES RUN_SERIAL TRUE)
   add_rostest(test/nodelet_reload.test DEPENDENCIES test_nodelet_reload wide_baseline_stereo_nodelet)
 endif()

@@ -12,7 +12,7 @@ export ROS_HOME="${ROS_HOME:-$REPO/.ros_home}"
 mkdir -p "$ROS_HOME/log"
 
 WBS_APT_PACKAGES=(
-  build-essential cmake ccache libgtest-dev
+  build-essential cmake ccache libgtest-dev valgrind
   ros-base-dev rosbash python3-rostest python3-sensor-msgs python3-stereo-msgs python3-nav-msgs
   libcv-bridge-dev libcamera-calibration-parsers-dev libopencv-dev libeigen3-dev libceres-dev
   libpcl-dev libnodeletlib-dev libnodeletlib-tools libimage-transport-dev libtf2-ros-dev
