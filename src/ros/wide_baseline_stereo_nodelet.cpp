@@ -321,11 +321,11 @@ void WideBaselineStereoNodelet::BufferFrame(WaitingFrame waiting, bool retried) 
   BufferedFrame& frame = waiting.frame;
   const PinholeCamera& camera = waiting.camera;
   if (!CameraPose(waiting.header, &frame.T_odom_camera, &error)) {
-    // The image often arrives before the odometry that covers its stamp: wait for it, briefly.
-    const bool odometry_behind = interface_.odom_source == "topic" &&
-                                 (odometry_.size() == 0 || odometry_.newest_stamp_s() < frame.stamp_s);
+    // The image often arrives before the odometry that covers its stamp, or before the mast's
+    // static transform: wait for them briefly, retrying on each odometry message. (With
+    // odom_source tf, the lookup's own timeout waits.)
     const double waited_s = (ros::WallTime::now() - waiting.arrival).toSec();
-    if (odometry_behind && waited_s < interface_.max_odom_wait_s) {
+    if (interface_.odom_source == "topic" && waited_s < interface_.max_odom_wait_s) {
       waiting_for_odometry_.push_back(std::move(waiting));
       while (waiting_for_odometry_.size() > 3) {
         Reject("no_pose", "image at " + std::to_string(waiting_for_odometry_.front().frame.stamp_s) +
