@@ -88,7 +88,7 @@ rectify:
 
 # ---- Dense matching (DenseMatchOptions; the disparity range comes from range:) ----
 dense:
-  algorithm: ml                  # ml | sgbm | bm
+  algorithm: ml                  # ml | ml_sgm | sgbm | bm
   window_radius_px: 7            # ml window (2r+1)^2
   prefilter_sigma_px: 4          # ml: Gaussian blur subtracted first; 0 = off
   alpha_px_per_dn: 0.25          # ml: intensity difference in px of image distance
@@ -102,6 +102,10 @@ dense:
   left_right_check: false
   left_right_tolerance_px: 1
   uniqueness_ratio: 10           # sgbm/bm, percent
+  sgm_window_radius_px: 2        # ml_sgm: window of the ML cost before aggregation
+  sgm_p1: 0.1                    # ml_sgm: 1 px step penalty (mean -log-likelihood units)
+  sgm_p2: 0.8                    # ml_sgm: larger jump penalty
+  sgm_min_margin: 0.02           # ml_sgm: prune where the next non-adjacent minimum is this close
 
 # ---- Search range and triangulation ----
 range:

@@ -144,3 +144,51 @@ TEST(DenseMatching, BadInputIsAnErrorNotAnException) {
   options.algorithm = "census";
   EXPECT_NE(wbs::ComputeDisparity(left, left, options).error.find("algorithm"), std::string::npos);
 }
+
+TEST(DenseMatching, SemiGlobalMlRecoversAConstantDisparityAndAStep) {
+  cv::Mat left, right;
+  ShiftedPair(12.25, kSeed, &left, &right);
+  wbs::DenseMatchOptions options;
+  options.algorithm = "ml_sgm";
+  options.num_disparities = 32;
+  wbs::DisparityResult result = wbs::ComputeDisparity(left, right, options);
+  ASSERT_EQ(result.error, "");
+  const cv::Rect inner(40, 20, 240, 200);
+  cv::Mat d = result.disparity(inner);
+  const cv::Mat valid = d == d;
+  ASSERT_GT(cv::countNonZero(valid), 0.95 * inner.area());
+  std::cout << "ml_sgm constant 12.25: mean " << cv::mean(d, valid)[0] << "\n";
+  EXPECT_NEAR(cv::mean(d, valid)[0], 12.25, 0.035);
+  EXPECT_LT(cv::mean(result.sigma(inner), valid)[0], 0.2);
+
+  // A step: the left half at 8 px, the right half at 20 px. Aggregation must keep the edge.
+  const cv::Mat big = TexturedImage(4 * 320 + 200, 4 * 240, kSeed + 1);
+  cv::Mat near_left, near_right, far_left, far_right;
+  cv::resize(big(cv::Rect(0, 0, 4 * 320, 4 * 240)), far_left, {320, 240}, 0, 0, cv::INTER_AREA);
+  cv::resize(big(cv::Rect(32, 0, 4 * 320, 4 * 240)), far_right, {320, 240}, 0, 0, cv::INTER_AREA);
+  cv::resize(big(cv::Rect(80, 0, 4 * 320, 4 * 240)), near_right, {320, 240}, 0, 0, cv::INTER_AREA);
+  left = far_left.clone();
+  right = far_right.clone();
+  near_right(cv::Rect(140, 0, 180, 240)).copyTo(right(cv::Rect(140, 0, 180, 240)));  // x >= 160 at 20 px
+  result = wbs::ComputeDisparity(left, right, options);
+  ASSERT_EQ(result.error, "");
+  int right_on_near = 0, right_on_far = 0, near_total = 0, far_total = 0;
+  for (int y = 20; y < 220; ++y) {
+    for (int x = 40; x < 300; ++x) {
+      if (std::abs(x - 160) < 12) continue;  // the occluded band at the edge
+      const float v = result.disparity.at<float>(y, x);
+      if (!std::isfinite(v)) continue;
+      if (x > 160) {
+        ++near_total;
+        right_on_near += std::abs(v - 20.0f) < 1.0f;
+      } else {
+        ++far_total;
+        right_on_far += std::abs(v - 8.0f) < 1.0f;
+      }
+    }
+  }
+  ASSERT_GT(near_total, 1000);
+  ASSERT_GT(far_total, 1000);
+  EXPECT_GT(static_cast<double>(right_on_near) / near_total, 0.95);
+  EXPECT_GT(static_cast<double>(right_on_far) / far_total, 0.95);
+}

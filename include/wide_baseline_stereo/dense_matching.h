@@ -9,6 +9,8 @@
 //         the Fisher information); that term is quadratic in the shift and does not lock to
 //         whole pixels as the mixture's peak does. The cost volume
 //         is streamed one disparity at a time: memory is O(W H), never O(W H D).
+//   ml_sgm the same per-pixel ML cost over a small window, aggregated semi-globally along five
+//         paths in one streamed pass (O(W D) memory); sub-pixel and sigma_d as in ml
 //   sgbm  OpenCV StereoSGBM (MODE_SGBM_3WAY), as in ../shared/ANCHORS.md
 //   bm    OpenCV StereoBM with the x-Sobel prefilter
 // Disparity d = x_left - x_right, px; NaN where there is no estimate.
@@ -23,7 +25,7 @@
 namespace wide_baseline_stereo {
 
 struct DenseMatchOptions {
-  std::string algorithm = "ml";      // ml | sgbm | bm
+  std::string algorithm = "ml";      // ml | ml_sgm | sgbm | bm
   int min_disparity = 0;             // px
   int num_disparities = 128;         // px searched from min_disparity (sgbm/bm: rounded up to 16)
   int window_radius_px = 7;          // ml window (2r+1)^2 (sgbm uses a 5 px block, bm 15 px)
@@ -41,6 +43,10 @@ struct DenseMatchOptions {
   bool left_right_check = false;     // ml: drop pixels whose right-view match disagrees
   double left_right_tolerance_px = 1.0;
   int uniqueness_ratio = 10;         // sgbm/bm, OpenCV percent
+  int sgm_window_radius_px = 2;      // ml_sgm: the ML cost's window before aggregation
+  double sgm_p1 = 0.1;               // ml_sgm: penalty of a 1 px step, in mean -log-likelihood
+  double sgm_p2 = 0.8;               // ml_sgm: penalty of a larger jump
+  double sgm_min_margin = 0.02;      // ml_sgm: prune where the next non-adjacent minimum is this close
 
   std::vector<OptionField> Fields();
   std::string Check() const;

@@ -3,9 +3,11 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <vector>
 
 namespace wide_baseline_stereo {
 namespace {
@@ -184,6 +186,227 @@ DisparityResult MaximumLikelihood(const cv::Mat& left, const cv::Mat& right,
   return result;
 }
 
+// ml_sgm: the per-pixel ML cost (negative log-likelihood of the mixture, as in ml) over a small
+// window, aggregated semi-globally along five causal paths (left, right, up, up-left,
+// up-right) in one top-to-bottom pass, so only O(W D) is held. Rows split into one band per
+// core; each band starts its vertical paths afresh.
+void SemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int row0, int row1,
+                    const DenseMatchOptions& options, const float* table_centre, const float* table_neighbour,
+                    const float* table_quadratic, float floor_cost, cv::Mat* disparity, cv::Mat* sigma,
+                    cv::Mat* margin) {
+  const int W = left.cols, D = options.num_disparities, d0 = options.min_disparity;
+  const int r = options.sgm_window_radius_px, window = 2 * r + 1;
+  const float P1 = static_cast<float>(options.sgm_p1), P2 = static_cast<float>(options.sgm_p2);
+  const size_t row_size = static_cast<size_t>(W) * D;
+  // Per-pixel cost of image row y (clamped), all x and d: cost(x, d) = -max(ll centre, ll neighbours).
+  auto pixel_costs = [&](int y, float* out) {
+    y = std::min(std::max(y, 0), left.rows - 1);
+    const uint8_t* l = left.ptr<uint8_t>(y);
+    const uint8_t* rc = right_padded.ptr<uint8_t>(y + 1) + 1;  // padded: (x, y) at (x + 1, y + 1)
+    const uint8_t* ru = right_padded.ptr<uint8_t>(y) + 1;
+    const uint8_t* rd = right_padded.ptr<uint8_t>(y + 2) + 1;
+    for (int x = 0; x < W; ++x) {
+      float* c = out + static_cast<size_t>(x) * D;
+      const int a = l[x];
+      for (int k = 0; k < D; ++k) {
+        const int xr = x - d0 - k;
+        if (xr < 1 || xr > W - 2) {
+          c[k] = floor_cost;
+          continue;
+        }
+        float best = table_centre[std::abs(a - rc[xr])];
+        best = std::max(best, table_neighbour[std::abs(a - rc[xr - 1])]);
+        best = std::max(best, table_neighbour[std::abs(a - rc[xr + 1])]);
+        best = std::max(best, table_neighbour[std::abs(a - ru[xr])]);
+        best = std::max(best, table_neighbour[std::abs(a - rd[xr])]);
+        c[k] = -best;
+      }
+    }
+  };
+  std::vector<float> ring(static_cast<size_t>(window) * row_size), vertical(row_size, 0.0f), cost(row_size);
+  const int top = row0;
+  for (int k = -r; k <= r; ++k) {  // vertical window sums for the first row of the band
+    float* slot = ring.data() + static_cast<size_t>((k + r) % window) * row_size;
+    pixel_costs(top + k, slot);
+    for (size_t i = 0; i < row_size; ++i) vertical[i] += slot[i];
+  }
+  std::vector<float> path_lr(row_size), path_rl(row_size), up(row_size), up_left(row_size), up_right(row_size),
+      next_up(row_size), next_up_left(row_size), next_up_right(row_size), total(row_size);
+  std::vector<float> min_up(W), min_up_left(W), min_up_right(W), next_min_up(W), next_min_up_left(W),
+      next_min_up_right(W);
+  // One path step: out = c + min(prev(d), prev(d +- 1) + P1, min_prev + P2) - min_prev.
+  auto step = [&](const float* c, const float* prev, float min_prev, float* out) {
+    float smallest = std::numeric_limits<float>::infinity();
+    for (int k = 0; k < D; ++k) {
+      float v = std::min(prev[k], min_prev + P2);
+      if (k > 0) v = std::min(v, prev[k - 1] + P1);
+      if (k + 1 < D) v = std::min(v, prev[k + 1] + P1);
+      out[k] = c[k] + v - min_prev;
+      smallest = std::min(smallest, out[k]);
+    }
+    return smallest;
+  };
+  const float inv_area = 1.0f / static_cast<float>(window * window);
+  for (int y = row0; y < row1; ++y) {
+    if (y > row0) {  // slide the vertical window: drop row y - r - 1, add row y + r
+      float* slot = ring.data() + static_cast<size_t>((y - row0 + 2 * r) % window) * row_size;
+      for (size_t i = 0; i < row_size; ++i) vertical[i] -= slot[i];
+      pixel_costs(y + r, slot);
+      for (size_t i = 0; i < row_size; ++i) vertical[i] += slot[i];
+    }
+    // Horizontal window sums (replicated border), as the mean cost per pixel.
+    for (int x = 0; x < W; ++x) {
+      float* c = cost.data() + static_cast<size_t>(x) * D;
+      std::fill(c, c + D, 0.0f);
+      for (int dx = -r; dx <= r; ++dx) {
+        const float* v = vertical.data() + static_cast<size_t>(std::min(std::max(x + dx, 0), W - 1)) * D;
+        for (int k = 0; k < D; ++k) c[k] += v[k];
+      }
+      for (int k = 0; k < D; ++k) c[k] *= inv_area;
+    }
+    const bool first = y == row0;
+    for (int x = 0; x < W; ++x) {
+      const float* c = cost.data() + static_cast<size_t>(x) * D;
+      float* lr = path_lr.data() + static_cast<size_t>(x) * D;
+      if (x == 0) {
+        std::copy(c, c + D, lr);
+      } else {
+        const float* prev = lr - D;
+        step(c, prev, *std::min_element(prev, prev + D), lr);
+      }
+      float* u = next_up.data() + static_cast<size_t>(x) * D;
+      float* ul = next_up_left.data() + static_cast<size_t>(x) * D;
+      float* ur = next_up_right.data() + static_cast<size_t>(x) * D;
+      if (first) {
+        std::copy(c, c + D, u);
+        next_min_up[x] = *std::min_element(c, c + D);
+      } else {
+        next_min_up[x] = step(c, up.data() + static_cast<size_t>(x) * D, min_up[x], u);
+      }
+      if (first || x == 0) {
+        std::copy(c, c + D, ul);
+        next_min_up_left[x] = *std::min_element(c, c + D);
+      } else {
+        next_min_up_left[x] = step(c, up_left.data() + static_cast<size_t>(x - 1) * D, min_up_left[x - 1], ul);
+      }
+      if (first || x == W - 1) {
+        std::copy(c, c + D, ur);
+        next_min_up_right[x] = *std::min_element(c, c + D);
+      } else {
+        next_min_up_right[x] = step(c, up_right.data() + static_cast<size_t>(x + 1) * D, min_up_right[x + 1], ur);
+      }
+    }
+    for (int x = W - 1; x >= 0; --x) {
+      const float* c = cost.data() + static_cast<size_t>(x) * D;
+      float* rl = path_rl.data() + static_cast<size_t>(x) * D;
+      if (x == W - 1) {
+        std::copy(c, c + D, rl);
+      } else {
+        const float* prev = rl + D;
+        step(c, prev, *std::min_element(prev, prev + D), rl);
+      }
+    }
+    std::swap(up, next_up);
+    std::swap(up_left, next_up_left);
+    std::swap(up_right, next_up_right);
+    std::swap(min_up, next_min_up);
+    std::swap(min_up_left, next_min_up_left);
+    std::swap(min_up_right, next_min_up_right);
+    // Winner, margin to the best non-adjacent disparity, and sub-pixel from the ML Gaussian term.
+    float* out_d = disparity->ptr<float>(y);
+    float* out_sigma = sigma->ptr<float>(y);
+    float* out_margin = margin->ptr<float>(y);
+    for (int x = 0; x < W; ++x) {
+      const size_t o = static_cast<size_t>(x) * D;
+      int best = 0;
+      float best_value = std::numeric_limits<float>::infinity();
+      for (int k = 0; k < D; ++k) {
+        const float v = path_lr[o + k] + path_rl[o + k] + up[o + k] + up_left[o + k] + up_right[o + k];
+        total[o + k] = v;
+        if (v < best_value) {
+          best_value = v;
+          best = k;
+        }
+      }
+      float second = std::numeric_limits<float>::infinity();
+      for (int k = 0; k < D; ++k) {
+        if (std::abs(k - best) > 1) second = std::min(second, total[o + k]);
+      }
+      out_margin[x] = (second - best_value) / 5.0f;
+      const int d = d0 + best;
+      if (best == 0 || best == D - 1 || x - d - 1 < 0 || x - d + 1 > W - 1) {
+        out_d[x] = out_sigma[x] = kNaN;
+        continue;
+      }
+      // Window sums of the Gaussian term at d - 1, d, d + 1 (as ml does): no pixel-locking.
+      float q[3] = {0, 0, 0};
+      for (int dy = -r; dy <= r; ++dy) {
+        const int yy = std::min(std::max(y + dy, 0), left.rows - 1);
+        const uint8_t* l = left.ptr<uint8_t>(yy);
+        const uint8_t* rr = right_padded.ptr<uint8_t>(yy + 1) + 1;
+        for (int dx = -r; dx <= r; ++dx) {
+          const int xx = std::min(std::max(x + dx, 0), W - 1);
+          for (int j = 0; j < 3; ++j) {
+            const int xr = std::min(std::max(xx - (d - 1 + j), -1), W);
+            q[j] += table_quadratic[std::abs(l[xx] - rr[xr])];
+          }
+        }
+      }
+      const float curvature = 2.0f * q[1] - q[0] - q[2];
+      const float offset = curvature > 0 ? 0.5f * (q[2] - q[0]) / curvature : 0.0f;
+      if (!(curvature > 0) || std::abs(offset) > 0.5f) {
+        out_d[x] = out_sigma[x] = kNaN;
+        continue;
+      }
+      out_d[x] = static_cast<float>(d) + offset;
+      out_sigma[x] = std::sqrt(std::max(0.0f, -2.0f * q[1]) / (window * window * curvature));
+    }
+  }
+}
+
+DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& right,
+                                            const DenseMatchOptions& options) {
+  const double p = options.outlier_probability, s = options.match_sigma_px;
+  std::vector<float> centre(256), neighbour(256), quadratic(256);
+  const double sigma_intensity = s / options.alpha_px_per_dn;
+  for (int a = 0; a < 256; ++a) {
+    const double d0 = options.alpha_px_per_dn * a, d1 = 1.0 + options.alpha_px_per_dn * a;
+    centre[a] = static_cast<float>(std::log((1 - p) * std::exp(-d0 * d0 / (2 * s * s)) + p));
+    neighbour[a] = static_cast<float>(std::log((1 - p) * std::exp(-d1 * d1 / (2 * s * s)) + p));
+    quadratic[a] = static_cast<float>(-(a * a) / (2 * sigma_intensity * sigma_intensity));
+  }
+  cv::Mat right_padded;
+  cv::copyMakeBorder(right, right_padded, 1, 1, 1, 1, cv::BORDER_REPLICATE);
+  DisparityResult result;
+  result.disparity.create(left.size(), CV_32F);
+  result.sigma.create(left.size(), CV_32F);
+  cv::Mat margin(left.size(), CV_32F);
+  const int bands = std::max(1, std::min(cv::getNumThreads(), left.rows / 64));
+  cv::parallel_for_(cv::Range(0, bands), [&](const cv::Range& range) {
+    for (int b = range.start; b < range.end; ++b) {
+      SemiGlobalBand(left, right_padded, left.rows * b / bands, left.rows * (b + 1) / bands, options, centre.data(),
+                     neighbour.data(), quadratic.data(), static_cast<float>(-std::log(p)), &result.disparity,
+                     &result.sigma, &margin);
+    }
+  });
+  for (int y = 0; y < left.rows; ++y) {
+    float* d = result.disparity.ptr<float>(y);
+    float* sigma = result.sigma.ptr<float>(y);
+    const float* g = margin.ptr<float>(y);
+    for (int x = 0; x < left.cols; ++x) {
+      if (!std::isfinite(d[x])) continue;
+      if (g[x] < options.sgm_min_margin) {
+        d[x] = sigma[x] = kNaN;
+        ++result.pruned_ambiguous;
+      } else if (sigma[x] > options.max_sigma_px) {
+        d[x] = sigma[x] = kNaN;
+        ++result.pruned_sigma;
+      }
+    }
+  }
+  return result;
+}
+
 DisparityResult OpenCvMatcher(const cv::Mat& left, const cv::Mat& right,
                               const DenseMatchOptions& options) {
   const int count = (options.num_disparities + 15) / 16 * 16;
@@ -233,13 +456,19 @@ std::vector<OptionField> DenseMatchOptions::Fields() {
           {"speckle_range_px", &speckle_range_px},
           {"left_right_check", &left_right_check},
           {"left_right_tolerance_px", &left_right_tolerance_px},
-          {"uniqueness_ratio", &uniqueness_ratio}};
+          {"uniqueness_ratio", &uniqueness_ratio},
+          {"sgm_window_radius_px", &sgm_window_radius_px},
+          {"sgm_p1", &sgm_p1},
+          {"sgm_p2", &sgm_p2},
+          {"sgm_min_margin", &sgm_min_margin}};
 }
 
 std::string DenseMatchOptions::Check() const {
-  if (algorithm != "ml" && algorithm != "sgbm" && algorithm != "bm") {
-    return "algorithm must be ml, sgbm or bm, not '" + algorithm + "'";
+  if (algorithm != "ml" && algorithm != "ml_sgm" && algorithm != "sgbm" && algorithm != "bm") {
+    return "algorithm must be ml, ml_sgm, sgbm or bm, not '" + algorithm + "'";
   }
+  if (sgm_window_radius_px < 0 || sgm_window_radius_px > 7) return "sgm_window_radius_px must be in 0..7";
+  if (!(sgm_p1 >= 0 && sgm_p2 >= sgm_p1)) return "sgm_p1 and sgm_p2 must satisfy 0 <= p1 <= p2";
   if (min_disparity < 0) return "min_disparity must be >= 0";
   if (num_disparities < 2 || num_disparities > 2048) return "num_disparities must be in 2..2048";
   if (window_radius_px < 1 || window_radius_px > 15) return "window_radius_px must be in 1..15";
@@ -306,7 +535,7 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
     result.error = problem;
     return result;
   }
-  if (options.algorithm == "ml") {
+  if (options.algorithm == "ml" || options.algorithm == "ml_sgm") {
     // High-pass both images around mid-grey: what remains is texture, not illumination.
     auto prefilter = [&](const cv::Mat& image) {
       if (options.prefilter_sigma_px <= 0) return image;
@@ -316,7 +545,8 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
       return out;
     };
     const cv::Mat left_filtered = prefilter(left), right_filtered = prefilter(right);
-    result = MaximumLikelihood(left_filtered, right_filtered, options);
+    const auto match = options.algorithm == "ml" ? MaximumLikelihood : SemiGlobalMaximumLikelihood;
+    result = match(left_filtered, right_filtered, options);
     result.pruned_speckle = RemoveSpeckles(&result.disparity, options.speckle_window_px,
                                            options.speckle_range_px);
     if (options.left_right_check) {
@@ -324,7 +554,7 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
       cv::Mat flipped_left, flipped_right;
       cv::flip(right_filtered, flipped_left, 1);
       cv::flip(left_filtered, flipped_right, 1);
-      DisparityResult mirrored = MaximumLikelihood(flipped_left, flipped_right, options);
+      DisparityResult mirrored = match(flipped_left, flipped_right, options);
       cv::Mat right_disparity;
       cv::flip(mirrored.disparity, right_disparity, 1);
       for (int y = 0; y < left.rows; ++y) {
