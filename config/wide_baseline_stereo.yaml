@@ -102,6 +102,7 @@ dense:
   left_right_check: false
   left_right_tolerance_px: 1
   uniqueness_ratio: 10           # sgbm/bm, percent
+  subpixel_iterations: 3         # ml, ml_sgm: Gauss-Newton steps on the resampled window
   sgm_window_radius_px: 2        # ml_sgm: window of the ML cost before aggregation
   sgm_p1: 0.1                    # ml_sgm: 1 px step penalty (mean -log-likelihood units)
   sgm_p2: 0.8                    # ml_sgm: larger jump penalty

@@ -35,7 +35,7 @@ void ShiftedPair(double disparity, uint64_t seed, cv::Mat* left, cv::Mat* right)
 
 }  // namespace
 
-TEST(DenseMatching, KnownConstantDisparityWithinFourHundredthsOfAPixel) {
+TEST(DenseMatching, KnownConstantDisparityWithinTwoHundredthsOfAPixel) {
   const double disparity = 12.25;
   cv::Mat left, right;
   ShiftedPair(disparity, kSeed, &left, &right);
@@ -55,10 +55,10 @@ TEST(DenseMatching, KnownConstantDisparityWithinFourHundredthsOfAPixel) {
   }
   std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
   std::cout << "median " << values[values.size() / 2] << " mean " << cv::mean(d, valid)[0] << "\n";
-  // Measured: 12.219 (a 0.031 px pull towards the whole pixel at a quarter-pixel shift). The
-  // issue's target is 0.02 px; this test holds the measured figure so that it cannot regress.
-  EXPECT_NEAR(values[values.size() / 2], disparity, 0.035);
-  EXPECT_NEAR(cv::mean(d, valid)[0], disparity, 0.035);
+  // The target, 0.02 px. Measured: median 12.2327, mean 12.2322 with three
+  // Gauss-Newton steps; the parabola alone gave 12.219 (a 0.031 px pull to the whole pixel).
+  EXPECT_NEAR(values[values.size() / 2], disparity, 0.02);
+  EXPECT_NEAR(cv::mean(d, valid)[0], disparity, 0.02);
   double worst = 0;
   for (int y = 0; y < d.rows; ++y) {
     for (int x = 0; x < d.cols; ++x) {
@@ -158,7 +158,7 @@ TEST(DenseMatching, SemiGlobalMlRecoversAConstantDisparityAndAStep) {
   const cv::Mat valid = d == d;
   ASSERT_GT(cv::countNonZero(valid), 0.95 * inner.area());
   std::cout << "ml_sgm constant 12.25: mean " << cv::mean(d, valid)[0] << "\n";
-  EXPECT_NEAR(cv::mean(d, valid)[0], 12.25, 0.035);
+  EXPECT_NEAR(cv::mean(d, valid)[0], 12.25, 0.025);  // measured 12.2285
   EXPECT_LT(cv::mean(result.sigma(inner), valid)[0], 0.2);
 
   // A step: the left half at 8 px, the right half at 20 px. Aggregation must keep the edge.

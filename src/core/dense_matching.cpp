@@ -407,6 +407,46 @@ DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& 
   return result;
 }
 
+// Gauss-Newton refinement of the sub-pixel disparity on the window: the right image is
+// resampled at x - d, and d moves by -sum(g e) / sum(g^2) (g the right image's x gradient,
+// e = L - R(x - d)). The parabola through whole-pixel scores is biased towards whole pixels
+// wherever the texture is not linear between pixels; resampling at the estimate is not.
+void RefineSubpixel(const cv::Mat& left, const cv::Mat& right, int radius, int iterations, cv::Mat* disparity) {
+  cv::Mat left_f, right_f, gradient;
+  left.convertTo(left_f, CV_32F);
+  right.convertTo(right_f, CV_32F);
+  cv::Sobel(right_f, gradient, CV_32F, 1, 0, 3, 1.0 / 8.0);
+  const cv::Size window(2 * radius + 1, 2 * radius + 1);
+  cv::Mat map_x(left.size(), CV_32F), map_y(left.size(), CV_32F);
+  for (int y = 0; y < left.rows; ++y) {
+    float* my = map_y.ptr<float>(y);
+    for (int x = 0; x < left.cols; ++x) my[x] = static_cast<float>(y);
+  }
+  for (int iteration = 0; iteration < iterations; ++iteration) {
+    for (int y = 0; y < left.rows; ++y) {
+      const float* d = disparity->ptr<float>(y);
+      float* mx = map_x.ptr<float>(y);
+      for (int x = 0; x < left.cols; ++x) mx[x] = std::isfinite(d[x]) ? x - d[x] : -1e6f;
+    }
+    cv::Mat warped, warped_gradient;
+    cv::remap(right_f, warped, map_x, map_y, cv::INTER_CUBIC, cv::BORDER_CONSTANT, cv::Scalar(0));
+    cv::remap(gradient, warped_gradient, map_x, map_y, cv::INTER_CUBIC, cv::BORDER_CONSTANT, cv::Scalar(0));
+    const cv::Mat error = left_f - warped;
+    cv::Mat numerator, denominator;
+    cv::boxFilter(warped_gradient.mul(error), numerator, CV_32F, window, {-1, -1}, false);
+    cv::boxFilter(warped_gradient.mul(warped_gradient), denominator, CV_32F, window, {-1, -1}, false);
+    for (int y = 0; y < left.rows; ++y) {
+      float* d = disparity->ptr<float>(y);
+      const float* n = numerator.ptr<float>(y);
+      const float* g2 = denominator.ptr<float>(y);
+      for (int x = 0; x < left.cols; ++x) {
+        if (!std::isfinite(d[x]) || !(g2[x] > 1e-3f)) continue;
+        d[x] -= std::max(-0.5f, std::min(0.5f, n[x] / g2[x]));
+      }
+    }
+  }
+}
+
 DisparityResult OpenCvMatcher(const cv::Mat& left, const cv::Mat& right,
                               const DenseMatchOptions& options) {
   const int count = (options.num_disparities + 15) / 16 * 16;
@@ -457,6 +497,7 @@ std::vector<OptionField> DenseMatchOptions::Fields() {
           {"left_right_check", &left_right_check},
           {"left_right_tolerance_px", &left_right_tolerance_px},
           {"uniqueness_ratio", &uniqueness_ratio},
+          {"subpixel_iterations", &subpixel_iterations},
           {"sgm_window_radius_px", &sgm_window_radius_px},
           {"sgm_p1", &sgm_p1},
           {"sgm_p2", &sgm_p2},
@@ -467,6 +508,7 @@ std::string DenseMatchOptions::Check() const {
   if (algorithm != "ml" && algorithm != "ml_sgm" && algorithm != "sgbm" && algorithm != "bm") {
     return "algorithm must be ml, ml_sgm, sgbm or bm, not '" + algorithm + "'";
   }
+  if (subpixel_iterations < 0 || subpixel_iterations > 10) return "subpixel_iterations must be in 0..10";
   if (sgm_window_radius_px < 0 || sgm_window_radius_px > 7) return "sgm_window_radius_px must be in 0..7";
   if (!(sgm_p1 >= 0 && sgm_p2 >= sgm_p1)) return "sgm_p1 and sgm_p2 must satisfy 0 <= p1 <= p2";
   if (min_disparity < 0) return "min_disparity must be >= 0";
@@ -547,6 +589,11 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
     const cv::Mat left_filtered = prefilter(left), right_filtered = prefilter(right);
     const auto match = options.algorithm == "ml" ? MaximumLikelihood : SemiGlobalMaximumLikelihood;
     result = match(left_filtered, right_filtered, options);
+    if (options.subpixel_iterations > 0) {
+      RefineSubpixel(left_filtered, right_filtered, options.algorithm == "ml" ? options.window_radius_px
+                                                                               : std::max(2, options.sgm_window_radius_px),
+                     options.subpixel_iterations, &result.disparity);
+    }
     result.pruned_speckle = RemoveSpeckles(&result.disparity, options.speckle_window_px,
                                            options.speckle_range_px);
     if (options.left_right_check) {

@@ -85,7 +85,10 @@ void WideBaselineStereoNodelet::onInit() {
   diagnostics_->add("wide-baseline stereo", this, &WideBaselineStereoNodelet::Diagnose);
   // Wall time: with use_sim_time the clock stops when a bag ends, and diagnostics must not.
   diagnostics_timer_ = private_node.createWallTimer(ros::WallDuration(interface_.diagnostics_period_s),
-                                                    [this](const ros::WallTimerEvent&) { diagnostics_->force_update(); });
+                                                    [this](const ros::WallTimerEvent&) {
+                                                      ExpireWaitingFrames();
+                                                      diagnostics_->force_update();
+                                                    });
 
   reconfigure_ = std::make_unique<dynamic_reconfigure::Server<WideBaselineStereoConfig>>(reconfigure_mutex_,
                                                                                       private_node);
@@ -143,6 +146,27 @@ void WideBaselineStereoNodelet::Reject(const std::string& key, const std::string
 
 void WideBaselineStereoNodelet::OnCameraInfo(const sensor_msgs::CameraInfoConstPtr& info) {
   camera_info_ = info;
+  // Frames that came before the first camera_info (topics race at start-up) go on now.
+  std::deque<RawFrame> waiting;
+  waiting.swap(waiting_for_camera_info_);
+  for (RawFrame& frame : waiting) OnGrayFrame(frame.header, frame.gray, frame.arrival, false);
+}
+
+void WideBaselineStereoNodelet::ExpireWaitingFrames() {
+  const ros::WallTime now = ros::WallTime::now();
+  while (!waiting_for_camera_info_.empty() &&
+         (now - waiting_for_camera_info_.front().arrival).toSec() >= interface_.max_odom_wait_s) {
+    Reject("no_camera_info", "image at " + std::to_string(waiting_for_camera_info_.front().header.stamp.toSec()) +
+                                 " s: no camera_info received on " + camera_info_subscriber_.getTopic() +
+                                 " yet: frame dropped");
+    waiting_for_camera_info_.pop_front();
+  }
+  while (!waiting_for_odometry_.empty() &&
+         (now - waiting_for_odometry_.front().arrival).toSec() >= interface_.max_odom_wait_s) {
+    Reject("no_pose", "image at " + std::to_string(waiting_for_odometry_.front().frame.stamp_s) +
+                          " s: no odometry or mast transform for it within max_odom_wait_s: frame dropped");
+    waiting_for_odometry_.pop_front();
+  }
 }
 
 void WideBaselineStereoNodelet::OnOdometry(const nav_msgs::OdometryConstPtr& odometry) {
@@ -243,15 +267,22 @@ void WideBaselineStereoNodelet::OnCompressedImage(const sensor_msgs::CompressedI
   OnGrayFrame(image->header, gray, arrival);
 }
 
-void WideBaselineStereoNodelet::OnGrayFrame(const std_msgs::Header& header, cv::Mat gray, ros::WallTime arrival) {
-  {
+void WideBaselineStereoNodelet::OnGrayFrame(const std_msgs::Header& header, cv::Mat gray, ros::WallTime arrival,
+                                            bool count) {
+  if (count) {
     std::lock_guard<std::mutex> lock(stats_mutex_);
     ++frames_received_;
   }
   const std::string at = "image at " + std::to_string(header.stamp.toSec()) + " s: ";
   if (!camera_info_) {
-    Reject("no_camera_info", at + "no camera_info received on " + camera_info_subscriber_.getTopic() +
-                                 " yet: frame dropped");
+    // Wait for it briefly (at most 3 frames); ExpireWaitingFrames gives the reason after that.
+    waiting_for_camera_info_.push_back({header, gray, arrival});
+    while (waiting_for_camera_info_.size() > 3) {
+      Reject("no_camera_info", "image at " + std::to_string(waiting_for_camera_info_.front().header.stamp.toSec()) +
+                                   " s: no camera_info received on " + camera_info_subscriber_.getTopic() +
+                                   " yet: frame dropped");
+      waiting_for_camera_info_.pop_front();
+    }
     return;
   }
   PinholeCamera camera;
@@ -605,6 +636,7 @@ void WideBaselineStereoNodelet::Diagnose(diagnostic_updater::DiagnosticStatusWra
   status.add("odometry received", odometry_received_);
   status.add("frames buffered", buffer_ ? static_cast<long>(buffer_->size()) : 0L);
   status.add("frames waiting for odometry", static_cast<long>(waiting_for_odometry_.size()));
+  status.add("frames waiting for camera_info", static_cast<long>(waiting_for_camera_info_.size()));
   status.add("resident MiB", ResidentMiB());
   status.add("pairs formed", pairs_formed_);
   status.add("pairs dropped (worker busy)", pairs_dropped_);

@@ -63,7 +63,9 @@ class WideBaselineStereoNodelet : public nodelet::Nodelet {
   void RetryWaitingFrames();
   void OnImage(const sensor_msgs::ImageConstPtr& image);
   void OnCompressedImage(const sensor_msgs::CompressedImageConstPtr& image);
-  void OnGrayFrame(const std_msgs::Header& header, cv::Mat gray, ros::WallTime arrival);
+  // count: false when a frame that waited for camera_info is replayed.
+  void OnGrayFrame(const std_msgs::Header& header, cv::Mat gray, ros::WallTime arrival, bool count = true);
+  void ExpireWaitingFrames();
   void OnCameraInfo(const sensor_msgs::CameraInfoConstPtr& info);
   void OnOdometry(const nav_msgs::OdometryConstPtr& odometry);
   void OnReconfigure(WideBaselineStereoConfig& config, uint32_t level);
@@ -83,6 +85,12 @@ class WideBaselineStereoNodelet : public nodelet::Nodelet {
   PoseHistory odometry_;
   std::string odometry_child_frame_;
   std::deque<WaitingFrame> waiting_for_odometry_;  // at most 3
+  struct RawFrame {
+    std_msgs::Header header;
+    cv::Mat gray;
+    ros::WallTime arrival;
+  };
+  std::deque<RawFrame> waiting_for_camera_info_;  // at most 3, before the first camera_info
   sensor_msgs::CameraInfoConstPtr camera_info_;
   double last_image_stamp_s_ = -1e300;
 
