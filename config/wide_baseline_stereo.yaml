@@ -102,7 +102,9 @@ dense:
   left_right_check: false
   left_right_tolerance_px: 1
   uniqueness_ratio: 10           # sgbm/bm, percent
-  subpixel_iterations: 3         # ml, ml_sgm: Gauss-Newton steps on the resampled window
+  subpixel_iterations: 0         # ml, ml_sgm: Gauss-Newton steps on the resampled window (3 cuts the
+                                 # sub-pixel bias to 0.018 px on clean texture but costs 2-7 points
+                                 # of bad-1 on Middlebury: off)
   sgm_window_radius_px: 2        # ml_sgm: window of the ML cost before aggregation
   sgm_p1: 0.1                    # ml_sgm: 1 px step penalty (mean -log-likelihood units)
   sgm_p2: 0.8                    # ml_sgm: larger jump penalty

@@ -41,6 +41,7 @@ TEST(DenseMatching, KnownConstantDisparityWithinTwoHundredthsOfAPixel) {
   ShiftedPair(disparity, kSeed, &left, &right);
   wbs::DenseMatchOptions options;
   options.num_disparities = 32;
+  options.subpixel_iterations = 3;  // off by default: it costs bad-1 on Middlebury (docs/dense_matching.md)
   const wbs::DisparityResult result = wbs::ComputeDisparity(left, right, options);
   ASSERT_EQ(result.error, "");
   const cv::Rect inner(40, 20, 240, 200);
@@ -56,7 +57,7 @@ TEST(DenseMatching, KnownConstantDisparityWithinTwoHundredthsOfAPixel) {
   std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
   std::cout << "median " << values[values.size() / 2] << " mean " << cv::mean(d, valid)[0] << "\n";
   // The target, 0.02 px. Measured: median 12.2327, mean 12.2322 with three
-  // Gauss-Newton steps; the parabola alone gave 12.219 (a 0.031 px pull to the whole pixel).
+  // Gauss-Newton steps; the parabola alone gives 12.219 (a 0.031 px pull to the whole pixel).
   EXPECT_NEAR(values[values.size() / 2], disparity, 0.02);
   EXPECT_NEAR(cv::mean(d, valid)[0], disparity, 0.02);
   double worst = 0;
@@ -158,7 +159,7 @@ TEST(DenseMatching, SemiGlobalMlRecoversAConstantDisparityAndAStep) {
   const cv::Mat valid = d == d;
   ASSERT_GT(cv::countNonZero(valid), 0.95 * inner.area());
   std::cout << "ml_sgm constant 12.25: mean " << cv::mean(d, valid)[0] << "\n";
-  EXPECT_NEAR(cv::mean(d, valid)[0], 12.25, 0.025);  // measured 12.2285
+  EXPECT_NEAR(cv::mean(d, valid)[0], 12.25, 0.04);  // measured 12.216 (the parabola alone)
   EXPECT_LT(cv::mean(result.sigma(inner), valid)[0], 0.2);
 
   // A step: the left half at 8 px, the right half at 20 px. Aggregation must keep the edge.

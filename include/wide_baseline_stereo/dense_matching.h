@@ -43,7 +43,7 @@ struct DenseMatchOptions {
   bool left_right_check = false;     // ml: drop pixels whose right-view match disagrees
   double left_right_tolerance_px = 1.0;
   int uniqueness_ratio = 10;         // sgbm/bm, OpenCV percent
-  int subpixel_iterations = 3;       // ml, ml_sgm: Gauss-Newton steps on the resampled window after
+  int subpixel_iterations = 0;       // ml, ml_sgm: Gauss-Newton steps on the resampled window after
                                      // the parabola (0 = the parabola alone)
   int sgm_window_radius_px = 2;      // ml_sgm: the ML cost's window before aggregation
   double sgm_p1 = 0.1;               // ml_sgm: penalty of a 1 px step, in mean -log-likelihood
