@@ -14,6 +14,26 @@ namespace {
 
 const float kNaN = std::numeric_limits<float>::quiet_NaN();
 
+// Lookup tables on the 8-bit absolute difference a, shared by ml and ml_sgm: the mixture's
+// log-likelihood ll(D) = log((1 - P) exp(-D^2 / 2 s^2) + P) for the centre (D = alpha a) and
+// the neighbours (D = 1 + alpha a), and the Gaussian term alone in intensity units
+// (sigma_I = match_sigma / alpha), which gives the sub-pixel fit.
+struct MlTables {
+  float centre[256], neighbour[256], quadratic[256];
+  float floor_log_likelihood;  // log(P): a pixel without a match
+  explicit MlTables(const DenseMatchOptions& options) {
+    const double p = options.outlier_probability, s = options.match_sigma_px;
+    const double sigma_intensity = s / options.alpha_px_per_dn;
+    for (int a = 0; a < 256; ++a) {
+      const double d0 = options.alpha_px_per_dn * a, d1 = 1.0 + options.alpha_px_per_dn * a;
+      centre[a] = static_cast<float>(std::log((1 - p) * std::exp(-d0 * d0 / (2 * s * s)) + p));
+      neighbour[a] = static_cast<float>(std::log((1 - p) * std::exp(-d1 * d1 / (2 * s * s)) + p));
+      quadratic[a] = static_cast<float>(-(a * a) / (2 * sigma_intensity * sigma_intensity));
+    }
+    floor_log_likelihood = static_cast<float>(std::log(p));
+  }
+};
+
 // Best log-likelihood sum per pixel, and the sums one disparity either side of it.
 struct Peak {
   cv::Mat best;                // CV_32F
@@ -133,22 +153,10 @@ void MatchBand(const cv::Mat& left, const cv::Mat& right_padded, int row0, int r
 
 DisparityResult MaximumLikelihood(const cv::Mat& left, const cv::Mat& right,
                                   const DenseMatchOptions& options) {
-  // Log-likelihood of D through lookup tables on the 8-bit absolute difference a:
-  // centre D = alpha a, neighbours D = 1 + alpha a; ll(D) = log((1 - P) exp(-D^2 / 2 s^2) + P).
-  cv::Mat centre(1, 256, CV_32F), neighbour(1, 256, CV_32F);
-  const double p = options.outlier_probability, s = options.match_sigma_px;
-  for (int a = 0; a < 256; ++a) {
-    const double d0 = options.alpha_px_per_dn * a, d1 = 1.0 + options.alpha_px_per_dn * a;
-    centre.at<float>(a) = static_cast<float>(std::log((1 - p) * std::exp(-d0 * d0 / (2 * s * s)) + p));
-    neighbour.at<float>(a) = static_cast<float>(std::log((1 - p) * std::exp(-d1 * d1 / (2 * s * s)) + p));
-  }
-  const float floor_value = static_cast<float>(std::log(p));
-  // The matched density in intensity units: sigma_I = match_sigma / alpha (DN).
-  cv::Mat quadratic(1, 256, CV_32F);
-  const double sigma_intensity = s / options.alpha_px_per_dn;
-  for (int a = 0; a < 256; ++a) {
-    quadratic.at<float>(a) = static_cast<float>(-(a * a) / (2 * sigma_intensity * sigma_intensity));
-  }
+  MlTables tables(options);
+  const cv::Mat centre(1, 256, CV_32F, tables.centre), neighbour(1, 256, CV_32F, tables.neighbour),
+      quadratic(1, 256, CV_32F, tables.quadratic);
+  const float floor_value = tables.floor_log_likelihood;
   cv::Mat right_padded;
   cv::copyMakeBorder(right, right_padded, 1, 1, 1, 1, cv::BORDER_REPLICATE);
   DisparityResult result;
@@ -366,15 +374,7 @@ void SemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int row0, 
 
 DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& right,
                                             const DenseMatchOptions& options) {
-  const double p = options.outlier_probability, s = options.match_sigma_px;
-  std::vector<float> centre(256), neighbour(256), quadratic(256);
-  const double sigma_intensity = s / options.alpha_px_per_dn;
-  for (int a = 0; a < 256; ++a) {
-    const double d0 = options.alpha_px_per_dn * a, d1 = 1.0 + options.alpha_px_per_dn * a;
-    centre[a] = static_cast<float>(std::log((1 - p) * std::exp(-d0 * d0 / (2 * s * s)) + p));
-    neighbour[a] = static_cast<float>(std::log((1 - p) * std::exp(-d1 * d1 / (2 * s * s)) + p));
-    quadratic[a] = static_cast<float>(-(a * a) / (2 * sigma_intensity * sigma_intensity));
-  }
+  const MlTables tables(options);
   cv::Mat right_padded;
   cv::copyMakeBorder(right, right_padded, 1, 1, 1, 1, cv::BORDER_REPLICATE);
   DisparityResult result;
@@ -384,8 +384,8 @@ DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& 
   const int bands = std::max(1, std::min(cv::getNumThreads(), left.rows / 64));
   cv::parallel_for_(cv::Range(0, bands), [&](const cv::Range& range) {
     for (int b = range.start; b < range.end; ++b) {
-      SemiGlobalBand(left, right_padded, left.rows * b / bands, left.rows * (b + 1) / bands, options, centre.data(),
-                     neighbour.data(), quadratic.data(), static_cast<float>(-std::log(p)), &result.disparity,
+      SemiGlobalBand(left, right_padded, left.rows * b / bands, left.rows * (b + 1) / bands, options, tables.centre,
+                     tables.neighbour, tables.quadratic, -tables.floor_log_likelihood, &result.disparity,
                      &result.sigma, &margin);
     }
   });
