@@ -4,6 +4,7 @@
 #include "dataset_bag_writer.h"
 #include "image_conversions.h"
 #include "wide_baseline_stereo/options_io.h"
+#include "wide_baseline_stereo/process_memory.h"
 
 #include "test_images.h"
 
@@ -123,19 +124,6 @@ TEST(BagScoring, BadMessagesAreNamedAndTheGoodPairIsScored) {
   EXPECT_DOUBLE_EQ(run.records[4].stamp_s, 0.5);
 }
 
-namespace {
-
-double ResidentMiB() {
-  std::ifstream status("/proc/self/status");
-  std::string line;
-  while (std::getline(status, line)) {
-    if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
-  }
-  return 0.0;
-}
-
-}  // namespace
-
 TEST(BagScoring, AThousandPairsAreAllReportedWithBoundedMemory) {
   ros::Time::init();
   const std::string path = OutPath("thousand_pairs.bag");
@@ -152,11 +140,11 @@ TEST(BagScoring, AThousandPairsAreAllReportedWithBoundedMemory) {
     }
   }
   // Decoded, the bag's images are 1000 x 2 x 30 kB = 60 MB; streaming holds about one pair.
-  const double before = ResidentMiB();
+  const double before = wbs::ResidentMiB();
   double peak = before;
   wbs::BagScoringRun run;
   ASSERT_TRUE(wbs::ScoreBag(path, wbs::BagScoringOptions(), wbs::ScdqemOptions(), &run,
-                            [&peak](const wbs::PairRecord&, int, int) { peak = std::max(peak, ResidentMiB()); }));
+                            [&peak](const wbs::PairRecord&, int, int) { peak = std::max(peak, wbs::ResidentMiB()); }));
   std::cout << "1000 pairs: resident " << before << " MiB before, peak " << peak << " MiB while scoring\n";
   ASSERT_EQ(run.records.size(), static_cast<size_t>(kPairs));
   for (const wbs::PairRecord& record : run.records) ASSERT_EQ(record.score.error, "") << record.label;

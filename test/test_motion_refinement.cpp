@@ -3,6 +3,7 @@
 #include "wide_baseline_stereo/terrain_simulator.h"
 
 #include "test_geometry.h"
+#include "test_scenes.h"
 #include "test_images.h"
 
 #include <ceres/gradient_checker.h>
@@ -239,33 +240,17 @@ TEST(RefineFromMatches, RefusesWithAReason) {
 }
 
 TEST(RefineMotion, SimulatedMarsYardPairBeatsItsPrior) {
-  wbs::ScenarioOptions scenario;
-  ASSERT_EQ(scenario.LoadYaml(std::string(WBS_CONFIG_DIR) + "/scenarios/mars_yard.yaml"), "");
-  scenario.terrain.seed = 4;
-  scenario.camera.width = 640;
-  scenario.camera.height = 480;
-  const wbs::TerrainWorld world(scenario.terrain, wbs::PathPolyline(scenario.path, 0.5));
-  const auto poses = wbs::FramePoses(scenario.path, world);
-  const Eigen::Isometry3d base_from_camera = wbs::BaseFromCamera(scenario.camera);
-  const Eigen::Isometry3d w0 = poses[0].world_from_base() * base_from_camera;
-  const Eigen::Isometry3d w1 = poses[4].world_from_base() * base_from_camera;  // 0.8 m
-  const auto frame0 = wbs::RenderFrame(world, scenario.camera, w0, 1);
-  const auto frame1 = wbs::RenderFrame(world, scenario.camera, w1, 2);
-  const Eigen::Isometry3d truth = w0.inverse() * w1;
+  const auto scene = wbs::testing_scenes::MarsYardPair(WBS_CONFIG_DIR, 4);  // 0.8 m
+  const Eigen::Isometry3d& truth = scene.truth;
+  const auto& frame0 = scene.frame0;
+  const auto& frame1 = scene.frame1;
+  const wbs::PinholeCamera& camera = scene.camera;
   // Prior: 1 degree of heading and 3 % of length off, as drifting odometry would be.
   Eigen::Isometry3d prior = truth;
   prior.linear() = Eigen::AngleAxisd(1.0 * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix() *
                    truth.linear();
   prior.translation() = Eigen::AngleAxisd(3.0 * M_PI / 180, Eigen::Vector3d::UnitY()) *
                         truth.translation() * 1.03;
-  wbs::PinholeCamera camera;
-  const Eigen::Matrix3d K = scenario.camera.K();
-  camera.fx = K(0, 0);
-  camera.fy = K(1, 1);
-  camera.cx = K(0, 2);
-  camera.cy = K(1, 2);
-  camera.width = 640;
-  camera.height = 480;
   const wbs::MotionResult result = wbs::RefineMotion(frame0.mono, frame1.mono, camera, prior,
                                                      wbs::MotionOptions());
   const wbs::MatchingStats& stats = result.diagnostics.matching;

@@ -2,6 +2,7 @@
 // K, a size mismatch, NaN odometry) each gives a clear diagnostic, and the nodelet keeps
 // accepting good frames afterwards.
 #include "image_conversions.h"
+#include "nodelet_test_support.h"
 #include "stereo_output_evaluation.h"
 
 #include <geometry_msgs/TransformStamped.h>
@@ -26,12 +27,7 @@ class BadInputTest : public ::testing::Test {
     image_ = node_.advertise<sensor_msgs::Image>("/mast_camera/image_raw", 5);
     info_ = node_.advertise<sensor_msgs::CameraInfo>("/mast_camera/camera_info", 5);
     odom_ = node_.advertise<nav_msgs::Odometry>("/odom", 50);
-    geometry_msgs::TransformStamped mount;
-    mount.header.stamp = ros::Time::now();
-    mount.header.frame_id = "base_link";
-    mount.child_frame_id = "mast_camera_optical_frame";
-    mount.transform.rotation.w = 1.0;
-    broadcaster_.sendTransform(mount);
+    wbs::testing_nodelet::SendMastTransform(&broadcaster_, false);
     collector_ = std::make_unique<wbs::OutputCollector>(node_, "/wide_baseline_stereo");
     spinner_.start();
     const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(30);

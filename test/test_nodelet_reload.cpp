@@ -2,6 +2,7 @@
 // a running manager, taking frames in between. The manager's resident memory must not grow
 // from cycle to cycle, and each new instance must work.
 #include "image_conversions.h"
+#include "nodelet_test_support.h"
 #include "stereo_output_evaluation.h"
 
 #include <geometry_msgs/TransformStamped.h>
@@ -17,15 +18,7 @@
 #include <iostream>
 
 namespace wbs = wide_baseline_stereo;
-
-namespace {
-
-double Value(const std::map<std::string, std::string>& diagnostics, const std::string& key) {
-  const auto found = diagnostics.find(key);
-  return found == diagnostics.end() ? -1.0 : std::stod(found->second);
-}
-
-}  // namespace
+using wbs::testing_nodelet::DiagnosticValue;
 
 TEST(Reload, UnloadAndLoadFiveTimesWithoutGrowth) {
   ros::NodeHandle node;
@@ -35,12 +28,7 @@ TEST(Reload, UnloadAndLoadFiveTimesWithoutGrowth) {
   ros::Publisher info_publisher = node.advertise<sensor_msgs::CameraInfo>("/mast_camera/camera_info", 5, true);
   ros::Publisher odom_publisher = node.advertise<nav_msgs::Odometry>("/odom", 50);
   tf2_ros::StaticTransformBroadcaster broadcaster;
-  geometry_msgs::TransformStamped mount;
-  mount.header.stamp = ros::Time::now();
-  mount.header.frame_id = "base_link";
-  mount.child_frame_id = "mast_camera_optical_frame";
-  mount.transform.rotation.w = 1.0;
-  broadcaster.sendTransform(mount);
+  wbs::testing_nodelet::SendMastTransform(&broadcaster, false);
   sensor_msgs::CameraInfo info;
   info.header.frame_id = "mast_camera_optical_frame";
   info.width = 640;
@@ -89,13 +77,13 @@ TEST(Reload, UnloadAndLoadFiveTimesWithoutGrowth) {
     std::map<std::string, std::string> diagnostics;
     while (ros::WallTime::now() < deadline) {
       diagnostics = collector.LatestDiagnostics();
-      if (Value(diagnostics, "frames received") >= 40 && Value(diagnostics, "frames buffered") > 0) break;
+      if (DiagnosticValue(diagnostics, "frames received") >= 40 && DiagnosticValue(diagnostics, "frames buffered") > 0) break;
       ros::WallDuration(0.2).sleep();
     }
-    ASSERT_GE(Value(diagnostics, "frames received"), 35) << "cycle " << cycle << ": the instance took no frames";
-    resident.push_back(Value(diagnostics, "resident MiB"));
+    ASSERT_GE(DiagnosticValue(diagnostics, "frames received"), 35) << "cycle " << cycle << ": the instance took no frames";
+    resident.push_back(DiagnosticValue(diagnostics, "resident MiB"));
     std::cout << "cycle " << cycle << ": resident " << resident.back() << " MiB, frames buffered "
-              << Value(diagnostics, "frames buffered") << "\n";
+              << DiagnosticValue(diagnostics, "frames buffered") << "\n";
   }
   spinner.stop();
   // Cycle 0 warms up allocators; afterwards the manager must stay flat.

@@ -3,6 +3,7 @@
 // queue grows, that resident memory stays bounded after warm-up, that latency stays bounded,
 // and that every frame is accounted for (received, paired or dropped and counted).
 #include "image_conversions.h"
+#include "nodelet_test_support.h"
 #include "stereo_output_evaluation.h"
 
 #include <geometry_msgs/TransformStamped.h>
@@ -17,15 +18,7 @@
 #include <iostream>
 
 namespace wbs = wide_baseline_stereo;
-
-namespace {
-
-double Value(const std::map<std::string, std::string>& diagnostics, const std::string& key) {
-  const auto found = diagnostics.find(key);
-  return found == diagnostics.end() ? -1.0 : std::stod(found->second);
-}
-
-}  // namespace
+using wbs::testing_nodelet::DiagnosticValue;
 
 TEST(Soak, ThirtyHertzForAMinuteHoldsQueuesMemoryAndLatency) {
   ros::NodeHandle node, private_node("~");
@@ -37,13 +30,7 @@ TEST(Soak, ThirtyHertzForAMinuteHoldsQueuesMemoryAndLatency) {
   ros::Publisher info_publisher = node.advertise<sensor_msgs::CameraInfo>("/mast_camera/camera_info", 5);
   ros::Publisher odom_publisher = node.advertise<nav_msgs::Odometry>("/odom", 50);
   tf2_ros::StaticTransformBroadcaster broadcaster;
-  geometry_msgs::TransformStamped mount;  // optical z along odom +y, optical x along odom +x
-  mount.header.stamp = ros::Time::now();
-  mount.header.frame_id = "base_link";
-  mount.child_frame_id = "mast_camera_optical_frame";
-  mount.transform.rotation.x = -std::sqrt(0.5);
-  mount.transform.rotation.w = std::sqrt(0.5);
-  broadcaster.sendTransform(mount);
+  wbs::testing_nodelet::SendMastTransform(&broadcaster, true);
   wbs::OutputCollector collector(node, "/wide_baseline_stereo");
   ros::AsyncSpinner spinner(1);
   spinner.start();
@@ -87,9 +74,9 @@ TEST(Soak, ThirtyHertzForAMinuteHoldsQueuesMemoryAndLatency) {
     image_publisher.publish(wbs::MatToImage(texture(cv::Rect(offset, 0, width, height)).clone(), header));
     ++frames_sent;
     const auto diagnostics = collector.LatestDiagnostics();
-    buffered_max = std::max(buffered_max, Value(diagnostics, "frames buffered"));
-    waiting_max = std::max(waiting_max, Value(diagnostics, "frames waiting for odometry"));
-    const double rss = Value(diagnostics, "resident MiB");
+    buffered_max = std::max(buffered_max, DiagnosticValue(diagnostics, "frames buffered"));
+    waiting_max = std::max(waiting_max, DiagnosticValue(diagnostics, "frames waiting for odometry"));
+    const double rss = DiagnosticValue(diagnostics, "resident MiB");
     if (elapsed > 15.0 && rss_after_warmup < 0 && rss > 0) rss_after_warmup = rss;
     rss_max = std::max(rss_max, rss);
     rate.sleep();
@@ -99,26 +86,26 @@ TEST(Soak, ThirtyHertzForAMinuteHoldsQueuesMemoryAndLatency) {
   for (int i = 0; i < 30; ++i) {
     ros::WallDuration(1.0).sleep();
     diagnostics = collector.LatestDiagnostics();
-    const double formed = Value(diagnostics, "pairs formed");
-    if (Value(diagnostics, "frames received") >= frames_sent &&
-        Value(diagnostics, "pairs processed") + Value(diagnostics, "pairs dropped (worker busy)") >= formed) {
+    const double formed = DiagnosticValue(diagnostics, "pairs formed");
+    if (DiagnosticValue(diagnostics, "frames received") >= frames_sent &&
+        DiagnosticValue(diagnostics, "pairs processed") + DiagnosticValue(diagnostics, "pairs dropped (worker busy)") >= formed) {
       break;
     }
   }
   spinner.stop();
-  const double received = Value(diagnostics, "frames received");
-  const double formed = Value(diagnostics, "pairs formed");
-  const double processed = Value(diagnostics, "pairs processed");
-  const double dropped = Value(diagnostics, "pairs dropped (worker busy)");
-  const double succeeded = Value(diagnostics, "pairs succeeded");
-  const double p99 = Value(diagnostics, "latency p99 s");
-  const double rss_end = Value(diagnostics, "resident MiB");
+  const double received = DiagnosticValue(diagnostics, "frames received");
+  const double formed = DiagnosticValue(diagnostics, "pairs formed");
+  const double processed = DiagnosticValue(diagnostics, "pairs processed");
+  const double dropped = DiagnosticValue(diagnostics, "pairs dropped (worker busy)");
+  const double succeeded = DiagnosticValue(diagnostics, "pairs succeeded");
+  const double p99 = DiagnosticValue(diagnostics, "latency p99 s");
+  const double rss_end = DiagnosticValue(diagnostics, "resident MiB");
   std::cout << "soak: " << frames_sent << " frames sent in " << duration_s << " s, " << received
             << " received; pairs formed " << formed << ", processed " << processed << " (" << succeeded
             << " succeeded), dropped " << dropped << " (" << 100.0 * dropped / std::max(1.0, formed)
             << " %); frames buffered at most " << buffered_max << ", waiting at most " << waiting_max
             << "; resident " << rss_after_warmup << " MiB after warm-up, " << rss_end << " MiB at the end, "
-            << rss_max << " at most; latency p99 " << p99 << " s, median " << Value(diagnostics, "latency median s")
+            << rss_max << " at most; latency p99 " << p99 << " s, median " << DiagnosticValue(diagnostics, "latency median s")
             << " s\n";
   EXPECT_GE(received, 0.95 * frames_sent) << "frames lost before the nodelet";
   EXPECT_GT(processed, 5);

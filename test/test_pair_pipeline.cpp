@@ -1,6 +1,7 @@
 // The pair pipeline (motion, rectification, dense matching, triangulation) end to end on a
 // simulated pair, the frame buffer's baseline policy, and the odometry history.
 #include "test_geometry.h"
+#include "test_scenes.h"
 #include "wide_baseline_stereo/frame_buffer.h"
 #include "wide_baseline_stereo/pair_pipeline.h"
 #include "wide_baseline_stereo/terrain_simulator.h"
@@ -175,30 +176,14 @@ TEST(PoseHistory, InterpolatesAndRefusesBadPoses) {
 }
 
 TEST(ProcessPair, SimulatedPairGivesRangeWithinItsPredictedSigma) {
-  wbs::ScenarioOptions scenario;
-  ASSERT_EQ(scenario.LoadYaml(std::string(WBS_CONFIG_DIR) + "/scenarios/mars_yard.yaml"), "");
-  scenario.terrain.seed = 4;
-  scenario.camera.width = 640;
-  scenario.camera.height = 480;
-  const wbs::TerrainWorld world(scenario.terrain, wbs::PathPolyline(scenario.path, 0.5));
-  const auto poses = wbs::FramePoses(scenario.path, world);
-  const Eigen::Isometry3d base_from_camera = wbs::BaseFromCamera(scenario.camera);
-  const Eigen::Isometry3d w0 = poses[0].world_from_base() * base_from_camera;
-  const Eigen::Isometry3d w1 = poses[5].world_from_base() * base_from_camera;  // 1 m
-  const auto frame0 = wbs::RenderFrame(world, scenario.camera, w0, 1);
-  const auto frame1 = wbs::RenderFrame(world, scenario.camera, w1, 2);
-  const Eigen::Isometry3d truth = w0.inverse() * w1;
+  const auto scene = wbs::testing_scenes::MarsYardPair(WBS_CONFIG_DIR, 5);  // 1 m
+  const Eigen::Isometry3d& truth = scene.truth;
+  const auto& frame0 = scene.frame0;
+  const auto& frame1 = scene.frame1;
+  const wbs::PinholeCamera& camera = scene.camera;
   Eigen::Isometry3d prior = truth;
   prior.linear() = Eigen::AngleAxisd(1.0 * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix() *
                    truth.linear();
-  wbs::PinholeCamera camera;
-  const Eigen::Matrix3d K = scenario.camera.K();
-  camera.fx = K(0, 0);
-  camera.fy = K(1, 1);
-  camera.cx = K(0, 2);
-  camera.cy = K(1, 2);
-  camera.width = scenario.camera.width;
-  camera.height = scenario.camera.height;
   const wbs::PairResult pair =
       wbs::ProcessPair(frame0.mono, frame1.mono, camera, {}, prior, wbs::PairPipelineOptions());
   ASSERT_TRUE(pair.ok) << pair.failed_stage << ": " << pair.failure;

@@ -125,10 +125,14 @@ TEST(ImageConversion, CompressedImagesDecodeOrSayWhyNot) {
   cv::imencode(".jpg", gray, compressed.data);
   ASSERT_TRUE(wbs::CompressedToGray8(compressed, &out, &error)) << error;
   EXPECT_LE(cv::norm(out, gray, cv::NORM_L1) / gray.total(), 3.0);
-  compressed.data.resize(compressed.data.size() / 3);
-  compressed.data[0] = 0;  // not even a JPEG header
+  compressed.data.resize(compressed.data.size() / 3);  // a truncated JPEG
+  EXPECT_FALSE(wbs::CompressedToGray8(compressed, &out, &error) && out.size() == gray.size());
+  // Bytes of another format never reach OpenCV's other decoders: the fuzzer found a DICOM
+  // input that makes Debian's GDCM decoder abort the process.
+  const std::string dicom = std::string(128, '\xff') + "DICM";
+  compressed.data.assign(dicom.begin(), dicom.end());
   EXPECT_FALSE(wbs::CompressedToGray8(compressed, &out, &error));
-  EXPECT_NE(error.find("does not decode"), std::string::npos);
+  EXPECT_NE(error.find("neither JPEG nor PNG"), std::string::npos);
   compressed.data.clear();
   EXPECT_FALSE(wbs::CompressedToGray8(compressed, &out, &error));
 }

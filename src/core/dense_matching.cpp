@@ -34,6 +34,31 @@ struct MlTables {
   }
 };
 
+// Removes estimates whose mean log-likelihood (if given) or margin to the next peak is too low,
+// or whose sigma_d is too large, and counts each reason.
+void Prune(const cv::Mat* mean, double min_mean, const cv::Mat& margin, double min_margin, double max_sigma,
+           DisparityResult* result) {
+  for (int y = 0; y < result->disparity.rows; ++y) {
+    float* d = result->disparity.ptr<float>(y);
+    float* sigma = result->sigma.ptr<float>(y);
+    const float* m = mean != nullptr ? mean->ptr<float>(y) : nullptr;
+    const float* g = margin.ptr<float>(y);
+    for (int x = 0; x < result->disparity.cols; ++x) {
+      if (!std::isfinite(d[x])) continue;
+      if (m != nullptr && m[x] < min_mean) {
+        d[x] = sigma[x] = kNaN;
+        ++result->pruned_likelihood;
+      } else if (g[x] < min_margin) {
+        d[x] = sigma[x] = kNaN;
+        ++result->pruned_ambiguous;
+      } else if (sigma[x] > max_sigma) {
+        d[x] = sigma[x] = kNaN;
+        ++result->pruned_sigma;
+      }
+    }
+  }
+}
+
 // Best log-likelihood sum per pixel, and the sums one disparity either side of it.
 struct Peak {
   cv::Mat best;                // CV_32F
@@ -172,25 +197,7 @@ DisparityResult MaximumLikelihood(const cv::Mat& left, const cv::Mat& right,
                 &result.disparity, &result.sigma, &mean, &margin);
     }
   });
-  for (int y = 0; y < left.rows; ++y) {
-    float* d = result.disparity.ptr<float>(y);
-    float* sigma = result.sigma.ptr<float>(y);
-    const float* m = mean.ptr<float>(y);
-    const float* g = margin.ptr<float>(y);
-    for (int x = 0; x < left.cols; ++x) {
-      if (!std::isfinite(d[x])) continue;
-      if (m[x] < options.min_mean_log_likelihood) {
-        d[x] = sigma[x] = kNaN;
-        ++result.pruned_likelihood;
-      } else if (g[x] < options.min_likelihood_margin) {
-        d[x] = sigma[x] = kNaN;
-        ++result.pruned_ambiguous;
-      } else if (sigma[x] > options.max_sigma_px) {
-        d[x] = sigma[x] = kNaN;
-        ++result.pruned_sigma;
-      }
-    }
-  }
+  Prune(&mean, options.min_mean_log_likelihood, margin, options.min_likelihood_margin, options.max_sigma_px, &result);
   return result;
 }
 
@@ -389,21 +396,7 @@ DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& 
                      &result.sigma, &margin);
     }
   });
-  for (int y = 0; y < left.rows; ++y) {
-    float* d = result.disparity.ptr<float>(y);
-    float* sigma = result.sigma.ptr<float>(y);
-    const float* g = margin.ptr<float>(y);
-    for (int x = 0; x < left.cols; ++x) {
-      if (!std::isfinite(d[x])) continue;
-      if (g[x] < options.sgm_min_margin) {
-        d[x] = sigma[x] = kNaN;
-        ++result.pruned_ambiguous;
-      } else if (sigma[x] > options.max_sigma_px) {
-        d[x] = sigma[x] = kNaN;
-        ++result.pruned_sigma;
-      }
-    }
-  }
+  Prune(nullptr, 0.0, margin, options.sgm_min_margin, options.max_sigma_px, &result);
   return result;
 }
 

@@ -112,6 +112,17 @@ bool CompressedToGray8(const sensor_msgs::CompressedImage& image, cv::Mat* gray,
     *error = "compressed image is empty";
     return false;
   }
+  // Only JPEG and PNG (what compressed image transports send). Fuzzing found that OpenCV hands
+  // other bytes to further decoders, and Debian's GDCM (DICOM) one aborts the process on a
+  // malformed file.
+  const auto& d = image.data;
+  const bool jpeg = d.size() >= 3 && d[0] == 0xFF && d[1] == 0xD8 && d[2] == 0xFF;
+  const bool png = d.size() >= 8 && d[0] == 0x89 && d[1] == 'P' && d[2] == 'N' && d[3] == 'G';
+  if (!jpeg && !png) {
+    *error = "compressed image (format '" + image.format + "', " + std::to_string(d.size()) +
+             " bytes) is neither JPEG nor PNG";
+    return false;
+  }
   try {
     *gray = cv::imdecode(image.data, cv::IMREAD_GRAYSCALE);
   } catch (const cv::Exception& exception) {

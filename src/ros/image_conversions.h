@@ -19,7 +19,7 @@ namespace wide_baseline_stereo {
 /// bayer_*8 patterns (demosaiced) -> CV_8UC1. Returns false with `error` otherwise.
 bool ImageToGray8(const sensor_msgs::Image& image, cv::Mat* gray, std::string* error);
 
-/// JPEG, PNG or any format OpenCV decodes -> CV_8UC1; false with `error` if it does not decode.
+/// JPEG or PNG -> CV_8UC1; false with `error` for other formats or bytes that do not decode.
 bool CompressedToGray8(const sensor_msgs::CompressedImage& image, cv::Mat* gray, std::string* error);
 
 /// 32FC1 (or 16UC1 / mono16 in 1/256 px, KITTI style) image -> CV_32F disparity.

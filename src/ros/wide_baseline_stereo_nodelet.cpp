@@ -1,6 +1,7 @@
 #include "wide_baseline_stereo_nodelet.h"
 
 #include "image_conversions.h"
+#include "wide_baseline_stereo/process_memory.h"
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -12,22 +13,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 
 namespace wide_baseline_stereo {
 namespace {
 
 geometry_msgs::Pose ToPoseMessage(const Eigen::Isometry3d& transform) { return tf2::toMsg(transform); }
-
-// Resident memory of this process (the nodelet manager), for the soak test and operators.
-double ResidentMiB() {
-  std::ifstream status("/proc/self/status");
-  std::string line;
-  while (std::getline(status, line)) {
-    if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
-  }
-  return 0.0;
-}
 
 std::vector<YamlSection> BufferSections(FrameBufferOptions* buffer) { return {{"buffer", buffer->Fields()}}; }
 

@@ -1,0 +1,48 @@
+#pragma once
+// A rendered mars_yard pair for the tests that run the real chain on simulated frames.
+
+#include "wide_baseline_stereo/motion_refinement.h"
+#include "wide_baseline_stereo/terrain_simulator.h"
+
+#include <Eigen/Geometry>
+
+#include <string>
+
+namespace wide_baseline_stereo {
+namespace testing_scenes {
+
+struct SimulatedPair {
+  RenderedFrame frame0, frame1;
+  PinholeCamera camera;
+  Eigen::Isometry3d truth = Eigen::Isometry3d::Identity();  // T_cam0_cam1
+};
+
+/// Frames 0 and `second` of config/scenarios/mars_yard.yaml (0.2 m apart each) at 640x480,
+/// terrain seed 4, from the scenario file in `config_dir`.
+inline SimulatedPair MarsYardPair(const std::string& config_dir, int second) {
+  ScenarioOptions scenario;
+  scenario.LoadYaml(config_dir + "/scenarios/mars_yard.yaml");
+  scenario.terrain.seed = 4;
+  scenario.camera.width = 640;
+  scenario.camera.height = 480;
+  const TerrainWorld world(scenario.terrain, PathPolyline(scenario.path, 0.5));
+  const auto poses = FramePoses(scenario.path, world);
+  const Eigen::Isometry3d base_from_camera = BaseFromCamera(scenario.camera);
+  const Eigen::Isometry3d w0 = poses[0].world_from_base() * base_from_camera;
+  const Eigen::Isometry3d w1 = poses[second].world_from_base() * base_from_camera;
+  SimulatedPair pair;
+  pair.frame0 = RenderFrame(world, scenario.camera, w0, 1);
+  pair.frame1 = RenderFrame(world, scenario.camera, w1, 2);
+  pair.truth = w0.inverse() * w1;
+  const Eigen::Matrix3d K = scenario.camera.K();
+  pair.camera.fx = K(0, 0);
+  pair.camera.fy = K(1, 1);
+  pair.camera.cx = K(0, 2);
+  pair.camera.cy = K(1, 2);
+  pair.camera.width = scenario.camera.width;
+  pair.camera.height = scenario.camera.height;
+  return pair;
+}
+
+}  // namespace testing_scenes
+}  // namespace wide_baseline_stereo
