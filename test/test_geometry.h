@@ -1,6 +1,8 @@
 #pragma once
 // Poses for the geometry tests.
 
+#include "wide_baseline_stereo/motion_refinement.h"
+
 #include <Eigen/Geometry>
 
 #include <cmath>
@@ -17,6 +19,17 @@ inline Eigen::Isometry3d Pose(const Eigen::Vector3d& axis_angle_deg, const Eigen
   }
   pose.translation() = translation;
   return pose;
+}
+
+/// A 1024x768 pinhole camera with square pixels and the principal point at the centre.
+inline PinholeCamera TestCamera(double focal_px) {
+  PinholeCamera camera;
+  camera.fx = camera.fy = focal_px;
+  camera.cx = 511.5;
+  camera.cy = 383.5;
+  camera.width = 1024;
+  camera.height = 768;
+  return camera;
 }
 
 }  // namespace testing_geometry

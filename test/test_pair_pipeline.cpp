@@ -16,15 +16,7 @@ using wbs::testing_geometry::Pose;
 
 namespace {
 
-wbs::PinholeCamera TestCamera() {
-  wbs::PinholeCamera camera;
-  camera.fx = camera.fy = 1000;
-  camera.cx = 511.5;
-  camera.cy = 383.5;
-  camera.width = 1024;
-  camera.height = 768;
-  return camera;
-}
+wbs::PinholeCamera TestCamera() { return wbs::testing_geometry::TestCamera(1000.0); }
 
 // A camera looking along odom +y (optical z), moving along odom +x (its optical x: sideways).
 wbs::BufferedFrame FrameAt(double stamp_s, double x_m, double yaw_deg = 0.0) {

@@ -11,15 +11,7 @@ using wbs::testing_geometry::Pose;
 
 namespace {
 
-wbs::PinholeCamera Camera() {
-  wbs::PinholeCamera camera;
-  camera.fx = camera.fy = 800.0;
-  camera.cx = 511.5;
-  camera.cy = 383.5;
-  camera.width = 1024;
-  camera.height = 768;
-  return camera;
-}
+wbs::PinholeCamera Camera() { return wbs::testing_geometry::TestCamera(800.0); }
 
 Eigen::Vector2d Apply(const Eigen::Matrix3d& H, const Eigen::Vector2d& p) {
   const Eigen::Vector3d q = H * Eigen::Vector3d(p.x(), p.y(), 1.0);
