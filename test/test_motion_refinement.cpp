@@ -246,9 +246,7 @@ TEST(RefineMotion, SimulatedMarsYardPairBeatsItsPrior) {
   const auto& frame1 = scene.frame1;
   const wbs::PinholeCamera& camera = scene.camera;
   // Prior: 1 degree of heading and 3 % of length off, as drifting odometry would be.
-  Eigen::Isometry3d prior = truth;
-  prior.linear() = Eigen::AngleAxisd(1.0 * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix() *
-                   truth.linear();
+  Eigen::Isometry3d prior = wbs::testing_scenes::WithHeadingError(truth, 1.0);
   prior.translation() = Eigen::AngleAxisd(3.0 * M_PI / 180, Eigen::Vector3d::UnitY()) *
                         truth.translation() * 1.03;
   const wbs::MotionResult result = wbs::RefineMotion(frame0.mono, frame1.mono, camera, prior,

@@ -173,9 +173,7 @@ TEST(ProcessPair, SimulatedPairGivesRangeWithinItsPredictedSigma) {
   const auto& frame0 = scene.frame0;
   const auto& frame1 = scene.frame1;
   const wbs::PinholeCamera& camera = scene.camera;
-  Eigen::Isometry3d prior = truth;
-  prior.linear() = Eigen::AngleAxisd(1.0 * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix() *
-                   truth.linear();
+  Eigen::Isometry3d prior = wbs::testing_scenes::WithHeadingError(truth, 1.0);
   const wbs::PairResult pair =
       wbs::ProcessPair(frame0.mono, frame1.mono, camera, {}, prior, wbs::PairPipelineOptions());
   ASSERT_TRUE(pair.ok) << pair.failed_stage << ": " << pair.failure;

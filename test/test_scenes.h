@@ -6,6 +6,7 @@
 
 #include <Eigen/Geometry>
 
+#include <cmath>
 #include <string>
 
 namespace wide_baseline_stereo {
@@ -42,6 +43,13 @@ inline SimulatedPair MarsYardPair(const std::string& config_dir, int second) {
   pair.camera.width = scenario.camera.width;
   pair.camera.height = scenario.camera.height;
   return pair;
+}
+
+/// `truth` with its rotation turned by `degrees` about the optical y axis (drifting heading).
+inline Eigen::Isometry3d WithHeadingError(const Eigen::Isometry3d& truth, double degrees) {
+  Eigen::Isometry3d prior = truth;
+  prior.linear() = Eigen::AngleAxisd(degrees * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix() * truth.linear();
+  return prior;
 }
 
 }  // namespace testing_scenes

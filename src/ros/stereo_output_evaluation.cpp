@@ -109,19 +109,14 @@ void OutputCollector::OnCloud(const sensor_msgs::PointCloud2ConstPtr& cloud) {
   std::lock_guard<std::mutex> lock(mutex_);
   pairs_[cloud->header.stamp.toSec()].cloud = cloud;
 }
-void OutputCollector::OnLeft(const sensor_msgs::ImageConstPtr& image) {
+void OutputCollector::OnLeft(const sensor_msgs::ImageConstPtr& image) { StoreRectified(*image, &PairOutputs::left_rect); }
+void OutputCollector::OnRight(const sensor_msgs::ImageConstPtr& image) { StoreRectified(*image, &PairOutputs::right_rect); }
+void OutputCollector::StoreRectified(const sensor_msgs::Image& image, cv::Mat PairOutputs::*view) {
   std::string error;
   cv::Mat gray;
-  if (!ImageToGray8(*image, &gray, &error)) return;
+  if (!ImageToGray8(image, &gray, &error)) return;  // the nodelet publishes mono8; nothing else is scored
   std::lock_guard<std::mutex> lock(mutex_);
-  pairs_[image->header.stamp.toSec()].left_rect = gray;
-}
-void OutputCollector::OnRight(const sensor_msgs::ImageConstPtr& image) {
-  std::string error;
-  cv::Mat gray;
-  if (!ImageToGray8(*image, &gray, &error)) return;
-  std::lock_guard<std::mutex> lock(mutex_);
-  pairs_[image->header.stamp.toSec()].right_rect = gray;
+  pairs_[image.header.stamp.toSec()].*view = gray;
 }
 void OutputCollector::OnDisparity(const stereo_msgs::DisparityImageConstPtr& disparity) {
   cv::Mat values = ToFloat(disparity->image);

@@ -63,6 +63,7 @@ class OutputCollector {
   void OnCloud(const sensor_msgs::PointCloud2ConstPtr& cloud);
   void OnLeft(const sensor_msgs::ImageConstPtr& image);
   void OnRight(const sensor_msgs::ImageConstPtr& image);
+  void StoreRectified(const sensor_msgs::Image& image, cv::Mat PairOutputs::*view);
   void OnDisparity(const stereo_msgs::DisparityImageConstPtr& disparity);
   void OnDiagnostics(const diagnostic_msgs::DiagnosticArrayConstPtr& array);
 

@@ -231,30 +231,27 @@ void WideBaselineStereoNodelet::OnImage(const sensor_msgs::ImageConstPtr& image)
   const ros::WallTime arrival = ros::WallTime::now();
   cv::Mat gray;
   std::string error;
-  if (!ImageToGray8(*image, &gray, &error)) {
-    {
-      std::lock_guard<std::mutex> lock(stats_mutex_);
-      ++frames_received_;
-    }
-    Reject("encoding", "image at " + std::to_string(image->header.stamp.toSec()) + " s: " + error + ": frame dropped");
-    return;
-  }
-  OnGrayFrame(image->header, gray, arrival);
+  OnDecoded(image->header, ImageToGray8(*image, &gray, &error), error, gray, arrival);
 }
 
 void WideBaselineStereoNodelet::OnCompressedImage(const sensor_msgs::CompressedImageConstPtr& image) {
   const ros::WallTime arrival = ros::WallTime::now();
   cv::Mat gray;
   std::string error;
-  if (!CompressedToGray8(*image, &gray, &error)) {
-    {
-      std::lock_guard<std::mutex> lock(stats_mutex_);
-      ++frames_received_;
-    }
-    Reject("encoding", "image at " + std::to_string(image->header.stamp.toSec()) + " s: " + error + ": frame dropped");
+  OnDecoded(image->header, CompressedToGray8(*image, &gray, &error), error, gray, arrival);
+}
+
+void WideBaselineStereoNodelet::OnDecoded(const std_msgs::Header& header, bool decoded, const std::string& error,
+                                          const cv::Mat& gray, ros::WallTime arrival) {
+  if (decoded) {
+    OnGrayFrame(header, gray, arrival);
     return;
   }
-  OnGrayFrame(image->header, gray, arrival);
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    ++frames_received_;
+  }
+  Reject("encoding", "image at " + std::to_string(header.stamp.toSec()) + " s: " + error + ": frame dropped");
 }
 
 void WideBaselineStereoNodelet::OnGrayFrame(const std_msgs::Header& header, cv::Mat gray, ros::WallTime arrival,
@@ -423,19 +420,16 @@ void WideBaselineStereoNodelet::OnReconfigure(WideBaselineStereoConfig& config, 
   if (buffer_) buffer_->SetOptions(buffer_options_);
 }
 
-bool WideBaselineStereoNodelet::HeavyOutputsWanted(PairStages* stages) const {
-  if (points_publisher_.getNumSubscribers() > 0) {
-    *stages = PairStages::kAll;
-  } else if (disparity_publisher_.getNumSubscribers() > 0 || disparity_std_publisher_.getNumSubscribers() > 0 ||
-             disparity_color_publisher_.getNumSubscribers() > 0) {
-    *stages = PairStages::kDisparity;
-  } else if (left_publisher_.getNumSubscribers() > 0 || right_publisher_.getNumSubscribers() > 0) {
-    *stages = PairStages::kRectify;
-  } else {
-    *stages = PairStages::kMotionOnly;
-    return false;
+PairStages WideBaselineStereoNodelet::StagesWanted() const {
+  if (points_publisher_.getNumSubscribers() > 0) return PairStages::kAll;
+  if (disparity_publisher_.getNumSubscribers() > 0 || disparity_std_publisher_.getNumSubscribers() > 0 ||
+      disparity_color_publisher_.getNumSubscribers() > 0) {
+    return PairStages::kDisparity;
   }
-  return true;
+  if (left_publisher_.getNumSubscribers() > 0 || right_publisher_.getNumSubscribers() > 0) {
+    return PairStages::kRectify;
+  }
+  return PairStages::kMotionOnly;
 }
 
 void WideBaselineStereoNodelet::WorkerLoop() {
@@ -448,8 +442,7 @@ void WideBaselineStereoNodelet::WorkerLoop() {
       job = std::move(*pending_);
       pending_.reset();
     }
-    PairStages stages = PairStages::kAll;
-    HeavyOutputsWanted(&stages);
+    const PairStages stages = StagesWanted();
     const Eigen::Isometry3d prior = job.earlier.T_odom_camera.inverse() * job.later.T_odom_camera;
     PairResult result;
     try {
@@ -599,11 +592,7 @@ void WideBaselineStereoNodelet::Publish(const PairJob& job, const PairResult& re
     if (latencies_s_.size() > 200) latencies_s_.pop_front();
   }
   if (!result.ok) {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    ++failures_[result.failed_stage];
-    last_reason_["pair " + result.failed_stage] = result.failure;
-  }
-  if (!result.ok) {
+    // Counted and logged as "rejected pair_<stage>", with the reason as "last pair_<stage>".
     Reject("pair_" + result.failed_stage, "pair " + std::to_string(job.earlier.stamp_s) + " -> " +
                                               std::to_string(job.later.stamp_s) + " s failed in " +
                                               result.failed_stage + ": " + result.failure);
@@ -634,7 +623,6 @@ void WideBaselineStereoNodelet::Diagnose(diagnostic_updater::DiagnosticStatusWra
   status.add("pairs succeeded", pairs_published_ok_);
   for (const auto& [key, count] : rejections_) status.add("rejected " + key, count);
   for (const auto& [key, count] : decisions_) status.add("buffer " + key, count);
-  for (const auto& [stage, count] : failures_) status.add("failed in " + stage, count);
   for (const auto& [key, reason] : last_reason_) status.add("last " + key, reason);
   if (!latencies_s_.empty()) {
     std::vector<double> sorted(latencies_s_.begin(), latencies_s_.end());

@@ -63,6 +63,8 @@ class WideBaselineStereoNodelet : public nodelet::Nodelet {
   void RetryWaitingFrames();
   void OnImage(const sensor_msgs::ImageConstPtr& image);
   void OnCompressedImage(const sensor_msgs::CompressedImageConstPtr& image);
+  void OnDecoded(const std_msgs::Header& header, bool decoded, const std::string& error, const cv::Mat& gray,
+                 ros::WallTime arrival);
   // count: false when a frame that waited for camera_info is replayed.
   void OnGrayFrame(const std_msgs::Header& header, cv::Mat gray, ros::WallTime arrival, bool count = true);
   void ExpireWaitingFrames();
@@ -74,7 +76,8 @@ class WideBaselineStereoNodelet : public nodelet::Nodelet {
   void Publish(const PairJob& job, const PairResult& result);
   void Reject(const std::string& key, const std::string& reason);
   void Diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
-  bool HeavyOutputsWanted(PairStages* stages) const;
+  // The stages someone listens to: heavy outputs are computed only while subscribed.
+  PairStages StagesWanted() const;
 
   NodeInterfaceOptions interface_;
   PairPipelineOptions pipeline_;
@@ -120,7 +123,6 @@ class WideBaselineStereoNodelet : public nodelet::Nodelet {
        pairs_processed_ = 0, pairs_published_ok_ = 0;
   std::map<std::string, long> rejections_;        // bad input, by key
   std::map<std::string, long> decisions_;         // frame buffer outcomes, by key
-  std::map<std::string, long> failures_;          // pipeline failures, by stage
   std::map<std::string, std::string> last_reason_;  // by key
   std::map<std::string, ros::WallTime> last_warned_;
   std::string last_problem_;
