@@ -32,38 +32,63 @@ generate_dynamic_reconfigure_options(cfg/WideBaselineStereo.cfg)
 
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES wide_baseline_stereo_core wide_baseline_stereo_nodelet
+  LIBRARIES wide_baseline_stereo_common wide_baseline_stereo_scoring wide_baseline_stereo_stereo
+    wide_baseline_stereo_simulation wide_baseline_stereo_nodelet
   CATKIN_DEPENDS roscpp roslib rosbag std_msgs sensor_msgs stereo_msgs geometry_msgs nav_msgs
     tf2_msgs cv_bridge camera_calibration_parsers message_runtime nodelet image_transport tf2_ros
     diagnostic_updater dynamic_reconfigure
   DEPENDS OpenCV CERES PCL)
 
 # ---- ROS-free core: every algorithm lives here; it never links catkin libraries. ----
-add_library(wide_baseline_stereo_core
-  src/core/surf.cpp
-  src/core/features.cpp
-  src/core/scdqem.cpp
-  src/core/dataset_io.cpp
-  src/core/stamp_pairing.cpp
-  src/core/score_report.cpp
-  src/core/options_io.cpp
-  src/core/terrain_world.cpp
-  src/core/terrain_render.cpp
-  src/core/rover_path.cpp
-  src/core/motion_features.cpp
-  src/core/motion_bundle.cpp
-  src/core/motion_io.cpp
-  src/core/dense_matching.cpp
-  src/core/rectification.cpp
-  src/core/triangulation.cpp
-  src/core/pair_pipeline.cpp
-  src/core/frame_buffer.cpp)
-target_include_directories(wide_baseline_stereo_core PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
-target_include_directories(wide_baseline_stereo_core SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS}
-  ${PCL_INCLUDE_DIRS})
-target_link_libraries(wide_baseline_stereo_core PUBLIC ${OpenCV_LIBS} Eigen3::Eigen Ceres::ceres
-  ${PCL_LIBRARIES})
+# One library per family, so that each one's dependencies are plain:
+#   common      the option tables and JSON/YAML helpers every family uses (OpenCV core)
+#   scoring     the stereo-data scorer: SURF, features, SCDQEM, dataset readers, reports (no Ceres)
+#   stereo      the wide-baseline pipeline: motion, rectification, dense matching,
+#               triangulation, the pair pipeline and the frame buffer (Ceres, PCL)
+#   simulation  the terrain simulator: world, renderer, rover path (no Ceres, no PCL)
+set(WBS_INCLUDE $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+add_library(wide_baseline_stereo_common src/core/options_io.cpp)
+target_include_directories(wide_baseline_stereo_common PUBLIC ${WBS_INCLUDE})
+target_include_directories(wide_baseline_stereo_common SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(wide_baseline_stereo_common PUBLIC opencv_core)
+
+add_library(wide_baseline_stereo_scoring
+  src/core/scoring/surf.cpp
+  src/core/scoring/features.cpp
+  src/core/scoring/scdqem.cpp
+  src/core/scoring/scdqem_options.cpp
+  src/core/scoring/dataset_io.cpp
+  src/core/scoring/stamp_pairing.cpp
+  src/core/scoring/score_report.cpp)
+target_link_libraries(wide_baseline_stereo_scoring PUBLIC wide_baseline_stereo_common ${OpenCV_LIBS})
+
+add_library(wide_baseline_stereo_stereo
+  src/core/stereo/motion_features.cpp
+  src/core/stereo/motion_bundle.cpp
+  src/core/stereo/motion_dense.cpp
+  src/core/stereo/motion_io.cpp
+  src/core/stereo/dense_matching.cpp
+  src/core/stereo/rectification.cpp
+  src/core/stereo/triangulation.cpp
+  src/core/stereo/pair_pipeline.cpp
+  src/core/stereo/frame_buffer.cpp)
+target_include_directories(wide_baseline_stereo_stereo SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
+target_link_libraries(wide_baseline_stereo_stereo PUBLIC wide_baseline_stereo_common ${OpenCV_LIBS}
+  Eigen3::Eigen Ceres::ceres ${PCL_LIBRARIES})
+
+add_library(wide_baseline_stereo_simulation
+  src/core/simulation/terrain_world.cpp
+  src/core/simulation/terrain_render.cpp
+  src/core/simulation/rover_path.cpp)
+target_link_libraries(wide_baseline_stereo_simulation PUBLIC wide_baseline_stereo_common ${OpenCV_LIBS}
+  Eigen3::Eigen)
+
+# All three families, for the adapters and the core's tests.
+add_library(wide_baseline_stereo_core INTERFACE)
+target_link_libraries(wide_baseline_stereo_core INTERFACE wide_baseline_stereo_scoring
+  wide_baseline_stereo_stereo wide_baseline_stereo_simulation)
+set(WBS_CORE_LIBRARIES wide_baseline_stereo_common wide_baseline_stereo_scoring
+  wide_baseline_stereo_stereo wide_baseline_stereo_simulation)
 
 # ---- ROS adapters ----
 add_library(wide_baseline_stereo_ros
@@ -90,12 +115,13 @@ set(WBS_ROS_TOOLS scdqem_scorer:src/ros/scdqem_scorer_main.cpp
   wide_baseline_pair:src/ros/wide_baseline_pair_main.cpp
   wide_baseline_stereo_node:src/ros/wide_baseline_stereo_node.cpp
   demo_summary:src/ros/demo_summary_main.cpp)
-set(WBS_CORE_TOOLS stereo_match:src/tools/stereo_match.cpp
-  scdqem_benchmark:src/tools/scdqem_benchmark.cpp
-  terrain_benchmark:src/tools/terrain_benchmark.cpp
-  motion_benchmark:src/tools/motion_benchmark.cpp
-  dense_benchmark:src/tools/dense_benchmark.cpp
-  range_benchmark:src/tools/range_benchmark.cpp)
+# name:source:the core families it links (scoring+stereo = the stereo tools that read datasets).
+set(WBS_CORE_TOOLS stereo_match:src/tools/stereo_match.cpp:scoring+stereo
+  scdqem_benchmark:src/tools/scdqem_benchmark.cpp:scoring
+  terrain_benchmark:src/tools/terrain_benchmark.cpp:simulation
+  motion_benchmark:src/tools/motion_benchmark.cpp:stereo+simulation
+  dense_benchmark:src/tools/dense_benchmark.cpp:scoring+stereo
+  range_benchmark:src/tools/range_benchmark.cpp:stereo+simulation)
 set(WBS_EXECUTABLES)
 foreach(entry IN LISTS WBS_ROS_TOOLS WBS_CORE_TOOLS)
   string(REPLACE ":" ";" parts ${entry})
@@ -105,12 +131,16 @@ foreach(entry IN LISTS WBS_ROS_TOOLS WBS_CORE_TOOLS)
   if(entry IN_LIST WBS_ROS_TOOLS)
     target_link_libraries(${name} wide_baseline_stereo_ros wide_baseline_stereo_nodelet)
   else()
-    target_link_libraries(${name} wide_baseline_stereo_core)
+    list(GET parts 2 families)
+    string(REPLACE "+" ";" families ${families})
+    foreach(family IN LISTS families)
+      target_link_libraries(${name} wide_baseline_stereo_${family})
+    endforeach()
   endif()
   list(APPEND WBS_EXECUTABLES ${name})
 endforeach()
 
-install(TARGETS wide_baseline_stereo_core wide_baseline_stereo_ros wide_baseline_stereo_nodelet
+install(TARGETS ${WBS_CORE_LIBRARIES} wide_baseline_stereo_ros wide_baseline_stereo_nodelet
   ${WBS_EXECUTABLES}
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
@@ -200,6 +230,9 @@ if(CATKIN_ENABLE_TESTING)
     add_rostest(test/nodelet_${scenario}.test ARGS bag:=${bag}
       DEPENDENCIES test_nodelet_e2e wbs_${scenario}_bag wide_baseline_stereo_nodelet)
   endforeach()
+  # The paper's 5 m pair: the same desert_ridge bag, paired 5 m apart (config/desert_ridge_5m.yaml).
+  add_rostest(test/nodelet_desert_ridge_5m.test ARGS bag:=${WBS_TEST_OUT}/desert_ridge.bag
+    DEPENDENCIES test_nodelet_e2e wbs_desert_ridge_bag wide_baseline_stereo_nodelet)
   foreach(test_node test_nodelet_e2e test_nodelet_bad_input test_nodelet_soak test_nodelet_reload)
     add_executable(${test_node} EXCLUDE_FROM_ALL test/${test_node}.cpp)
     target_include_directories(${test_node} SYSTEM PRIVATE ${GTEST_INCLUDE_DIRS})

@@ -80,6 +80,22 @@ bundle:
   prior_rotation_sigma_deg: 0    # soft odometry prior; 0 = off (it biased rotation on far scenes)
   prior_direction_sigma_deg: 5
   match_sigma_px: 0.5
+  weight_by_position_std: true   # each match weighted by (match_sigma_px / its std)^2
+  min_position_std_px: 0.03      # floor of that std
+  max_negative_disparity_px: 2   # inverse depths may go this far "beyond infinity" (noise)
+  require_convergence: true      # no cloud from a bundle that did not converge or has no covariance
+dense_refinement:                # second refinement on thousands of correspondences (yaw)
+  enabled: true
+  grid_columns: 64               # one Forstner pixel per cell, corners included
+  grid_rows: 48
+  max_correspondences: 3072
+  min_strength: 0.15             # Forstner w, (DN/px)^2; low: the fit's std decides
+  min_roundness: 0.1
+  seed_pyramid_level: 1          # seeds from an sgbm disparity at 1/2^level resolution
+  seed_min_depth_m: 3            # nearest terrain the seeding disparity searches
+  max_position_std_px: 0.2       # affine fit precision needed
+  max_iterations: 3
+  stop_rotation_change_deg: 0.0005
 
 # ---- Rectification (RectifyOptions) ----
 rectify:

@@ -16,7 +16,7 @@ include_directories(${REPO}/include ${REPO}/src/ros)
 include_directories(SYSTEM ${OpenCV_INCLUDE_DIRS})
 
 # Only the parsing code, instrumented: the dataset readers and the message conversions.
-add_library(fuzzed_parsers STATIC ${REPO}/src/core/dataset_io.cpp ${REPO}/src/ros/image_conversions.cpp)
+add_library(fuzzed_parsers STATIC ${REPO}/src/core/scoring/dataset_io.cpp ${REPO}/src/ros/image_conversions.cpp)
 target_link_libraries(fuzzed_parsers ${OpenCV_LIBS} Eigen3::Eigen cv_bridge rostime roscpp_serialization cpp_common
   camera_calibration_parsers)
 

@@ -1,5 +1,5 @@
 // calib.txt text -> ParseCalibText and CalibFromText: a calibration or a DatasetError.
-#include "wide_baseline_stereo/dataset_io.h"
+#include "wide_baseline_stereo/scoring/dataset_io.h"
 
 #include <cstdint>
 #include <string>

@@ -1,6 +1,6 @@
 // A dataset folder built from the input -> LoadDataset for every layout. The input is a list of
 // files: one byte picks the name from the layouts' names, two give the length, then the bytes.
-#include "wide_baseline_stereo/dataset_io.h"
+#include "wide_baseline_stereo/scoring/dataset_io.h"
 
 #include <cstdint>
 #include <filesystem>

@@ -1,5 +1,5 @@
 // PFM bytes -> ParsePfm: either an image of the declared size or a DatasetError.
-#include "wide_baseline_stereo/dataset_io.h"
+#include "wide_baseline_stereo/scoring/dataset_io.h"
 
 #include <cstdint>
 #include <string>

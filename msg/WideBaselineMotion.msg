@@ -10,7 +10,10 @@ string failed_stage             # "", "input", "motion", "rectification" or "dis
 string failure
 geometry_msgs/Pose prior        # T_cam0_cam1 from odometry
 geometry_msgs/Pose refined      # T_cam0_cam1 refined from the feature matches
-float64[25] covariance          # rotation [rad, 3] and baseline direction [rad, 2], row-major
+float64[25] covariance          # rotation [rad, 3] and baseline direction [rad, 2], row-major;
+                                # NaN where covariance_valid is false, never zeros
+bool converged                  # the bundle's last solve converged
+bool covariance_valid
 geometry_msgs/Pose camera0_in_odom  # the odometry poses of the two optical frames
 geometry_msgs/Pose camera1_in_odom
 bool views_swapped              # camera 1 was left of camera 0: the left rectified view is camera 1
@@ -22,6 +25,9 @@ int32 matches
 int32 ransac_inliers
 int32 bundle_inliers
 float64 rms_residual_px
+int32 dense_correspondences     # of the second, dense refinement (0: not run or not used)
+int32 dense_iterations
+float64 seconds_motion_dense    # of seconds_motion, the dense refinement's part
 int32 min_disparity_px          # the searched disparity range
 int32 max_disparity_px
 int32 valid_disparities

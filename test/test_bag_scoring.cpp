@@ -9,8 +9,8 @@
 #include "test_images.h"
 
 #include <gtest/gtest.h>
-#include "wide_baseline_stereo/motion_refinement.h"
-#include "wide_baseline_stereo/terrain_simulator.h"
+#include "wide_baseline_stereo/stereo/motion_refinement.h"
+#include "wide_baseline_stereo/simulation/terrain_simulator.h"
 
 #include <camera_calibration_parsers/parse.h>
 #include <geometry_msgs/PoseStamped.h>

@@ -1,4 +1,4 @@
-#include "wide_baseline_stereo/dataset_io.h"
+#include "wide_baseline_stereo/scoring/dataset_io.h"
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>

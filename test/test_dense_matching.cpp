@@ -1,4 +1,4 @@
-#include "wide_baseline_stereo/dense_matching.h"
+#include "wide_baseline_stereo/stereo/dense_matching.h"
 
 #include "test_images.h"
 

@@ -1,6 +1,6 @@
-#include "wide_baseline_stereo/motion_cost.h"
-#include "wide_baseline_stereo/motion_refinement.h"
-#include "wide_baseline_stereo/terrain_simulator.h"
+#include "wide_baseline_stereo/stereo/motion_cost.h"
+#include "wide_baseline_stereo/stereo/motion_refinement.h"
+#include "wide_baseline_stereo/simulation/terrain_simulator.h"
 
 #include "test_geometry.h"
 #include "test_scenes.h"
@@ -214,6 +214,64 @@ TEST(RefineFromMatches, ThirtyPercentOutliersStillGiveTheMotionTo1e6) {
   EXPECT_GE(result.diagnostics.bundle_inliers, 110);
   EXPECT_LE(result.diagnostics.bundle_inliers, 140);
   EXPECT_TRUE(result.diagnostics.covariance_valid);
+}
+
+// Distant terrain with match noise puts some points "beyond infinity", and a prior 1 degree off
+// puts most of them there at the start. Points at 2-50 km, 0.2 px of noise: the rotation comes
+// out within the noise bound, with the bound on inverse depth below zero and at zero alike.
+TEST(RefineFromMatches, DistantPointsDoNotBendTheRotation) {
+  std::mt19937_64 random(kSeed + 2);
+  wbs::PinholeCamera camera = Camera640();
+  camera.fx = camera.fy = 2900.0;  // desert_ridge's narrow lens
+  const Eigen::Isometry3d truth = Pose({0.0, 0.0, 0.0}, {2.5, 0.0, 0.0});
+  std::uniform_real_distribution<double> u(0, camera.width), v(0, camera.height), inverse(1.0 / 50000, 1.0 / 2000);
+  std::normal_distribution<double> noise(0.0, 0.2);
+  std::vector<wbs::Match> matches;
+  for (int i = 0; i < 2000; ++i) {
+    const double x = u(random), y = v(random), z = 1.0 / inverse(random);
+    const Eigen::Vector3d p1 =
+        truth.inverse() * Eigen::Vector3d((x - camera.cx) / camera.fx * z, (y - camera.cy) / camera.fy * z, z);
+    wbs::Match match;
+    match.position0 = cv::Point2f(static_cast<float>(x), static_cast<float>(y));
+    match.position1 = cv::Point2f(static_cast<float>(camera.fx * p1.x() / p1.z() + camera.cx + noise(random)),
+                                  static_cast<float>(camera.fy * p1.y() / p1.z() + camera.cy + noise(random)));
+    matches.push_back(match);
+  }
+  // 1 degree of heading: the prior's triangulation puts most of these points beyond infinity.
+  const Eigen::Isometry3d prior = wbs::testing_scenes::WithHeadingError(truth, 1.0);
+  wbs::MotionOptions options = WithoutPrior();
+  options.ransac.enabled = false;
+  const wbs::MotionResult free = wbs::RefineFromMatches(matches, camera, prior, options);
+  options.bundle.max_negative_disparity_px = 0.0;  // the old bound at zero
+  const wbs::MotionResult clamped = wbs::RefineFromMatches(matches, camera, prior, options);
+  ASSERT_TRUE(free.ok) << free.diagnostics.failure;
+  ASSERT_TRUE(clamped.ok) << clamped.diagnostics.failure;
+  const double free_error = wbs::RotationErrorDeg(free.T_cam0_cam1, truth);
+  const double clamped_error = wbs::RotationErrorDeg(clamped.T_cam0_cam1, truth);
+  std::cout << "distant points, seed " << kSeed + 2 << ": rotation error " << free_error << " deg, with the bound at zero "
+            << clamped_error << " deg\n";
+  // The Cramer-Rao bound of yaw here is about 0.03 degrees (640 px at f = 2900, 0.2 px noise).
+  EXPECT_LT(free_error, 0.03);
+  EXPECT_LT(clamped_error, 0.03);
+}
+
+TEST(RotationErrorAxesDeg, SplitsAKnownErrorOnTheFrameAxes) {
+  const Eigen::Isometry3d truth = Pose({0.0, 0.0, 0.0}, {1.0, 0.0, 0.0});
+  Eigen::Isometry3d estimate = truth;
+  estimate.linear() = (Eigen::AngleAxisd(0.02 * M_PI / 180, Eigen::Vector3d::UnitY()) *
+                       Eigen::AngleAxisd(-0.01 * M_PI / 180, Eigen::Vector3d::UnitX()))
+                          .toRotationMatrix() *
+                      truth.linear();
+  const Eigen::Vector3d in_cam0 = wbs::RotationErrorAxesDeg(estimate, truth, Eigen::Matrix3d::Identity());
+  // Second-order terms of the composition are below 1e-5 degrees.
+  EXPECT_NEAR(in_cam0.x(), -0.01, 1e-5);
+  EXPECT_NEAR(in_cam0.y(), 0.02, 1e-5);
+  EXPECT_NEAR(in_cam0.z(), 0.0, 1e-5);
+  // A frame turned 90 degrees about z: its x is camera 0's y.
+  const Eigen::Matrix3d frame_from_cam0 = Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Vector3d in_frame = wbs::RotationErrorAxesDeg(estimate, truth, frame_from_cam0);
+  EXPECT_NEAR(in_frame.x(), 0.02, 1e-5);
+  EXPECT_NEAR(in_frame.y(), 0.01, 1e-5);
 }
 
 TEST(RefineFromMatches, RefusesWithAReason) {

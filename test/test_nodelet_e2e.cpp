@@ -30,6 +30,31 @@ double Param(const std::string& name, double fallback) {
   return value;
 }
 
+// One bound per distance band of DepthBandEdges() (3-10 ... 1000-3000 m); a negative entry, or
+// a missing list, checks nothing in that band.
+std::vector<double> BandParam(const std::string& name) {
+  std::vector<double> values;
+  ros::NodeHandle("~").getParam(name, values);
+  values.resize(wbs::DepthBandEdges().size() - 1, -1.0);
+  return values;
+}
+
+void PrintBands(const wbs::PairEvaluation& e) {
+  std::cout << "  rotation error on the rectified axes (x, y = yaw, z): " << e.rotation_error_axes_deg.transpose()
+            << " deg; odometry baseline " << e.baseline_m << " m, true " << e.true_baseline_m << " m (scale error "
+            << 100 * (e.baseline_m / e.true_baseline_m - 1) << " %)\n";
+  for (size_t b = 0; b < e.depth.bands.size() && b < e.depth_true_length.bands.size(); ++b) {
+    const auto& odometry = e.depth.bands[b];
+    const auto& image = e.depth_true_length.bands[b];
+    if (odometry.count == 0) continue;
+    std::cout << "  band " << odometry.min_depth_m << "-" << odometry.max_depth_m << " m: " << odometry.count
+              << " points; odometry length: median |e| " << 100 * odometry.median_abs_relative << " %, bias "
+              << 100 * odometry.median_relative << " %, rms " << odometry.rms_m << " m; true length: median |e| "
+              << 100 * image.median_abs_relative << " %, bias " << 100 * image.median_relative << " %, rms "
+              << image.rms_m << " m; within 3 sigma " << odometry.within_3_sigma << "\n";
+  }
+}
+
 // Collects once, for every test in this process.
 const NodeletRun& CollectedRun() {
   static NodeletRun* run = nullptr;
@@ -70,6 +95,7 @@ const NodeletRun& CollectedRun() {
               << Param("band_max_depth_m", 1e9) << " m: median " << 100 * band.depth.median_abs_relative
               << " %, within 5 % " << band.depth.within_5_percent
               << "; latency " << e.latency_s << " s\n";
+    PrintBands(e);
     for (const auto& bin : e.depth.bins) {
       std::cout << "  true depth " << bin.min_depth_m << "-" << bin.max_depth_m << " m: " << bin.count
                 << " points, rms " << bin.rms_m << " m, bias " << bin.bias_m << " m, predicted sigma "
@@ -99,6 +125,33 @@ TEST(EndToEnd, MotionPointsAndRangeWithinBounds) {
     EXPECT_LT(band.depth.median_abs_relative, Param("max_band_depth_error_relative", 0.05));
     EXPECT_GT(band.depth.within_5_percent, Param("min_band_within_5_percent", 0.8));
   }
+}
+
+// The image-based error per distance band: the cloud rescaled to the true baseline length, so
+// the odometry's scale error (which no two-view method can see) is reported apart.
+TEST(EndToEnd, RangePerDistanceBandWithinBounds) {
+  const NodeletRun& run = CollectedRun();
+  const std::vector<double> max_median = BandParam("band_max_median_abs_relative");
+  const std::vector<double> max_bias = BandParam("band_max_abs_bias_relative");
+  const double min_points = Param("band_min_points_checked", 2000);
+  int checked = 0;
+  for (const wbs::PairEvaluation& pair : run.pairs) {
+    SCOPED_TRACE("pair ending at " + std::to_string(pair.later_stamp_s));
+    ASSERT_EQ(pair.depth_true_length.bands.size(), max_median.size());
+    for (size_t b = 0; b < max_median.size(); ++b) {
+      const auto& band = pair.depth_true_length.bands[b];
+      if (band.count < min_points) continue;
+      SCOPED_TRACE("band " + std::to_string(band.min_depth_m) + "-" + std::to_string(band.max_depth_m) + " m");
+      if (max_median[b] >= 0) {
+        EXPECT_LT(band.median_abs_relative, max_median[b]);
+        ++checked;
+      }
+      if (max_bias[b] >= 0) {
+        EXPECT_LT(std::abs(band.median_relative), max_bias[b]);
+      }
+    }
+  }
+  EXPECT_GE(checked, Param("band_min_checked", 0));
 }
 
 TEST(EndToEnd, PublishedRectifiedPairsScoreThroughTheOfflineScorer) {

@@ -1,4 +1,4 @@
-#include "wide_baseline_stereo/options_io.h"
+#include "wide_baseline_stereo/scoring/scdqem_options.h"
 
 #include <gtest/gtest.h>
 

@@ -2,9 +2,9 @@
 // simulated pair, the frame buffer's baseline policy, and the odometry history.
 #include "test_geometry.h"
 #include "test_scenes.h"
-#include "wide_baseline_stereo/frame_buffer.h"
-#include "wide_baseline_stereo/pair_pipeline.h"
-#include "wide_baseline_stereo/terrain_simulator.h"
+#include "wide_baseline_stereo/stereo/frame_buffer.h"
+#include "wide_baseline_stereo/stereo/pair_pipeline.h"
+#include "wide_baseline_stereo/simulation/terrain_simulator.h"
 
 #include <gtest/gtest.h>
 
@@ -165,6 +165,58 @@ TEST(PoseHistory, InterpolatesAndRefusesBadPoses) {
   EXPECT_NE(jump.find("jumped 50.00 m"), std::string::npos) << jump;
   EXPECT_NE(jump.find("cleared"), std::string::npos);
   EXPECT_EQ(history.size(), 1u);
+}
+
+TEST(CompareToTruthDepth, BilinearOnSmoothSurfacesNearestAtEdgesAndBands) {
+  // A ramp 100 + u m, and a depth edge between columns 9 and 10.
+  cv::Mat depth(20, 20, CV_32F);
+  for (int v = 0; v < 20; ++v) {
+    for (int u = 0; u < 20; ++u) depth.at<float>(v, u) = u < 10 ? 100.0f + u : 1000.0f;
+  }
+  EXPECT_NEAR(wbs::SampleTruthDepth(depth, 3.25, 5.5), 103.25, 1e-9);
+  EXPECT_NEAR(wbs::SampleTruthDepth(depth, 9.4, 5.0), 109.0, 1e-9);   // nearest across the edge
+  EXPECT_NEAR(wbs::SampleTruthDepth(depth, 9.6, 5.0), 1000.0, 1e-9);
+  EXPECT_TRUE(std::isnan(wbs::SampleTruthDepth(depth, -1.0, 5.0)));
+  depth.at<float>(6, 4) = NAN;
+  EXPECT_NEAR(wbs::SampleTruthDepth(depth, 3.4, 5.6), 103.0, 1e-9);  // sky nearby: nearest
+
+  // Points 2 % too far at 104 m and 5 % too near at 1000 m, in the truth camera's frame.
+  wbs::PinholeCamera camera;
+  camera.fx = camera.fy = 100;
+  camera.cx = camera.cy = 0;
+  camera.width = camera.height = 20;
+  std::vector<wbs::TriangulatedPoint> points;
+  for (int v = 1; v < 19; ++v) {
+    // Row 6 of column 4 is sky; its neighbours fall back to the nearest pixel.
+    for (const auto& [u, truth, factor] : {std::make_tuple(4, 104.0, 1.02), std::make_tuple(15, 1000.0, 0.95)}) {
+      if (v == 6) continue;
+      const double z = truth * factor;
+      wbs::TriangulatedPoint point;
+      point.x = static_cast<float>(u * z / camera.fx);
+      point.y = static_cast<float>(v * z / camera.fy);
+      point.z = static_cast<float>(z);
+      point.range_sigma = static_cast<float>(0.01 * truth);  // 2 and 5 sigma off
+      points.push_back(point);
+    }
+  }
+  const wbs::DepthComparison comparison =
+      wbs::CompareToTruthDepth(points, Eigen::Isometry3d::Identity(), camera, depth);
+  ASSERT_EQ(comparison.bands.size(), wbs::DepthBandEdges().size() - 1);
+  const auto& near_band = comparison.bands[3];  // 100-300 m
+  const auto& far_band = comparison.bands[5];   // 1000-3000 m
+  EXPECT_EQ(near_band.count, 17);
+  EXPECT_NEAR(near_band.median_relative, 0.02, 1e-5);
+  EXPECT_NEAR(near_band.median_abs_relative, 0.02, 1e-5);
+  EXPECT_NEAR(near_band.within_3_sigma, 1.0, 1e-9);
+  EXPECT_EQ(far_band.count, 17);
+  EXPECT_NEAR(far_band.median_relative, -0.05, 1e-5);
+  EXPECT_NEAR(far_band.rms_m, 50.0, 1e-2);
+  EXPECT_NEAR(far_band.within_3_sigma, 0.0, 1e-9);
+  EXPECT_NEAR(comparison.beyond_5_sigma, 0.0, 1e-9);  // 5 sigma exactly is not beyond
+  // The true baseline 1/0.95 longer: the far band's error vanishes.
+  const wbs::DepthComparison rescaled =
+      wbs::CompareToTruthDepth(points, Eigen::Isometry3d::Identity(), camera, depth, 0.0, 1e9, 1.0 / 0.95);
+  EXPECT_NEAR(rescaled.bands[5].median_relative, 0.0, 1e-5);
 }
 
 TEST(ProcessPair, SimulatedPairGivesRangeWithinItsPredictedSigma) {

@@ -1,4 +1,4 @@
-#include "wide_baseline_stereo/stamp_pairing.h"
+#include "wide_baseline_stereo/scoring/stamp_pairing.h"
 
 #include <gtest/gtest.h>
 

@@ -1,5 +1,5 @@
-#include "wide_baseline_stereo/features.h"
-#include "wide_baseline_stereo/surf.h"
+#include "wide_baseline_stereo/scoring/features.h"
+#include "wide_baseline_stereo/scoring/surf.h"
 
 #include "test_images.h"
 

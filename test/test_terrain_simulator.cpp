@@ -1,7 +1,7 @@
 // The simulator's truth is exact: depth lies on the mesh, K[R|t] projects where the image
 // shows, views agree photometrically outside occlusions, odometry drifts as configured, and
 // the same seed gives the same bytes.
-#include "wide_baseline_stereo/terrain_simulator.h"
+#include "wide_baseline_stereo/simulation/terrain_simulator.h"
 
 #include <gtest/gtest.h>
 #include <opencv2/calib3d.hpp>

@@ -1,8 +1,7 @@
 #pragma once
-// One table of option names for the SCDQEM scorer, shared by the YAML in config/ and the
-// command line (where '_' may be written '-'), so every default lives in the structs only.
-
-#include "wide_baseline_stereo/scdqem.h"
+// Option tables shared by every family: one named field per struct member, read from the YAML
+// in config/ and from the command line (where '_' may be written '-'), so every default lives
+// in the structs only. Also the small JSON and YAML helpers the tools share.
 
 #include <opencv2/core/persistence.hpp>
 
@@ -13,13 +12,6 @@
 #include <vector>
 
 namespace wide_baseline_stereo {
-
-/// Sets one ScdqemOptions field from text, e.g. ("h_threshold_px", "5"). Returns "" on success,
-/// else what is wrong. Unknown keys are an error.
-std::string SetScdqemOption(const std::string& key, const std::string& value,
-                            ScdqemOptions* options);
-/// Every key SetScdqemOption accepts, with the current value of `options` as text.
-std::map<std::string, std::string> ScdqemOptionValues(const ScdqemOptions& options);
 
 /// One named field of an options struct, so that YAML, the command line and printing share one
 /// table per struct instead of one setter per field.

@@ -2,7 +2,7 @@
 
 #include "image_conversions.h"
 #include "wide_baseline_stereo/options_io.h"
-#include "wide_baseline_stereo/stamp_pairing.h"
+#include "wide_baseline_stereo/scoring/stamp_pairing.h"
 
 #include <opencv2/imgcodecs.hpp>
 #include <rosbag/bag.h>

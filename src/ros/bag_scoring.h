@@ -3,7 +3,7 @@
 // them with the core's SCDQEM metrics. No roscore is needed. Bad messages and bags are reported
 // by name in `issues`, and scoring goes on with the rest.
 
-#include "wide_baseline_stereo/score_report.h"
+#include "wide_baseline_stereo/scoring/score_report.h"
 
 #include <functional>
 #include <map>

@@ -2,7 +2,7 @@
 // Writes dataset samples into a bag on the scorer's default topics (BagTopics).
 
 #include "bag_scoring.h"
-#include "wide_baseline_stereo/dataset_io.h"
+#include "wide_baseline_stereo/scoring/dataset_io.h"
 
 #include <string>
 #include <vector>

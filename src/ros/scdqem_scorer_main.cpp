@@ -2,7 +2,7 @@
 // except with --publish. Run with --help for the options.
 #include "bag_scoring.h"
 #include "score_messages.h"
-#include "wide_baseline_stereo/options_io.h"
+#include "wide_baseline_stereo/scoring/scdqem_options.h"
 
 #include <ros/ros.h>
 #include <unistd.h>

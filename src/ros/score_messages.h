@@ -3,7 +3,7 @@
 
 #include "wide_baseline_stereo/ScdqemDatasetScore.h"
 #include "wide_baseline_stereo/ScdqemPairScore.h"
-#include "wide_baseline_stereo/score_report.h"
+#include "wide_baseline_stereo/scoring/score_report.h"
 
 #include <string>
 #include <vector>

@@ -198,6 +198,16 @@ PairEvaluation EvaluatePair(const PairOutputs& outputs, const SimulatorTruth& tr
     evaluation.direction_error_deg = DirectionErrorDeg(FromPose(motion.refined), true_motion);
     evaluation.prior_rotation_error_deg = RotationErrorDeg(FromPose(motion.prior), true_motion);
     evaluation.prior_direction_error_deg = DirectionErrorDeg(FromPose(motion.prior), true_motion);
+    evaluation.true_baseline_m = true_motion.translation().norm();
+    // On the rectified frame's axes: x along the refined baseline, z the mean optical axis.
+    const Eigen::Isometry3d refined = FromPose(motion.refined);
+    const Eigen::Vector3d x = refined.translation().normalized();
+    const Eigen::Vector3d y = Eigen::Vector3d::UnitZ().cross(x).normalized();
+    Eigen::Matrix3d rect_from_cam0;
+    rect_from_cam0.row(0) = x.transpose();
+    rect_from_cam0.row(1) = y.transpose();
+    rect_from_cam0.row(2) = x.cross(y).transpose();
+    evaluation.rotation_error_axes_deg = RotationErrorAxesDeg(refined, true_motion, rect_from_cam0);
   }
   if (outputs.cloud) {
     const std::vector<TriangulatedPoint> points = CloudPoints(*outputs.cloud);
@@ -211,6 +221,11 @@ PairEvaluation EvaluatePair(const PairOutputs& outputs, const SimulatorTruth& tr
       evaluation.depth =
           CompareToTruthDepth(points, odom_from_left.inverse(), truth.camera(), depth, min_truth_depth_m,
                               max_truth_depth_m);
+      if (std::isfinite(evaluation.true_baseline_m) && evaluation.baseline_m > 0) {
+        evaluation.depth_true_length =
+            CompareToTruthDepth(points, odom_from_left.inverse(), truth.camera(), depth, min_truth_depth_m,
+                                max_truth_depth_m, evaluation.true_baseline_m / evaluation.baseline_m);
+      }
     }
   }
   if (!outputs.left_rect.empty() && !outputs.right_rect.empty()) {
@@ -243,6 +258,26 @@ std::string SummaryJson(const std::string& bag, const std::vector<PairEvaluation
          << ", \"depth_rms_m\": " << JsonNumber(p.depth.compared ? p.depth.rms_m : NAN)
          << ", \"depth_bias_m\": " << JsonNumber(p.depth.compared ? p.depth.bias_m : NAN)
          << ", \"depth_within_3_sigma\": " << JsonNumber(p.depth.compared ? p.depth.within_3_sigma : NAN)
+         << ", \"depth_beyond_5_sigma\": " << JsonNumber(p.depth.compared ? p.depth.beyond_5_sigma : NAN)
+         << ", \"true_baseline_m\": " << JsonNumber(p.true_baseline_m)
+         << ",\n     \"rotation_error_axes_deg\": [" << JsonNumber(p.rotation_error_axes_deg.x()) << ", "
+         << JsonNumber(p.rotation_error_axes_deg.y()) << ", " << JsonNumber(p.rotation_error_axes_deg.z()) << "]"
+         << ",\n     \"depth_bands\": [";
+    for (size_t b = 0; b < p.depth.bands.size(); ++b) {
+      const DepthComparison::Band& odometry = p.depth.bands[b];
+      const bool has_true = b < p.depth_true_length.bands.size();
+      const DepthComparison::Band true_length = has_true ? p.depth_true_length.bands[b] : DepthComparison::Band();
+      json << (b ? ", " : "") << "\n       {\"min_depth_m\": " << JsonNumber(odometry.min_depth_m)
+           << ", \"max_depth_m\": " << JsonNumber(odometry.max_depth_m) << ", \"count\": " << odometry.count
+           << ", \"median_abs_relative\": " << JsonNumber(odometry.median_abs_relative)
+           << ", \"bias_relative\": " << JsonNumber(odometry.median_relative)
+           << ", \"rms_m\": " << JsonNumber(odometry.rms_m)
+           << ", \"within_3_sigma\": " << JsonNumber(odometry.within_3_sigma)
+           << ", \"true_length_median_abs_relative\": " << JsonNumber(true_length.median_abs_relative)
+           << ", \"true_length_bias_relative\": " << JsonNumber(true_length.median_relative)
+           << ", \"true_length_rms_m\": " << JsonNumber(true_length.rms_m) << "}";
+    }
+    json << "]"
          << ",\n     \"depth_bins\": [";
     for (size_t b = 0; b < p.depth.bins.size(); ++b) {
       const auto& bin = p.depth.bins[b];

@@ -4,9 +4,9 @@
 // count, and SCDQEM DCB/SDC of the published rectified pairs. Shared by the demo_summary node
 // and the end-to-end rostests, so the demo and the regression measure the same way.
 
-#include "wide_baseline_stereo/motion_refinement.h"
-#include "wide_baseline_stereo/pair_pipeline.h"
-#include "wide_baseline_stereo/scdqem.h"
+#include "wide_baseline_stereo/stereo/motion_refinement.h"
+#include "wide_baseline_stereo/stereo/pair_pipeline.h"
+#include "wide_baseline_stereo/scoring/scdqem.h"
 
 #include <diagnostic_msgs/DiagnosticArray.h>
 #include <ros/ros.h>
@@ -79,8 +79,11 @@ struct PairEvaluation {
   std::string failure;
   double rotation_error_deg = NAN, direction_error_deg = NAN;            // refined vs truth
   double prior_rotation_error_deg = NAN, prior_direction_error_deg = NAN;  // odometry vs truth
+  double true_baseline_m = NAN;  // the simulator's; baseline_m is the odometry's
+  Eigen::Vector3d rotation_error_axes_deg = Eigen::Vector3d::Constant(NAN);  // rectified x, y (yaw), z
   int points = 0;
-  DepthComparison depth;
+  DepthComparison depth;             // with the odometry's baseline length, as published
+  DepthComparison depth_true_length; // the cloud rescaled to the true length: the image-based error
   PairScore scdqem;  // of the published rectified pair (no ground truth: DCB/SDC inputs only)
 };
 

@@ -3,9 +3,9 @@
 #include "image_conversions.h"
 
 #include <cv_bridge/cv_bridge.h>
-#include "wide_baseline_stereo/dataset_io.h"
+#include "wide_baseline_stereo/scoring/dataset_io.h"
 #include "wide_baseline_stereo/options_io.h"
-#include "wide_baseline_stereo/terrain_simulator.h"
+#include "wide_baseline_stereo/simulation/terrain_simulator.h"
 
 #include <geometry_msgs/PoseStamped.h>
 #include <geometry_msgs/TransformStamped.h>

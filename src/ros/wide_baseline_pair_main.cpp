@@ -2,9 +2,9 @@
 // Refines the relative motion of two images of one camera from an odometry prior and writes
 // DIR/motion.json. K.yaml is a ROS camera_info YAML (camera_calibration_parsers); PRIOR.yaml
 // holds rotation: [qx, qy, qz, qw] and translation: [tx, ty, tz] of T_cam0_cam1.
-#include "wide_baseline_stereo/dataset_io.h"
+#include "wide_baseline_stereo/scoring/dataset_io.h"
 #include "wide_baseline_stereo/options_io.h"
-#include "wide_baseline_stereo/pair_pipeline.h"
+#include "wide_baseline_stereo/stereo/pair_pipeline.h"
 #include "image_conversions.h"
 
 #include <camera_calibration_parsers/parse.h>

@@ -560,19 +560,27 @@ void WideBaselineStereoNodelet::Publish(const PairJob& job, const PairResult& re
   motion.failure = result.failure;
   motion.prior = ToPoseMessage(prior);
   motion.refined = ToPoseMessage(refined);
-  for (int i = 0; i < 25; ++i) motion.covariance[i] = result.motion.covariance(i / 5, i % 5);
+  const MotionDiagnostics& d = result.motion.diagnostics;
+  motion.converged = d.converged;
+  motion.covariance_valid = d.covariance_valid;
+  // An unknown covariance is NaN: zeros would read as a perfectly known motion.
+  for (int i = 0; i < 25; ++i) {
+    motion.covariance[i] = d.covariance_valid ? result.motion.covariance(i / 5, i % 5) : NAN;
+  }
   motion.camera0_in_odom = ToPoseMessage(job.earlier.T_odom_camera);
   motion.camera1_in_odom = ToPoseMessage(job.later.T_odom_camera);
   motion.views_swapped = rectified && result.rectification.swapped;
   motion.baseline_m = prior.translation().norm();
   motion.rotation_change_deg = RotationErrorDeg(prior, refined);
   motion.direction_change_deg = DirectionErrorDeg(prior, refined);
-  const MotionDiagnostics& d = result.motion.diagnostics;
   motion.features = d.matching.features;
   motion.matches = d.matching.after_neighbours;
   motion.ransac_inliers = d.ransac_inliers;
   motion.bundle_inliers = d.bundle_inliers;
   motion.rms_residual_px = d.rms_residual_px;
+  motion.dense_correspondences = d.dense_correspondences;
+  motion.dense_iterations = d.dense_iterations;
+  motion.seconds_motion_dense = d.seconds_dense_features + d.seconds_dense_seed + d.seconds_dense_matching + d.seconds_dense_bundle;
   motion.min_disparity_px = result.min_disparity;
   motion.max_disparity_px = result.max_disparity;
   motion.valid_disparities = result.disparity.valid;

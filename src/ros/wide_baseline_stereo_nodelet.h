@@ -6,8 +6,8 @@
 // this class only converts messages, keeps time and counts.
 
 #include "ros_parameters.h"
-#include "wide_baseline_stereo/frame_buffer.h"
-#include "wide_baseline_stereo/pair_pipeline.h"
+#include "wide_baseline_stereo/stereo/frame_buffer.h"
+#include "wide_baseline_stereo/stereo/pair_pipeline.h"
 
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <dynamic_reconfigure/server.h>

@@ -4,8 +4,8 @@
 //   Middlebury 2014 trainingQ and Middlebury 2001/2003: bad-1 %, bad-2 % (on estimates),
 //   bad-2 with missing counted bad, mean |error|, density; KITTI 2012: > 3 px %, density.
 // The disparity range is the dataset's own (calib.txt ndisp, info.txt), 128 for KITTI.
-#include "wide_baseline_stereo/dataset_io.h"
-#include "wide_baseline_stereo/dense_matching.h"
+#include "wide_baseline_stereo/scoring/dataset_io.h"
+#include "wide_baseline_stereo/stereo/dense_matching.h"
 
 #include <opencv2/imgproc.hpp>
 

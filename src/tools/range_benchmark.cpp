@@ -1,67 +1,229 @@
-// range_benchmark [--pairs N] [--config-dir DIR] [--motion refined|truth|prior]
-// The whole wide-baseline chain on simulated pairs, against the simulator's exact depth:
-// odometry prior -> motion refinement -> rectification -> ml disparity -> triangulation.
-// Reports per distance bin the observed range error (RMS, bias) next to the sigma_Z the
-// disparity's sigma_d predicts, and the sub-pixel quality of the disparity: RMS against the
-// true disparity, the histogram of fractional parts (pixel-locking), and observed error over
-// predicted sigma_d.
-#include "wide_baseline_stereo/dense_matching.h"
-#include "wide_baseline_stereo/motion_refinement.h"
-#include "wide_baseline_stereo/rectification.h"
-#include "wide_baseline_stereo/terrain_simulator.h"
+// range_benchmark [--pairs 20] [--config-dir config] [--scenarios desert_ridge_5m,...]
+//                 [--modes refined,opencv,truth] [--heading-sign 1] [--json OUT.json]
+//                 [--<section>.<key> VALUE ...]   (any key of config/wide_baseline_stereo.yaml)
+// The whole wide-baseline chain on simulated pairs against the simulator's exact depth:
+// odometry prior (3 % scale, 1 deg heading drift over the pair) -> motion -> rectification ->
+// dense disparity -> triangulation, each pair rendered once and run through every mode:
+//   refined        the product (sparse, then dense motion refinement)
+//   sparse         the sparse refinement alone (dense_refinement.enabled false)
+//   refined_truth  the product's refinement started at the true motion (convergence test)
+//   opencv         SIFT (4000, ratio 0.8) + findEssentialMat (RANSAC, 1 px) + recoverPose
+//   truth, prior   the true or the odometry motion, not refined (the matcher alone / no refinement)
+// For each distance band it reports the median |dZ|/Z, the signed bias (median dZ/Z) and the
+// RMS, twice: (a) with the baseline length from odometry, (b) with the true length, which leaves
+// the image-based error alone. The rotation error is split on the rectified frame's axes (y is
+// the yaw that shifts every disparity). Also the stage times, and the disparity's sub-pixel
+// quality against the true disparity (RMS, error / sigma_d, fractional parts).
+#include "wide_baseline_stereo/simulation/terrain_simulator.h"
+#include "wide_baseline_stereo/stereo/pair_pipeline.h"
 
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+#include <opencv2/features2d.hpp>
+
+#include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
+#include <map>
+#include <sstream>
 
 namespace wbs = wide_baseline_stereo;
 
 namespace {
 
-struct Bin {
-  double low, high;
-  double squares = 0, sum = 0, predicted = 0;
-  int count = 0;
+struct Scenario {
+  std::string name, file;
+  int first, second;
 };
+
+const std::vector<Scenario>& Scenarios() {
+  static const std::vector<Scenario> all = {{"desert_ridge_5m", "desert_ridge", 0, 2},
+                                            {"desert_ridge_2.5m", "desert_ridge", 0, 1},
+                                            {"crater", "crater", 0, 5},
+                                            {"mars_yard_1m", "mars_yard", 0, 5}};
+  return all;
+}
+
+double SecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+double Median(std::vector<double> values) {
+  if (values.empty()) return NAN;
+  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+  return values[values.size() / 2];
+}
+
+// The OpenCV way (../shared/ANCHORS.md): rotation and direction from SIFT and the essential
+// matrix, the length from odometry.
+bool OpenCvMotion(const cv::Mat& gray0, const cv::Mat& gray1, const wbs::PinholeCamera& camera,
+                  double baseline_m, Eigen::Isometry3d* T_cam0_cam1) {
+  cv::Ptr<cv::SIFT> sift = cv::SIFT::create(4000);
+  std::vector<cv::KeyPoint> k0, k1;
+  cv::Mat d0, d1;
+  sift->detectAndCompute(gray0, cv::noArray(), k0, d0);
+  sift->detectAndCompute(gray1, cv::noArray(), k1, d1);
+  if (k0.size() < 8 || k1.size() < 8) return false;
+  cv::BFMatcher matcher(cv::NORM_L2);
+  std::vector<std::vector<cv::DMatch>> knn;
+  matcher.knnMatch(d0, d1, knn, 2);
+  std::vector<cv::Point2f> p0, p1;
+  for (const auto& pair : knn) {
+    if (pair.size() == 2 && pair[0].distance < 0.8f * pair[1].distance) {
+      p0.push_back(k0[pair[0].queryIdx].pt);
+      p1.push_back(k1[pair[0].trainIdx].pt);
+    }
+  }
+  if (p0.size() < 8) return false;
+  cv::Mat K;
+  cv::eigen2cv(camera.K(), K);
+  cv::Mat mask;
+  const cv::Mat E = cv::findEssentialMat(p0, p1, K, cv::RANSAC, 0.999, 1.0, mask);
+  if (E.rows != 3 || E.cols != 3) return false;
+  cv::Mat R, t;
+  cv::recoverPose(E, p0, p1, K, R, t, mask);
+  Eigen::Matrix3d rotation;
+  Eigen::Vector3d direction;
+  cv::cv2eigen(R, rotation);
+  cv::cv2eigen(t, direction);
+  Eigen::Isometry3d cam1_from_cam0 = Eigen::Isometry3d::Identity();
+  cam1_from_cam0.linear() = rotation;
+  cam1_from_cam0.translation() = baseline_m * direction.normalized();
+  *T_cam0_cam1 = cam1_from_cam0.inverse();
+  return true;
+}
+
+// Per band, over all pairs of one scenario and mode.
+struct BandErrors {
+  std::vector<double> odometry, true_length;  // signed dZ / Z of every compared point
+  double squares_odometry_m = 0, squares_true_m = 0;
+};
+
+struct ModeStats {
+  int pairs = 0, ok = 0;
+  std::vector<double> rotation_deg, axis_x, axis_y, axis_z, direction_deg, baseline_scale_error;
+  std::map<std::string, std::vector<double>> seconds;
+  std::vector<BandErrors> bands = std::vector<BandErrors>(wbs::DepthBandEdges().size() - 1);
+  double disparity_squares = 0, normalised_squares = 0;
+  long disparity_count = 0;
+  std::vector<long> fractions = std::vector<long>(10, 0);
+};
+
+void AddBands(const std::vector<wbs::TriangulatedPoint>& points, const Eigen::Isometry3d& T_cam0_points,
+              const wbs::PinholeCamera& camera, const cv::Mat& depth0, double scale_to_truth, ModeStats* stats) {
+  // The comparison is per point; collect the signed relative errors per band, both ways.
+  const std::vector<double>& edges = wbs::DepthBandEdges();
+  for (int way = 0; way < 2; ++way) {
+    const double scale = way == 0 ? 1.0 : scale_to_truth;
+    for (const wbs::TriangulatedPoint& point : points) {
+      const Eigen::Vector3d p = scale * (T_cam0_points * Eigen::Vector3d(point.x, point.y, point.z));
+      if (!(p.z() > 0)) continue;
+      const double truth = wbs::SampleTruthDepth(depth0, camera.fx * p.x() / p.z() + camera.cx,
+                                                 camera.fy * p.y() / p.z() + camera.cy);
+      if (!std::isfinite(truth)) continue;
+      const auto upper = std::upper_bound(edges.begin(), edges.end(), truth);
+      if (upper == edges.begin() || upper == edges.end()) continue;
+      BandErrors& band = stats->bands[static_cast<size_t>(upper - edges.begin()) - 1];
+      const double error = p.z() - truth;
+      (way == 0 ? band.odometry : band.true_length).push_back(error / truth);
+      (way == 0 ? band.squares_odometry_m : band.squares_true_m) += error * error;
+    }
+  }
+}
+
+// Disparity against the true disparity at each rectified left pixel (smooth surfaces only).
+void AddDisparityQuality(const wbs::Rectification& rectification, const wbs::DisparityResult& disparity,
+                         const wbs::PinholeCamera& camera, const cv::Mat& left_depth, ModeStats* stats) {
+  const Eigen::Matrix3d K_inverse = camera.K().inverse();
+  const double fB = rectification.K_rectified(0, 0) * rectification.baseline_m;
+  for (int v = 0; v < disparity.disparity.rows; v += 2) {
+    for (int u = 0; u < disparity.disparity.cols; u += 2) {
+      const float d = disparity.disparity.at<float>(v, u);
+      if (!std::isfinite(d) || d < 0.5f) continue;
+      const float ox = rectification.map_x[0].at<float>(v, u), oy = rectification.map_y[0].at<float>(v, u);
+      const double depth = wbs::SampleTruthDepth(left_depth, ox, oy);
+      if (!std::isfinite(depth)) continue;
+      const Eigen::Vector3d point = rectification.rectified_from_camera[0] * (depth * K_inverse * Eigen::Vector3d(ox, oy, 1.0));
+      const double d_true = fB / point.z();
+      if (std::abs(d - d_true) >= 3.0) continue;  // gross errors belong to the density figures
+      const double sigma_d = disparity.sigma.at<float>(v, u);
+      stats->disparity_squares += (d - d_true) * (d - d_true);
+      if (std::isfinite(sigma_d) && sigma_d > 0) stats->normalised_squares += std::pow((d - d_true) / sigma_d, 2);
+      ++stats->disparity_count;
+      ++stats->fractions[std::min(9, static_cast<int>((d - std::floor(d)) * 10))];
+    }
+  }
+}
 
 }  // namespace
 
 int main(int argc, char** argv) {
   const wbs::CommandLine line = wbs::ParseCommandLine(argc, argv, {});
-  const int pairs = line.options.count("pairs") ? std::stoi(line.options.at("pairs")) : 5;
-  const std::string config = line.options.count("config_dir") ? line.options.at("config_dir") : "config";
-  // Which motion rectifies: the refined one (the product), or the truth (the matcher alone).
-  const std::string which = line.options.count("motion") ? line.options.at("motion") : "refined";
-  if (which != "refined" && which != "truth" && which != "prior") {
-    std::cerr << "--motion must be refined, truth or prior\n";
+  auto option = [&line](const std::string& key, const std::string& fallback) {
+    return line.options.count(key) ? line.options.at(key) : fallback;
+  };
+  const int pairs = std::stoi(option("pairs", "20"));
+  const std::string config = option("config_dir", "config");
+  const double heading_sign = std::stod(option("heading_sign", "1"));
+  std::vector<std::string> modes, wanted_scenarios;
+  for (auto [text, list] : {std::make_pair(option("modes", "refined,opencv,truth"), &modes),
+                            std::make_pair(option("scenarios", "desert_ridge_5m,desert_ridge_2.5m,crater,mars_yard_1m"),
+                                           &wanted_scenarios)}) {
+    std::stringstream stream(text);
+    std::string item;
+    while (std::getline(stream, item, ',')) list->push_back(item);
+  }
+  for (const std::string& mode : modes) {
+    if (mode != "refined" && mode != "sparse" && mode != "refined_truth" && mode != "opencv" && mode != "truth" &&
+        mode != "prior") {
+      std::cerr << "--modes: '" << mode << "' is not one of refined, sparse, refined_truth, opencv, truth, prior\n";
+      return 2;
+    }
+  }
+  wbs::PairPipelineOptions pipeline;
+  const std::string loaded = wbs::LoadYamlSections(config + "/wide_baseline_stereo.yaml", pipeline.Sections());
+  // Any pipeline key overrides the YAML, e.g. --dense_refinement.enabled false.
+  const std::string applied =
+      loaded.empty() ? wbs::ApplyCommandLine(line, {"pairs", "config_dir", "heading_sign", "modes", "scenarios", "json"},
+                                             pipeline.Fields())
+                     : loaded;
+  if (!applied.empty()) {
+    std::cerr << applied << "\n";
     return 2;
   }
-  for (const auto& [name, first, second] :
-       {std::make_tuple(std::string("desert_ridge"), 0, 2), std::make_tuple(std::string("crater"), 0, 5)}) {
-    std::vector<Bin> bins;
-    for (double edge = 2; edge < 2000; edge *= 2) bins.push_back({edge, edge * 2});
-    double disparity_squares = 0, normalised_squares = 0;
-    int disparity_count = 0, refined = 0;
-    std::vector<int> fractions(10, 0);
-    double baseline = 0, rotation_error_sum = 0;
+  std::ostringstream json;
+  json << "{\"pairs_per_scenario\": " << pairs << ", \"heading_sign\": " << heading_sign << ", \"scenarios\": {";
+  bool first_scenario = true;
+  for (const Scenario& scenario_entry : Scenarios()) {
+    if (std::find(wanted_scenarios.begin(), wanted_scenarios.end(), scenario_entry.name) == wanted_scenarios.end()) {
+      continue;
+    }
+    std::map<std::string, ModeStats> by_mode;
+    double baseline = 0;
     for (int seed = 1; seed <= pairs; ++seed) {
       wbs::ScenarioOptions scenario;
-      std::string error = scenario.LoadYaml(config + "/scenarios/" + name + ".yaml");
+      const std::string error = scenario.LoadYaml(config + "/scenarios/" + scenario_entry.file + ".yaml");
       if (!error.empty()) {
         std::cerr << error << "\n";
         return 2;
       }
       scenario.terrain.seed = seed;
+      const int first = scenario_entry.first, second = scenario_entry.second;
+      if (scenario.path.frames <= second) scenario.path.frames = second + 1;
       const wbs::TerrainWorld world(scenario.terrain, wbs::PathPolyline(scenario.path, 0.5));
       const auto frames = wbs::FramePoses(scenario.path, world);
-      const auto dense = wbs::DensePoses(scenario.path, world, scenario.odometry.rate_hz);
+      const auto dense_poses = wbs::DensePoses(scenario.path, world, scenario.odometry.rate_hz);
       wbs::OdometryOptions odometry = scenario.odometry;
       odometry.drift_percent = 3.0;
-      odometry.heading_drift_deg_per_m = 1.0 / (frames[second].distance_m - frames[first].distance_m);
-      const auto odom = wbs::SimulateOdometry(dense, odometry, 2000 + seed);
+      odometry.heading_drift_deg_per_m =
+          heading_sign * 1.0 / (frames[second].distance_m - frames[first].distance_m);
+      const auto odom = wbs::SimulateOdometry(dense_poses, odometry, 2000 + seed);
       auto index_of = [&](double time) {
-        for (size_t i = 0; i < dense.size(); ++i) {
-          if (std::abs(dense[i].time_s - time) < 1e-9) return i;
+        for (size_t i = 0; i < dense_poses.size(); ++i) {
+          if (std::abs(dense_poses[i].time_s - time) < 1e-9) return i;
         }
         return size_t(0);
       };
@@ -71,88 +233,178 @@ int main(int argc, char** argv) {
       const Eigen::Isometry3d prior =
           (odom[index_of(frames[first].time_s)].world_from_base() * base_from_camera).inverse() *
           (odom[index_of(frames[second].time_s)].world_from_base() * base_from_camera);
+      const Eigen::Isometry3d truth = w0.inverse() * w1;
       const auto f0 = wbs::RenderFrame(world, scenario.camera, w0, seed * 10 + 1);
       const auto f1 = wbs::RenderFrame(world, scenario.camera, w1, seed * 10 + 2);
       const Eigen::Matrix3d K = scenario.camera.K();
       const wbs::PinholeCamera camera{K(0, 0), K(1, 1), K(0, 2), K(1, 2), scenario.camera.width,
                                       scenario.camera.height};
-      const wbs::MotionResult motion = wbs::RefineMotion(f0.mono, f1.mono, camera, prior, wbs::MotionOptions());
-      const Eigen::Isometry3d truth = w0.inverse() * w1;
-      const Eigen::Isometry3d T = which == "truth" ? truth : which == "prior" ? prior
-                                  : motion.ok ? motion.T_cam0_cam1 : prior;
-      rotation_error_sum += wbs::RotationErrorDeg(T, truth);
-      refined += motion.ok;
-      const wbs::Rectification rectification = wbs::Rectify(camera, {}, T, wbs::RectifyOptions());
-      if (!rectification.ok) {
-        std::cerr << name << " seed " << seed << ": not rectified: " << rectification.refusal << "\n";
-        continue;
-      }
-      const cv::Mat left = wbs::RemapView(rectification, 0, rectification.swapped ? f1.mono : f0.mono);
-      const cv::Mat right = wbs::RemapView(rectification, 1, rectification.swapped ? f0.mono : f1.mono);
-      const cv::Mat& left_depth = rectification.swapped ? f1.depth : f0.depth;
-      const double fB = rectification.K_rectified(0, 0) * rectification.baseline_m;
-      baseline = rectification.baseline_m;
-      wbs::DenseMatchOptions options;
-      options.min_disparity = std::max(0, static_cast<int>(fB / 5000.0));
-      options.num_disparities = std::min(camera.width / 2, static_cast<int>(std::ceil(fB / 3.0))) -
-                                options.min_disparity + 1;
-      const wbs::DisparityResult disparity = wbs::ComputeDisparity(left, right, options);
-      // Truth at each rectified left pixel: the original pixel's depth, moved into the
-      // rectified frame with the TRUE rotation (the estimate's own errors count against it).
-      const Eigen::Matrix3d K_inverse = K.inverse();
-      const Eigen::Matrix3d rect_from_camera = rectification.rectified_from_camera[0];
-      for (int v = 0; v < left.rows; v += 2) {
-        for (int u = 0; u < left.cols; u += 2) {
-          const float d = disparity.disparity.at<float>(v, u);
-          if (!std::isfinite(d) || d < 0.5f) continue;
-          const float ox = rectification.map_x[0].at<float>(v, u), oy = rectification.map_y[0].at<float>(v, u);
-          const int px = static_cast<int>(std::lround(ox)), py = static_cast<int>(std::lround(oy));
-          if (px < 0 || py < 0 || px >= camera.width || py >= camera.height) continue;
-          const float depth = left_depth.at<float>(py, px);
-          if (!std::isfinite(depth)) continue;
-          const Eigen::Vector3d point = rect_from_camera * (depth * K_inverse * Eigen::Vector3d(ox, oy, 1.0));
-          const double z_true = point.z(), z = fB / d;
-          const double sigma_d = disparity.sigma.at<float>(v, u);
-          const double d_true = fB / z_true;
-          // Compare disparities where the surface is smooth (not at depth edges).
-          if (std::abs(d - d_true) < 3.0) {
-            disparity_squares += (d - d_true) * (d - d_true);
-            normalised_squares += std::pow((d - d_true) / sigma_d, 2);
-            ++disparity_count;
-            const double fraction = d - std::floor(d);
-            ++fractions[std::min(9, static_cast<int>(fraction * 10))];
-          } else {
-            continue;  // gross errors are counted by the density figures, not here
+      baseline = truth.translation().norm();
+      for (const std::string& mode : modes) {
+        ModeStats& stats = by_mode[mode];
+        ++stats.pairs;
+        Eigen::Isometry3d T = prior;
+        auto start = std::chrono::steady_clock::now();
+        if (mode == "refined" || mode == "sparse" || mode == "refined_truth") {
+          wbs::MotionOptions motion = pipeline.motion;
+          if (mode == "sparse") motion.dense_refinement.enabled = false;
+          Eigen::Isometry3d from = prior;
+          if (mode == "refined_truth") {
+            from.linear() = truth.linear();
+            from.translation() = truth.translation().normalized() * prior.translation().norm();
           }
-          for (Bin& bin : bins) {
-            if (z_true >= bin.low && z_true < bin.high) {
-              bin.squares += (z - z_true) * (z - z_true);
-              bin.sum += z - z_true;
-              bin.predicted += std::pow(z_true * z_true * sigma_d / fB, 2);
-              ++bin.count;
-            }
+          const wbs::MotionResult result = wbs::RefineMotion(f0.mono, f1.mono, camera, from, motion);
+          const wbs::MotionDiagnostics& d = result.diagnostics;
+          stats.seconds["motion"].push_back(SecondsSince(start));
+          stats.seconds["sparse_features"].push_back(d.seconds_high_pass + d.seconds_features);
+          stats.seconds["sparse_matching"].push_back(d.seconds_matching);
+          stats.seconds["sparse_ransac_bundle"].push_back(d.seconds_ransac + d.seconds_bundle);
+          stats.seconds["dense_features"].push_back(d.seconds_dense_features);
+          stats.seconds["dense_seed"].push_back(d.seconds_dense_seed);
+          stats.seconds["dense_matching"].push_back(d.seconds_dense_matching);
+          stats.seconds["dense_bundle"].push_back(d.seconds_dense_bundle);
+          stats.seconds["dense_iterations"].push_back(d.dense_iterations);
+          stats.seconds["dense_correspondences"].push_back(d.dense_correspondences);
+          stats.seconds["dense_bundle_inliers"].push_back(d.dense_iterations ? d.bundle_inliers : 0);
+          if (std::getenv("WBS_VERBOSE")) {
+            const wbs::MatchingStats& m = d.dense_matching;
+            std::fprintf(stderr, "%s seed %d %s: dense pixels %d searched %d matched %d unambiguous %d precise %d "
+                         "coherent %d, bundle inliers %d, rms %.3f px, rotation error %.4f deg\n",
+                         scenario_entry.name.c_str(), seed, mode.c_str(), m.features, m.searched, m.matched,
+                         m.after_ambiguity, m.after_position_std, m.after_neighbours, d.bundle_inliers,
+                         d.rms_residual_px, wbs::RotationErrorDeg(result.T_cam0_cam1, truth));
           }
+          if (!result.ok) {
+            std::cerr << scenario_entry.name << " seed " << seed << " " << mode << ": " << d.failure << "\n";
+            continue;
+          }
+          if (!d.dense_failure.empty()) {
+            std::cerr << scenario_entry.name << " seed " << seed << " " << mode << ": dense: " << d.dense_failure << "\n";
+          }
+          T = result.T_cam0_cam1;
+        } else if (mode == "opencv") {
+          if (!OpenCvMotion(f0.mono, f1.mono, camera, prior.translation().norm(), &T)) {
+            std::cerr << scenario_entry.name << " seed " << seed << " opencv: no motion\n";
+            continue;
+          }
+          stats.seconds["motion"].push_back(SecondsSince(start));
+        } else if (mode == "truth") {
+          T.linear() = truth.linear();
+          T.translation() = truth.translation().normalized() * prior.translation().norm();
         }
+        start = std::chrono::steady_clock::now();
+        const wbs::Rectification rectification = wbs::Rectify(camera, {}, T, pipeline.rectify);
+        if (!rectification.ok) {
+          std::cerr << scenario_entry.name << " seed " << seed << " " << mode << ": " << rectification.refusal << "\n";
+          continue;
+        }
+        const bool swapped = rectification.swapped;
+        const cv::Mat left = wbs::RemapView(rectification, 0, swapped ? f1.mono : f0.mono);
+        const cv::Mat right = wbs::RemapView(rectification, 1, swapped ? f0.mono : f1.mono);
+        stats.seconds["rectify"].push_back(SecondsSince(start));
+        // The disparity range as ProcessPair sets it.
+        const double fB = rectification.K_rectified(0, 0) * rectification.baseline_m;
+        wbs::DenseMatchOptions dense = pipeline.dense;
+        dense.min_disparity = std::max(0, static_cast<int>(std::floor(fB / pipeline.max_depth_m)));
+        const int widest = static_cast<int>(camera.width * pipeline.max_disparity_fraction);
+        dense.num_disparities =
+            std::min(widest, static_cast<int>(std::ceil(fB / pipeline.min_depth_m))) - dense.min_disparity + 1;
+        start = std::chrono::steady_clock::now();
+        const wbs::DisparityResult disparity = wbs::ComputeDisparity(left, right, dense);
+        stats.seconds["disparity"].push_back(SecondsSince(start));
+        if (!disparity.error.empty()) continue;
+        const Eigen::Matrix3d& Kr = rectification.K_rectified;
+        start = std::chrono::steady_clock::now();
+        const std::vector<wbs::TriangulatedPoint> points =
+            wbs::Triangulate(disparity.disparity, disparity.sigma, left, Kr(0, 0), Kr(0, 2), Kr(1, 2),
+                             rectification.baseline_m, pipeline.triangulation);
+        stats.seconds["triangulate"].push_back(SecondsSince(start));
+        ++stats.ok;
+        // Camera 0's depth and frame, whichever view became left.
+        AddBands(points, rectification.T_cam0_left_rectified, camera, f0.depth,
+                 truth.translation().norm() / T.translation().norm(), &stats);
+        AddDisparityQuality(rectification, disparity, camera, swapped ? f1.depth : f0.depth, &stats);
+        // Error axes on the rectified frame of camera 0: x along the baseline, y the yaw.
+        const Eigen::Matrix3d rect_from_cam0 = rectification.T_cam0_left_rectified.rotation().transpose();
+        const Eigen::Vector3d axes = wbs::RotationErrorAxesDeg(T, truth, rect_from_cam0);
+        stats.rotation_deg.push_back(wbs::RotationErrorDeg(T, truth));
+        stats.axis_x.push_back(std::abs(axes.x()));
+        stats.axis_y.push_back(axes.y());
+        stats.axis_z.push_back(std::abs(axes.z()));
+        stats.direction_deg.push_back(wbs::DirectionErrorDeg(T, truth));
+        stats.baseline_scale_error.push_back(T.translation().norm() / truth.translation().norm() - 1);
       }
     }
-    std::printf("\n== %s, frames %d-%d (baseline %.1f m), %d pairs, %d refined; rectified with the "
-                "%s motion, mean rotation error %.4f deg\n",
-                name.c_str(), first, second, baseline, pairs, refined, which.c_str(),
-                rotation_error_sum / pairs);
-    std::printf("  disparity RMS against the truth (|error| < 3 px): %.3f px over %d pixels; "
-                "RMS of error / sigma_d: %.2f\n",
-                std::sqrt(disparity_squares / std::max(1, disparity_count)), disparity_count,
-                std::sqrt(normalised_squares / std::max(1, disparity_count)));
-    std::printf("  fractional parts (tenths):");
-    for (int f : fractions) std::printf(" %.3f", static_cast<double>(f) / std::max(1, disparity_count));
-    std::printf("\n  %-14s %8s %12s %12s %14s\n", "range m", "points", "RMS err m", "bias m",
-                "predicted sZ m");
-    for (const Bin& bin : bins) {
-      if (bin.count < 50) continue;
-      std::printf("  %5.0f-%-8.0f %8d %12.3f %12.3f %14.3f\n", bin.low, bin.high, bin.count,
-                  std::sqrt(bin.squares / bin.count), bin.sum / bin.count,
-                  std::sqrt(bin.predicted / bin.count));
+    std::printf("\n== %s (frames %d-%d, baseline %.2f m), %d pairs; odometry 3 %% scale, %+.0f deg heading over the pair\n",
+                scenario_entry.name.c_str(), scenario_entry.first, scenario_entry.second, baseline, pairs,
+                heading_sign);
+    json << (first_scenario ? "" : ",") << "\n \"" << scenario_entry.name << "\": {\"baseline_m\": "
+         << wbs::JsonNumber(baseline) << ", \"modes\": {";
+    first_scenario = false;
+    bool first_mode = true;
+    for (const std::string& mode : modes) {
+      ModeStats& s = by_mode[mode];
+      std::vector<double> abs_yaw;
+      for (double y : s.axis_y) abs_yaw.push_back(std::abs(y));
+      std::printf("  -- %s: %d/%d pairs; rotation error median %.4f deg (axes x %.4f, y(yaw) %.4f [signed median %+.4f], "
+                  "z %.4f), direction %.3f deg, baseline-length error median %+.2f %%\n",
+                  mode.c_str(), s.ok, s.pairs, Median(s.rotation_deg), Median(s.axis_x), Median(abs_yaw),
+                  Median(s.axis_y), Median(s.axis_z), Median(s.direction_deg), 100 * Median(s.baseline_scale_error));
+      std::printf("     %-12s %9s | %28s | %28s\n", "band m", "points", "odometry length: med|e| bias RMS m",
+                  "true length: med|e| bias RMS m");
+      json << (first_mode ? "" : ",") << "\n  \"" << mode << "\": {\"ok\": " << s.ok << ", \"pairs\": " << s.pairs
+           << ", \"rotation_error_deg\": " << wbs::JsonNumber(Median(s.rotation_deg))
+           << ", \"rotation_error_axes_deg\": [" << wbs::JsonNumber(Median(s.axis_x)) << ", "
+           << wbs::JsonNumber(Median(abs_yaw)) << ", " << wbs::JsonNumber(Median(s.axis_z)) << "]"
+           << ", \"yaw_signed_median_deg\": " << wbs::JsonNumber(Median(s.axis_y))
+           << ", \"direction_error_deg\": " << wbs::JsonNumber(Median(s.direction_deg)) << ", \"bands\": [";
+      first_mode = false;
+      const std::vector<double>& edges = wbs::DepthBandEdges();
+      bool first_band = true;
+      for (size_t b = 0; b < s.bands.size(); ++b) {
+        const BandErrors& band = s.bands[b];
+        if (band.odometry.size() < 200) continue;
+        auto abs_median = [](const std::vector<double>& values) {
+          std::vector<double> magnitudes;
+          for (double v : values) magnitudes.push_back(std::abs(v));
+          return Median(magnitudes);
+        };
+        const double rms_odometry = std::sqrt(band.squares_odometry_m / band.odometry.size());
+        const double rms_true = std::sqrt(band.squares_true_m / std::max<size_t>(1, band.true_length.size()));
+        std::printf("     %5.0f-%-6.0f %9zu | %8.2f %% %+8.2f %% %9.2f | %8.2f %% %+8.2f %% %9.2f\n", edges[b],
+                    edges[b + 1], band.odometry.size(), 100 * abs_median(band.odometry), 100 * Median(band.odometry),
+                    rms_odometry, 100 * abs_median(band.true_length), 100 * Median(band.true_length), rms_true);
+        json << (first_band ? "" : ", ") << "{\"min_m\": " << edges[b] << ", \"max_m\": " << edges[b + 1]
+             << ", \"points\": " << band.odometry.size()
+             << ", \"odometry_length\": {\"median_abs_relative\": " << wbs::JsonNumber(abs_median(band.odometry))
+             << ", \"bias_relative\": " << wbs::JsonNumber(Median(band.odometry))
+             << ", \"rms_m\": " << wbs::JsonNumber(rms_odometry) << "}, \"true_length\": {\"median_abs_relative\": "
+             << wbs::JsonNumber(abs_median(band.true_length))
+             << ", \"bias_relative\": " << wbs::JsonNumber(Median(band.true_length))
+             << ", \"rms_m\": " << wbs::JsonNumber(rms_true) << "}}";
+        first_band = false;
+      }
+      json << "], \"seconds_median\": {";
+      std::printf("     seconds (median):");
+      bool first_stage = true;
+      for (const auto& [stage, values] : s.seconds) {
+        std::printf(" %s %.3g", stage.c_str(), Median(values));
+        json << (first_stage ? "" : ", ") << wbs::JsonString(stage) << ": " << wbs::JsonNumber(Median(values));
+        first_stage = false;
+      }
+      json << "}}";
+      const long n = std::max(1L, s.disparity_count);
+      std::printf("\n     disparity vs truth (|e| < 3 px): RMS %.3f px over %ld px, RMS(e / sigma_d) %.2f; fractional parts:",
+                  std::sqrt(s.disparity_squares / n), s.disparity_count, std::sqrt(s.normalised_squares / n));
+      for (long f : s.fractions) std::printf(" %.3f", static_cast<double>(f) / n);
+      std::printf("\n");
     }
+    json << "}}";
+    std::fflush(stdout);
+  }
+  json << "\n}}\n";
+  if (line.options.count("json")) {
+    std::ofstream(line.options.at("json")) << json.str();
   }
   return 0;
 }

@@ -1,8 +1,8 @@
 // scdqem_benchmark [KITTI_DIR] [--repeat N]: speed of SCDQEM scoring, our SURF against OpenCV's
 // SIFT on the same images in the same run. Without KITTI_DIR it uses seeded synthetic
 // 1242x375 pairs. Prints seconds and ratios; not a test (timings on shared machines are noisy).
-#include "wide_baseline_stereo/dataset_io.h"
-#include "wide_baseline_stereo/scdqem.h"
+#include "wide_baseline_stereo/scoring/dataset_io.h"
+#include "wide_baseline_stereo/scoring/scdqem.h"
 
 #include <opencv2/imgproc.hpp>
 

@@ -3,8 +3,8 @@
 // bottom row first, NaN where undefined, as Middlebury writes it), D.png (colour map for people)
 // and, for ml, D_sigma.pfm. Other options: --min-disparity, --section-free keys of
 // DenseMatchOptions (e.g. --window-radius-px 3 --left-right-check).
-#include "wide_baseline_stereo/dataset_io.h"
-#include "wide_baseline_stereo/dense_matching.h"
+#include "wide_baseline_stereo/scoring/dataset_io.h"
+#include "wide_baseline_stereo/stereo/dense_matching.h"
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>

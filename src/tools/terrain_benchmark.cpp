@@ -1,7 +1,7 @@
 // terrain_benchmark SCENARIO.yaml... [--threads N] [--sheet-dir DIR] [--width W --height H]
 // Seconds per rendered frame (on N threads, default 1), peak memory, the depths in view and
 // the disparities that 2 m and 5 m baselines give; optionally a contact sheet per scenario.
-#include "wide_baseline_stereo/terrain_simulator.h"
+#include "wide_baseline_stereo/simulation/terrain_simulator.h"
 
 #include <opencv2/imgcodecs.hpp>
 

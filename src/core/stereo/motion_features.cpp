@@ -1,5 +1,5 @@
 // High-pass filter, Förstner interest operator and hierarchical SAD matching.
-#include "wide_baseline_stereo/motion_refinement.h"
+#include "wide_baseline_stereo/stereo/motion_refinement.h"
 
 #include <opencv2/imgproc.hpp>
 
@@ -80,15 +80,12 @@ inline float Bilinear(const cv::Mat& image, double x, double y) {
          ty * ((1 - tx) * row1[x0] + tx * row1[x0 + 1]);
 }
 
-// Gauss-Newton on an affine warp x1 = t + A (x0 - c0) of the template of image 0 around c0
-// into image 1 (forward additive Lucas-Kanade). Returns false if it leaves the image, shears
-// or shrinks implausibly, or moves more than 2 px from the start. `std_px` from the covariance
-// of the translation: sigma_r^2 (J^T J)^-1.
-bool RefineAffine(const cv::Mat& image0, const cv::Mat& image1, const cv::Mat& gx1,
-                  const cv::Mat& gy1, const cv::Point& c0, int radius, cv::Point2d* t,
-                  double* std_px) {
+}  // namespace
+
+bool RefineAffineMatch(const cv::Mat& image0, const cv::Mat& image1, const cv::Mat& gx1,
+                       const cv::Mat& gy1, const cv::Point& c0, int radius, double* a, cv::Point2d* t,
+                       double* std_px) {
   const cv::Point2d start = *t;
-  double a[4] = {1, 0, 0, 1};  // A row-major
   const int n = (2 * radius + 1) * (2 * radius + 1);
   for (int iteration = 0; iteration < 15; ++iteration) {
     Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
@@ -126,7 +123,6 @@ bool RefineAffine(const cv::Mat& image0, const cv::Mat& image1, const cv::Mat& g
   return false;
 }
 
-}  // namespace
 
 std::vector<OptionField> HighPassOptions::Fields() { return {{"sigma_px", &sigma_px}}; }
 std::string HighPassOptions::Check() const {
@@ -366,7 +362,8 @@ std::vector<Match> MatchFeatures(const cv::Mat& image0, const cv::Mat& image1,
         }
         cv::Point2d t(match.position1.x, match.position1.y);
         double std_px = 0.0;
-        if (!RefineAffine(image0, image1, gx1, gy1, c0, ar, &t, &std_px)) continue;
+        double affine[4] = {1, 0, 0, 1};
+        if (!RefineAffineMatch(image0, image1, gx1, gy1, c0, ar, affine, &t, &std_px)) continue;
         match.position1 = cv::Point2f(static_cast<float>(t.x), static_cast<float>(t.y));
         match.position_std = static_cast<float>(std_px);
       }

@@ -1,6 +1,6 @@
 // RANSAC on the essential matrix and the Levenberg-Marquardt refinement, and the pipeline.
-#include "wide_baseline_stereo/motion_cost.h"
-#include "wide_baseline_stereo/motion_refinement.h"
+#include "wide_baseline_stereo/stereo/motion_cost.h"
+#include "wide_baseline_stereo/stereo/motion_refinement.h"
 
 #include <ceres/ceres.h>
 #include <ceres/covariance.h>
@@ -24,16 +24,17 @@ Eigen::Vector2d Normalized(const PinholeCamera& camera, const cv::Point2f& x) {
 }
 
 // Inverse depth of a correspondence under cam1_from_cam0 = [R | b]: least squares on
-// rho in  x1 ~ R x0 + rho b  (linear in rho after cross-multiplying with x1).
+// rho in  x1 ~ R x0 + rho b  (linear in rho after cross-multiplying with x1), not below
+// `lowest`: a start clamped at zero would hold distant points against a wrong rotation.
 double TriangulateInverseDepth(const Eigen::Matrix3d& R, const Eigen::Vector3d& b,
-                               const Eigen::Vector2d& x0, const Eigen::Vector2d& x1) {
+                               const Eigen::Vector2d& x0, const Eigen::Vector2d& x1, double lowest) {
   const Eigen::Vector3d r = R * Eigen::Vector3d(x0.x(), x0.y(), 1.0);
   // (r + rho b) x (x1, 1) = 0: two independent rows.
   const double a1 = b.x() - x1.x() * b.z(), c1 = r.x() - x1.x() * r.z();
   const double a2 = b.y() - x1.y() * b.z(), c2 = r.y() - x1.y() * r.z();
   const double denominator = a1 * a1 + a2 * a2;
   if (denominator < 1e-18) return 0.0;
-  return std::max(0.0, -(a1 * c1 + a2 * c2) / denominator);
+  return std::max(lowest, -(a1 * c1 + a2 * c2) / denominator);
 }
 
 }  // namespace
@@ -66,7 +67,11 @@ std::vector<OptionField> BundleOptions::Fields() {
           {"inlier_threshold_px", &inlier_threshold_px},
           {"prior_rotation_sigma_deg", &prior_rotation_sigma_deg},
           {"prior_direction_sigma_deg", &prior_direction_sigma_deg},
-          {"match_sigma_px", &match_sigma_px}};
+          {"match_sigma_px", &match_sigma_px},
+          {"weight_by_position_std", &weight_by_position_std},
+          {"min_position_std_px", &min_position_std_px},
+          {"max_negative_disparity_px", &max_negative_disparity_px},
+          {"require_convergence", &require_convergence}};
 }
 std::string BundleOptions::Check() const {
   if (loss != "cauchy" && loss != "huber" && loss != "none") {
@@ -79,13 +84,42 @@ std::string BundleOptions::Check() const {
     return "prior sigmas must be >= 0 (0 = off)";
   }
   if (!(match_sigma_px > 0)) return "match_sigma_px must be > 0";
+  if (!(min_position_std_px > 0)) return "min_position_std_px must be > 0";
+  if (!(max_negative_disparity_px >= 0)) return "max_negative_disparity_px must be >= 0";
+  return "";
+}
+
+std::vector<OptionField> DenseRefinementOptions::Fields() {
+  return {{"enabled", &enabled},
+          {"grid_columns", &grid_columns},
+          {"grid_rows", &grid_rows},
+          {"max_correspondences", &max_correspondences},
+          {"min_strength", &min_strength},
+          {"min_roundness", &min_roundness},
+          {"seed_pyramid_level", &seed_pyramid_level},
+          {"seed_min_depth_m", &seed_min_depth_m},
+          {"max_position_std_px", &max_position_std_px},
+          {"max_iterations", &max_iterations},
+          {"stop_rotation_change_deg", &stop_rotation_change_deg}};
+}
+std::string DenseRefinementOptions::Check() const {
+  if (grid_columns < 1 || grid_rows < 1) return "grid_columns and grid_rows must be >= 1";
+  if (max_correspondences < 12) return "max_correspondences must be >= 12";
+  if (!(min_strength >= 0)) return "min_strength must be >= 0";
+  if (!(min_roundness >= 0 && min_roundness <= 1)) return "min_roundness must be in [0, 1]";
+  if (seed_pyramid_level < 0 || seed_pyramid_level > 3) return "seed_pyramid_level must be in 0..3";
+  if (!(seed_min_depth_m > 0)) return "seed_min_depth_m must be > 0";
+  if (!(max_position_std_px > 0)) return "max_position_std_px must be > 0";
+  if (max_iterations < 1) return "max_iterations must be >= 1";
+  if (!(stop_rotation_change_deg > 0)) return "stop_rotation_change_deg must be > 0";
   return "";
 }
 
 std::vector<YamlSection> MotionOptions::Sections() {
   return {{"high_pass", high_pass.Fields()}, {"forstner", forstner.Fields()},
           {"matching", matching.Fields()},   {"ransac", ransac.Fields()},
-          {"bundle", bundle.Fields()},       {"motion", {{"min_matches", &min_matches}}}};
+          {"bundle", bundle.Fields()},       {"dense_refinement", dense_refinement.Fields()},
+          {"motion", {{"min_matches", &min_matches}}}};
 }
 
 std::vector<OptionField> MotionOptions::Fields() {
@@ -100,7 +134,8 @@ std::string MotionOptions::Check() const {
   for (const auto& [name, problem] :
        {std::make_pair("high_pass", high_pass.Check()), std::make_pair("forstner", forstner.Check()),
         std::make_pair("matching", matching.Check()), std::make_pair("ransac", ransac.Check()),
-        std::make_pair("bundle", bundle.Check())}) {
+        std::make_pair("bundle", bundle.Check()),
+        std::make_pair("dense_refinement", dense_refinement.Check())}) {
     if (!problem.empty()) return std::string(name) + "." + problem;
   }
   if (min_matches < 6) return "min_matches must be >= 6";
@@ -109,7 +144,7 @@ std::string MotionOptions::Check() const {
 
 MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCamera& camera,
                                const Eigen::Isometry3d& prior_T_cam0_cam1,
-                               const MotionOptions& options) {
+                               const MotionOptions& options, const Eigen::Isometry3d* start_T_cam0_cam1) {
   MotionResult result;
   MotionDiagnostics& d = result.diagnostics;
   const double baseline = prior_T_cam0_cam1.translation().norm();
@@ -154,18 +189,28 @@ MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCam
     return result;
   }
 
-  // Levenberg-Marquardt from the prior: cam1_from_cam0 = [R | B t].
+  // Levenberg-Marquardt from the start (the prior unless given): cam1_from_cam0 = [R | B t].
   start = std::chrono::steady_clock::now();
-  const Eigen::Isometry3d prior_cam1_from_cam0 = prior_T_cam0_cam1.inverse();
-  Eigen::AngleAxisd prior_rotation(prior_cam1_from_cam0.rotation());
-  double rotation[3];
-  Eigen::Map<Eigen::Vector3d> rotation_vector(rotation);
-  rotation_vector = prior_rotation.angle() * prior_rotation.axis();
-  double direction[3];
-  Eigen::Map<Eigen::Vector3d> direction_vector(direction);
-  direction_vector = prior_cam1_from_cam0.translation().normalized();
-  const double prior_axis_angle[3] = {rotation[0], rotation[1], rotation[2]};
-  const double prior_direction[3] = {direction[0], direction[1], direction[2]};
+  auto axis_angle_and_direction = [](const Eigen::Isometry3d& T_cam0_cam1, double* axis_angle, double* unit) {
+    const Eigen::Isometry3d cam1_from_cam0 = T_cam0_cam1.inverse();
+    const Eigen::AngleAxisd angle_axis(cam1_from_cam0.rotation());
+    Eigen::Map<Eigen::Vector3d> rotation_vector(axis_angle), direction_vector(unit);
+    rotation_vector = angle_axis.angle() * angle_axis.axis();
+    direction_vector = cam1_from_cam0.translation().normalized();
+  };
+  double prior_axis_angle[3], prior_direction[3], rotation[3], direction[3];
+  axis_angle_and_direction(prior_T_cam0_cam1, prior_axis_angle, prior_direction);
+  axis_angle_and_direction(start_T_cam0_cam1 ? *start_T_cam0_cam1 : prior_T_cam0_cam1, rotation, direction);
+  // rho = d / (f B): the lowest inverse depth the bound allows.
+  const double lowest_inverse_depth =
+      -options.bundle.max_negative_disparity_px / (std::max(camera.fx, camera.fy) * baseline);
+  // (match_sigma / position std)^2, or 1 where matches are not weighted.
+  auto weight_of = [&options](const Match& match) {
+    if (!options.bundle.weight_by_position_std || !(match.position_std > 0)) return 1.0;
+    const double ratio =
+        options.bundle.match_sigma_px / std::max<double>(match.position_std, options.bundle.min_position_std_px);
+    return ratio * ratio;
+  };
 
   for (int pass = 0; pass < 3; ++pass) {
     // Pass 0 on the RANSAC inliers; pass 1 on those within inlier_threshold_px; pass 2 on those
@@ -180,15 +225,18 @@ MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCam
     for (size_t i = 0; i < matches.size(); ++i) {
       const Eigen::Vector2d x0 = Normalized(camera, matches[i].position0);
       const Eigen::Vector2d x1 = Normalized(camera, matches[i].position1);
-      inverse_depths[i] = TriangulateInverseDepth(R, b, x0, x1);
+      inverse_depths[i] = TriangulateInverseDepth(R, b, x0, x1, lowest_inverse_depth);
       ceres::LossFunction* loss = nullptr;
       if (options.bundle.loss == "cauchy") loss = new ceres::CauchyLoss(options.bundle.loss_scale_px);
       if (options.bundle.loss == "huber") loss = new ceres::HuberLoss(options.bundle.loss_scale_px);
+      if (weight_of(matches[i]) != 1.0) {
+        loss = new ceres::ScaledLoss(loss, weight_of(matches[i]), ceres::TAKE_OWNERSHIP);
+      }
       problem.AddResidualBlock(
           ReprojectionCost::Create(x0, Eigen::Vector2d(matches[i].position1.x, matches[i].position1.y),
                                    camera.fx, camera.fy, camera.cx, camera.cy, baseline),
           loss, rotation, direction, &inverse_depths[i]);
-      problem.SetParameterLowerBound(&inverse_depths[i], 0, 0.0);
+      problem.SetParameterLowerBound(&inverse_depths[i], 0, lowest_inverse_depth);
     }
     problem.SetManifold(direction, new ceres::SphereManifold<3>());
     // Prior residual (value - prior) / sigma, in units of the match noise.
@@ -237,11 +285,12 @@ MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCam
       threshold = std::min(threshold, std::max(1e-4, 6.0 * sorted[sorted.size() / 2]));
     }
     std::vector<Match> kept;
-    double squares = 0.0;
+    double squares = 0.0, weighted_squares = 0.0;
     for (size_t i = 0; i < matches.size(); ++i) {
       if (norms[i] <= threshold) {
         kept.push_back(matches[i]);
         squares += norms[i] * norms[i];
+        weighted_squares += weight_of(matches[i]) * norms[i] * norms[i];
       }
     }
     d.bundle_inliers = static_cast<int>(kept.size());
@@ -263,7 +312,8 @@ MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCam
         covariance.GetCovarianceBlockInTangentSpace(rotation, rotation, rr);
         covariance.GetCovarianceBlockInTangentSpace(rotation, direction, rd);
         covariance.GetCovarianceBlockInTangentSpace(direction, direction, dd);
-        const double variance = std::max(1e-12, d.rms_residual_px * d.rms_residual_px);
+        // The variance of a residual of unit weight (all of them, unweighted).
+        const double variance = std::max(1e-12, weighted_squares / static_cast<double>(kept.size()));
         for (int i = 0; i < 3; ++i) {
           for (int j = 0; j < 3; ++j) result.covariance(i, j) = rr[3 * i + j] * variance;
           for (int j = 0; j < 2; ++j) {
@@ -280,6 +330,15 @@ MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCam
     matches.swap(kept);
   }
   d.seconds_bundle = SecondsSince(start);
+  if (options.bundle.require_convergence && !d.converged) {
+    d.failure = "Levenberg-Marquardt did not converge in " + std::to_string(options.bundle.max_iterations) +
+                " iterations (bundle.require_convergence)";
+    return result;
+  }
+  if (options.bundle.require_convergence && !d.covariance_valid) {
+    d.failure = "the motion's covariance could not be computed (bundle.require_convergence)";
+    return result;
+  }
 
   Eigen::Isometry3d cam1_from_cam0 = Eigen::Isometry3d::Identity();
   double column_major[9];
@@ -327,6 +386,9 @@ MotionResult RefineMotion(const cv::Mat& gray0, const cv::Mat& gray1, const Pinh
   } else {
     result = RefineFromMatches(matches, camera, prior_T_cam0_cam1, options);
   }
+  if (result.ok && options.dense_refinement.enabled) {
+    result = RefineMotionDense(gray0, gray1, image0, image1, camera, prior_T_cam0_cam1, result, options);
+  }
   result.diagnostics.matching = stats;
   result.diagnostics.seconds_high_pass = seconds_high_pass;
   result.diagnostics.seconds_features = seconds_features;
@@ -336,6 +398,13 @@ MotionResult RefineMotion(const cv::Mat& gray0, const cv::Mat& gray1, const Pinh
 
 double RotationErrorDeg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
   return Eigen::AngleAxisd(a.rotation().transpose() * b.rotation()).angle() * 180.0 / M_PI;
+}
+
+Eigen::Vector3d RotationErrorAxesDeg(const Eigen::Isometry3d& estimate, const Eigen::Isometry3d& truth,
+                                     const Eigen::Matrix3d& frame_from_cam0) {
+  // The extra rotation of camera 1 in camera 0's frame, as a rotation vector on the frame's axes.
+  const Eigen::AngleAxisd error(estimate.rotation() * truth.rotation().transpose());
+  return frame_from_cam0 * (error.angle() * error.axis()) * 180.0 / M_PI;
 }
 
 double DirectionErrorDeg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {

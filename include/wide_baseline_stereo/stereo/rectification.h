@@ -4,7 +4,7 @@
 // camera matrix, so corresponding points share a row and d = x_left - x_right = f B / Z.
 // Poses: T_cam0_cam1 is camera 1 in camera 0's optical frame (metres).
 
-#include "wide_baseline_stereo/motion_refinement.h"
+#include "wide_baseline_stereo/stereo/motion_refinement.h"
 
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>

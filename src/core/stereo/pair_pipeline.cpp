@@ -1,4 +1,4 @@
-#include "wide_baseline_stereo/pair_pipeline.h"
+#include "wide_baseline_stereo/stereo/pair_pipeline.h"
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
@@ -13,6 +13,13 @@ namespace {
 
 double SecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// The upper median for an even count, as nth_element gives it; empty gives NaN.
+double Median(std::vector<double> values) {
+  if (values.empty()) return NAN;
+  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+  return values[values.size() / 2];
 }
 
 bool AnyNonZero(const std::vector<double>& values) {
@@ -142,57 +149,118 @@ PairResult ProcessPair(const cv::Mat& gray0, const cv::Mat& gray1, const Pinhole
   return result;
 }
 
+const std::vector<double>& DepthBandEdges() {
+  static const std::vector<double> edges = {3, 10, 30, 100, 300, 1000, 3000};
+  return edges;
+}
+
+double SampleTruthDepth(const cv::Mat& depth, double u, double v) {
+  CV_Assert(depth.type() == CV_32FC1);
+  const int nearest_u = static_cast<int>(std::lround(u)), nearest_v = static_cast<int>(std::lround(v));
+  if (nearest_u < 0 || nearest_v < 0 || nearest_u >= depth.cols || nearest_v >= depth.rows) return NAN;
+  const double nearest = depth.at<float>(nearest_v, nearest_u);
+  const int u0 = static_cast<int>(std::floor(u)), v0 = static_cast<int>(std::floor(v));
+  if (u0 < 0 || v0 < 0 || u0 + 1 >= depth.cols || v0 + 1 >= depth.rows) return nearest;
+  const double a = depth.at<float>(v0, u0), b = depth.at<float>(v0, u0 + 1), c = depth.at<float>(v0 + 1, u0),
+               d = depth.at<float>(v0 + 1, u0 + 1);
+  // std::min and std::max skip NaN silently, so finiteness is checked first.
+  if (!std::isfinite(a) || !std::isfinite(b) || !std::isfinite(c) || !std::isfinite(d)) return nearest;
+  if (std::max({a, b, c, d}) > 1.05 * std::min({a, b, c, d})) return nearest;
+  const double tu = u - u0, tv = v - v0;
+  return (1 - tv) * ((1 - tu) * a + tu * b) + tv * ((1 - tu) * c + tu * d);
+}
+
 DepthComparison CompareToTruthDepth(const std::vector<TriangulatedPoint>& points,
                                     const Eigen::Isometry3d& T_truth_points, const PinholeCamera& camera,
                                     const cv::Mat& truth_depth, double min_truth_depth_m,
-                                    double max_truth_depth_m) {
+                                    double max_truth_depth_m, double baseline_scale) {
   CV_Assert(truth_depth.type() == CV_32FC1);
   DepthComparison comparison;
   std::vector<double> relative;
   double sum = 0, sum_squares = 0;
-  int with_sigma = 0, within = 0;
+  int with_sigma = 0, within = 0, beyond = 0;
   struct Accumulator {
     int count = 0;
     double sum = 0, sum_squares = 0;
     std::vector<double> sigmas;
   };
   std::vector<Accumulator> bins;
+  const std::vector<double>& edges = DepthBandEdges();
+  struct BandAccumulator {
+    std::vector<double> relative;  // signed dz / z
+    double squares_m = 0;
+    int with_sigma = 0, within = 0;
+  };
+  std::vector<BandAccumulator> bands(edges.size() - 1);
   for (const TriangulatedPoint& point : points) {
-    const Eigen::Vector3d p = T_truth_points * Eigen::Vector3d(point.x, point.y, point.z);
-    const int u = static_cast<int>(std::lround(camera.fx * p.x() / p.z() + camera.cx));
-    const int v = static_cast<int>(std::lround(camera.fy * p.y() / p.z() + camera.cy));
-    if (!(p.z() > 0) || u < 0 || v < 0 || u >= truth_depth.cols || v >= truth_depth.rows ||
-        !std::isfinite(truth_depth.at<float>(v, u))) {
+    const Eigen::Vector3d p = baseline_scale * (T_truth_points * Eigen::Vector3d(point.x, point.y, point.z));
+    const double truth = p.z() > 0 ? SampleTruthDepth(truth_depth, camera.fx * p.x() / p.z() + camera.cx,
+                                                      camera.fy * p.y() / p.z() + camera.cy)
+                                   : NAN;
+    if (!std::isfinite(truth)) {
       ++comparison.outside;
       continue;
     }
-    const double truth = truth_depth.at<float>(v, u);
     if (truth < min_truth_depth_m || truth > max_truth_depth_m) continue;
     const double error = p.z() - truth;
     ++comparison.compared;
     relative.push_back(std::abs(error) / truth);
     sum += error;
     sum_squares += error * error;
-    if (std::isfinite(point.range_sigma)) {
+    const double sigma = baseline_scale * point.range_sigma;
+    const bool has_sigma = std::isfinite(sigma);
+    if (has_sigma) {
       ++with_sigma;
-      if (std::abs(error) <= 3.0 * point.range_sigma) ++within;
+      if (std::abs(error) <= 3.0 * sigma) ++within;
+      if (std::abs(error) > 5.0 * sigma) ++beyond;
     }
     const size_t bin = static_cast<size_t>(std::max(0.0, std::floor(std::log2(std::max(truth, 1.0)))));
     if (bins.size() <= bin) bins.resize(bin + 1);
     bins[bin].count++;
     bins[bin].sum += error;
     bins[bin].sum_squares += error * error;
-    if (std::isfinite(point.range_sigma)) bins[bin].sigmas.push_back(point.range_sigma);
+    if (has_sigma) bins[bin].sigmas.push_back(sigma);
+    const auto upper = std::upper_bound(edges.begin(), edges.end(), truth);
+    if (upper != edges.begin() && upper != edges.end()) {
+      BandAccumulator& band = bands[static_cast<size_t>(upper - edges.begin()) - 1];
+      band.relative.push_back(error / truth);
+      band.squares_m += error * error;
+      if (has_sigma) {
+        ++band.with_sigma;
+        if (std::abs(error) <= 3.0 * sigma) ++band.within;
+      }
+    }
+  }
+  for (size_t i = 0; i < bands.size(); ++i) {
+    DepthComparison::Band band;
+    band.min_depth_m = edges[i];
+    band.max_depth_m = edges[i + 1];
+    std::vector<double>& values = bands[i].relative;
+    band.count = static_cast<int>(values.size());
+    if (!values.empty()) {
+      double squares = 0;
+      std::vector<double> magnitudes;
+      for (double value : values) {
+        squares += value * value;
+        magnitudes.push_back(std::abs(value));
+      }
+      band.median_abs_relative = Median(magnitudes);
+      band.median_relative = Median(values);
+      band.rms_relative = std::sqrt(squares / values.size());
+      band.rms_m = std::sqrt(bands[i].squares_m / values.size());
+      if (bands[i].with_sigma > 0) band.within_3_sigma = static_cast<double>(bands[i].within) / bands[i].with_sigma;
+    }
+    comparison.bands.push_back(band);
   }
   if (comparison.compared == 0) return comparison;
   comparison.within_5_percent =
       std::count_if(relative.begin(), relative.end(), [](double r) { return r <= 0.05; }) /
       static_cast<double>(relative.size());
-  std::nth_element(relative.begin(), relative.begin() + relative.size() / 2, relative.end());
-  comparison.median_abs_relative = relative[relative.size() / 2];
+  comparison.median_abs_relative = Median(relative);
   comparison.bias_m = sum / comparison.compared;
   comparison.rms_m = std::sqrt(sum_squares / comparison.compared);
   comparison.within_3_sigma = with_sigma > 0 ? static_cast<double>(within) / with_sigma : 0.0;
+  comparison.beyond_5_sigma = with_sigma > 0 ? static_cast<double>(beyond) / with_sigma : 0.0;
   for (size_t i = 0; i < bins.size(); ++i) {
     if (bins[i].count == 0) continue;
     DepthComparison::Bin bin;
@@ -201,11 +269,7 @@ DepthComparison CompareToTruthDepth(const std::vector<TriangulatedPoint>& points
     bin.count = bins[i].count;
     bin.bias_m = bins[i].sum / bin.count;
     bin.rms_m = std::sqrt(bins[i].sum_squares / bin.count);
-    std::vector<double>& sigmas = bins[i].sigmas;
-    if (!sigmas.empty()) {
-      std::nth_element(sigmas.begin(), sigmas.begin() + sigmas.size() / 2, sigmas.end());
-      bin.median_predicted_sigma_m = sigmas[sigmas.size() / 2];
-    }
+    if (!bins[i].sigmas.empty()) bin.median_predicted_sigma_m = Median(bins[i].sigmas);
     comparison.bins.push_back(bin);
   }
   return comparison;

@@ -1,4 +1,4 @@
-#include "wide_baseline_stereo/features.h"
+#include "wide_baseline_stereo/scoring/features.h"
 
 #include <opencv2/features2d.hpp>
 

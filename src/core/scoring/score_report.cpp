@@ -1,4 +1,4 @@
-#include "wide_baseline_stereo/score_report.h"
+#include "wide_baseline_stereo/scoring/score_report.h"
 
 #include "wide_baseline_stereo/options_io.h"
 

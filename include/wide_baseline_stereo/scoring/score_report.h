@@ -1,7 +1,7 @@
 #pragma once
 // Human- and machine-readable reports of SCDQEM scores: table, CSV, JSON and an AVDISC plot.
 
-#include "wide_baseline_stereo/scdqem.h"
+#include "wide_baseline_stereo/scoring/scdqem.h"
 
 #include <string>
 #include <vector>

@@ -2,7 +2,7 @@
 // Keypoint detection, description and brute-force matching behind one interface, so the
 // SCDQEM scorer can switch between our SURF and OpenCV's SIFT, AKAZE and ORB.
 
-#include "wide_baseline_stereo/surf.h"
+#include "wide_baseline_stereo/scoring/surf.h"
 
 #include <opencv2/core.hpp>
 

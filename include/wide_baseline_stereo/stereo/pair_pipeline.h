@@ -4,14 +4,15 @@
 // and the refined baseline give, and triangulation. The offline tool and the nodelet both run
 // exactly this, so what the tests measure is what the rover runs.
 
-#include "wide_baseline_stereo/dense_matching.h"
-#include "wide_baseline_stereo/motion_refinement.h"
-#include "wide_baseline_stereo/rectification.h"
-#include "wide_baseline_stereo/triangulation.h"
+#include "wide_baseline_stereo/stereo/dense_matching.h"
+#include "wide_baseline_stereo/stereo/motion_refinement.h"
+#include "wide_baseline_stereo/stereo/rectification.h"
+#include "wide_baseline_stereo/stereo/triangulation.h"
 
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
+#include <cmath>
 #include <limits>
 #include <string>
 #include <vector>
@@ -57,7 +58,9 @@ PairResult ProcessPair(const cv::Mat& gray0, const cv::Mat& gray1, const Pinhole
                        const PairPipelineOptions& options, PairStages stages = PairStages::kAll);
 
 /// Points compared with a ground-truth depth image (the simulator's) of the camera they are
-/// expressed in after `T_truth_points`. Depth error = estimated z - true z at the pixel.
+/// expressed in after `T_truth_points`. Depth error dz = estimated z - true z at the pixel; the
+/// truth is sampled bilinearly where the four pixels around the projection agree within 5 %
+/// (smooth surface), else at the nearest pixel (depth edges).
 struct DepthComparison {
   int compared = 0;                 // points that project onto a finite truth depth
   int outside = 0;                  // points that project outside the image or onto sky
@@ -65,18 +68,40 @@ struct DepthComparison {
   double within_5_percent = 0;      // fraction with |dz| / z_true <= 0.05
   double rms_m = 0, bias_m = 0;     // of dz
   double within_3_sigma = 0;        // fraction with |dz| <= 3 range_sigma (finite sigma only)
+  double beyond_5_sigma = 0;        // fraction with |dz| > 5 range_sigma: gross mismatches
   struct Bin {
     double min_depth_m = 0, max_depth_m = 0;
     int count = 0;
     double rms_m = 0, bias_m = 0, median_predicted_sigma_m = 0;
   };
   std::vector<Bin> bins;            // by true depth, doubling from 1 m
+  /// The distance bands of DepthBandEdges(): one entry per band, count 0 where empty.
+  struct Band {
+    double min_depth_m = 0, max_depth_m = 0;
+    int count = 0;
+    double median_abs_relative = NAN;  // median |dz| / z_true
+    double median_relative = NAN;      // median dz / z_true, signed: the bias
+    double rms_relative = NAN;         // RMS of dz / z_true
+    double rms_m = NAN;                // RMS of dz
+    double within_3_sigma = NAN;       // as above, within the band
+  };
+  std::vector<Band> bands;
 };
+/// 3, 10, 30, 100, 300, 1000, 3000 m: the edges of the bands every range figure is given in.
+const std::vector<double>& DepthBandEdges();
 /// Only points whose true depth lies in [min_truth_depth_m, max_truth_depth_m] are compared.
+/// `baseline_scale` multiplies the points in the truth camera's frame (whose origin is a camera
+/// of the pair) before comparing: true / estimated baseline length there gives the image-based
+/// error alone, with the odometry's scale error taken out.
 DepthComparison CompareToTruthDepth(const std::vector<TriangulatedPoint>& points,
                                     const Eigen::Isometry3d& T_truth_points, const PinholeCamera& camera,
                                     const cv::Mat& truth_depth, double min_truth_depth_m = 0.0,
-                                    double max_truth_depth_m = std::numeric_limits<double>::infinity());
+                                    double max_truth_depth_m = std::numeric_limits<double>::infinity(),
+                                    double baseline_scale = 1.0);
+
+/// Depth of `depth` (CV_32F, NaN undefined) at the sub-pixel position (u, v): bilinear where the
+/// four neighbours are finite and agree within 5 %, else the nearest pixel; NaN outside.
+double SampleTruthDepth(const cv::Mat& depth, double u, double v);
 
 /// Disparity colour map for people: TURBO over [0, max_disparity], black where undefined.
 cv::Mat ColourDisparity(const cv::Mat& disparity, double max_disparity);

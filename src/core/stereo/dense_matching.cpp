@@ -1,4 +1,4 @@
-#include "wide_baseline_stereo/dense_matching.h"
+#include "wide_baseline_stereo/stereo/dense_matching.h"
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>

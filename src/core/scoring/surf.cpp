@@ -1,4 +1,4 @@
-#include "wide_baseline_stereo/surf.h"
+#include "wide_baseline_stereo/scoring/surf.h"
 
 #include <opencv2/imgproc.hpp>
 

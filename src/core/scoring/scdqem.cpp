@@ -1,4 +1,4 @@
-#include "wide_baseline_stereo/scdqem.h"
+#include "wide_baseline_stereo/scoring/scdqem.h"
 
 #include <cmath>
 #include <limits>

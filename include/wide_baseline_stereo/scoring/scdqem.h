@@ -9,7 +9,7 @@
 //   Ground-truth disparity is CV_32F in left-image pixels, NaN where undefined, and a left pixel
 //   (x, y) with disparity d corresponds to the right pixel (x - d, y).
 
-#include "wide_baseline_stereo/features.h"
+#include "wide_baseline_stereo/scoring/features.h"
 
 #include <opencv2/core.hpp>
 

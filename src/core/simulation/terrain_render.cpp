@@ -1,4 +1,4 @@
-#include "wide_baseline_stereo/terrain_simulator.h"
+#include "wide_baseline_stereo/simulation/terrain_simulator.h"
 
 #include "terrain_world_impl.h"
 

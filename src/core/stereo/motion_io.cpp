@@ -1,5 +1,5 @@
 // Motion options from YAML, pose files, and the motion.json report.
-#include "wide_baseline_stereo/motion_refinement.h"
+#include "wide_baseline_stereo/stereo/motion_refinement.h"
 
 #include <cmath>
 #include <iomanip>
@@ -54,7 +54,10 @@ std::string MotionJson(const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionR
       << "  \"prior\": " << PoseJson(prior_T_cam0_cam1) << ",\n"
       << "  \"refined\": " << (result.ok ? PoseJson(result.T_cam0_cam1) : "null") << ",\n"
       << "  \"covariance\": [";
-  for (int i = 0; i < 25; ++i) out << (i ? ", " : "") << JsonNumber(result.covariance(i / 5, i % 5));
+  // null where the covariance could not be computed: zeros would read as perfect knowledge.
+  for (int i = 0; i < 25; ++i) {
+    out << (i ? ", " : "") << JsonNumber(d.covariance_valid ? result.covariance(i / 5, i % 5) : NAN);
+  }
   out << "],\n  \"covariance_order\": [\"rotation_x\", \"rotation_y\", \"rotation_z\", "
          "\"direction_a\", \"direction_b\"],\n"
       << "  \"diagnostics\": {\"ok\": " << (result.ok ? "true" : "false")
@@ -67,10 +70,18 @@ std::string MotionJson(const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionR
       << ", \"rms_residual_px\": " << JsonNumber(d.rms_residual_px)
       << ", \"iterations\": " << d.iterations << ", \"converged\": " << (d.converged ? "true" : "false")
       << ", \"covariance_valid\": " << (d.covariance_valid ? "true" : "false")
+      << ", \"dense_correspondences\": " << d.dense_correspondences
+      << ", \"dense_iterations\": " << d.dense_iterations
+      << ", \"dense_rotation_change_deg\": " << JsonNumber(d.dense_rotation_change_deg)
+      << ", \"dense_failure\": " << JsonString(d.dense_failure)
       << ", \"seconds\": {\"high_pass\": " << JsonNumber(d.seconds_high_pass)
       << ", \"features\": " << JsonNumber(d.seconds_features)
       << ", \"matching\": " << JsonNumber(d.seconds_matching) << ", \"ransac\": " << JsonNumber(d.seconds_ransac)
-      << ", \"bundle\": " << JsonNumber(d.seconds_bundle) << "}}\n}\n";
+      << ", \"bundle\": " << JsonNumber(d.seconds_bundle)
+      << ", \"dense_features\": " << JsonNumber(d.seconds_dense_features)
+      << ", \"dense_seed\": " << JsonNumber(d.seconds_dense_seed)
+      << ", \"dense_matching\": " << JsonNumber(d.seconds_dense_matching)
+      << ", \"dense_bundle\": " << JsonNumber(d.seconds_dense_bundle) << "}}\n}\n";
   return out.str();
 }
 

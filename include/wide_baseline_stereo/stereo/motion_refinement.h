@@ -98,6 +98,15 @@ std::vector<Match> MatchFeatures(const cv::Mat& image0, const cv::Mat& image1,
                                  const Eigen::Isometry3d& prior_T_cam0_cam1,
                                  const MatchingOptions& options, MatchingStats* stats);
 
+/// Gauss-Newton on an affine warp x1 = t + A (x0 - c0) of the (2r+1)^2 template of `image0`
+/// around c0 into `image1` (forward additive Lucas-Kanade; CV_32F images, `gx1`, `gy1` the
+/// Sobel / 8 gradients of image1). `affine` (A row-major, 4) and `t` (px) are the start and the
+/// result. False if it leaves the image, shears or shrinks implausibly, or moves more than 2 px
+/// from the start. `std_px` from the covariance of the translation: sigma_r^2 (J^T J)^-1.
+bool RefineAffineMatch(const cv::Mat& image0, const cv::Mat& image1, const cv::Mat& gx1,
+                       const cv::Mat& gy1, const cv::Point& c0, int radius, double* affine,
+                       cv::Point2d* t, double* std_px);
+
 struct RansacOptions {
   bool enabled = true;
   double threshold_px = 1.0;  // Sampson distance threshold
@@ -117,6 +126,41 @@ struct BundleOptions {
                                            // pulled it 0.1 deg off on distant scenes
   double prior_direction_sigma_deg = 5.0;
   double match_sigma_px = 0.5;  // expected match noise; weighs the prior against the matches
+  // Each match weighted by (match_sigma_px / its position std)^2, the std floored at
+  // min_position_std_px: precise matches count for more, as their Fisher information says.
+  bool weight_by_position_std = true;
+  double min_position_std_px = 0.03;
+  // Inverse depths may go this far below zero (as a disparity, px): noise puts some distant
+  // points "beyond infinity", and a bound at zero would bend the rotation to hold them.
+  double max_negative_disparity_px = 2.0;
+  // A bundle that did not converge, or whose covariance could not be computed, fails the pair
+  // (no cloud from that motion) unless this is false.
+  bool require_convergence = true;
+  std::vector<OptionField> Fields();
+  std::string Check() const;
+};
+
+/// The second refinement on dense correspondences: thousands of textured pixels spread over
+/// the whole image, each seeded by a quick disparity of the pair rectified with the first
+/// solution (position and local shear, so that slanted ground 30-300 m away matches too), then
+/// matched in x and y between the original images by affine least squares, and the bundle
+/// re-run from the first solution; repeated until the rotation changes by less than
+/// stop_rotation_change_deg. Yaw (about the axis perpendicular to the baseline) is seen only
+/// through the vertical term delta x y / f; a wide spread of depths keeps it apart from the
+/// baseline direction, and its Cramer-Rao bound falls with the square root of the number of
+/// correspondences and with their precision.
+struct DenseRefinementOptions {
+  bool enabled = true;
+  int grid_columns = 64;            // one pixel per cell, the Forstner-strongest
+  int grid_rows = 48;
+  int max_correspondences = 3072;
+  double min_strength = 0.15;       // Forstner w of the high-passed image, (DN/px)^2: low, since
+  double min_roundness = 0.1;       // the affine fit's own std decides what is precise enough
+  int seed_pyramid_level = 1;       // the seeding disparity at 1/2^level resolution (sgbm)
+  double seed_min_depth_m = 3.0;    // nearest terrain the seeding disparity searches
+  double max_position_std_px = 0.2; // drop matches whose affine fit is less precise
+  int max_iterations = 3;
+  double stop_rotation_change_deg = 0.0005;
   std::vector<OptionField> Fields();
   std::string Check() const;
 };
@@ -127,11 +171,13 @@ struct MotionOptions {
   MatchingOptions matching;
   RansacOptions ransac;
   BundleOptions bundle;
+  DenseRefinementOptions dense_refinement;
   int min_matches = 12;
 
   /// All fields, keyed "section.field" (e.g. "forstner.min_strength"); min_matches unprefixed.
   std::vector<OptionField> Fields();
-  /// The YAML sections high_pass, forstner, matching, ransac, bundle and motion (min_matches).
+  /// The YAML sections high_pass, forstner, matching, ransac, bundle, dense_refinement and
+  /// motion (min_matches).
   std::vector<YamlSection> Sections();
   std::string Check() const;
 };
@@ -147,6 +193,14 @@ struct MotionDiagnostics {
   std::string failure;                // empty on success
   double seconds_high_pass = 0, seconds_features = 0, seconds_matching = 0,
          seconds_ransac = 0, seconds_bundle = 0;
+  // The second, dense refinement (zeros when off or when the first solution failed).
+  int dense_iterations = 0;
+  int dense_correspondences = 0;      // matched in the last iteration
+  MatchingStats dense_matching;       // of the last iteration
+  double dense_rotation_change_deg = 0;  // in the last iteration
+  std::string dense_failure;          // why the dense refinement was not used (first kept)
+  double seconds_dense_features = 0, seconds_dense_seed = 0, seconds_dense_matching = 0,
+         seconds_dense_bundle = 0;
 };
 
 struct MotionResult {
@@ -159,9 +213,19 @@ struct MotionResult {
 };
 
 /// Refines the relative pose from correspondences alone (the last two stages); `matches` in px.
-/// The baseline length is the prior's.
+/// The baseline length is the prior's. The bundle starts from `start_T_cam0_cam1` (the prior
+/// where none is given); the soft priors stay on the prior.
 MotionResult RefineFromMatches(const std::vector<Match>& matches, const PinholeCamera& camera,
                                const Eigen::Isometry3d& prior_T_cam0_cam1,
+                               const MotionOptions& options,
+                               const Eigen::Isometry3d* start_T_cam0_cam1 = nullptr);
+
+/// The second refinement on dense correspondences, from `first`: `gray0`, `gray1` the CV_8UC1
+/// (undistorted) frames, `image0`, `image1` their high-passed CV_32F versions. Returns `first`
+/// unchanged, with diagnostics.dense_failure saying why, if it cannot improve on it.
+MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const cv::Mat& image0,
+                               const cv::Mat& image1, const PinholeCamera& camera,
+                               const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionResult& first,
                                const MotionOptions& options);
 
 /// The whole pipeline on two CV_8UC1 images of one camera.
@@ -181,6 +245,11 @@ std::string MotionJson(const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionR
 
 /// Angle of the rotation between two poses, and angle between their baseline directions, deg.
 double RotationErrorDeg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b);
+/// The rotation error of `estimate` against `truth` as a rotation vector (deg) on the axes of a
+/// frame given by `frame_from_cam0` (the rectified frame: x along the baseline, y down, z ahead;
+/// its y component is the yaw that shifts every disparity).
+Eigen::Vector3d RotationErrorAxesDeg(const Eigen::Isometry3d& estimate, const Eigen::Isometry3d& truth,
+                                     const Eigen::Matrix3d& frame_from_cam0);
 double DirectionErrorDeg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b);
 
 /// Mean distance (px) of correspondences (x0 in image 0, x1 in image 1) from the epipolar lines

@@ -2,7 +2,7 @@
 // Private to the core: the mesh levels and the world's internals, shared by the world and the
 // renderer.
 
-#include "wide_baseline_stereo/terrain_simulator.h"
+#include "wide_baseline_stereo/simulation/terrain_simulator.h"
 
 #include <unordered_map>
 

@@ -1,0 +1,200 @@
+// The second motion refinement on dense correspondences (DenseRefinementOptions).
+#include "wide_baseline_stereo/stereo/dense_matching.h"
+#include "wide_baseline_stereo/stereo/motion_refinement.h"
+#include "wide_baseline_stereo/stereo/rectification.h"
+
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+namespace wide_baseline_stereo {
+namespace {
+
+double SecondsSince(const std::chrono::steady_clock::time_point& start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// Where pixel `p` of the left camera lands in the right camera, through the rectification and a
+// disparity map of the left rectified view at pyramid `level`; false where it has no disparity.
+struct SeedMap {
+  const Rectification* rectification;
+  Eigen::Matrix3d right_from_rectified;  // inverse of the right view's homography
+  cv::Mat disparity;                     // CV_32F, NaN undefined, at `level`
+  int level = 0;
+
+  bool Map(const Eigen::Vector2d& p, Eigen::Vector2d* right) const {
+    const Eigen::Vector3d r = rectification->homography[0] * Eigen::Vector3d(p.x(), p.y(), 1.0);
+    if (!(r.z() > 0)) return false;
+    const double scale = 1 << level;
+    // Pixel centres: x_level = (x + 0.5) / 2^level - 0.5.
+    const int u = static_cast<int>(std::lround((r.x() / r.z() + 0.5) / scale - 0.5));
+    const int v = static_cast<int>(std::lround((r.y() / r.z() + 0.5) / scale - 0.5));
+    if (u < 0 || v < 0 || u >= disparity.cols || v >= disparity.rows) return false;
+    // The nearest defined disparity within 2 px at this level: the seed only needs to fall in
+    // the affine fit's basin, and sgbm leaves holes at weak texture.
+    float d = disparity.at<float>(v, u);
+    for (int ring = 1; ring <= 2 && !std::isfinite(d); ++ring) {
+      for (int dv = -ring; dv <= ring && !std::isfinite(d); ++dv) {
+        for (int du = -ring; du <= ring && !std::isfinite(d); ++du) {
+          const int uu = u + du, vv = v + dv;
+          if (uu >= 0 && vv >= 0 && uu < disparity.cols && vv < disparity.rows) d = disparity.at<float>(vv, uu);
+        }
+      }
+    }
+    if (!std::isfinite(d)) return false;
+    const Eigen::Vector3d q = right_from_rectified * Eigen::Vector3d(r.x() / r.z() - d * scale, r.y() / r.z(), 1.0);
+    if (!(q.z() > 0)) return false;
+    *right = q.head<2>() / q.z();
+    return true;
+  }
+};
+
+}  // namespace
+
+MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const cv::Mat& image0,
+                               const cv::Mat& image1, const PinholeCamera& camera,
+                               const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionResult& first,
+                               const MotionOptions& options) {
+  MotionResult best = first;
+  if (!first.ok) return best;
+  const DenseRefinementOptions& dense = options.dense_refinement;
+  MotionDiagnostics& d = best.diagnostics;
+  const int radius = options.matching.affine_radius_px;
+
+  Eigen::Isometry3d current = first.T_cam0_cam1;
+  for (int iteration = 0; iteration < dense.max_iterations; ++iteration) {
+    // Seeds: the pair rectified with the current solution, and a quick disparity at low resolution.
+    auto start = std::chrono::steady_clock::now();
+    RectifyOptions rectify_options;
+    rectify_options.min_overlap = 0.05;
+    const Rectification rectification = Rectify(camera, {}, current, rectify_options);
+    if (!rectification.ok) {
+      d.dense_failure = "cannot rectify for seeding: " + rectification.refusal;
+      break;
+    }
+    const int left = rectification.swapped ? 1 : 0;
+    const cv::Mat& left_gray = left == 0 ? gray0 : gray1;
+    const cv::Mat& right_gray = left == 0 ? gray1 : gray0;
+    cv::Mat left_rect = RemapView(rectification, 0, left_gray);
+    cv::Mat right_rect = RemapView(rectification, 1, right_gray);
+    for (int level = 0; level < dense.seed_pyramid_level; ++level) {
+      cv::pyrDown(left_rect, left_rect);
+      cv::pyrDown(right_rect, right_rect);
+    }
+    const double scale = 1 << dense.seed_pyramid_level;
+    const double fB = rectification.K_rectified(0, 0) * rectification.baseline_m / scale;
+    DenseMatchOptions seed_options;
+    seed_options.algorithm = "sgbm";
+    seed_options.min_disparity = 0;
+    seed_options.num_disparities =
+        std::max(16, std::min(left_rect.cols / 2, static_cast<int>(std::ceil(fB / dense.seed_min_depth_m))));
+    const DisparityResult seed = ComputeDisparity(left_rect, right_rect, seed_options);
+    if (!seed.error.empty()) {
+      d.dense_failure = "seeding disparity: " + seed.error;
+      break;
+    }
+    SeedMap seeds{&rectification, rectification.homography[1].inverse(), seed.disparity, dense.seed_pyramid_level};
+    d.seconds_dense_seed += SecondsSince(start);
+
+    // Pixels of the left camera spread over the whole image, the corners included.
+    start = std::chrono::steady_clock::now();
+    ForstnerOptions forstner = options.forstner;
+    forstner.grid_columns = dense.grid_columns;
+    forstner.grid_rows = dense.grid_rows;
+    forstner.max_features = dense.max_correspondences;
+    forstner.min_strength = dense.min_strength;
+    forstner.min_roundness = dense.min_roundness;
+    forstner.border_px = std::max(forstner.border_px, radius + 2);
+    const cv::Mat& left_image = left == 0 ? image0 : image1;
+    const cv::Mat& right_image = left == 0 ? image1 : image0;
+    const std::vector<Feature> pixels = DetectForstner(left_image, forstner);
+    d.seconds_dense_features += SecondsSince(start);
+
+    // Each pixel in x and y between the original images, from the seed's position and shear.
+    start = std::chrono::steady_clock::now();
+    cv::Mat gx, gy;
+    cv::Sobel(right_image, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
+    cv::Sobel(right_image, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
+    std::vector<Match> found(pixels.size());
+    std::vector<char> ok(pixels.size(), 0);
+    cv::parallel_for_(cv::Range(0, static_cast<int>(pixels.size())), [&](const cv::Range& range) {
+      for (int i = range.start; i < range.end; ++i) {
+        const Eigen::Vector2d p(pixels[i].position.x, pixels[i].position.y);
+        Eigen::Vector2d centre, x_plus, x_minus, y_plus, y_minus;
+        if (!seeds.Map(p, &centre)) continue;
+        // The local warp from the disparity 4 px either side; flat where a neighbour has none.
+        const double step = 4.0;
+        double affine[4] = {1, 0, 0, 1};
+        if (seeds.Map(p + Eigen::Vector2d(step, 0), &x_plus) && seeds.Map(p - Eigen::Vector2d(step, 0), &x_minus) &&
+            seeds.Map(p + Eigen::Vector2d(0, step), &y_plus) && seeds.Map(p - Eigen::Vector2d(0, step), &y_minus)) {
+          const Eigen::Vector2d along_x = (x_plus - x_minus) / (2 * step), along_y = (y_plus - y_minus) / (2 * step);
+          affine[0] = along_x.x();
+          affine[1] = along_y.x();
+          affine[2] = along_x.y();
+          affine[3] = along_y.y();
+        }
+        cv::Point2d t(centre.x(), centre.y());
+        double std_px = 0;
+        const cv::Point c0(cvRound(p.x()), cvRound(p.y()));
+        if (!RefineAffineMatch(left_image, right_image, gx, gy, c0, radius, affine, &t, &std_px)) continue;
+        if (!(std_px <= dense.max_position_std_px)) continue;
+        const cv::Point2f in_left(static_cast<float>(c0.x), static_cast<float>(c0.y));
+        const cv::Point2f in_right(static_cast<float>(t.x), static_cast<float>(t.y));
+        found[i].position0 = left == 0 ? in_left : in_right;
+        found[i].position1 = left == 0 ? in_right : in_left;
+        found[i].position_std = static_cast<float>(std_px);
+        ok[i] = 1;
+      }
+    });
+    std::vector<Match> matches;
+    for (size_t i = 0; i < found.size(); ++i) {
+      if (ok[i]) matches.push_back(found[i]);
+    }
+    d.seconds_dense_matching += SecondsSince(start);
+    d.dense_matching = MatchingStats();
+    d.dense_matching.features = static_cast<int>(pixels.size());
+    d.dense_matching.searched = static_cast<int>(std::count_if(pixels.begin(), pixels.end(), [&](const Feature& f) {
+      Eigen::Vector2d unused;
+      return seeds.Map(Eigen::Vector2d(f.position.x, f.position.y), &unused);
+    }));
+    d.dense_matching.matched = d.dense_matching.after_ambiguity = d.dense_matching.after_position_std =
+        d.dense_matching.after_neighbours = static_cast<int>(matches.size());
+    if (matches.size() <= first.matches.size()) {
+      d.dense_failure = "only " + std::to_string(matches.size()) + " dense correspondences, no more than the " +
+                        std::to_string(first.matches.size()) + " sparse ones";
+      break;
+    }
+
+    start = std::chrono::steady_clock::now();
+    MotionResult next = RefineFromMatches(matches, camera, prior_T_cam0_cam1, options, &current);
+    d.seconds_dense_bundle += SecondsSince(start);
+    if (!next.ok) {
+      d.dense_failure = "the dense bundle failed: " + next.diagnostics.failure;
+      break;
+    }
+    const double change = RotationErrorDeg(next.T_cam0_cam1, current);
+    current = next.T_cam0_cam1;
+    // The dense solution, with the sparse stage's own diagnostics and both stages' timings.
+    MotionDiagnostics merged = d;
+    merged.ransac_inliers = next.diagnostics.ransac_inliers;
+    merged.bundle_inliers = next.diagnostics.bundle_inliers;
+    merged.rms_residual_px = next.diagnostics.rms_residual_px;
+    merged.iterations += next.diagnostics.iterations;
+    merged.converged = next.diagnostics.converged;
+    merged.covariance_valid = next.diagnostics.covariance_valid;
+    merged.dense_iterations = iteration + 1;
+    merged.dense_correspondences = static_cast<int>(matches.size());
+    merged.dense_rotation_change_deg = change;
+    merged.dense_failure.clear();
+    best.T_cam0_cam1 = next.T_cam0_cam1;
+    best.covariance = next.covariance;
+    best.matches = next.matches;
+    best.diagnostics = merged;
+    if (change < dense.stop_rotation_change_deg) break;
+  }
+  return best;
+}
+
+}  // namespace wide_baseline_stereo
