@@ -66,6 +66,7 @@ add_library(wide_baseline_stereo_stereo
   src/core/stereo/motion_features.cpp
   src/core/stereo/motion_bundle.cpp
   src/core/stereo/motion_dense.cpp
+  src/core/stereo/gyro_prior.cpp
   src/core/stereo/motion_io.cpp
   src/core/stereo/dense_matching.cpp
   src/core/stereo/rectification.cpp
@@ -232,6 +233,9 @@ if(CATKIN_ENABLE_TESTING)
   endforeach()
   # The paper's 5 m pair: the same desert_ridge bag, paired 5 m apart (config/desert_ridge_5m.yaml).
   add_rostest(test/nodelet_desert_ridge_5m.test ARGS bag:=${WBS_TEST_OUT}/desert_ridge.bag
+    DEPENDENCIES test_nodelet_e2e wbs_desert_ridge_bag wide_baseline_stereo_nodelet)
+  # The same pair with the simulator's gyro as the rotation prior.
+  add_rostest(test/nodelet_desert_ridge_imu.test ARGS bag:=${WBS_TEST_OUT}/desert_ridge.bag
     DEPENDENCIES test_nodelet_e2e wbs_desert_ridge_bag wide_baseline_stereo_nodelet)
   foreach(test_node test_nodelet_e2e test_nodelet_bad_input test_nodelet_soak test_nodelet_reload)
     add_executable(${test_node} EXCLUDE_FROM_ALL test/${test_node}.cpp)

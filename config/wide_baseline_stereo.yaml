@@ -40,6 +40,14 @@ buffer:
   max_frames: 60
   max_age_s: 600
 
+# ---- Optional gyro (GyroOptions): its integrated rotation is the bundle's rotation prior ----
+imu:
+  enabled: false                 # true: subscribe sensor_msgs/Imu on imu (mounting from tf)
+  noise_deg_per_sqrt_s: 0.005    # angle random walk
+  bias_deg_per_s: 0.0005         # residual bias after calibration (1.8 deg/h)
+  max_gap_s: 0.25                # samples further apart leave a pair without the prior, s
+  history_s: 120                 # samples kept, s
+
 # ---- Motion refinement (MotionOptions) ----
 motion:
   min_matches: 12
@@ -80,12 +88,13 @@ bundle:
   prior_rotation_sigma_deg: 0    # soft odometry prior; 0 = off (it biased rotation on far scenes)
   prior_direction_sigma_deg: 5
   match_sigma_px: 0.5
-  weight_by_position_std: true   # each match weighted by (match_sigma_px / its std)^2
+  weight_by_position_std: false  # true: each match weighted by (match_sigma_px / its std)^2
   min_position_std_px: 0.03      # floor of that std
   max_negative_disparity_px: 2   # inverse depths may go this far "beyond infinity" (noise)
   require_convergence: true      # no cloud from a bundle that did not converge or has no covariance
 dense_refinement:                # second refinement on thousands of correspondences (yaw)
   enabled: true
+  min_corner_leverage_px: 100    # only where (W/2)(H/2)/f, px of vertical shift per rad of yaw, reaches this
   grid_columns: 64               # one Forstner pixel per cell, corners included
   grid_rows: 48
   max_correspondences: 3072
@@ -94,6 +103,7 @@ dense_refinement:                # second refinement on thousands of corresponde
   seed_pyramid_level: 1          # seeds from an sgbm disparity at 1/2^level resolution
   seed_min_depth_m: 3            # nearest terrain the seeding disparity searches
   max_position_std_px: 0.2       # affine fit precision needed
+  max_sparse_mahalanobis: 0      # dense rotation kept within this d^2 of the sparse one (11.3: 99 %, 3 dof); 0 = always
   max_iterations: 3
   stop_rotation_change_deg: 0.0005
 

@@ -10,6 +10,7 @@
   <arg name="camera_info" default="/mast_camera/camera_info" doc="its camera_info topic"/>
   <arg name="odom" default="/odom" doc="nav_msgs/Odometry topic (odom_source topic)"/>
   <arg name="odom_source" default="topic" doc="topic | tf"/>
+  <arg name="imu" default="/imu" doc="sensor_msgs/Imu topic, read where imu.enabled is true"/>
   <arg name="odom_frame" default="odom" doc="odometry frame; the cloud is published in it"/>
   <arg name="camera_frame" default="" doc="camera optical frame; empty = the image's frame_id"/>
   <arg name="base_frame" default="" doc="odometry child frame; empty = the Odometry's child_frame_id"/>
@@ -30,5 +31,6 @@
     <remap from="image/compressed" to="$(arg image)/compressed"/>
     <remap from="camera_info" to="$(arg camera_info)"/>
     <remap from="odom" to="$(arg odom)"/>
+    <remap from="imu" to="$(arg imu)"/>
   </node>
 </launch>

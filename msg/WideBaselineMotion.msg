@@ -8,7 +8,10 @@ string camera_frame             # the optical frame both images were taken in
 bool ok                         # false: failed_stage and failure say why; refined = prior
 string failed_stage             # "", "input", "motion", "rectification" or "disparity"
 string failure
-geometry_msgs/Pose prior        # T_cam0_cam1 from odometry
+geometry_msgs/Pose prior        # T_cam0_cam1 from odometry (its rotation from the gyro when imu_used)
+bool imu_used                   # the gyro's rotation was the prior (imu.enabled)
+float64 imu_rotation_sigma_deg  # the sigma it was weighted with
+string imu_problem              # why the gyro gave no prior, when imu.enabled
 geometry_msgs/Pose refined      # T_cam0_cam1 refined from the feature matches
 float64[25] covariance          # rotation [rad, 3] and baseline direction [rad, 2], row-major;
                                 # NaN where covariance_valid is false, never zeros

@@ -117,6 +117,10 @@ TEST(EndToEnd, MotionPointsAndRangeWithinBounds) {
     ASSERT_TRUE(pair.ok) << pair.failure;
     EXPECT_LT(pair.rotation_error_deg, Param("max_rotation_error_deg", 0.3));
     EXPECT_LT(pair.direction_error_deg, Param("max_direction_error_deg", 2.0));
+    // With imu.enabled the prior's rotation is the gyro's: it must be far better than odometry's.
+    if (Param("max_prior_rotation_error_deg", -1) > 0) {
+      EXPECT_LT(pair.prior_rotation_error_deg, Param("max_prior_rotation_error_deg", -1));
+    }
     EXPECT_GE(pair.points, Param("min_points", 50000));
     ASSERT_GT(pair.depth.compared, pair.points / 2);
     EXPECT_LT(pair.depth.median_abs_relative, Param("max_depth_error_relative", 0.05));

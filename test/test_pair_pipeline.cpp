@@ -3,6 +3,7 @@
 #include "test_geometry.h"
 #include "test_scenes.h"
 #include "wide_baseline_stereo/stereo/frame_buffer.h"
+#include "wide_baseline_stereo/stereo/gyro_prior.h"
 #include "wide_baseline_stereo/stereo/pair_pipeline.h"
 #include "wide_baseline_stereo/simulation/terrain_simulator.h"
 
@@ -36,11 +37,14 @@ TEST(PipelineOptions, ConfigYamlMirrorsTheStructDefaults) {
   const std::string path = std::string(WBS_CONFIG_DIR) + "/wide_baseline_stereo.yaml";
   wbs::PairPipelineOptions from_yaml, defaults;
   wbs::FrameBufferOptions buffer_from_yaml, buffer_defaults;
+  wbs::GyroOptions gyro_from_yaml, gyro_defaults;
   std::vector<wbs::YamlSection> sections = from_yaml.Sections();
   sections.push_back({"buffer", buffer_from_yaml.Fields()});
+  sections.push_back({"imu", gyro_from_yaml.Fields()});
   ASSERT_EQ(wbs::LoadYamlSections(path, sections), "");
   EXPECT_EQ(wbs::OptionFieldValues(from_yaml.Fields()), wbs::OptionFieldValues(defaults.Fields()));
   EXPECT_EQ(wbs::OptionFieldValues(buffer_from_yaml.Fields()), wbs::OptionFieldValues(buffer_defaults.Fields()));
+  EXPECT_EQ(wbs::OptionFieldValues(gyro_from_yaml.Fields()), wbs::OptionFieldValues(gyro_defaults.Fields()));
   // Every field is spelled out in the YAML: a changed default there would show.
   wbs::PairPipelineOptions changed;
   changed.motion.bundle.loss = "huber";
@@ -271,4 +275,53 @@ TEST(ProcessPair, BadInputIsNamedByStage) {
   result = wbs::ProcessPair(image, image, camera, {}, sideways, wbs::PairPipelineOptions());
   EXPECT_EQ(result.failed_stage, "motion");
   EXPECT_NE(result.failure.find("no features"), std::string::npos) << result.failure;
+}
+
+TEST(GyroHistory, IntegratesAConstantRateAndRefusesWithAReason) {
+  wbs::GyroOptions options;
+  options.max_gap_s = 0.05;
+  wbs::GyroHistory gyro(options);
+  const Eigen::Vector3d rate(0.01, -0.02, 0.005);  // rad/s
+  for (int k = 0; k <= 200; ++k) {
+    wbs::GyroSample sample;
+    sample.stamp_s = 10.0 + 0.01 * k;
+    sample.angular_velocity = rate;
+    ASSERT_EQ(gyro.Add(sample), "");
+  }
+  Eigen::Matrix3d rotation;
+  ASSERT_EQ(gyro.Integrate(10.255, 11.755, &rotation), "");
+  const Eigen::Matrix3d expected = Eigen::AngleAxisd(rate.norm() * 1.5, rate.normalized()).toRotationMatrix();
+  EXPECT_LT((rotation - expected).norm(), 1e-12);
+  EXPECT_NE(gyro.Integrate(9.0, 11.0, &rotation).find("do not cover"), std::string::npos);
+  EXPECT_EQ(gyro.Integrate(11.0, 12.04, &rotation), "");  // the last sample holds for max_gap_s
+  EXPECT_NE(gyro.Integrate(11.0, 12.06, &rotation).find("do not cover"), std::string::npos);
+  wbs::GyroSample late;
+  late.stamp_s = 12.2;  // a 0.2 s gap
+  ASSERT_EQ(gyro.Add(late), "");
+  EXPECT_NE(gyro.Integrate(11.5, 12.1, &rotation).find("gap"), std::string::npos);
+  wbs::GyroSample bad = late;
+  EXPECT_NE(gyro.Add(bad).find("backwards"), std::string::npos);
+  bad.stamp_s = 13;
+  bad.angular_velocity.x() = NAN;
+  EXPECT_NE(gyro.Add(bad).find("not finite"), std::string::npos);
+  // sigma = sqrt(noise^2 t + (bias t)^2): 0.005 deg/sqrt(s) and 0.0005 deg/s over 20 s.
+  EXPECT_NEAR(options.RotationSigmaDeg(20.0), std::sqrt(0.005 * 0.005 * 20 + 0.01 * 0.01), 1e-12);
+  options.noise_deg_per_sqrt_s = options.bias_deg_per_s = 0;
+  EXPECT_NE(options.Check(), "");
+}
+
+// A gyro prior weighted by its sigma holds yaw where the images alone cannot: the motion stays
+// within a few sigma of an accurate prior, and the prior's sigma is what limits it.
+TEST(RefineMotion, AGyroPriorOfAFewThousandthsOfADegreeIsKept) {
+  const auto scene = wbs::testing_scenes::MarsYardPair(WBS_CONFIG_DIR, 5);
+  Eigen::Isometry3d prior = scene.truth;
+  prior.translation() = Eigen::AngleAxisd(1.0 * M_PI / 180, Eigen::Vector3d::UnitY()) * scene.truth.translation() * 1.03;
+  prior.linear() = Eigen::AngleAxisd(0.002 * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix() * scene.truth.linear();
+  wbs::MotionOptions options;
+  options.bundle.prior_rotation_sigma_deg = 0.003;  // a gyro over 20 s at 0.0005 deg/s of bias
+  const wbs::MotionResult result = wbs::RefineMotion(scene.frame0.mono, scene.frame1.mono, scene.camera, prior, options);
+  ASSERT_TRUE(result.ok) << result.diagnostics.failure;
+  const double error = wbs::RotationErrorDeg(result.T_cam0_cam1, scene.truth);
+  std::cout << "mars_yard 1 m with a 0.003 deg gyro prior 0.002 deg off: rotation error " << error << " deg\n";
+  EXPECT_LT(error, 0.006);
 }

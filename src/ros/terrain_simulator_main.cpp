@@ -15,6 +15,7 @@
 #include <ros/ros.h>
 #include <rosbag/bag.h>
 #include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Imu.h>
 #include <sensor_msgs/image_encodings.h>
 #include <tf2_msgs/TFMessage.h>
 
@@ -23,6 +24,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <random>
 #include <iostream>
 
 namespace wbs = wide_baseline_stereo;
@@ -169,6 +171,8 @@ int main(int argc, char** argv) {
     tf2_msgs::TFMessage static_tf;
     static_tf.transforms.push_back(ToTransform(base_from_camera, first, kBaseFrame, kCameraFrame));
     bag.write("/tf_static", first, static_tf);
+    std::mt19937_64 gyro_random(seed * 7919u + 17u);
+    std::normal_distribution<double> gyro_noise(0.0, 1.0);
     for (size_t i = 0; i < dense.size(); ++i) {
       const ros::Time stamp(dense[i].time_s);
       nav_msgs::Odometry odom;
@@ -185,6 +189,24 @@ int main(int argc, char** argv) {
         odom.twist.twist.linear.x = (dense[i].distance_m - dense[i - 1].distance_m) / dt;
       }
       bag.write("/odom", stamp, odom);
+      // The gyro: the true yaw rate over the step to the next pose (the rover stays level), with
+      // a constant bias and white rate noise of density ARW (per sample ARW / sqrt(dt)).
+      if (i + 1 < dense.size()) {
+        const double dt = dense[i + 1].time_s - dense[i].time_s;
+        const double degree = M_PI / 180.0;
+        const double noise = scenario.odometry.gyro_noise_deg_per_sqrt_s * degree / std::sqrt(dt);
+        sensor_msgs::Imu imu;
+        imu.header.stamp = stamp;
+        imu.header.frame_id = kBaseFrame;
+        imu.orientation_covariance[0] = -1;  // no orientation estimate
+        imu.angular_velocity.x = noise * gyro_noise(gyro_random);
+        imu.angular_velocity.y = noise * gyro_noise(gyro_random);
+        imu.angular_velocity.z = std::remainder(dense[i + 1].yaw_rad - dense[i].yaw_rad, 2 * M_PI) / dt +
+                                 scenario.odometry.gyro_bias_deg_per_s * degree + noise * gyro_noise(gyro_random);
+        for (int k : {0, 4, 8}) imu.angular_velocity_covariance[k] = noise * noise;
+        imu.linear_acceleration_covariance[0] = -1;  // no accelerometer
+        bag.write("/imu", stamp, imu);
+      }
       tf2_msgs::TFMessage tf;
       tf.transforms.push_back(ToTransform(odometry[i].world_from_base(), stamp, kOdomFrame, kBaseFrame));
       bag.write("/tf", stamp, tf);

@@ -44,17 +44,20 @@ void WideBaselineStereoNodelet::onInit() {
   ros::NodeHandle& private_node = getPrivateNodeHandle();
   std::vector<YamlSection> sections = pipeline_.Sections();
   sections.push_back({"buffer", buffer_options_.Fields()});
+  sections.push_back({"imu", gyro_options_.Fields()});
   sections.push_back({"", interface_.Fields()});
   std::string problem = LoadRosParameters(private_node, sections);
   if (problem.empty()) problem = interface_.Check();
   if (problem.empty()) problem = pipeline_.Check();
   if (problem.empty()) problem = buffer_options_.Check();
+  if (problem.empty() && gyro_options_.enabled) problem = gyro_options_.Check();
   if (!problem.empty()) {
     // A wrong parameter is a set-up error: say it once, loudly, and do not run half-configured.
     NODELET_FATAL("bad parameter: %s; the nodelet does not start", problem.c_str());
     throw std::runtime_error("wide_baseline_stereo: bad parameter: " + problem);
   }
   odometry_ = PoseHistory(interface_.odom_history_s, 100000, interface_.max_odom_speed_mps);
+  gyro_ = GyroHistory(gyro_options_);
 
   tf_buffer_ = std::make_unique<tf2_ros::Buffer>(ros::Duration(std::max(30.0, interface_.odom_history_s)));
   tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_, node);
@@ -104,6 +107,9 @@ void WideBaselineStereoNodelet::onInit() {
   camera_info_subscriber_ = node.subscribe("camera_info", queue, &WideBaselineStereoNodelet::OnCameraInfo, this);
   if (interface_.odom_source == "topic") {
     odometry_subscriber_ = node.subscribe("odom", 200, &WideBaselineStereoNodelet::OnOdometry, this);
+  }
+  if (gyro_options_.enabled) {
+    imu_subscriber_ = node.subscribe("imu", 1000, &WideBaselineStereoNodelet::OnImu, this);
   }
   NODELET_INFO("wide-baseline stereo on %s (%s), camera_info %s, odometry from %s; %s policy, "
                "baseline %.2f..%.2f m; %s matcher",
@@ -192,6 +198,61 @@ void WideBaselineStereoNodelet::OnOdometry(const nav_msgs::OdometryConstPtr& odo
                                  interface_.odom_frame + "': the cloud is published in '" + interface_.odom_frame +
                                  "' regardless");
   }
+}
+
+void WideBaselineStereoNodelet::OnImu(const sensor_msgs::ImuConstPtr& imu) {
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    ++imu_received_;
+  }
+  GyroSample sample;
+  sample.stamp_s = imu->header.stamp.toSec();
+  const auto& w = imu->angular_velocity;
+  sample.angular_velocity = Eigen::Vector3d(w.x, w.y, w.z);
+  std::string problem;
+  {
+    std::lock_guard<std::mutex> lock(gyro_mutex_);
+    imu_frame_ = imu->header.frame_id;
+    problem = gyro_.Add(sample);
+    if (problem.find("backwards") != std::string::npos) {
+      gyro_.Clear();  // a bag loop or a clock reset: start again
+      gyro_.Add(sample);
+    }
+  }
+  if (!problem.empty()) Reject("bad_imu", "imu at " + std::to_string(sample.stamp_s) + " s: " + problem);
+}
+
+void WideBaselineStereoNodelet::ApplyGyroPrior(PairJob* job) {
+  if (!gyro_options_.enabled) return;
+  Eigen::Matrix3d R_imu0_imu1;
+  std::string problem, imu_frame;
+  {
+    std::lock_guard<std::mutex> lock(gyro_mutex_);
+    problem = gyro_.Integrate(job->earlier.stamp_s, job->later.stamp_s, &R_imu0_imu1);
+    imu_frame = imu_frame_;
+  }
+  Eigen::Matrix3d R_camera_imu;
+  if (problem.empty()) {
+    try {
+      // The IMU is fixed on the rover: the latest camera -> IMU transform holds.
+      R_camera_imu = tf2::transformToEigen(tf_buffer_->lookupTransform(job->earlier.frame_id, imu_frame, ros::Time(0),
+                                                                       ros::Duration(interface_.tf_timeout_s)))
+                         .rotation();
+    } catch (const tf2::TransformException& exception) {
+      problem = "no transform from the imu frame '" + imu_frame + "' to '" + job->earlier.frame_id + "': " +
+                exception.what();
+    }
+  }
+  if (!problem.empty()) {
+    job->gyro_problem = problem;
+    Reject("imu_prior", "pair ending at " + std::to_string(job->later.stamp_s) + " s: " + problem +
+                            ": odometry's rotation is the prior");
+    return;
+  }
+  // Only the rotation: odometry still gives the baseline, and its direction in camera 0.
+  job->prior.linear() = R_camera_imu * R_imu0_imu1 * R_camera_imu.transpose();
+  job->gyro_sigma_deg = gyro_options_.RotationSigmaDeg(job->later.stamp_s - job->earlier.stamp_s);
+  job->options.motion.bundle.prior_rotation_sigma_deg = job->gyro_sigma_deg;
 }
 
 bool WideBaselineStereoNodelet::CameraPose(const std_msgs::Header& header, Eigen::Isometry3d* T_odom_camera,
@@ -389,6 +450,8 @@ void WideBaselineStereoNodelet::BufferFrame(WaitingFrame waiting, bool retried) 
   job.distortion = distortion;
   job.options = pipeline_;
   job.arrival = arrival;
+  job.prior = job.earlier.T_odom_camera.inverse() * job.later.T_odom_camera;
+  ApplyGyroPrior(&job);
   bool dropped = false;
   {
     std::lock_guard<std::mutex> lock(job_mutex_);
@@ -443,10 +506,10 @@ void WideBaselineStereoNodelet::WorkerLoop() {
       pending_.reset();
     }
     const PairStages stages = StagesWanted();
-    const Eigen::Isometry3d prior = job.earlier.T_odom_camera.inverse() * job.later.T_odom_camera;
     PairResult result;
     try {
-      result = ProcessPair(job.earlier.image, job.later.image, job.camera, job.distortion, prior, job.options, stages);
+      result = ProcessPair(job.earlier.image, job.later.image, job.camera, job.distortion, job.prior, job.options,
+                           stages);
     } catch (const std::exception& exception) {
       // The core checks its input; this is the last line, so one bad pair never ends the traverse.
       result.failed_stage = "exception";
@@ -459,7 +522,7 @@ void WideBaselineStereoNodelet::WorkerLoop() {
 void WideBaselineStereoNodelet::Publish(const PairJob& job, const PairResult& result) {
   const ros::Time stamp(job.later.stamp_s);
   const std::string& camera_frame = job.later.frame_id;
-  const Eigen::Isometry3d prior = job.earlier.T_odom_camera.inverse() * job.later.T_odom_camera;
+  const Eigen::Isometry3d& prior = job.prior;
   const Eigen::Isometry3d refined = result.motion.ok ? result.motion.T_cam0_cam1 : prior;
 
   std_msgs::Header rectified_header;
@@ -580,6 +643,9 @@ void WideBaselineStereoNodelet::Publish(const PairJob& job, const PairResult& re
   motion.rms_residual_px = d.rms_residual_px;
   motion.dense_correspondences = d.dense_correspondences;
   motion.dense_iterations = d.dense_iterations;
+  motion.imu_used = std::isfinite(job.gyro_sigma_deg);
+  motion.imu_rotation_sigma_deg = motion.imu_used ? job.gyro_sigma_deg : 0.0;
+  motion.imu_problem = job.gyro_problem;
   motion.seconds_motion_dense = d.seconds_dense_features + d.seconds_dense_seed + d.seconds_dense_matching + d.seconds_dense_bundle;
   motion.min_disparity_px = result.min_disparity;
   motion.max_disparity_px = result.max_disparity;
@@ -596,6 +662,7 @@ void WideBaselineStereoNodelet::Publish(const PairJob& job, const PairResult& re
     std::lock_guard<std::mutex> lock(stats_mutex_);
     ++pairs_processed_;
     if (result.ok) ++pairs_published_ok_;
+    if (std::isfinite(job.gyro_sigma_deg)) ++pairs_with_gyro_;
     latencies_s_.push_back(motion.latency_s);
     if (latencies_s_.size() > 200) latencies_s_.pop_front();
   }
@@ -621,6 +688,10 @@ void WideBaselineStereoNodelet::Diagnose(diagnostic_updater::DiagnosticStatusWra
   }
   status.add("frames received", frames_received_);
   status.add("odometry received", odometry_received_);
+  if (gyro_options_.enabled) {
+    status.add("imu received", imu_received_);
+    status.add("pairs with the gyro prior", pairs_with_gyro_);
+  }
   status.add("frames buffered", buffer_ ? static_cast<long>(buffer_->size()) : 0L);
   status.add("frames waiting for odometry", static_cast<long>(waiting_for_odometry_.size()));
   status.add("frames waiting for camera_info", static_cast<long>(waiting_for_camera_info_.size()));

@@ -7,6 +7,7 @@
 
 #include "ros_parameters.h"
 #include "wide_baseline_stereo/stereo/frame_buffer.h"
+#include "wide_baseline_stereo/stereo/gyro_prior.h"
 #include "wide_baseline_stereo/stereo/pair_pipeline.h"
 
 #include <diagnostic_updater/diagnostic_updater.h>
@@ -18,6 +19,7 @@
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/CompressedImage.h>
 #include <sensor_msgs/Image.h>
+#include <sensor_msgs/Imu.h>
 #include <tf2_ros/buffer.h>
 #include <tf2_ros/transform_listener.h>
 #include <wide_baseline_stereo/WideBaselineStereoConfig.h>
@@ -47,6 +49,9 @@ class WideBaselineStereoNodelet : public nodelet::Nodelet {
     std::vector<double> distortion;
     PairPipelineOptions options;
     ros::WallTime arrival;  // of the later image
+    Eigen::Isometry3d prior = Eigen::Isometry3d::Identity();  // T_cam0_cam1 from odometry (and gyro)
+    double gyro_sigma_deg = NAN;  // the gyro's rotation prior was used, with this sigma
+    std::string gyro_problem;     // why the gyro gave no prior (imu.enabled only)
   };
 
   // A valid frame whose odometry pose is not known yet.
@@ -70,6 +75,10 @@ class WideBaselineStereoNodelet : public nodelet::Nodelet {
   void ExpireWaitingFrames();
   void OnCameraInfo(const sensor_msgs::CameraInfoConstPtr& info);
   void OnOdometry(const nav_msgs::OdometryConstPtr& odometry);
+  void OnImu(const sensor_msgs::ImuConstPtr& imu);
+  // With imu.enabled: the gyro's rotation between the pair's frames replaces odometry's in the
+  // prior, weighted by its sigma; otherwise the job says why not.
+  void ApplyGyroPrior(PairJob* job);
   void OnReconfigure(WideBaselineStereoConfig& config, uint32_t level);
   bool CameraPose(const std_msgs::Header& header, Eigen::Isometry3d* T_odom_camera, std::string* why);
   void WorkerLoop();
@@ -86,6 +95,10 @@ class WideBaselineStereoNodelet : public nodelet::Nodelet {
   PinholeCamera buffered_camera_;  // the camera buffer_ was made for
   bool warned_odometry_frame_ = false;
   PoseHistory odometry_;
+  GyroOptions gyro_options_;
+  std::mutex gyro_mutex_;
+  GyroHistory gyro_;                 // angular velocity in the IMU frame
+  std::string imu_frame_;
   std::string odometry_child_frame_;
   std::deque<WaitingFrame> waiting_for_odometry_;  // at most 3
   struct RawFrame {
@@ -101,7 +114,7 @@ class WideBaselineStereoNodelet : public nodelet::Nodelet {
   std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
   std::unique_ptr<image_transport::ImageTransport> transport_, private_transport_;
   image_transport::Subscriber image_subscriber_;
-  ros::Subscriber compressed_subscriber_, camera_info_subscriber_, odometry_subscriber_;
+  ros::Subscriber compressed_subscriber_, camera_info_subscriber_, odometry_subscriber_, imu_subscriber_;
   image_transport::CameraPublisher left_publisher_, right_publisher_;
   image_transport::Publisher matches_publisher_, disparity_color_publisher_;
   ros::Publisher disparity_publisher_, disparity_std_publisher_, points_publisher_, motion_publisher_;
@@ -119,7 +132,7 @@ class WideBaselineStereoNodelet : public nodelet::Nodelet {
 
   // Counters for diagnostics, under stats_mutex_.
   mutable std::mutex stats_mutex_;
-  long frames_received_ = 0, odometry_received_ = 0, pairs_formed_ = 0, pairs_dropped_ = 0,
+  long frames_received_ = 0, odometry_received_ = 0, imu_received_ = 0, pairs_with_gyro_ = 0, pairs_formed_ = 0, pairs_dropped_ = 0,
        pairs_processed_ = 0, pairs_published_ok_ = 0;
   std::map<std::string, long> rejections_;        // bad input, by key
   std::map<std::string, long> decisions_;         // frame buffer outcomes, by key

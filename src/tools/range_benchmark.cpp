@@ -1,6 +1,6 @@
 // range_benchmark [--pairs 20] [--config-dir config] [--scenarios desert_ridge_5m,...]
 //                 [--modes refined,opencv,truth] [--heading-sign 1] [--json OUT.json]
-//                 [--<section>.<key> VALUE ...]   (any key of config/wide_baseline_stereo.yaml)
+//                 [--motion-only] [--<section>.<key> VALUE ...]   (any key of config/wide_baseline_stereo.yaml)
 // The whole wide-baseline chain on simulated pairs against the simulator's exact depth:
 // odometry prior (3 % scale, 1 deg heading drift over the pair) -> motion -> rectification ->
 // dense disparity -> triangulation, each pair rendered once and run through every mode:
@@ -161,13 +161,15 @@ void AddDisparityQuality(const wbs::Rectification& rectification, const wbs::Dis
 }  // namespace
 
 int main(int argc, char** argv) {
-  const wbs::CommandLine line = wbs::ParseCommandLine(argc, argv, {});
+  const wbs::CommandLine line = wbs::ParseCommandLine(argc, argv, {"motion_only"});
   auto option = [&line](const std::string& key, const std::string& fallback) {
     return line.options.count(key) ? line.options.at(key) : fallback;
   };
   const int pairs = std::stoi(option("pairs", "20"));
   const std::string config = option("config_dir", "config");
   const double heading_sign = std::stod(option("heading_sign", "1"));
+  // Motion only: no rectification, disparity or range (the rotation axes are then camera 0's).
+  const bool motion_only = option("motion_only", "false") == "true";
   std::vector<std::string> modes, wanted_scenarios;
   for (auto [text, list] : {std::make_pair(option("modes", "refined,opencv,truth"), &modes),
                             std::make_pair(option("scenarios", "desert_ridge_5m,desert_ridge_2.5m,crater,mars_yard_1m"),
@@ -187,7 +189,7 @@ int main(int argc, char** argv) {
   const std::string loaded = wbs::LoadYamlSections(config + "/wide_baseline_stereo.yaml", pipeline.Sections());
   // Any pipeline key overrides the YAML, e.g. --dense_refinement.enabled false.
   const std::string applied =
-      loaded.empty() ? wbs::ApplyCommandLine(line, {"pairs", "config_dir", "heading_sign", "modes", "scenarios", "json"},
+      loaded.empty() ? wbs::ApplyCommandLine(line, {"pairs", "config_dir", "heading_sign", "modes", "scenarios", "json", "motion_only"},
                                              pipeline.Fields())
                      : loaded;
   if (!applied.empty()) {
@@ -269,10 +271,11 @@ int main(int argc, char** argv) {
           if (std::getenv("WBS_VERBOSE")) {
             const wbs::MatchingStats& m = d.dense_matching;
             std::fprintf(stderr, "%s seed %d %s: dense pixels %d searched %d matched %d unambiguous %d precise %d "
-                         "coherent %d, bundle inliers %d, rms %.3f px, rotation error %.4f deg\n",
+                         "coherent %d, bundle inliers %d, rms %.3f px, rotation error %.4f deg, d2 %.2f %s\n",
                          scenario_entry.name.c_str(), seed, mode.c_str(), m.features, m.searched, m.matched,
                          m.after_ambiguity, m.after_position_std, m.after_neighbours, d.bundle_inliers,
-                         d.rms_residual_px, wbs::RotationErrorDeg(result.T_cam0_cam1, truth));
+                         d.rms_residual_px, wbs::RotationErrorDeg(result.T_cam0_cam1, truth),
+                         d.dense_sparse_mahalanobis, d.dense_failure.c_str());
           }
           if (!result.ok) {
             std::cerr << scenario_entry.name << " seed " << seed << " " << mode << ": " << d.failure << "\n";
@@ -291,6 +294,17 @@ int main(int argc, char** argv) {
         } else if (mode == "truth") {
           T.linear() = truth.linear();
           T.translation() = truth.translation().normalized() * prior.translation().norm();
+        }
+        if (motion_only) {
+          ++stats.ok;
+          stats.rotation_deg.push_back(wbs::RotationErrorDeg(T, truth));
+          stats.direction_deg.push_back(wbs::DirectionErrorDeg(T, truth));
+          stats.baseline_scale_error.push_back(T.translation().norm() / truth.translation().norm() - 1);
+          const Eigen::Vector3d axes = wbs::RotationErrorAxesDeg(T, truth, Eigen::Matrix3d::Identity());
+          stats.axis_x.push_back(std::abs(axes.x()));
+          stats.axis_y.push_back(axes.y());
+          stats.axis_z.push_back(std::abs(axes.z()));
+          continue;
         }
         start = std::chrono::steady_clock::now();
         const wbs::Rectification rectification = wbs::Rectify(camera, {}, T, pipeline.rectify);

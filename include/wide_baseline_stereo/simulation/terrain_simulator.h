@@ -93,7 +93,9 @@ struct OdometryOptions {
   double heading_drift_deg_per_m = 0.3;  // heading error growth
   double noise_xy_m = 0.002;             // white noise per odometry message, position
   double noise_yaw_deg = 0.02;           // white noise per odometry message, heading
-  double rate_hz = 10.0;                 // odometry / tf rate
+  double rate_hz = 10.0;                 // odometry / tf rate (and the imu topic's)
+  double gyro_bias_deg_per_s = 0.0005;   // imu: constant bias of the yaw rate
+  double gyro_noise_deg_per_sqrt_s = 0.005;  // imu: angle random walk
 
   std::vector<OptionField> Fields();
   std::string Check() const;

@@ -128,7 +128,8 @@ struct BundleOptions {
   double match_sigma_px = 0.5;  // expected match noise; weighs the prior against the matches
   // Each match weighted by (match_sigma_px / its position std)^2, the std floored at
   // min_position_std_px: precise matches count for more, as their Fisher information says.
-  bool weight_by_position_std = true;
+  bool weight_by_position_std = false;  // off: measured mixed (better on crater, worse on
+                                        // mars_yard and desert_ridge), docs/motion_refinement.md
   double min_position_std_px = 0.03;
   // Inverse depths may go this far below zero (as a disparity, px): noise puts some distant
   // points "beyond infinity", and a bound at zero would bend the rotation to hold them.
@@ -151,6 +152,12 @@ struct BundleOptions {
 /// correspondences and with their precision.
 struct DenseRefinementOptions {
   bool enabled = true;
+  // Run only where yaw has leverage: (width / 2) (height / 2) / f, the vertical shift in px per
+  // radian of yaw at the image corner. Matching biases of a fixed size in px cost yaw in
+  // proportion to 1 / leverage; measured, the dense matches gave a 2-5x better rotation at 159
+  // (mars_yard) and 221 (crater) but a 2-3x worse one at 68 (desert_ridge's 20 deg lens), where
+  // the sparse corners stay. 0 = always.
+  double min_corner_leverage_px = 100.0;
   int grid_columns = 64;            // one pixel per cell, the Forstner-strongest
   int grid_rows = 48;
   int max_correspondences = 3072;
@@ -159,6 +166,11 @@ struct DenseRefinementOptions {
   int seed_pyramid_level = 1;       // the seeding disparity at 1/2^level resolution (sgbm)
   double seed_min_depth_m = 3.0;    // nearest terrain the seeding disparity searches
   double max_position_std_px = 0.2; // drop matches whose affine fit is less precise
+  // The dense rotation is kept only within this Mahalanobis distance^2 of the sparse solution,
+  // under the sparse covariance (chi-square, 3 dof: 11.3 is 99 %); 0 accepts it always. Off:
+  // the sparse covariance is overconfident (it rejected 8 of 10 crater pairs where the dense
+  // rotation was 5x better), see docs/motion_refinement.md.
+  double max_sparse_mahalanobis = 0.0;
   int max_iterations = 3;
   double stop_rotation_change_deg = 0.0005;
   std::vector<OptionField> Fields();
@@ -198,6 +210,7 @@ struct MotionDiagnostics {
   int dense_correspondences = 0;      // matched in the last iteration
   MatchingStats dense_matching;       // of the last iteration
   double dense_rotation_change_deg = 0;  // in the last iteration
+  double dense_sparse_mahalanobis = 0;   // d^2 of the dense rotation under the sparse covariance
   std::string dense_failure;          // why the dense refinement was not used (first kept)
   double seconds_dense_features = 0, seconds_dense_seed = 0, seconds_dense_matching = 0,
          seconds_dense_bundle = 0;

@@ -114,12 +114,17 @@ std::vector<OptionField> OdometryOptions::Fields() {
           {"heading_drift_deg_per_m", &heading_drift_deg_per_m},
           {"noise_xy_m", &noise_xy_m},
           {"noise_yaw_deg", &noise_yaw_deg},
-          {"rate_hz", &rate_hz}};
+          {"rate_hz", &rate_hz},
+          {"gyro_bias_deg_per_s", &gyro_bias_deg_per_s},
+          {"gyro_noise_deg_per_sqrt_s", &gyro_noise_deg_per_sqrt_s}};
 }
 
 std::string OdometryOptions::Check() const {
   if (!(std::abs(drift_percent) < 50)) return "|drift_percent| must be < 50";
   if (!(std::abs(heading_drift_deg_per_m) < 45)) return "|heading_drift_deg_per_m| must be < 45";
+  if (!(std::abs(gyro_bias_deg_per_s) < 10 && gyro_noise_deg_per_sqrt_s >= 0)) {
+    return "|gyro_bias_deg_per_s| must be < 10 and gyro_noise_deg_per_sqrt_s >= 0";
+  }
   if (!(noise_xy_m >= 0 && noise_yaw_deg >= 0)) return "noise_xy_m and noise_yaw_deg must be >= 0";
   if (!(rate_hz > 0 && rate_hz <= 1000)) return "rate_hz must be in (0, 1000]";
   return "";

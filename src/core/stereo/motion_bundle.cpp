@@ -91,6 +91,7 @@ std::string BundleOptions::Check() const {
 
 std::vector<OptionField> DenseRefinementOptions::Fields() {
   return {{"enabled", &enabled},
+          {"min_corner_leverage_px", &min_corner_leverage_px},
           {"grid_columns", &grid_columns},
           {"grid_rows", &grid_rows},
           {"max_correspondences", &max_correspondences},
@@ -99,10 +100,12 @@ std::vector<OptionField> DenseRefinementOptions::Fields() {
           {"seed_pyramid_level", &seed_pyramid_level},
           {"seed_min_depth_m", &seed_min_depth_m},
           {"max_position_std_px", &max_position_std_px},
+          {"max_sparse_mahalanobis", &max_sparse_mahalanobis},
           {"max_iterations", &max_iterations},
           {"stop_rotation_change_deg", &stop_rotation_change_deg}};
 }
 std::string DenseRefinementOptions::Check() const {
+  if (!(min_corner_leverage_px >= 0)) return "min_corner_leverage_px must be >= 0 (0 = always)";
   if (grid_columns < 1 || grid_rows < 1) return "grid_columns and grid_rows must be >= 1";
   if (max_correspondences < 12) return "max_correspondences must be >= 12";
   if (!(min_strength >= 0)) return "min_strength must be >= 0";
@@ -111,6 +114,7 @@ std::string DenseRefinementOptions::Check() const {
   if (!(seed_min_depth_m > 0)) return "seed_min_depth_m must be > 0";
   if (!(max_position_std_px > 0)) return "max_position_std_px must be > 0";
   if (max_iterations < 1) return "max_iterations must be >= 1";
+  if (!(max_sparse_mahalanobis >= 0)) return "max_sparse_mahalanobis must be >= 0 (0 = no check)";
   if (!(stop_rotation_change_deg > 0)) return "stop_rotation_change_deg must be > 0";
   return "";
 }

@@ -62,6 +62,12 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
   const DenseRefinementOptions& dense = options.dense_refinement;
   MotionDiagnostics& d = best.diagnostics;
   const int radius = options.matching.affine_radius_px;
+  const double leverage = 0.25 * camera.width * camera.height / camera.fx;
+  if (leverage < dense.min_corner_leverage_px) {
+    d.dense_failure = "a narrow field of view: yaw leverage " + std::to_string(leverage) + " < " +
+                      std::to_string(dense.min_corner_leverage_px) + " px/rad, the sparse solution stands";
+    return best;
+  }
 
   Eigen::Isometry3d current = first.T_cam0_cam1;
   for (int iteration = 0; iteration < dense.max_iterations; ++iteration) {
@@ -174,6 +180,24 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
       d.dense_failure = "the dense bundle failed: " + next.diagnostics.failure;
       break;
     }
+    // Cross-check on the sparse features, which the dense fit did not use: its rotation must lie
+    // within their confidence region, d^2 = dw^T Sigma_sparse^-1 dw (chi-square, 3 dof). Dense
+    // matches of weak texture can share a bias that their number makes look certain.
+    if (dense.max_sparse_mahalanobis > 0 && first.diagnostics.covariance_valid) {
+      auto rotation_vector = [](const Eigen::Isometry3d& T_cam0_cam1) {
+        const Eigen::AngleAxisd angle_axis(T_cam0_cam1.inverse().rotation());
+        return Eigen::Vector3d(angle_axis.angle() * angle_axis.axis());
+      };
+      const Eigen::Vector3d difference = rotation_vector(next.T_cam0_cam1) - rotation_vector(first.T_cam0_cam1);
+      const Eigen::Matrix3d sigma = first.covariance.topLeftCorner<3, 3>();
+      const double d2 = difference.dot(sigma.ldlt().solve(difference));
+      d.dense_sparse_mahalanobis = d2;
+      if (!(d2 <= dense.max_sparse_mahalanobis)) {
+        d.dense_failure = "the dense rotation lies outside the sparse features' confidence region (d^2 = " +
+                          std::to_string(d2) + " > " + std::to_string(dense.max_sparse_mahalanobis) + ")";
+        break;
+      }
+    }
     const double change = RotationErrorDeg(next.T_cam0_cam1, current);
     current = next.T_cam0_cam1;
     // The dense solution, with the sparse stage's own diagnostics and both stages' timings.
@@ -188,6 +212,7 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
     merged.dense_correspondences = static_cast<int>(matches.size());
     merged.dense_rotation_change_deg = change;
     merged.dense_failure.clear();
+    merged.dense_sparse_mahalanobis = d.dense_sparse_mahalanobis;
     best.T_cam0_cam1 = next.T_cam0_cam1;
     best.covariance = next.covariance;
     best.matches = next.matches;
