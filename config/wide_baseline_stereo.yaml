@@ -51,6 +51,7 @@ imu:
 # ---- Motion refinement (MotionOptions) ----
 motion:
   min_matches: 12
+  rematch_iterations: 2          # features matched again around the refined motion, bundle re-run
 high_pass:
   sigma_px: 6                    # Gaussian blur subtracted from the image (illumination)
 forstner:

@@ -185,6 +185,10 @@ struct MotionOptions {
   BundleOptions bundle;
   DenseRefinementOptions dense_refinement;
   int min_matches = 12;
+  // The features matched again with the refined motion as the prediction (a search centred on
+  // the right place, not one odometry's heading error away) and the bundle re-run from it, up to
+  // this many times, until the rotation changes by less than dense_refinement's stop.
+  int rematch_iterations = 2;
 
   /// All fields, keyed "section.field" (e.g. "forstner.min_strength"); min_matches unprefixed.
   std::vector<OptionField> Fields();

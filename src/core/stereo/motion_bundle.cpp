@@ -123,7 +123,7 @@ std::vector<YamlSection> MotionOptions::Sections() {
   return {{"high_pass", high_pass.Fields()}, {"forstner", forstner.Fields()},
           {"matching", matching.Fields()},   {"ransac", ransac.Fields()},
           {"bundle", bundle.Fields()},       {"dense_refinement", dense_refinement.Fields()},
-          {"motion", {{"min_matches", &min_matches}}}};
+          {"motion", {{"min_matches", &min_matches}, {"rematch_iterations", &rematch_iterations}}}};
 }
 
 std::vector<OptionField> MotionOptions::Fields() {
@@ -131,6 +131,7 @@ std::vector<OptionField> MotionOptions::Fields() {
   sections.pop_back();  // min_matches keeps its short name on the command line
   std::vector<OptionField> all = FlattenSections(sections);
   all.push_back({"min_matches", &min_matches});
+  all.push_back({"rematch_iterations", &rematch_iterations});
   return all;
 }
 
@@ -143,6 +144,7 @@ std::string MotionOptions::Check() const {
     if (!problem.empty()) return std::string(name) + "." + problem;
   }
   if (min_matches < 6) return "min_matches must be >= 6";
+  if (rematch_iterations < 0) return "rematch_iterations must be >= 0";
   return "";
 }
 
@@ -383,13 +385,29 @@ MotionResult RefineMotion(const cv::Mat& gray0, const cv::Mat& gray1, const Pinh
   MatchingStats stats;
   const std::vector<Match> matches = MatchFeatures(image0, image1, features, camera,
                                                    prior_T_cam0_cam1, options.matching, &stats);
-  const double seconds_matching = SecondsSince(start);
+  double seconds_matching = SecondsSince(start);
   MotionResult result;
   if (features.empty()) {
     result.diagnostics.failure = "no features (textureless image?)";
   } else {
     result = RefineFromMatches(matches, camera, prior_T_cam0_cam1, options);
   }
+  // Matched again around the refined motion: the first search was predicted by odometry.
+  start = std::chrono::steady_clock::now();
+  for (int iteration = 0; result.ok && iteration < options.rematch_iterations; ++iteration) {
+    MatchingStats again_stats;
+    const std::vector<Match> again =
+        MatchFeatures(image0, image1, features, camera, result.T_cam0_cam1, options.matching, &again_stats);
+    const Eigen::Isometry3d start_from = result.T_cam0_cam1;
+    MotionResult next = RefineFromMatches(again, camera, prior_T_cam0_cam1, options, &start_from);
+    if (!next.ok) break;  // the first solution stands
+    const double change = RotationErrorDeg(next.T_cam0_cam1, result.T_cam0_cam1);
+    next.diagnostics.iterations += result.diagnostics.iterations;
+    result = next;
+    stats = again_stats;
+    if (change < options.dense_refinement.stop_rotation_change_deg) break;
+  }
+  seconds_matching += SecondsSince(start);  // the re-matching, with its bundles
   if (result.ok && options.dense_refinement.enabled) {
     result = RefineMotionDense(gray0, gray1, image0, image1, camera, prior_T_cam0_cam1, result, options);
   }
