@@ -15,11 +15,11 @@
 namespace wide_baseline_stereo {
 
 struct GyroOptions {
-  bool enabled = false;                  // subscribe to `imu` and use it as the rotation prior
-  double noise_deg_per_sqrt_s = 0.005;   // angle random walk of the gyro
-  double bias_deg_per_s = 0.0005;        // residual bias after calibration (1.8 deg/h)
-  double max_gap_s = 0.25;               // samples further apart leave a pair without the prior
-  double history_s = 120.0;              // samples kept
+  bool enabled = false;                 // subscribe to `imu` and use it as the rotation prior
+  double noise_deg_per_sqrt_s = 0.005;  // angle random walk of the gyro
+  double bias_deg_per_s = 0.0005;       // residual bias after calibration (1.8 deg/h)
+  double max_gap_s = 0.25;              // samples further apart leave a pair without the prior
+  double history_s = 120.0;             // samples kept
   std::vector<OptionField> Fields();
   std::string Check() const;
   /// Standard deviation of the integrated rotation over `seconds`, per axis, deg:

@@ -39,12 +39,14 @@ struct SeedMap {
       for (int dv = -ring; dv <= ring && !std::isfinite(d); ++dv) {
         for (int du = -ring; du <= ring && !std::isfinite(d); ++du) {
           const int uu = u + du, vv = v + dv;
-          if (uu >= 0 && vv >= 0 && uu < disparity.cols && vv < disparity.rows) d = disparity.at<float>(vv, uu);
+          if (uu >= 0 && vv >= 0 && uu < disparity.cols && vv < disparity.rows)
+            d = disparity.at<float>(vv, uu);
         }
       }
     }
     if (!std::isfinite(d)) return false;
-    const Eigen::Vector3d q = right_from_rectified * Eigen::Vector3d(r.x() / r.z() - d * scale, r.y() / r.z(), 1.0);
+    const Eigen::Vector3d q =
+        right_from_rectified * Eigen::Vector3d(r.x() / r.z() - d * scale, r.y() / r.z(), 1.0);
     if (!(q.z() > 0)) return false;
     *right = q.head<2>() / q.z();
     return true;
@@ -55,8 +57,8 @@ struct SeedMap {
 
 MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const cv::Mat& image0,
                                const cv::Mat& image1, const PinholeCamera& camera,
-                               const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionResult& first,
-                               const MotionOptions& options) {
+                               const Eigen::Isometry3d& prior_T_cam0_cam1,
+                               const MotionResult& first, const MotionOptions& options) {
   MotionResult best = first;
   if (!first.ok) return best;
   const DenseRefinementOptions& dense = options.dense_refinement;
@@ -65,7 +67,8 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
   const double leverage = 0.25 * camera.width * camera.height / camera.fx;
   if (leverage < dense.min_corner_leverage_px) {
     d.dense_failure = "a narrow field of view: yaw leverage " + std::to_string(leverage) + " < " +
-                      std::to_string(dense.min_corner_leverage_px) + " px/rad, the sparse solution stands";
+                      std::to_string(dense.min_corner_leverage_px) +
+                      " px/rad, the sparse solution stands";
     return best;
   }
 
@@ -94,14 +97,15 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
     DenseMatchOptions seed_options;
     seed_options.algorithm = "sgbm";
     seed_options.min_disparity = 0;
-    seed_options.num_disparities =
-        std::max(16, std::min(left_rect.cols / 2, static_cast<int>(std::ceil(fB / dense.seed_min_depth_m))));
+    seed_options.num_disparities = std::max(
+        16, std::min(left_rect.cols / 2, static_cast<int>(std::ceil(fB / dense.seed_min_depth_m))));
     const DisparityResult seed = ComputeDisparity(left_rect, right_rect, seed_options);
     if (!seed.error.empty()) {
       d.dense_failure = "seeding disparity: " + seed.error;
       break;
     }
-    SeedMap seeds{&rectification, rectification.homography[1].inverse(), seed.disparity, dense.seed_pyramid_level};
+    SeedMap seeds{&rectification, rectification.homography[1].inverse(), seed.disparity,
+                  dense.seed_pyramid_level};
     d.seconds_dense_seed += SecondsSince(start);
 
     // Pixels of the left camera spread over the whole image, the corners included.
@@ -133,9 +137,12 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
         // The local warp from the disparity 4 px either side; flat where a neighbour has none.
         const double step = 4.0;
         double affine[4] = {1, 0, 0, 1};
-        if (seeds.Map(p + Eigen::Vector2d(step, 0), &x_plus) && seeds.Map(p - Eigen::Vector2d(step, 0), &x_minus) &&
-            seeds.Map(p + Eigen::Vector2d(0, step), &y_plus) && seeds.Map(p - Eigen::Vector2d(0, step), &y_minus)) {
-          const Eigen::Vector2d along_x = (x_plus - x_minus) / (2 * step), along_y = (y_plus - y_minus) / (2 * step);
+        if (seeds.Map(p + Eigen::Vector2d(step, 0), &x_plus) &&
+            seeds.Map(p - Eigen::Vector2d(step, 0), &x_minus) &&
+            seeds.Map(p + Eigen::Vector2d(0, step), &y_plus) &&
+            seeds.Map(p - Eigen::Vector2d(0, step), &y_minus)) {
+          const Eigen::Vector2d along_x = (x_plus - x_minus) / (2 * step),
+                                along_y = (y_plus - y_minus) / (2 * step);
           affine[0] = along_x.x();
           affine[1] = along_y.x();
           affine[2] = along_x.y();
@@ -144,7 +151,8 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
         cv::Point2d t(centre.x(), centre.y());
         double std_px = 0;
         const cv::Point c0(cvRound(p.x()), cvRound(p.y()));
-        if (!RefineAffineMatch(left_image, right_image, gx, gy, c0, radius, affine, &t, &std_px)) continue;
+        if (!RefineAffineMatch(left_image, right_image, gx, gy, c0, radius, affine, &t, &std_px))
+          continue;
         if (!(std_px <= dense.max_position_std_px)) continue;
         const cv::Point2f in_left(static_cast<float>(c0.x), static_cast<float>(c0.y));
         const cv::Point2f in_right(static_cast<float>(t.x), static_cast<float>(t.y));
@@ -161,14 +169,17 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
     d.seconds_dense_matching += SecondsSince(start);
     d.dense_matching = MatchingStats();
     d.dense_matching.features = static_cast<int>(pixels.size());
-    d.dense_matching.searched = static_cast<int>(std::count_if(pixels.begin(), pixels.end(), [&](const Feature& f) {
-      Eigen::Vector2d unused;
-      return seeds.Map(Eigen::Vector2d(f.position.x, f.position.y), &unused);
-    }));
-    d.dense_matching.matched = d.dense_matching.after_ambiguity = d.dense_matching.after_position_std =
-        d.dense_matching.after_neighbours = static_cast<int>(matches.size());
+    d.dense_matching.searched =
+        static_cast<int>(std::count_if(pixels.begin(), pixels.end(), [&](const Feature& f) {
+          Eigen::Vector2d unused;
+          return seeds.Map(Eigen::Vector2d(f.position.x, f.position.y), &unused);
+        }));
+    d.dense_matching.matched = d.dense_matching.after_ambiguity =
+        d.dense_matching.after_position_std = d.dense_matching.after_neighbours =
+            static_cast<int>(matches.size());
     if (matches.size() <= first.matches.size()) {
-      d.dense_failure = "only " + std::to_string(matches.size()) + " dense correspondences, no more than the " +
+      d.dense_failure = "only " + std::to_string(matches.size()) +
+                        " dense correspondences, no more than the " +
                         std::to_string(first.matches.size()) + " sparse ones";
       break;
     }
@@ -188,13 +199,15 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
         const Eigen::AngleAxisd angle_axis(T_cam0_cam1.inverse().rotation());
         return Eigen::Vector3d(angle_axis.angle() * angle_axis.axis());
       };
-      const Eigen::Vector3d difference = rotation_vector(next.T_cam0_cam1) - rotation_vector(first.T_cam0_cam1);
+      const Eigen::Vector3d difference =
+          rotation_vector(next.T_cam0_cam1) - rotation_vector(first.T_cam0_cam1);
       const Eigen::Matrix3d sigma = first.covariance.topLeftCorner<3, 3>();
       const double d2 = difference.dot(sigma.ldlt().solve(difference));
       d.dense_sparse_mahalanobis = d2;
       if (!(d2 <= dense.max_sparse_mahalanobis)) {
-        d.dense_failure = "the dense rotation lies outside the sparse features' confidence region (d^2 = " +
-                          std::to_string(d2) + " > " + std::to_string(dense.max_sparse_mahalanobis) + ")";
+        d.dense_failure =
+            "the dense rotation lies outside the sparse features' confidence region (d^2 = " +
+            std::to_string(d2) + " > " + std::to_string(dense.max_sparse_mahalanobis) + ")";
         break;
       }
     }
