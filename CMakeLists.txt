@@ -67,6 +67,7 @@ add_library(wide_baseline_stereo_stereo
   src/core/stereo/motion_bundle.cpp
   src/core/stereo/motion_dense.cpp
   src/core/stereo/gyro_prior.cpp
+  src/core/stereo/motion_opencv.cpp
   src/core/stereo/motion_io.cpp
   src/core/stereo/dense_matching.cpp
   src/core/stereo/rectification.cpp

@@ -104,7 +104,6 @@ dense_refinement:                # second refinement on thousands of corresponde
   seed_pyramid_level: 1          # seeds from an sgbm disparity at 1/2^level resolution
   seed_min_depth_m: 3            # nearest terrain the seeding disparity searches
   max_position_std_px: 0.2       # affine fit precision needed
-  max_sparse_mahalanobis: 0      # dense rotation kept within this d^2 of the sparse one (11.3: 99 %, 3 dof); 0 = always
   max_iterations: 3
   stop_rotation_change_deg: 0.0005
 

@@ -219,7 +219,7 @@ TEST(RefineFromMatches, ThirtyPercentOutliersStillGiveTheMotionTo1e6) {
 // Distant terrain with match noise puts some points "beyond infinity", and a prior 1 degree off
 // puts most of them there at the start. Points at 2-50 km, 0.2 px of noise: the rotation comes
 // out within the noise bound, with the bound on inverse depth below zero and at zero alike.
-TEST(RefineFromMatches, DistantPointsDoNotBendTheRotation) {
+TEST(RefineFromMatches, DistantPointsFromAPriorOneDegreeOffGiveTheRotationWithinItsNoise) {
   std::mt19937_64 random(kSeed + 2);
   wbs::PinholeCamera camera = Camera640();
   camera.fx = camera.fy = 2900.0;  // desert_ridge's narrow lens

@@ -2,6 +2,7 @@
 
 #include "image_conversions.h"
 #include "wide_baseline_stereo/options_io.h"
+#include "wide_baseline_stereo/statistics.h"
 
 #include <cv_bridge/cv_bridge.h>
 #include <geometry_msgs/PoseStamped.h>
@@ -22,14 +23,6 @@ Eigen::Isometry3d FromPose(const geometry_msgs::Pose& pose) {
   Eigen::Isometry3d transform;
   tf2::fromMsg(pose, transform);
   return transform;
-}
-
-double Median(std::vector<double> values) {
-  values.erase(std::remove_if(values.begin(), values.end(), [](double v) { return !std::isfinite(v); }),
-               values.end());
-  if (values.empty()) return NAN;
-  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
-  return values[values.size() / 2];
 }
 
 cv::Mat ToFloat(const sensor_msgs::Image& image) {

@@ -10,9 +10,6 @@
 #include "wide_baseline_stereo/stereo/motion_refinement.h"
 #include "wide_baseline_stereo/simulation/terrain_simulator.h"
 
-#include <opencv2/calib3d.hpp>
-#include <opencv2/core/eigen.hpp>
-#include <opencv2/features2d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -55,44 +52,11 @@ Outcome OpenCvWay(const cv::Mat& a, const cv::Mat& b, const wbs::PinholeCamera& 
                   const Eigen::Isometry3d& truth) {
   Outcome outcome;
   const auto start = std::chrono::steady_clock::now();
-  auto sift = cv::SIFT::create(4000);
-  std::vector<cv::KeyPoint> ka, kb;
-  cv::Mat da, db;
-  sift->detectAndCompute(a, cv::noArray(), ka, da);
-  sift->detectAndCompute(b, cv::noArray(), kb, db);
-  std::vector<cv::Point2f> pa, pb;
-  if (!da.empty() && !db.empty() && db.rows >= 2) {
-    std::vector<std::vector<cv::DMatch>> knn;
-    cv::BFMatcher(cv::NORM_L2).knnMatch(da, db, knn, 2);
-    for (const auto& m : knn) {
-      if (m.size() == 2 && m[0].distance < 0.8f * m[1].distance) {
-        pa.push_back(ka[m[0].queryIdx].pt);
-        pb.push_back(kb[m[0].trainIdx].pt);
-      }
-    }
-  }
-  if (pa.size() >= 8) {
-    cv::Mat K;
-    cv::eigen2cv(camera.K(), K);
-    cv::Mat mask;
-    const cv::Mat E = cv::findEssentialMat(pa, pb, K, cv::RANSAC, 0.999, 1.0, mask);
-    if (E.rows == 3 && E.cols == 3) {
-      cv::Mat R, t;
-      if (cv::recoverPose(E, pa, pb, K, R, t, mask) > 0) {
-        // recoverPose gives cam1_from_cam0 = [R | t].
-        Eigen::Matrix3d rotation;
-        Eigen::Vector3d translation;
-        cv::cv2eigen(R, rotation);
-        cv::cv2eigen(t, translation);
-        Eigen::Isometry3d cam1_from_cam0 = Eigen::Isometry3d::Identity();
-        cam1_from_cam0.linear() = rotation;
-        cam1_from_cam0.translation() = translation;
-        const Eigen::Isometry3d estimate = cam1_from_cam0.inverse();
-        outcome.ok = true;
-        outcome.rotation_deg = wbs::RotationErrorDeg(estimate, truth);
-        outcome.direction_deg = wbs::DirectionErrorDeg(estimate, truth);
-      }
-    }
+  Eigen::Isometry3d estimate;
+  if (wbs::OpenCvTwoViewMotion(a, b, camera, &estimate)) {
+    outcome.ok = true;
+    outcome.rotation_deg = wbs::RotationErrorDeg(estimate, truth);
+    outcome.direction_deg = wbs::DirectionErrorDeg(estimate, truth);
   }
   outcome.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return outcome;

@@ -16,11 +16,8 @@
 // the yaw that shifts every disparity). Also the stage times, and the disparity's sub-pixel
 // quality against the true disparity (RMS, error / sigma_d, fractional parts).
 #include "wide_baseline_stereo/simulation/terrain_simulator.h"
+#include "wide_baseline_stereo/statistics.h"
 #include "wide_baseline_stereo/stereo/pair_pipeline.h"
-
-#include <opencv2/calib3d.hpp>
-#include <opencv2/core/eigen.hpp>
-#include <opencv2/features2d.hpp>
 
 #include <chrono>
 #include <cmath>
@@ -32,6 +29,7 @@
 #include <sstream>
 
 namespace wbs = wide_baseline_stereo;
+using wbs::Median;
 
 namespace {
 
@@ -50,51 +48,6 @@ const std::vector<Scenario>& Scenarios() {
 
 double SecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
-
-double Median(std::vector<double> values) {
-  if (values.empty()) return NAN;
-  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
-  return values[values.size() / 2];
-}
-
-// The OpenCV way (../shared/ANCHORS.md): rotation and direction from SIFT and the essential
-// matrix, the length from odometry.
-bool OpenCvMotion(const cv::Mat& gray0, const cv::Mat& gray1, const wbs::PinholeCamera& camera,
-                  double baseline_m, Eigen::Isometry3d* T_cam0_cam1) {
-  cv::Ptr<cv::SIFT> sift = cv::SIFT::create(4000);
-  std::vector<cv::KeyPoint> k0, k1;
-  cv::Mat d0, d1;
-  sift->detectAndCompute(gray0, cv::noArray(), k0, d0);
-  sift->detectAndCompute(gray1, cv::noArray(), k1, d1);
-  if (k0.size() < 8 || k1.size() < 8) return false;
-  cv::BFMatcher matcher(cv::NORM_L2);
-  std::vector<std::vector<cv::DMatch>> knn;
-  matcher.knnMatch(d0, d1, knn, 2);
-  std::vector<cv::Point2f> p0, p1;
-  for (const auto& pair : knn) {
-    if (pair.size() == 2 && pair[0].distance < 0.8f * pair[1].distance) {
-      p0.push_back(k0[pair[0].queryIdx].pt);
-      p1.push_back(k1[pair[0].trainIdx].pt);
-    }
-  }
-  if (p0.size() < 8) return false;
-  cv::Mat K;
-  cv::eigen2cv(camera.K(), K);
-  cv::Mat mask;
-  const cv::Mat E = cv::findEssentialMat(p0, p1, K, cv::RANSAC, 0.999, 1.0, mask);
-  if (E.rows != 3 || E.cols != 3) return false;
-  cv::Mat R, t;
-  cv::recoverPose(E, p0, p1, K, R, t, mask);
-  Eigen::Matrix3d rotation;
-  Eigen::Vector3d direction;
-  cv::cv2eigen(R, rotation);
-  cv::cv2eigen(t, direction);
-  Eigen::Isometry3d cam1_from_cam0 = Eigen::Isometry3d::Identity();
-  cam1_from_cam0.linear() = rotation;
-  cam1_from_cam0.translation() = baseline_m * direction.normalized();
-  *T_cam0_cam1 = cam1_from_cam0.inverse();
-  return true;
 }
 
 // Per band, over all pairs of one scenario and mode.
@@ -172,9 +125,28 @@ int main(int argc, char** argv) {
   auto option = [&line](const std::string& key, const std::string& fallback) {
     return line.options.count(key) ? line.options.at(key) : fallback;
   };
-  const int pairs = std::stoi(option("pairs", "20"));
+  if (!line.error.empty()) {
+    std::cerr << line.error << "\n";
+    return 2;
+  }
+  int pairs = 20;
+  double heading_sign = 1.0;
+  for (const auto& [key, target] :
+       {std::make_pair(std::string("pairs"), wbs::OptionField{"pairs", &pairs}),
+        std::make_pair(std::string("heading_sign"),
+                       wbs::OptionField{"heading_sign", &heading_sign})}) {
+    const std::string problem =
+        line.options.count(key) ? wbs::SetOptionField({target}, key, line.options.at(key)) : "";
+    if (!problem.empty()) {
+      std::cerr << "--" << problem << "\n";
+      return 2;
+    }
+  }
+  if (pairs < 1) {
+    std::cerr << "--pairs must be >= 1\n";
+    return 2;
+  }
   const std::string config = option("config_dir", "config");
-  const double heading_sign = std::stod(option("heading_sign", "1"));
   // Motion only: no rectification, disparity or range (the rotation axes are then camera 0's).
   const bool motion_only = option("motion_only", "false") == "true";
   std::vector<std::string> modes, wanted_scenarios;
@@ -191,6 +163,14 @@ int main(int argc, char** argv) {
         mode != "truth" && mode != "prior") {
       std::cerr << "--modes: '" << mode
                 << "' is not one of refined, sparse, refined_truth, opencv, truth, prior\n";
+      return 2;
+    }
+  }
+  for (const std::string& wanted : wanted_scenarios) {
+    if (std::none_of(Scenarios().begin(), Scenarios().end(),
+                     [&](const Scenario& known) { return known.name == wanted; })) {
+      std::cerr << "--scenarios: '" << wanted
+                << "' is not one of desert_ridge_5m, desert_ridge_2.5m, crater, mars_yard_1m\n";
       return 2;
     }
   }
@@ -290,12 +270,12 @@ int main(int argc, char** argv) {
             std::fprintf(
                 stderr,
                 "%s seed %d %s: dense pixels %d searched %d matched %d unambiguous %d precise %d "
-                "coherent %d, bundle inliers %d, rms %.3f px, rotation error %.4f deg, d2 %.2f "
+                "coherent %d, bundle inliers %d, rms %.3f px, rotation error %.4f deg "
                 "%s\n",
                 scenario_entry.name.c_str(), seed, mode.c_str(), m.features, m.searched, m.matched,
                 m.after_ambiguity, m.after_position_std, m.after_neighbours, d.bundle_inliers,
                 d.rms_residual_px, wbs::RotationErrorDeg(result.T_cam0_cam1, truth),
-                d.dense_sparse_mahalanobis, d.dense_failure.c_str());
+                d.dense_failure.c_str());
           }
           if (!result.ok) {
             std::cerr << scenario_entry.name << " seed " << seed << " " << mode << ": " << d.failure
@@ -308,26 +288,30 @@ int main(int argc, char** argv) {
           }
           T = result.T_cam0_cam1;
         } else if (mode == "opencv") {
-          if (!OpenCvMotion(f0.mono, f1.mono, camera, prior.translation().norm(), &T)) {
+          if (!wbs::OpenCvTwoViewMotion(f0.mono, f1.mono, camera, &T)) {
             std::cerr << scenario_entry.name << " seed " << seed << " opencv: no motion\n";
             continue;
           }
+          T.translation() *= prior.translation().norm();  // the length from odometry
           stats.seconds["motion"].push_back(SecondsSince(start));
         } else if (mode == "truth") {
           T.linear() = truth.linear();
           T.translation() = truth.translation().normalized() * prior.translation().norm();
         }
-        if (motion_only) {
+        // The motion's errors, the rotation split on the axes of `frame_from_cam0`.
+        auto record_motion = [&](const Eigen::Matrix3d& frame_from_cam0) {
           ++stats.ok;
+          const Eigen::Vector3d axes = wbs::RotationErrorAxesDeg(T, truth, frame_from_cam0);
           stats.rotation_deg.push_back(wbs::RotationErrorDeg(T, truth));
-          stats.direction_deg.push_back(wbs::DirectionErrorDeg(T, truth));
-          stats.baseline_scale_error.push_back(T.translation().norm() / truth.translation().norm() -
-                                               1);
-          const Eigen::Vector3d axes =
-              wbs::RotationErrorAxesDeg(T, truth, Eigen::Matrix3d::Identity());
           stats.axis_x.push_back(std::abs(axes.x()));
           stats.axis_y.push_back(axes.y());
           stats.axis_z.push_back(std::abs(axes.z()));
+          stats.direction_deg.push_back(wbs::DirectionErrorDeg(T, truth));
+          stats.baseline_scale_error.push_back(T.translation().norm() / truth.translation().norm() -
+                                               1);
+        };
+        if (motion_only) {
+          record_motion(Eigen::Matrix3d::Identity());
           continue;
         }
         start = std::chrono::steady_clock::now();
@@ -359,23 +343,13 @@ int main(int argc, char** argv) {
             wbs::Triangulate(disparity.disparity, disparity.sigma, left, Kr(0, 0), Kr(0, 2),
                              Kr(1, 2), rectification.baseline_m, pipeline.triangulation);
         stats.seconds["triangulate"].push_back(SecondsSince(start));
-        ++stats.ok;
         // Camera 0's depth and frame, whichever view became left.
         AddBands(points, rectification.T_cam0_left_rectified, camera, f0.depth,
                  truth.translation().norm() / T.translation().norm(), &stats);
         AddDisparityQuality(rectification, disparity, camera, swapped ? f1.depth : f0.depth,
                             &stats);
         // Error axes on the rectified frame of camera 0: x along the baseline, y the yaw.
-        const Eigen::Matrix3d rect_from_cam0 =
-            rectification.T_cam0_left_rectified.rotation().transpose();
-        const Eigen::Vector3d axes = wbs::RotationErrorAxesDeg(T, truth, rect_from_cam0);
-        stats.rotation_deg.push_back(wbs::RotationErrorDeg(T, truth));
-        stats.axis_x.push_back(std::abs(axes.x()));
-        stats.axis_y.push_back(axes.y());
-        stats.axis_z.push_back(std::abs(axes.z()));
-        stats.direction_deg.push_back(wbs::DirectionErrorDeg(T, truth));
-        stats.baseline_scale_error.push_back(T.translation().norm() / truth.translation().norm() -
-                                             1);
+        record_motion(rectification.T_cam0_left_rectified.rotation().transpose());
       }
     }
     std::printf(

@@ -166,11 +166,6 @@ struct DenseRefinementOptions {
   int seed_pyramid_level = 1;       // the seeding disparity at 1/2^level resolution (sgbm)
   double seed_min_depth_m = 3.0;    // nearest terrain the seeding disparity searches
   double max_position_std_px = 0.2; // drop matches whose affine fit is less precise
-  // The dense rotation is kept only within this Mahalanobis distance^2 of the sparse solution,
-  // under the sparse covariance (chi-square, 3 dof: 11.3 is 99 %); 0 accepts it always. Off:
-  // the sparse covariance is overconfident (it rejected 8 of 10 crater pairs where the dense
-  // rotation was 5x better), see docs/motion_refinement.md.
-  double max_sparse_mahalanobis = 0.0;
   int max_iterations = 3;
   double stop_rotation_change_deg = 0.0005;
   std::vector<OptionField> Fields();
@@ -214,7 +209,6 @@ struct MotionDiagnostics {
   int dense_correspondences = 0;      // matched in the last iteration
   MatchingStats dense_matching;       // of the last iteration
   double dense_rotation_change_deg = 0;  // in the last iteration
-  double dense_sparse_mahalanobis = 0;   // d^2 of the dense rotation under the sparse covariance
   std::string dense_failure;          // why the dense refinement was not used (first kept)
   double seconds_dense_features = 0, seconds_dense_seed = 0, seconds_dense_matching = 0,
          seconds_dense_bundle = 0;
@@ -248,6 +242,12 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
 /// The whole pipeline on two CV_8UC1 images of one camera.
 MotionResult RefineMotion(const cv::Mat& gray0, const cv::Mat& gray1, const PinholeCamera& camera,
                           const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionOptions& options);
+
+/// The OpenCV way, the baseline to beat (../shared/ANCHORS.md): SIFT (4000), a 0.8 ratio test,
+/// findEssentialMat (RANSAC, 1 px) and recoverPose. T_cam0_cam1 with a unit baseline; false
+/// where it gives no pose.
+bool OpenCvTwoViewMotion(const cv::Mat& gray0, const cv::Mat& gray1, const PinholeCamera& camera,
+                         Eigen::Isometry3d* T_cam0_cam1);
 
 /// Loads sections high_pass:, forstner:, matching:, ransac:, bundle: (and min_matches under
 /// motion:) of a YAML file over `options`; "" or the error naming the file and key.

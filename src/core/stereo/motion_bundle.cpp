@@ -100,7 +100,6 @@ std::vector<OptionField> DenseRefinementOptions::Fields() {
           {"seed_pyramid_level", &seed_pyramid_level},
           {"seed_min_depth_m", &seed_min_depth_m},
           {"max_position_std_px", &max_position_std_px},
-          {"max_sparse_mahalanobis", &max_sparse_mahalanobis},
           {"max_iterations", &max_iterations},
           {"stop_rotation_change_deg", &stop_rotation_change_deg}};
 }
@@ -114,7 +113,6 @@ std::string DenseRefinementOptions::Check() const {
   if (!(seed_min_depth_m > 0)) return "seed_min_depth_m must be > 0";
   if (!(max_position_std_px > 0)) return "max_position_std_px must be > 0";
   if (max_iterations < 1) return "max_iterations must be >= 1";
-  if (!(max_sparse_mahalanobis >= 0)) return "max_sparse_mahalanobis must be >= 0 (0 = no check)";
   if (!(stop_rotation_change_deg > 0)) return "stop_rotation_change_deg must be > 0";
   return "";
 }

@@ -128,12 +128,14 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
     cv::Sobel(right_image, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
     cv::Sobel(right_image, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
     std::vector<Match> found(pixels.size());
-    std::vector<char> ok(pixels.size(), 0);
+    // How far each pixel got: 1 seeded, 2 fitted, 3 precise enough (a match).
+    std::vector<char> stage(pixels.size(), 0);
     cv::parallel_for_(cv::Range(0, static_cast<int>(pixels.size())), [&](const cv::Range& range) {
       for (int i = range.start; i < range.end; ++i) {
         const Eigen::Vector2d p(pixels[i].position.x, pixels[i].position.y);
         Eigen::Vector2d centre, x_plus, x_minus, y_plus, y_minus;
         if (!seeds.Map(p, &centre)) continue;
+        stage[i] = 1;
         // The local warp from the disparity 4 px either side; flat where a neighbour has none.
         const double step = 4.0;
         double affine[4] = {1, 0, 0, 1};
@@ -153,30 +155,29 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
         const cv::Point c0(cvRound(p.x()), cvRound(p.y()));
         if (!RefineAffineMatch(left_image, right_image, gx, gy, c0, radius, affine, &t, &std_px))
           continue;
+        stage[i] = 2;
         if (!(std_px <= dense.max_position_std_px)) continue;
         const cv::Point2f in_left(static_cast<float>(c0.x), static_cast<float>(c0.y));
         const cv::Point2f in_right(static_cast<float>(t.x), static_cast<float>(t.y));
         found[i].position0 = left == 0 ? in_left : in_right;
         found[i].position1 = left == 0 ? in_right : in_left;
         found[i].position_std = static_cast<float>(std_px);
-        ok[i] = 1;
+        stage[i] = 3;
       }
     });
     std::vector<Match> matches;
-    for (size_t i = 0; i < found.size(); ++i) {
-      if (ok[i]) matches.push_back(found[i]);
-    }
-    d.seconds_dense_matching += SecondsSince(start);
     d.dense_matching = MatchingStats();
     d.dense_matching.features = static_cast<int>(pixels.size());
-    d.dense_matching.searched =
-        static_cast<int>(std::count_if(pixels.begin(), pixels.end(), [&](const Feature& f) {
-          Eigen::Vector2d unused;
-          return seeds.Map(Eigen::Vector2d(f.position.x, f.position.y), &unused);
-        }));
-    d.dense_matching.matched = d.dense_matching.after_ambiguity =
-        d.dense_matching.after_position_std = d.dense_matching.after_neighbours =
-            static_cast<int>(matches.size());
+    for (size_t i = 0; i < found.size(); ++i) {
+      d.dense_matching.searched += stage[i] >= 1;
+      d.dense_matching.matched += stage[i] >= 2;
+      if (stage[i] == 3) matches.push_back(found[i]);
+    }
+    // No ambiguity or neighbour test here: the seed decides where to look.
+    d.dense_matching.after_ambiguity = d.dense_matching.matched;
+    d.dense_matching.after_position_std = d.dense_matching.after_neighbours =
+        static_cast<int>(matches.size());
+    d.seconds_dense_matching += SecondsSince(start);
     if (matches.size() <= first.matches.size()) {
       d.dense_failure = "only " + std::to_string(matches.size()) +
                         " dense correspondences, no more than the " +
@@ -190,26 +191,6 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
     if (!next.ok) {
       d.dense_failure = "the dense bundle failed: " + next.diagnostics.failure;
       break;
-    }
-    // Cross-check on the sparse features, which the dense fit did not use: its rotation must lie
-    // within their confidence region, d^2 = dw^T Sigma_sparse^-1 dw (chi-square, 3 dof). Dense
-    // matches of weak texture can share a bias that their number makes look certain.
-    if (dense.max_sparse_mahalanobis > 0 && first.diagnostics.covariance_valid) {
-      auto rotation_vector = [](const Eigen::Isometry3d& T_cam0_cam1) {
-        const Eigen::AngleAxisd angle_axis(T_cam0_cam1.inverse().rotation());
-        return Eigen::Vector3d(angle_axis.angle() * angle_axis.axis());
-      };
-      const Eigen::Vector3d difference =
-          rotation_vector(next.T_cam0_cam1) - rotation_vector(first.T_cam0_cam1);
-      const Eigen::Matrix3d sigma = first.covariance.topLeftCorner<3, 3>();
-      const double d2 = difference.dot(sigma.ldlt().solve(difference));
-      d.dense_sparse_mahalanobis = d2;
-      if (!(d2 <= dense.max_sparse_mahalanobis)) {
-        d.dense_failure =
-            "the dense rotation lies outside the sparse features' confidence region (d^2 = " +
-            std::to_string(d2) + " > " + std::to_string(dense.max_sparse_mahalanobis) + ")";
-        break;
-      }
     }
     const double change = RotationErrorDeg(next.T_cam0_cam1, current);
     current = next.T_cam0_cam1;
@@ -225,7 +206,6 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
     merged.dense_correspondences = static_cast<int>(matches.size());
     merged.dense_rotation_change_deg = change;
     merged.dense_failure.clear();
-    merged.dense_sparse_mahalanobis = d.dense_sparse_mahalanobis;
     best.T_cam0_cam1 = next.T_cam0_cam1;
     best.covariance = next.covariance;
     best.matches = next.matches;

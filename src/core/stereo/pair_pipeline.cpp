@@ -1,4 +1,5 @@
 #include "wide_baseline_stereo/stereo/pair_pipeline.h"
+#include "wide_baseline_stereo/statistics.h"
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
@@ -13,13 +14,6 @@ namespace {
 
 double SecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
-
-// The upper median for an even count, as nth_element gives it; empty gives NaN.
-double Median(std::vector<double> values) {
-  if (values.empty()) return NAN;
-  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
-  return values[values.size() / 2];
 }
 
 bool AnyNonZero(const std::vector<double>& values) {
