@@ -93,6 +93,8 @@ bundle:
   min_position_std_px: 0.03      # floor of that std
   max_negative_disparity_px: 2   # inverse depths may go this far "beyond infinity" (noise)
   require_convergence: true      # no cloud from a bundle that did not converge or has no covariance
+  covariance_scale: 1            # the covariance's sigmas times this (correlated matches), measured
+                                 # on the simulator: docs/uncertainty.md
 dense_refinement:                # second refinement on thousands of correspondences (yaw)
   enabled: true
   min_corner_leverage_px: 100    # only where (W/2)(H/2)/f, px of vertical shift per rad of yaw, reaches this
@@ -121,11 +123,16 @@ dense:
   match_sigma_px: 0.7            # ml: sigma of the matched density
   outlier_probability: 0.15      # ml: weight of the constant (no match) density
   min_mean_log_likelihood: -1    # ml: prune below; the floor is log(0.15) = -1.9
-  max_sigma_px: 0.6              # ml: prune where sigma_d is larger
+  max_sigma_px: 1.0              # ml: prune where sigma_d (before the slant term) is larger
+  sigma_calibration: 1.6         # ml, ml_sgm: sigma_d's factor sqrt(N / N_eff) (correlated window
+                                 # pixels), measured on the simulator: docs/uncertainty.md
+  min_sigma_px: 0.02             # ml, ml_sgm: floor of sigma_d
+  sigma_slant_factor: 0.3        # ml, ml_sgm: sigma_d also holds this x r |grad d| (slanted terrain)
   min_likelihood_margin: 0.005   # ml: prune where the next peak is this close
   speckle_window_px: 100         # regions smaller than this are removed
   speckle_range_px: 2
-  left_right_check: false
+  left_right_check: true         # removes the gross mismatches (near ground beyond the searched
+                                 # range); costs a second matching pass: docs/uncertainty.md
   left_right_tolerance_px: 1
   uniqueness_ratio: 10           # sgbm/bm, percent
   subpixel_iterations: 0         # ml, ml_sgm: Gauss-Newton steps on the resampled window (3 cuts the
@@ -144,3 +151,4 @@ range:
 triangulation:
   min_disparity_px: 0.5
   max_range_m: 5000
+  baseline_std_fraction: 0.03    # sigma_B / B where the odometry's covariance states none (slip)

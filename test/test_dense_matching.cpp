@@ -91,9 +91,40 @@ TEST(DenseMatching, SigmaPredictsTheObservedError) {
   const double rms = std::sqrt(squares / n), predicted_rms = std::sqrt(predicted / n);
   std::cout << "observed rms " << rms << " px, predicted " << predicted_rms << " px\n";
   EXPECT_LT(rms, 0.1);
-  // Within a factor of 3 either way: sigma_d is a usable uncertainty, not a calibrated one.
-  EXPECT_LT(predicted_rms, 3 * rms);
-  EXPECT_GT(predicted_rms, rms / 3);
+  // Measured 0.022 predicted against 0.037 observed. The calibration factor is the simulator's
+  // (docs/uncertainty.md); on this synthetic pair sigma_d holds within a factor of 2.
+  EXPECT_LT(predicted_rms, 2 * rms);
+  EXPECT_GT(predicted_rms, rms / 2);
+}
+
+// A surface whose disparity changes along the rows (ground seen from a mast): a flat window
+// meets a spread of disparities that its fit's residual does not show; the slant term adds it.
+TEST(DenseMatching, SigmaGrowsOnSlantedSurfaces) {
+  const cv::Mat left = TexturedImage(320, 240, kSeed);
+  cv::Mat map_x(left.size(), CV_32F), map_y(left.size(), CV_32F);
+  const double slope = 0.1;  // px of disparity per row
+  for (int y = 0; y < left.rows; ++y) {
+    for (int x = 0; x < left.cols; ++x) {
+      map_x.at<float>(y, x) = static_cast<float>(x + 6.0 + slope * y);  // right(x - d) = left(x)
+      map_y.at<float>(y, x) = static_cast<float>(y);
+    }
+  }
+  cv::Mat right;
+  cv::remap(left, right, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_REFLECT101);
+  wbs::DenseMatchOptions options;
+  options.num_disparities = 48;
+  auto mean_sigma = [&](double factor) {
+    options.sigma_slant_factor = factor;
+    const wbs::DisparityResult result = wbs::ComputeDisparity(left, right, options);
+    const cv::Rect inner(60, 30, 200, 180);
+    const cv::Mat valid = result.disparity(inner) == result.disparity(inner);
+    EXPECT_GT(cv::countNonZero(valid), inner.area() / 2);
+    return cv::mean(result.sigma(inner), valid)[0];
+  };
+  const double without = mean_sigma(0.0), with = mean_sigma(0.3);
+  std::cout << "mean sigma_d without the slant term " << without << " px, with " << with << " px\n";
+  // 0.3 r |grad d| = 0.3 x 7 x 0.1 = 0.21 px, added in quadrature.
+  EXPECT_NEAR(with, std::sqrt(without * without + 0.21 * 0.21), 0.03);
 }
 
 TEST(DenseMatching, PruningRemovesAnInjectedSpeckle) {

@@ -339,6 +339,18 @@ TEST(MotionOptions, PoseYamlAndJson) {
   EXPECT_NE(wbs::ReadPoseYaml(path, &pose).find("qx, qy, qz, qw"), std::string::npos);
   std::ofstream(path) << "rotation: [0, 0, 0, 2]\ntranslation: [1, 0, 0]\n";
   EXPECT_NE(wbs::ReadPoseYaml(path, &pose).find("unit"), std::string::npos);
+  // The optional baseline_std_m: NaN when absent, checked when present.
+  double baseline_std_m = 0;
+  std::ofstream(path) << "rotation: [0, 0, 0, 1]\ntranslation: [1, 0, 0]\n";
+  ASSERT_EQ(wbs::ReadPoseYaml(path, &pose, &baseline_std_m), "");
+  EXPECT_TRUE(std::isnan(baseline_std_m));
+  std::ofstream(path) << "rotation: [0, 0, 0, 1]\ntranslation: [1, 0, 0]\nbaseline_std_m: 0.05\n";
+  ASSERT_EQ(wbs::ReadPoseYaml(path, &pose, &baseline_std_m), "");
+  EXPECT_DOUBLE_EQ(baseline_std_m, 0.05);
+  std::ofstream(path) << "rotation: [0, 0, 0, 1]\ntranslation: [1, 0, 0]\nbaseline_std_m: -1\n";
+  EXPECT_NE(wbs::ReadPoseYaml(path, &pose, &baseline_std_m).find("baseline_std_m"), std::string::npos);
+  std::ofstream(path) << "rotation: [0, 0, 0, 1]\ntranslation: [1, 0, 0]\nbaseline_std_m: [1]\n";
+  EXPECT_NE(wbs::ReadPoseYaml(path, &pose, &baseline_std_m).find("must be a number"), std::string::npos);
   wbs::MotionResult result;
   result.ok = true;
   result.T_cam0_cam1 = pose;

@@ -51,7 +51,9 @@ void PrintBands(const wbs::PairEvaluation& e) {
               << " points; odometry length: median |e| " << 100 * odometry.median_abs_relative << " %, bias "
               << 100 * odometry.median_relative << " %, rms " << odometry.rms_m << " m; true length: median |e| "
               << 100 * image.median_abs_relative << " %, bias " << 100 * image.median_relative << " %, rms "
-              << image.rms_m << " m; within 3 sigma " << odometry.within_3_sigma << "\n";
+              << image.rms_m << " m; within 1/2/3 sigma " << odometry.within_1_sigma << " / " << odometry.within_2_sigma
+              << " / " << odometry.within_3_sigma << ", beyond 5 sigma " << odometry.beyond_5_sigma << ", z rms "
+              << odometry.z_rms << "\n";
   }
 }
 
@@ -156,6 +158,19 @@ TEST(EndToEnd, RangePerDistanceBandWithinBounds) {
     }
   }
   EXPECT_GE(checked, Param("band_min_checked", 0));
+}
+
+// Every published range_std is a promise: the truth must fall within 3 sigma of most points
+// (odometry length, all three sources of sigma), and few may lie beyond 5 sigma (gross mismatches).
+TEST(EndToEnd, RangeStdCoversTheTruth) {
+  const NodeletRun& run = CollectedRun();
+  ASSERT_FALSE(run.pairs.empty());
+  for (const wbs::PairEvaluation& pair : run.pairs) {
+    SCOPED_TRACE("pair ending at " + std::to_string(pair.later_stamp_s));
+    ASSERT_GT(pair.depth.compared, 0);
+    EXPECT_GE(pair.depth.within_3_sigma, Param("min_within_3_sigma", 0.9));
+    EXPECT_LE(pair.depth.beyond_5_sigma, Param("max_beyond_5_sigma", 0.02));
+  }
 }
 
 TEST(EndToEnd, PublishedRectifiedPairsScoreThroughTheOfflineScorer) {

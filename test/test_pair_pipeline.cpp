@@ -52,7 +52,7 @@ TEST(PipelineOptions, ConfigYamlMirrorsTheStructDefaults) {
   changed.max_depth_m = 7;
   ASSERT_EQ(wbs::LoadYamlSections(path, changed.Sections()), "");
   EXPECT_EQ(changed.motion.bundle.loss, "cauchy");
-  EXPECT_DOUBLE_EQ(changed.dense.max_sigma_px, 0.6);
+  EXPECT_DOUBLE_EQ(changed.dense.max_sigma_px, 1.0);
   EXPECT_DOUBLE_EQ(changed.max_depth_m, 5000);
   // The fields a YAML cannot hold do not appear: the disparity range comes from range.*.
   for (const wbs::OptionField& field : defaults.Fields()) {
@@ -144,6 +144,33 @@ TEST(FrameBuffer, BadTimeAndPosesAreNamedAndMemoryStaysBounded) {
   EXPECT_LE(spaced.size(), 4u);
 }
 
+TEST(PoseHistory, InterpolatesThePositionCovarianceAndTheBaselineStdFollowsItsGrowth) {
+  wbs::PoseHistory history(10.0);
+  // Dead reckoning: the covariance grows along the drive (x), 0.02 m^2 per metre.
+  EXPECT_EQ(history.Add(0.0, Pose({0, 0, 0}, {0, 0, 0}), 0.01 * Eigen::Matrix3d::Identity()), "");
+  Eigen::Matrix3d grown = 0.01 * Eigen::Matrix3d::Identity();
+  grown(0, 0) += 0.04;
+  EXPECT_EQ(history.Add(2.0, Pose({0, 0, 0}, {2, 0, 0}), grown), "");
+  Eigen::Isometry3d pose;
+  Eigen::Matrix3d covariance;
+  ASSERT_TRUE(history.Interpolate(1.0, &pose, 0.1, &covariance));
+  EXPECT_NEAR(covariance(0, 0), 0.03, 1e-12);
+  EXPECT_NEAR(covariance(1, 1), 0.01, 1e-12);
+  // Grown by 0.04 m^2 along the 2 m baseline: sigma_B = 0.2 m; across it nothing grew.
+  EXPECT_NEAR(wbs::BaselineStdFromOdometry({2, 0, 0}, 0.01 * Eigen::Matrix3d::Identity(), grown), 0.2, 1e-12);
+  EXPECT_TRUE(std::isnan(wbs::BaselineStdFromOdometry({0, 2, 0}, 0.01 * Eigen::Matrix3d::Identity(), grown)));
+  // Unknown (zero) or broken covariances give NaN: the caller falls back on the fraction.
+  EXPECT_TRUE(std::isnan(wbs::BaselineStdFromOdometry({2, 0, 0}, Eigen::Matrix3d::Zero(), Eigen::Matrix3d::Zero())));
+  Eigen::Matrix3d broken = grown;
+  broken(0, 0) = NAN;
+  EXPECT_TRUE(std::isnan(wbs::BaselineStdFromOdometry({2, 0, 0}, grown, broken)));
+  EXPECT_TRUE(std::isnan(wbs::BaselineStdFromOdometry({0, 0, 0}, Eigen::Matrix3d::Zero(), grown)));
+  // A non-finite covariance is stored as unknown, and the pose still counts.
+  EXPECT_EQ(history.Add(3.0, Pose({0, 0, 0}, {3, 0, 0}), broken), "");
+  ASSERT_TRUE(history.Interpolate(3.0, &pose, 0.1, &covariance));
+  EXPECT_TRUE(covariance.isZero());
+}
+
 TEST(PoseHistory, InterpolatesAndRefusesBadPoses) {
   wbs::PoseHistory history(10.0);
   EXPECT_EQ(history.Add(0.0, Pose({0, 0, 0}, {0, 0, 0})), "");
@@ -199,7 +226,9 @@ TEST(CompareToTruthDepth, BilinearOnSmoothSurfacesNearestAtEdgesAndBands) {
       point.x = static_cast<float>(u * z / camera.fx);
       point.y = static_cast<float>(v * z / camera.fy);
       point.z = static_cast<float>(z);
-      point.range_sigma = static_cast<float>(0.01 * truth);  // 2 and 5 sigma off
+      // 1.98 and 4.95 sigma off in depth; range_sigma is along the ray, |p| / z longer.
+      const double along = std::sqrt(1.0 + (u * u + v * v) / (camera.fx * camera.fx));
+      point.range_sigma = static_cast<float>(0.0101 * truth * along);
       points.push_back(point);
     }
   }
@@ -212,11 +241,16 @@ TEST(CompareToTruthDepth, BilinearOnSmoothSurfacesNearestAtEdgesAndBands) {
   EXPECT_NEAR(near_band.median_relative, 0.02, 1e-5);
   EXPECT_NEAR(near_band.median_abs_relative, 0.02, 1e-5);
   EXPECT_NEAR(near_band.within_3_sigma, 1.0, 1e-9);
+  EXPECT_NEAR(near_band.within_2_sigma, 1.0, 1e-9);
+  EXPECT_NEAR(near_band.within_1_sigma, 0.0, 1e-9);
+  EXPECT_NEAR(near_band.z_rms, 0.02 / 0.0101, 1e-3);
   EXPECT_EQ(far_band.count, 17);
   EXPECT_NEAR(far_band.median_relative, -0.05, 1e-5);
   EXPECT_NEAR(far_band.rms_m, 50.0, 1e-2);
   EXPECT_NEAR(far_band.within_3_sigma, 0.0, 1e-9);
-  EXPECT_NEAR(comparison.beyond_5_sigma, 0.0, 1e-9);  // 5 sigma exactly is not beyond
+  EXPECT_NEAR(comparison.beyond_5_sigma, 0.0, 1e-9);
+  EXPECT_NEAR(far_band.z_rms, 0.05 / 0.0101, 1e-3);
+  EXPECT_NEAR(comparison.within_3_sigma, 0.5, 1e-9);
   // The true baseline 1/0.95 longer: the far band's error vanishes.
   const wbs::DepthComparison rescaled =
       wbs::CompareToTruthDepth(points, Eigen::Isometry3d::Identity(), camera, depth, 0.0, 1e9, 1.0 / 0.95);

@@ -67,6 +67,69 @@ TEST(Rectification, ExactPosesPutCorrespondencesOnOneRow) {
   }
 }
 
+// The rectification made from the estimate, the views really at a slightly different motion:
+// the disparity measured at each left pixel moves by DisparityMotionJacobian times
+// RectifiedMotionError, to first order.
+TEST(Rectification, DisparityMotionJacobianPredictsTheShiftOfAWrongMotion) {
+  std::mt19937_64 random(11);
+  std::uniform_real_distribution<double> u(0, 1024), v(0, 768), inverse_depth(1.0 / 3000, 1.0 / 5);
+  const wbs::PinholeCamera camera = Camera();
+  const Eigen::Matrix3d K = camera.K();
+  for (const bool to_the_left : {false, true}) {
+    const Eigen::Isometry3d estimate = Pose({1.5, -4.0, 2.0}, {to_the_left ? -2.0 : 2.0, 0.15, 0.4});
+    const wbs::Rectification r = wbs::Rectify(camera, {}, estimate, wbs::RectifyOptions());
+    ASSERT_TRUE(r.ok) << r.refusal;
+    EXPECT_LT(wbs::RectifiedMotionError(r, estimate).norm(), 1e-12);
+    Eigen::Matrix<double, 5, 1> delta;
+    delta << 2e-4, -3e-4, 1.5e-4, 4e-4, -2e-4;  // about 0.02 deg and 0.02 deg of direction
+    const Eigen::Isometry3d actual = wbs::PerturbMotion(estimate, delta);
+    const Eigen::Matrix<double, 5, 1> error = wbs::RectifiedMotionError(r, actual);
+    EXPECT_GT(error.head<3>().norm(), 1e-4);
+    int tested = 0;
+    double worst = 0, largest_shift = 0;
+    for (int k = 0; k < 2000; ++k) {
+      // A point seen by the left view at (x, y) and depth Z in its rectified frame.
+      const double x = u(random), y = v(random), z = 1.0 / inverse_depth(random);
+      const Eigen::Vector3d in_rect = z * r.K_rectified.inverse() * Eigen::Vector3d(x, y, 1.0);
+      const Eigen::Vector3d in_left = r.rectified_from_camera[0].transpose() * in_rect;
+      // Where the right view, at the actual motion, sees it; then through the rectification made.
+      const Eigen::Isometry3d T_left_right = r.swapped ? actual.inverse() : actual;
+      const Eigen::Vector3d in_right = T_left_right.inverse() * in_left;
+      if (in_right.z() < 0.5) continue;
+      const Eigen::Vector2d right = Apply(r.homography[1], (K * in_right / in_right.z()).head<2>());
+      const double d_nominal = r.K_rectified(0, 0) * r.baseline_m / z;
+      const double shift = (x - right.x()) - d_nominal;
+      const double predicted = (wbs::DisparityMotionJacobian(r.K_rectified, x, y, d_nominal) * error)(0, 0);
+      worst = std::max(worst, std::abs(shift - predicted));
+      largest_shift = std::max(largest_shift, std::abs(shift));
+      ++tested;
+    }
+    ASSERT_GT(tested, 1000);
+    EXPECT_GT(largest_shift, 0.3) << "px: the perturbation must matter";
+    EXPECT_LT(worst, 0.02 * largest_shift) << "px: first order";
+  }
+}
+
+TEST(Rectification, MotionCovarianceCarriesToTheRectifiedTerms) {
+  const Eigen::Isometry3d estimate = Pose({1.5, -4.0, 2.0}, {2.0, 0.15, 0.4});
+  const wbs::Rectification r = wbs::Rectify(Camera(), {}, estimate, wbs::RectifyOptions());
+  ASSERT_TRUE(r.ok) << r.refusal;
+  // A rank-one covariance along delta maps to the outer product of delta's rectified error.
+  Eigen::Matrix<double, 5, 1> delta;
+  delta << 1e-5, 2e-5, -1e-5, 3e-5, 1e-5;
+  const Eigen::Matrix<double, 5, 5> carried = wbs::RectifiedMotionCovariance(r, estimate, delta * delta.transpose());
+  const Eigen::Matrix<double, 5, 1> error = wbs::RectifiedMotionError(r, wbs::PerturbMotion(estimate, delta));
+  EXPECT_LT((carried - error * error.transpose()).norm(), 1e-3 * error.squaredNorm());
+  // Rotation is rotation: its size survives the change of axes.
+  Eigen::Matrix<double, 5, 5> rotation_only = Eigen::Matrix<double, 5, 5>::Zero();
+  rotation_only.topLeftCorner<3, 3>() = 1e-8 * Eigen::Matrix3d::Identity();
+  const Eigen::Matrix<double, 5, 5> rotated = wbs::RectifiedMotionCovariance(r, estimate, rotation_only);
+  EXPECT_NEAR(rotated.block(0, 0, 3, 3).trace(), 3e-8, 1e-9);
+  // An unknown covariance stays unknown.
+  const Eigen::Matrix<double, 5, 5> unknown = Eigen::Matrix<double, 5, 5>::Constant(NAN);
+  EXPECT_FALSE(wbs::RectifiedMotionCovariance(r, estimate, unknown).allFinite());
+}
+
 TEST(Rectification, RemapTablesInvertTheHomographies) {
   const wbs::Rectification r = wbs::Rectify(Camera(), {0, 0, 0, 0, 0},
                                             Pose({0.5, 3.0, -1.0}, {1.0, 0.05, 0.2}),

@@ -15,12 +15,16 @@ TEST(Triangulation, DepthAndRangeSigmaFromDisparity) {
   const cv::Mat sigma(20, 30, CV_32F, cv::Scalar(0.1f));
   const cv::Mat image(20, 30, CV_8UC1, cv::Scalar(77));
   // f = 500 px, B = 0.5 m: Z = f B / d = 25 m, sigma_Z = Z^2 sigma_d / (f B) = 0.25 m.
-  const auto points = wbs::Triangulate(disparity, sigma, image, 500.0, 14.5, 9.5, 0.5,
-                                       wbs::TriangulationOptions());
+  Eigen::Matrix3d K;
+  K << 500, 0, 14.5, 0, 500, 9.5, 0, 0, 1;
+  const auto points = wbs::Triangulate(disparity, sigma, image, K, 0.5, wbs::TriangulationOptions());
   ASSERT_EQ(points.size(), 20u * 30u - 2u);
   for (const auto& p : points) {
     EXPECT_FLOAT_EQ(p.z, 25.0f);
-    EXPECT_FLOAT_EQ(p.range_sigma, 0.25f);
+    // range_sigma is along the ray: sigma_Z |p| / Z.
+    const float along = std::sqrt(p.x * p.x + p.y * p.y + p.z * p.z) / p.z;
+    EXPECT_FLOAT_EQ(p.range_sigma, 0.25f * along);
+    EXPECT_FLOAT_EQ(p.range_sigma_matching, 0.25f * along);
     EXPECT_FLOAT_EQ(p.intensity, 77.0f);
   }
   // The pixel (u, v) = (29, 19) sees x = (29 - 14.5) Z / f.
@@ -28,7 +32,7 @@ TEST(Triangulation, DepthAndRangeSigmaFromDisparity) {
   EXPECT_FLOAT_EQ(points.back().y, static_cast<float>(9.5 * 25.0 / 500.0));
   wbs::TriangulationOptions near_only;
   near_only.max_range_m = 20.0;
-  EXPECT_TRUE(wbs::Triangulate(disparity, sigma, image, 500.0, 14.5, 9.5, 0.5, near_only).empty());
+  EXPECT_TRUE(wbs::Triangulate(disparity, sigma, image, K, 0.5, near_only).empty());
 }
 
 TEST(Triangulation, PlyRoundTripThroughPcl) {

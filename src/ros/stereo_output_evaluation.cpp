@@ -162,6 +162,9 @@ std::vector<TriangulatedPoint> CloudPoints(const sensor_msgs::PointCloud2& cloud
   points.reserve(static_cast<size_t>(cloud.width) * cloud.height);
   sensor_msgs::PointCloud2ConstIterator<float> x(cloud, "x"), y(cloud, "y"), z(cloud, "z"),
       intensity(cloud, "intensity"), range_std(cloud, "range_std");
+  // Clouds recorded before range_std_matching existed lack it: NaN then.
+  const bool has_matching = std::any_of(cloud.fields.begin(), cloud.fields.end(),
+                                        [](const sensor_msgs::PointField& f) { return f.name == "range_std_matching"; });
   for (; x != x.end(); ++x, ++y, ++z, ++intensity, ++range_std) {
     TriangulatedPoint point;
     point.x = *x;
@@ -169,7 +172,15 @@ std::vector<TriangulatedPoint> CloudPoints(const sensor_msgs::PointCloud2& cloud
     point.z = *z;
     point.intensity = *intensity;
     point.range_sigma = *range_std;
+    point.range_sigma_matching = NAN;
     points.push_back(point);
+  }
+  if (has_matching) {
+    sensor_msgs::PointCloud2ConstIterator<float> matching(cloud, "range_std_matching");
+    for (TriangulatedPoint& point : points) {
+      point.range_sigma_matching = *matching;
+      ++matching;
+    }
   }
   return points;
 }
@@ -252,6 +263,8 @@ std::string SummaryJson(const std::string& bag, const std::vector<PairEvaluation
          << ", \"depth_bias_m\": " << JsonNumber(p.depth.compared ? p.depth.bias_m : NAN)
          << ", \"depth_within_3_sigma\": " << JsonNumber(p.depth.compared ? p.depth.within_3_sigma : NAN)
          << ", \"depth_beyond_5_sigma\": " << JsonNumber(p.depth.compared ? p.depth.beyond_5_sigma : NAN)
+         << ", \"depth_within_1_sigma\": " << JsonNumber(p.depth.compared ? p.depth.within_1_sigma : NAN)
+         << ", \"depth_z_rms\": " << JsonNumber(p.depth.compared ? p.depth.z_rms : NAN)
          << ", \"true_baseline_m\": " << JsonNumber(p.true_baseline_m)
          << ",\n     \"rotation_error_axes_deg\": [" << JsonNumber(p.rotation_error_axes_deg.x()) << ", "
          << JsonNumber(p.rotation_error_axes_deg.y()) << ", " << JsonNumber(p.rotation_error_axes_deg.z()) << "]"
@@ -265,7 +278,11 @@ std::string SummaryJson(const std::string& bag, const std::vector<PairEvaluation
            << ", \"median_abs_relative\": " << JsonNumber(odometry.median_abs_relative)
            << ", \"bias_relative\": " << JsonNumber(odometry.median_relative)
            << ", \"rms_m\": " << JsonNumber(odometry.rms_m)
+           << ", \"within_1_sigma\": " << JsonNumber(odometry.within_1_sigma)
+           << ", \"within_2_sigma\": " << JsonNumber(odometry.within_2_sigma)
            << ", \"within_3_sigma\": " << JsonNumber(odometry.within_3_sigma)
+           << ", \"beyond_5_sigma\": " << JsonNumber(odometry.beyond_5_sigma)
+           << ", \"z_rms\": " << JsonNumber(odometry.z_rms)
            << ", \"true_length_median_abs_relative\": " << JsonNumber(true_length.median_abs_relative)
            << ", \"true_length_bias_relative\": " << JsonNumber(true_length.median_relative)
            << ", \"true_length_rms_m\": " << JsonNumber(true_length.rms_m) << "}";

@@ -26,7 +26,9 @@ const char kUsage[] = R"(usage: rosrun wide_baseline_stereo wide_baseline_pair -
   K.yaml      ROS camera_info YAML (as camera_calibration_parsers reads and writes); a distorted
               camera is undistorted first with its K
   PRIOR.yaml  rotation: [qx, qy, qz, qw]  translation: [tx, ty, tz]   (T_cam0_cam1, metres:
-              camera 1 in camera 0's optical frame); the baseline length is taken from it
+              camera 1 in camera 0's optical frame); the baseline length is taken from it;
+              optional baseline_std_m: S, its standard deviation (default: the length times
+              triangulation.baseline_std_fraction), which every range_sigma holds
   --config FILE.yaml     pipeline options (default config/wide_baseline_stereo.yaml; its
                          buffer: and ROS keys are the nodelet's and are ignored here)
   --section.key VALUE    override one, e.g. --matching.min_depth_m 5 --bundle.loss huber
@@ -34,8 +36,9 @@ const char kUsage[] = R"(usage: rosrun wide_baseline_stereo wide_baseline_pair -
                          --range.min_depth_m 10 (the disparity search range)
 Writes DIR/motion.json, and with the refined motion: left_rect.png, right_rect.png,
 left_rect.yaml, right_rect.yaml (camera_info), disparity.pfm (Middlebury PFM, NaN undefined),
-disparity.png (colour map), sigma.pfm (ml) and points.ply (x y z intensity range_sigma in
-the left rectified optical frame). Exit status: 0 done, 1 refinement or
+disparity.png (colour map), sigma.pfm (ml) and points.ply (x y z intensity range_sigma
+range_sigma_matching in the left rectified optical frame; range standard deviations, m: all
+sources, and sigma_d's alone). Exit status: 0 done, 1 refinement or
 rectification refused (reason printed and in the JSON), 2 bad input.
 )";
 
@@ -88,7 +91,8 @@ int main(int argc, char** argv) {
     return 2;
   }
   Eigen::Isometry3d prior;
-  error = wbs::ReadPoseYaml(line.options.at("prior"), &prior);
+  double baseline_std_m = NAN;
+  error = wbs::ReadPoseYaml(line.options.at("prior"), &prior, &baseline_std_m);
   if (!error.empty()) {
     std::cerr << "wide_baseline_pair: " << error << "\n";
     return 2;
@@ -99,7 +103,8 @@ int main(int argc, char** argv) {
     std::cerr << "wide_baseline_pair: " << line.options.at("camera") << ": " << error << "\n";
     return 2;
   }
-  const wbs::PairResult pair = wbs::ProcessPair(left, right, camera, distortion, prior, options);
+  const wbs::PairResult pair =
+      wbs::ProcessPair(left, right, camera, distortion, prior, options, wbs::PairStages::kAll, baseline_std_m);
   std::filesystem::create_directories(line.options.at("out"));
   const std::string out = line.options.at("out");
   const std::string path = out + "/motion.json";

@@ -180,7 +180,12 @@ void WideBaselineStereoNodelet::OnOdometry(const nav_msgs::OdometryConstPtr& odo
                                std::to_string(q.norm()) + "): ignored");
     return;
   }
-  const std::string problem = odometry_.Add(odometry->header.stamp.toSec(), pose);
+  // The position block of the pose covariance (row-major 6x6: x y z, then rotation).
+  Eigen::Matrix3d position_covariance;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) position_covariance(i, j) = odometry->pose.covariance[6 * i + j];
+  }
+  const std::string problem = odometry_.Add(odometry->header.stamp.toSec(), pose, position_covariance);
   odometry_child_frame_ = odometry->child_frame_id;
   if (!waiting_for_odometry_.empty()) RetryWaitingFrames();
   if (!problem.empty()) {
@@ -256,7 +261,8 @@ void WideBaselineStereoNodelet::ApplyGyroPrior(PairJob* job) {
 }
 
 bool WideBaselineStereoNodelet::CameraPose(const std_msgs::Header& header, Eigen::Isometry3d* T_odom_camera,
-                                           std::string* why) {
+                                           std::string* why, Eigen::Matrix3d* position_covariance) {
+  if (position_covariance != nullptr) position_covariance->setZero();
   const std::string camera_frame = interface_.camera_frame.empty() ? header.frame_id : interface_.camera_frame;
   if (camera_frame.empty()) {
     *why = "the image has no frame_id and camera_frame is not set";
@@ -270,7 +276,8 @@ bool WideBaselineStereoNodelet::CameraPose(const std_msgs::Header& header, Eigen
       return true;
     }
     Eigen::Isometry3d T_odom_base;
-    if (!odometry_.Interpolate(header.stamp.toSec(), &T_odom_base, interface_.max_odom_extrapolation_s)) {
+    if (!odometry_.Interpolate(header.stamp.toSec(), &T_odom_base, interface_.max_odom_extrapolation_s,
+                               position_covariance)) {
       *why = odometry_.size() == 0 ? "no odometry received yet"
                                    : "no odometry within " + std::to_string(interface_.max_odom_extrapolation_s) +
                                          " s of the image stamp " + std::to_string(header.stamp.toSec());
@@ -399,7 +406,7 @@ void WideBaselineStereoNodelet::BufferFrame(WaitingFrame waiting, bool retried) 
   std::string error;
   BufferedFrame& frame = waiting.frame;
   const PinholeCamera& camera = waiting.camera;
-  if (!CameraPose(waiting.header, &frame.T_odom_camera, &error)) {
+  if (!CameraPose(waiting.header, &frame.T_odom_camera, &error, &frame.position_covariance)) {
     // The image often arrives before the odometry that covers its stamp, or before the mast's
     // static transform: wait for them briefly, retrying on each odometry message. (With
     // odom_source tf, the lookup's own timeout waits.)
@@ -451,6 +458,9 @@ void WideBaselineStereoNodelet::BufferFrame(WaitingFrame waiting, bool retried) 
   job.options = pipeline_;
   job.arrival = arrival;
   job.prior = job.earlier.T_odom_camera.inverse() * job.later.T_odom_camera;
+  job.baseline_std_m =
+      BaselineStdFromOdometry(job.later.T_odom_camera.translation() - job.earlier.T_odom_camera.translation(),
+                              job.earlier.position_covariance, job.later.position_covariance);
   ApplyGyroPrior(&job);
   bool dropped = false;
   {
@@ -509,7 +519,7 @@ void WideBaselineStereoNodelet::WorkerLoop() {
     PairResult result;
     try {
       result = ProcessPair(job.earlier.image, job.later.image, job.camera, job.distortion, job.prior, job.options,
-                           stages);
+                           stages, job.baseline_std_m);
     } catch (const std::exception& exception) {
       // The core checks its input; this is the last line, so one bad pair never ends the traverse.
       result.failed_stage = "exception";
@@ -575,13 +585,16 @@ void WideBaselineStereoNodelet::Publish(const PairJob& job, const PairResult& re
     cloud.header.frame_id = interface_.odom_frame;
     sensor_msgs::PointCloud2Modifier modifier(cloud);
     // range (from the left camera) lets rviz colour the cloud by distance.
-    modifier.setPointCloud2Fields(6, "x", 1, sensor_msgs::PointField::FLOAT32, "y", 1,
+    // range_std: all three sources; range_std_matching: sigma_d's alone (docs/uncertainty.md).
+    modifier.setPointCloud2Fields(7, "x", 1, sensor_msgs::PointField::FLOAT32, "y", 1,
                                   sensor_msgs::PointField::FLOAT32, "z", 1, sensor_msgs::PointField::FLOAT32,
                                   "intensity", 1, sensor_msgs::PointField::FLOAT32, "range", 1,
-                                  sensor_msgs::PointField::FLOAT32, "range_std", 1, sensor_msgs::PointField::FLOAT32);
+                                  sensor_msgs::PointField::FLOAT32, "range_std", 1, sensor_msgs::PointField::FLOAT32,
+                                  "range_std_matching", 1, sensor_msgs::PointField::FLOAT32);
     modifier.resize(result.points.size());
     sensor_msgs::PointCloud2Iterator<float> x(cloud, "x"), y(cloud, "y"), z(cloud, "z"),
-        intensity(cloud, "intensity"), range(cloud, "range"), range_std(cloud, "range_std");
+        intensity(cloud, "intensity"), range(cloud, "range"), range_std(cloud, "range_std"),
+        range_std_matching(cloud, "range_std_matching");
     for (const TriangulatedPoint& point : result.points) {
       const Eigen::Vector3d p = T_odom_points * Eigen::Vector3d(point.x, point.y, point.z);
       *x = static_cast<float>(p.x());
@@ -590,7 +603,8 @@ void WideBaselineStereoNodelet::Publish(const PairJob& job, const PairResult& re
       *intensity = point.intensity;
       *range = std::sqrt(point.x * point.x + point.y * point.y + point.z * point.z);
       *range_std = point.range_sigma;
-      ++x, ++y, ++z, ++intensity, ++range, ++range_std;
+      *range_std_matching = point.range_sigma_matching;
+      ++x, ++y, ++z, ++intensity, ++range, ++range_std, ++range_std_matching;
     }
     cloud.is_dense = false;
     points_publisher_.publish(cloud);
@@ -634,6 +648,10 @@ void WideBaselineStereoNodelet::Publish(const PairJob& job, const PairResult& re
   motion.camera1_in_odom = ToPoseMessage(job.later.T_odom_camera);
   motion.views_swapped = rectified && result.rectification.swapped;
   motion.baseline_m = prior.translation().norm();
+  motion.baseline_std_from_odometry = std::isfinite(job.baseline_std_m);
+  motion.baseline_std_m = motion.baseline_std_from_odometry
+                              ? job.baseline_std_m
+                              : job.options.triangulation.baseline_std_fraction * motion.baseline_m;
   motion.rotation_change_deg = RotationErrorDeg(prior, refined);
   motion.direction_change_deg = DirectionErrorDeg(prior, refined);
   motion.features = d.matching.features;

@@ -52,6 +52,7 @@ class WideBaselineStereoNodelet : public nodelet::Nodelet {
     Eigen::Isometry3d prior = Eigen::Isometry3d::Identity();  // T_cam0_cam1 from odometry (and gyro)
     double gyro_sigma_deg = NAN;  // the gyro's rotation prior was used, with this sigma
     std::string gyro_problem;     // why the gyro gave no prior (imu.enabled only)
+    double baseline_std_m = NAN;  // sigma_B from the odometry's covariance; NaN: the fraction
   };
 
   // A valid frame whose odometry pose is not known yet.
@@ -80,7 +81,10 @@ class WideBaselineStereoNodelet : public nodelet::Nodelet {
   // prior, weighted by its sigma; otherwise the job says why not.
   void ApplyGyroPrior(PairJob* job);
   void OnReconfigure(WideBaselineStereoConfig& config, uint32_t level);
-  bool CameraPose(const std_msgs::Header& header, Eigen::Isometry3d* T_odom_camera, std::string* why);
+  /// The optical frame's pose in odom at the image's stamp, and (topic odometry only; else
+  /// zero) the odometry's position covariance there.
+  bool CameraPose(const std_msgs::Header& header, Eigen::Isometry3d* T_odom_camera, std::string* why,
+                  Eigen::Matrix3d* position_covariance = nullptr);
   void WorkerLoop();
   void Publish(const PairJob& job, const PairResult& result);
   void Reject(const std::string& key, const std::string& reason);

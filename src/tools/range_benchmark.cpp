@@ -1,5 +1,6 @@
 // range_benchmark [--pairs 20] [--config-dir config] [--scenarios desert_ridge_5m,...]
 //                 [--modes refined,opencv,truth] [--heading-sign 1] [--json OUT.json]
+//                 [--scale-std-percent S]
 //                 [--motion-only] [--<section>.<key> VALUE ...]   (any key of
 //                 config/wide_baseline_stereo.yaml)
 // The whole wide-baseline chain on simulated pairs against the simulator's exact depth:
@@ -12,13 +13,16 @@
 //   truth, prior   the true or the odometry motion, not refined (the matcher alone / no refinement)
 // For each distance band it reports the median |dZ|/Z, the signed bias (median dZ/Z) and the
 // RMS, twice: (a) with the baseline length from odometry, (b) with the true length, which leaves
-// the image-based error alone. The rotation error is split on the rectified frame's axes (y is
+// the image-based error alone; and how well sigma_Z covers each (the fractions within 1, 2 and
+// 3 sigma, beyond 5 sigma, the RMS of dZ / sigma), with how sigma_Z splits among its matching,
+// motion and baseline terms. The rotation error is split on the rectified frame's axes (y is
 // the yaw that shifts every disparity). Also the stage times, and the disparity's sub-pixel
 // quality against the true disparity (RMS, error / sigma_d, fractional parts).
 #include "wide_baseline_stereo/simulation/terrain_simulator.h"
 #include "wide_baseline_stereo/statistics.h"
 #include "wide_baseline_stereo/stereo/pair_pipeline.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -26,6 +30,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <random>
 #include <sstream>
 
 namespace wbs = wide_baseline_stereo;
@@ -50,43 +55,45 @@ double SecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
-// Per band, over all pairs of one scenario and mode.
-struct BandErrors {
-  std::vector<double> odometry, true_length;  // signed dZ / Z of every compared point
-  double squares_odometry_m = 0, squares_true_m = 0;
+// Per band, over all pairs of one scenario and mode: the three sigma terms as fractions of Z.
+struct BandTerms {
+  std::vector<double> matching, motion, baseline;
 };
 
 struct ModeStats {
   int pairs = 0, ok = 0;
   std::vector<double> rotation_deg, axis_x, axis_y, axis_z, direction_deg, baseline_scale_error;
+  // The motion's error / its stated sigma on RectifiedMotionError's five terms, per pair.
+  std::vector<double> motion_z[5];
   std::map<std::string, std::vector<double>> seconds;
-  std::vector<BandErrors> bands = std::vector<BandErrors>(wbs::DepthBandEdges().size() - 1);
-  double disparity_squares = 0, normalised_squares = 0;
-  long disparity_count = 0;
+  // Every compared point of every pair: (a) with the odometry's length and the full sigma,
+  // (b) with the true length and the image-based sigma (sigma_B = 0).
+  std::vector<wbs::DepthError> odometry, true_length;
+  std::vector<BandTerms> terms = std::vector<BandTerms>(wbs::DepthBandEdges().size() - 1);
+  double disparity_squares = 0, normalised_squares = 0, normalised_inside_squares = 0;
+  long disparity_count = 0, normalised_inside = 0, normalised_beyond = 0;  // |e / sigma_d| <= 5, > 5
   std::vector<long> fractions = std::vector<long>(10, 0);
 };
 
-void AddBands(const std::vector<wbs::TriangulatedPoint>& points,
-              const Eigen::Isometry3d& T_cam0_points, const wbs::PinholeCamera& camera,
-              const cv::Mat& depth0, double scale_to_truth, ModeStats* stats) {
-  // The comparison is per point; collect the signed relative errors per band, both ways.
+// How sigma_Z splits, by estimated depth band (every 4th point).
+void AddTerms(const std::vector<wbs::TriangulatedPoint>& points, const wbs::Rectification& rectification,
+              const wbs::PairUncertainty& uncertainty, ModeStats* stats) {
   const std::vector<double>& edges = wbs::DepthBandEdges();
-  for (int way = 0; way < 2; ++way) {
-    const double scale = way == 0 ? 1.0 : scale_to_truth;
-    for (const wbs::TriangulatedPoint& point : points) {
-      const Eigen::Vector3d p =
-          scale * (T_cam0_points * Eigen::Vector3d(point.x, point.y, point.z));
-      if (!(p.z() > 0)) continue;
-      const double truth = wbs::SampleTruthDepth(depth0, camera.fx * p.x() / p.z() + camera.cx,
-                                                 camera.fy * p.y() / p.z() + camera.cy);
-      if (!std::isfinite(truth)) continue;
-      const auto upper = std::upper_bound(edges.begin(), edges.end(), truth);
-      if (upper == edges.begin() || upper == edges.end()) continue;
-      BandErrors& band = stats->bands[static_cast<size_t>(upper - edges.begin()) - 1];
-      const double error = p.z() - truth;
-      (way == 0 ? band.odometry : band.true_length).push_back(error / truth);
-      (way == 0 ? band.squares_odometry_m : band.squares_true_m) += error * error;
-    }
+  const Eigen::Matrix3d& K = rectification.K_rectified;
+  const double fB = K(0, 0) * rectification.baseline_m;
+  wbs::PairUncertainty motion_only = uncertainty;
+  motion_only.baseline_std_m = 0;
+  for (size_t i = 0; i < points.size(); i += 4) {
+    const wbs::TriangulatedPoint& point = points[i];
+    const auto upper = std::upper_bound(edges.begin(), edges.end(), static_cast<double>(point.z));
+    if (upper == edges.begin() || upper == edges.end()) continue;
+    BandTerms& band = stats->terms[static_cast<size_t>(upper - edges.begin()) - 1];
+    const double d = fB / point.z;
+    const double x = K(0, 0) * point.x / point.z + K(0, 2), y = K(1, 1) * point.y / point.z + K(1, 2);
+    const double motion = wbs::DepthStandardDeviation(K, rectification.baseline_m, x, y, d, 0.0, motion_only).total;
+    band.matching.push_back(point.range_sigma_matching / point.z);
+    band.motion.push_back(motion / point.z);
+    band.baseline.push_back(uncertainty.baseline_std_m / rectification.baseline_m);
   }
 }
 
@@ -110,8 +117,16 @@ void AddDisparityQuality(const wbs::Rectification& rectification,
       if (std::abs(d - d_true) >= 3.0) continue;  // gross errors belong to the density figures
       const double sigma_d = disparity.sigma.at<float>(v, u);
       stats->disparity_squares += (d - d_true) * (d - d_true);
-      if (std::isfinite(sigma_d) && sigma_d > 0)
-        stats->normalised_squares += std::pow((d - d_true) / sigma_d, 2);
+      if (std::isfinite(sigma_d) && sigma_d > 0) {
+        const double z = (d - d_true) / sigma_d;
+        stats->normalised_squares += z * z;
+        if (std::abs(z) <= 5) {
+          stats->normalised_inside_squares += z * z;
+          ++stats->normalised_inside;
+        } else {
+          ++stats->normalised_beyond;
+        }
+      }
       ++stats->disparity_count;
       ++stats->fractions[std::min(9, static_cast<int>((d - std::floor(d)) * 10))];
     }
@@ -131,10 +146,14 @@ int main(int argc, char** argv) {
   }
   int pairs = 20;
   double heading_sign = 1.0;
+  // The odometry's scale error: a fixed +3 %, or (> 0) drawn per pair from N(0, this %), which
+  // is what a stated sigma_B (triangulation.baseline_std_fraction) promises.
+  double scale_std_percent = 0.0;
   for (const auto& [key, target] :
        {std::make_pair(std::string("pairs"), wbs::OptionField{"pairs", &pairs}),
-        std::make_pair(std::string("heading_sign"),
-                       wbs::OptionField{"heading_sign", &heading_sign})}) {
+        std::make_pair(std::string("heading_sign"), wbs::OptionField{"heading_sign", &heading_sign}),
+        std::make_pair(std::string("scale_std_percent"),
+                       wbs::OptionField{"scale_std_percent", &scale_std_percent})}) {
     const std::string problem =
         line.options.count(key) ? wbs::SetOptionField({target}, key, line.options.at(key)) : "";
     if (!problem.empty()) {
@@ -181,7 +200,7 @@ int main(int argc, char** argv) {
   const std::string applied =
       loaded.empty() ? wbs::ApplyCommandLine(line,
                                              {"pairs", "config_dir", "heading_sign", "modes",
-                                              "scenarios", "json", "motion_only"},
+                                              "scenarios", "json", "motion_only", "scale_std_percent"},
                                              pipeline.Fields())
                      : loaded;
   if (!applied.empty()) {
@@ -215,6 +234,10 @@ int main(int argc, char** argv) {
       const auto dense_poses = wbs::DensePoses(scenario.path, world, scenario.odometry.rate_hz);
       wbs::OdometryOptions odometry = scenario.odometry;
       odometry.drift_percent = 3.0;
+      if (scale_std_percent > 0) {
+        std::mt19937_64 random(4000 + seed);
+        odometry.drift_percent = scale_std_percent * std::normal_distribution<double>(0.0, 1.0)(random);
+      }
       odometry.heading_drift_deg_per_m =
           heading_sign * 1.0 / (frames[second].distance_m - frames[first].distance_m);
       const auto odom = wbs::SimulateOdometry(dense_poses, odometry, 2000 + seed);
@@ -241,6 +264,7 @@ int main(int argc, char** argv) {
         ModeStats& stats = by_mode[mode];
         ++stats.pairs;
         Eigen::Isometry3d T = prior;
+        Eigen::Matrix<double, 5, 5> motion_covariance = Eigen::Matrix<double, 5, 5>::Zero();
         auto start = std::chrono::steady_clock::now();
         if (mode == "refined" || mode == "sparse" || mode == "refined_truth") {
           wbs::MotionOptions motion = pipeline.motion;
@@ -287,6 +311,7 @@ int main(int argc, char** argv) {
                       << ": dense: " << d.dense_failure << "\n";
           }
           T = result.T_cam0_cam1;
+          motion_covariance = result.covariance;
         } else if (mode == "opencv") {
           if (!wbs::OpenCvTwoViewMotion(f0.mono, f1.mono, camera, &T)) {
             std::cerr << scenario_entry.name << " seed " << seed << " opencv: no motion\n";
@@ -337,15 +362,37 @@ int main(int argc, char** argv) {
         const wbs::DisparityResult disparity = wbs::ComputeDisparity(left, right, dense);
         stats.seconds["disparity"].push_back(SecondsSince(start));
         if (!disparity.error.empty()) continue;
-        const Eigen::Matrix3d& Kr = rectification.K_rectified;
         start = std::chrono::steady_clock::now();
+        // The stated uncertainty: the motion's covariance (none for opencv, truth and prior:
+        // their sigma is the matcher's alone) and the odometry's sigma_B.
+        wbs::PairUncertainty uncertainty;
+        uncertainty.baseline_std_m =
+            pipeline.triangulation.baseline_std_fraction * rectification.baseline_m;
+        uncertainty.motion_covariance = wbs::RectifiedMotionCovariance(rectification, T, motion_covariance);
+        // The motion's actual error on the same five terms, against its stated sigma.
+        const Eigen::Matrix<double, 5, 1> motion_error = wbs::RectifiedMotionError(rectification, truth);
+        for (int k = 0; k < 5; ++k) {
+          const double variance = uncertainty.motion_covariance(k, k);
+          if (variance > 0) stats.motion_z[k].push_back(motion_error(k) / std::sqrt(variance));
+        }
         const std::vector<wbs::TriangulatedPoint> points =
-            wbs::Triangulate(disparity.disparity, disparity.sigma, left, Kr(0, 0), Kr(0, 2),
-                             Kr(1, 2), rectification.baseline_m, pipeline.triangulation);
+            wbs::Triangulate(disparity.disparity, disparity.sigma, left, rectification.K_rectified,
+                             rectification.baseline_m, pipeline.triangulation, uncertainty);
         stats.seconds["triangulate"].push_back(SecondsSince(start));
+        wbs::PairUncertainty image_only = uncertainty;
+        image_only.baseline_std_m = 0;
+        const std::vector<wbs::TriangulatedPoint> image_points =
+            wbs::Triangulate(disparity.disparity, disparity.sigma, left, rectification.K_rectified,
+                             rectification.baseline_m, pipeline.triangulation, image_only);
         // Camera 0's depth and frame, whichever view became left.
-        AddBands(points, rectification.T_cam0_left_rectified, camera, f0.depth,
-                 truth.translation().norm() / T.translation().norm(), &stats);
+        const std::vector<wbs::DepthError> errors =
+            wbs::TruthDepthErrors(points, rectification.T_cam0_left_rectified, camera, f0.depth);
+        stats.odometry.insert(stats.odometry.end(), errors.begin(), errors.end());
+        const std::vector<wbs::DepthError> true_errors =
+            wbs::TruthDepthErrors(image_points, rectification.T_cam0_left_rectified, camera, f0.depth,
+                                  truth.translation().norm() / T.translation().norm());
+        stats.true_length.insert(stats.true_length.end(), true_errors.begin(), true_errors.end());
+        AddTerms(points, rectification, uncertainty, &stats);
         AddDisparityQuality(rectification, disparity, camera, swapped ? f1.depth : f0.depth,
                             &stats);
         // Error axes on the rectified frame of camera 0: x along the baseline, y the yaw.
@@ -353,10 +400,11 @@ int main(int argc, char** argv) {
       }
     }
     std::printf(
-        "\n== %s (frames %d-%d, baseline %.2f m), %d pairs; odometry 3 %% scale, %+.0f deg heading "
-        "over the pair\n",
+        "\n== %s (frames %d-%d, baseline %.2f m), %d pairs; odometry scale %s, %+.0f deg heading "
+        "over the pair; stated sigma_B %.1f %%\n",
         scenario_entry.name.c_str(), scenario_entry.first, scenario_entry.second, baseline, pairs,
-        heading_sign);
+        scale_std_percent > 0 ? ("N(0, " + std::to_string(scale_std_percent) + " %)").c_str() : "+3 %",
+        heading_sign, 100 * pipeline.triangulation.baseline_std_fraction);
     json << (first_scenario ? "" : ",") << "\n \"" << scenario_entry.name
          << "\": {\"baseline_m\": " << wbs::JsonNumber(baseline) << ", \"modes\": {";
     first_scenario = false;
@@ -372,8 +420,21 @@ int main(int argc, char** argv) {
           mode.c_str(), s.ok, s.pairs, Median(s.rotation_deg), Median(s.axis_x), Median(abs_yaw),
           Median(s.axis_y), Median(s.axis_z), Median(s.direction_deg),
           100 * Median(s.baseline_scale_error));
-      std::printf("     %-12s %9s | %28s | %28s\n", "band m", "points",
-                  "odometry length: med|e| bias RMS m", "true length: med|e| bias RMS m");
+      auto rms = [](const std::vector<double>& values) {
+        double squares = 0;
+        for (double v : values) squares += v * v;
+        return values.empty() ? NAN : std::sqrt(squares / values.size());
+      };
+      std::printf("     motion error / its sigma, RMS over pairs: rotation x %.2f y(yaw) %.2f z %.2f, "
+                  "centre y %.2f z %.2f\n",
+                  rms(s.motion_z[0]), rms(s.motion_z[1]), rms(s.motion_z[2]), rms(s.motion_z[3]),
+                  rms(s.motion_z[4]));
+      std::printf("     %-11s %8s | %-52s | %-52s | %s\n", "band m", "points",
+                  "odometry length, full sigma: med|e| bias RMS m", "true length, image sigma",
+                  "sigma_Z / Z median: matching motion baseline");
+      std::printf("     %-11s %8s | %7s %7s %8s %5s %5s %5s %5s %5s | %7s %7s %8s %5s %5s %5s %5s %5s |\n", "",
+                  "", "med|e|", "bias", "RMS m", "1s", "2s", "3s", ">5s", "zRMS", "med|e|", "bias", "RMS m", "1s",
+                  "2s", "3s", ">5s", "zRMS");
       json << (first_mode ? "" : ",") << "\n  \"" << mode << "\": {\"ok\": " << s.ok
            << ", \"pairs\": " << s.pairs
            << ", \"rotation_error_deg\": " << wbs::JsonNumber(Median(s.rotation_deg))
@@ -381,36 +442,64 @@ int main(int argc, char** argv) {
            << wbs::JsonNumber(Median(abs_yaw)) << ", " << wbs::JsonNumber(Median(s.axis_z)) << "]"
            << ", \"yaw_signed_median_deg\": " << wbs::JsonNumber(Median(s.axis_y))
            << ", \"direction_error_deg\": " << wbs::JsonNumber(Median(s.direction_deg))
-           << ", \"bands\": [";
+           << ", \"motion_z_rms\": [";
+      for (int k = 0; k < 5; ++k) json << (k ? ", " : "") << wbs::JsonNumber(rms(s.motion_z[k]));
+      json << "], \"bands\": [";
       first_mode = false;
-      const std::vector<double>& edges = wbs::DepthBandEdges();
+      const wbs::DepthComparison odometry = wbs::SummariseDepthErrors(s.odometry);
+      const wbs::DepthComparison image = wbs::SummariseDepthErrors(s.true_length);
       bool first_band = true;
-      for (size_t b = 0; b < s.bands.size(); ++b) {
-        const BandErrors& band = s.bands[b];
-        if (band.odometry.size() < 200) continue;
-        auto abs_median = [](const std::vector<double>& values) {
-          std::vector<double> magnitudes;
-          for (double v : values) magnitudes.push_back(std::abs(v));
-          return Median(magnitudes);
-        };
-        const double rms_odometry = std::sqrt(band.squares_odometry_m / band.odometry.size());
-        const double rms_true =
-            std::sqrt(band.squares_true_m / std::max<size_t>(1, band.true_length.size()));
-        std::printf(
-            "     %5.0f-%-6.0f %9zu | %8.2f %% %+8.2f %% %9.2f | %8.2f %% %+8.2f %% %9.2f\n",
-            edges[b], edges[b + 1], band.odometry.size(), 100 * abs_median(band.odometry),
-            100 * Median(band.odometry), rms_odometry, 100 * abs_median(band.true_length),
-            100 * Median(band.true_length), rms_true);
-        json << (first_band ? "" : ", ") << "{\"min_m\": " << edges[b]
-             << ", \"max_m\": " << edges[b + 1] << ", \"points\": " << band.odometry.size()
-             << ", \"odometry_length\": {\"median_abs_relative\": "
-             << wbs::JsonNumber(abs_median(band.odometry))
-             << ", \"bias_relative\": " << wbs::JsonNumber(Median(band.odometry))
-             << ", \"rms_m\": " << wbs::JsonNumber(rms_odometry)
-             << "}, \"true_length\": {\"median_abs_relative\": "
-             << wbs::JsonNumber(abs_median(band.true_length))
-             << ", \"bias_relative\": " << wbs::JsonNumber(Median(band.true_length))
-             << ", \"rms_m\": " << wbs::JsonNumber(rms_true) << "}}";
+      auto band_json = [](const wbs::DepthComparison::Band& band) {
+        std::ostringstream out;
+        out << "{\"median_abs_relative\": " << wbs::JsonNumber(band.median_abs_relative)
+            << ", \"bias_relative\": " << wbs::JsonNumber(band.median_relative)
+            << ", \"rms_m\": " << wbs::JsonNumber(band.rms_m)
+            << ", \"within_1_sigma\": " << wbs::JsonNumber(band.within_1_sigma)
+            << ", \"within_2_sigma\": " << wbs::JsonNumber(band.within_2_sigma)
+            << ", \"within_3_sigma\": " << wbs::JsonNumber(band.within_3_sigma)
+            << ", \"beyond_5_sigma\": " << wbs::JsonNumber(band.beyond_5_sigma)
+            << ", \"z_rms\": " << wbs::JsonNumber(band.z_rms) << "}";
+        return out.str();
+      };
+      if (std::getenv("WBS_VERBOSE")) {
+        // Percentiles of |dZ| / Z and of |dZ| / sigma (image sigma, true length) per band.
+        const std::vector<double>& edges = wbs::DepthBandEdges();
+        for (size_t b = 0; b + 1 < edges.size(); ++b) {
+          std::vector<double> relative, z, z_matching;
+          for (const wbs::DepthError& e : s.true_length) {
+            if (e.truth_m < edges[b] || e.truth_m >= edges[b + 1]) continue;
+            relative.push_back(std::abs(e.error_m) / e.truth_m);
+            z.push_back(std::abs(e.error_m) / e.sigma_m);
+            z_matching.push_back(std::abs(e.error_m) / e.sigma_matching_m);
+          }
+          if (relative.size() < 200) continue;
+          for (auto* values : {&relative, &z, &z_matching}) std::sort(values->begin(), values->end());
+          auto at = [](const std::vector<double>& v, double q) { return v[static_cast<size_t>(q * (v.size() - 1))]; };
+          std::fprintf(stderr, "  %s %s %.0f-%.0f |e|/Z p50 %.4f p68 %.4f p90 %.4f p95 %.4f p99 %.4f; |z| p50 %.2f p68 %.2f "
+                       "p90 %.2f p95 %.2f; |z_matching| p50 %.2f p68 %.2f p90 %.2f\n",
+                       scenario_entry.name.c_str(), mode.c_str(), edges[b], edges[b + 1], at(relative, 0.5),
+                       at(relative, 0.68), at(relative, 0.9), at(relative, 0.95), at(relative, 0.99), at(z, 0.5),
+                       at(z, 0.68), at(z, 0.9), at(z, 0.95), at(z_matching, 0.5), at(z_matching, 0.68),
+                       at(z_matching, 0.9));
+        }
+      }
+      for (size_t b = 0; b < odometry.bands.size(); ++b) {
+        const wbs::DepthComparison::Band& o = odometry.bands[b];
+        const wbs::DepthComparison::Band& t = image.bands[b];
+        if (o.count < 200) continue;
+        const BandTerms& terms = s.terms[b];
+        std::printf("     %4.0f-%-6.0f %8d | %6.2f%% %+6.2f%% %8.2f %5.3f %5.3f %5.3f %5.3f %5.2f | %6.2f%% %+6.2f%% "
+                    "%8.2f %5.3f %5.3f %5.3f %5.3f %5.2f | %.3f%% %.3f%% %.3f%%\n",
+                    o.min_depth_m, o.max_depth_m, o.count, 100 * o.median_abs_relative, 100 * o.median_relative,
+                    o.rms_m, o.within_1_sigma, o.within_2_sigma, o.within_3_sigma, o.beyond_5_sigma, o.z_rms,
+                    100 * t.median_abs_relative, 100 * t.median_relative, t.rms_m, t.within_1_sigma,
+                    t.within_2_sigma, t.within_3_sigma, t.beyond_5_sigma, t.z_rms, 100 * Median(terms.matching),
+                    100 * Median(terms.motion), 100 * Median(terms.baseline));
+        json << (first_band ? "" : ", ") << "{\"min_m\": " << o.min_depth_m << ", \"max_m\": " << o.max_depth_m
+             << ", \"points\": " << o.count << ", \"odometry_length\": " << band_json(o)
+             << ", \"true_length\": " << band_json(t) << ", \"sigma_fraction_of_z_median\": {\"matching\": "
+             << wbs::JsonNumber(Median(terms.matching)) << ", \"motion\": " << wbs::JsonNumber(Median(terms.motion))
+             << ", \"baseline\": " << wbs::JsonNumber(Median(terms.baseline)) << "}}";
         first_band = false;
       }
       json << "], \"seconds_median\": {";
@@ -425,10 +514,11 @@ int main(int argc, char** argv) {
       json << "}}";
       const long n = std::max(1L, s.disparity_count);
       std::printf(
-          "\n     disparity vs truth (|e| < 3 px): RMS %.3f px over %ld px, RMS(e / sigma_d) %.2f; "
-          "fractional parts:",
-          std::sqrt(s.disparity_squares / n), s.disparity_count,
-          std::sqrt(s.normalised_squares / n));
+          "\n     disparity vs truth (|e| < 3 px): RMS %.3f px over %ld px, RMS(e / sigma_d) %.2f, over "
+          "|e / sigma_d| <= 5 %.2f (%.1f %% beyond); fractional parts:",
+          std::sqrt(s.disparity_squares / n), s.disparity_count, std::sqrt(s.normalised_squares / n),
+          std::sqrt(s.normalised_inside_squares / std::max(1L, s.normalised_inside)),
+          100.0 * s.normalised_beyond / std::max(1L, s.normalised_inside + s.normalised_beyond));
       for (long f : s.fractions) std::printf(" %.3f", static_cast<double>(f) / n);
       std::printf("\n");
     }

@@ -5,8 +5,9 @@
 //         likelihood mixing a Gaussian in D with a constant for pixels without a match, and
 //         the log-likelihood summed over a window with running sums. Sub-pixel disparity and
 //         its standard deviation come from a parabola through the window sums of the Gaussian
-//         term alone at the best disparity and its neighbours (sigma_d = 1 / sqrt(curvature),
-//         the Fisher information); that term is quadratic in the shift and does not lock to
+//         term alone at the best disparity and its neighbours: sigma_d^2 = (residual at the
+//         sub-pixel optimum / N) / curvature, times a calibration factor for the window's
+//         correlated pixels; that term is quadratic in the shift and does not lock to
 //         whole pixels as the mixture's peak does. The cost volume
 //         is streamed one disparity at a time: memory is O(W H), never O(W H D).
 //   ml_sgm the same per-pixel ML cost over a small window, aggregated semi-globally along five
@@ -35,12 +36,17 @@ struct DenseMatchOptions {
   double outlier_probability = 0.15; // ml: weight of the constant density (occlusion, no match)
   double min_mean_log_likelihood = -1.0;  // ml: prune where the window's mean is lower; the
                                           // floor is log(outlier_probability) = -1.9
-  double max_sigma_px = 0.6;         // ml: prune where sigma_d is larger
+  double max_sigma_px = 1.0;         // ml: prune where sigma_d (before the slant term) is larger
+  double sigma_calibration = 1.6;    // ml, ml_sgm: sigma_d's factor sqrt(N / N_eff) for the window's
+                                     // correlated pixels, measured on the simulator (config/)
+  double min_sigma_px = 0.02;        // ml, ml_sgm: floor of sigma_d (quantisation, resampling)
+  double sigma_slant_factor = 0.3;   // ml, ml_sgm: sigma_d also holds this times r |grad d|, the
+                                     // spread a flat window meets on slanted terrain; 0 = off
   double min_likelihood_margin = 0.005; // ml: prune where the best disparity's mean
                                         // log-likelihood beats the next non-adjacent peak by less
   int speckle_window_px = 100;       // all: regions smaller than this (px) are removed
   double speckle_range_px = 2.0;     //   when their disparity varies within this range
-  bool left_right_check = false;     // ml: drop pixels whose right-view match disagrees
+  bool left_right_check = true;      // ml, ml_sgm: drop pixels whose right-view match disagrees
   double left_right_tolerance_px = 1.0;
   int uniqueness_ratio = 10;         // sgbm/bm, OpenCV percent
   int subpixel_iterations = 0;       // ml, ml_sgm: Gauss-Newton steps on the resampled window after

@@ -39,6 +39,7 @@ struct BufferedFrame {
   double stamp_s = 0.0;
   cv::Mat image;                          // CV_8UC1
   Eigen::Isometry3d T_odom_camera = Eigen::Isometry3d::Identity();  // optical frame in odom
+  Eigen::Matrix3d position_covariance = Eigen::Matrix3d::Zero();     // odometry's, m^2 (0: unknown)
   std::string frame_id;
 };
 
@@ -90,18 +91,35 @@ class PoseHistory {
   /// older than the newest (a bag loop or a clock reset) or more than 0.5 m beyond what
   /// `max_speed_mps` allows from it (a jump: an odometry reset or relocalisation) clears the history first and is kept; the
   /// text then contains "cleared".
-  std::string Add(double stamp_s, const Eigen::Isometry3d& pose);
-  /// false when `stamp_s` is outside the span held (beyond `max_extrapolation_s`).
-  bool Interpolate(double stamp_s, Eigen::Isometry3d* pose, double max_extrapolation_s = 0.1) const;
+  /// `position_covariance`: the pose's position covariance (m^2, odometry frame), zero if unknown.
+  std::string Add(double stamp_s, const Eigen::Isometry3d& pose,
+                  const Eigen::Matrix3d& position_covariance = Eigen::Matrix3d::Zero());
+  /// false when `stamp_s` is outside the span held (beyond `max_extrapolation_s`). The position
+  /// covariance, if asked for, is interpolated like the position.
+  bool Interpolate(double stamp_s, Eigen::Isometry3d* pose, double max_extrapolation_s = 0.1,
+                   Eigen::Matrix3d* position_covariance = nullptr) const;
   size_t size() const { return poses_.size(); }
-  double newest_stamp_s() const { return poses_.empty() ? -1e300 : poses_.back().first; }
+  double newest_stamp_s() const { return poses_.empty() ? -1e300 : poses_.back().stamp_s; }
   void Clear() { poses_.clear(); }
 
  private:
   double max_span_s_;
   size_t max_poses_;
   double max_speed_mps_;
-  std::deque<std::pair<double, Eigen::Isometry3d>> poses_;
+  struct Entry {
+    double stamp_s;
+    Eigen::Isometry3d pose;
+    Eigen::Matrix3d position_covariance;
+  };
+  std::deque<Entry> poses_;
 };
+
+/// sigma_B, the standard deviation of the baseline's length, from the two frames' odometry
+/// position covariances: dead reckoning accumulates covariance, so what it grew by between
+/// the frames along the baseline is the uncertainty of the distance driven. NaN where the
+/// covariances are unknown (zero), not finite, or did not grow: the caller then falls back on
+/// triangulation.baseline_std_fraction.
+double BaselineStdFromOdometry(const Eigen::Vector3d& baseline_in_odom, const Eigen::Matrix3d& earlier_covariance,
+                               const Eigen::Matrix3d& later_covariance);
 
 }  // namespace wide_baseline_stereo

@@ -12,6 +12,7 @@
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -137,6 +138,10 @@ struct BundleOptions {
   // A bundle that did not converge, or whose covariance could not be computed, fails the pair
   // (no cloud from that motion) unless this is false.
   bool require_convergence = true;
+  // The covariance's standard deviations times this: the matches are not independent (their
+  // errors share texture, foreshortening and the prior's search), so the bundle's own
+  // covariance is too small; measured on the simulator (docs/uncertainty.md), not per scene.
+  double covariance_scale = 1.0;
   std::vector<OptionField> Fields();
   std::string Check() const;
 };
@@ -217,8 +222,10 @@ struct MotionDiagnostics {
 struct MotionResult {
   bool ok = false;
   Eigen::Isometry3d T_cam0_cam1 = Eigen::Isometry3d::Identity();
-  /// 5x5 covariance in the tangent space of (rotation [rad, 3], baseline direction [rad, 2]).
-  Eigen::Matrix<double, 5, 5> covariance = Eigen::Matrix<double, 5, 5>::Zero();
+  /// 5x5 covariance in the tangent space of (rotation [rad, 3], baseline direction [rad, 2]):
+  /// PerturbMotion says what a step in it does. NaN where diagnostics.covariance_valid is false.
+  Eigen::Matrix<double, 5, 5> covariance =
+      Eigen::Matrix<double, 5, 5>::Constant(std::numeric_limits<double>::quiet_NaN());
   std::vector<Match> matches;         // those the bundle kept as inliers
   MotionDiagnostics diagnostics;
 };
@@ -239,6 +246,11 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
                                const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionResult& first,
                                const MotionOptions& options);
 
+/// The motion moved by `delta` in the tangent space of MotionResult::covariance: the rotation
+/// vector of cam1_from_cam0 plus delta[0..2] (rad), its unit translation moved on the sphere by
+/// delta[3..4] (Ceres' SphereManifold), the baseline length kept.
+Eigen::Isometry3d PerturbMotion(const Eigen::Isometry3d& T_cam0_cam1, const Eigen::Matrix<double, 5, 1>& delta);
+
 /// The whole pipeline on two CV_8UC1 images of one camera.
 MotionResult RefineMotion(const cv::Mat& gray0, const cv::Mat& gray1, const PinholeCamera& camera,
                           const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionOptions& options);
@@ -253,8 +265,9 @@ bool OpenCvTwoViewMotion(const cv::Mat& gray0, const cv::Mat& gray1, const Pinho
 /// motion:) of a YAML file over `options`; "" or the error naming the file and key.
 std::string LoadMotionOptions(const std::string& path, MotionOptions* options);
 
-/// Reads `rotation: [qx, qy, qz, qw]` and `translation: [tx, ty, tz]` (T_cam0_cam1).
-std::string ReadPoseYaml(const std::string& path, Eigen::Isometry3d* pose);
+/// Reads `rotation: [qx, qy, qz, qw]` and `translation: [tx, ty, tz]` (T_cam0_cam1), and, if
+/// asked for, the optional `baseline_std_m: S` (the odometry's sigma of the length; NaN if absent).
+std::string ReadPoseYaml(const std::string& path, Eigen::Isometry3d* pose, double* baseline_std_m = nullptr);
 
 /// {"prior": {...}, "refined": {"rotation": [qx, qy, qz, qw], "translation": [...]},
 ///  "covariance": [25 numbers, row-major], "diagnostics": {...}}

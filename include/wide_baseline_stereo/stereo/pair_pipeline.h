@@ -47,15 +47,19 @@ struct PairResult {
   cv::Mat left_rect, right_rect;    // CV_8UC1 rectified views (left may be frame 1: see swapped)
   int min_disparity = 0, max_disparity = 0;  // px, the searched range
   DisparityResult disparity;
+  PairUncertainty uncertainty;      // the motion's and the baseline's, behind every range_sigma
   std::vector<TriangulatedPoint> points;  // left rectified optical frame
   double seconds_motion = 0, seconds_rectify = 0, seconds_disparity = 0, seconds_triangulate = 0;
 };
 
 /// `gray0`, `gray1`: CV_8UC1 frames of `camera` (distortion: plumb_bob, may be empty or zero).
-/// `prior_T_cam0_cam1` from odometry; its length fixes the scale.
+/// `prior_T_cam0_cam1` from odometry; its length fixes the scale, and `baseline_std_m` is the
+/// odometry's standard deviation of that length (NaN or 0: triangulation.baseline_std_fraction
+/// of it).
 PairResult ProcessPair(const cv::Mat& gray0, const cv::Mat& gray1, const PinholeCamera& camera,
                        const std::vector<double>& distortion, const Eigen::Isometry3d& prior_T_cam0_cam1,
-                       const PairPipelineOptions& options, PairStages stages = PairStages::kAll);
+                       const PairPipelineOptions& options, PairStages stages = PairStages::kAll,
+                       double baseline_std_m = std::numeric_limits<double>::quiet_NaN());
 
 /// Points compared with a ground-truth depth image (the simulator's) of the camera they are
 /// expressed in after `T_truth_points`. Depth error dz = estimated z - true z at the pixel; the
@@ -67,8 +71,12 @@ struct DepthComparison {
   double median_abs_relative = 0;   // median |dz| / z_true
   double within_5_percent = 0;      // fraction with |dz| / z_true <= 0.05
   double rms_m = 0, bias_m = 0;     // of dz
-  double within_3_sigma = 0;        // fraction with |dz| <= 3 range_sigma (finite sigma only)
-  double beyond_5_sigma = 0;        // fraction with |dz| > 5 range_sigma: gross mismatches
+  // Calibration of range_sigma (finite sigma only; the sigma carried along the point's ray into
+  // the truth camera's z): the fractions with |dz| <= k sigma, and beyond 5 sigma (gross
+  // mismatches); z_rms the RMS of dz / sigma over the points within 5 sigma.
+  double within_1_sigma = 0, within_2_sigma = 0, within_3_sigma = 0;
+  double beyond_5_sigma = 0;
+  double z_rms = 0;
   struct Bin {
     double min_depth_m = 0, max_depth_m = 0;
     int count = 0;
@@ -83,10 +91,25 @@ struct DepthComparison {
     double median_relative = NAN;      // median dz / z_true, signed: the bias
     double rms_relative = NAN;         // RMS of dz / z_true
     double rms_m = NAN;                // RMS of dz
-    double within_3_sigma = NAN;       // as above, within the band
+    double within_1_sigma = NAN, within_2_sigma = NAN, within_3_sigma = NAN;  // as above,
+    double beyond_5_sigma = NAN, z_rms = NAN;                                  // within the band
   };
   std::vector<Band> bands;
 };
+/// One point against the truth: its true depth, dz, and its sigma (total and from matching
+/// alone) carried into the truth camera's z.
+struct DepthError {
+  double truth_m = 0, error_m = 0, sigma_m = NAN, sigma_matching_m = NAN;
+};
+/// The points that project onto a finite truth depth (the others counted in `outside`), as
+/// CompareToTruthDepth compares them.
+std::vector<DepthError> TruthDepthErrors(const std::vector<TriangulatedPoint>& points,
+                                         const Eigen::Isometry3d& T_truth_points, const PinholeCamera& camera,
+                                         const cv::Mat& truth_depth, double baseline_scale = 1.0,
+                                         int* outside = nullptr);
+/// The figures of DepthComparison over any set of errors (of one pair or pooled over many).
+DepthComparison SummariseDepthErrors(const std::vector<DepthError>& errors, double min_truth_depth_m = 0.0,
+                                     double max_truth_depth_m = std::numeric_limits<double>::infinity());
 /// 3, 10, 30, 100, 300, 1000, 3000 m: the edges of the bands every range figure is given in.
 const std::vector<double>& DepthBandEdges();
 /// Only points whose true depth lies in [min_truth_depth_m, max_truth_depth_m] are compared.

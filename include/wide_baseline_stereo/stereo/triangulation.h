@@ -1,11 +1,20 @@
 #pragma once
 // Triangulation of a rectified disparity image (paper 000, step 4): points in the left
-// rectified optical frame with their range standard deviation sigma_Z = Z^2 sigma_d / (f B).
-// PCL stays out of this header; triangulation_pcl.h converts to a PCL cloud.
+// rectified optical frame with the standard deviation of their depth from three independent
+// sources (docs/uncertainty.md):
+//   matching   sigma_d, the matcher's own:                         Z^2 sigma_d / (f B)
+//   motion     the motion's covariance carried to this pixel's d:  Z^2 sqrt(J C J^T) / (f B)
+//   baseline   the odometry's uncertainty of the baseline length:  Z sigma_B / B
+// The motion and baseline terms are one draw per pair: their errors are correlated across the
+// whole cloud, the matching term's are not. PCL stays out of this header; triangulation_pcl.h
+// converts to a PCL cloud.
 
 #include "wide_baseline_stereo/options_io.h"
 
+#include <Eigen/Core>
 #include <opencv2/core.hpp>
+
+#include <limits>
 
 #include <string>
 #include <vector>
@@ -15,6 +24,9 @@ namespace wide_baseline_stereo {
 struct TriangulationOptions {
   double min_disparity_px = 0.5;   // smaller disparities are too far to be useful
   double max_range_m = 5000.0;     // drop points beyond
+  // sigma_B / B where the odometry states no baseline uncertainty of its own: wheel odometry's
+  // scale error (slip), as one standard deviation.
+  double baseline_std_fraction = 0.03;
   std::vector<OptionField> Fields();
   std::string Check() const;
 };
@@ -22,14 +34,33 @@ struct TriangulationOptions {
 struct TriangulatedPoint {
   float x = 0, y = 0, z = 0;  // m, left rectified optical frame (x right, y down, z forward)
   float intensity = 0;        // of the left rectified image, 0..255
-  float range_sigma = 0;      // m; NaN where sigma_d is unknown
+  // Standard deviations of the range |p| (the error lies along the left camera's ray), m:
+  float range_sigma = 0;           // from all three sources; NaN where sigma_d is unknown
+  float range_sigma_matching = 0;  // from sigma_d alone
+};
+
+/// What besides sigma_d makes a depth uncertain: both are one draw for the whole pair.
+struct PairUncertainty {
+  /// RectifiedMotionCovariance (rotation x y z, rad; centre offsets y z, / B); NaN: unknown,
+  /// and then every range_sigma is NaN too.
+  Eigen::Matrix<double, 5, 5> motion_covariance = Eigen::Matrix<double, 5, 5>::Zero();
+  double baseline_std_m = 0;  // sigma_B
 };
 
 /// `disparity` and `sigma` (CV_32F, NaN undefined; sigma may be empty), `image` CV_8UC1 of the
-/// same size; fx, cx, cy of the rectified camera, baseline in m.
+/// same size; K_rectified the rectified camera, baseline in m.
 std::vector<TriangulatedPoint> Triangulate(const cv::Mat& disparity, const cv::Mat& sigma,
-                                           const cv::Mat& image, double fx, double cx, double cy,
-                                           double baseline_m, const TriangulationOptions& options);
+                                           const cv::Mat& image, const Eigen::Matrix3d& K_rectified,
+                                           double baseline_m, const TriangulationOptions& options,
+                                           const PairUncertainty& uncertainty = PairUncertainty());
+
+/// The standard deviations of one depth (m): the matching term alone and the total.
+struct DepthStd {
+  double matching = 0, total = 0;
+};
+/// At left rectified pixel (x, y) with disparity d and its sigma_d (px).
+DepthStd DepthStandardDeviation(const Eigen::Matrix3d& K_rectified, double baseline_m, double x, double y,
+                                double d, double sigma_d, const PairUncertainty& uncertainty);
 
 /// Binary PLY (x y z intensity range_sigma) through pcl::io; false if it cannot be written.
 bool WritePly(const std::string& path, const std::vector<TriangulatedPoint>& points);

@@ -14,6 +14,7 @@ struct EIGEN_ALIGN16 PointXYZIRangeSigma {
   PCL_ADD_POINT4D;
   float intensity;
   float range_sigma;
+  float range_sigma_matching;
   PCL_MAKE_ALIGNED_OPERATOR_NEW
 };
 
@@ -23,4 +24,5 @@ pcl::PointCloud<PointXYZIRangeSigma> ToPointCloud(const std::vector<Triangulated
 
 POINT_CLOUD_REGISTER_POINT_STRUCT(wide_baseline_stereo::PointXYZIRangeSigma,
                                   (float, x, x)(float, y, y)(float, z, z)(float, intensity, intensity)(
-                                      float, range_sigma, range_sigma))
+                                      float, range_sigma, range_sigma)(float, range_sigma_matching,
+                                                                        range_sigma_matching))

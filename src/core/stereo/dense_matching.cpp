@@ -59,6 +59,34 @@ void Prune(const cv::Mat* mean, double min_mean, const cv::Mat& margin, double m
   }
 }
 
+// Sub-pixel fit on the window sums q of the Gaussian term (-a^2 / 2 sigma_I^2, a quadratic in
+// the shift) at best - 1, best, best + 1. With kappa = 2 q0 - q- - q+ (= sum g^2 / sigma_I^2) and
+// b = (q+ - q-) / 2 the optimum lies at b / kappa, where the residual is r = -q0 - b^2 / (2 kappa)
+// (= SSD_min / 2 sigma_I^2: the residual at the sub-pixel optimum, not at the whole pixel, which
+// would add frac^2 kappa / 2). sigma_d^2 = (SSD_min / N) / sum g^2 = 2 r / (N kappa); the window's
+// pixels are not independent (the rectification's resampling and the image's blur correlate
+// neighbours), which `calibration` (= sqrt(N / N_eff), measured on the simulator) absorbs.
+struct SubpixelFit {
+  bool ok = false;
+  float offset = 0, sigma = 0;
+};
+SubpixelFit FitSubpixel(float below, float centre, float above, float samples, const DenseMatchOptions& options) {
+  SubpixelFit fit;
+  const float curvature = 2.0f * centre - below - above;
+  if (!std::isfinite(below) || !std::isfinite(above) || !(curvature > 0)) return fit;  // end of range, flat
+  const float slope = 0.5f * (above - below);
+  fit.offset = slope / curvature;
+  // Beyond half a pixel the Gaussian term peaks at a neighbour of the mixture's best disparity:
+  // the two disagree, and clamping would pile estimates up at x.5.
+  if (std::abs(fit.offset) > 0.5f) return fit;
+  const float residual = std::max(0.0f, -centre - slope * slope / (2.0f * curvature));
+  fit.sigma = std::max(static_cast<float>(options.min_sigma_px),
+                       static_cast<float>(options.sigma_calibration) *
+                           std::sqrt(2.0f * residual / (samples * curvature)));
+  fit.ok = true;
+  return fit;
+}
+
 // Best log-likelihood sum per pixel, and the sums one disparity either side of it.
 struct Peak {
   cv::Mat best;                // CV_32F
@@ -156,22 +184,13 @@ void MatchBand(const cv::Mat& left, const cv::Mat& right_padded, int row0, int r
                   hi = peak.above.at<float>(by, x), c = peak.centre.at<float>(by, x);
       out_mean[x] = b / area;
       out_margin[x] = (b - peak.second.at<float>(by, x)) / area;  // +inf if no other peak
-      const float curvature = 2.0f * c - lo - hi;
-      if (!std::isfinite(lo) || !std::isfinite(hi) || !(curvature > 0)) {
-        out_d[x] = out_sigma[x] = kNaN;  // peak at the end of the range, or flat
-        continue;
-      }
-      const float offset = 0.5f * (hi - lo) / curvature;
-      if (std::abs(offset) > 0.5f) {
-        // The Gaussian term peaks at a neighbour of the mixture's best disparity: the two
-        // disagree, and clamping would pile estimates up at x.5. No estimate.
+      const SubpixelFit fit = FitSubpixel(lo, c, hi, area, options);
+      if (!fit.ok) {
         out_d[x] = out_sigma[x] = kNaN;
         continue;
       }
-      out_d[x] = static_cast<float>(peak.best_d.at<int>(by, x)) + offset;
-      // sigma_d^2 = (residual variance) / sum g^2 = -2 c / (N curvature): the residual at the
-      // peak measures the noise, so sigma_d does not depend on match_sigma_px.
-      out_sigma[x] = std::sqrt(std::max(0.0f, -2.0f * c) / (area * curvature));
+      out_d[x] = static_cast<float>(peak.best_d.at<int>(by, x)) + fit.offset;
+      out_sigma[x] = fit.sigma;
     }
   }
 }
@@ -367,14 +386,13 @@ void SemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int row0, 
           }
         }
       }
-      const float curvature = 2.0f * q[1] - q[0] - q[2];
-      const float offset = curvature > 0 ? 0.5f * (q[2] - q[0]) / curvature : 0.0f;
-      if (!(curvature > 0) || std::abs(offset) > 0.5f) {
+      const SubpixelFit fit = FitSubpixel(q[0], q[1], q[2], static_cast<float>(window * window), options);
+      if (!fit.ok) {
         out_d[x] = out_sigma[x] = kNaN;
         continue;
       }
-      out_d[x] = static_cast<float>(d) + offset;
-      out_sigma[x] = std::sqrt(std::max(0.0f, -2.0f * q[1]) / (window * window * curvature));
+      out_d[x] = static_cast<float>(d) + fit.offset;
+      out_sigma[x] = fit.sigma;
     }
   }
 }
@@ -471,6 +489,36 @@ DisparityResult OpenCvMatcher(const cv::Mat& left, const cv::Mat& right,
   return result;
 }
 
+// A window that assumes one disparity over a slanted surface (near ground, a crater wall) sees
+// disparities spread over +-r |grad d|, which the fit's residual does not reveal: add that spread,
+// scaled by `factor` (measured on the simulator), to sigma_d. The gradient is the disparity
+// map's own, over +-r (one side where the other is missing).
+void AddSlantUncertainty(const cv::Mat& disparity, int radius, double factor, cv::Mat* sigma) {
+  if (!(factor > 0)) return;
+  const int rows = disparity.rows, cols = disparity.cols;
+  auto at = [&](int y, int x) {
+    return x < 0 || y < 0 || x >= cols || y >= rows ? kNaN : disparity.at<float>(y, x);
+  };
+  // One-sided or central difference over +-radius; 0 where neither side is known.
+  auto slope = [&](float minus, float centre, float plus) {
+    if (std::isfinite(minus) && std::isfinite(plus)) return (plus - minus) / (2.0f * radius);
+    if (std::isfinite(plus)) return (plus - centre) / radius;
+    if (std::isfinite(minus)) return (centre - minus) / radius;
+    return 0.0f;
+  };
+  for (int y = 0; y < rows; ++y) {
+    float* s = sigma->ptr<float>(y);
+    for (int x = 0; x < cols; ++x) {
+      const float d = at(y, x);
+      if (!std::isfinite(d)) continue;
+      const float gx = slope(at(y, x - radius), d, at(y, x + radius));
+      const float gy = slope(at(y - radius, x), d, at(y + radius, x));
+      const float spread = static_cast<float>(factor) * radius * std::sqrt(gx * gx + gy * gy);
+      s[x] = std::sqrt(s[x] * s[x] + spread * spread);
+    }
+  }
+}
+
 }  // namespace
 
 std::vector<OptionField> DenseMatchOptions::Fields() {
@@ -484,6 +532,9 @@ std::vector<OptionField> DenseMatchOptions::Fields() {
           {"outlier_probability", &outlier_probability},
           {"min_mean_log_likelihood", &min_mean_log_likelihood},
           {"max_sigma_px", &max_sigma_px},
+          {"sigma_calibration", &sigma_calibration},
+          {"min_sigma_px", &min_sigma_px},
+          {"sigma_slant_factor", &sigma_slant_factor},
           {"min_likelihood_margin", &min_likelihood_margin},
           {"speckle_window_px", &speckle_window_px},
           {"speckle_range_px", &speckle_range_px},
@@ -512,6 +563,9 @@ std::string DenseMatchOptions::Check() const {
   if (!(match_sigma_px > 0)) return "match_sigma_px must be > 0";
   if (!(outlier_probability > 0 && outlier_probability < 1)) return "outlier_probability must be in (0, 1)";
   if (!(max_sigma_px > 0)) return "max_sigma_px must be > 0";
+  if (!(sigma_calibration > 0)) return "sigma_calibration must be > 0";
+  if (!(min_sigma_px >= 0)) return "min_sigma_px must be >= 0";
+  if (!(sigma_slant_factor >= 0)) return "sigma_slant_factor must be >= 0 (0 = off)";
   if (speckle_window_px < 0 || !(speckle_range_px >= 0)) return "speckle settings must be >= 0";
   if (!(left_right_tolerance_px > 0)) return "left_right_tolerance_px must be > 0";
   if (uniqueness_ratio < 0 || uniqueness_ratio > 100) return "uniqueness_ratio must be in 0..100";
@@ -610,6 +664,9 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
         }
       }
     }
+    AddSlantUncertainty(result.disparity,
+                        options.algorithm == "ml" ? options.window_radius_px : std::max(1, options.sgm_window_radius_px),
+                        options.sigma_slant_factor, &result.sigma);
     result.sigma.setTo(kNaN, ~(result.disparity == result.disparity));
   } else {
     result = OpenCvMatcher(left, right, options);

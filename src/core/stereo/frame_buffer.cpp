@@ -187,21 +187,22 @@ PairDecision FrameBuffer::Add(const BufferedFrame& frame) {
   return say(waiting_key.empty() ? refusal_key : waiting_key, cleared + refusal);
 }
 
-std::string PoseHistory::Add(double stamp_s, const Eigen::Isometry3d& pose) {
+std::string PoseHistory::Add(double stamp_s, const Eigen::Isometry3d& pose,
+                             const Eigen::Matrix3d& position_covariance) {
   if (!std::isfinite(stamp_s) || !pose.matrix().allFinite()) return "the odometry pose or stamp is not finite";
   const Eigen::Matrix3d R = pose.rotation();
   if (!((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() < 1e-3)) {
     return "the odometry orientation is not a unit quaternion";
   }
   std::string note;
-  if (!poses_.empty() && stamp_s <= poses_.back().first) {
-    if (stamp_s == poses_.back().first) return "duplicate odometry stamp: pose ignored";
-    note = "odometry time went backwards by " + Format(poses_.back().first - stamp_s, 3) +
+  if (!poses_.empty() && stamp_s <= poses_.back().stamp_s) {
+    if (stamp_s == poses_.back().stamp_s) return "duplicate odometry stamp: pose ignored";
+    note = "odometry time went backwards by " + Format(poses_.back().stamp_s - stamp_s, 3) +
            " s: history cleared";
     poses_.clear();
   } else if (!poses_.empty()) {
-    const double jump_m = (pose.translation() - poses_.back().second.translation()).norm();
-    const double dt = stamp_s - poses_.back().first;
+    const double jump_m = (pose.translation() - poses_.back().pose.translation()).norm();
+    const double dt = stamp_s - poses_.back().stamp_s;
     // 0.5 m of slack: stamps of messages sent together may differ by microseconds only.
     if (jump_m > max_speed_mps_ * dt + 0.5) {
       note = "odometry jumped " + Format(jump_m) + " m in " + Format(dt, 3) + " s (faster than " +
@@ -209,34 +210,46 @@ std::string PoseHistory::Add(double stamp_s, const Eigen::Isometry3d& pose) {
       poses_.clear();
     }
   }
-  poses_.emplace_back(stamp_s, pose);
-  while (poses_.size() > max_poses_ || (poses_.size() > 2 && stamp_s - poses_.front().first > max_span_s_)) {
+  // An unusable covariance is unknown, not certain.
+  poses_.push_back({stamp_s, pose, position_covariance.allFinite() ? position_covariance : Eigen::Matrix3d::Zero()});
+  while (poses_.size() > max_poses_ || (poses_.size() > 2 && stamp_s - poses_.front().stamp_s > max_span_s_)) {
     poses_.pop_front();
   }
   return note;
 }
 
-bool PoseHistory::Interpolate(double stamp_s, Eigen::Isometry3d* pose, double max_extrapolation_s) const {
+bool PoseHistory::Interpolate(double stamp_s, Eigen::Isometry3d* pose, double max_extrapolation_s,
+                              Eigen::Matrix3d* position_covariance) const {
   if (poses_.empty()) return false;
-  if (stamp_s <= poses_.front().first) {
-    if (poses_.front().first - stamp_s > max_extrapolation_s) return false;
-    *pose = poses_.front().second;
+  auto hold = [&](const Entry& entry, double gap_s) {
+    if (gap_s > max_extrapolation_s) return false;
+    *pose = entry.pose;
+    if (position_covariance != nullptr) *position_covariance = entry.position_covariance;
     return true;
-  }
-  if (stamp_s >= poses_.back().first) {
-    if (stamp_s - poses_.back().first > max_extrapolation_s) return false;
-    *pose = poses_.back().second;
-    return true;
-  }
+  };
+  if (stamp_s <= poses_.front().stamp_s) return hold(poses_.front(), poses_.front().stamp_s - stamp_s);
+  if (stamp_s >= poses_.back().stamp_s) return hold(poses_.back(), stamp_s - poses_.back().stamp_s);
   const auto after = std::lower_bound(poses_.begin(), poses_.end(), stamp_s,
-                                      [](const auto& entry, double t) { return entry.first < t; });
+                                      [](const Entry& entry, double t) { return entry.stamp_s < t; });
   const auto before = std::prev(after);
-  const double w = (stamp_s - before->first) / (after->first - before->first);
-  const Eigen::Quaterniond q0(before->second.rotation()), q1(after->second.rotation());
+  const double w = (stamp_s - before->stamp_s) / (after->stamp_s - before->stamp_s);
+  const Eigen::Quaterniond q0(before->pose.rotation()), q1(after->pose.rotation());
   pose->setIdentity();
   pose->linear() = q0.slerp(w, q1).toRotationMatrix();
-  pose->translation() = (1 - w) * before->second.translation() + w * after->second.translation();
+  pose->translation() = (1 - w) * before->pose.translation() + w * after->pose.translation();
+  if (position_covariance != nullptr) {
+    *position_covariance = (1 - w) * before->position_covariance + w * after->position_covariance;
+  }
   return true;
+}
+
+double BaselineStdFromOdometry(const Eigen::Vector3d& baseline_in_odom, const Eigen::Matrix3d& earlier_covariance,
+                               const Eigen::Matrix3d& later_covariance) {
+  const double length = baseline_in_odom.norm();
+  if (!(length > 0) || !earlier_covariance.allFinite() || !later_covariance.allFinite()) return NAN;
+  const Eigen::Vector3d along = baseline_in_odom / length;
+  const double growth = along.dot((later_covariance - earlier_covariance) * along);
+  return growth > 0 ? std::sqrt(growth) : NAN;
 }
 
 }  // namespace wide_baseline_stereo

@@ -10,6 +10,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <memory>
 
 namespace wide_baseline_stereo {
@@ -68,6 +69,7 @@ std::vector<OptionField> BundleOptions::Fields() {
           {"prior_rotation_sigma_deg", &prior_rotation_sigma_deg},
           {"prior_direction_sigma_deg", &prior_direction_sigma_deg},
           {"match_sigma_px", &match_sigma_px},
+          {"covariance_scale", &covariance_scale},
           {"weight_by_position_std", &weight_by_position_std},
           {"min_position_std_px", &min_position_std_px},
           {"max_negative_disparity_px", &max_negative_disparity_px},
@@ -84,6 +86,7 @@ std::string BundleOptions::Check() const {
     return "prior sigmas must be >= 0 (0 = off)";
   }
   if (!(match_sigma_px > 0)) return "match_sigma_px must be > 0";
+  if (!(covariance_scale > 0)) return "covariance_scale must be > 0";
   if (!(min_position_std_px > 0)) return "min_position_std_px must be > 0";
   if (!(max_negative_disparity_px >= 0)) return "max_negative_disparity_px must be >= 0";
   return "";
@@ -144,6 +147,23 @@ std::string MotionOptions::Check() const {
   if (min_matches < 6) return "min_matches must be >= 6";
   if (rematch_iterations < 0) return "rematch_iterations must be >= 0";
   return "";
+}
+
+Eigen::Isometry3d PerturbMotion(const Eigen::Isometry3d& T_cam0_cam1, const Eigen::Matrix<double, 5, 1>& delta) {
+  // The bundle's parameters: cam1_from_cam0's angle-axis and its unit translation on the sphere.
+  const Eigen::Isometry3d cam1_from_cam0 = T_cam0_cam1.inverse();
+  const Eigen::AngleAxisd angle_axis(cam1_from_cam0.rotation());
+  const Eigen::Vector3d rotation = angle_axis.angle() * angle_axis.axis() + delta.head<3>();
+  const double length = cam1_from_cam0.translation().norm();
+  const Eigen::Vector3d direction = cam1_from_cam0.translation() / length;
+  Eigen::Vector3d moved;
+  ceres::SphereManifold<3>().Plus(direction.data(), delta.tail<2>().data(), moved.data());
+  Eigen::Isometry3d perturbed = Eigen::Isometry3d::Identity();
+  const double angle = rotation.norm();
+  perturbed.linear() = angle > 0 ? Eigen::AngleAxisd(angle, rotation / angle).toRotationMatrix()
+                                 : Eigen::Matrix3d::Identity();
+  perturbed.translation() = length * moved.normalized();
+  return perturbed.inverse();
 }
 
 MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCamera& camera,
@@ -311,13 +331,15 @@ MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCam
       const std::vector<std::pair<const double*, const double*>> blocks = {
           {rotation, rotation}, {rotation, direction}, {direction, direction}};
       result.diagnostics.covariance_valid = covariance.Compute(blocks, &problem);
+      result.covariance.setConstant(std::numeric_limits<double>::quiet_NaN());
       if (result.diagnostics.covariance_valid) {
         double rr[9], rd[6], dd[4];
         covariance.GetCovarianceBlockInTangentSpace(rotation, rotation, rr);
         covariance.GetCovarianceBlockInTangentSpace(rotation, direction, rd);
         covariance.GetCovarianceBlockInTangentSpace(direction, direction, dd);
         // The variance of a residual of unit weight (all of them, unweighted).
-        const double variance = std::max(1e-12, weighted_squares / static_cast<double>(kept.size()));
+        const double variance = std::max(1e-12, weighted_squares / static_cast<double>(kept.size())) *
+                                options.bundle.covariance_scale * options.bundle.covariance_scale;
         for (int i = 0; i < 3; ++i) {
           for (int j = 0; j < 3; ++j) result.covariance(i, j) = rr[3 * i + j] * variance;
           for (int j = 0; j < 2; ++j) {

@@ -22,10 +22,20 @@ std::string LoadMotionOptions(const std::string& path, MotionOptions* options) {
   return LoadYamlSections(path, options->Sections());
 }
 
-std::string ReadPoseYaml(const std::string& path, Eigen::Isometry3d* pose) {
+std::string ReadPoseYaml(const std::string& path, Eigen::Isometry3d* pose, double* baseline_std_m) {
   cv::FileStorage storage;
   const std::string error = OpenYaml(path, &storage);
   if (!error.empty()) return error;
+  if (baseline_std_m != nullptr) {
+    *baseline_std_m = NAN;
+    const cv::FileNode node = storage["baseline_std_m"];
+    if (!node.empty()) {
+      if (!node.isReal() && !node.isInt()) return path + ": 'baseline_std_m' must be a number";
+      const double value = static_cast<double>(node);
+      if (!(std::isfinite(value) && value >= 0)) return path + ": 'baseline_std_m' must be finite and >= 0";
+      *baseline_std_m = value;
+    }
+  }
   std::vector<double> rotation, translation;
   try {
     storage["rotation"] >> rotation;

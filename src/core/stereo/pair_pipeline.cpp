@@ -59,7 +59,7 @@ std::string PairPipelineOptions::Check() const {
 
 PairResult ProcessPair(const cv::Mat& gray0, const cv::Mat& gray1, const PinholeCamera& camera,
                        const std::vector<double>& distortion, const Eigen::Isometry3d& prior_T_cam0_cam1,
-                       const PairPipelineOptions& options, PairStages stages) {
+                       const PairPipelineOptions& options, PairStages stages, double baseline_std_m) {
   PairResult result;
   auto fail = [&result](const std::string& stage, const std::string& why) {
     result.failed_stage = stage;
@@ -103,6 +103,12 @@ PairResult ProcessPair(const cv::Mat& gray0, const cv::Mat& gray1, const Pinhole
   start = std::chrono::steady_clock::now();
   result.rectification = Rectify(camera, distortion, result.motion.T_cam0_cam1, options.rectify);
   if (!result.rectification.ok) return fail("rectification", result.rectification.refusal);
+  result.uncertainty.motion_covariance = RectifiedMotionCovariance(
+      result.rectification, result.motion.T_cam0_cam1, result.motion.covariance);
+  result.uncertainty.baseline_std_m =
+      std::isfinite(baseline_std_m) && baseline_std_m > 0
+          ? baseline_std_m
+          : options.triangulation.baseline_std_fraction * result.rectification.baseline_m;
   const int left = result.rectification.swapped ? 1 : 0;
   result.left_rect = RemapView(result.rectification, 0, left == 0 ? gray0 : gray1);
   result.right_rect = RemapView(result.rectification, 1, left == 0 ? gray1 : gray0);
@@ -135,9 +141,9 @@ PairResult ProcessPair(const cv::Mat& gray0, const cv::Mat& gray1, const Pinhole
   }
 
   start = std::chrono::steady_clock::now();
-  const Eigen::Matrix3d& K = result.rectification.K_rectified;
-  result.points = Triangulate(result.disparity.disparity, result.disparity.sigma, result.left_rect, K(0, 0),
-                              K(0, 2), K(1, 2), result.rectification.baseline_m, options.triangulation);
+  result.points = Triangulate(result.disparity.disparity, result.disparity.sigma, result.left_rect,
+                              result.rectification.K_rectified, result.rectification.baseline_m,
+                              options.triangulation, result.uncertainty);
   result.seconds_triangulate = SecondsSince(start);
   result.ok = true;
   return result;
@@ -164,15 +170,69 @@ double SampleTruthDepth(const cv::Mat& depth, double u, double v) {
   return (1 - tv) * ((1 - tu) * a + tu * b) + tv * ((1 - tu) * c + tu * d);
 }
 
-DepthComparison CompareToTruthDepth(const std::vector<TriangulatedPoint>& points,
-                                    const Eigen::Isometry3d& T_truth_points, const PinholeCamera& camera,
-                                    const cv::Mat& truth_depth, double min_truth_depth_m,
-                                    double max_truth_depth_m, double baseline_scale) {
+namespace {
+
+// Counts of |z| = |dz| / sigma for one set of points.
+struct SigmaCounts {
+  int with_sigma = 0, within[3] = {0, 0, 0}, beyond_5 = 0, inside_5 = 0;
+  double inside_5_squares = 0;
+  void Add(double error, double sigma) {
+    if (!(std::isfinite(sigma) && sigma > 0)) return;
+    ++with_sigma;
+    const double z = std::abs(error) / sigma;
+    for (int k = 0; k < 3; ++k) within[k] += z <= k + 1;
+    if (z > 5) {
+      ++beyond_5;
+    } else {
+      ++inside_5;
+      inside_5_squares += z * z;
+    }
+  }
+  template <typename Out>
+  void Fill(Out* out) const {
+    if (with_sigma == 0) return;
+    const double n = with_sigma;
+    out->within_1_sigma = within[0] / n;
+    out->within_2_sigma = within[1] / n;
+    out->within_3_sigma = within[2] / n;
+    out->beyond_5_sigma = beyond_5 / n;
+    out->z_rms = inside_5 > 0 ? std::sqrt(inside_5_squares / inside_5) : NAN;
+  }
+};
+
+}  // namespace
+
+std::vector<DepthError> TruthDepthErrors(const std::vector<TriangulatedPoint>& points,
+                                         const Eigen::Isometry3d& T_truth_points, const PinholeCamera& camera,
+                                         const cv::Mat& truth_depth, double baseline_scale, int* outside) {
   CV_Assert(truth_depth.type() == CV_32FC1);
+  std::vector<DepthError> errors;
+  errors.reserve(points.size());
+  for (const TriangulatedPoint& point : points) {
+    const Eigen::Vector3d in_points(point.x, point.y, point.z);
+    const Eigen::Vector3d p = baseline_scale * (T_truth_points * in_points);
+    const double truth = p.z() > 0 ? SampleTruthDepth(truth_depth, camera.fx * p.x() / p.z() + camera.cx,
+                                                      camera.fy * p.y() / p.z() + camera.cy)
+                                   : NAN;
+    if (!std::isfinite(truth)) {
+      if (outside != nullptr) ++*outside;
+      continue;
+    }
+    // range_sigma lies along the ray; its z in the truth camera (whose centre is near the
+    // ray's origin) is range_sigma z / |p|.
+    const double along = p.z() / p.norm();
+    errors.push_back({truth, p.z() - truth, baseline_scale * point.range_sigma * along,
+                      baseline_scale * point.range_sigma_matching * along});
+  }
+  return errors;
+}
+
+DepthComparison SummariseDepthErrors(const std::vector<DepthError>& errors, double min_truth_depth_m,
+                                     double max_truth_depth_m) {
   DepthComparison comparison;
   std::vector<double> relative;
   double sum = 0, sum_squares = 0;
-  int with_sigma = 0, within = 0, beyond = 0;
+  SigmaCounts all;
   struct Accumulator {
     int count = 0;
     double sum = 0, sum_squares = 0;
@@ -183,46 +243,29 @@ DepthComparison CompareToTruthDepth(const std::vector<TriangulatedPoint>& points
   struct BandAccumulator {
     std::vector<double> relative;  // signed dz / z
     double squares_m = 0;
-    int with_sigma = 0, within = 0;
+    SigmaCounts sigma;
   };
   std::vector<BandAccumulator> bands(edges.size() - 1);
-  for (const TriangulatedPoint& point : points) {
-    const Eigen::Vector3d p = baseline_scale * (T_truth_points * Eigen::Vector3d(point.x, point.y, point.z));
-    const double truth = p.z() > 0 ? SampleTruthDepth(truth_depth, camera.fx * p.x() / p.z() + camera.cx,
-                                                      camera.fy * p.y() / p.z() + camera.cy)
-                                   : NAN;
-    if (!std::isfinite(truth)) {
-      ++comparison.outside;
-      continue;
-    }
+  for (const DepthError& e : errors) {
+    const double truth = e.truth_m, error = e.error_m, sigma = e.sigma_m;
     if (truth < min_truth_depth_m || truth > max_truth_depth_m) continue;
-    const double error = p.z() - truth;
     ++comparison.compared;
     relative.push_back(std::abs(error) / truth);
     sum += error;
     sum_squares += error * error;
-    const double sigma = baseline_scale * point.range_sigma;
-    const bool has_sigma = std::isfinite(sigma);
-    if (has_sigma) {
-      ++with_sigma;
-      if (std::abs(error) <= 3.0 * sigma) ++within;
-      if (std::abs(error) > 5.0 * sigma) ++beyond;
-    }
+    all.Add(error, sigma);
     const size_t bin = static_cast<size_t>(std::max(0.0, std::floor(std::log2(std::max(truth, 1.0)))));
     if (bins.size() <= bin) bins.resize(bin + 1);
     bins[bin].count++;
     bins[bin].sum += error;
     bins[bin].sum_squares += error * error;
-    if (has_sigma) bins[bin].sigmas.push_back(sigma);
+    if (std::isfinite(sigma)) bins[bin].sigmas.push_back(sigma);
     const auto upper = std::upper_bound(edges.begin(), edges.end(), truth);
     if (upper != edges.begin() && upper != edges.end()) {
       BandAccumulator& band = bands[static_cast<size_t>(upper - edges.begin()) - 1];
       band.relative.push_back(error / truth);
       band.squares_m += error * error;
-      if (has_sigma) {
-        ++band.with_sigma;
-        if (std::abs(error) <= 3.0 * sigma) ++band.within;
-      }
+      band.sigma.Add(error, sigma);
     }
   }
   for (size_t i = 0; i < bands.size(); ++i) {
@@ -242,7 +285,7 @@ DepthComparison CompareToTruthDepth(const std::vector<TriangulatedPoint>& points
       band.median_relative = Median(values);
       band.rms_relative = std::sqrt(squares / values.size());
       band.rms_m = std::sqrt(bands[i].squares_m / values.size());
-      if (bands[i].with_sigma > 0) band.within_3_sigma = static_cast<double>(bands[i].within) / bands[i].with_sigma;
+      bands[i].sigma.Fill(&band);
     }
     comparison.bands.push_back(band);
   }
@@ -253,8 +296,7 @@ DepthComparison CompareToTruthDepth(const std::vector<TriangulatedPoint>& points
   comparison.median_abs_relative = Median(relative);
   comparison.bias_m = sum / comparison.compared;
   comparison.rms_m = std::sqrt(sum_squares / comparison.compared);
-  comparison.within_3_sigma = with_sigma > 0 ? static_cast<double>(within) / with_sigma : 0.0;
-  comparison.beyond_5_sigma = with_sigma > 0 ? static_cast<double>(beyond) / with_sigma : 0.0;
+  all.Fill(&comparison);
   for (size_t i = 0; i < bins.size(); ++i) {
     if (bins[i].count == 0) continue;
     DepthComparison::Bin bin;
@@ -266,6 +308,18 @@ DepthComparison CompareToTruthDepth(const std::vector<TriangulatedPoint>& points
     if (!bins[i].sigmas.empty()) bin.median_predicted_sigma_m = Median(bins[i].sigmas);
     comparison.bins.push_back(bin);
   }
+  return comparison;
+}
+
+DepthComparison CompareToTruthDepth(const std::vector<TriangulatedPoint>& points,
+                                    const Eigen::Isometry3d& T_truth_points, const PinholeCamera& camera,
+                                    const cv::Mat& truth_depth, double min_truth_depth_m,
+                                    double max_truth_depth_m, double baseline_scale) {
+  int outside = 0;
+  DepthComparison comparison = SummariseDepthErrors(
+      TruthDepthErrors(points, T_truth_points, camera, truth_depth, baseline_scale, &outside), min_truth_depth_m,
+      max_truth_depth_m);
+  comparison.outside = outside;
   return comparison;
 }
 

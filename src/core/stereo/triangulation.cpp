@@ -1,4 +1,5 @@
 #include "wide_baseline_stereo/stereo/triangulation.h"
+#include "wide_baseline_stereo/stereo/rectification.h"
 #include "wide_baseline_stereo/stereo/triangulation_pcl.h"
 
 #include <pcl/io/ply_io.h>
@@ -9,21 +10,40 @@
 namespace wide_baseline_stereo {
 
 std::vector<OptionField> TriangulationOptions::Fields() {
-  return {{"min_disparity_px", &min_disparity_px}, {"max_range_m", &max_range_m}};
+  return {{"min_disparity_px", &min_disparity_px},
+          {"max_range_m", &max_range_m},
+          {"baseline_std_fraction", &baseline_std_fraction}};
 }
 
 std::string TriangulationOptions::Check() const {
   if (!(min_disparity_px > 0)) return "min_disparity_px must be > 0";
   if (!(max_range_m > 0)) return "max_range_m must be > 0";
+  if (!(baseline_std_fraction >= 0 && baseline_std_fraction < 1)) return "baseline_std_fraction must be in [0, 1)";
   return "";
 }
 
+DepthStd DepthStandardDeviation(const Eigen::Matrix3d& K_rectified, double baseline_m, double x, double y,
+                                double d, double sigma_d, const PairUncertainty& uncertainty) {
+  const double fB = K_rectified(0, 0) * baseline_m, z = fB / d;
+  // First order: dZ = -Z^2 / (f B) dd, and dZ = Z dB / B.
+  const double per_px = z * z / fB;
+  const Eigen::Matrix<double, 1, 5> J = DisparityMotionJacobian(K_rectified, x, y, d);
+  const double motion_variance = (J * uncertainty.motion_covariance * J.transpose())(0, 0);
+  const double baseline_term = z * uncertainty.baseline_std_m / baseline_m;
+  DepthStd std_m;
+  std_m.matching = per_px * sigma_d;
+  std_m.total = std::sqrt(per_px * per_px * (sigma_d * sigma_d + motion_variance) + baseline_term * baseline_term);
+  return std_m;
+}
+
 std::vector<TriangulatedPoint> Triangulate(const cv::Mat& disparity, const cv::Mat& sigma,
-                                           const cv::Mat& image, double fx, double cx, double cy,
-                                           double baseline_m, const TriangulationOptions& options) {
+                                           const cv::Mat& image, const Eigen::Matrix3d& K_rectified,
+                                           double baseline_m, const TriangulationOptions& options,
+                                           const PairUncertainty& uncertainty) {
   CV_Assert(disparity.type() == CV_32FC1 && image.type() == CV_8UC1 && image.size() == disparity.size());
   CV_Assert(sigma.empty() || (sigma.type() == CV_32FC1 && sigma.size() == disparity.size()));
   std::vector<TriangulatedPoint> points;
+  const double fx = K_rectified(0, 0), cx = K_rectified(0, 2), cy = K_rectified(1, 2);
   const double fB = fx * baseline_m;
   for (int v = 0; v < disparity.rows; ++v) {
     for (int u = 0; u < disparity.cols; ++u) {
@@ -37,8 +57,11 @@ std::vector<TriangulatedPoint> Triangulate(const cv::Mat& disparity, const cv::M
       point.y = static_cast<float>((v - cy) * z / fx);
       point.intensity = image.at<uint8_t>(v, u);
       const float sigma_d = sigma.empty() ? std::numeric_limits<float>::quiet_NaN() : sigma.at<float>(v, u);
-      // sigma_Z = Z^2 sigma_d / (f B): first-order propagation of the disparity error.
-      point.range_sigma = static_cast<float>(z * z * sigma_d / fB);
+      const DepthStd std_m = DepthStandardDeviation(K_rectified, baseline_m, u, v, d, sigma_d, uncertainty);
+      // Depth std to range std: the error lies along the ray, |p| / Z longer than its z.
+      const double along = std::sqrt(1.0 + (point.x * point.x + point.y * point.y) / (z * z));
+      point.range_sigma = static_cast<float>(std_m.total * along);
+      point.range_sigma_matching = static_cast<float>(std_m.matching * along);
       points.push_back(point);
     }
   }
@@ -55,6 +78,7 @@ pcl::PointCloud<PointXYZIRangeSigma> ToPointCloud(const std::vector<Triangulated
     q.z = p.z;
     q.intensity = p.intensity;
     q.range_sigma = p.range_sigma;
+    q.range_sigma_matching = p.range_sigma_matching;
     cloud.push_back(q);
   }
   cloud.width = static_cast<uint32_t>(cloud.size());
