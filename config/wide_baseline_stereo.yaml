@@ -93,7 +93,7 @@ bundle:
   min_position_std_px: 0.03      # floor of that std
   max_negative_disparity_px: 2   # inverse depths may go this far "beyond infinity" (noise)
   require_convergence: true      # no cloud from a bundle that did not converge or has no covariance
-  covariance_scale: 1            # the covariance's sigmas times this (correlated matches), measured
+  covariance_scale: 1.4          # the covariance's sigmas times this (correlated matches), measured
                                  # on the simulator: docs/uncertainty.md
 dense_refinement:                # second refinement on thousands of correspondences (yaw)
   enabled: true
@@ -108,6 +108,7 @@ dense_refinement:                # second refinement on thousands of corresponde
   max_position_std_px: 0.2       # affine fit precision needed
   max_iterations: 3
   stop_rotation_change_deg: 0.0005
+  covariance_scale: 2            # bundle.covariance_scale for the dense correspondences (more correlated)
 
 # ---- Rectification (RectifyOptions) ----
 rectify:
@@ -134,6 +135,7 @@ dense:
   left_right_check: true         # removes the gross mismatches (near ground beyond the searched
                                  # range); costs a second matching pass: docs/uncertainty.md
   left_right_tolerance_px: 1
+  left_right_require_match: true # false: keep pixels whose right-view match was pruned
   uniqueness_ratio: 10           # sgbm/bm, percent
   subpixel_iterations: 0         # ml, ml_sgm: Gauss-Newton steps on the resampled window (3 cuts the
                                  # sub-pixel bias to 0.018 px on clean texture but costs 2-7 points

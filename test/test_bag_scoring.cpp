@@ -13,6 +13,9 @@
 #include "wide_baseline_stereo/simulation/terrain_simulator.h"
 
 #include <camera_calibration_parsers/parse.h>
+#include <opencv2/features2d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <geometry_msgs/PoseStamped.h>
 #include <nav_msgs/Odometry.h>
 #include <rosbag/bag.h>
@@ -20,9 +23,12 @@
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/image_encodings.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
+#include <random>
 #include <regex>
 #include <sstream>
 
@@ -55,6 +61,30 @@ std::string Issues(const wbs::BagScoringRun& run) {
   std::string all;
   for (const std::string& issue : run.issues) all += issue + "\n";
   return all;
+}
+
+// A distortion-free ROS camera_info YAML of K for a width x height camera.
+bool WritePinholeCameraYaml(const std::string& path, const std::string& name, const Eigen::Matrix3d& K, int width,
+                            int height) {
+  sensor_msgs::CameraInfo info;
+  info.width = width;
+  info.height = height;
+  info.distortion_model = "plumb_bob";
+  info.D = {0, 0, 0, 0, 0};
+  info.K = {K(0, 0), 0, K(0, 2), 0, K(1, 1), K(1, 2), 0, 0, 1};
+  info.R = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  info.P = {K(0, 0), 0, K(0, 2), 0, 0, K(1, 1), K(1, 2), 0, 0, 0, 1, 0};
+  return camera_calibration_parsers::writeCalibration(path, name, info);
+}
+
+// PRIOR.yaml as wide_baseline_pair reads it; baseline_std_m only where finite.
+void WritePriorYaml(const std::string& path, const Eigen::Isometry3d& prior, double baseline_std_m = NAN) {
+  const Eigen::Quaterniond q(prior.rotation());
+  std::ofstream out(path);
+  out << std::setprecision(12) << "rotation: [" << q.x() << ", " << q.y() << ", " << q.z() << ", " << q.w()
+      << "]\ntranslation: [" << prior.translation().x() << ", " << prior.translation().y() << ", "
+      << prior.translation().z() << "]\n";
+  if (std::isfinite(baseline_std_m)) out << "baseline_std_m: " << baseline_std_m << "\n";
 }
 
 }  // namespace
@@ -349,15 +379,7 @@ TEST(WideBaselinePairTool, RefinesASimulatedPairFromFiles) {
   camera_options.height = 480;
   camera_options.hfov_deg = 45;  // as in mars_yard.yaml
   const Eigen::Matrix3d K = camera_options.K();
-  sensor_msgs::CameraInfo info;
-  info.width = 640;
-  info.height = 480;
-  info.distortion_model = "plumb_bob";
-  info.D = {0, 0, 0, 0, 0};
-  info.K = {K(0, 0), 0, K(0, 2), 0, K(1, 1), K(1, 2), 0, 0, 1};
-  info.R = {1, 0, 0, 0, 1, 0, 0, 0, 1};
-  info.P = {K(0, 0), 0, K(0, 2), 0, 0, K(1, 1), K(1, 2), 0, 0, 0, 1, 0};
-  ASSERT_TRUE(camera_calibration_parsers::writeCalibration(dir + "/K.yaml", "mast_camera", info));
+  ASSERT_TRUE(WritePinholeCameraYaml(dir + "/K.yaml", "mast_camera", K, 640, 480));
   // True poses from poses.txt: index stamp tx ty tz qx qy qz qw.
   std::ifstream poses(dir + "/poses.txt");
   std::string header;
@@ -374,11 +396,7 @@ TEST(WideBaselinePairTool, RefinesASimulatedPairFromFiles) {
   const Eigen::Isometry3d truth = world_from_camera[0].inverse() * world_from_camera[4];
   Eigen::Isometry3d prior = truth;
   prior.linear() = Eigen::AngleAxisd(M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix() * truth.linear();
-  const Eigen::Quaterniond q(prior.rotation());
-  std::ofstream(dir + "/prior.yaml") << "rotation: [" << q.x() << ", " << q.y() << ", " << q.z()
-                                      << ", " << q.w() << "]\ntranslation: [" << prior.translation().x()
-                                      << ", " << prior.translation().y() << ", "
-                                      << prior.translation().z() << "]\n";
+  WritePriorYaml(dir + "/prior.yaml", prior);
   const std::string command = std::string(WBS_PAIR_TOOL) + " --left " + dir + "/frame_000.png --right " +
                               dir + "/frame_004.png --camera " + dir + "/K.yaml --prior " + dir +
                               "/prior.yaml --out " + dir + "/out --config " + WBS_CONFIG_DIR +
@@ -413,10 +431,161 @@ TEST(WideBaselinePairTool, RefinesASimulatedPairFromFiles) {
   cv::minMaxLoc(disparity, &low, &high, nullptr, nullptr, valid);
   EXPECT_GE(low, 0.0);
   // A camera file of the wrong size is refused.
-  info.width = 320;
-  ASSERT_TRUE(camera_calibration_parsers::writeCalibration(dir + "/small.yaml", "mast_camera", info));
+  ASSERT_TRUE(WritePinholeCameraYaml(dir + "/small.yaml", "mast_camera", K, 320, 480));
   const std::string bad = std::string(WBS_PAIR_TOOL) + " --left " + dir + "/frame_000.png --right " +
                           dir + "/frame_004.png --camera " + dir + "/small.yaml --prior " + dir +
                           "/prior.yaml --out " + dir + "/bad 2> /dev/null";
   EXPECT_EQ(WEXITSTATUS(std::system(bad.c_str())), 2);
+}
+
+// ---- Real images with surveyed cameras: does range_sigma cover the truth? ----
+
+namespace {
+
+// Depth of SIFT matches triangulated with the surveyed cameras (camera 0's frame), kept where
+// both reprojection errors are below 0.5 px: the truth that the Herz-Jesu set gives.
+std::vector<Eigen::Vector3d> SurveyedPoints(const cv::Mat& a, const cv::Mat& b, const Eigen::Matrix3d& K,
+                                            const Eigen::Isometry3d& truth_T_cam0_cam1) {
+  cv::Ptr<cv::SIFT> sift = cv::SIFT::create(4000);
+  std::vector<cv::KeyPoint> ka, kb;
+  cv::Mat da, db;
+  sift->detectAndCompute(a, cv::noArray(), ka, da);
+  sift->detectAndCompute(b, cv::noArray(), kb, db);
+  std::vector<std::vector<cv::DMatch>> knn;
+  cv::BFMatcher(cv::NORM_L2).knnMatch(da, db, knn, 2);
+  const Eigen::Isometry3d cam1_from_cam0 = truth_T_cam0_cam1.inverse();
+  auto project = [&K](const Eigen::Vector3d& p) { return Eigen::Vector2d((K * p / p.z()).head<2>()); };
+  std::vector<Eigen::Vector3d> points;
+  for (const auto& pair : knn) {
+    if (pair.size() < 2 || pair[0].distance > 0.8f * pair[1].distance) continue;
+    const cv::Point2f pa = ka[pair[0].queryIdx].pt, pb = kb[pair[0].trainIdx].pt;
+    const Eigen::Vector2d xa(pa.x, pa.y), xb(pb.x, pb.y);
+    // Midpoint of the two rays (camera 0's frame).
+    const Eigen::Vector3d ra = K.inverse() * Eigen::Vector3d(pa.x, pa.y, 1.0);
+    const Eigen::Vector3d rb = truth_T_cam0_cam1.linear() * (K.inverse() * Eigen::Vector3d(pb.x, pb.y, 1.0));
+    const Eigen::Vector3d cb = truth_T_cam0_cam1.translation();
+    Eigen::Matrix2d A;
+    A << ra.dot(ra), -ra.dot(rb), ra.dot(rb), -rb.dot(rb);
+    const Eigen::Vector2d s = A.inverse() * Eigen::Vector2d(ra.dot(cb), rb.dot(cb));
+    if (!(s.x() > 0 && s.y() > 0)) continue;
+    const Eigen::Vector3d p = 0.5 * (s.x() * ra + cb + s.y() * rb);
+    const Eigen::Vector3d in_b = cam1_from_cam0 * p;
+    if (p.z() <= 0 || in_b.z() <= 0) continue;
+    if ((project(p) - xa).norm() < 0.5 && (project(in_b) - xb).norm() < 0.5) points.push_back(p);
+  }
+  return points;
+}
+
+// A pose block {"rotation": [qx, qy, qz, qw], "translation": [x, y, z]} after `key` in `text`.
+bool PoseAfter(const std::string& text, const std::string& key, Eigen::Isometry3d* pose) {
+  const std::regex block("\"" + key +
+                         R"(": \{"rotation": \[([-0-9.e]+), ([-0-9.e]+), ([-0-9.e]+), ([-0-9.e]+)\], "translation": \[([-0-9.e]+), ([-0-9.e]+), ([-0-9.e]+)\])");
+  std::smatch found;
+  if (!std::regex_search(text, found, block)) return false;
+  *pose = Eigen::Isometry3d::Identity();
+  pose->linear() = Eigen::Quaterniond(std::stod(found[4]), std::stod(found[1]), std::stod(found[2]),
+                                      std::stod(found[3])).normalized().toRotationMatrix();
+  pose->translation() = Eigen::Vector3d(std::stod(found[5]), std::stod(found[6]), std::stod(found[7]));
+  return true;
+}
+
+}  // namespace
+
+// wide_baseline_pair on three Herz-Jesu pairs at 1024 px (2-3, 4-5, 6-7: 2-3.2 m sideways; 0-1
+// moves along the view and does not rectify), as a user runs it: a prior whose
+// baseline length is off by a seeded draw of its stated baseline_std_m (3 %) and whose
+// rotation and direction are off by 1 and 2 degrees. At least 90 % of the surveyed points must
+// lie within 3 range_sigma of the depth the tool measured at their pixel.
+TEST(RealDataUncertainty, HerzJesuRangeStdCoversTheSurveyedDepth) {
+  const fs::path folder = fs::path(WBS_SHARED_DATA) / "strecha-herzjesu-P8";
+  if (!fs::is_directory(folder)) GTEST_SKIP() << folder << " is absent (set WBS_DATA_DIR to the folder holding the datasets)";
+  std::mt19937_64 random(13);
+  std::normal_distribution<double> gaussian(0, 1);
+  auto random_axis = [&]() { return Eigen::Vector3d(gaussian(random), gaussian(random), gaussian(random)).normalized(); };
+  int total = 0, within_1 = 0, within_3 = 0;
+  for (const auto& [first, second] : {std::make_pair(2, 3), std::make_pair(4, 5), std::make_pair(6, 7)}) {
+    SCOPED_TRACE("pair " + std::to_string(first) + "-" + std::to_string(second));
+    char a_name[16], b_name[16];
+    std::snprintf(a_name, sizeof(a_name), "%04d", first);
+    std::snprintf(b_name, sizeof(b_name), "%04d", second);
+    Eigen::Matrix3d K_full;
+    Eigen::Isometry3d wa, wb;
+    ASSERT_TRUE(wbs::ReadStrechaCamera((folder / "gt_dense_cameras" / (std::string(a_name) + ".jpg.camera")).string(),
+                                       &K_full, &wa));
+    ASSERT_TRUE(wbs::ReadStrechaCamera((folder / "gt_dense_cameras" / (std::string(b_name) + ".jpg.camera")).string(),
+                                       &K_full, &wb));
+    cv::Mat a = cv::imread((folder / "images" / (std::string(a_name) + ".jpg")).string(), cv::IMREAD_GRAYSCALE);
+    cv::Mat b = cv::imread((folder / "images" / (std::string(b_name) + ".jpg")).string(), cv::IMREAD_GRAYSCALE);
+    ASSERT_FALSE(a.empty() || b.empty());
+    const double scale = 1024.0 / a.cols;
+    cv::resize(a, a, {}, scale, scale, cv::INTER_AREA);
+    cv::resize(b, b, {}, scale, scale, cv::INTER_AREA);
+    Eigen::Matrix3d K = K_full;
+    K.row(0) *= scale;
+    K.row(1) *= scale;
+    K(0, 2) = (K_full(0, 2) + 0.5) * scale - 0.5;  // pixel centres
+    K(1, 2) = (K_full(1, 2) + 0.5) * scale - 0.5;
+    const std::string dir = OutPath("herzjesu_" + std::to_string(first) + "_" + std::to_string(second));
+    fs::create_directories(dir);
+    cv::imwrite(dir + "/a.png", a);
+    cv::imwrite(dir + "/b.png", b);
+    ASSERT_TRUE(WritePinholeCameraYaml(dir + "/K.yaml", "camera", K, a.cols, a.rows));
+    const Eigen::Isometry3d truth = wa.inverse() * wb;
+    Eigen::Isometry3d prior = truth;
+    prior.linear() = Eigen::AngleAxisd(M_PI / 180, random_axis()).toRotationMatrix() * truth.linear();
+    const Eigen::Vector3d axis = random_axis().cross(truth.translation()).normalized();
+    const double stated = 0.03;  // sigma_B / B
+    prior.translation() = Eigen::AngleAxisd(2 * M_PI / 180, axis) * truth.translation() * (1 + stated * gaussian(random));
+    WritePriorYaml(dir + "/prior.yaml", prior, stated * prior.translation().norm());
+    const std::string command = std::string(WBS_PAIR_TOOL) + " --left " + dir + "/a.png --right " + dir +
+                                "/b.png --camera " + dir + "/K.yaml --prior " + dir + "/prior.yaml --out " + dir +
+                                "/out --config " + WBS_CONFIG_DIR + "/wide_baseline_stereo.yaml > /dev/null";
+    ASSERT_EQ(std::system(command.c_str()), 0) << command;
+    std::ifstream json_file(dir + "/out/motion.json");
+    std::stringstream json;
+    json << json_file.rdbuf();
+    const std::string text = json.str();
+    Eigen::Isometry3d refined, T_cam0_left_rectified;
+    ASSERT_TRUE(PoseAfter(text, "refined", &refined)) << text;
+    ASSERT_TRUE(PoseAfter(text, "T_cam0_left_rectified", &T_cam0_left_rectified)) << text;
+    std::smatch found;
+    ASSERT_TRUE(std::regex_search(text, found, std::regex(R"("K_rectified": \[([-0-9.e]+), [-0-9.e]+, ([-0-9.e]+), [-0-9.e]+, [-0-9.e]+, ([-0-9.e]+),)")));
+    const double f = std::stod(found[1]), cx = std::stod(found[2]), cy = std::stod(found[3]);
+    ASSERT_TRUE(std::regex_search(text, found, std::regex(R"("baseline_m": ([-0-9.e]+)\})")));
+    const double baseline = std::stod(found[1]);
+    const cv::Mat disparity = wbs::ReadPfm(dir + "/out/disparity.pfm");
+    const cv::Mat range_std = wbs::ReadPfm(dir + "/out/range_std.pfm");
+    ASSERT_FALSE(disparity.empty() || range_std.empty());
+    int pair_total = 0, pair_within_1 = 0, pair_within_3 = 0;
+    std::vector<double> relative;
+    for (const Eigen::Vector3d& p0 : SurveyedPoints(a, b, K, truth)) {
+      const Eigen::Vector3d p = T_cam0_left_rectified.inverse() * p0;  // the left rectified frame
+      if (p.z() <= 0) continue;
+      const int u = static_cast<int>(std::lround(f * p.x() / p.z() + cx)),
+                v = static_cast<int>(std::lround(f * p.y() / p.z() + cy));
+      if (u < 0 || v < 0 || u >= disparity.cols || v >= disparity.rows) continue;
+      const float d = disparity.at<float>(v, u), std_m = range_std.at<float>(v, u);
+      if (!std::isfinite(d) || !std::isfinite(std_m) || d <= 0) continue;
+      const double z = f * baseline / d;
+      // range_sigma lies along the ray: its z part.
+      const double along = std::sqrt(1.0 + std::pow((u - cx) / f, 2) + std::pow((v - cy) / f, 2));
+      const double sigma_z = std_m / along, error = z - p.z();
+      ++pair_total;
+      pair_within_1 += std::abs(error) <= sigma_z;
+      pair_within_3 += std::abs(error) <= 3 * sigma_z;
+      relative.push_back(std::abs(error) / p.z());
+    }
+    ASSERT_GT(pair_total, 100) << "surveyed points with a measured depth";
+    std::sort(relative.begin(), relative.end());
+    std::cout << "Herz-Jesu " << first << "-" << second << ": rotation error "
+              << wbs::RotationErrorDeg(refined, truth) << " deg, prior length " << prior.translation().norm()
+              << " m (true " << truth.translation().norm() << "), " << pair_total
+              << " surveyed points; median |dZ|/Z " << relative[relative.size() / 2] << "; within 1 sigma "
+              << static_cast<double>(pair_within_1) / pair_total << ", within 3 sigma "
+              << static_cast<double>(pair_within_3) / pair_total << "\n";
+    total += pair_total;
+    within_1 += pair_within_1;
+    within_3 += pair_within_3;
+  }
+  EXPECT_GE(static_cast<double>(within_3) / total, 0.9);
 }

@@ -95,8 +95,9 @@ const NodeletRun& CollectedRun() {
               << " points, depth error median " << 100 * e.depth.median_abs_relative << " %, within 5 % "
               << e.depth.within_5_percent << "; in " << Param("band_min_depth_m", 0) << "-"
               << Param("band_max_depth_m", 1e9) << " m: median " << 100 * band.depth.median_abs_relative
-              << " %, within 5 % " << band.depth.within_5_percent
-              << "; latency " << e.latency_s << " s\n";
+              << " %, within 5 % " << band.depth.within_5_percent << "; range_std: within 3 sigma "
+              << e.depth.within_3_sigma << ", beyond 5 sigma " << e.depth.beyond_5_sigma << "; latency "
+              << e.latency_s << " s\n";
     PrintBands(e);
     for (const auto& bin : e.depth.bins) {
       std::cout << "  true depth " << bin.min_depth_m << "-" << bin.max_depth_m << " m: " << bin.count

@@ -36,7 +36,8 @@ const char kUsage[] = R"(usage: rosrun wide_baseline_stereo wide_baseline_pair -
                          --range.min_depth_m 10 (the disparity search range)
 Writes DIR/motion.json, and with the refined motion: left_rect.png, right_rect.png,
 left_rect.yaml, right_rect.yaml (camera_info), disparity.pfm (Middlebury PFM, NaN undefined),
-disparity.png (colour map), sigma.pfm (ml) and points.ply (x y z intensity range_sigma
+disparity.png (colour map), sigma.pfm (ml, sigma_d in px), range_std.pfm (range_sigma per
+left rectified pixel, m) and points.ply (x y z intensity range_sigma
 range_sigma_matching in the left rectified optical frame; range standard deviations, m: all
 sources, and sigma_d's alone). Exit status: 0 done, 1 refinement or
 rectification refused (reason printed and in the JSON), 2 bad input.
@@ -109,7 +110,8 @@ int main(int argc, char** argv) {
   const std::string out = line.options.at("out");
   const std::string path = out + "/motion.json";
   const wbs::MotionResult& result = pair.motion;
-  std::ofstream(path) << wbs::MotionJson(prior, result);
+  std::ofstream(path) << wbs::MotionJson(prior, result, &pair.rectification,
+                                         pair.rectification.ok ? pair.uncertainty.baseline_std_m : NAN);
   const auto& d = result.diagnostics;
   std::cout << (result.ok ? "refined" : "not refined: " + d.failure) << "; " << d.matching.features
             << " features, " << d.matching.after_neighbours << " matches, " << d.ransac_inliers
@@ -137,6 +139,9 @@ int main(int argc, char** argv) {
   const wbs::DisparityResult& disparity = pair.disparity;
   wbs::WritePfm(out + "/disparity.pfm", disparity.disparity);
   wbs::WritePfm(out + "/sigma.pfm", disparity.sigma);
+  wbs::WritePfm(out + "/range_std.pfm", wbs::RangeStdImage(disparity.disparity, disparity.sigma,
+                                                           rectification.K_rectified, rectification.baseline_m,
+                                                           pair.uncertainty));
   cv::imwrite(out + "/disparity.png", wbs::ColourDisparity(disparity.disparity, pair.max_disparity));
   if (!pair.points.empty() && !wbs::WritePly(out + "/points.ply", pair.points)) {
     std::cerr << "wide_baseline_pair: cannot write " << out << "/points.ply\n";

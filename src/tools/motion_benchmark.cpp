@@ -185,21 +185,6 @@ void Simulated(const std::string& yaml, int first_frame, int second_frame, int p
   std::fprintf(stderr, "\n");
 }
 
-bool ReadStrechaCamera(const std::string& path, Eigen::Matrix3d* K, Eigen::Isometry3d* world_from_camera) {
-  std::ifstream in(path);
-  double k[9], distortion[3], R[9], C[3];
-  for (double& v : k) in >> v;
-  for (double& v : distortion) in >> v;
-  for (double& v : R) in >> v;
-  for (double& v : C) in >> v;
-  if (!in) return false;
-  *K = Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(k);
-  *world_from_camera = Eigen::Isometry3d::Identity();
-  world_from_camera->linear() = Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(R);
-  world_from_camera->translation() = Eigen::Vector3d(C[0], C[1], C[2]);
-  return true;
-}
-
 void HerzJesu(const std::string& dir, Tally* tally) {
   std::mt19937_64 random(2026);
   std::normal_distribution<double> gaussian(0, 1);
@@ -210,8 +195,8 @@ void HerzJesu(const std::string& dir, Tally* tally) {
     std::snprintf(b_name, sizeof(b_name), "%04d", i + 1);
     Eigen::Matrix3d K;
     Eigen::Isometry3d wa, wb;
-    if (!ReadStrechaCamera(dir + "/gt_dense_cameras/" + a_name + ".jpg.camera", &K, &wa) ||
-        !ReadStrechaCamera(dir + "/gt_dense_cameras/" + b_name + ".jpg.camera", &K, &wb)) {
+    if (!wbs::ReadStrechaCamera(dir + "/gt_dense_cameras/" + a_name + ".jpg.camera", &K, &wa) ||
+        !wbs::ReadStrechaCamera(dir + "/gt_dense_cameras/" + b_name + ".jpg.camera", &K, &wb)) {
       std::cerr << dir << ": cannot read the cameras of pair " << i << "\n";
       return;
     }

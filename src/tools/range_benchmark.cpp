@@ -1,6 +1,6 @@
 // range_benchmark [--pairs 20] [--config-dir config] [--scenarios desert_ridge_5m,...]
 //                 [--modes refined,opencv,truth] [--heading-sign 1] [--json OUT.json]
-//                 [--scale-std-percent S]
+//                 [--scale-std-percent S] [--sigma-model full|matching]
 //                 [--motion-only] [--<section>.<key> VALUE ...]   (any key of
 //                 config/wide_baseline_stereo.yaml)
 // The whole wide-baseline chain on simulated pairs against the simulator's exact depth:
@@ -149,6 +149,13 @@ int main(int argc, char** argv) {
   // The odometry's scale error: a fixed +3 %, or (> 0) drawn per pair from N(0, this %), which
   // is what a stated sigma_B (triangulation.baseline_std_fraction) promises.
   double scale_std_percent = 0.0;
+  // full: sigma_Z from sigma_d, the motion and sigma_B; matching: from sigma_d alone (the model
+  // before issue 13, for the before / after table).
+  const std::string sigma_model = option("sigma_model", "full");
+  if (sigma_model != "full" && sigma_model != "matching") {
+    std::cerr << "--sigma-model: '" << sigma_model << "' is not one of full, matching\n";
+    return 2;
+  }
   for (const auto& [key, target] :
        {std::make_pair(std::string("pairs"), wbs::OptionField{"pairs", &pairs}),
         std::make_pair(std::string("heading_sign"), wbs::OptionField{"heading_sign", &heading_sign}),
@@ -200,7 +207,7 @@ int main(int argc, char** argv) {
   const std::string applied =
       loaded.empty() ? wbs::ApplyCommandLine(line,
                                              {"pairs", "config_dir", "heading_sign", "modes",
-                                              "scenarios", "json", "motion_only", "scale_std_percent"},
+                                              "scenarios", "json", "motion_only", "scale_std_percent", "sigma_model"},
                                              pipeline.Fields())
                      : loaded;
   if (!applied.empty()) {
@@ -369,6 +376,10 @@ int main(int argc, char** argv) {
         uncertainty.baseline_std_m =
             pipeline.triangulation.baseline_std_fraction * rectification.baseline_m;
         uncertainty.motion_covariance = wbs::RectifiedMotionCovariance(rectification, T, motion_covariance);
+        if (sigma_model == "matching") {
+          uncertainty.baseline_std_m = 0;
+          uncertainty.motion_covariance.setZero();
+        }
         // The motion's actual error on the same five terms, against its stated sigma.
         const Eigen::Matrix<double, 5, 1> motion_error = wbs::RectifiedMotionError(rectification, truth);
         for (int k = 0; k < 5; ++k) {

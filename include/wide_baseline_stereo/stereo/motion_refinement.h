@@ -141,7 +141,7 @@ struct BundleOptions {
   // The covariance's standard deviations times this: the matches are not independent (their
   // errors share texture, foreshortening and the prior's search), so the bundle's own
   // covariance is too small; measured on the simulator (docs/uncertainty.md), not per scene.
-  double covariance_scale = 1.0;
+  double covariance_scale = 1.4;
   std::vector<OptionField> Fields();
   std::string Check() const;
 };
@@ -173,6 +173,7 @@ struct DenseRefinementOptions {
   double max_position_std_px = 0.2; // drop matches whose affine fit is less precise
   int max_iterations = 3;
   double stop_rotation_change_deg = 0.0005;
+  double covariance_scale = 2.0;    // bundle.covariance_scale for the dense correspondences
   std::vector<OptionField> Fields();
   std::string Check() const;
 };
@@ -269,9 +270,18 @@ std::string LoadMotionOptions(const std::string& path, MotionOptions* options);
 /// asked for, the optional `baseline_std_m: S` (the odometry's sigma of the length; NaN if absent).
 std::string ReadPoseYaml(const std::string& path, Eigen::Isometry3d* pose, double* baseline_std_m = nullptr);
 
+/// A Strecha et al. (2008) `.camera` file: K (3 lines), distortion (1), R camera-to-world (3),
+/// C the centre in the world (1). False if it cannot be read.
+bool ReadStrechaCamera(const std::string& path, Eigen::Matrix3d* K, Eigen::Isometry3d* world_from_camera);
+
+struct Rectification;
 /// {"prior": {...}, "refined": {"rotation": [qx, qy, qz, qw], "translation": [...]},
-///  "covariance": [25 numbers, row-major], "diagnostics": {...}}
-std::string MotionJson(const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionResult& result);
+///  "covariance": [25 numbers, row-major], "diagnostics": {...}, "baseline_std_m": S,
+///  "rectification": {"T_cam0_left_rectified": {...}, "swapped": b, "K_rectified": [9],
+///  "baseline_m": B} or null}
+std::string MotionJson(const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionResult& result,
+                       const Rectification* rectification = nullptr,
+                       double baseline_std_m = std::numeric_limits<double>::quiet_NaN());
 
 /// Angle of the rotation between two poses, and angle between their baseline directions, deg.
 double RotationErrorDeg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b);

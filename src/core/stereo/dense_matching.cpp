@@ -540,6 +540,7 @@ std::vector<OptionField> DenseMatchOptions::Fields() {
           {"speckle_range_px", &speckle_range_px},
           {"left_right_check", &left_right_check},
           {"left_right_tolerance_px", &left_right_tolerance_px},
+          {"left_right_require_match", &left_right_require_match},
           {"uniqueness_ratio", &uniqueness_ratio},
           {"subpixel_iterations", &subpixel_iterations},
           {"sgm_window_radius_px", &sgm_window_radius_px},
@@ -657,7 +658,9 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
           if (!std::isfinite(d[x])) continue;
           const int xr = static_cast<int>(std::lround(x - d[x]));
           const float other = xr >= 0 && xr < left.cols ? right_disparity.at<float>(y, xr) : kNaN;
-          if (!std::isfinite(other) || std::abs(other - d[x]) > options.left_right_tolerance_px) {
+          const bool disagrees = std::isfinite(other) ? std::abs(other - d[x]) > options.left_right_tolerance_px
+                                                      : options.left_right_require_match;
+          if (disagrees) {
             d[x] = kNaN;
             ++result.pruned_left_right;
           }

@@ -104,7 +104,8 @@ std::vector<OptionField> DenseRefinementOptions::Fields() {
           {"seed_min_depth_m", &seed_min_depth_m},
           {"max_position_std_px", &max_position_std_px},
           {"max_iterations", &max_iterations},
-          {"stop_rotation_change_deg", &stop_rotation_change_deg}};
+          {"stop_rotation_change_deg", &stop_rotation_change_deg},
+          {"covariance_scale", &covariance_scale}};
 }
 std::string DenseRefinementOptions::Check() const {
   if (!(min_corner_leverage_px >= 0)) return "min_corner_leverage_px must be >= 0 (0 = always)";
@@ -117,6 +118,7 @@ std::string DenseRefinementOptions::Check() const {
   if (!(max_position_std_px > 0)) return "max_position_std_px must be > 0";
   if (max_iterations < 1) return "max_iterations must be >= 1";
   if (!(stop_rotation_change_deg > 0)) return "stop_rotation_change_deg must be > 0";
+  if (!(covariance_scale > 0)) return "covariance_scale must be > 0";
   return "";
 }
 

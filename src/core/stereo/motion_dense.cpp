@@ -62,6 +62,10 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
   MotionResult best = first;
   if (!first.ok) return best;
   const DenseRefinementOptions& dense = options.dense_refinement;
+  // Neighbouring dense correspondences share texture: their errors are more correlated than
+  // the sparse corners', so the covariance has its own factor.
+  MotionOptions dense_bundle_options = options;
+  dense_bundle_options.bundle.covariance_scale = dense.covariance_scale;
   MotionDiagnostics& d = best.diagnostics;
   const int radius = options.matching.affine_radius_px;
   const double leverage = 0.25 * camera.width * camera.height / camera.fx;
@@ -186,7 +190,7 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
     }
 
     start = std::chrono::steady_clock::now();
-    MotionResult next = RefineFromMatches(matches, camera, prior_T_cam0_cam1, options, &current);
+    MotionResult next = RefineFromMatches(matches, camera, prior_T_cam0_cam1, dense_bundle_options, &current);
     d.seconds_dense_bundle += SecondsSince(start);
     if (!next.ok) {
       d.dense_failure = "the dense bundle failed: " + next.diagnostics.failure;

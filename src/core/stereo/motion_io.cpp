@@ -1,7 +1,9 @@
 // Motion options from YAML, pose files, and the motion.json report.
 #include "wide_baseline_stereo/stereo/motion_refinement.h"
+#include "wide_baseline_stereo/stereo/rectification.h"
 
 #include <cmath>
+#include <fstream>
 #include <iomanip>
 #include <sstream>
 
@@ -56,7 +58,23 @@ std::string ReadPoseYaml(const std::string& path, Eigen::Isometry3d* pose, doubl
   return "";
 }
 
-std::string MotionJson(const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionResult& result) {
+bool ReadStrechaCamera(const std::string& path, Eigen::Matrix3d* K, Eigen::Isometry3d* world_from_camera) {
+  std::ifstream in(path);
+  double k[9], distortion[3], R[9], C[3];
+  for (double& v : k) in >> v;
+  for (double& v : distortion) in >> v;
+  for (double& v : R) in >> v;
+  for (double& v : C) in >> v;
+  if (!in) return false;
+  *K = Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(k);
+  *world_from_camera = Eigen::Isometry3d::Identity();
+  world_from_camera->linear() = Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(R);
+  world_from_camera->translation() = Eigen::Vector3d(C[0], C[1], C[2]);
+  return true;
+}
+
+std::string MotionJson(const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionResult& result,
+                       const Rectification* rectification, double baseline_std_m) {
   const MotionDiagnostics& d = result.diagnostics;
   const MatchingStats& m = d.matching;
   std::ostringstream out;
@@ -91,7 +109,18 @@ std::string MotionJson(const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionR
       << ", \"dense_features\": " << JsonNumber(d.seconds_dense_features)
       << ", \"dense_seed\": " << JsonNumber(d.seconds_dense_seed)
       << ", \"dense_matching\": " << JsonNumber(d.seconds_dense_matching)
-      << ", \"dense_bundle\": " << JsonNumber(d.seconds_dense_bundle) << "}}\n}\n";
+      << ", \"dense_bundle\": " << JsonNumber(d.seconds_dense_bundle) << "}}";
+  out << ",\n  \"baseline_std_m\": " << JsonNumber(baseline_std_m) << ",\n  \"rectification\": ";
+  if (rectification != nullptr && rectification->ok) {
+    // How the left rectified frame (of the cloud and the disparity) sits in camera 0.
+    out << "{\"T_cam0_left_rectified\": " << PoseJson(rectification->T_cam0_left_rectified)
+        << ", \"swapped\": " << (rectification->swapped ? "true" : "false") << ", \"K_rectified\": [";
+    for (int i = 0; i < 9; ++i) out << (i ? ", " : "") << JsonNumber(rectification->K_rectified(i / 3, i % 3));
+    out << "], \"baseline_m\": " << JsonNumber(rectification->baseline_m) << "}";
+  } else {
+    out << "null";
+  }
+  out << "\n}\n";
   return out.str();
 }
 

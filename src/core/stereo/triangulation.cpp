@@ -36,6 +36,32 @@ DepthStd DepthStandardDeviation(const Eigen::Matrix3d& K_rectified, double basel
   return std_m;
 }
 
+DepthStd RangeStandardDeviation(const Eigen::Matrix3d& K_rectified, double baseline_m, double x, double y,
+                                double d, double sigma_d, const PairUncertainty& uncertainty) {
+  DepthStd std_m = DepthStandardDeviation(K_rectified, baseline_m, x, y, d, sigma_d, uncertainty);
+  // The error lies along the ray, |p| / Z longer than its z.
+  const double f = K_rectified(0, 0), u = (x - K_rectified(0, 2)) / f, v = (y - K_rectified(1, 2)) / f;
+  const double along = std::sqrt(1.0 + u * u + v * v);
+  std_m.matching *= along;
+  std_m.total *= along;
+  return std_m;
+}
+
+cv::Mat RangeStdImage(const cv::Mat& disparity, const cv::Mat& sigma, const Eigen::Matrix3d& K_rectified,
+                      double baseline_m, const PairUncertainty& uncertainty) {
+  CV_Assert(disparity.type() == CV_32FC1 && sigma.type() == CV_32FC1 && sigma.size() == disparity.size());
+  cv::Mat out(disparity.size(), CV_32F, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  for (int v = 0; v < disparity.rows; ++v) {
+    for (int u = 0; u < disparity.cols; ++u) {
+      const float d = disparity.at<float>(v, u);
+      if (!std::isfinite(d) || !(d > 0)) continue;
+      out.at<float>(v, u) = static_cast<float>(
+          RangeStandardDeviation(K_rectified, baseline_m, u, v, d, sigma.at<float>(v, u), uncertainty).total);
+    }
+  }
+  return out;
+}
+
 std::vector<TriangulatedPoint> Triangulate(const cv::Mat& disparity, const cv::Mat& sigma,
                                            const cv::Mat& image, const Eigen::Matrix3d& K_rectified,
                                            double baseline_m, const TriangulationOptions& options,
@@ -57,11 +83,9 @@ std::vector<TriangulatedPoint> Triangulate(const cv::Mat& disparity, const cv::M
       point.y = static_cast<float>((v - cy) * z / fx);
       point.intensity = image.at<uint8_t>(v, u);
       const float sigma_d = sigma.empty() ? std::numeric_limits<float>::quiet_NaN() : sigma.at<float>(v, u);
-      const DepthStd std_m = DepthStandardDeviation(K_rectified, baseline_m, u, v, d, sigma_d, uncertainty);
-      // Depth std to range std: the error lies along the ray, |p| / Z longer than its z.
-      const double along = std::sqrt(1.0 + (point.x * point.x + point.y * point.y) / (z * z));
-      point.range_sigma = static_cast<float>(std_m.total * along);
-      point.range_sigma_matching = static_cast<float>(std_m.matching * along);
+      const DepthStd std_m = RangeStandardDeviation(K_rectified, baseline_m, u, v, d, sigma_d, uncertainty);
+      point.range_sigma = static_cast<float>(std_m.total);
+      point.range_sigma_matching = static_cast<float>(std_m.matching);
       points.push_back(point);
     }
   }
