@@ -135,7 +135,7 @@ dense:
   left_right_check: true         # removes the gross mismatches (near ground beyond the searched
                                  # range); costs a second matching pass: docs/uncertainty.md
   left_right_tolerance_px: 1
-  left_right_require_match: true # false: keep pixels whose right-view match was pruned
+  left_right_require_match: true # ml_sgm: false keeps pixels whose mirrored match was pruned
   uniqueness_ratio: 10           # sgbm/bm, percent
   subpixel_iterations: 0         # ml, ml_sgm: Gauss-Newton steps on the resampled window (3 cuts the
                                  # sub-pixel bias to 0.018 px on clean texture but costs 2-7 points

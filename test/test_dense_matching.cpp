@@ -127,6 +127,60 @@ TEST(DenseMatching, SigmaGrowsOnSlantedSurfaces) {
   EXPECT_NEAR(with, std::sqrt(without * without + 0.21 * 0.21), 0.03);
 }
 
+// A foreground square at 20 px over a background at 5 px: the background just left of the
+// square is seen by the left view only. Its matches are wrong, and the left-right check, made
+// from the same window sums as the left view's, removes them (the likelihood pruning, which
+// catches most of them too, is off here).
+TEST(DenseMatching, LeftRightCheckRemovesTheHalfOccludedBand) {
+  const cv::Mat background = TexturedImage(400, 200, 3), foreground = TexturedImage(400, 200, 4);
+  const cv::Rect square(180, 50, 100, 100);
+  cv::Mat left(200, 320, CV_8U), right(200, 320, CV_8U);
+  for (int y = 0; y < 200; ++y) {
+    for (int x = 0; x < 320; ++x) {
+      left.at<uint8_t>(y, x) = square.contains({x, y}) ? foreground.at<uint8_t>(y, x) : background.at<uint8_t>(y, x);
+      // right(x) = left(x + d): the square at d = 20, the background at d = 5.
+      right.at<uint8_t>(y, x) = square.contains({x + 20, y}) ? foreground.at<uint8_t>(y, x + 20)
+                                                             : background.at<uint8_t>(y, x + 5);
+    }
+  }
+  auto wrong_in_band = [&](bool check) {
+    wbs::DenseMatchOptions options;
+    options.num_disparities = 32;
+    options.left_right_check = check;
+    // The likelihood pruning alone removes most of this band; off, so the check is seen alone.
+    options.min_mean_log_likelihood = -100;
+    options.min_likelihood_margin = 0;
+    options.max_sigma_px = 100;
+    options.speckle_window_px = 0;
+    const wbs::DisparityResult result = wbs::ComputeDisparity(left, right, options);
+    EXPECT_EQ(result.error, "");
+    if (check) {
+      EXPECT_GT(result.pruned_left_right, 0);
+    }
+    int wrong = 0;
+    // Background pixels left of the square that the right view sees as the square: x in [165, 180).
+    for (int y = 60; y < 140; ++y) {
+      for (int x = 165; x < 180; ++x) {
+        const float d = result.disparity.at<float>(y, x);
+        wrong += std::isfinite(d) && std::abs(d - 5.0f) > 1.0f;
+      }
+    }
+    // The visible background and the square stay.
+    int good = 0;
+    for (int y = 60; y < 140; ++y) {
+      for (int x = 200; x < 260; ++x) good += std::abs(result.disparity.at<float>(y, x) - 20.0f) <= 1.0f;
+      for (int x = 60; x < 140; ++x) good += std::abs(result.disparity.at<float>(y, x) - 5.0f) <= 1.0f;
+    }
+    EXPECT_GT(good, 0.9 * 80 * 140);
+    return wrong;
+  };
+  const int without = wrong_in_band(false), with = wrong_in_band(true);
+  std::cout << "wrong estimates in the half-occluded band: " << without << " without the check, " << with
+            << " with it\n";
+  EXPECT_GT(without, 100);
+  EXPECT_LT(with, without / 3);  // measured 148 -> 31
+}
+
 TEST(DenseMatching, PruningRemovesAnInjectedSpeckle) {
   cv::Mat disparity(60, 60, CV_32F, cv::Scalar(10.0f));
   disparity(cv::Rect(20, 20, 4, 4)).setTo(30.0f);  // a 16-pixel island

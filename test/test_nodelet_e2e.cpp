@@ -9,6 +9,7 @@
 #include <ros/ros.h>
 #include <rosbag/bag.h>
 
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 
@@ -171,6 +172,24 @@ TEST(EndToEnd, RangeStdCoversTheTruth) {
     ASSERT_GT(pair.depth.compared, 0);
     EXPECT_GE(pair.depth.within_3_sigma, Param("min_within_3_sigma", 0.9));
     EXPECT_LE(pair.depth.beyond_5_sigma, Param("max_beyond_5_sigma", 0.02));
+  }
+}
+
+// The simulator's odometry states a constant position covariance, which does not grow between
+// frames: sigma_B is then triangulation.baseline_std_fraction (3 %) of the baseline, and the
+// motion message says so. The cloud carries both standard deviations.
+TEST(EndToEnd, BaselineStdComesFromTheFractionWhereTheOdometryCovarianceDoesNotGrow) {
+  const NodeletRun& run = CollectedRun();
+  ASSERT_FALSE(run.outputs.empty());
+  for (const auto& [stamp, pair] : run.outputs) {
+    SCOPED_TRACE("pair at " + std::to_string(stamp));
+    EXPECT_FALSE(pair.motion.baseline_std_from_odometry);
+    EXPECT_NEAR(pair.motion.baseline_std_m, 0.03 * pair.motion.baseline_m, 1e-9);
+    ASSERT_TRUE(pair.cloud);
+    std::vector<std::string> fields;
+    for (const auto& field : pair.cloud->fields) fields.push_back(field.name);
+    EXPECT_NE(std::find(fields.begin(), fields.end(), "range_std"), fields.end());
+    EXPECT_NE(std::find(fields.begin(), fields.end(), "range_std_matching"), fields.end());
   }
 }
 

@@ -48,7 +48,7 @@ struct DenseMatchOptions {
   double speckle_range_px = 2.0;     //   when their disparity varies within this range
   bool left_right_check = true;      // ml, ml_sgm: drop pixels whose right-view match disagrees
   double left_right_tolerance_px = 1.0;
-  bool left_right_require_match = true;  // false: keep pixels whose right-view match was pruned
+  bool left_right_require_match = true;  // ml_sgm: false keeps pixels whose mirrored match was pruned
   int uniqueness_ratio = 10;         // sgbm/bm, OpenCV percent
   int subpixel_iterations = 0;       // ml, ml_sgm: Gauss-Newton steps on the resampled window after
                                      // the parabola (0 = the parabola alone)

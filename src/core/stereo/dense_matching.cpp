@@ -102,7 +102,7 @@ void MatchBand(const cv::Mat& left, const cv::Mat& right_padded, int row0, int r
                const DenseMatchOptions& options, const cv::Mat& table_centre,
                const cv::Mat& table_neighbour, const cv::Mat& table_quadratic,
                float floor_value, cv::Mat* disparity,
-               cv::Mat* sigma, cv::Mat* mean_log_likelihood, cv::Mat* margin) {
+               cv::Mat* sigma, cv::Mat* mean_log_likelihood, cv::Mat* margin, cv::Mat* cross_check_failed) {
   const int r = options.window_radius_px;
   // The band plus the window's reach, clipped to the image.
   const int top = std::max(0, row0 - r), bottom = std::min(left.rows, row1 + r);
@@ -116,6 +116,10 @@ void MatchBand(const cv::Mat& left, const cv::Mat& right_padded, int row0, int r
   peak.above = cv::Mat(rows, cols, CV_32F, cv::Scalar(kNaN));
   peak.best_d = cv::Mat(rows, cols, CV_32S, cv::Scalar(-1));
   peak.second = cv::Mat(rows, cols, CV_32F, cv::Scalar(-std::numeric_limits<float>::infinity()));
+  // The right view's winners from the same window sums: left x at d is right x - d, so the
+  // left-right check needs no second matching pass.
+  cv::Mat right_best(rows, cols, CV_32F, cv::Scalar(-std::numeric_limits<float>::infinity()));
+  cv::Mat right_best_d(rows, cols, CV_32S, cv::Scalar(-1));
   cv::Mat previous, previous_quadratic;  // window sums at d - 1
   cv::Mat difference, likelihood, neighbour, sums, quadratic, quadratic_sums;
   for (int d = options.min_disparity; d < options.min_disparity + options.num_disparities; ++d) {
@@ -155,6 +159,14 @@ void MatchBand(const cv::Mat& left, const cv::Mat& right_padded, int row0, int r
       float* above = peak.above.ptr<float>(y);
       int* best_d = peak.best_d.ptr<int>(y);
       float* second = peak.second.ptr<float>(y);
+      float* best_right = right_best.ptr<float>(y);
+      int* best_right_d = right_best_d.ptr<int>(y);
+      for (int x = x0; x < x1; ++x) {
+        if (s[x] > best_right[x - d]) {
+          best_right[x - d] = s[x];
+          best_right_d[x - d] = d;
+        }
+      }
       for (int x = 0; x < cols; ++x) {
         if (best_d[x] == d - 1) above[x] = q[x];
         if (s[x] > best[x]) {
@@ -179,7 +191,11 @@ void MatchBand(const cv::Mat& left, const cv::Mat& right_padded, int row0, int r
     float* out_sigma = sigma->ptr<float>(y);
     float* out_mean = mean_log_likelihood->ptr<float>(y);
     float* out_margin = margin->ptr<float>(y);
+    uint8_t* out_cross = cross_check_failed->ptr<uint8_t>(y);
     for (int x = 0; x < cols; ++x) {
+      const int winner = peak.best_d.at<int>(by, x), x_right = x - winner;
+      out_cross[x] = winner < 0 || x_right < 0 || x_right >= cols ||
+                     std::abs(right_best_d.at<int>(by, x_right) - winner) > options.left_right_tolerance_px;
       const float b = peak.best.at<float>(by, x), lo = peak.below.at<float>(by, x),
                   hi = peak.above.at<float>(by, x), c = peak.centre.at<float>(by, x);
       out_mean[x] = b / area;
@@ -206,17 +222,29 @@ DisparityResult MaximumLikelihood(const cv::Mat& left, const cv::Mat& right,
   DisparityResult result;
   result.disparity.create(left.size(), CV_32F);
   result.sigma.create(left.size(), CV_32F);
-  cv::Mat mean(left.size(), CV_32F), margin(left.size(), CV_32F);
+  cv::Mat mean(left.size(), CV_32F), margin(left.size(), CV_32F), cross_check_failed(left.size(), CV_8U);
   // Two bands of rows, one per core; each streams all disparities.
   const int bands = std::max(1, std::min(cv::getNumThreads(), left.rows / 32));
   cv::parallel_for_(cv::Range(0, bands), [&](const cv::Range& range) {
     for (int b = range.start; b < range.end; ++b) {
       const int row0 = left.rows * b / bands, row1 = left.rows * (b + 1) / bands;
       MatchBand(left, right_padded, row0, row1, options, centre, neighbour, quadratic, floor_value,
-                &result.disparity, &result.sigma, &mean, &margin);
+                &result.disparity, &result.sigma, &mean, &margin, &cross_check_failed);
     }
   });
   Prune(&mean, options.min_mean_log_likelihood, margin, options.min_likelihood_margin, options.max_sigma_px, &result);
+  if (options.left_right_check) {
+    for (int y = 0; y < left.rows; ++y) {
+      float* d = result.disparity.ptr<float>(y);
+      const uint8_t* failed = cross_check_failed.ptr<uint8_t>(y);
+      for (int x = 0; x < left.cols; ++x) {
+        if (std::isfinite(d[x]) && failed[x]) {
+          d[x] = kNaN;
+          ++result.pruned_left_right;
+        }
+      }
+    }
+  }
   return result;
 }
 
@@ -644,8 +672,9 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
     }
     result.pruned_speckle = RemoveSpeckles(&result.disparity, options.speckle_window_px,
                                            options.speckle_range_px);
-    if (options.left_right_check) {
-      // The right view's disparities from the mirrored pair: flip both, swap them.
+    if (options.left_right_check && options.algorithm == "ml_sgm") {
+      // ml checks in its own pass. ml_sgm: the right view's disparities from the mirrored
+      // pair (flip both, swap them).
       cv::Mat flipped_left, flipped_right;
       cv::flip(right_filtered, flipped_left, 1);
       cv::flip(left_filtered, flipped_right, 1);
