@@ -13,15 +13,15 @@
 #include "wide_baseline_stereo/simulation/terrain_simulator.h"
 
 #include <camera_calibration_parsers/parse.h>
-#include <opencv2/features2d.hpp>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 #include <geometry_msgs/PoseStamped.h>
 #include <nav_msgs/Odometry.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/image_encodings.h>
+#include <opencv2/features2d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -64,8 +64,8 @@ std::string Issues(const wbs::BagScoringRun& run) {
 }
 
 // A distortion-free ROS camera_info YAML of K for a width x height camera.
-bool WritePinholeCameraYaml(const std::string& path, const std::string& name, const Eigen::Matrix3d& K, int width,
-                            int height) {
+bool WritePinholeCameraYaml(const std::string& path, const std::string& name,
+                            const Eigen::Matrix3d& K, int width, int height) {
   sensor_msgs::CameraInfo info;
   info.width = width;
   info.height = height;
@@ -78,12 +78,13 @@ bool WritePinholeCameraYaml(const std::string& path, const std::string& name, co
 }
 
 // PRIOR.yaml as wide_baseline_pair reads it; baseline_std_m only where finite.
-void WritePriorYaml(const std::string& path, const Eigen::Isometry3d& prior, double baseline_std_m = NAN) {
+void WritePriorYaml(const std::string& path, const Eigen::Isometry3d& prior,
+                    double baseline_std_m = NAN) {
   const Eigen::Quaterniond q(prior.rotation());
   std::ofstream out(path);
-  out << std::setprecision(12) << "rotation: [" << q.x() << ", " << q.y() << ", " << q.z() << ", " << q.w()
-      << "]\ntranslation: [" << prior.translation().x() << ", " << prior.translation().y() << ", "
-      << prior.translation().z() << "]\n";
+  out << std::setprecision(12) << "rotation: [" << q.x() << ", " << q.y() << ", " << q.z() << ", "
+      << q.w() << "]\ntranslation: [" << prior.translation().x() << ", " << prior.translation().y()
+      << ", " << prior.translation().z() << "]\n";
   if (std::isfinite(baseline_std_m)) out << "baseline_std_m: " << baseline_std_m << "\n";
 }
 
@@ -444,7 +445,8 @@ namespace {
 
 // Depth of SIFT matches triangulated with the surveyed cameras (camera 0's frame), kept where
 // both reprojection errors are below 0.5 px: the truth that the Herz-Jesu set gives.
-std::vector<Eigen::Vector3d> SurveyedPoints(const cv::Mat& a, const cv::Mat& b, const Eigen::Matrix3d& K,
+std::vector<Eigen::Vector3d> SurveyedPoints(const cv::Mat& a, const cv::Mat& b,
+                                            const Eigen::Matrix3d& K,
                                             const Eigen::Isometry3d& truth_T_cam0_cam1) {
   cv::Ptr<cv::SIFT> sift = cv::SIFT::create(4000);
   std::vector<cv::KeyPoint> ka, kb;
@@ -454,7 +456,9 @@ std::vector<Eigen::Vector3d> SurveyedPoints(const cv::Mat& a, const cv::Mat& b, 
   std::vector<std::vector<cv::DMatch>> knn;
   cv::BFMatcher(cv::NORM_L2).knnMatch(da, db, knn, 2);
   const Eigen::Isometry3d cam1_from_cam0 = truth_T_cam0_cam1.inverse();
-  auto project = [&K](const Eigen::Vector3d& p) { return Eigen::Vector2d((K * p / p.z()).head<2>()); };
+  auto project = [&K](const Eigen::Vector3d& p) {
+    return Eigen::Vector2d((K * p / p.z()).head<2>());
+  };
   std::vector<Eigen::Vector3d> points;
   for (const auto& pair : knn) {
     if (pair.size() < 2 || pair[0].distance > 0.8f * pair[1].distance) continue;
@@ -462,7 +466,8 @@ std::vector<Eigen::Vector3d> SurveyedPoints(const cv::Mat& a, const cv::Mat& b, 
     const Eigen::Vector2d xa(pa.x, pa.y), xb(pb.x, pb.y);
     // Midpoint of the two rays (camera 0's frame).
     const Eigen::Vector3d ra = K.inverse() * Eigen::Vector3d(pa.x, pa.y, 1.0);
-    const Eigen::Vector3d rb = truth_T_cam0_cam1.linear() * (K.inverse() * Eigen::Vector3d(pb.x, pb.y, 1.0));
+    const Eigen::Vector3d rb =
+        truth_T_cam0_cam1.linear() * (K.inverse() * Eigen::Vector3d(pb.x, pb.y, 1.0));
     const Eigen::Vector3d cb = truth_T_cam0_cam1.translation();
     Eigen::Matrix2d A;
     A << ra.dot(ra), -ra.dot(rb), ra.dot(rb), -rb.dot(rb);
@@ -478,14 +483,18 @@ std::vector<Eigen::Vector3d> SurveyedPoints(const cv::Mat& a, const cv::Mat& b, 
 
 // A pose block {"rotation": [qx, qy, qz, qw], "translation": [x, y, z]} after `key` in `text`.
 bool PoseAfter(const std::string& text, const std::string& key, Eigen::Isometry3d* pose) {
-  const std::regex block("\"" + key +
-                         R"(": \{"rotation": \[([-0-9.e]+), ([-0-9.e]+), ([-0-9.e]+), ([-0-9.e]+)\], "translation": \[([-0-9.e]+), ([-0-9.e]+), ([-0-9.e]+)\])");
+  const std::regex block(
+      "\"" + key +
+      R"(": \{"rotation": \[([-0-9.e]+), ([-0-9.e]+), ([-0-9.e]+), ([-0-9.e]+)\], "translation": \[([-0-9.e]+), ([-0-9.e]+), ([-0-9.e]+)\])");
   std::smatch found;
   if (!std::regex_search(text, found, block)) return false;
   *pose = Eigen::Isometry3d::Identity();
   pose->linear() = Eigen::Quaterniond(std::stod(found[4]), std::stod(found[1]), std::stod(found[2]),
-                                      std::stod(found[3])).normalized().toRotationMatrix();
-  pose->translation() = Eigen::Vector3d(std::stod(found[5]), std::stod(found[6]), std::stod(found[7]));
+                                      std::stod(found[3]))
+                       .normalized()
+                       .toRotationMatrix();
+  pose->translation() =
+      Eigen::Vector3d(std::stod(found[5]), std::stod(found[6]), std::stod(found[7]));
   return true;
 }
 
@@ -498,24 +507,32 @@ bool PoseAfter(const std::string& text, const std::string& key, Eigen::Isometry3
 // lie within 3 range_sigma of the depth the tool measured at their pixel.
 TEST(RealDataUncertainty, HerzJesuRangeStdCoversTheSurveyedDepth) {
   const fs::path folder = fs::path(WBS_SHARED_DATA) / "strecha-herzjesu-P8";
-  if (!fs::is_directory(folder)) GTEST_SKIP() << folder << " is absent (set WBS_DATA_DIR to the folder holding the datasets)";
+  if (!fs::is_directory(folder))
+    GTEST_SKIP() << folder << " is absent (set WBS_DATA_DIR to the folder holding the datasets)";
   std::mt19937_64 random(13);
   std::normal_distribution<double> gaussian(0, 1);
-  auto random_axis = [&]() { return Eigen::Vector3d(gaussian(random), gaussian(random), gaussian(random)).normalized(); };
+  auto random_axis = [&]() {
+    return Eigen::Vector3d(gaussian(random), gaussian(random), gaussian(random)).normalized();
+  };
   int total = 0, within_1 = 0, within_3 = 0;
-  for (const auto& [first, second] : {std::make_pair(2, 3), std::make_pair(4, 5), std::make_pair(6, 7)}) {
+  for (const auto& [first, second] :
+       {std::make_pair(2, 3), std::make_pair(4, 5), std::make_pair(6, 7)}) {
     SCOPED_TRACE("pair " + std::to_string(first) + "-" + std::to_string(second));
     char a_name[16], b_name[16];
     std::snprintf(a_name, sizeof(a_name), "%04d", first);
     std::snprintf(b_name, sizeof(b_name), "%04d", second);
     Eigen::Matrix3d K_full;
     Eigen::Isometry3d wa, wb;
-    ASSERT_TRUE(wbs::ReadStrechaCamera((folder / "gt_dense_cameras" / (std::string(a_name) + ".jpg.camera")).string(),
-                                       &K_full, &wa));
-    ASSERT_TRUE(wbs::ReadStrechaCamera((folder / "gt_dense_cameras" / (std::string(b_name) + ".jpg.camera")).string(),
-                                       &K_full, &wb));
-    cv::Mat a = cv::imread((folder / "images" / (std::string(a_name) + ".jpg")).string(), cv::IMREAD_GRAYSCALE);
-    cv::Mat b = cv::imread((folder / "images" / (std::string(b_name) + ".jpg")).string(), cv::IMREAD_GRAYSCALE);
+    ASSERT_TRUE(wbs::ReadStrechaCamera(
+        (folder / "gt_dense_cameras" / (std::string(a_name) + ".jpg.camera")).string(), &K_full,
+        &wa));
+    ASSERT_TRUE(wbs::ReadStrechaCamera(
+        (folder / "gt_dense_cameras" / (std::string(b_name) + ".jpg.camera")).string(), &K_full,
+        &wb));
+    cv::Mat a = cv::imread((folder / "images" / (std::string(a_name) + ".jpg")).string(),
+                           cv::IMREAD_GRAYSCALE);
+    cv::Mat b = cv::imread((folder / "images" / (std::string(b_name) + ".jpg")).string(),
+                           cv::IMREAD_GRAYSCALE);
     ASSERT_FALSE(a.empty() || b.empty());
     const double scale = 1024.0 / a.cols;
     cv::resize(a, a, {}, scale, scale, cv::INTER_AREA);
@@ -525,21 +542,25 @@ TEST(RealDataUncertainty, HerzJesuRangeStdCoversTheSurveyedDepth) {
     K.row(1) *= scale;
     K(0, 2) = (K_full(0, 2) + 0.5) * scale - 0.5;  // pixel centres
     K(1, 2) = (K_full(1, 2) + 0.5) * scale - 0.5;
-    const std::string dir = OutPath("herzjesu_" + std::to_string(first) + "_" + std::to_string(second));
+    const std::string dir =
+        OutPath("herzjesu_" + std::to_string(first) + "_" + std::to_string(second));
     fs::create_directories(dir);
     cv::imwrite(dir + "/a.png", a);
     cv::imwrite(dir + "/b.png", b);
     ASSERT_TRUE(WritePinholeCameraYaml(dir + "/K.yaml", "camera", K, a.cols, a.rows));
     const Eigen::Isometry3d truth = wa.inverse() * wb;
     Eigen::Isometry3d prior = truth;
-    prior.linear() = Eigen::AngleAxisd(M_PI / 180, random_axis()).toRotationMatrix() * truth.linear();
+    prior.linear() =
+        Eigen::AngleAxisd(M_PI / 180, random_axis()).toRotationMatrix() * truth.linear();
     const Eigen::Vector3d axis = random_axis().cross(truth.translation()).normalized();
     const double stated = 0.03;  // sigma_B / B
-    prior.translation() = Eigen::AngleAxisd(2 * M_PI / 180, axis) * truth.translation() * (1 + stated * gaussian(random));
+    prior.translation() = Eigen::AngleAxisd(2 * M_PI / 180, axis) * truth.translation() *
+                          (1 + stated * gaussian(random));
     WritePriorYaml(dir + "/prior.yaml", prior, stated * prior.translation().norm());
-    const std::string command = std::string(WBS_PAIR_TOOL) + " --left " + dir + "/a.png --right " + dir +
-                                "/b.png --camera " + dir + "/K.yaml --prior " + dir + "/prior.yaml --out " + dir +
-                                "/out --config " + WBS_CONFIG_DIR + "/wide_baseline_stereo.yaml > /dev/null";
+    const std::string command = std::string(WBS_PAIR_TOOL) + " --left " + dir + "/a.png --right " +
+                                dir + "/b.png --camera " + dir + "/K.yaml --prior " + dir +
+                                "/prior.yaml --out " + dir + "/out --config " + WBS_CONFIG_DIR +
+                                "/wide_baseline_stereo.yaml > /dev/null";
     ASSERT_EQ(std::system(command.c_str()), 0) << command;
     std::ifstream json_file(dir + "/out/motion.json");
     std::stringstream json;
@@ -549,7 +570,10 @@ TEST(RealDataUncertainty, HerzJesuRangeStdCoversTheSurveyedDepth) {
     ASSERT_TRUE(PoseAfter(text, "refined", &refined)) << text;
     ASSERT_TRUE(PoseAfter(text, "T_cam0_left_rectified", &T_cam0_left_rectified)) << text;
     std::smatch found;
-    ASSERT_TRUE(std::regex_search(text, found, std::regex(R"("K_rectified": \[([-0-9.e]+), [-0-9.e]+, ([-0-9.e]+), [-0-9.e]+, [-0-9.e]+, ([-0-9.e]+),)")));
+    ASSERT_TRUE(std::regex_search(
+        text, found,
+        std::regex(
+            R"("K_rectified": \[([-0-9.e]+), [-0-9.e]+, ([-0-9.e]+), [-0-9.e]+, [-0-9.e]+, ([-0-9.e]+),)")));
     const double f = std::stod(found[1]), cx = std::stod(found[2]), cy = std::stod(found[3]);
     ASSERT_TRUE(std::regex_search(text, found, std::regex(R"("baseline_m": ([-0-9.e]+)\})")));
     const double baseline = std::stod(found[1]);
@@ -578,11 +602,11 @@ TEST(RealDataUncertainty, HerzJesuRangeStdCoversTheSurveyedDepth) {
     ASSERT_GT(pair_total, 100) << "surveyed points with a measured depth";
     std::sort(relative.begin(), relative.end());
     std::cout << "Herz-Jesu " << first << "-" << second << ": rotation error "
-              << wbs::RotationErrorDeg(refined, truth) << " deg, prior length " << prior.translation().norm()
-              << " m (true " << truth.translation().norm() << "), " << pair_total
-              << " surveyed points; median |dZ|/Z " << relative[relative.size() / 2] << "; within 1 sigma "
-              << static_cast<double>(pair_within_1) / pair_total << ", within 3 sigma "
-              << static_cast<double>(pair_within_3) / pair_total << "\n";
+              << wbs::RotationErrorDeg(refined, truth) << " deg, prior length "
+              << prior.translation().norm() << " m (true " << truth.translation().norm() << "), "
+              << pair_total << " surveyed points; median |dZ|/Z " << relative[relative.size() / 2]
+              << "; within 1 sigma " << static_cast<double>(pair_within_1) / pair_total
+              << ", within 3 sigma " << static_cast<double>(pair_within_3) / pair_total << "\n";
     total += pair_total;
     within_1 += pair_within_1;
     within_3 += pair_within_3;

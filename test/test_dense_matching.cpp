@@ -137,7 +137,8 @@ TEST(DenseMatching, LeftRightCheckRemovesTheHalfOccludedBand) {
   cv::Mat left(200, 320, CV_8U), right(200, 320, CV_8U);
   for (int y = 0; y < 200; ++y) {
     for (int x = 0; x < 320; ++x) {
-      left.at<uint8_t>(y, x) = square.contains({x, y}) ? foreground.at<uint8_t>(y, x) : background.at<uint8_t>(y, x);
+      left.at<uint8_t>(y, x) =
+          square.contains({x, y}) ? foreground.at<uint8_t>(y, x) : background.at<uint8_t>(y, x);
       // right(x) = left(x + d): the square at d = 20, the background at d = 5.
       right.at<uint8_t>(y, x) = square.contains({x + 20, y}) ? foreground.at<uint8_t>(y, x + 20)
                                                              : background.at<uint8_t>(y, x + 5);
@@ -168,15 +169,17 @@ TEST(DenseMatching, LeftRightCheckRemovesTheHalfOccludedBand) {
     // The visible background and the square stay.
     int good = 0;
     for (int y = 60; y < 140; ++y) {
-      for (int x = 200; x < 260; ++x) good += std::abs(result.disparity.at<float>(y, x) - 20.0f) <= 1.0f;
-      for (int x = 60; x < 140; ++x) good += std::abs(result.disparity.at<float>(y, x) - 5.0f) <= 1.0f;
+      for (int x = 200; x < 260; ++x)
+        good += std::abs(result.disparity.at<float>(y, x) - 20.0f) <= 1.0f;
+      for (int x = 60; x < 140; ++x)
+        good += std::abs(result.disparity.at<float>(y, x) - 5.0f) <= 1.0f;
     }
     EXPECT_GT(good, 0.9 * 80 * 140);
     return wrong;
   };
   const int without = wrong_in_band(false), with = wrong_in_band(true);
-  std::cout << "wrong estimates in the half-occluded band: " << without << " without the check, " << with
-            << " with it\n";
+  std::cout << "wrong estimates in the half-occluded band: " << without << " without the check, "
+            << with << " with it\n";
   EXPECT_GT(without, 100);
   EXPECT_LT(with, without / 3);  // measured 148 -> 31
 }

@@ -348,9 +348,11 @@ TEST(MotionOptions, PoseYamlAndJson) {
   ASSERT_EQ(wbs::ReadPoseYaml(path, &pose, &baseline_std_m), "");
   EXPECT_DOUBLE_EQ(baseline_std_m, 0.05);
   std::ofstream(path) << "rotation: [0, 0, 0, 1]\ntranslation: [1, 0, 0]\nbaseline_std_m: -1\n";
-  EXPECT_NE(wbs::ReadPoseYaml(path, &pose, &baseline_std_m).find("baseline_std_m"), std::string::npos);
+  EXPECT_NE(wbs::ReadPoseYaml(path, &pose, &baseline_std_m).find("baseline_std_m"),
+            std::string::npos);
   std::ofstream(path) << "rotation: [0, 0, 0, 1]\ntranslation: [1, 0, 0]\nbaseline_std_m: [1]\n";
-  EXPECT_NE(wbs::ReadPoseYaml(path, &pose, &baseline_std_m).find("must be a number"), std::string::npos);
+  EXPECT_NE(wbs::ReadPoseYaml(path, &pose, &baseline_std_m).find("must be a number"),
+            std::string::npos);
   wbs::MotionResult result;
   result.ok = true;
   result.T_cam0_cam1 = pose;

@@ -48,13 +48,15 @@ void PrintBands(const wbs::PairEvaluation& e) {
     const auto& odometry = e.depth.bands[b];
     const auto& image = e.depth_true_length.bands[b];
     if (odometry.count == 0) continue;
-    std::cout << "  band " << odometry.min_depth_m << "-" << odometry.max_depth_m << " m: " << odometry.count
-              << " points; odometry length: median |e| " << 100 * odometry.median_abs_relative << " %, bias "
-              << 100 * odometry.median_relative << " %, rms " << odometry.rms_m << " m; true length: median |e| "
-              << 100 * image.median_abs_relative << " %, bias " << 100 * image.median_relative << " %, rms "
-              << image.rms_m << " m; within 1/2/3 sigma " << odometry.within_1_sigma << " / " << odometry.within_2_sigma
-              << " / " << odometry.within_3_sigma << ", beyond 5 sigma " << odometry.beyond_5_sigma << ", z rms "
-              << odometry.z_rms << "\n";
+    std::cout << "  band " << odometry.min_depth_m << "-" << odometry.max_depth_m
+              << " m: " << odometry.count << " points; odometry length: median |e| "
+              << 100 * odometry.median_abs_relative << " %, bias " << 100 * odometry.median_relative
+              << " %, rms " << odometry.rms_m << " m; true length: median |e| "
+              << 100 * image.median_abs_relative << " %, bias " << 100 * image.median_relative
+              << " %, rms " << image.rms_m << " m; within 1/2/3 sigma " << odometry.within_1_sigma
+              << " / " << odometry.within_2_sigma << " / " << odometry.within_3_sigma
+              << ", beyond 5 sigma " << odometry.beyond_5_sigma << ", z rms " << odometry.z_rms
+              << "\n";
   }
 }
 
@@ -89,16 +91,17 @@ const NodeletRun& CollectedRun() {
                                                 Param("band_max_depth_m", 1e9)));
     const wbs::PairEvaluation& e = run->pairs.back();
     const wbs::PairEvaluation& band = run->band_pairs.back();
-    std::cout << "pair " << e.earlier_stamp_s << " -> " << e.later_stamp_s << " s, baseline " << e.baseline_m
-              << " m: " << (e.ok ? "ok" : e.failure) << ", rotation error " << e.rotation_error_deg
-              << " deg (odometry " << e.prior_rotation_error_deg << "), direction error " << e.direction_error_deg
-              << " deg (odometry " << e.prior_direction_error_deg << "), " << e.points
-              << " points, depth error median " << 100 * e.depth.median_abs_relative << " %, within 5 % "
-              << e.depth.within_5_percent << "; in " << Param("band_min_depth_m", 0) << "-"
-              << Param("band_max_depth_m", 1e9) << " m: median " << 100 * band.depth.median_abs_relative
-              << " %, within 5 % " << band.depth.within_5_percent << "; range_std: within 3 sigma "
-              << e.depth.within_3_sigma << ", beyond 5 sigma " << e.depth.beyond_5_sigma << "; latency "
-              << e.latency_s << " s\n";
+    std::cout << "pair " << e.earlier_stamp_s << " -> " << e.later_stamp_s << " s, baseline "
+              << e.baseline_m << " m: " << (e.ok ? "ok" : e.failure) << ", rotation error "
+              << e.rotation_error_deg << " deg (odometry " << e.prior_rotation_error_deg
+              << "), direction error " << e.direction_error_deg << " deg (odometry "
+              << e.prior_direction_error_deg << "), " << e.points << " points, depth error median "
+              << 100 * e.depth.median_abs_relative << " %, within 5 % " << e.depth.within_5_percent
+              << "; in " << Param("band_min_depth_m", 0) << "-" << Param("band_max_depth_m", 1e9)
+              << " m: median " << 100 * band.depth.median_abs_relative << " %, within 5 % "
+              << band.depth.within_5_percent << "; range_std: within 3 sigma "
+              << e.depth.within_3_sigma << ", beyond 5 sigma " << e.depth.beyond_5_sigma
+              << "; latency " << e.latency_s << " s\n";
     PrintBands(e);
     for (const auto& bin : e.depth.bins) {
       std::cout << "  true depth " << bin.min_depth_m << "-" << bin.max_depth_m << " m: " << bin.count

@@ -157,10 +157,13 @@ TEST(PoseHistory, InterpolatesThePositionCovarianceAndTheBaselineStdFollowsItsGr
   EXPECT_NEAR(covariance(0, 0), 0.03, 1e-12);
   EXPECT_NEAR(covariance(1, 1), 0.01, 1e-12);
   // Grown by 0.04 m^2 along the 2 m baseline: sigma_B = 0.2 m; across it nothing grew.
-  EXPECT_NEAR(wbs::BaselineStdFromOdometry({2, 0, 0}, 0.01 * Eigen::Matrix3d::Identity(), grown), 0.2, 1e-12);
-  EXPECT_TRUE(std::isnan(wbs::BaselineStdFromOdometry({0, 2, 0}, 0.01 * Eigen::Matrix3d::Identity(), grown)));
+  EXPECT_NEAR(wbs::BaselineStdFromOdometry({2, 0, 0}, 0.01 * Eigen::Matrix3d::Identity(), grown),
+              0.2, 1e-12);
+  EXPECT_TRUE(std::isnan(
+      wbs::BaselineStdFromOdometry({0, 2, 0}, 0.01 * Eigen::Matrix3d::Identity(), grown)));
   // Unknown (zero) or broken covariances give NaN: the caller falls back on the fraction.
-  EXPECT_TRUE(std::isnan(wbs::BaselineStdFromOdometry({2, 0, 0}, Eigen::Matrix3d::Zero(), Eigen::Matrix3d::Zero())));
+  EXPECT_TRUE(std::isnan(
+      wbs::BaselineStdFromOdometry({2, 0, 0}, Eigen::Matrix3d::Zero(), Eigen::Matrix3d::Zero())));
   Eigen::Matrix3d broken = grown;
   broken(0, 0) = NAN;
   EXPECT_TRUE(std::isnan(wbs::BaselineStdFromOdometry({2, 0, 0}, grown, broken)));

@@ -76,7 +76,8 @@ TEST(Rectification, DisparityMotionJacobianPredictsTheShiftOfAWrongMotion) {
   const wbs::PinholeCamera camera = Camera();
   const Eigen::Matrix3d K = camera.K();
   for (const bool to_the_left : {false, true}) {
-    const Eigen::Isometry3d estimate = Pose({1.5, -4.0, 2.0}, {to_the_left ? -2.0 : 2.0, 0.15, 0.4});
+    const Eigen::Isometry3d estimate =
+        Pose({1.5, -4.0, 2.0}, {to_the_left ? -2.0 : 2.0, 0.15, 0.4});
     const wbs::Rectification r = wbs::Rectify(camera, {}, estimate, wbs::RectifyOptions());
     ASSERT_TRUE(r.ok) << r.refusal;
     EXPECT_LT(wbs::RectifiedMotionError(r, estimate).norm(), 1e-12);
@@ -99,7 +100,8 @@ TEST(Rectification, DisparityMotionJacobianPredictsTheShiftOfAWrongMotion) {
       const Eigen::Vector2d right = Apply(r.homography[1], (K * in_right / in_right.z()).head<2>());
       const double d_nominal = r.K_rectified(0, 0) * r.baseline_m / z;
       const double shift = (x - right.x()) - d_nominal;
-      const double predicted = (wbs::DisparityMotionJacobian(r.K_rectified, x, y, d_nominal) * error)(0, 0);
+      const double predicted =
+          (wbs::DisparityMotionJacobian(r.K_rectified, x, y, d_nominal) * error)(0, 0);
       worst = std::max(worst, std::abs(shift - predicted));
       largest_shift = std::max(largest_shift, std::abs(shift));
       ++tested;
@@ -117,13 +119,16 @@ TEST(Rectification, MotionCovarianceCarriesToTheRectifiedTerms) {
   // A rank-one covariance along delta maps to the outer product of delta's rectified error.
   Eigen::Matrix<double, 5, 1> delta;
   delta << 1e-5, 2e-5, -1e-5, 3e-5, 1e-5;
-  const Eigen::Matrix<double, 5, 5> carried = wbs::RectifiedMotionCovariance(r, estimate, delta * delta.transpose());
-  const Eigen::Matrix<double, 5, 1> error = wbs::RectifiedMotionError(r, wbs::PerturbMotion(estimate, delta));
+  const Eigen::Matrix<double, 5, 5> carried =
+      wbs::RectifiedMotionCovariance(r, estimate, delta * delta.transpose());
+  const Eigen::Matrix<double, 5, 1> error =
+      wbs::RectifiedMotionError(r, wbs::PerturbMotion(estimate, delta));
   EXPECT_LT((carried - error * error.transpose()).norm(), 1e-3 * error.squaredNorm());
   // Rotation is rotation: its size survives the change of axes.
   Eigen::Matrix<double, 5, 5> rotation_only = Eigen::Matrix<double, 5, 5>::Zero();
   rotation_only.topLeftCorner<3, 3>() = 1e-8 * Eigen::Matrix3d::Identity();
-  const Eigen::Matrix<double, 5, 5> rotated = wbs::RectifiedMotionCovariance(r, estimate, rotation_only);
+  const Eigen::Matrix<double, 5, 5> rotated =
+      wbs::RectifiedMotionCovariance(r, estimate, rotation_only);
   EXPECT_NEAR(rotated.block(0, 0, 3, 3).trace(), 3e-8, 1e-9);
   // An unknown covariance stays unknown.
   const Eigen::Matrix<double, 5, 5> unknown = Eigen::Matrix<double, 5, 5>::Constant(NAN);

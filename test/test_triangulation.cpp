@@ -17,7 +17,8 @@ TEST(Triangulation, DepthAndRangeSigmaFromDisparity) {
   // f = 500 px, B = 0.5 m: Z = f B / d = 25 m, sigma_Z = Z^2 sigma_d / (f B) = 0.25 m.
   Eigen::Matrix3d K;
   K << 500, 0, 14.5, 0, 500, 9.5, 0, 0, 1;
-  const auto points = wbs::Triangulate(disparity, sigma, image, K, 0.5, wbs::TriangulationOptions());
+  const auto points =
+      wbs::Triangulate(disparity, sigma, image, K, 0.5, wbs::TriangulationOptions());
   ASSERT_EQ(points.size(), 20u * 30u - 2u);
   for (const auto& p : points) {
     EXPECT_FLOAT_EQ(p.z, 25.0f);

@@ -163,8 +163,9 @@ std::vector<TriangulatedPoint> CloudPoints(const sensor_msgs::PointCloud2& cloud
   sensor_msgs::PointCloud2ConstIterator<float> x(cloud, "x"), y(cloud, "y"), z(cloud, "z"),
       intensity(cloud, "intensity"), range_std(cloud, "range_std");
   // Clouds recorded before range_std_matching existed lack it: NaN then.
-  const bool has_matching = std::any_of(cloud.fields.begin(), cloud.fields.end(),
-                                        [](const sensor_msgs::PointField& f) { return f.name == "range_std_matching"; });
+  const bool has_matching =
+      std::any_of(cloud.fields.begin(), cloud.fields.end(),
+                  [](const sensor_msgs::PointField& f) { return f.name == "range_std_matching"; });
   for (; x != x.end(); ++x, ++y, ++z, ++intensity, ++range_std) {
     TriangulatedPoint point;
     point.x = *x;
@@ -250,31 +251,39 @@ std::string SummaryJson(const std::string& bag, const std::vector<PairEvaluation
   for (size_t i = 0; i < pairs.size(); ++i) {
     const PairEvaluation& p = pairs[i];
     json << (i ? "," : "") << "\n    {\"earlier_stamp\": " << JsonNumber(p.earlier_stamp_s)
-         << ", \"later_stamp\": " << JsonNumber(p.later_stamp_s) << ", \"baseline_m\": " << JsonNumber(p.baseline_m)
+         << ", \"later_stamp\": " << JsonNumber(p.later_stamp_s)
+         << ", \"baseline_m\": " << JsonNumber(p.baseline_m)
          << ", \"ok\": " << (p.ok ? "true" : "false") << ", \"failure\": " << JsonString(p.failure)
          << ",\n     \"rotation_error_deg\": " << JsonNumber(p.rotation_error_deg)
          << ", \"direction_error_deg\": " << JsonNumber(p.direction_error_deg)
          << ", \"prior_rotation_error_deg\": " << JsonNumber(p.prior_rotation_error_deg)
          << ", \"prior_direction_error_deg\": " << JsonNumber(p.prior_direction_error_deg)
          << ",\n     \"points\": " << p.points << ", \"depth_compared\": " << p.depth.compared
-         << ", \"depth_median_abs_relative\": " << JsonNumber(p.depth.compared ? p.depth.median_abs_relative : NAN)
-         << ", \"depth_within_5_percent\": " << JsonNumber(p.depth.compared ? p.depth.within_5_percent : NAN)
+         << ", \"depth_median_abs_relative\": "
+         << JsonNumber(p.depth.compared ? p.depth.median_abs_relative : NAN)
+         << ", \"depth_within_5_percent\": "
+         << JsonNumber(p.depth.compared ? p.depth.within_5_percent : NAN)
          << ", \"depth_rms_m\": " << JsonNumber(p.depth.compared ? p.depth.rms_m : NAN)
          << ", \"depth_bias_m\": " << JsonNumber(p.depth.compared ? p.depth.bias_m : NAN)
-         << ", \"depth_within_3_sigma\": " << JsonNumber(p.depth.compared ? p.depth.within_3_sigma : NAN)
-         << ", \"depth_beyond_5_sigma\": " << JsonNumber(p.depth.compared ? p.depth.beyond_5_sigma : NAN)
-         << ", \"depth_within_1_sigma\": " << JsonNumber(p.depth.compared ? p.depth.within_1_sigma : NAN)
+         << ", \"depth_within_3_sigma\": "
+         << JsonNumber(p.depth.compared ? p.depth.within_3_sigma : NAN)
+         << ", \"depth_beyond_5_sigma\": "
+         << JsonNumber(p.depth.compared ? p.depth.beyond_5_sigma : NAN)
+         << ", \"depth_within_1_sigma\": "
+         << JsonNumber(p.depth.compared ? p.depth.within_1_sigma : NAN)
          << ", \"depth_z_rms\": " << JsonNumber(p.depth.compared ? p.depth.z_rms : NAN)
          << ", \"true_baseline_m\": " << JsonNumber(p.true_baseline_m)
-         << ",\n     \"rotation_error_axes_deg\": [" << JsonNumber(p.rotation_error_axes_deg.x()) << ", "
-         << JsonNumber(p.rotation_error_axes_deg.y()) << ", " << JsonNumber(p.rotation_error_axes_deg.z()) << "]"
+         << ",\n     \"rotation_error_axes_deg\": [" << JsonNumber(p.rotation_error_axes_deg.x())
+         << ", " << JsonNumber(p.rotation_error_axes_deg.y()) << ", "
+         << JsonNumber(p.rotation_error_axes_deg.z()) << "]"
          << ",\n     \"depth_bands\": [";
     for (size_t b = 0; b < p.depth.bands.size(); ++b) {
       const DepthComparison::Band& odometry = p.depth.bands[b];
       const bool has_true = b < p.depth_true_length.bands.size();
       const DepthComparison::Band true_length = has_true ? p.depth_true_length.bands[b] : DepthComparison::Band();
       json << (b ? ", " : "") << "\n       {\"min_depth_m\": " << JsonNumber(odometry.min_depth_m)
-           << ", \"max_depth_m\": " << JsonNumber(odometry.max_depth_m) << ", \"count\": " << odometry.count
+           << ", \"max_depth_m\": " << JsonNumber(odometry.max_depth_m)
+           << ", \"count\": " << odometry.count
            << ", \"median_abs_relative\": " << JsonNumber(odometry.median_abs_relative)
            << ", \"bias_relative\": " << JsonNumber(odometry.median_relative)
            << ", \"rms_m\": " << JsonNumber(odometry.rms_m)
@@ -283,7 +292,8 @@ std::string SummaryJson(const std::string& bag, const std::vector<PairEvaluation
            << ", \"within_3_sigma\": " << JsonNumber(odometry.within_3_sigma)
            << ", \"beyond_5_sigma\": " << JsonNumber(odometry.beyond_5_sigma)
            << ", \"z_rms\": " << JsonNumber(odometry.z_rms)
-           << ", \"true_length_median_abs_relative\": " << JsonNumber(true_length.median_abs_relative)
+           << ", \"true_length_median_abs_relative\": "
+           << JsonNumber(true_length.median_abs_relative)
            << ", \"true_length_bias_relative\": " << JsonNumber(true_length.median_relative)
            << ", \"true_length_rms_m\": " << JsonNumber(true_length.rms_m) << "}";
     }

@@ -22,7 +22,8 @@ namespace wbs = wide_baseline_stereo;
 
 namespace {
 
-const char kUsage[] = R"(usage: rosrun wide_baseline_stereo wide_baseline_pair --left A.png --right B.png --camera K.yaml --prior PRIOR.yaml --out DIR [options]
+const char kUsage[] =
+    R"(usage: rosrun wide_baseline_stereo wide_baseline_pair --left A.png --right B.png --camera K.yaml --prior PRIOR.yaml --out DIR [options]
   K.yaml      ROS camera_info YAML (as camera_calibration_parsers reads and writes); a distorted
               camera is undistorted first with its K
   PRIOR.yaml  rotation: [qx, qy, qz, qw]  translation: [tx, ty, tz]   (T_cam0_cam1, metres:
@@ -104,14 +105,15 @@ int main(int argc, char** argv) {
     std::cerr << "wide_baseline_pair: " << line.options.at("camera") << ": " << error << "\n";
     return 2;
   }
-  const wbs::PairResult pair =
-      wbs::ProcessPair(left, right, camera, distortion, prior, options, wbs::PairStages::kAll, baseline_std_m);
+  const wbs::PairResult pair = wbs::ProcessPair(left, right, camera, distortion, prior, options,
+                                                wbs::PairStages::kAll, baseline_std_m);
   std::filesystem::create_directories(line.options.at("out"));
   const std::string out = line.options.at("out");
   const std::string path = out + "/motion.json";
   const wbs::MotionResult& result = pair.motion;
-  std::ofstream(path) << wbs::MotionJson(prior, result, &pair.rectification,
-                                         pair.rectification.ok ? pair.uncertainty.baseline_std_m : NAN);
+  std::ofstream(path) << wbs::MotionJson(
+      prior, result, &pair.rectification,
+      pair.rectification.ok ? pair.uncertainty.baseline_std_m : NAN);
   const auto& d = result.diagnostics;
   std::cout << (result.ok ? "refined" : "not refined: " + d.failure) << "; " << d.matching.features
             << " features, " << d.matching.after_neighbours << " matches, " << d.ransac_inliers
@@ -139,9 +141,9 @@ int main(int argc, char** argv) {
   const wbs::DisparityResult& disparity = pair.disparity;
   wbs::WritePfm(out + "/disparity.pfm", disparity.disparity);
   wbs::WritePfm(out + "/sigma.pfm", disparity.sigma);
-  wbs::WritePfm(out + "/range_std.pfm", wbs::RangeStdImage(disparity.disparity, disparity.sigma,
-                                                           rectification.K_rectified, rectification.baseline_m,
-                                                           pair.uncertainty));
+  wbs::WritePfm(out + "/range_std.pfm",
+                wbs::RangeStdImage(disparity.disparity, disparity.sigma, rectification.K_rectified,
+                                   rectification.baseline_m, pair.uncertainty));
   cv::imwrite(out + "/disparity.png", wbs::ColourDisparity(disparity.disparity, pair.max_disparity));
   if (!pair.points.empty() && !wbs::WritePly(out + "/points.ply", pair.points)) {
     std::cerr << "wide_baseline_pair: cannot write " << out << "/points.ply\n";

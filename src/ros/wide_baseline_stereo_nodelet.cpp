@@ -185,7 +185,8 @@ void WideBaselineStereoNodelet::OnOdometry(const nav_msgs::OdometryConstPtr& odo
   for (int i = 0; i < 3; ++i) {
     for (int j = 0; j < 3; ++j) position_covariance(i, j) = odometry->pose.covariance[6 * i + j];
   }
-  const std::string problem = odometry_.Add(odometry->header.stamp.toSec(), pose, position_covariance);
+  const std::string problem =
+      odometry_.Add(odometry->header.stamp.toSec(), pose, position_covariance);
   odometry_child_frame_ = odometry->child_frame_id;
   if (!waiting_for_odometry_.empty()) RetryWaitingFrames();
   if (!problem.empty()) {
@@ -260,8 +261,9 @@ void WideBaselineStereoNodelet::ApplyGyroPrior(PairJob* job) {
   job->options.motion.bundle.prior_rotation_sigma_deg = job->gyro_sigma_deg;
 }
 
-bool WideBaselineStereoNodelet::CameraPose(const std_msgs::Header& header, Eigen::Isometry3d* T_odom_camera,
-                                           std::string* why, Eigen::Matrix3d* position_covariance) {
+bool WideBaselineStereoNodelet::CameraPose(const std_msgs::Header& header,
+                                           Eigen::Isometry3d* T_odom_camera, std::string* why,
+                                           Eigen::Matrix3d* position_covariance) {
   if (position_covariance != nullptr) position_covariance->setZero();
   const std::string camera_frame = interface_.camera_frame.empty() ? header.frame_id : interface_.camera_frame;
   if (camera_frame.empty()) {
@@ -276,8 +278,8 @@ bool WideBaselineStereoNodelet::CameraPose(const std_msgs::Header& header, Eigen
       return true;
     }
     Eigen::Isometry3d T_odom_base;
-    if (!odometry_.Interpolate(header.stamp.toSec(), &T_odom_base, interface_.max_odom_extrapolation_s,
-                               position_covariance)) {
+    if (!odometry_.Interpolate(header.stamp.toSec(), &T_odom_base,
+                               interface_.max_odom_extrapolation_s, position_covariance)) {
       *why = odometry_.size() == 0 ? "no odometry received yet"
                                    : "no odometry within " + std::to_string(interface_.max_odom_extrapolation_s) +
                                          " s of the image stamp " + std::to_string(header.stamp.toSec());
@@ -458,9 +460,9 @@ void WideBaselineStereoNodelet::BufferFrame(WaitingFrame waiting, bool retried) 
   job.options = pipeline_;
   job.arrival = arrival;
   job.prior = job.earlier.T_odom_camera.inverse() * job.later.T_odom_camera;
-  job.baseline_std_m =
-      BaselineStdFromOdometry(job.later.T_odom_camera.translation() - job.earlier.T_odom_camera.translation(),
-                              job.earlier.position_covariance, job.later.position_covariance);
+  job.baseline_std_m = BaselineStdFromOdometry(
+      job.later.T_odom_camera.translation() - job.earlier.T_odom_camera.translation(),
+      job.earlier.position_covariance, job.later.position_covariance);
   ApplyGyroPrior(&job);
   bool dropped = false;
   {
@@ -518,8 +520,8 @@ void WideBaselineStereoNodelet::WorkerLoop() {
     const PairStages stages = StagesWanted();
     PairResult result;
     try {
-      result = ProcessPair(job.earlier.image, job.later.image, job.camera, job.distortion, job.prior, job.options,
-                           stages, job.baseline_std_m);
+      result = ProcessPair(job.earlier.image, job.later.image, job.camera, job.distortion,
+                           job.prior, job.options, stages, job.baseline_std_m);
     } catch (const std::exception& exception) {
       // The core checks its input; this is the last line, so one bad pair never ends the traverse.
       result.failed_stage = "exception";
@@ -586,11 +588,12 @@ void WideBaselineStereoNodelet::Publish(const PairJob& job, const PairResult& re
     sensor_msgs::PointCloud2Modifier modifier(cloud);
     // range (from the left camera) lets rviz colour the cloud by distance.
     // range_std: all three sources; range_std_matching: sigma_d's alone (docs/uncertainty.md).
-    modifier.setPointCloud2Fields(7, "x", 1, sensor_msgs::PointField::FLOAT32, "y", 1,
-                                  sensor_msgs::PointField::FLOAT32, "z", 1, sensor_msgs::PointField::FLOAT32,
-                                  "intensity", 1, sensor_msgs::PointField::FLOAT32, "range", 1,
-                                  sensor_msgs::PointField::FLOAT32, "range_std", 1, sensor_msgs::PointField::FLOAT32,
-                                  "range_std_matching", 1, sensor_msgs::PointField::FLOAT32);
+    modifier.setPointCloud2Fields(
+        7, "x", 1, sensor_msgs::PointField::FLOAT32, "y", 1, sensor_msgs::PointField::FLOAT32, "z",
+        1, sensor_msgs::PointField::FLOAT32, "intensity", 1, sensor_msgs::PointField::FLOAT32,
+        "range", 1, sensor_msgs::PointField::FLOAT32, "range_std", 1,
+        sensor_msgs::PointField::FLOAT32, "range_std_matching", 1,
+        sensor_msgs::PointField::FLOAT32);
     modifier.resize(result.points.size());
     sensor_msgs::PointCloud2Iterator<float> x(cloud, "x"), y(cloud, "y"), z(cloud, "z"),
         intensity(cloud, "intensity"), range(cloud, "range"), range_std(cloud, "range_std"),

@@ -83,8 +83,8 @@ class WideBaselineStereoNodelet : public nodelet::Nodelet {
   void OnReconfigure(WideBaselineStereoConfig& config, uint32_t level);
   /// The optical frame's pose in odom at the image's stamp, and (topic odometry only; else
   /// zero) the odometry's position covariance there.
-  bool CameraPose(const std_msgs::Header& header, Eigen::Isometry3d* T_odom_camera, std::string* why,
-                  Eigen::Matrix3d* position_covariance = nullptr);
+  bool CameraPose(const std_msgs::Header& header, Eigen::Isometry3d* T_odom_camera,
+                  std::string* why, Eigen::Matrix3d* position_covariance = nullptr);
   void WorkerLoop();
   void Publish(const PairJob& job, const PairResult& result);
   void Reject(const std::string& key, const std::string& reason);

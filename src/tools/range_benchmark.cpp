@@ -71,13 +71,15 @@ struct ModeStats {
   std::vector<wbs::DepthError> odometry, true_length;
   std::vector<BandTerms> terms = std::vector<BandTerms>(wbs::DepthBandEdges().size() - 1);
   double disparity_squares = 0, normalised_squares = 0, normalised_inside_squares = 0;
-  long disparity_count = 0, normalised_inside = 0, normalised_beyond = 0;  // |e / sigma_d| <= 5, > 5
+  long disparity_count = 0, normalised_inside = 0,
+       normalised_beyond = 0;  // |e / sigma_d| <= 5, > 5
   std::vector<long> fractions = std::vector<long>(10, 0);
 };
 
 // How sigma_Z splits, by estimated depth band (every 4th point).
-void AddTerms(const std::vector<wbs::TriangulatedPoint>& points, const wbs::Rectification& rectification,
-              const wbs::PairUncertainty& uncertainty, ModeStats* stats) {
+void AddTerms(const std::vector<wbs::TriangulatedPoint>& points,
+              const wbs::Rectification& rectification, const wbs::PairUncertainty& uncertainty,
+              ModeStats* stats) {
   const std::vector<double>& edges = wbs::DepthBandEdges();
   const Eigen::Matrix3d& K = rectification.K_rectified;
   const double fB = K(0, 0) * rectification.baseline_m;
@@ -89,8 +91,10 @@ void AddTerms(const std::vector<wbs::TriangulatedPoint>& points, const wbs::Rect
     if (upper == edges.begin() || upper == edges.end()) continue;
     BandTerms& band = stats->terms[static_cast<size_t>(upper - edges.begin()) - 1];
     const double d = fB / point.z;
-    const double x = K(0, 0) * point.x / point.z + K(0, 2), y = K(1, 1) * point.y / point.z + K(1, 2);
-    const double motion = wbs::DepthStandardDeviation(K, rectification.baseline_m, x, y, d, 0.0, motion_only).total;
+    const double x = K(0, 0) * point.x / point.z + K(0, 2),
+                 y = K(1, 1) * point.y / point.z + K(1, 2);
+    const double motion =
+        wbs::DepthStandardDeviation(K, rectification.baseline_m, x, y, d, 0.0, motion_only).total;
     band.matching.push_back(point.range_sigma_matching / point.z);
     band.motion.push_back(motion / point.z);
     band.baseline.push_back(uncertainty.baseline_std_m / rectification.baseline_m);
@@ -158,7 +162,8 @@ int main(int argc, char** argv) {
   }
   for (const auto& [key, target] :
        {std::make_pair(std::string("pairs"), wbs::OptionField{"pairs", &pairs}),
-        std::make_pair(std::string("heading_sign"), wbs::OptionField{"heading_sign", &heading_sign}),
+        std::make_pair(std::string("heading_sign"),
+                       wbs::OptionField{"heading_sign", &heading_sign}),
         std::make_pair(std::string("scale_std_percent"),
                        wbs::OptionField{"scale_std_percent", &scale_std_percent})}) {
     const std::string problem =
@@ -205,11 +210,12 @@ int main(int argc, char** argv) {
       wbs::LoadYamlSections(config + "/wide_baseline_stereo.yaml", pipeline.Sections());
   // Any pipeline key overrides the YAML, e.g. --dense_refinement.enabled false.
   const std::string applied =
-      loaded.empty() ? wbs::ApplyCommandLine(line,
-                                             {"pairs", "config_dir", "heading_sign", "modes",
-                                              "scenarios", "json", "motion_only", "scale_std_percent", "sigma_model"},
-                                             pipeline.Fields())
-                     : loaded;
+      loaded.empty()
+          ? wbs::ApplyCommandLine(line,
+                                  {"pairs", "config_dir", "heading_sign", "modes", "scenarios",
+                                   "json", "motion_only", "scale_std_percent", "sigma_model"},
+                                  pipeline.Fields())
+          : loaded;
   if (!applied.empty()) {
     std::cerr << applied << "\n";
     return 2;
@@ -243,7 +249,8 @@ int main(int argc, char** argv) {
       odometry.drift_percent = 3.0;
       if (scale_std_percent > 0) {
         std::mt19937_64 random(4000 + seed);
-        odometry.drift_percent = scale_std_percent * std::normal_distribution<double>(0.0, 1.0)(random);
+        odometry.drift_percent =
+            scale_std_percent * std::normal_distribution<double>(0.0, 1.0)(random);
       }
       odometry.heading_drift_deg_per_m =
           heading_sign * 1.0 / (frames[second].distance_m - frames[first].distance_m);
@@ -375,13 +382,15 @@ int main(int argc, char** argv) {
         wbs::PairUncertainty uncertainty;
         uncertainty.baseline_std_m =
             pipeline.triangulation.baseline_std_fraction * rectification.baseline_m;
-        uncertainty.motion_covariance = wbs::RectifiedMotionCovariance(rectification, T, motion_covariance);
+        uncertainty.motion_covariance =
+            wbs::RectifiedMotionCovariance(rectification, T, motion_covariance);
         if (sigma_model == "matching") {
           uncertainty.baseline_std_m = 0;
           uncertainty.motion_covariance.setZero();
         }
         // The motion's actual error on the same five terms, against its stated sigma.
-        const Eigen::Matrix<double, 5, 1> motion_error = wbs::RectifiedMotionError(rectification, truth);
+        const Eigen::Matrix<double, 5, 1> motion_error =
+            wbs::RectifiedMotionError(rectification, truth);
         for (int k = 0; k < 5; ++k) {
           const double variance = uncertainty.motion_covariance(k, k);
           if (variance > 0) stats.motion_z[k].push_back(motion_error(k) / std::sqrt(variance));
@@ -400,8 +409,8 @@ int main(int argc, char** argv) {
             wbs::TruthDepthErrors(points, rectification.T_cam0_left_rectified, camera, f0.depth);
         stats.odometry.insert(stats.odometry.end(), errors.begin(), errors.end());
         const std::vector<wbs::DepthError> true_errors =
-            wbs::TruthDepthErrors(image_points, rectification.T_cam0_left_rectified, camera, f0.depth,
-                                  truth.translation().norm() / T.translation().norm());
+            wbs::TruthDepthErrors(image_points, rectification.T_cam0_left_rectified, camera,
+                                  f0.depth, truth.translation().norm() / T.translation().norm());
         stats.true_length.insert(stats.true_length.end(), true_errors.begin(), true_errors.end());
         AddTerms(points, rectification, uncertainty, &stats);
         AddDisparityQuality(rectification, disparity, camera, swapped ? f1.depth : f0.depth,
@@ -414,7 +423,8 @@ int main(int argc, char** argv) {
         "\n== %s (frames %d-%d, baseline %.2f m), %d pairs; odometry scale %s, %+.0f deg heading "
         "over the pair; stated sigma_B %.1f %%\n",
         scenario_entry.name.c_str(), scenario_entry.first, scenario_entry.second, baseline, pairs,
-        scale_std_percent > 0 ? ("N(0, " + std::to_string(scale_std_percent) + " %)").c_str() : "+3 %",
+        scale_std_percent > 0 ? ("N(0, " + std::to_string(scale_std_percent) + " %)").c_str()
+                              : "+3 %",
         heading_sign, 100 * pipeline.triangulation.baseline_std_fraction);
     json << (first_scenario ? "" : ",") << "\n \"" << scenario_entry.name
          << "\": {\"baseline_m\": " << wbs::JsonNumber(baseline) << ", \"modes\": {";
@@ -436,16 +446,18 @@ int main(int argc, char** argv) {
         for (double v : values) squares += v * v;
         return values.empty() ? NAN : std::sqrt(squares / values.size());
       };
-      std::printf("     motion error / its sigma, RMS over pairs: rotation x %.2f y(yaw) %.2f z %.2f, "
-                  "centre y %.2f z %.2f\n",
-                  rms(s.motion_z[0]), rms(s.motion_z[1]), rms(s.motion_z[2]), rms(s.motion_z[3]),
-                  rms(s.motion_z[4]));
+      std::printf(
+          "     motion error / its sigma, RMS over pairs: rotation x %.2f y(yaw) %.2f z %.2f, "
+          "centre y %.2f z %.2f\n",
+          rms(s.motion_z[0]), rms(s.motion_z[1]), rms(s.motion_z[2]), rms(s.motion_z[3]),
+          rms(s.motion_z[4]));
       std::printf("     %-11s %8s | %-52s | %-52s | %s\n", "band m", "points",
                   "odometry length, full sigma: med|e| bias RMS m", "true length, image sigma",
                   "sigma_Z / Z median: matching motion baseline");
-      std::printf("     %-11s %8s | %7s %7s %8s %5s %5s %5s %5s %5s | %7s %7s %8s %5s %5s %5s %5s %5s |\n", "",
-                  "", "med|e|", "bias", "RMS m", "1s", "2s", "3s", ">5s", "zRMS", "med|e|", "bias", "RMS m", "1s",
-                  "2s", "3s", ">5s", "zRMS");
+      std::printf(
+          "     %-11s %8s | %7s %7s %8s %5s %5s %5s %5s %5s | %7s %7s %8s %5s %5s %5s %5s %5s |\n",
+          "", "", "med|e|", "bias", "RMS m", "1s", "2s", "3s", ">5s", "zRMS", "med|e|", "bias",
+          "RMS m", "1s", "2s", "3s", ">5s", "zRMS");
       json << (first_mode ? "" : ",") << "\n  \"" << mode << "\": {\"ok\": " << s.ok
            << ", \"pairs\": " << s.pairs
            << ", \"rotation_error_deg\": " << wbs::JsonNumber(Median(s.rotation_deg))
@@ -484,14 +496,19 @@ int main(int argc, char** argv) {
             z_matching.push_back(std::abs(e.error_m) / e.sigma_matching_m);
           }
           if (relative.size() < 200) continue;
-          for (auto* values : {&relative, &z, &z_matching}) std::sort(values->begin(), values->end());
-          auto at = [](const std::vector<double>& v, double q) { return v[static_cast<size_t>(q * (v.size() - 1))]; };
-          std::fprintf(stderr, "  %s %s %.0f-%.0f |e|/Z p50 %.4f p68 %.4f p90 %.4f p95 %.4f p99 %.4f; |z| p50 %.2f p68 %.2f "
+          for (auto* values : {&relative, &z, &z_matching})
+            std::sort(values->begin(), values->end());
+          auto at = [](const std::vector<double>& v, double q) {
+            return v[static_cast<size_t>(q * (v.size() - 1))];
+          };
+          std::fprintf(stderr,
+                       "  %s %s %.0f-%.0f |e|/Z p50 %.4f p68 %.4f p90 %.4f p95 %.4f p99 %.4f; |z| "
+                       "p50 %.2f p68 %.2f "
                        "p90 %.2f p95 %.2f; |z_matching| p50 %.2f p68 %.2f p90 %.2f\n",
-                       scenario_entry.name.c_str(), mode.c_str(), edges[b], edges[b + 1], at(relative, 0.5),
-                       at(relative, 0.68), at(relative, 0.9), at(relative, 0.95), at(relative, 0.99), at(z, 0.5),
-                       at(z, 0.68), at(z, 0.9), at(z, 0.95), at(z_matching, 0.5), at(z_matching, 0.68),
-                       at(z_matching, 0.9));
+                       scenario_entry.name.c_str(), mode.c_str(), edges[b], edges[b + 1],
+                       at(relative, 0.5), at(relative, 0.68), at(relative, 0.9), at(relative, 0.95),
+                       at(relative, 0.99), at(z, 0.5), at(z, 0.68), at(z, 0.9), at(z, 0.95),
+                       at(z_matching, 0.5), at(z_matching, 0.68), at(z_matching, 0.9));
         }
       }
       for (size_t b = 0; b < odometry.bands.size(); ++b) {
@@ -499,17 +516,22 @@ int main(int argc, char** argv) {
         const wbs::DepthComparison::Band& t = image.bands[b];
         if (o.count < 200) continue;
         const BandTerms& terms = s.terms[b];
-        std::printf("     %4.0f-%-6.0f %8d | %6.2f%% %+6.2f%% %8.2f %5.3f %5.3f %5.3f %5.3f %5.2f | %6.2f%% %+6.2f%% "
-                    "%8.2f %5.3f %5.3f %5.3f %5.3f %5.2f | %.3f%% %.3f%% %.3f%%\n",
-                    o.min_depth_m, o.max_depth_m, o.count, 100 * o.median_abs_relative, 100 * o.median_relative,
-                    o.rms_m, o.within_1_sigma, o.within_2_sigma, o.within_3_sigma, o.beyond_5_sigma, o.z_rms,
-                    100 * t.median_abs_relative, 100 * t.median_relative, t.rms_m, t.within_1_sigma,
-                    t.within_2_sigma, t.within_3_sigma, t.beyond_5_sigma, t.z_rms, 100 * Median(terms.matching),
-                    100 * Median(terms.motion), 100 * Median(terms.baseline));
-        json << (first_band ? "" : ", ") << "{\"min_m\": " << o.min_depth_m << ", \"max_m\": " << o.max_depth_m
-             << ", \"points\": " << o.count << ", \"odometry_length\": " << band_json(o)
-             << ", \"true_length\": " << band_json(t) << ", \"sigma_fraction_of_z_median\": {\"matching\": "
-             << wbs::JsonNumber(Median(terms.matching)) << ", \"motion\": " << wbs::JsonNumber(Median(terms.motion))
+        std::printf(
+            "     %4.0f-%-6.0f %8d | %6.2f%% %+6.2f%% %8.2f %5.3f %5.3f %5.3f %5.3f %5.2f | "
+            "%6.2f%% %+6.2f%% "
+            "%8.2f %5.3f %5.3f %5.3f %5.3f %5.2f | %.3f%% %.3f%% %.3f%%\n",
+            o.min_depth_m, o.max_depth_m, o.count, 100 * o.median_abs_relative,
+            100 * o.median_relative, o.rms_m, o.within_1_sigma, o.within_2_sigma, o.within_3_sigma,
+            o.beyond_5_sigma, o.z_rms, 100 * t.median_abs_relative, 100 * t.median_relative,
+            t.rms_m, t.within_1_sigma, t.within_2_sigma, t.within_3_sigma, t.beyond_5_sigma,
+            t.z_rms, 100 * Median(terms.matching), 100 * Median(terms.motion),
+            100 * Median(terms.baseline));
+        json << (first_band ? "" : ", ") << "{\"min_m\": " << o.min_depth_m
+             << ", \"max_m\": " << o.max_depth_m << ", \"points\": " << o.count
+             << ", \"odometry_length\": " << band_json(o) << ", \"true_length\": " << band_json(t)
+             << ", \"sigma_fraction_of_z_median\": {\"matching\": "
+             << wbs::JsonNumber(Median(terms.matching))
+             << ", \"motion\": " << wbs::JsonNumber(Median(terms.motion))
              << ", \"baseline\": " << wbs::JsonNumber(Median(terms.baseline)) << "}}";
         first_band = false;
       }
@@ -525,9 +547,11 @@ int main(int argc, char** argv) {
       json << "}}";
       const long n = std::max(1L, s.disparity_count);
       std::printf(
-          "\n     disparity vs truth (|e| < 3 px): RMS %.3f px over %ld px, RMS(e / sigma_d) %.2f, over "
+          "\n     disparity vs truth (|e| < 3 px): RMS %.3f px over %ld px, RMS(e / sigma_d) %.2f, "
+          "over "
           "|e / sigma_d| <= 5 %.2f (%.1f %% beyond); fractional parts:",
-          std::sqrt(s.disparity_squares / n), s.disparity_count, std::sqrt(s.normalised_squares / n),
+          std::sqrt(s.disparity_squares / n), s.disparity_count,
+          std::sqrt(s.normalised_squares / n),
           std::sqrt(s.normalised_inside_squares / std::max(1L, s.normalised_inside)),
           100.0 * s.normalised_beyond / std::max(1L, s.normalised_inside + s.normalised_beyond));
       for (long f : s.fractions) std::printf(" %.3f", static_cast<double>(f) / n);

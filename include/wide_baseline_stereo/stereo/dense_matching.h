@@ -36,19 +36,20 @@ struct DenseMatchOptions {
   double outlier_probability = 0.15; // ml: weight of the constant density (occlusion, no match)
   double min_mean_log_likelihood = -1.0;  // ml: prune where the window's mean is lower; the
                                           // floor is log(outlier_probability) = -1.9
-  double max_sigma_px = 1.0;         // ml: prune where sigma_d (before the slant term) is larger
-  double sigma_calibration = 1.6;    // ml, ml_sgm: sigma_d's factor sqrt(N / N_eff) for the window's
-                                     // correlated pixels, measured on the simulator (config/)
-  double min_sigma_px = 0.02;        // ml, ml_sgm: floor of sigma_d (quantisation, resampling)
-  double sigma_slant_factor = 0.3;   // ml, ml_sgm: sigma_d also holds this times r |grad d|, the
-                                     // spread a flat window meets on slanted terrain; 0 = off
+  double max_sigma_px = 1.0;        // ml: prune where sigma_d (before the slant term) is larger
+  double sigma_calibration = 1.6;   // ml, ml_sgm: sigma_d's factor sqrt(N / N_eff) for the window's
+                                    // correlated pixels, measured on the simulator (config/)
+  double min_sigma_px = 0.02;       // ml, ml_sgm: floor of sigma_d (quantisation, resampling)
+  double sigma_slant_factor = 0.3;  // ml, ml_sgm: sigma_d also holds this times r |grad d|, the
+                                    // spread a flat window meets on slanted terrain; 0 = off
   double min_likelihood_margin = 0.005; // ml: prune where the best disparity's mean
                                         // log-likelihood beats the next non-adjacent peak by less
   int speckle_window_px = 100;       // all: regions smaller than this (px) are removed
   double speckle_range_px = 2.0;     //   when their disparity varies within this range
   bool left_right_check = true;      // ml, ml_sgm: drop pixels whose right-view match disagrees
   double left_right_tolerance_px = 1.0;
-  bool left_right_require_match = true;  // ml_sgm: false keeps pixels whose mirrored match was pruned
+  bool left_right_require_match =
+      true;                          // ml_sgm: false keeps pixels whose mirrored match was pruned
   int uniqueness_ratio = 10;         // sgbm/bm, OpenCV percent
   int subpixel_iterations = 0;       // ml, ml_sgm: Gauss-Newton steps on the resampled window after
                                      // the parabola (0 = the parabola alone)

@@ -39,7 +39,7 @@ struct BufferedFrame {
   double stamp_s = 0.0;
   cv::Mat image;                          // CV_8UC1
   Eigen::Isometry3d T_odom_camera = Eigen::Isometry3d::Identity();  // optical frame in odom
-  Eigen::Matrix3d position_covariance = Eigen::Matrix3d::Zero();     // odometry's, m^2 (0: unknown)
+  Eigen::Matrix3d position_covariance = Eigen::Matrix3d::Zero();    // odometry's, m^2 (0: unknown)
   std::string frame_id;
 };
 
@@ -89,9 +89,9 @@ class PoseHistory {
       : max_span_s_(max_span_s), max_poses_(max_poses), max_speed_mps_(max_speed_mps) {}
   /// "" or why the pose was refused: not finite, not a rotation, or a duplicate stamp. A pose
   /// older than the newest (a bag loop or a clock reset) or more than 0.5 m beyond what
-  /// `max_speed_mps` allows from it (a jump: an odometry reset or relocalisation) clears the history first and is kept; the
-  /// text then contains "cleared".
-  /// `position_covariance`: the pose's position covariance (m^2, odometry frame), zero if unknown.
+  /// `max_speed_mps` allows from it (a jump: an odometry reset or relocalisation) clears the
+  /// history first and is kept; the text then contains "cleared". `position_covariance`: the pose's
+  /// position covariance (m^2, odometry frame), zero if unknown.
   std::string Add(double stamp_s, const Eigen::Isometry3d& pose,
                   const Eigen::Matrix3d& position_covariance = Eigen::Matrix3d::Zero());
   /// false when `stamp_s` is outside the span held (beyond `max_extrapolation_s`). The position
@@ -119,7 +119,8 @@ class PoseHistory {
 /// the frames along the baseline is the uncertainty of the distance driven. NaN where the
 /// covariances are unknown (zero), not finite, or did not grow: the caller then falls back on
 /// triangulation.baseline_std_fraction.
-double BaselineStdFromOdometry(const Eigen::Vector3d& baseline_in_odom, const Eigen::Matrix3d& earlier_covariance,
+double BaselineStdFromOdometry(const Eigen::Vector3d& baseline_in_odom,
+                               const Eigen::Matrix3d& earlier_covariance,
                                const Eigen::Matrix3d& later_covariance);
 
 }  // namespace wide_baseline_stereo

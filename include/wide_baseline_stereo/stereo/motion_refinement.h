@@ -173,7 +173,7 @@ struct DenseRefinementOptions {
   double max_position_std_px = 0.2; // drop matches whose affine fit is less precise
   int max_iterations = 3;
   double stop_rotation_change_deg = 0.0005;
-  double covariance_scale = 2.0;    // bundle.covariance_scale for the dense correspondences
+  double covariance_scale = 2.0;  // bundle.covariance_scale for the dense correspondences
   std::vector<OptionField> Fields();
   std::string Check() const;
 };
@@ -250,7 +250,8 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
 /// The motion moved by `delta` in the tangent space of MotionResult::covariance: the rotation
 /// vector of cam1_from_cam0 plus delta[0..2] (rad), its unit translation moved on the sphere by
 /// delta[3..4] (Ceres' SphereManifold), the baseline length kept.
-Eigen::Isometry3d PerturbMotion(const Eigen::Isometry3d& T_cam0_cam1, const Eigen::Matrix<double, 5, 1>& delta);
+Eigen::Isometry3d PerturbMotion(const Eigen::Isometry3d& T_cam0_cam1,
+                                const Eigen::Matrix<double, 5, 1>& delta);
 
 /// The whole pipeline on two CV_8UC1 images of one camera.
 MotionResult RefineMotion(const cv::Mat& gray0, const cv::Mat& gray1, const PinholeCamera& camera,
@@ -268,11 +269,13 @@ std::string LoadMotionOptions(const std::string& path, MotionOptions* options);
 
 /// Reads `rotation: [qx, qy, qz, qw]` and `translation: [tx, ty, tz]` (T_cam0_cam1), and, if
 /// asked for, the optional `baseline_std_m: S` (the odometry's sigma of the length; NaN if absent).
-std::string ReadPoseYaml(const std::string& path, Eigen::Isometry3d* pose, double* baseline_std_m = nullptr);
+std::string ReadPoseYaml(const std::string& path, Eigen::Isometry3d* pose,
+                         double* baseline_std_m = nullptr);
 
 /// A Strecha et al. (2008) `.camera` file: K (3 lines), distortion (1), R camera-to-world (3),
 /// C the centre in the world (1). False if it cannot be read.
-bool ReadStrechaCamera(const std::string& path, Eigen::Matrix3d* K, Eigen::Isometry3d* world_from_camera);
+bool ReadStrechaCamera(const std::string& path, Eigen::Matrix3d* K,
+                       Eigen::Isometry3d* world_from_camera);
 
 struct Rectification;
 /// {"prior": {...}, "refined": {"rotation": [qx, qy, qz, qw], "translation": [...]},

@@ -47,7 +47,7 @@ struct PairResult {
   cv::Mat left_rect, right_rect;    // CV_8UC1 rectified views (left may be frame 1: see swapped)
   int min_disparity = 0, max_disparity = 0;  // px, the searched range
   DisparityResult disparity;
-  PairUncertainty uncertainty;      // the motion's and the baseline's, behind every range_sigma
+  PairUncertainty uncertainty;  // the motion's and the baseline's, behind every range_sigma
   std::vector<TriangulatedPoint> points;  // left rectified optical frame
   double seconds_motion = 0, seconds_rectify = 0, seconds_disparity = 0, seconds_triangulate = 0;
 };
@@ -57,7 +57,8 @@ struct PairResult {
 /// odometry's standard deviation of that length (NaN or 0: triangulation.baseline_std_fraction
 /// of it).
 PairResult ProcessPair(const cv::Mat& gray0, const cv::Mat& gray1, const PinholeCamera& camera,
-                       const std::vector<double>& distortion, const Eigen::Isometry3d& prior_T_cam0_cam1,
+                       const std::vector<double>& distortion,
+                       const Eigen::Isometry3d& prior_T_cam0_cam1,
                        const PairPipelineOptions& options, PairStages stages = PairStages::kAll,
                        double baseline_std_m = std::numeric_limits<double>::quiet_NaN());
 
@@ -92,7 +93,7 @@ struct DepthComparison {
     double rms_relative = NAN;         // RMS of dz / z_true
     double rms_m = NAN;                // RMS of dz
     double within_1_sigma = NAN, within_2_sigma = NAN, within_3_sigma = NAN;  // as above,
-    double beyond_5_sigma = NAN, z_rms = NAN;                                  // within the band
+    double beyond_5_sigma = NAN, z_rms = NAN;                                 // within the band
   };
   std::vector<Band> bands;
 };
@@ -104,12 +105,13 @@ struct DepthError {
 /// The points that project onto a finite truth depth (the others counted in `outside`), as
 /// CompareToTruthDepth compares them.
 std::vector<DepthError> TruthDepthErrors(const std::vector<TriangulatedPoint>& points,
-                                         const Eigen::Isometry3d& T_truth_points, const PinholeCamera& camera,
-                                         const cv::Mat& truth_depth, double baseline_scale = 1.0,
-                                         int* outside = nullptr);
+                                         const Eigen::Isometry3d& T_truth_points,
+                                         const PinholeCamera& camera, const cv::Mat& truth_depth,
+                                         double baseline_scale = 1.0, int* outside = nullptr);
 /// The figures of DepthComparison over any set of errors (of one pair or pooled over many).
-DepthComparison SummariseDepthErrors(const std::vector<DepthError>& errors, double min_truth_depth_m = 0.0,
-                                     double max_truth_depth_m = std::numeric_limits<double>::infinity());
+DepthComparison SummariseDepthErrors(
+    const std::vector<DepthError>& errors, double min_truth_depth_m = 0.0,
+    double max_truth_depth_m = std::numeric_limits<double>::infinity());
 /// 3, 10, 30, 100, 300, 1000, 3000 m: the edges of the bands every range figure is given in.
 const std::vector<double>& DepthBandEdges();
 /// Only points whose true depth lies in [min_truth_depth_m, max_truth_depth_m] are compared.

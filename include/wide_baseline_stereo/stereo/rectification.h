@@ -51,16 +51,16 @@ Eigen::Matrix<double, 5, 1> RectifiedMotionError(const Rectification& rectificat
 /// The motion's 5x5 covariance (MotionResult::covariance, in PerturbMotion's tangent space at
 /// `T_cam0_cam1`, the motion `rectification` was made from) carried to RectifiedMotionError's
 /// five terms. NaN stays NaN.
-Eigen::Matrix<double, 5, 5> RectifiedMotionCovariance(const Rectification& rectification,
-                                                      const Eigen::Isometry3d& T_cam0_cam1,
-                                                      const Eigen::Matrix<double, 5, 5>& covariance);
+Eigen::Matrix<double, 5, 5> RectifiedMotionCovariance(
+    const Rectification& rectification, const Eigen::Isometry3d& T_cam0_cam1,
+    const Eigen::Matrix<double, 5, 5>& covariance);
 
 /// How the measured disparity at left rectified pixel (x, y) with disparity d (px) moves with
 /// RectifiedMotionError's five terms: the right view's rotation shifts it by f (1 + u_r^2) about
 /// y, -f u_r v about x and -f v about z (u_r = (x - d - cx) / f, v = (y - cy) / f), and its
 /// centre's offset along the optical axis by u_r d; the offset along y moves only rows.
-Eigen::Matrix<double, 1, 5> DisparityMotionJacobian(const Eigen::Matrix3d& K_rectified, double x, double y,
-                                                    double d);
+Eigen::Matrix<double, 1, 5> DisparityMotionJacobian(const Eigen::Matrix3d& K_rectified, double x,
+                                                    double y, double d);
 
 /// Applies the remap tables of view `index` (0 = left) to an image of the original camera.
 cv::Mat RemapView(const Rectification& rectification, int index, const cv::Mat& image);

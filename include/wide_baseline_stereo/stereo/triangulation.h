@@ -59,14 +59,17 @@ struct DepthStd {
   double matching = 0, total = 0;
 };
 /// At left rectified pixel (x, y) with disparity d and its sigma_d (px): of the depth Z.
-DepthStd DepthStandardDeviation(const Eigen::Matrix3d& K_rectified, double baseline_m, double x, double y,
-                                double d, double sigma_d, const PairUncertainty& uncertainty);
+DepthStd DepthStandardDeviation(const Eigen::Matrix3d& K_rectified, double baseline_m, double x,
+                                double y, double d, double sigma_d,
+                                const PairUncertainty& uncertainty);
 /// The same of the range |p| (the error lies along the ray): what range_sigma holds.
-DepthStd RangeStandardDeviation(const Eigen::Matrix3d& K_rectified, double baseline_m, double x, double y,
-                                double d, double sigma_d, const PairUncertainty& uncertainty);
+DepthStd RangeStandardDeviation(const Eigen::Matrix3d& K_rectified, double baseline_m, double x,
+                                double y, double d, double sigma_d,
+                                const PairUncertainty& uncertainty);
 /// range_sigma per left rectified pixel (CV_32F, m; NaN where there is no disparity).
-cv::Mat RangeStdImage(const cv::Mat& disparity, const cv::Mat& sigma, const Eigen::Matrix3d& K_rectified,
-                      double baseline_m, const PairUncertainty& uncertainty);
+cv::Mat RangeStdImage(const cv::Mat& disparity, const cv::Mat& sigma,
+                      const Eigen::Matrix3d& K_rectified, double baseline_m,
+                      const PairUncertainty& uncertainty);
 
 /// Binary PLY (x y z intensity range_sigma) through pcl::io; false if it cannot be written.
 bool WritePly(const std::string& path, const std::vector<TriangulatedPoint>& points);

@@ -23,6 +23,7 @@ pcl::PointCloud<PointXYZIRangeSigma> ToPointCloud(const std::vector<Triangulated
 }  // namespace wide_baseline_stereo
 
 POINT_CLOUD_REGISTER_POINT_STRUCT(wide_baseline_stereo::PointXYZIRangeSigma,
-                                  (float, x, x)(float, y, y)(float, z, z)(float, intensity, intensity)(
+                                  (float, x, x)(float, y, y)(float, z, z)(float, intensity,
+                                                                          intensity)(
                                       float, range_sigma, range_sigma)(float, range_sigma_matching,
-                                                                        range_sigma_matching))
+                                                                       range_sigma_matching))

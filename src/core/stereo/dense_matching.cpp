@@ -70,10 +70,12 @@ struct SubpixelFit {
   bool ok = false;
   float offset = 0, sigma = 0;
 };
-SubpixelFit FitSubpixel(float below, float centre, float above, float samples, const DenseMatchOptions& options) {
+SubpixelFit FitSubpixel(float below, float centre, float above, float samples,
+                        const DenseMatchOptions& options) {
   SubpixelFit fit;
   const float curvature = 2.0f * centre - below - above;
-  if (!std::isfinite(below) || !std::isfinite(above) || !(curvature > 0)) return fit;  // end of range, flat
+  if (!std::isfinite(below) || !std::isfinite(above) || !(curvature > 0))
+    return fit;  // end of range, flat
   const float slope = 0.5f * (above - below);
   fit.offset = slope / curvature;
   // Beyond half a pixel the Gaussian term peaks at a neighbour of the mixture's best disparity:
@@ -100,9 +102,9 @@ struct Peak {
 // Maximum-likelihood matching of rows [row0, row1) (of `left`), disparities streamed.
 void MatchBand(const cv::Mat& left, const cv::Mat& right_padded, int row0, int row1,
                const DenseMatchOptions& options, const cv::Mat& table_centre,
-               const cv::Mat& table_neighbour, const cv::Mat& table_quadratic,
-               float floor_value, cv::Mat* disparity,
-               cv::Mat* sigma, cv::Mat* mean_log_likelihood, cv::Mat* margin, cv::Mat* cross_check_failed) {
+               const cv::Mat& table_neighbour, const cv::Mat& table_quadratic, float floor_value,
+               cv::Mat* disparity, cv::Mat* sigma, cv::Mat* mean_log_likelihood, cv::Mat* margin,
+               cv::Mat* cross_check_failed) {
   const int r = options.window_radius_px;
   // The band plus the window's reach, clipped to the image.
   const int top = std::max(0, row0 - r), bottom = std::min(left.rows, row1 + r);
@@ -194,8 +196,9 @@ void MatchBand(const cv::Mat& left, const cv::Mat& right_padded, int row0, int r
     uint8_t* out_cross = cross_check_failed->ptr<uint8_t>(y);
     for (int x = 0; x < cols; ++x) {
       const int winner = peak.best_d.at<int>(by, x), x_right = x - winner;
-      out_cross[x] = winner < 0 || x_right < 0 || x_right >= cols ||
-                     std::abs(right_best_d.at<int>(by, x_right) - winner) > options.left_right_tolerance_px;
+      out_cross[x] =
+          winner < 0 || x_right < 0 || x_right >= cols ||
+          std::abs(right_best_d.at<int>(by, x_right) - winner) > options.left_right_tolerance_px;
       const float b = peak.best.at<float>(by, x), lo = peak.below.at<float>(by, x),
                   hi = peak.above.at<float>(by, x), c = peak.centre.at<float>(by, x);
       out_mean[x] = b / area;
@@ -222,7 +225,8 @@ DisparityResult MaximumLikelihood(const cv::Mat& left, const cv::Mat& right,
   DisparityResult result;
   result.disparity.create(left.size(), CV_32F);
   result.sigma.create(left.size(), CV_32F);
-  cv::Mat mean(left.size(), CV_32F), margin(left.size(), CV_32F), cross_check_failed(left.size(), CV_8U);
+  cv::Mat mean(left.size(), CV_32F), margin(left.size(), CV_32F),
+      cross_check_failed(left.size(), CV_8U);
   // Two bands of rows, one per core; each streams all disparities.
   const int bands = std::max(1, std::min(cv::getNumThreads(), left.rows / 32));
   cv::parallel_for_(cv::Range(0, bands), [&](const cv::Range& range) {
@@ -414,7 +418,8 @@ void SemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int row0, 
           }
         }
       }
-      const SubpixelFit fit = FitSubpixel(q[0], q[1], q[2], static_cast<float>(window * window), options);
+      const SubpixelFit fit =
+          FitSubpixel(q[0], q[1], q[2], static_cast<float>(window * window), options);
       if (!fit.ok) {
         out_d[x] = out_sigma[x] = kNaN;
         continue;
@@ -687,8 +692,9 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
           if (!std::isfinite(d[x])) continue;
           const int xr = static_cast<int>(std::lround(x - d[x]));
           const float other = xr >= 0 && xr < left.cols ? right_disparity.at<float>(y, xr) : kNaN;
-          const bool disagrees = std::isfinite(other) ? std::abs(other - d[x]) > options.left_right_tolerance_px
-                                                      : options.left_right_require_match;
+          const bool disagrees = std::isfinite(other)
+                                     ? std::abs(other - d[x]) > options.left_right_tolerance_px
+                                     : options.left_right_require_match;
           if (disagrees) {
             d[x] = kNaN;
             ++result.pruned_left_right;
@@ -697,7 +703,8 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
       }
     }
     AddSlantUncertainty(result.disparity,
-                        options.algorithm == "ml" ? options.window_radius_px : std::max(1, options.sgm_window_radius_px),
+                        options.algorithm == "ml" ? options.window_radius_px
+                                                  : std::max(1, options.sgm_window_radius_px),
                         options.sigma_slant_factor, &result.sigma);
     result.sigma.setTo(kNaN, ~(result.disparity == result.disparity));
   } else {

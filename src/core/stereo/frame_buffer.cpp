@@ -211,8 +211,11 @@ std::string PoseHistory::Add(double stamp_s, const Eigen::Isometry3d& pose,
     }
   }
   // An unusable covariance is unknown, not certain.
-  poses_.push_back({stamp_s, pose, position_covariance.allFinite() ? position_covariance : Eigen::Matrix3d::Zero()});
-  while (poses_.size() > max_poses_ || (poses_.size() > 2 && stamp_s - poses_.front().stamp_s > max_span_s_)) {
+  poses_.push_back(
+      {stamp_s, pose,
+       position_covariance.allFinite() ? position_covariance : Eigen::Matrix3d::Zero()});
+  while (poses_.size() > max_poses_ ||
+         (poses_.size() > 2 && stamp_s - poses_.front().stamp_s > max_span_s_)) {
     poses_.pop_front();
   }
   return note;
@@ -227,10 +230,12 @@ bool PoseHistory::Interpolate(double stamp_s, Eigen::Isometry3d* pose, double ma
     if (position_covariance != nullptr) *position_covariance = entry.position_covariance;
     return true;
   };
-  if (stamp_s <= poses_.front().stamp_s) return hold(poses_.front(), poses_.front().stamp_s - stamp_s);
+  if (stamp_s <= poses_.front().stamp_s)
+    return hold(poses_.front(), poses_.front().stamp_s - stamp_s);
   if (stamp_s >= poses_.back().stamp_s) return hold(poses_.back(), stamp_s - poses_.back().stamp_s);
-  const auto after = std::lower_bound(poses_.begin(), poses_.end(), stamp_s,
-                                      [](const Entry& entry, double t) { return entry.stamp_s < t; });
+  const auto after =
+      std::lower_bound(poses_.begin(), poses_.end(), stamp_s,
+                       [](const Entry& entry, double t) { return entry.stamp_s < t; });
   const auto before = std::prev(after);
   const double w = (stamp_s - before->stamp_s) / (after->stamp_s - before->stamp_s);
   const Eigen::Quaterniond q0(before->pose.rotation()), q1(after->pose.rotation());
@@ -243,7 +248,8 @@ bool PoseHistory::Interpolate(double stamp_s, Eigen::Isometry3d* pose, double ma
   return true;
 }
 
-double BaselineStdFromOdometry(const Eigen::Vector3d& baseline_in_odom, const Eigen::Matrix3d& earlier_covariance,
+double BaselineStdFromOdometry(const Eigen::Vector3d& baseline_in_odom,
+                               const Eigen::Matrix3d& earlier_covariance,
                                const Eigen::Matrix3d& later_covariance) {
   const double length = baseline_in_odom.norm();
   if (!(length > 0) || !earlier_covariance.allFinite() || !later_covariance.allFinite()) return NAN;

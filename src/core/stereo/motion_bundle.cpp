@@ -151,7 +151,8 @@ std::string MotionOptions::Check() const {
   return "";
 }
 
-Eigen::Isometry3d PerturbMotion(const Eigen::Isometry3d& T_cam0_cam1, const Eigen::Matrix<double, 5, 1>& delta) {
+Eigen::Isometry3d PerturbMotion(const Eigen::Isometry3d& T_cam0_cam1,
+                                const Eigen::Matrix<double, 5, 1>& delta) {
   // The bundle's parameters: cam1_from_cam0's angle-axis and its unit translation on the sphere.
   const Eigen::Isometry3d cam1_from_cam0 = T_cam0_cam1.inverse();
   const Eigen::AngleAxisd angle_axis(cam1_from_cam0.rotation());
@@ -340,8 +341,9 @@ MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCam
         covariance.GetCovarianceBlockInTangentSpace(rotation, direction, rd);
         covariance.GetCovarianceBlockInTangentSpace(direction, direction, dd);
         // The variance of a residual of unit weight (all of them, unweighted).
-        const double variance = std::max(1e-12, weighted_squares / static_cast<double>(kept.size())) *
-                                options.bundle.covariance_scale * options.bundle.covariance_scale;
+        const double variance =
+            std::max(1e-12, weighted_squares / static_cast<double>(kept.size())) *
+            options.bundle.covariance_scale * options.bundle.covariance_scale;
         for (int i = 0; i < 3; ++i) {
           for (int j = 0; j < 3; ++j) result.covariance(i, j) = rr[3 * i + j] * variance;
           for (int j = 0; j < 2; ++j) {

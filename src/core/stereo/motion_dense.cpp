@@ -190,7 +190,8 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
     }
 
     start = std::chrono::steady_clock::now();
-    MotionResult next = RefineFromMatches(matches, camera, prior_T_cam0_cam1, dense_bundle_options, &current);
+    MotionResult next =
+        RefineFromMatches(matches, camera, prior_T_cam0_cam1, dense_bundle_options, &current);
     d.seconds_dense_bundle += SecondsSince(start);
     if (!next.ok) {
       d.dense_failure = "the dense bundle failed: " + next.diagnostics.failure;

@@ -34,7 +34,8 @@ std::string ReadPoseYaml(const std::string& path, Eigen::Isometry3d* pose, doubl
     if (!node.empty()) {
       if (!node.isReal() && !node.isInt()) return path + ": 'baseline_std_m' must be a number";
       const double value = static_cast<double>(node);
-      if (!(std::isfinite(value) && value >= 0)) return path + ": 'baseline_std_m' must be finite and >= 0";
+      if (!(std::isfinite(value) && value >= 0))
+        return path + ": 'baseline_std_m' must be finite and >= 0";
       *baseline_std_m = value;
     }
   }
@@ -58,7 +59,8 @@ std::string ReadPoseYaml(const std::string& path, Eigen::Isometry3d* pose, doubl
   return "";
 }
 
-bool ReadStrechaCamera(const std::string& path, Eigen::Matrix3d* K, Eigen::Isometry3d* world_from_camera) {
+bool ReadStrechaCamera(const std::string& path, Eigen::Matrix3d* K,
+                       Eigen::Isometry3d* world_from_camera) {
   std::ifstream in(path);
   double k[9], distortion[3], R[9], C[3];
   for (double& v : k) in >> v;
@@ -94,9 +96,11 @@ std::string MotionJson(const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionR
       << ", \"after_ambiguity\": " << m.after_ambiguity
       << ", \"after_position_std\": " << m.after_position_std
       << ", \"after_neighbours\": " << m.after_neighbours
-      << ", \"ransac_inliers\": " << d.ransac_inliers << ", \"bundle_inliers\": " << d.bundle_inliers
+      << ", \"ransac_inliers\": " << d.ransac_inliers
+      << ", \"bundle_inliers\": " << d.bundle_inliers
       << ", \"rms_residual_px\": " << JsonNumber(d.rms_residual_px)
-      << ", \"iterations\": " << d.iterations << ", \"converged\": " << (d.converged ? "true" : "false")
+      << ", \"iterations\": " << d.iterations
+      << ", \"converged\": " << (d.converged ? "true" : "false")
       << ", \"covariance_valid\": " << (d.covariance_valid ? "true" : "false")
       << ", \"dense_correspondences\": " << d.dense_correspondences
       << ", \"dense_iterations\": " << d.dense_iterations
@@ -104,7 +108,8 @@ std::string MotionJson(const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionR
       << ", \"dense_failure\": " << JsonString(d.dense_failure)
       << ", \"seconds\": {\"high_pass\": " << JsonNumber(d.seconds_high_pass)
       << ", \"features\": " << JsonNumber(d.seconds_features)
-      << ", \"matching\": " << JsonNumber(d.seconds_matching) << ", \"ransac\": " << JsonNumber(d.seconds_ransac)
+      << ", \"matching\": " << JsonNumber(d.seconds_matching)
+      << ", \"ransac\": " << JsonNumber(d.seconds_ransac)
       << ", \"bundle\": " << JsonNumber(d.seconds_bundle)
       << ", \"dense_features\": " << JsonNumber(d.seconds_dense_features)
       << ", \"dense_seed\": " << JsonNumber(d.seconds_dense_seed)
@@ -114,8 +119,10 @@ std::string MotionJson(const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionR
   if (rectification != nullptr && rectification->ok) {
     // How the left rectified frame (of the cloud and the disparity) sits in camera 0.
     out << "{\"T_cam0_left_rectified\": " << PoseJson(rectification->T_cam0_left_rectified)
-        << ", \"swapped\": " << (rectification->swapped ? "true" : "false") << ", \"K_rectified\": [";
-    for (int i = 0; i < 9; ++i) out << (i ? ", " : "") << JsonNumber(rectification->K_rectified(i / 3, i % 3));
+        << ", \"swapped\": " << (rectification->swapped ? "true" : "false")
+        << ", \"K_rectified\": [";
+    for (int i = 0; i < 9; ++i)
+      out << (i ? ", " : "") << JsonNumber(rectification->K_rectified(i / 3, i % 3));
     out << "], \"baseline_m\": " << JsonNumber(rectification->baseline_m) << "}";
   } else {
     out << "null";

@@ -58,8 +58,10 @@ std::string PairPipelineOptions::Check() const {
 }
 
 PairResult ProcessPair(const cv::Mat& gray0, const cv::Mat& gray1, const PinholeCamera& camera,
-                       const std::vector<double>& distortion, const Eigen::Isometry3d& prior_T_cam0_cam1,
-                       const PairPipelineOptions& options, PairStages stages, double baseline_std_m) {
+                       const std::vector<double>& distortion,
+                       const Eigen::Isometry3d& prior_T_cam0_cam1,
+                       const PairPipelineOptions& options, PairStages stages,
+                       double baseline_std_m) {
   PairResult result;
   auto fail = [&result](const std::string& stage, const std::string& why) {
     result.failed_stage = stage;
@@ -203,17 +205,19 @@ struct SigmaCounts {
 }  // namespace
 
 std::vector<DepthError> TruthDepthErrors(const std::vector<TriangulatedPoint>& points,
-                                         const Eigen::Isometry3d& T_truth_points, const PinholeCamera& camera,
-                                         const cv::Mat& truth_depth, double baseline_scale, int* outside) {
+                                         const Eigen::Isometry3d& T_truth_points,
+                                         const PinholeCamera& camera, const cv::Mat& truth_depth,
+                                         double baseline_scale, int* outside) {
   CV_Assert(truth_depth.type() == CV_32FC1);
   std::vector<DepthError> errors;
   errors.reserve(points.size());
   for (const TriangulatedPoint& point : points) {
     const Eigen::Vector3d in_points(point.x, point.y, point.z);
     const Eigen::Vector3d p = baseline_scale * (T_truth_points * in_points);
-    const double truth = p.z() > 0 ? SampleTruthDepth(truth_depth, camera.fx * p.x() / p.z() + camera.cx,
-                                                      camera.fy * p.y() / p.z() + camera.cy)
-                                   : NAN;
+    const double truth = p.z() > 0
+                             ? SampleTruthDepth(truth_depth, camera.fx * p.x() / p.z() + camera.cx,
+                                                camera.fy * p.y() / p.z() + camera.cy)
+                             : NAN;
     if (!std::isfinite(truth)) {
       if (outside != nullptr) ++*outside;
       continue;
@@ -227,8 +231,8 @@ std::vector<DepthError> TruthDepthErrors(const std::vector<TriangulatedPoint>& p
   return errors;
 }
 
-DepthComparison SummariseDepthErrors(const std::vector<DepthError>& errors, double min_truth_depth_m,
-                                     double max_truth_depth_m) {
+DepthComparison SummariseDepthErrors(const std::vector<DepthError>& errors,
+                                     double min_truth_depth_m, double max_truth_depth_m) {
   DepthComparison comparison;
   std::vector<double> relative;
   double sum = 0, sum_squares = 0;
@@ -312,13 +316,14 @@ DepthComparison SummariseDepthErrors(const std::vector<DepthError>& errors, doub
 }
 
 DepthComparison CompareToTruthDepth(const std::vector<TriangulatedPoint>& points,
-                                    const Eigen::Isometry3d& T_truth_points, const PinholeCamera& camera,
-                                    const cv::Mat& truth_depth, double min_truth_depth_m,
-                                    double max_truth_depth_m, double baseline_scale) {
+                                    const Eigen::Isometry3d& T_truth_points,
+                                    const PinholeCamera& camera, const cv::Mat& truth_depth,
+                                    double min_truth_depth_m, double max_truth_depth_m,
+                                    double baseline_scale) {
   int outside = 0;
   DepthComparison comparison = SummariseDepthErrors(
-      TruthDepthErrors(points, T_truth_points, camera, truth_depth, baseline_scale, &outside), min_truth_depth_m,
-      max_truth_depth_m);
+      TruthDepthErrors(points, T_truth_points, camera, truth_depth, baseline_scale, &outside),
+      min_truth_depth_m, max_truth_depth_m);
   comparison.outside = outside;
   return comparison;
 }

@@ -140,12 +140,14 @@ cv::Mat RemapView(const Rectification& rectification, int index, const cv::Mat& 
 Eigen::Matrix<double, 5, 1> RectifiedMotionError(const Rectification& rectification,
                                                  const Eigen::Isometry3d& actual_T_cam0_cam1) {
   // The right view b in the left view a's frame; the rectifying rotations stay those made.
-  const Eigen::Isometry3d T_a_b = rectification.swapped ? actual_T_cam0_cam1.inverse() : actual_T_cam0_cam1;
+  const Eigen::Isometry3d T_a_b =
+      rectification.swapped ? actual_T_cam0_cam1.inverse() : actual_T_cam0_cam1;
   const Eigen::Matrix3d& rectified_from_left = rectification.rectified_from_camera[0];
-  const Eigen::Matrix3d rotation =
-      rectification.rectified_from_camera[1] * T_a_b.rotation().transpose() * rectified_from_left.transpose();
+  const Eigen::Matrix3d rotation = rectification.rectified_from_camera[1] *
+                                   T_a_b.rotation().transpose() * rectified_from_left.transpose();
   const Eigen::AngleAxisd angle_axis(rotation);
-  const Eigen::Vector3d centre = rectified_from_left * T_a_b.translation() / rectification.baseline_m;
+  const Eigen::Vector3d centre =
+      rectified_from_left * T_a_b.translation() / rectification.baseline_m;
   Eigen::Matrix<double, 5, 1> error;
   error.head<3>() = angle_axis.angle() * angle_axis.axis();
   error(3) = centre.y();
@@ -153,9 +155,9 @@ Eigen::Matrix<double, 5, 1> RectifiedMotionError(const Rectification& rectificat
   return error;
 }
 
-Eigen::Matrix<double, 5, 5> RectifiedMotionCovariance(const Rectification& rectification,
-                                                      const Eigen::Isometry3d& T_cam0_cam1,
-                                                      const Eigen::Matrix<double, 5, 5>& covariance) {
+Eigen::Matrix<double, 5, 5> RectifiedMotionCovariance(
+    const Rectification& rectification, const Eigen::Isometry3d& T_cam0_cam1,
+    const Eigen::Matrix<double, 5, 5>& covariance) {
   if (!covariance.allFinite()) return covariance;
   // Central differences: the map is smooth and a 1e-6 rad step is far inside its linear range.
   const double step = 1e-6;
@@ -170,8 +172,8 @@ Eigen::Matrix<double, 5, 5> RectifiedMotionCovariance(const Rectification& recti
   return jacobian * covariance * jacobian.transpose();
 }
 
-Eigen::Matrix<double, 1, 5> DisparityMotionJacobian(const Eigen::Matrix3d& K_rectified, double x, double y,
-                                                    double d) {
+Eigen::Matrix<double, 1, 5> DisparityMotionJacobian(const Eigen::Matrix3d& K_rectified, double x,
+                                                    double y, double d) {
   const double f = K_rectified(0, 0);
   const double u_right = (x - d - K_rectified(0, 2)) / f, v = (y - K_rectified(1, 2)) / f;
   // d = x_left - x_right: minus f times the right view's normalised image motion.

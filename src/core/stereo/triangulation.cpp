@@ -18,12 +18,14 @@ std::vector<OptionField> TriangulationOptions::Fields() {
 std::string TriangulationOptions::Check() const {
   if (!(min_disparity_px > 0)) return "min_disparity_px must be > 0";
   if (!(max_range_m > 0)) return "max_range_m must be > 0";
-  if (!(baseline_std_fraction >= 0 && baseline_std_fraction < 1)) return "baseline_std_fraction must be in [0, 1)";
+  if (!(baseline_std_fraction >= 0 && baseline_std_fraction < 1))
+    return "baseline_std_fraction must be in [0, 1)";
   return "";
 }
 
-DepthStd DepthStandardDeviation(const Eigen::Matrix3d& K_rectified, double baseline_m, double x, double y,
-                                double d, double sigma_d, const PairUncertainty& uncertainty) {
+DepthStd DepthStandardDeviation(const Eigen::Matrix3d& K_rectified, double baseline_m, double x,
+                                double y, double d, double sigma_d,
+                                const PairUncertainty& uncertainty) {
   const double fB = K_rectified(0, 0) * baseline_m, z = fB / d;
   // First order: dZ = -Z^2 / (f B) dd, and dZ = Z dB / B.
   const double per_px = z * z / fB;
@@ -32,31 +34,38 @@ DepthStd DepthStandardDeviation(const Eigen::Matrix3d& K_rectified, double basel
   const double baseline_term = z * uncertainty.baseline_std_m / baseline_m;
   DepthStd std_m;
   std_m.matching = per_px * sigma_d;
-  std_m.total = std::sqrt(per_px * per_px * (sigma_d * sigma_d + motion_variance) + baseline_term * baseline_term);
+  std_m.total = std::sqrt(per_px * per_px * (sigma_d * sigma_d + motion_variance) +
+                          baseline_term * baseline_term);
   return std_m;
 }
 
-DepthStd RangeStandardDeviation(const Eigen::Matrix3d& K_rectified, double baseline_m, double x, double y,
-                                double d, double sigma_d, const PairUncertainty& uncertainty) {
+DepthStd RangeStandardDeviation(const Eigen::Matrix3d& K_rectified, double baseline_m, double x,
+                                double y, double d, double sigma_d,
+                                const PairUncertainty& uncertainty) {
   DepthStd std_m = DepthStandardDeviation(K_rectified, baseline_m, x, y, d, sigma_d, uncertainty);
   // The error lies along the ray, |p| / Z longer than its z.
-  const double f = K_rectified(0, 0), u = (x - K_rectified(0, 2)) / f, v = (y - K_rectified(1, 2)) / f;
+  const double f = K_rectified(0, 0), u = (x - K_rectified(0, 2)) / f,
+               v = (y - K_rectified(1, 2)) / f;
   const double along = std::sqrt(1.0 + u * u + v * v);
   std_m.matching *= along;
   std_m.total *= along;
   return std_m;
 }
 
-cv::Mat RangeStdImage(const cv::Mat& disparity, const cv::Mat& sigma, const Eigen::Matrix3d& K_rectified,
-                      double baseline_m, const PairUncertainty& uncertainty) {
-  CV_Assert(disparity.type() == CV_32FC1 && sigma.type() == CV_32FC1 && sigma.size() == disparity.size());
+cv::Mat RangeStdImage(const cv::Mat& disparity, const cv::Mat& sigma,
+                      const Eigen::Matrix3d& K_rectified, double baseline_m,
+                      const PairUncertainty& uncertainty) {
+  CV_Assert(disparity.type() == CV_32FC1 && sigma.type() == CV_32FC1 &&
+            sigma.size() == disparity.size());
   cv::Mat out(disparity.size(), CV_32F, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
   for (int v = 0; v < disparity.rows; ++v) {
     for (int u = 0; u < disparity.cols; ++u) {
       const float d = disparity.at<float>(v, u);
       if (!std::isfinite(d) || !(d > 0)) continue;
-      out.at<float>(v, u) = static_cast<float>(
-          RangeStandardDeviation(K_rectified, baseline_m, u, v, d, sigma.at<float>(v, u), uncertainty).total);
+      out.at<float>(v, u) =
+          static_cast<float>(RangeStandardDeviation(K_rectified, baseline_m, u, v, d,
+                                                    sigma.at<float>(v, u), uncertainty)
+                                 .total);
     }
   }
   return out;
@@ -83,7 +92,8 @@ std::vector<TriangulatedPoint> Triangulate(const cv::Mat& disparity, const cv::M
       point.y = static_cast<float>((v - cy) * z / fx);
       point.intensity = image.at<uint8_t>(v, u);
       const float sigma_d = sigma.empty() ? std::numeric_limits<float>::quiet_NaN() : sigma.at<float>(v, u);
-      const DepthStd std_m = RangeStandardDeviation(K_rectified, baseline_m, u, v, d, sigma_d, uncertainty);
+      const DepthStd std_m =
+          RangeStandardDeviation(K_rectified, baseline_m, u, v, d, sigma_d, uncertainty);
       point.range_sigma = static_cast<float>(std_m.total);
       point.range_sigma_matching = static_cast<float>(std_m.matching);
       points.push_back(point);
