@@ -77,6 +77,19 @@ bool WritePinholeCameraYaml(const std::string& path, const std::string& name,
   return camera_calibration_parsers::writeCalibration(path, name, info);
 }
 
+// wide_baseline_pair on DIR/LEFT and DIR/RIGHT with DIR/K.yaml and DIR/prior.yaml into DIR/out,
+// as a user runs it: the motion.json it wrote, or "" if it failed.
+std::string RunPairTool(const std::string& dir, const std::string& left, const std::string& right) {
+  const std::string command = std::string(WBS_PAIR_TOOL) + " --left " + dir + "/" + left + " --right " + dir + "/" +
+                              right + " --camera " + dir + "/K.yaml --prior " + dir + "/prior.yaml --out " + dir +
+                              "/out --config " + WBS_CONFIG_DIR + "/wide_baseline_stereo.yaml > /dev/null";
+  if (std::system(command.c_str()) != 0) return "";
+  std::ifstream file(dir + "/out/motion.json");
+  std::stringstream text;
+  text << file.rdbuf();
+  return text.str();
+}
+
 // PRIOR.yaml as wide_baseline_pair reads it; baseline_std_m only where finite.
 void WritePriorYaml(const std::string& path, const Eigen::Isometry3d& prior,
                     double baseline_std_m = NAN) {
@@ -398,17 +411,10 @@ TEST(WideBaselinePairTool, RefinesASimulatedPairFromFiles) {
   Eigen::Isometry3d prior = truth;
   prior.linear() = Eigen::AngleAxisd(M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix() * truth.linear();
   WritePriorYaml(dir + "/prior.yaml", prior);
-  const std::string command = std::string(WBS_PAIR_TOOL) + " --left " + dir + "/frame_000.png --right " +
-                              dir + "/frame_004.png --camera " + dir + "/K.yaml --prior " + dir +
-                              "/prior.yaml --out " + dir + "/out --config " + WBS_CONFIG_DIR +
-                              "/wide_baseline_stereo.yaml > /dev/null";
-  ASSERT_EQ(std::system(command.c_str()), 0) << command;
-  std::ifstream json_file(dir + "/out/motion.json");
-  std::stringstream json;
-  json << json_file.rdbuf();
+  const std::string text = RunPairTool(dir, "frame_000.png", "frame_004.png");
+  ASSERT_FALSE(text.empty()) << "wide_baseline_pair failed in " << dir;
   const std::regex refined(R"("refined": \{"rotation": \[([-0-9.e]+), ([-0-9.e]+), ([-0-9.e]+), ([-0-9.e]+)\])");
   std::smatch found;
-  const std::string text = json.str();
   ASSERT_TRUE(std::regex_search(text, found, refined)) << text;
   Eigen::Isometry3d estimate = Eigen::Isometry3d::Identity();
   estimate.linear() = Eigen::Quaterniond(std::stod(found[4]), std::stod(found[1]), std::stod(found[2]),
@@ -557,15 +563,8 @@ TEST(RealDataUncertainty, HerzJesuRangeStdCoversTheSurveyedDepth) {
     prior.translation() = Eigen::AngleAxisd(2 * M_PI / 180, axis) * truth.translation() *
                           (1 + stated * gaussian(random));
     WritePriorYaml(dir + "/prior.yaml", prior, stated * prior.translation().norm());
-    const std::string command = std::string(WBS_PAIR_TOOL) + " --left " + dir + "/a.png --right " +
-                                dir + "/b.png --camera " + dir + "/K.yaml --prior " + dir +
-                                "/prior.yaml --out " + dir + "/out --config " + WBS_CONFIG_DIR +
-                                "/wide_baseline_stereo.yaml > /dev/null";
-    ASSERT_EQ(std::system(command.c_str()), 0) << command;
-    std::ifstream json_file(dir + "/out/motion.json");
-    std::stringstream json;
-    json << json_file.rdbuf();
-    const std::string text = json.str();
+    const std::string text = RunPairTool(dir, "a.png", "b.png");
+    ASSERT_FALSE(text.empty()) << "wide_baseline_pair failed in " << dir;
     Eigen::Isometry3d refined, T_cam0_left_rectified;
     ASSERT_TRUE(PoseAfter(text, "refined", &refined)) << text;
     ASSERT_TRUE(PoseAfter(text, "T_cam0_left_rectified", &T_cam0_left_rectified)) << text;
