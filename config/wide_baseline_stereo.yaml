@@ -134,7 +134,7 @@ dense:
   speckle_range_px: 2
   left_right_check: true         # removes the gross mismatches (near ground beyond the searched
                                  # range); costs a second matching pass: docs/uncertainty.md
-  left_right_tolerance_px: 1
+  left_right_tolerance_px: 2     # ml compares whole-pixel winners; 1 cost mars_yard 1.8 points of density
   left_right_require_match: true # ml_sgm: false keeps pixels whose mirrored match was pruned
   uniqueness_ratio: 10           # sgbm/bm, percent
   subpixel_iterations: 0         # ml, ml_sgm: Gauss-Newton steps on the resampled window (3 cuts the

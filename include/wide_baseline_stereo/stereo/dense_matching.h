@@ -47,7 +47,7 @@ struct DenseMatchOptions {
   int speckle_window_px = 100;       // all: regions smaller than this (px) are removed
   double speckle_range_px = 2.0;     //   when their disparity varies within this range
   bool left_right_check = true;      // ml, ml_sgm: drop pixels whose right-view match disagrees
-  double left_right_tolerance_px = 1.0;
+  double left_right_tolerance_px = 2.0;  // px; ml compares whole-pixel winners
   bool left_right_require_match =
       true;                          // ml_sgm: false keeps pixels whose mirrored match was pruned
   int uniqueness_ratio = 10;         // sgbm/bm, OpenCV percent
