@@ -21,8 +21,9 @@ geometry_msgs/Pose camera0_in_odom  # the odometry poses of the two optical fram
 geometry_msgs/Pose camera1_in_odom
 bool views_swapped              # camera 1 was left of camera 0: the left rectified view is camera 1
 float64 baseline_m
-float64 baseline_std_m          # sigma_B behind every range_std: from the odometry's covariance
-bool baseline_std_from_odometry # (its growth between the frames) or, false, baseline_std_fraction
+float64 baseline_std_m          # sigma_B behind every range_std (NaN: not rectified): from the
+bool baseline_std_from_odometry # odometry's covariance (its growth between the frames) or, false,
+                                # triangulation.baseline_std_fraction of the baseline
 float64 rotation_change_deg     # angle between the prior's and the refined rotation
 float64 direction_change_deg    # angle between the prior's and the refined baseline direction
 int32 features

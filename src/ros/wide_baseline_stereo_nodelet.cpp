@@ -651,10 +651,9 @@ void WideBaselineStereoNodelet::Publish(const PairJob& job, const PairResult& re
   motion.camera1_in_odom = ToPoseMessage(job.later.T_odom_camera);
   motion.views_swapped = rectified && result.rectification.swapped;
   motion.baseline_m = prior.translation().norm();
+  // The sigma_B the pipeline used (PairUncertaintyOf); none before rectification.
   motion.baseline_std_from_odometry = std::isfinite(job.baseline_std_m);
-  motion.baseline_std_m = motion.baseline_std_from_odometry
-                              ? job.baseline_std_m
-                              : job.options.triangulation.baseline_std_fraction * motion.baseline_m;
+  motion.baseline_std_m = rectified ? result.uncertainty.baseline_std_m : NAN;
   motion.rotation_change_deg = RotationErrorDeg(prior, refined);
   motion.direction_change_deg = DirectionErrorDeg(prior, refined);
   motion.features = d.matching.features;

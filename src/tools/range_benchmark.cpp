@@ -379,11 +379,8 @@ int main(int argc, char** argv) {
         start = std::chrono::steady_clock::now();
         // The stated uncertainty: the motion's covariance (none for opencv, truth and prior:
         // their sigma is the matcher's alone) and the odometry's sigma_B.
-        wbs::PairUncertainty uncertainty;
-        uncertainty.baseline_std_m =
-            pipeline.triangulation.baseline_std_fraction * rectification.baseline_m;
-        uncertainty.motion_covariance =
-            wbs::RectifiedMotionCovariance(rectification, T, motion_covariance);
+        wbs::PairUncertainty uncertainty = wbs::PairUncertaintyOf(
+            rectification, T, motion_covariance, NAN, pipeline.triangulation.baseline_std_fraction);
         if (sigma_model == "matching") {
           uncertainty.baseline_std_m = 0;
           uncertainty.motion_covariance.setZero();

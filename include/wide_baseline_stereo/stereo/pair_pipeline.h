@@ -62,6 +62,15 @@ PairResult ProcessPair(const cv::Mat& gray0, const cv::Mat& gray1, const Pinhole
                        const PairPipelineOptions& options, PairStages stages = PairStages::kAll,
                        double baseline_std_m = std::numeric_limits<double>::quiet_NaN());
 
+/// The uncertainty behind every range_sigma of a pair rectified with `rectification` from the
+/// motion `T_cam0_cam1` and its covariance (MotionResult::covariance): that covariance carried
+/// to the rectified frame, and sigma_B = `baseline_std_m` where it is finite and > 0, else
+/// `baseline_std_fraction` of the baseline.
+PairUncertainty PairUncertaintyOf(const Rectification& rectification,
+                                  const Eigen::Isometry3d& T_cam0_cam1,
+                                  const Eigen::Matrix<double, 5, 5>& motion_covariance,
+                                  double baseline_std_m, double baseline_std_fraction);
+
 /// Points compared with a ground-truth depth image (the simulator's) of the camera they are
 /// expressed in after `T_truth_points`. Depth error dz = estimated z - true z at the pixel; the
 /// truth is sampled bilinearly where the four pixels around the projection agree within 5 %

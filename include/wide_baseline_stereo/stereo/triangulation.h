@@ -15,7 +15,6 @@
 #include <opencv2/core.hpp>
 
 #include <limits>
-
 #include <string>
 #include <vector>
 
@@ -71,7 +70,8 @@ cv::Mat RangeStdImage(const cv::Mat& disparity, const cv::Mat& sigma,
                       const Eigen::Matrix3d& K_rectified, double baseline_m,
                       const PairUncertainty& uncertainty);
 
-/// Binary PLY (x y z intensity range_sigma) through pcl::io; false if it cannot be written.
+/// Binary PLY (x y z intensity range_sigma range_sigma_matching) through pcl::io; false if it
+/// cannot be written.
 bool WritePly(const std::string& path, const std::vector<TriangulatedPoint>& points);
 
 }  // namespace wide_baseline_stereo

@@ -151,14 +151,25 @@ std::string MotionOptions::Check() const {
   return "";
 }
 
-Eigen::Isometry3d PerturbMotion(const Eigen::Isometry3d& T_cam0_cam1,
-                                const Eigen::Matrix<double, 5, 1>& delta) {
-  // The bundle's parameters: cam1_from_cam0's angle-axis and its unit translation on the sphere.
+namespace {
+
+// The bundle's parameters of a motion: cam1_from_cam0's angle-axis and its unit translation.
+void BundleParameters(const Eigen::Isometry3d& T_cam0_cam1, double* axis_angle, double* unit) {
   const Eigen::Isometry3d cam1_from_cam0 = T_cam0_cam1.inverse();
   const Eigen::AngleAxisd angle_axis(cam1_from_cam0.rotation());
-  const Eigen::Vector3d rotation = angle_axis.angle() * angle_axis.axis() + delta.head<3>();
-  const double length = cam1_from_cam0.translation().norm();
-  const Eigen::Vector3d direction = cam1_from_cam0.translation() / length;
+  Eigen::Map<Eigen::Vector3d> rotation_vector(axis_angle), direction_vector(unit);
+  rotation_vector = angle_axis.angle() * angle_axis.axis();
+  direction_vector = cam1_from_cam0.translation().normalized();
+}
+
+}  // namespace
+
+Eigen::Isometry3d PerturbMotion(const Eigen::Isometry3d& T_cam0_cam1,
+                                const Eigen::Matrix<double, 5, 1>& delta) {
+  Eigen::Vector3d rotation, direction;
+  BundleParameters(T_cam0_cam1, rotation.data(), direction.data());
+  rotation += delta.head<3>();
+  const double length = T_cam0_cam1.translation().norm();
   Eigen::Vector3d moved;
   ceres::SphereManifold<3>().Plus(direction.data(), delta.tail<2>().data(), moved.data());
   Eigen::Isometry3d perturbed = Eigen::Isometry3d::Identity();
@@ -218,16 +229,9 @@ MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCam
 
   // Levenberg-Marquardt from the start (the prior unless given): cam1_from_cam0 = [R | B t].
   start = std::chrono::steady_clock::now();
-  auto axis_angle_and_direction = [](const Eigen::Isometry3d& T_cam0_cam1, double* axis_angle, double* unit) {
-    const Eigen::Isometry3d cam1_from_cam0 = T_cam0_cam1.inverse();
-    const Eigen::AngleAxisd angle_axis(cam1_from_cam0.rotation());
-    Eigen::Map<Eigen::Vector3d> rotation_vector(axis_angle), direction_vector(unit);
-    rotation_vector = angle_axis.angle() * angle_axis.axis();
-    direction_vector = cam1_from_cam0.translation().normalized();
-  };
   double prior_axis_angle[3], prior_direction[3], rotation[3], direction[3];
-  axis_angle_and_direction(prior_T_cam0_cam1, prior_axis_angle, prior_direction);
-  axis_angle_and_direction(start_T_cam0_cam1 ? *start_T_cam0_cam1 : prior_T_cam0_cam1, rotation, direction);
+  BundleParameters(prior_T_cam0_cam1, prior_axis_angle, prior_direction);
+  BundleParameters(start_T_cam0_cam1 ? *start_T_cam0_cam1 : prior_T_cam0_cam1, rotation, direction);
   // rho = d / (f B): the lowest inverse depth the bound allows.
   const double lowest_inverse_depth =
       -options.bundle.max_negative_disparity_px / (std::max(camera.fx, camera.fy) * baseline);

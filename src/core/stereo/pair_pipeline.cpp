@@ -57,6 +57,19 @@ std::string PairPipelineOptions::Check() const {
   return "";
 }
 
+PairUncertainty PairUncertaintyOf(const Rectification& rectification,
+                                  const Eigen::Isometry3d& T_cam0_cam1,
+                                  const Eigen::Matrix<double, 5, 5>& motion_covariance,
+                                  double baseline_std_m, double baseline_std_fraction) {
+  PairUncertainty uncertainty;
+  uncertainty.motion_covariance =
+      RectifiedMotionCovariance(rectification, T_cam0_cam1, motion_covariance);
+  uncertainty.baseline_std_m = std::isfinite(baseline_std_m) && baseline_std_m > 0
+                                   ? baseline_std_m
+                                   : baseline_std_fraction * rectification.baseline_m;
+  return uncertainty;
+}
+
 PairResult ProcessPair(const cv::Mat& gray0, const cv::Mat& gray1, const PinholeCamera& camera,
                        const std::vector<double>& distortion,
                        const Eigen::Isometry3d& prior_T_cam0_cam1,
@@ -105,12 +118,9 @@ PairResult ProcessPair(const cv::Mat& gray0, const cv::Mat& gray1, const Pinhole
   start = std::chrono::steady_clock::now();
   result.rectification = Rectify(camera, distortion, result.motion.T_cam0_cam1, options.rectify);
   if (!result.rectification.ok) return fail("rectification", result.rectification.refusal);
-  result.uncertainty.motion_covariance = RectifiedMotionCovariance(
-      result.rectification, result.motion.T_cam0_cam1, result.motion.covariance);
-  result.uncertainty.baseline_std_m =
-      std::isfinite(baseline_std_m) && baseline_std_m > 0
-          ? baseline_std_m
-          : options.triangulation.baseline_std_fraction * result.rectification.baseline_m;
+  result.uncertainty =
+      PairUncertaintyOf(result.rectification, result.motion.T_cam0_cam1, result.motion.covariance,
+                        baseline_std_m, options.triangulation.baseline_std_fraction);
   const int left = result.rectification.swapped ? 1 : 0;
   result.left_rect = RemapView(result.rectification, 0, left == 0 ? gray0 : gray1);
   result.right_rect = RemapView(result.rectification, 1, left == 0 ? gray1 : gray0);
