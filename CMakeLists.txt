@@ -70,11 +70,20 @@ add_library(wide_baseline_stereo_stereo
   src/core/stereo/motion_opencv.cpp
   src/core/stereo/motion_io.cpp
   src/core/stereo/dense_matching.cpp
+  src/core/stereo/sgm_kernel.cpp
+  src/core/stereo/sgm_kernel_avx2.cpp
   src/core/stereo/rectification.cpp
   src/core/stereo/triangulation.cpp
   src/core/stereo/pair_pipeline.cpp
   src/core/stereo/frame_buffer.cpp)
 target_include_directories(wide_baseline_stereo_stereo SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
+# The ml_sgm kernel again for AVX2, chosen at run time (x86 only; the baseline build serves the rest).
+include(CheckCXXCompilerFlag)
+check_cxx_compiler_flag(-mavx2 WBS_COMPILER_HAS_AVX2)
+if(WBS_COMPILER_HAS_AVX2 AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|i.86")
+  set_source_files_properties(src/core/stereo/sgm_kernel_avx2.cpp PROPERTIES
+    COMPILE_OPTIONS "-mavx2" COMPILE_DEFINITIONS WBS_SGM_AVX2)
+endif()
 target_link_libraries(wide_baseline_stereo_stereo PUBLIC wide_baseline_stereo_common ${OpenCV_LIBS}
   Eigen3::Eigen Ceres::ceres ${PCL_LIBRARIES})
 

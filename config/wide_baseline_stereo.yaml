@@ -133,9 +133,8 @@ dense:
   speckle_window_px: 100         # regions smaller than this are removed
   speckle_range_px: 2
   left_right_check: true         # removes the gross mismatches (near ground beyond the searched
-                                 # range); costs a second matching pass: docs/uncertainty.md
-  left_right_tolerance_px: 2     # ml compares whole-pixel winners; 1 cost mars_yard 1.8 points of density
-  left_right_require_match: true # ml_sgm: false keeps pixels whose mirrored match was pruned
+                                 # range), from the same matching pass: docs/uncertainty.md
+  left_right_tolerance_px: 2     # between whole-pixel winners; 1 cost mars_yard 1.8 points of density
   uniqueness_ratio: 10           # sgbm/bm, percent
   subpixel_iterations: 0         # ml, ml_sgm: Gauss-Newton steps on the resampled window (3 cuts the
                                  # sub-pixel bias to 0.018 px on clean texture but costs 2-7 points
@@ -144,6 +143,7 @@ dense:
   sgm_p1: 0.1                    # ml_sgm: 1 px step penalty (mean -log-likelihood units)
   sgm_p2: 0.8                    # ml_sgm: larger jump penalty
   sgm_min_margin: 0.02           # ml_sgm: prune where the next non-adjacent minimum is this close
+  sgm_kernel: auto               # ml_sgm: auto (AVX2 where the CPU has it) | avx2 | baseline | scalar
 
 # ---- Search range and triangulation ----
 range:

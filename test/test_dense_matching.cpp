@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
+#include <cstring>
 
 namespace wbs = wide_baseline_stereo;
 using wbs::testing_images::TexturedImage;
@@ -280,4 +281,40 @@ TEST(DenseMatching, SemiGlobalMlRecoversAConstantDisparityAndAStep) {
   ASSERT_GT(far_total, 1000);
   EXPECT_GT(static_cast<double>(right_on_near) / near_total, 0.95);
   EXPECT_GT(static_cast<double>(right_on_far) / far_total, 0.95);
+}
+
+// Every build of the ml_sgm kernel gives the scalar reference's result bit for bit: odd sizes, a
+// disparity range that is not a whole number of vectors, an offset range, and a flat patch
+// (ties everywhere) with saturated texture beside it.
+TEST(DenseMatching, SemiGlobalKernelsAgreeBitForBitWithTheScalarReference) {
+  cv::Mat left, right;
+  ShiftedPair(9.5, kSeed + 3, &left, &right);
+  left = left(cv::Rect(3, 5, 157, 61)).clone();
+  right = right(cv::Rect(3, 5, 157, 61)).clone();
+  left(cv::Rect(60, 20, 30, 20)).setTo(128);
+  right(cv::Rect(50, 20, 30, 20)).setTo(128);
+  left(cv::Rect(120, 0, 20, 15)).setTo(255);
+  for (const auto& range : {std::pair<int, int>{0, 40}, std::pair<int, int>{5, 17}, std::pair<int, int>{2, 64}}) {
+    wbs::DenseMatchOptions options;
+    options.algorithm = "ml_sgm";
+    options.min_disparity = range.first;
+    options.num_disparities = range.second;
+    options.sgm_kernel = "scalar";
+    const wbs::DisparityResult reference = wbs::ComputeDisparity(left, right, options);
+    ASSERT_EQ(reference.error, "");
+    ASSERT_EQ(reference.kernel, "scalar");
+    ASSERT_GT(reference.valid, left.total() / 4);
+    std::vector<std::string> kernels = {"baseline", "auto"};
+    if (cv::checkHardwareSupport(CV_CPU_AVX2)) kernels.push_back("avx2");
+    for (const std::string& kernel : kernels) {
+      options.sgm_kernel = kernel;
+      const wbs::DisparityResult result = wbs::ComputeDisparity(left, right, options);
+      ASSERT_EQ(result.error, "") << kernel;
+      SCOPED_TRACE(kernel + " (ran " + result.kernel + "), range " + std::to_string(range.first) + "+" +
+                   std::to_string(range.second));
+      EXPECT_EQ(result.valid, reference.valid);
+      EXPECT_EQ(std::memcmp(result.disparity.data, reference.disparity.data, left.total() * sizeof(float)), 0);
+      EXPECT_EQ(std::memcmp(result.sigma.data, reference.sigma.data, left.total() * sizeof(float)), 0);
+    }
+  }
 }

@@ -10,8 +10,10 @@
 //         correlated pixels; that term is quadratic in the shift and does not lock to
 //         whole pixels as the mixture's peak does. The cost volume
 //         is streamed one disparity at a time: memory is O(W H), never O(W H D).
-//   ml_sgm the same per-pixel ML cost over a small window, aggregated semi-globally along five
-//         paths in one streamed pass (O(W D) memory); sub-pixel and sigma_d as in ml
+//   ml_sgm the same per-pixel ML cost (a 16-level table of the clamped intensity difference) over
+//         a small window, aggregated semi-globally along five paths in one streamed pass of int16
+//         SIMD arithmetic (O(W D) memory); the left-right check from the same pass; sub-pixel and
+//         sigma_d as in ml
 //   sgbm  OpenCV StereoSGBM (MODE_SGBM_3WAY), as in ../shared/ANCHORS.md
 //   bm    OpenCV StereoBM with the x-Sobel prefilter
 // Disparity d = x_left - x_right, px; NaN where there is no estimate.
@@ -47,9 +49,7 @@ struct DenseMatchOptions {
   int speckle_window_px = 100;       // all: regions smaller than this (px) are removed
   double speckle_range_px = 2.0;     //   when their disparity varies within this range
   bool left_right_check = true;      // ml, ml_sgm: drop pixels whose right-view match disagrees
-  double left_right_tolerance_px = 2.0;  // px; ml compares whole-pixel winners
-  bool left_right_require_match =
-      true;                          // ml_sgm: false keeps pixels whose mirrored match was pruned
+  double left_right_tolerance_px = 2.0;  // px, between whole-pixel winners
   int uniqueness_ratio = 10;         // sgbm/bm, OpenCV percent
   int subpixel_iterations = 0;       // ml, ml_sgm: Gauss-Newton steps on the resampled window after
                                      // the parabola (0 = the parabola alone)
@@ -57,6 +57,8 @@ struct DenseMatchOptions {
   double sgm_p1 = 0.1;               // ml_sgm: penalty of a 1 px step, in mean -log-likelihood
   double sgm_p2 = 0.8;               // ml_sgm: penalty of a larger jump
   double sgm_min_margin = 0.02;      // ml_sgm: prune where the next non-adjacent minimum is this close
+  std::string sgm_kernel = "auto";   // ml_sgm: auto (AVX2 where the CPU has it) | avx2 | baseline |
+                                     // scalar (the reference; slow); all give identical results
 
   std::vector<OptionField> Fields();
   std::string Check() const;
@@ -69,6 +71,7 @@ struct DisparityResult {
   int pruned_likelihood = 0, pruned_ambiguous = 0, pruned_sigma = 0, pruned_speckle = 0,
       pruned_left_right = 0;
   double seconds = 0.0;
+  std::string kernel;  // ml_sgm: the kernel that ran (avx2, baseline or scalar)
   std::string error;  // non-empty: nothing was computed, and why
 };
 

@@ -1,5 +1,7 @@
 #include "wide_baseline_stereo/stereo/dense_matching.h"
 
+#include "sgm_kernel.h"
+
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -252,179 +254,215 @@ DisparityResult MaximumLikelihood(const cv::Mat& left, const cv::Mat& right,
   return result;
 }
 
-// ml_sgm: the per-pixel ML cost (negative log-likelihood of the mixture, as in ml) over a small
-// window, aggregated semi-globally along five causal paths (left, right, up, up-left,
-// up-right) in one top-to-bottom pass, so only O(W D) is held. Rows split into one band per
-// core; each band starts its vertical paths afresh.
-void SemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int row0, int row1,
-                    const DenseMatchOptions& options, const float* table_centre, const float* table_neighbour,
-                    const float* table_quadratic, float floor_cost, cv::Mat* disparity, cv::Mat* sigma,
-                    cv::Mat* margin) {
+// ml_sgm: the per-pixel ML cost (the mixture's negative log-likelihood, as in ml) over a small
+// window, aggregated semi-globally along five paths (left, right, up, up-left, up-right) in one
+// streamed top-to-bottom pass of integer arithmetic (sgm_kernel.h; O(W D) memory). Rows split
+// into one band per core; each band starts its vertical paths afresh.
+//
+// The integer form: costs in units of 1 / scale of -log-likelihood, so that the window cost,
+// P1 and P2 are window sums of the float model's per-pixel values, and all five paths fit int16.
+struct SemiGlobalPlan {
+  sgm::BandInput input;  // without the band's rows
+  float unit = 1;        // mean -log-likelihood per path of one integer step: 1 / (scale area)
+};
+SemiGlobalPlan PlanSemiGlobal(const cv::Mat& left, const cv::Mat& right, const DenseMatchOptions& options) {
+  SemiGlobalPlan plan;
+  sgm::BandInput& in = plan.input;
+  const int r = options.sgm_window_radius_px, area = (2 * r + 1) * (2 * r + 1);
+  const double p = options.outlier_probability, s = options.match_sigma_px;
+  // Bound every path by C + P2 < 6000 so that five of them stay below int16's 32767.
+  const double scale = std::min(16.0, 6000.0 / (area * (-std::log(p) + options.sgm_p2)));
+  for (int a = 0; a < sgm::kCostLevels; ++a) {
+    const double distance = options.alpha_px_per_dn * a;
+    const double ll = std::log((1 - p) * std::exp(-distance * distance / (2 * s * s)) + p);
+    in.cost_table[a] = static_cast<uint8_t>(std::lround(std::min(255.0, -scale * ll)));
+  }
+  in.neighbour_shift = static_cast<uint8_t>(std::clamp<long>(std::lround(1.0 / options.alpha_px_per_dn), 0, 255));
+  in.p1 = static_cast<int16_t>(std::lround(options.sgm_p1 * area * scale));
+  in.p2 = static_cast<int16_t>(std::lround(options.sgm_p2 * area * scale));
+  in.left = left.data;
+  in.left_step = left.step;
+  in.right = right.data;
+  in.right_step = right.step;
+  in.width = left.cols;
+  in.height = left.rows;
+  in.min_disparity = options.min_disparity;
+  in.disparities = options.num_disparities;
+  in.padded_disparities = (options.num_disparities + sgm::kDisparityAlign - 1) / sgm::kDisparityAlign *
+                          sgm::kDisparityAlign;
+  in.radius = r;
+  plan.unit = static_cast<float>(1.0 / (scale * area));
+  return plan;
+}
+
+// The kernel's buffers for one band (sgm_kernel.h); path vectors start as sentinels. One set per
+// thread, kept between calls: fresh pages for every pair cost more than the fills.
+struct SemiGlobalBuffers {
+  std::vector<uint8_t> reversed, ring;
+  std::vector<uint16_t> vertical;
+  std::vector<int16_t> window_cost, forward_sum, paths, minima, horizontal, total, padded;
+  std::vector<int16_t> winner, best, second;  // the band's output
+  sgm::BandBuffers view;
+  void Prepare(const sgm::BandInput& in) {
+    const int W = in.width, Dp = in.padded_disparities, window = 2 * in.radius + 1;
+    const size_t cells = static_cast<size_t>(W) * Dp;
+    const int stride = Dp + 2 * sgm::kPathGuard;
+    view.reversed_length = W + in.min_disparity + Dp + 2 + sgm::kDisparityAlign;
+    reversed.assign(3 * static_cast<size_t>(view.reversed_length), 0);
+    ring.resize(window * cells);
+    vertical.resize(cells);
+    window_cost.resize(cells);
+    forward_sum.resize(cells);
+    paths.assign(6 * static_cast<size_t>(W) * stride, sgm::kNoCost);
+    minima.resize(6 * static_cast<size_t>(W));
+    horizontal.assign(4 * static_cast<size_t>(stride), sgm::kNoCost);
+    total.resize(Dp);
+    padded.assign(Dp, 0);
+    std::fill(padded.begin() + in.disparities, padded.end(), sgm::kPaddedCost);
+    const size_t pixels = static_cast<size_t>(in.row1 - in.row0) * W;
+    winner.resize(pixels);
+    best.resize(pixels);
+    second.resize(pixels);
+    view.reversed_rows = reversed.data();
+    view.pixel_cost_ring = ring.data();
+    view.vertical = vertical.data();
+    view.window_cost = window_cost.data();
+    view.forward_sum = forward_sum.data();
+    for (int i = 0; i < 2; ++i) {
+      view.up[i] = paths.data() + static_cast<size_t>(0 + i) * W * stride;
+      view.up_left[i] = paths.data() + static_cast<size_t>(2 + i) * W * stride;
+      view.up_right[i] = paths.data() + static_cast<size_t>(4 + i) * W * stride;
+      view.min_up[i] = minima.data() + static_cast<size_t>(0 + i) * W;
+      view.min_up_left[i] = minima.data() + static_cast<size_t>(2 + i) * W;
+      view.min_up_right[i] = minima.data() + static_cast<size_t>(4 + i) * W;
+    }
+    view.horizontal_paths = horizontal.data();
+    view.total = total.data();
+    view.padded_cost = padded.data();
+    view.path_stride = stride;
+  }
+};
+
+using SemiGlobalKernel = void (*)(const sgm::BandInput&, const sgm::BandBuffers&, const sgm::BandOutput&);
+
+// The kernel `name` asks for ("auto": AVX2 where this build and CPU have it), or why none.
+SemiGlobalKernel ChooseKernel(const std::string& name, std::string* chosen, std::string* problem) {
+  const bool avx2 = sgm::Avx2KernelBuilt() && cv::checkHardwareSupport(CV_CPU_AVX2);
+  if (name == "scalar") {
+    *chosen = "scalar";
+    return sgm::AggregateBandScalar;
+  }
+  if (name == "avx2" || (name == "auto" && avx2)) {
+    if (!avx2) {
+      *problem = sgm::Avx2KernelBuilt() ? "sgm_kernel avx2: this CPU has no AVX2"
+                                        : "sgm_kernel avx2: this build has no AVX2 kernel";
+      return nullptr;
+    }
+    *chosen = "avx2";
+    return sgm::AggregateBandAvx2;
+  }
+  *chosen = "baseline";
+  return sgm::AggregateBandBaseline;
+}
+
+// Window sums of (L - R(. - d))^2 over (2r+1)^2 at pixels of one row (replicated borders;
+// `right_padded` has one more pixel on every side), for d = first, first + 1, first + 2. Winners
+// come in runs of one disparity, so a window at x + 1 with the same `first` slides by a column.
+class RowSquaredDifferences {
+ public:
+  RowSquaredDifferences(const cv::Mat& left, const cv::Mat& right_padded, int y, int r)
+      : width_(left.cols), radius_(r) {
+    for (int dy = -r; dy <= r; ++dy) {
+      const int yy = std::min(std::max(y + dy, 0), left.rows - 1);
+      left_rows_.push_back(left.ptr<uint8_t>(yy));
+      right_rows_.push_back(right_padded.ptr<uint8_t>(yy + 1) + 1);  // R(-1) and R(W) exist
+    }
+  }
+  // sums[j] at d = first + j.
+  void At(int x, int first, int* sums) {
+    if (x == last_x_ + 1 && first == last_first_) {
+      for (int j = 0; j < 3; ++j) sums_[j] += Column(x + radius_, first + j) - Column(x - radius_ - 1, first + j);
+    } else {
+      for (int j = 0; j < 3; ++j) {
+        sums_[j] = 0;
+        for (int dx = -radius_; dx <= radius_; ++dx) sums_[j] += Column(x + dx, first + j);
+      }
+    }
+    last_x_ = x;
+    last_first_ = first;
+    std::copy(sums_, sums_ + 3, sums);
+  }
+
+ private:
+  int Column(int x, int d) const {
+    x = std::min(std::max(x, 0), width_ - 1);
+    const int xr = std::min(std::max(x - d, -1), width_);
+    int total = 0;
+    for (size_t i = 0; i < left_rows_.size(); ++i) {
+      const int difference = left_rows_[i][x] - right_rows_[i][xr];
+      total += difference * difference;
+    }
+    return total;
+  }
+  int width_, radius_;
+  std::vector<const uint8_t*> left_rows_, right_rows_;
+  int last_x_ = -2, last_first_ = -1, sums_[3] = {0, 0, 0};
+};
+
+// Sub-pixel disparity, sigma_d and the margin per pixel of rows [row0, row1) from the kernel's
+// winners, and the left-right check: the right view's winner at x - d is the left winner of
+// lowest cost that lands there (as OpenCV's SGBM approximates it).
+void FinishSemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int row0, int row1,
+                          const SemiGlobalPlan& plan, const sgm::BandOutput& band,
+                          const DenseMatchOptions& options, float quadratic_factor, cv::Mat* disparity,
+                          cv::Mat* sigma, cv::Mat* margin, int* pruned_left_right) {
   const int W = left.cols, D = options.num_disparities, d0 = options.min_disparity;
   const int r = options.sgm_window_radius_px, window = 2 * r + 1;
-  const float P1 = static_cast<float>(options.sgm_p1), P2 = static_cast<float>(options.sgm_p2);
-  const size_t row_size = static_cast<size_t>(W) * D;
-  // Per-pixel cost of image row y (clamped), all x and d: cost(x, d) = -max(ll centre, ll neighbours).
-  auto pixel_costs = [&](int y, float* out) {
-    y = std::min(std::max(y, 0), left.rows - 1);
-    const uint8_t* l = left.ptr<uint8_t>(y);
-    const uint8_t* rc = right_padded.ptr<uint8_t>(y + 1) + 1;  // padded: (x, y) at (x + 1, y + 1)
-    const uint8_t* ru = right_padded.ptr<uint8_t>(y) + 1;
-    const uint8_t* rd = right_padded.ptr<uint8_t>(y + 2) + 1;
-    for (int x = 0; x < W; ++x) {
-      float* c = out + static_cast<size_t>(x) * D;
-      const int a = l[x];
-      for (int k = 0; k < D; ++k) {
-        const int xr = x - d0 - k;
-        if (xr < 1 || xr > W - 2) {
-          c[k] = floor_cost;
-          continue;
-        }
-        float best = table_centre[std::abs(a - rc[xr])];
-        best = std::max(best, table_neighbour[std::abs(a - rc[xr - 1])]);
-        best = std::max(best, table_neighbour[std::abs(a - rc[xr + 1])]);
-        best = std::max(best, table_neighbour[std::abs(a - ru[xr])]);
-        best = std::max(best, table_neighbour[std::abs(a - rd[xr])]);
-        c[k] = -best;
-      }
-    }
-  };
-  std::vector<float> ring(static_cast<size_t>(window) * row_size), vertical(row_size, 0.0f), cost(row_size);
-  const int top = row0;
-  for (int k = -r; k <= r; ++k) {  // vertical window sums for the first row of the band
-    float* slot = ring.data() + static_cast<size_t>((k + r) % window) * row_size;
-    pixel_costs(top + k, slot);
-    for (size_t i = 0; i < row_size; ++i) vertical[i] += slot[i];
-  }
-  std::vector<float> path_lr(row_size), path_rl(row_size), up(row_size), up_left(row_size), up_right(row_size),
-      next_up(row_size), next_up_left(row_size), next_up_right(row_size), total(row_size);
-  std::vector<float> min_up(W), min_up_left(W), min_up_right(W), next_min_up(W), next_min_up_left(W),
-      next_min_up_right(W);
-  // One path step: out = c + min(prev(d), prev(d +- 1) + P1, min_prev + P2) - min_prev.
-  auto step = [&](const float* c, const float* prev, float min_prev, float* out) {
-    float smallest = std::numeric_limits<float>::infinity();
-    for (int k = 0; k < D; ++k) {
-      float v = std::min(prev[k], min_prev + P2);
-      if (k > 0) v = std::min(v, prev[k - 1] + P1);
-      if (k + 1 < D) v = std::min(v, prev[k + 1] + P1);
-      out[k] = c[k] + v - min_prev;
-      smallest = std::min(smallest, out[k]);
-    }
-    return smallest;
-  };
-  const float inv_area = 1.0f / static_cast<float>(window * window);
+  std::vector<int16_t> right_cost(W), right_winner(W);
   for (int y = row0; y < row1; ++y) {
-    if (y > row0) {  // slide the vertical window: drop row y - r - 1, add row y + r
-      float* slot = ring.data() + static_cast<size_t>((y - row0 + 2 * r) % window) * row_size;
-      for (size_t i = 0; i < row_size; ++i) vertical[i] -= slot[i];
-      pixel_costs(y + r, slot);
-      for (size_t i = 0; i < row_size; ++i) vertical[i] += slot[i];
-    }
-    // Horizontal window sums (replicated border), as the mean cost per pixel.
+    const int16_t* winner = band.winner + static_cast<size_t>(y - row0) * W;
+    const int16_t* best = band.best + static_cast<size_t>(y - row0) * W;
+    const int16_t* second = band.second + static_cast<size_t>(y - row0) * W;
+    std::fill(right_cost.begin(), right_cost.end(), sgm::kNoCost);
+    std::fill(right_winner.begin(), right_winner.end(), -1);
     for (int x = 0; x < W; ++x) {
-      float* c = cost.data() + static_cast<size_t>(x) * D;
-      std::fill(c, c + D, 0.0f);
-      for (int dx = -r; dx <= r; ++dx) {
-        const float* v = vertical.data() + static_cast<size_t>(std::min(std::max(x + dx, 0), W - 1)) * D;
-        for (int k = 0; k < D; ++k) c[k] += v[k];
-      }
-      for (int k = 0; k < D; ++k) c[k] *= inv_area;
-    }
-    const bool first = y == row0;
-    for (int x = 0; x < W; ++x) {
-      const float* c = cost.data() + static_cast<size_t>(x) * D;
-      float* lr = path_lr.data() + static_cast<size_t>(x) * D;
-      if (x == 0) {
-        std::copy(c, c + D, lr);
-      } else {
-        const float* prev = lr - D;
-        step(c, prev, *std::min_element(prev, prev + D), lr);
-      }
-      float* u = next_up.data() + static_cast<size_t>(x) * D;
-      float* ul = next_up_left.data() + static_cast<size_t>(x) * D;
-      float* ur = next_up_right.data() + static_cast<size_t>(x) * D;
-      if (first) {
-        std::copy(c, c + D, u);
-        next_min_up[x] = *std::min_element(c, c + D);
-      } else {
-        next_min_up[x] = step(c, up.data() + static_cast<size_t>(x) * D, min_up[x], u);
-      }
-      if (first || x == 0) {
-        std::copy(c, c + D, ul);
-        next_min_up_left[x] = *std::min_element(c, c + D);
-      } else {
-        next_min_up_left[x] = step(c, up_left.data() + static_cast<size_t>(x - 1) * D, min_up_left[x - 1], ul);
-      }
-      if (first || x == W - 1) {
-        std::copy(c, c + D, ur);
-        next_min_up_right[x] = *std::min_element(c, c + D);
-      } else {
-        next_min_up_right[x] = step(c, up_right.data() + static_cast<size_t>(x + 1) * D, min_up_right[x + 1], ur);
+      const int xr = x - d0 - winner[x];
+      if (xr >= 0 && best[x] < right_cost[xr]) {
+        right_cost[xr] = best[x];
+        right_winner[xr] = winner[x];
       }
     }
-    for (int x = W - 1; x >= 0; --x) {
-      const float* c = cost.data() + static_cast<size_t>(x) * D;
-      float* rl = path_rl.data() + static_cast<size_t>(x) * D;
-      if (x == W - 1) {
-        std::copy(c, c + D, rl);
-      } else {
-        const float* prev = rl + D;
-        step(c, prev, *std::min_element(prev, prev + D), rl);
-      }
-    }
-    std::swap(up, next_up);
-    std::swap(up_left, next_up_left);
-    std::swap(up_right, next_up_right);
-    std::swap(min_up, next_min_up);
-    std::swap(min_up_left, next_min_up_left);
-    std::swap(min_up_right, next_min_up_right);
-    // Winner, margin to the best non-adjacent disparity, and sub-pixel from the ML Gaussian term.
     float* out_d = disparity->ptr<float>(y);
     float* out_sigma = sigma->ptr<float>(y);
     float* out_margin = margin->ptr<float>(y);
-    for (int x = 0; x < W; ++x) {
-      const size_t o = static_cast<size_t>(x) * D;
-      int best = 0;
-      float best_value = std::numeric_limits<float>::infinity();
-      for (int k = 0; k < D; ++k) {
-        const float v = path_lr[o + k] + path_rl[o + k] + up[o + k] + up_left[o + k] + up_right[o + k];
-        total[o + k] = v;
-        if (v < best_value) {
-          best_value = v;
-          best = k;
-        }
-      }
-      float second = std::numeric_limits<float>::infinity();
-      for (int k = 0; k < D; ++k) {
-        if (std::abs(k - best) > 1) second = std::min(second, total[o + k]);
-      }
-      out_margin[x] = (second - best_value) / 5.0f;
-      const int d = d0 + best;
-      if (best == 0 || best == D - 1 || x - d - 1 < 0 || x - d + 1 > W - 1) {
-        out_d[x] = out_sigma[x] = kNaN;
+    int x = 0;
+    int ssd[3];
+    RowSquaredDifferences squared_differences(left, right_padded, y, r);
+    auto FitAround = [&](int centre, int* sums) {
+      squared_differences.At(x, centre - 1, sums);
+      return FitSubpixel(quadratic_factor * sums[0], quadratic_factor * sums[1], quadratic_factor * sums[2],
+                         static_cast<float>(window * window), options);
+    };
+    for (x = 0; x < W; ++x) {
+      const int k = winner[x], d = d0 + k;
+      out_margin[x] = static_cast<float>(second[x] - best[x]) * plan.unit / 5.0f;
+      out_d[x] = out_sigma[x] = kNaN;
+      if (k == 0 || k >= D - 1 || x - d - 1 < 0 || x - d + 1 > W - 1) continue;
+      if (options.left_right_check && std::abs(right_winner[x - d] - k) > options.left_right_tolerance_px) {
+        ++*pruned_left_right;
         continue;
       }
-      // Window sums of the Gaussian term at d - 1, d, d + 1 (as ml does): no pixel-locking.
-      float q[3] = {0, 0, 0};
-      for (int dy = -r; dy <= r; ++dy) {
-        const int yy = std::min(std::max(y + dy, 0), left.rows - 1);
-        const uint8_t* l = left.ptr<uint8_t>(yy);
-        const uint8_t* rr = right_padded.ptr<uint8_t>(yy + 1) + 1;
-        for (int dx = -r; dx <= r; ++dx) {
-          const int xx = std::min(std::max(x + dx, 0), W - 1);
-          for (int j = 0; j < 3; ++j) {
-            const int xr = std::min(std::max(xx - (d - 1 + j), -1), W);
-            q[j] += table_quadratic[std::abs(l[xx] - rr[xr])];
-          }
-        }
+      // The Gaussian term's window sums at d - 1, d, d + 1 (as ml does): no pixel-locking. Where
+      // its parabola peaks beyond half a pixel, the aggregation moved the winner off the window's
+      // own optimum by one: fit again around that neighbour.
+      int shift = 0;
+      SubpixelFit fit = FitAround(d, ssd);
+      if (!fit.ok && std::abs(fit.offset) > 0.5f && fit.offset == fit.offset) {
+        shift = fit.offset > 0 ? 1 : -1;
+        if (x - (d + shift) - 1 >= 0 && x - (d + shift) + 1 <= W - 1) fit = FitAround(d + shift, ssd);
       }
-      const SubpixelFit fit =
-          FitSubpixel(q[0], q[1], q[2], static_cast<float>(window * window), options);
-      if (!fit.ok) {
-        out_d[x] = out_sigma[x] = kNaN;
-        continue;
-      }
-      out_d[x] = static_cast<float>(d) + fit.offset;
+      if (!fit.ok) continue;
+      out_d[x] = static_cast<float>(d + shift) + fit.offset;
       out_sigma[x] = fit.sigma;
     }
   }
@@ -432,21 +470,38 @@ void SemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int row0, 
 
 DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& right,
                                             const DenseMatchOptions& options) {
-  const MlTables tables(options);
+  DisparityResult result;
+  std::string problem;
+  const SemiGlobalKernel kernel = ChooseKernel(options.sgm_kernel, &result.kernel, &problem);
+  if (kernel == nullptr) {
+    result.error = problem;
+    return result;
+  }
+  const SemiGlobalPlan plan = PlanSemiGlobal(left, right, options);
   cv::Mat right_padded;
   cv::copyMakeBorder(right, right_padded, 1, 1, 1, 1, cv::BORDER_REPLICATE);
-  DisparityResult result;
+  // The Gaussian term alone: -a^2 / (2 sigma_I^2), sigma_I = match_sigma / alpha (MlTables).
+  const double sigma_intensity = options.match_sigma_px / options.alpha_px_per_dn;
+  const float quadratic_factor = static_cast<float>(-1.0 / (2 * sigma_intensity * sigma_intensity));
   result.disparity.create(left.size(), CV_32F);
   result.sigma.create(left.size(), CV_32F);
   cv::Mat margin(left.size(), CV_32F);
   const int bands = std::max(1, std::min(cv::getNumThreads(), left.rows / 64));
+  std::vector<int> pruned_left_right(bands, 0);
   cv::parallel_for_(cv::Range(0, bands), [&](const cv::Range& range) {
     for (int b = range.start; b < range.end; ++b) {
-      SemiGlobalBand(left, right_padded, left.rows * b / bands, left.rows * (b + 1) / bands, options, tables.centre,
-                     tables.neighbour, tables.quadratic, -tables.floor_log_likelihood, &result.disparity,
-                     &result.sigma, &margin);
+      sgm::BandInput in = plan.input;
+      in.row0 = left.rows * b / bands;
+      in.row1 = left.rows * (b + 1) / bands;
+      thread_local SemiGlobalBuffers buffers;
+      buffers.Prepare(in);
+      const sgm::BandOutput out{buffers.winner.data(), buffers.best.data(), buffers.second.data()};
+      kernel(in, buffers.view, out);
+      FinishSemiGlobalBand(left, right_padded, in.row0, in.row1, plan, out, options, quadratic_factor,
+                           &result.disparity, &result.sigma, &margin, &pruned_left_right[b]);
     }
   });
+  for (int count : pruned_left_right) result.pruned_left_right += count;
   Prune(nullptr, 0.0, margin, options.sgm_min_margin, options.max_sigma_px, &result);
   return result;
 }
@@ -573,7 +628,7 @@ std::vector<OptionField> DenseMatchOptions::Fields() {
           {"speckle_range_px", &speckle_range_px},
           {"left_right_check", &left_right_check},
           {"left_right_tolerance_px", &left_right_tolerance_px},
-          {"left_right_require_match", &left_right_require_match},
+          {"sgm_kernel", &sgm_kernel},
           {"uniqueness_ratio", &uniqueness_ratio},
           {"subpixel_iterations", &subpixel_iterations},
           {"sgm_window_radius_px", &sgm_window_radius_px},
@@ -602,6 +657,16 @@ std::string DenseMatchOptions::Check() const {
   if (!(sigma_slant_factor >= 0)) return "sigma_slant_factor must be >= 0 (0 = off)";
   if (speckle_window_px < 0 || !(speckle_range_px >= 0)) return "speckle settings must be >= 0";
   if (!(left_right_tolerance_px > 0)) return "left_right_tolerance_px must be > 0";
+  if (sgm_kernel != "auto" && sgm_kernel != "avx2" && sgm_kernel != "baseline" && sgm_kernel != "scalar") {
+    return "sgm_kernel must be auto, avx2, baseline or scalar, not '" + sgm_kernel + "'";
+  }
+  if (algorithm == "ml_sgm") {
+    // The kernel's cost index stops at 15 DN, and a neighbour is a whole number of DN away.
+    if (alpha_px_per_dn * 15 < 3 * match_sigma_px) {
+      return "ml_sgm needs alpha_px_per_dn x 15 >= 3 x match_sigma_px (its cost table has 16 levels)";
+    }
+    if (1.0 / alpha_px_per_dn > 255) return "ml_sgm needs alpha_px_per_dn >= 1/255";
+  }
   if (uniqueness_ratio < 0 || uniqueness_ratio > 100) return "uniqueness_ratio must be in 0..100";
   return "";
 }
@@ -609,6 +674,20 @@ std::string DenseMatchOptions::Check() const {
 int RemoveSpeckles(cv::Mat* disparity, int max_size, double max_difference) {
   CV_Assert(disparity->type() == CV_32FC1);
   if (max_size <= 0) return 0;
+  double low = 0, high = 0;
+  cv::minMaxIdx(*disparity, &low, &high, nullptr, nullptr, *disparity == *disparity);
+  if ((high - low) * 16 < 32000 && max_difference * 16 < 32000) {
+    // OpenCV's filterSpeckles on 1/16 px fixed point (as StereoSGBM): regions of at most
+    // max_size - 1 px whose neighbours differ by at most max_difference (to 1/16 px).
+    cv::Mat fixed_point;
+    disparity->convertTo(fixed_point, CV_16S, 16.0, -16.0 * low);
+    fixed_point.setTo(-1, *disparity != *disparity);
+    const int before = cv::countNonZero(fixed_point >= 0);
+    cv::filterSpeckles(fixed_point, -1, max_size - 1, std::floor(max_difference * 16));
+    const cv::Mat removed = (fixed_point < 0) & (*disparity == *disparity);
+    disparity->setTo(kNaN, removed);
+    return before - cv::countNonZero(fixed_point >= 0);
+  }
   const int rows = disparity->rows, cols = disparity->cols;
   std::vector<int> label(static_cast<size_t>(rows) * cols, -1);
   std::vector<int> stack, region;
@@ -670,6 +749,7 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
     const cv::Mat left_filtered = prefilter(left), right_filtered = prefilter(right);
     const auto match = options.algorithm == "ml" ? MaximumLikelihood : SemiGlobalMaximumLikelihood;
     result = match(left_filtered, right_filtered, options);
+    if (!result.error.empty()) return result;
     if (options.subpixel_iterations > 0) {
       RefineSubpixel(left_filtered, right_filtered, options.algorithm == "ml" ? options.window_radius_px
                                                                                : std::max(2, options.sgm_window_radius_px),
@@ -677,31 +757,6 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
     }
     result.pruned_speckle = RemoveSpeckles(&result.disparity, options.speckle_window_px,
                                            options.speckle_range_px);
-    if (options.left_right_check && options.algorithm == "ml_sgm") {
-      // ml checks in its own pass. ml_sgm: the right view's disparities from the mirrored
-      // pair (flip both, swap them).
-      cv::Mat flipped_left, flipped_right;
-      cv::flip(right_filtered, flipped_left, 1);
-      cv::flip(left_filtered, flipped_right, 1);
-      DisparityResult mirrored = match(flipped_left, flipped_right, options);
-      cv::Mat right_disparity;
-      cv::flip(mirrored.disparity, right_disparity, 1);
-      for (int y = 0; y < left.rows; ++y) {
-        float* d = result.disparity.ptr<float>(y);
-        for (int x = 0; x < left.cols; ++x) {
-          if (!std::isfinite(d[x])) continue;
-          const int xr = static_cast<int>(std::lround(x - d[x]));
-          const float other = xr >= 0 && xr < left.cols ? right_disparity.at<float>(y, xr) : kNaN;
-          const bool disagrees = std::isfinite(other)
-                                     ? std::abs(other - d[x]) > options.left_right_tolerance_px
-                                     : options.left_right_require_match;
-          if (disagrees) {
-            d[x] = kNaN;
-            ++result.pruned_left_right;
-          }
-        }
-      }
-    }
     AddSlantUncertainty(result.disparity,
                         options.algorithm == "ml" ? options.window_radius_px
                                                   : std::max(1, options.sgm_window_radius_px),

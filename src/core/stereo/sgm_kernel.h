@@ -1,0 +1,82 @@
+#pragma once
+// The ml_sgm aggregation kernel (internal to the stereo library): one streamed top-to-bottom
+// pass over a band of rows, integer arithmetic only, O(W D) memory.
+//
+// Per cell (x, k), k = d - min_disparity, the pixel cost is
+//   cost_table[min(a0, min_q a_q + neighbour_shift, 15)]
+// with a0 = |L(x, y) - R(x - d, y)| and a_q the same against R's four neighbours of (x - d, y):
+// the ML mixture's best of centre and neighbour (a neighbour is 1 px = neighbour_shift DN of
+// distance further), as a table of the clamped index. Cells whose right pixel or a neighbour
+// falls outside the image get cost_table[15]. The window cost is the (2r+1)^2 box sum (replicated
+// border), the five causal and anti-causal paths (left, right, up, up-left, up-right) are
+//   L(x, k) = C(x, k) + min(L'(k), min(L'(k - 1), L'(k + 1)) + P1, min L' + P2) - min L'
+// in saturating int16, and per pixel the kernel returns the winner (first k of the smallest
+// sum), the sum there and the smallest sum at |k - winner| > 1.
+//
+// Three builds of the same arithmetic give bit-identical results: a scalar reference, OpenCV's
+// universal intrinsics at the compiler's baseline (SSE2, NEON) and, on x86, the same source
+// built for AVX2 and chosen at run time.
+
+#include <cstddef>
+#include <cstdint>
+
+namespace wide_baseline_stereo {
+namespace sgm {
+
+constexpr int kCostLevels = 16;         // the cost index is clamped to 0..15
+constexpr int kDisparityAlign = 32;     // padded disparities: whole 32-byte vectors
+constexpr int kPathGuard = 16;          // int16 slots before each path vector (a sentinel at -1)
+constexpr int16_t kPaddedCost = 16383;  // window cost at padded disparities: never a minimum
+constexpr int16_t kNoCost = 32767;      // saturated int16: "none"
+
+struct BandInput {
+  const uint8_t* left = nullptr;
+  size_t left_step = 0;
+  const uint8_t* right = nullptr;
+  size_t right_step = 0;
+  int width = 0, height = 0;
+  int row0 = 0, row1 = 0;  // the band, rows [row0, row1)
+  int min_disparity = 0, disparities = 0, padded_disparities = 0;
+  int radius = 2;          // window (2r+1)^2
+  uint8_t cost_table[kCostLevels] = {};
+  uint8_t neighbour_shift = 4;
+  int16_t p1 = 0, p2 = 0;
+};
+
+// Buffers the caller allocates (BandLayout gives the sizes), so that the kernels allocate nothing.
+struct BandBuffers {
+  uint8_t* reversed_rows = nullptr;  // 3 x reversed_length: R's rows y - 1, y, y + 1, mirrored
+  int reversed_length = 0;
+  uint8_t* pixel_cost_ring = nullptr;  // (2r+1) x W x Dp
+  uint16_t* vertical = nullptr;        // W x Dp: column sums over the window's rows
+  int16_t* window_cost = nullptr;      // W x Dp
+  int16_t* forward_sum = nullptr;      // W x Dp: left, up, up-left and up-right paths
+  // The vertical paths of the previous and the current row, W x path_stride each, and their
+  // minima per x; [row parity].
+  int16_t* up[2] = {};
+  int16_t* up_left[2] = {};
+  int16_t* up_right[2] = {};
+  int16_t* min_up[2] = {};
+  int16_t* min_up_left[2] = {};
+  int16_t* min_up_right[2] = {};
+  int16_t* horizontal_paths = nullptr;  // 4 x path_stride: left-to-right and right-to-left, x parity
+  int16_t* total = nullptr;             // Dp
+  int16_t* padded_cost = nullptr;      // Dp: 0, or kPaddedCost at k >= disparities
+  int path_stride = 0;                 // Dp + 2 kPathGuard
+};
+
+struct BandOutput {  // (row1 - row0) x W each
+  int16_t* winner = nullptr;  // k of the smallest sum
+  int16_t* best = nullptr;    // the sum there
+  int16_t* second = nullptr;  // the smallest sum at |k - winner| > 1 (kNoCost if none)
+};
+
+void AggregateBandScalar(const BandInput& input, const BandBuffers& buffers, const BandOutput& output);
+// Universal intrinsics at the compiler's baseline.
+void AggregateBandBaseline(const BandInput& input, const BandBuffers& buffers, const BandOutput& output);
+// The same source built for AVX2; false when this build has none (not x86, or no compiler support).
+bool Avx2KernelBuilt();
+void AggregateBandAvx2(const BandInput& input, const BandBuffers& buffers, const BandOutput& output);
+
+}  // namespace sgm
+}  // namespace wide_baseline_stereo

@@ -1,0 +1,266 @@
+// The ml_sgm kernel in OpenCV's universal intrinsics (sgm_kernel.h has the arithmetic). Included
+// once per instruction set: sgm_kernel.cpp (the compiler's baseline) and sgm_kernel_avx2.cpp,
+// each with WBS_SGM_ENTRY naming the entry point. Everything else here has internal linkage, so
+// the builds never share an inline function compiled for another instruction set.
+#include "sgm_kernel.h"
+
+#include <opencv2/core/hal/intrin.hpp>
+
+#include <cstring>
+
+#ifndef WBS_SGM_ENTRY
+#error "define WBS_SGM_ENTRY before including sgm_kernel_simd.inl.h"
+#endif
+
+namespace wide_baseline_stereo {
+namespace sgm {
+namespace {
+
+#if CV_SIMD
+using U8 = cv::v_uint8;
+using U16 = cv::v_uint16;
+using S16 = cv::v_int16;
+constexpr int kLanes8 = U8::nlanes;
+constexpr int kLanes16 = S16::nlanes;
+static_assert(kDisparityAlign % kLanes8 == 0, "the padded disparities must hold whole vectors");
+
+inline int ClampInt(int v, int lo, int hi) { return v < lo ? lo : (v > hi ? hi : v); }
+inline int MaxInt(int a, int b) { return a > b ? a : b; }
+inline int MinInt(int a, int b) { return a < b ? a : b; }
+
+// table[index] for 16-entry tables: one byte shuffle where the instruction set has one.
+// `table` holds the 16 entries twice (both 128-bit halves of an AVX2 register).
+inline U8 Lookup16(const uint8_t* table, const U8& index) {
+#if CV_SIMD256 && CV_AVX2
+  return U8(_mm256_shuffle_epi8(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(table)), index.val));
+#elif CV_SSSE3
+  return U8(_mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(table)), index.val));
+#elif CV_NEON && defined(__aarch64__)
+  return U8(vqtbl1q_u8(vld1q_u8(table), index.val));
+#else
+  alignas(64) uint8_t lanes[kLanes8];
+  cv::v_store(lanes, index);
+  for (int i = 0; i < kLanes8; ++i) lanes[i] = table[lanes[i]];
+  return cv::vx_load(lanes);
+#endif
+}
+
+// Pixel costs of image row y (clamped) for all x and all padded disparities.
+void PixelCostRow(const BandInput& in, const BandBuffers& buffers, int y, uint8_t* out) {
+  const int W = in.width, Dp = in.padded_disparities, d0 = in.min_disparity;
+  y = ClampInt(y, 0, in.height - 1);
+  const uint8_t* mirrored[3];
+  for (int i = 0; i < 3; ++i) {  // mirrored[W - x] = R(x): disparities run forwards in memory
+    uint8_t* row = buffers.reversed_rows + static_cast<size_t>(i) * buffers.reversed_length;
+    const uint8_t* r = in.right + static_cast<size_t>(ClampInt(y - 1 + i, 0, in.height - 1)) * in.right_step;
+    for (int x = 0; x < W; ++x) row[W - x] = r[x];
+    mirrored[i] = row;
+  }
+  const uint8_t* l = in.left + static_cast<size_t>(y) * in.left_step;
+  alignas(32) uint8_t table[32];
+  std::memcpy(table, in.cost_table, kCostLevels);
+  std::memcpy(table + kCostLevels, in.cost_table, kCostLevels);
+  const uint8_t floor_cost = in.cost_table[kCostLevels - 1];
+  const U8 shift = cv::vx_setall_u8(in.neighbour_shift), top = cv::vx_setall_u8(kCostLevels - 1);
+  for (int x = 0; x < W; ++x) {
+    uint8_t* o = out + static_cast<size_t>(x) * Dp;
+    // The right pixel x - d0 - k and its neighbours lie inside the image for k in [begin, end).
+    const int begin = MaxInt(0, x - d0 - W + 2), end = MinInt(Dp, x - d0);
+    if (end <= begin) {
+      std::memset(o, floor_cost, Dp);
+      continue;
+    }
+    const int base = W - x + d0;
+    const uint8_t *centre = mirrored[1] + base, *above = mirrored[0] + base, *below = mirrored[2] + base;
+    const U8 a = cv::vx_setall_u8(l[x]);
+    for (int k = begin / kLanes8 * kLanes8; k < end; k += kLanes8) {
+      const U8 c = cv::v_absdiff(a, cv::vx_load(centre + k));
+      const U8 n = cv::v_min(cv::v_min(cv::v_absdiff(a, cv::vx_load(centre + k + 1)),
+                                       cv::v_absdiff(a, cv::vx_load(centre + k - 1))),
+                             cv::v_min(cv::v_absdiff(a, cv::vx_load(above + k)),
+                                       cv::v_absdiff(a, cv::vx_load(below + k))));
+      cv::v_store(o + k, Lookup16(table, cv::v_min(cv::v_min(c, n + shift), top)));
+    }
+    std::memset(o, floor_cost, begin);
+    std::memset(o + end, floor_cost, Dp - end);
+  }
+}
+
+void AddRow(uint16_t* sums, const uint8_t* row, size_t count) {
+  for (size_t i = 0; i < count; i += kLanes8) {
+    U16 low, high;
+    cv::v_expand(cv::vx_load(row + i), low, high);
+    cv::v_store(sums + i, cv::vx_load(sums + i) + low);
+    cv::v_store(sums + i + kLanes16, cv::vx_load(sums + i + kLanes16) + high);
+  }
+}
+
+void SubtractRow(uint16_t* sums, const uint8_t* row, size_t count) {
+  for (size_t i = 0; i < count; i += kLanes8) {
+    U16 low, high;
+    cv::v_expand(cv::vx_load(row + i), low, high);
+    cv::v_store(sums + i, cv::vx_load(sums + i) - low);
+    cv::v_store(sums + i + kLanes16, cv::vx_load(sums + i + kLanes16) - high);
+  }
+}
+
+// Horizontal box sums of the column sums, replicated border.
+void WindowCostRow(const BandInput& in, const BandBuffers& buffers) {
+  const int W = in.width, Dp = in.padded_disparities, r = in.radius;
+  const uint16_t* v = buffers.vertical;
+  uint16_t* h = reinterpret_cast<uint16_t*>(buffers.window_cost);
+  auto column = [&](int x) { return v + static_cast<size_t>(ClampInt(x, 0, W - 1)) * Dp; };
+  for (int k = 0; k < Dp; k += kLanes16) {
+    U16 sum = cv::vx_load(column(0) + k);
+    for (int dx = 1; dx <= r; ++dx) sum = sum + cv::vx_load(column(-dx) + k) + cv::vx_load(column(dx) + k);
+    cv::v_store(h + k, sum);
+  }
+  for (int x = 1; x < W; ++x) {
+    const uint16_t *add = column(x + r), *drop = column(x - r - 1), *previous = h + static_cast<size_t>(x - 1) * Dp;
+    uint16_t* out = h + static_cast<size_t>(x) * Dp;
+    for (int k = 0; k < Dp; k += kLanes16) {
+      cv::v_store(out + k, cv::vx_load(previous + k) + cv::vx_load(add + k) - cv::vx_load(drop + k));
+    }
+  }
+}
+
+// One path step: c + min(L'(k), min(L'(k - 1), L'(k + 1)) + P1, min L' + P2) - min L'.
+inline S16 Step(const int16_t* previous, const S16& cost, const S16& p1, const S16& previous_min,
+                const S16& previous_min_p2) {
+  const S16 m = cv::v_min(
+      cv::v_min(cv::vx_load(previous), cv::v_min(cv::vx_load(previous - 1), cv::vx_load(previous + 1)) + p1),
+      previous_min_p2);
+  return cost + (m - previous_min);
+}
+
+inline S16 WindowCost(const BandBuffers& buffers, size_t offset, int k) {
+  return cv::v_max(cv::vx_load(buffers.window_cost + offset + k), cv::vx_load(buffers.padded_cost + k));
+}
+
+// The causal paths of row y: left-to-right, up, up-left, up-right, summed into forward_sum.
+void ForwardRow(const BandInput& in, const BandBuffers& buffers, bool first_row, int parity) {
+  const int W = in.width, Dp = in.padded_disparities, stride = buffers.path_stride;
+  const S16 p1 = cv::vx_setall_s16(in.p1), no_cost = cv::vx_setall_s16(kNoCost);
+  const int16_t *up_before = buffers.up[1 - parity], *up_left_before = buffers.up_left[1 - parity],
+                *up_right_before = buffers.up_right[1 - parity];
+  const int16_t *min_up_before = buffers.min_up[1 - parity], *min_up_left_before = buffers.min_up_left[1 - parity],
+                *min_up_right_before = buffers.min_up_right[1 - parity];
+  int16_t *up_now = buffers.up[parity], *up_left_now = buffers.up_left[parity], *up_right_now = buffers.up_right[parity];
+  int16_t min_left = 0;
+  for (int x = 0; x < W; ++x) {
+    const size_t c_offset = static_cast<size_t>(x) * Dp;
+    const size_t p_offset = static_cast<size_t>(x) * stride + kPathGuard;
+    const int16_t* left_before = buffers.horizontal_paths + static_cast<size_t>((x + 1) & 1) * stride + kPathGuard;
+    int16_t* left_now = buffers.horizontal_paths + static_cast<size_t>(x & 1) * stride + kPathGuard;
+    const bool left_start = x == 0, up_left_start = first_row || x == 0, up_right_start = first_row || x == W - 1;
+    const S16 m_left = cv::vx_setall_s16(min_left), m_left_p2 = cv::vx_setall_s16(static_cast<int16_t>(min_left + in.p2));
+    const int16_t mu = first_row ? 0 : min_up_before[x];
+    const int16_t mul = up_left_start ? 0 : min_up_left_before[x - 1];
+    const int16_t mur = up_right_start ? 0 : min_up_right_before[x + 1];
+    const S16 m_up = cv::vx_setall_s16(mu), m_up_p2 = cv::vx_setall_s16(static_cast<int16_t>(mu + in.p2));
+    const S16 m_ul = cv::vx_setall_s16(mul), m_ul_p2 = cv::vx_setall_s16(static_cast<int16_t>(mul + in.p2));
+    const S16 m_ur = cv::vx_setall_s16(mur), m_ur_p2 = cv::vx_setall_s16(static_cast<int16_t>(mur + in.p2));
+    S16 low_left = no_cost, low_up = no_cost, low_up_left = no_cost, low_up_right = no_cost;
+    for (int k = 0; k < Dp; k += kLanes16) {
+      const S16 c = WindowCost(buffers, c_offset, k);
+      const S16 l = left_start ? c : Step(left_before + k, c, p1, m_left, m_left_p2);
+      const S16 u = first_row ? c : Step(up_before + p_offset + k, c, p1, m_up, m_up_p2);
+      const S16 ul = up_left_start ? c : Step(up_left_before + p_offset - stride + k, c, p1, m_ul, m_ul_p2);
+      const S16 ur = up_right_start ? c : Step(up_right_before + p_offset + stride + k, c, p1, m_ur, m_ur_p2);
+      cv::v_store(left_now + k, l);
+      cv::v_store(up_now + p_offset + k, u);
+      cv::v_store(up_left_now + p_offset + k, ul);
+      cv::v_store(up_right_now + p_offset + k, ur);
+      cv::v_store(buffers.forward_sum + c_offset + k, ((l + u) + ul) + ur);
+      low_left = cv::v_min(low_left, l);
+      low_up = cv::v_min(low_up, u);
+      low_up_left = cv::v_min(low_up_left, ul);
+      low_up_right = cv::v_min(low_up_right, ur);
+    }
+    min_left = cv::v_reduce_min(low_left);
+    buffers.min_up[parity][x] = cv::v_reduce_min(low_up);
+    buffers.min_up_left[parity][x] = cv::v_reduce_min(low_up_left);
+    buffers.min_up_right[parity][x] = cv::v_reduce_min(low_up_right);
+  }
+}
+
+// The right-to-left path, the five-path sum, its winner and the runner-up away from it.
+void BackwardRow(const BandInput& in, const BandBuffers& buffers, int16_t* winner, int16_t* best, int16_t* second) {
+  const int W = in.width, Dp = in.padded_disparities, stride = buffers.path_stride;
+  const S16 p1 = cv::vx_setall_s16(in.p1), no_cost = cv::vx_setall_s16(kNoCost);
+  alignas(64) int16_t iota_values[kLanes16];
+  for (int i = 0; i < kLanes16; ++i) iota_values[i] = static_cast<int16_t>(i);
+  const S16 iota = cv::vx_load(iota_values), step = cv::vx_setall_s16(static_cast<int16_t>(kLanes16));
+  int16_t min_right = 0;
+  for (int x = W - 1; x >= 0; --x) {
+    const size_t c_offset = static_cast<size_t>(x) * Dp;
+    const int16_t* right_before = buffers.horizontal_paths + static_cast<size_t>(2 + ((x + 1) & 1)) * stride + kPathGuard;
+    int16_t* right_now = buffers.horizontal_paths + static_cast<size_t>(2 + (x & 1)) * stride + kPathGuard;
+    const bool start = x == W - 1;
+    const S16 m_right = cv::vx_setall_s16(min_right),
+              m_right_p2 = cv::vx_setall_s16(static_cast<int16_t>(min_right + in.p2));
+    S16 low_right = no_cost, low_total = no_cost, low_index = no_cost, index = iota;
+    for (int k = 0; k < Dp; k += kLanes16) {
+      const S16 c = WindowCost(buffers, c_offset, k);
+      const S16 r = start ? c : Step(right_before + k, c, p1, m_right, m_right_p2);
+      cv::v_store(right_now + k, r);
+      low_right = cv::v_min(low_right, r);
+      const S16 t = cv::vx_load(buffers.forward_sum + c_offset + k) + r;
+      cv::v_store(buffers.total + k, t);
+      const S16 lower = t < low_total;  // strict: each lane keeps its first k of the minimum
+      low_total = cv::v_min(low_total, t);
+      low_index = cv::v_select(lower, index, low_index);
+      index = index + step;
+    }
+    min_right = cv::v_reduce_min(low_right);
+    const int16_t smallest = cv::v_reduce_min(low_total);
+    const int16_t k_best = cv::v_reduce_min(cv::v_select(low_total == cv::vx_setall_s16(smallest), low_index, no_cost));
+    const S16 near_low = cv::vx_setall_s16(static_cast<int16_t>(k_best - 1)),
+              near_high = cv::vx_setall_s16(static_cast<int16_t>(k_best + 1));
+    S16 low_away = no_cost;
+    index = iota;
+    for (int k = 0; k < Dp; k += kLanes16) {
+      const S16 near = (index >= near_low) & (index <= near_high);
+      low_away = cv::v_min(low_away, cv::v_select(near, no_cost, cv::vx_load(buffers.total + k)));
+      index = index + step;
+    }
+    winner[x] = k_best;
+    best[x] = smallest;
+    second[x] = cv::v_reduce_min(low_away);
+  }
+}
+
+#endif  // CV_SIMD
+
+}  // namespace
+
+void WBS_SGM_ENTRY(const BandInput& in, const BandBuffers& buffers, const BandOutput& out) {
+#if CV_SIMD
+  const int W = in.width, Dp = in.padded_disparities, r = in.radius, window = 2 * r + 1;
+  const size_t row_cells = static_cast<size_t>(W) * Dp;
+  auto slot = [&](int i) { return buffers.pixel_cost_ring + static_cast<size_t>(i % window) * row_cells; };
+  std::memset(buffers.vertical, 0, row_cells * sizeof(uint16_t));
+  for (int dy = -r; dy <= r; ++dy) {
+    PixelCostRow(in, buffers, in.row0 + dy, slot(dy + r));
+    AddRow(buffers.vertical, slot(dy + r), row_cells);
+  }
+  for (int y = in.row0; y < in.row1; ++y) {
+    if (y > in.row0) {  // slide the window: row y - r - 1 leaves, row y + r enters the same slot
+      uint8_t* s = slot(y - in.row0 + 2 * r);
+      SubtractRow(buffers.vertical, s, row_cells);
+      PixelCostRow(in, buffers, y + r, s);
+      AddRow(buffers.vertical, s, row_cells);
+    }
+    WindowCostRow(in, buffers);
+    const int parity = (y - in.row0) & 1;
+    ForwardRow(in, buffers, y == in.row0, parity);
+    const size_t o = static_cast<size_t>(y - in.row0) * W;
+    BackwardRow(in, buffers, out.winner + o, out.best + o, out.second + o);
+  }
+#else
+  AggregateBandScalar(in, buffers, out);
+#endif
+}
+
+}  // namespace sgm
+}  // namespace wide_baseline_stereo
