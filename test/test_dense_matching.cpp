@@ -1,4 +1,5 @@
 #include "wide_baseline_stereo/stereo/dense_matching.h"
+#include "wide_baseline_stereo/stereo/runner_up.h"
 
 #include "test_images.h"
 
@@ -316,5 +317,35 @@ TEST(DenseMatching, SemiGlobalKernelsAgreeBitForBitWithTheScalarReference) {
       EXPECT_EQ(std::memcmp(result.disparity.data, reference.disparity.data, left.total() * sizeof(float)), 0);
       EXPECT_EQ(std::memcmp(result.sigma.data, reference.sigma.data, left.total() * sizeof(float)), 0);
     }
+  }
+}
+
+// A peak that drifts across adjacent disparities keeps the earlier values that end up two or
+// more away from it (issue 14: for [1,0,0,4,5,6,0,0] the runner-up is 4, not 1).
+TEST(DenseMatching, RunnerUpSurvivesAPeakThatDriftsAcrossAdjacentDisparities) {
+  auto runner_up = [](const std::vector<float>& scores) {
+    wbs::RunnerUp tracker;
+    for (size_t d = 0; d < scores.size(); ++d) {
+      tracker.Update(static_cast<int>(d), scores[d], d >= 2 ? scores[d - 2] : -INFINITY);
+    }
+    return tracker;
+  };
+  wbs::RunnerUp drift = runner_up({1, 0, 0, 4, 5, 6, 0, 0});
+  EXPECT_EQ(drift.best_d, 5);
+  EXPECT_EQ(drift.best, 6);
+  EXPECT_EQ(drift.second, 4);
+  // Brute force on random sequences: the best score with |d - best_d| > 1.
+  cv::RNG rng(kSeed);
+  for (int trial = 0; trial < 500; ++trial) {
+    std::vector<float> scores(2 + rng.uniform(0, 20));
+    for (float& v : scores) v = static_cast<float>(rng.uniform(0, 8));  // ties on purpose
+    const wbs::RunnerUp tracked = runner_up(scores);
+    const int best_d = static_cast<int>(std::max_element(scores.begin(), scores.end()) - scores.begin());
+    float second = -INFINITY;
+    for (int d = 0; d < static_cast<int>(scores.size()); ++d) {
+      if (std::abs(d - best_d) > 1) second = std::max(second, scores[d]);
+    }
+    ASSERT_EQ(tracked.best_d, best_d) << trial;
+    ASSERT_EQ(tracked.second, second) << trial;
   }
 }

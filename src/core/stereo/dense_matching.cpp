@@ -1,6 +1,7 @@
 #include "wide_baseline_stereo/stereo/dense_matching.h"
 
 #include "sgm_kernel.h"
+#include "wide_baseline_stereo/stereo/runner_up.h"
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
@@ -93,12 +94,10 @@ SubpixelFit FitSubpixel(float below, float centre, float above, float samples,
 
 // Best log-likelihood sum per pixel, and the sums one disparity either side of it.
 struct Peak {
-  cv::Mat best;                // CV_32F
+  std::vector<RunnerUp> scores;  // per pixel, row-major
   // Sums of the Gaussian term alone (-a^2 / 2 sigma_I^2) at best - 1, best, best + 1: a
   // quadratic in the shift, so the parabola through them does not lock to whole pixels.
   cv::Mat below, centre, above;
-  cv::Mat second;              // best sum at a disparity not adjacent to the best
-  cv::Mat best_d;              // CV_32S
 };
 
 // Maximum-likelihood matching of rows [row0, row1) (of `left`), disparities streamed.
@@ -114,17 +113,15 @@ void MatchBand(const cv::Mat& left, const cv::Mat& right_padded, int row0, int r
   const cv::Mat band = left.rowRange(top, bottom);
   const int window = 2 * r + 1;
   Peak peak;
-  peak.best = cv::Mat(rows, cols, CV_32F, cv::Scalar(-std::numeric_limits<float>::infinity()));
+  peak.scores.assign(static_cast<size_t>(rows) * cols, RunnerUp());
   peak.below = cv::Mat(rows, cols, CV_32F, cv::Scalar(kNaN));
   peak.centre = cv::Mat(rows, cols, CV_32F, cv::Scalar(kNaN));
   peak.above = cv::Mat(rows, cols, CV_32F, cv::Scalar(kNaN));
-  peak.best_d = cv::Mat(rows, cols, CV_32S, cv::Scalar(-1));
-  peak.second = cv::Mat(rows, cols, CV_32F, cv::Scalar(-std::numeric_limits<float>::infinity()));
   // The right view's winners from the same window sums: left x at d is right x - d, so the
   // left-right check needs no second matching pass.
   cv::Mat right_best(rows, cols, CV_32F, cv::Scalar(-std::numeric_limits<float>::infinity()));
   cv::Mat right_best_d(rows, cols, CV_32S, cv::Scalar(-1));
-  cv::Mat previous, previous_quadratic;  // window sums at d - 1
+  cv::Mat previous, two_back, previous_quadratic;  // window sums at d - 1 and d - 2
   cv::Mat difference, likelihood, neighbour, sums, quadratic, quadratic_sums;
   for (int d = options.min_disparity; d < options.min_disparity + options.num_disparities; ++d) {
     likelihood.create(rows, cols, CV_32F);
@@ -157,12 +154,11 @@ void MatchBand(const cv::Mat& left, const cv::Mat& right_padded, int row0, int r
       const float* s = sums.ptr<float>(y);
       const float* q = quadratic_sums.ptr<float>(y);
       const float* pq = previous_quadratic.empty() ? nullptr : previous_quadratic.ptr<float>(y);
-      float* best = peak.best.ptr<float>(y);
+      const float* s2 = two_back.empty() ? nullptr : two_back.ptr<float>(y);
+      RunnerUp* scores = peak.scores.data() + static_cast<size_t>(y) * cols;
       float* below = peak.below.ptr<float>(y);
       float* centre = peak.centre.ptr<float>(y);
       float* above = peak.above.ptr<float>(y);
-      int* best_d = peak.best_d.ptr<int>(y);
-      float* second = peak.second.ptr<float>(y);
       float* best_right = right_best.ptr<float>(y);
       int* best_right_d = right_best_d.ptr<int>(y);
       for (int x = x0; x < x1; ++x) {
@@ -172,19 +168,16 @@ void MatchBand(const cv::Mat& left, const cv::Mat& right_padded, int row0, int r
         }
       }
       for (int x = 0; x < cols; ++x) {
-        if (best_d[x] == d - 1) above[x] = q[x];
-        if (s[x] > best[x]) {
-          if (d - best_d[x] > 1) second[x] = std::max(second[x], best[x]);
-          best[x] = s[x];
-          best_d[x] = d;
+        if (scores[x].best_d == d - 1) above[x] = q[x];
+        scores[x].Update(d, s[x], s2 != nullptr ? s2[x] : -std::numeric_limits<float>::infinity());
+        if (scores[x].best_d == d) {
           below[x] = pq != nullptr ? pq[x] : kNaN;
           centre[x] = q[x];
           above[x] = kNaN;
-        } else if (d - best_d[x] > 1) {
-          second[x] = std::max(second[x], s[x]);
         }
       }
     }
+    std::swap(two_back, previous);
     std::swap(previous, sums);
     std::swap(previous_quadratic, quadratic_sums);
   }
@@ -197,20 +190,21 @@ void MatchBand(const cv::Mat& left, const cv::Mat& right_padded, int row0, int r
     float* out_margin = margin->ptr<float>(y);
     uint8_t* out_cross = cross_check_failed->ptr<uint8_t>(y);
     for (int x = 0; x < cols; ++x) {
-      const int winner = peak.best_d.at<int>(by, x), x_right = x - winner;
+      const RunnerUp& score = peak.scores[static_cast<size_t>(by) * cols + x];
+      const int winner = score.best_d, x_right = x - winner;
       out_cross[x] =
           winner < 0 || x_right < 0 || x_right >= cols ||
           std::abs(right_best_d.at<int>(by, x_right) - winner) > options.left_right_tolerance_px;
-      const float b = peak.best.at<float>(by, x), lo = peak.below.at<float>(by, x),
+      const float b = score.best, lo = peak.below.at<float>(by, x),
                   hi = peak.above.at<float>(by, x), c = peak.centre.at<float>(by, x);
       out_mean[x] = b / area;
-      out_margin[x] = (b - peak.second.at<float>(by, x)) / area;  // +inf if no other peak
+      out_margin[x] = (b - score.second) / area;  // +inf if no other peak
       const SubpixelFit fit = FitSubpixel(lo, c, hi, area, options);
       if (!fit.ok) {
         out_d[x] = out_sigma[x] = kNaN;
         continue;
       }
-      out_d[x] = static_cast<float>(peak.best_d.at<int>(by, x)) + fit.offset;
+      out_d[x] = static_cast<float>(winner) + fit.offset;
       out_sigma[x] = fit.sigma;
     }
   }
