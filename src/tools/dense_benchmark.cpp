@@ -1,6 +1,11 @@
-// dense_benchmark DATA_DIR [--algorithms ml,sgbm,bm]
+// dense_benchmark DATA_DIR [--algorithms ml,ml_sgm,sgbm,bm] [--repeats 5] [--speed-only]
+//                 [--memory] [--dense.OPTION VALUE ...]
 // Accuracy and speed of the dense matchers on the real data in DATA_DIR (../shared/data), all
-// algorithms in one run, on non-occluded ground-truth pixels:
+// algorithms in one run, on non-occluded ground-truth pixels. An algorithm may name an ml_sgm
+// kernel: ml_sgm:baseline, ml_sgm:scalar. Speed: seeded random texture at 1024x768 with 128 and
+// 256 disparities, the algorithms interleaved in each of --repeats rounds, best and median, and
+// each as a ratio to sgbm's (SGBM_3WAY) in the same rounds. --memory instead runs ml_sgm once at
+// 2048x1536 with 512 disparities and prints the peak resident memory.
 //   Middlebury 2014 trainingQ and Middlebury 2001/2003: bad-1 %, bad-2 % (on estimates),
 //   bad-2 with missing counted bad, mean |error|, density; KITTI 2012: > 3 px %, density.
 // The disparity range is the dataset's own (calib.txt ndisp, info.txt), 128 for KITTI.
@@ -11,8 +16,10 @@
 
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <sstream>
@@ -20,6 +27,26 @@
 namespace wbs = wide_baseline_stereo;
 
 namespace {
+
+// "ml_sgm:baseline" -> algorithm ml_sgm, kernel baseline.
+void ApplyAlgorithm(const std::string& name, wbs::DenseMatchOptions* options) {
+  const size_t colon = name.find(':');
+  options->algorithm = name.substr(0, colon);
+  if (colon != std::string::npos) options->sgm_kernel = name.substr(colon + 1);
+}
+
+double Median(std::vector<double> values) {
+  std::sort(values.begin(), values.end());
+  const size_t n = values.size();
+  return n == 0 ? NAN : (n % 2 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]));
+}
+
+void RandomTexturePair(cv::Size size, int shift, cv::Mat* left, cv::Mat* right) {
+  cv::Mat small(size.height / 8, size.width / 8, CV_8U);
+  cv::RNG(1).fill(small, cv::RNG::UNIFORM, 0, 255);
+  cv::resize(small, *left, size, 0, 0, cv::INTER_CUBIC);
+  cv::warpAffine(*left, *right, cv::Mat(cv::Matx23d(1, 0, -shift, 0, 1, 0)), left->size());
+}
 
 struct Totals {
   double evaluated = 0, estimated = 0, bad1 = 0, bad2 = 0, bad3 = 0, absolute = 0, seconds = 0;
@@ -29,18 +56,44 @@ struct Totals {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const wbs::CommandLine line = wbs::ParseCommandLine(argc, argv, {});
-  if (line.positional.size() != 1) {
-    std::cerr << "usage: dense_benchmark DATA_DIR [--algorithms ml,sgbm,bm]\n";
+  const wbs::CommandLine line = wbs::ParseCommandLine(argc, argv, {"speed_only", "memory"});
+  if (!line.error.empty() || line.positional.size() != 1) {
+    if (!line.error.empty()) std::cerr << line.error << "\n";
+    std::cerr << "usage: dense_benchmark DATA_DIR [--algorithms ml,ml_sgm,sgbm,bm] [--repeats 5] [--speed-only]"
+                 " [--memory] [--dense.OPTION VALUE ...]\n";
     return 2;
   }
-  std::vector<std::string> algorithms = {"ml", "sgbm", "bm"};
+  std::vector<std::string> algorithms = {"ml", "ml_sgm", "sgbm", "bm"};
   if (line.options.count("algorithms")) {
     algorithms.clear();
     std::stringstream list(line.options.at("algorithms"));
     std::string name;
     while (std::getline(list, name, ',')) algorithms.push_back(name);
   }
+  const std::vector<std::string> own = {"algorithms", "repeats", "speed_only", "memory"};
+  auto options_for = [&](const std::string& algorithm, wbs::DenseMatchOptions* options) {
+    const std::string problem = wbs::ApplyCommandLine(line, own, options->Fields());
+    if (!problem.empty()) {
+      std::cerr << problem << "\n";
+      std::exit(2);
+    }
+    ApplyAlgorithm(algorithm, options);
+  };
+  if (line.options.count("memory")) {
+    cv::Mat left, right;
+    RandomTexturePair({2048, 1536}, 200, &left, &right);
+    wbs::DenseMatchOptions options;
+    options_for("ml_sgm", &options);
+    options.num_disparities = 512;
+    const wbs::DisparityResult result = wbs::ComputeDisparity(left, right, options);
+    rusage usage{};
+    getrusage(RUSAGE_SELF, &usage);
+    std::printf("ml_sgm (%s) 2048x1536, 512 disparities: %.3f s, %d estimates, peak memory %.0f MiB %s\n",
+                result.kernel.c_str(), result.seconds, result.valid, usage.ru_maxrss / 1024.0, result.error.c_str());
+    return result.error.empty() ? 0 : 1;
+  }
+  const int repeats = line.options.count("repeats") ? std::max(1, std::stoi(line.options.at("repeats"))) : 5;
+  const bool speed_only = line.options.count("speed_only") > 0;
   const std::filesystem::path data(line.positional[0]);
   const struct {
     const char* folder;
@@ -51,6 +104,7 @@ int main(int argc, char** argv) {
               {"kitti2012-stereo-m3n", wbs::DatasetFormat::kKitti, true}};
   std::printf("OpenCV threads %d\n", cv::getNumThreads());
   for (const auto& set : sets) {
+    if (speed_only) break;
     const wbs::DatasetLoad load = wbs::LoadDataset(set.format, (data / set.folder).string());
     if (load.samples.empty()) {
       std::printf("\n%s: absent or unreadable, skipped\n", set.folder);
@@ -67,12 +121,7 @@ int main(int argc, char** argv) {
       Totals t;
       for (const wbs::StereoSample& sample : load.samples) {
         wbs::DenseMatchOptions options;
-        options.algorithm = algorithm;
-        const std::string problem = wbs::ApplyCommandLine(line, {"algorithms"}, options.Fields());
-        if (!problem.empty()) {
-          std::cerr << problem << "\n";
-          return 2;
-        }
+        options_for(algorithm, &options);
         options.num_disparities = sample.disparity_range > 0 ? sample.disparity_range : 128;
         const wbs::DisparityResult result =
             wbs::ComputeDisparity(wbs::ToGray(sample.left), wbs::ToGray(sample.right), options);
@@ -114,22 +163,33 @@ int main(int argc, char** argv) {
       }
     }
   }
-  // Speed on seeded random texture at 1024x768 with 128 and 256 disparities, same run.
-  std::printf("\n== speed, 1024x768 random texture (seed 1)\n%-6s %10s %10s\n", "algo", "128 d s",
-              "256 d s");
-  cv::Mat small(96, 128, CV_8U), left, right;
-  cv::RNG(1).fill(small, cv::RNG::UNIFORM, 0, 255);
-  cv::resize(small, left, {1024, 768}, 0, 0, cv::INTER_CUBIC);
-  cv::warpAffine(left, right, cv::Mat(cv::Matx23d(1, 0, -40, 0, 1, 0)), left.size());
-  for (const std::string& algorithm : algorithms) {
-    double seconds[2];
-    for (int k = 0; k < 2; ++k) {
-      wbs::DenseMatchOptions options;
-      options.algorithm = algorithm;
-      options.num_disparities = k == 0 ? 128 : 256;
-      seconds[k] = wbs::ComputeDisparity(left, right, options).seconds;
+  // Speed: the algorithms interleaved in every round, so that the machine's drift hits all alike.
+  cv::Mat left, right;
+  RandomTexturePair({1024, 768}, 40, &left, &right);
+  std::printf("\n== speed, 1024x768 random texture (seed 1), %d interleaved rounds\n", repeats);
+  std::printf("%-16s %6s %9s %9s %11s %13s\n", "algo", "disp", "best s", "median s", "best/sgbm", "median/sgbm");
+  for (int disparities : {128, 256}) {
+    std::vector<std::vector<double>> seconds(algorithms.size());
+    std::vector<double> sgbm;
+    for (int round = 0; round < repeats; ++round) {
+      for (size_t a = 0; a <= algorithms.size(); ++a) {
+        wbs::DenseMatchOptions options;
+        options_for(a < algorithms.size() ? algorithms[a] : "sgbm", &options);
+        options.num_disparities = disparities;
+        const wbs::DisparityResult result = wbs::ComputeDisparity(left, right, options);
+        if (!result.error.empty()) {
+          std::cerr << options.algorithm << ": " << result.error << "\n";
+          return 1;
+        }
+        (a < algorithms.size() ? seconds[a] : sgbm).push_back(result.seconds);
+      }
     }
-    std::printf("%-6s %10.3f %10.3f\n", algorithm.c_str(), seconds[0], seconds[1]);
+    const double sgbm_best = *std::min_element(sgbm.begin(), sgbm.end()), sgbm_median = Median(sgbm);
+    for (size_t a = 0; a < algorithms.size(); ++a) {
+      const double best = *std::min_element(seconds[a].begin(), seconds[a].end()), median = Median(seconds[a]);
+      std::printf("%-16s %6d %9.4f %9.4f %10.2fx %12.2fx\n", algorithms[a].c_str(), disparities, best, median,
+                  best / sgbm_best, median / sgbm_median);
+    }
   }
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);

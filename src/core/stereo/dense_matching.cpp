@@ -365,21 +365,26 @@ SemiGlobalKernel ChooseKernel(const std::string& name, std::string* chosen, std:
 class RowSquaredDifferences {
  public:
   RowSquaredDifferences(const cv::Mat& left, const cv::Mat& right_padded, int y, int r)
-      : width_(left.cols), radius_(r) {
-    for (int dy = -r; dy <= r; ++dy) {
-      const int yy = std::min(std::max(y + dy, 0), left.rows - 1);
-      left_rows_.push_back(left.ptr<uint8_t>(yy));
-      right_rows_.push_back(right_padded.ptr<uint8_t>(yy + 1) + 1);  // R(-1) and R(W) exist
+      : width_(left.cols), radius_(r), rows_(2 * r + 1) {
+    for (int i = 0; i < rows_; ++i) {
+      const int yy = std::min(std::max(y - r + i, 0), left.rows - 1);
+      left_rows_[i] = left.ptr<uint8_t>(yy);
+      right_rows_[i] = right_padded.ptr<uint8_t>(yy + 1) + 1;  // R(-1) and R(W) exist
     }
   }
   // sums[j] at d = first + j.
   void At(int x, int first, int* sums) {
+    int column[3];
     if (x == last_x_ + 1 && first == last_first_) {
-      for (int j = 0; j < 3; ++j) sums_[j] += Column(x + radius_, first + j) - Column(x - radius_ - 1, first + j);
+      Columns(x + radius_, first, column);
+      for (int j = 0; j < 3; ++j) sums_[j] += column[j];
+      Columns(x - radius_ - 1, first, column);
+      for (int j = 0; j < 3; ++j) sums_[j] -= column[j];
     } else {
-      for (int j = 0; j < 3; ++j) {
-        sums_[j] = 0;
-        for (int dx = -radius_; dx <= radius_; ++dx) sums_[j] += Column(x + dx, first + j);
+      sums_[0] = sums_[1] = sums_[2] = 0;
+      for (int dx = -radius_; dx <= radius_; ++dx) {
+        Columns(x + dx, first, column);
+        for (int j = 0; j < 3; ++j) sums_[j] += column[j];
       }
     }
     last_x_ = x;
@@ -388,28 +393,39 @@ class RowSquaredDifferences {
   }
 
  private:
-  int Column(int x, int d) const {
+  // Column sums of the squared differences at x for d = first, first + 1, first + 2.
+  void Columns(int x, int first, int* out) const {
     x = std::min(std::max(x, 0), width_ - 1);
-    const int xr = std::min(std::max(x - d, -1), width_);
-    int total = 0;
-    for (size_t i = 0; i < left_rows_.size(); ++i) {
-      const int difference = left_rows_[i][x] - right_rows_[i][xr];
-      total += difference * difference;
+    int xr[3];
+    for (int j = 0; j < 3; ++j) xr[j] = std::min(std::max(x - first - j, -1), width_);
+    int total[3] = {0, 0, 0};
+    for (int i = 0; i < rows_; ++i) {
+      const int l = left_rows_[i][x];
+      const uint8_t* right = right_rows_[i];
+      for (int j = 0; j < 3; ++j) {
+        const int difference = l - right[xr[j]];
+        total[j] += difference * difference;
+      }
     }
-    return total;
+    std::copy(total, total + 3, out);
   }
-  int width_, radius_;
-  std::vector<const uint8_t*> left_rows_, right_rows_;
+  static constexpr int kMaxRows = 15;  // sgm_window_radius_px <= 7
+  int width_, radius_, rows_;
+  const uint8_t* left_rows_[kMaxRows];
+  const uint8_t* right_rows_[kMaxRows];
   int last_x_ = -2, last_first_ = -1, sums_[3] = {0, 0, 0};
 };
 
 // Sub-pixel disparity, sigma_d and the margin per pixel of rows [row0, row1) from the kernel's
 // winners, and the left-right check: the right view's winner at x - d is the left winner of
 // lowest cost that lands there (as OpenCV's SGBM approximates it).
+struct PruneCounts {
+  int left_right = 0, ambiguous = 0, sigma = 0;
+};
 void FinishSemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int row0, int row1,
                           const SemiGlobalPlan& plan, const sgm::BandOutput& band,
                           const DenseMatchOptions& options, float quadratic_factor, cv::Mat* disparity,
-                          cv::Mat* sigma, cv::Mat* margin, int* pruned_left_right) {
+                          cv::Mat* sigma, PruneCounts* pruned) {
   const int W = left.cols, D = options.num_disparities, d0 = options.min_disparity;
   const int r = options.sgm_window_radius_px, window = 2 * r + 1;
   std::vector<int16_t> right_cost(W), right_winner(W);
@@ -428,7 +444,6 @@ void FinishSemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int 
     }
     float* out_d = disparity->ptr<float>(y);
     float* out_sigma = sigma->ptr<float>(y);
-    float* out_margin = margin->ptr<float>(y);
     int x = 0;
     int ssd[3];
     RowSquaredDifferences squared_differences(left, right_padded, y, r);
@@ -439,11 +454,15 @@ void FinishSemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int 
     };
     for (x = 0; x < W; ++x) {
       const int k = winner[x], d = d0 + k;
-      out_margin[x] = static_cast<float>(second[x] - best[x]) * plan.unit / 5.0f;
       out_d[x] = out_sigma[x] = kNaN;
       if (k == 0 || k >= D - 1 || x - d - 1 < 0 || x - d + 1 > W - 1) continue;
       if (options.left_right_check && std::abs(right_winner[x - d] - k) > options.left_right_tolerance_px) {
-        ++*pruned_left_right;
+        ++pruned->left_right;
+        continue;
+      }
+      // The margin to the best sum away from the winner, in mean -log-likelihood per path.
+      if (static_cast<float>(second[x] - best[x]) * plan.unit / 5.0f < options.sgm_min_margin) {
+        ++pruned->ambiguous;
         continue;
       }
       // The Gaussian term's window sums at d - 1, d, d + 1 (as ml does): no pixel-locking. Where
@@ -456,6 +475,10 @@ void FinishSemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int 
         if (x - (d + shift) - 1 >= 0 && x - (d + shift) + 1 <= W - 1) fit = FitAround(d + shift, ssd);
       }
       if (!fit.ok) continue;
+      if (fit.sigma > options.max_sigma_px) {
+        ++pruned->sigma;
+        continue;
+      }
       out_d[x] = static_cast<float>(d + shift) + fit.offset;
       out_sigma[x] = fit.sigma;
     }
@@ -479,9 +502,8 @@ DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& 
   const float quadratic_factor = static_cast<float>(-1.0 / (2 * sigma_intensity * sigma_intensity));
   result.disparity.create(left.size(), CV_32F);
   result.sigma.create(left.size(), CV_32F);
-  cv::Mat margin(left.size(), CV_32F);
   const int bands = std::max(1, std::min(cv::getNumThreads(), left.rows / 64));
-  std::vector<int> pruned_left_right(bands, 0);
+  std::vector<PruneCounts> pruned(bands);
   cv::parallel_for_(cv::Range(0, bands), [&](const cv::Range& range) {
     for (int b = range.start; b < range.end; ++b) {
       sgm::BandInput in = plan.input;
@@ -492,11 +514,14 @@ DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& 
       const sgm::BandOutput out{buffers.winner.data(), buffers.best.data(), buffers.second.data()};
       kernel(in, buffers.view, out);
       FinishSemiGlobalBand(left, right_padded, in.row0, in.row1, plan, out, options, quadratic_factor,
-                           &result.disparity, &result.sigma, &margin, &pruned_left_right[b]);
+                           &result.disparity, &result.sigma, &pruned[b]);
     }
   });
-  for (int count : pruned_left_right) result.pruned_left_right += count;
-  Prune(nullptr, 0.0, margin, options.sgm_min_margin, options.max_sigma_px, &result);
+  for (const PruneCounts& count : pruned) {
+    result.pruned_left_right += count.left_right;
+    result.pruned_ambiguous += count.ambiguous;
+    result.pruned_sigma += count.sigma;
+  }
   return result;
 }
 
@@ -578,24 +603,25 @@ DisparityResult OpenCvMatcher(const cv::Mat& left, const cv::Mat& right,
 void AddSlantUncertainty(const cv::Mat& disparity, int radius, double factor, cv::Mat* sigma) {
   if (!(factor > 0)) return;
   const int rows = disparity.rows, cols = disparity.cols;
-  auto at = [&](int y, int x) {
-    return x < 0 || y < 0 || x >= cols || y >= rows ? kNaN : disparity.at<float>(y, x);
-  };
   // One-sided or central difference over +-radius; 0 where neither side is known.
   auto slope = [&](float minus, float centre, float plus) {
-    if (std::isfinite(minus) && std::isfinite(plus)) return (plus - minus) / (2.0f * radius);
-    if (std::isfinite(plus)) return (plus - centre) / radius;
-    if (std::isfinite(minus)) return (centre - minus) / radius;
+    if (minus == minus && plus == plus) return (plus - minus) / (2.0f * radius);
+    if (plus == plus) return (plus - centre) / radius;
+    if (minus == minus) return (centre - minus) / radius;
     return 0.0f;
   };
+  const float scale = static_cast<float>(factor) * radius;
   for (int y = 0; y < rows; ++y) {
     float* s = sigma->ptr<float>(y);
+    const float* row = disparity.ptr<float>(y);
+    const float* above = y - radius >= 0 ? disparity.ptr<float>(y - radius) : nullptr;
+    const float* below = y + radius < rows ? disparity.ptr<float>(y + radius) : nullptr;
     for (int x = 0; x < cols; ++x) {
-      const float d = at(y, x);
-      if (!std::isfinite(d)) continue;
-      const float gx = slope(at(y, x - radius), d, at(y, x + radius));
-      const float gy = slope(at(y - radius, x), d, at(y + radius, x));
-      const float spread = static_cast<float>(factor) * radius * std::sqrt(gx * gx + gy * gy);
+      const float d = row[x];
+      if (!(d == d)) continue;
+      const float gx = slope(x >= radius ? row[x - radius] : kNaN, d, x + radius < cols ? row[x + radius] : kNaN);
+      const float gy = slope(above != nullptr ? above[x] : kNaN, d, below != nullptr ? below[x] : kNaN);
+      const float spread = scale * std::sqrt(gx * gx + gy * gy);
       s[x] = std::sqrt(s[x] * s[x] + spread * spread);
     }
   }
@@ -668,19 +694,41 @@ std::string DenseMatchOptions::Check() const {
 int RemoveSpeckles(cv::Mat* disparity, int max_size, double max_difference) {
   CV_Assert(disparity->type() == CV_32FC1);
   if (max_size <= 0) return 0;
-  double low = 0, high = 0;
-  cv::minMaxIdx(*disparity, &low, &high, nullptr, nullptr, *disparity == *disparity);
+  float low = std::numeric_limits<float>::infinity(), high = -low;
+  for (int y = 0; y < disparity->rows; ++y) {
+    const float* d = disparity->ptr<float>(y);
+    for (int x = 0; x < disparity->cols; ++x) {
+      if (d[x] == d[x]) {
+        low = std::min(low, d[x]);
+        high = std::max(high, d[x]);
+      }
+    }
+  }
+  if (!(low <= high)) return 0;  // nothing estimated
   if ((high - low) * 16 < 32000 && max_difference * 16 < 32000) {
     // OpenCV's filterSpeckles on 1/16 px fixed point (as StereoSGBM): regions of at most
-    // max_size - 1 px whose neighbours differ by at most max_difference (to 1/16 px).
-    cv::Mat fixed_point;
-    disparity->convertTo(fixed_point, CV_16S, 16.0, -16.0 * low);
-    fixed_point.setTo(-1, *disparity != *disparity);
-    const int before = cv::countNonZero(fixed_point >= 0);
+    // max_size - 1 px whose neighbours differ by at most max_difference (to 1/16 px); -1 = none.
+    cv::Mat fixed_point(disparity->size(), CV_16S);
+    for (int y = 0; y < disparity->rows; ++y) {
+      const float* d = disparity->ptr<float>(y);
+      int16_t* f = fixed_point.ptr<int16_t>(y);
+      for (int x = 0; x < disparity->cols; ++x) {
+        f[x] = d[x] == d[x] ? static_cast<int16_t>(std::lround((d[x] - low) * 16)) : -1;
+      }
+    }
     cv::filterSpeckles(fixed_point, -1, max_size - 1, std::floor(max_difference * 16));
-    const cv::Mat removed = (fixed_point < 0) & (*disparity == *disparity);
-    disparity->setTo(kNaN, removed);
-    return before - cv::countNonZero(fixed_point >= 0);
+    int removed = 0;
+    for (int y = 0; y < disparity->rows; ++y) {
+      float* d = disparity->ptr<float>(y);
+      const int16_t* f = fixed_point.ptr<int16_t>(y);
+      for (int x = 0; x < disparity->cols; ++x) {
+        if (f[x] < 0 && d[x] == d[x]) {
+          d[x] = kNaN;
+          ++removed;
+        }
+      }
+    }
+    return removed;
   }
   const int rows = disparity->rows, cols = disparity->cols;
   std::vector<int> label(static_cast<size_t>(rows) * cols, -1);

@@ -161,21 +161,44 @@ void ForwardRow(const BandInput& in, const BandBuffers& buffers, bool first_row,
     const S16 m_ul = cv::vx_setall_s16(mul), m_ul_p2 = cv::vx_setall_s16(static_cast<int16_t>(mul + in.p2));
     const S16 m_ur = cv::vx_setall_s16(mur), m_ur_p2 = cv::vx_setall_s16(static_cast<int16_t>(mur + in.p2));
     S16 low_left = no_cost, low_up = no_cost, low_up_left = no_cost, low_up_right = no_cost;
-    for (int k = 0; k < Dp; k += kLanes16) {
-      const S16 c = WindowCost(buffers, c_offset, k);
-      const S16 l = left_start ? c : Step(left_before + k, c, p1, m_left, m_left_p2);
-      const S16 u = first_row ? c : Step(up_before + p_offset + k, c, p1, m_up, m_up_p2);
-      const S16 ul = up_left_start ? c : Step(up_left_before + p_offset - stride + k, c, p1, m_ul, m_ul_p2);
-      const S16 ur = up_right_start ? c : Step(up_right_before + p_offset + stride + k, c, p1, m_ur, m_ur_p2);
-      cv::v_store(left_now + k, l);
-      cv::v_store(up_now + p_offset + k, u);
-      cv::v_store(up_left_now + p_offset + k, ul);
-      cv::v_store(up_right_now + p_offset + k, ur);
-      cv::v_store(buffers.forward_sum + c_offset + k, ((l + u) + ul) + ur);
-      low_left = cv::v_min(low_left, l);
-      low_up = cv::v_min(low_up, u);
-      low_up_left = cv::v_min(low_up_left, ul);
-      low_up_right = cv::v_min(low_up_right, ur);
+    const int16_t* cost = buffers.window_cost + c_offset;
+    int16_t* sum = buffers.forward_sum + c_offset;
+    if (!left_start && !up_left_start && !up_right_start) {  // the common case, without branches
+      const int16_t *up_previous = up_before + p_offset, *up_left_previous = up_left_before + p_offset - stride,
+                    *up_right_previous = up_right_before + p_offset + stride;
+      for (int k = 0; k < Dp; k += kLanes16) {
+        const S16 c = cv::v_max(cv::vx_load(cost + k), cv::vx_load(buffers.padded_cost + k));
+        const S16 l = Step(left_before + k, c, p1, m_left, m_left_p2);
+        const S16 u = Step(up_previous + k, c, p1, m_up, m_up_p2);
+        cv::v_store(left_now + k, l);
+        cv::v_store(up_now + p_offset + k, u);
+        low_left = cv::v_min(low_left, l);
+        low_up = cv::v_min(low_up, u);
+        const S16 ul = Step(up_left_previous + k, c, p1, m_ul, m_ul_p2);
+        const S16 ur = Step(up_right_previous + k, c, p1, m_ur, m_ur_p2);
+        cv::v_store(up_left_now + p_offset + k, ul);
+        cv::v_store(up_right_now + p_offset + k, ur);
+        low_up_left = cv::v_min(low_up_left, ul);
+        low_up_right = cv::v_min(low_up_right, ur);
+        cv::v_store(sum + k, ((l + u) + ul) + ur);
+      }
+    } else {
+      for (int k = 0; k < Dp; k += kLanes16) {
+        const S16 c = WindowCost(buffers, c_offset, k);
+        const S16 l = left_start ? c : Step(left_before + k, c, p1, m_left, m_left_p2);
+        const S16 u = first_row ? c : Step(up_before + p_offset + k, c, p1, m_up, m_up_p2);
+        const S16 ul = up_left_start ? c : Step(up_left_before + p_offset - stride + k, c, p1, m_ul, m_ul_p2);
+        const S16 ur = up_right_start ? c : Step(up_right_before + p_offset + stride + k, c, p1, m_ur, m_ur_p2);
+        cv::v_store(left_now + k, l);
+        cv::v_store(up_now + p_offset + k, u);
+        cv::v_store(up_left_now + p_offset + k, ul);
+        cv::v_store(up_right_now + p_offset + k, ur);
+        cv::v_store(sum + k, ((l + u) + ul) + ur);
+        low_left = cv::v_min(low_left, l);
+        low_up = cv::v_min(low_up, u);
+        low_up_left = cv::v_min(low_up_left, ul);
+        low_up_right = cv::v_min(low_up_right, ur);
+      }
     }
     min_left = cv::v_reduce_min(low_left);
     buffers.min_up[parity][x] = cv::v_reduce_min(low_up);
@@ -200,9 +223,7 @@ void BackwardRow(const BandInput& in, const BandBuffers& buffers, int16_t* winne
     const S16 m_right = cv::vx_setall_s16(min_right),
               m_right_p2 = cv::vx_setall_s16(static_cast<int16_t>(min_right + in.p2));
     S16 low_right = no_cost, low_total = no_cost, low_index = no_cost, index = iota;
-    for (int k = 0; k < Dp; k += kLanes16) {
-      const S16 c = WindowCost(buffers, c_offset, k);
-      const S16 r = start ? c : Step(right_before + k, c, p1, m_right, m_right_p2);
+    auto accumulate = [&](int k, const S16& r) {
       cv::v_store(right_now + k, r);
       low_right = cv::v_min(low_right, r);
       const S16 t = cv::vx_load(buffers.forward_sum + c_offset + k) + r;
@@ -211,6 +232,13 @@ void BackwardRow(const BandInput& in, const BandBuffers& buffers, int16_t* winne
       low_total = cv::v_min(low_total, t);
       low_index = cv::v_select(lower, index, low_index);
       index = index + step;
+    };
+    if (start) {
+      for (int k = 0; k < Dp; k += kLanes16) accumulate(k, WindowCost(buffers, c_offset, k));
+    } else {
+      for (int k = 0; k < Dp; k += kLanes16) {
+        accumulate(k, Step(right_before + k, WindowCost(buffers, c_offset, k), p1, m_right, m_right_p2));
+      }
     }
     min_right = cv::v_reduce_min(low_right);
     const int16_t smallest = cv::v_reduce_min(low_total);
