@@ -257,7 +257,7 @@ DisparityResult MaximumLikelihood(const cv::Mat& left, const cv::Mat& right,
 // P1 and P2 are window sums of the float model's per-pixel values, and all five paths fit int16.
 struct SemiGlobalPlan {
   sgm::BandInput input;  // without the band's rows
-  float unit = 1;        // mean -log-likelihood per path of one integer step: 1 / (scale area)
+  float unit = 1;        // mean -log-likelihood per pixel of one integer step: 1 / (scale area)
 };
 SemiGlobalPlan PlanSemiGlobal(const cv::Mat& left, const cv::Mat& right, const DenseMatchOptions& options) {
   SemiGlobalPlan plan;
@@ -295,7 +295,7 @@ struct SemiGlobalBuffers {
   std::vector<uint8_t> reversed, ring;
   std::vector<uint16_t> vertical;
   std::vector<int16_t> window_cost, forward_sum, paths, minima, horizontal, total, padded;
-  std::vector<int16_t> winner, best, second;  // the band's output
+  std::vector<int16_t> winner, best, second, below, above;  // the band's output
   sgm::BandBuffers view;
   void Prepare(const sgm::BandInput& in) {
     const int W = in.width, Dp = in.padded_disparities, window = 2 * in.radius + 1;
@@ -317,6 +317,8 @@ struct SemiGlobalBuffers {
     winner.resize(pixels);
     best.resize(pixels);
     second.resize(pixels);
+    below.resize(pixels);
+    above.resize(pixels);
     view.reversed_rows = reversed.data();
     view.pixel_cost_ring = ring.data();
     view.vertical = vertical.data();
@@ -409,7 +411,7 @@ class RowSquaredDifferences {
     }
     std::copy(total, total + 3, out);
   }
-  static constexpr int kMaxRows = 15;  // sgm_window_radius_px <= 7
+  static constexpr int kMaxRows = 31;  // sgm_subpixel_radius_px <= 15
   int width_, radius_, rows_;
   const uint8_t* left_rows_[kMaxRows];
   const uint8_t* right_rows_[kMaxRows];
@@ -427,12 +429,14 @@ void FinishSemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int 
                           const DenseMatchOptions& options, float quadratic_factor, cv::Mat* disparity,
                           cv::Mat* sigma, PruneCounts* pruned) {
   const int W = left.cols, D = options.num_disparities, d0 = options.min_disparity;
-  const int r = options.sgm_window_radius_px, window = 2 * r + 1;
+  const int r = options.sgm_subpixel_radius_px, window = 2 * r + 1;
   std::vector<int16_t> right_cost(W), right_winner(W);
   for (int y = row0; y < row1; ++y) {
     const int16_t* winner = band.winner + static_cast<size_t>(y - row0) * W;
     const int16_t* best = band.best + static_cast<size_t>(y - row0) * W;
     const int16_t* second = band.second + static_cast<size_t>(y - row0) * W;
+    const int16_t* below = band.below + static_cast<size_t>(y - row0) * W;
+    const int16_t* above = band.above + static_cast<size_t>(y - row0) * W;
     std::fill(right_cost.begin(), right_cost.end(), sgm::kNoCost);
     std::fill(right_winner.begin(), right_winner.end(), -1);
     for (int x = 0; x < W; ++x) {
@@ -474,6 +478,16 @@ void FinishSemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int 
         shift = fit.offset > 0 ? 1 : -1;
         if (x - (d + shift) - 1 >= 0 && x - (d + shift) + 1 <= W - 1) fit = FitAround(d + shift, ssd);
       }
+      if (!fit.ok && options.sgm_aggregated_subpixel) {
+        // Where the window's own term is flat or peaks elsewhere (little texture), the sub-pixel
+        // offset comes from the aggregated sums' parabola, as SGBM's does, and sigma_d is the
+        // largest kept (max_sigma_px): the window says nothing finer.
+        const int curvature = below[x] + above[x] - 2 * best[x];
+        shift = 0;
+        fit.ok = true;
+        fit.offset = curvature > 0 ? 0.5f * static_cast<float>(below[x] - above[x]) / curvature : 0.0f;
+        fit.sigma = static_cast<float>(options.max_sigma_px);
+      }
       if (!fit.ok) continue;
       if (fit.sigma > options.max_sigma_px) {
         ++pruned->sigma;
@@ -511,7 +525,8 @@ DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& 
       in.row1 = left.rows * (b + 1) / bands;
       thread_local SemiGlobalBuffers buffers;
       buffers.Prepare(in);
-      const sgm::BandOutput out{buffers.winner.data(), buffers.best.data(), buffers.second.data()};
+      const sgm::BandOutput out{buffers.winner.data(), buffers.best.data(), buffers.second.data(),
+                                buffers.below.data(), buffers.above.data()};
       kernel(in, buffers.view, out);
       FinishSemiGlobalBand(left, right_padded, in.row0, in.row1, plan, out, options, quadratic_factor,
                            &result.disparity, &result.sigma, &pruned[b]);
@@ -648,10 +663,12 @@ std::vector<OptionField> DenseMatchOptions::Fields() {
           {"speckle_range_px", &speckle_range_px},
           {"left_right_check", &left_right_check},
           {"left_right_tolerance_px", &left_right_tolerance_px},
+          {"sgm_aggregated_subpixel", &sgm_aggregated_subpixel},
           {"sgm_kernel", &sgm_kernel},
           {"uniqueness_ratio", &uniqueness_ratio},
           {"subpixel_iterations", &subpixel_iterations},
           {"sgm_window_radius_px", &sgm_window_radius_px},
+          {"sgm_subpixel_radius_px", &sgm_subpixel_radius_px},
           {"sgm_p1", &sgm_p1},
           {"sgm_p2", &sgm_p2},
           {"sgm_min_margin", &sgm_min_margin}};
@@ -663,6 +680,7 @@ std::string DenseMatchOptions::Check() const {
   }
   if (subpixel_iterations < 0 || subpixel_iterations > 10) return "subpixel_iterations must be in 0..10";
   if (sgm_window_radius_px < 0 || sgm_window_radius_px > 7) return "sgm_window_radius_px must be in 0..7";
+  if (sgm_subpixel_radius_px < 1 || sgm_subpixel_radius_px > 15) return "sgm_subpixel_radius_px must be in 1..15";
   if (!(sgm_p1 >= 0 && sgm_p2 >= sgm_p1)) return "sgm_p1 and sgm_p2 must satisfy 0 <= p1 <= p2";
   if (min_disparity < 0) return "min_disparity must be >= 0";
   if (num_disparities < 2 || num_disparities > 2048) return "num_disparities must be in 2..2048";
@@ -794,14 +812,14 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
     if (!result.error.empty()) return result;
     if (options.subpixel_iterations > 0) {
       RefineSubpixel(left_filtered, right_filtered, options.algorithm == "ml" ? options.window_radius_px
-                                                                               : std::max(2, options.sgm_window_radius_px),
+                                                                               : options.sgm_subpixel_radius_px,
                      options.subpixel_iterations, &result.disparity);
     }
     result.pruned_speckle = RemoveSpeckles(&result.disparity, options.speckle_window_px,
                                            options.speckle_range_px);
     AddSlantUncertainty(result.disparity,
                         options.algorithm == "ml" ? options.window_radius_px
-                                                  : std::max(1, options.sgm_window_radius_px),
+                                                  : options.sgm_subpixel_radius_px,
                         options.sigma_slant_factor, &result.sigma);
     result.sigma.setTo(kNaN, ~(result.disparity == result.disparity));
   } else {

@@ -96,6 +96,8 @@ void AggregateBandScalar(const BandInput& in, const BandBuffers&, const BandOutp
       out.winner[p] = static_cast<int16_t>(winner);
       out.best[p] = static_cast<int16_t>(best);
       out.second[p] = static_cast<int16_t>(second);
+      out.below[p] = static_cast<int16_t>(winner > 0 ? total[winner - 1] : kNoCost);
+      out.above[p] = static_cast<int16_t>(winner + 1 < Dp ? total[winner + 1] : kNoCost);
     }
   }
 }

@@ -11,7 +11,7 @@
 // border), the five causal and anti-causal paths (left, right, up, up-left, up-right) are
 //   L(x, k) = C(x, k) + min(L'(k), min(L'(k - 1), L'(k + 1)) + P1, min L' + P2) - min L'
 // in saturating int16, and per pixel the kernel returns the winner (first k of the smallest
-// sum), the sum there and the smallest sum at |k - winner| > 1.
+// sum), the sum there, the sums either side of it and the smallest sum at |k - winner| > 1.
 //
 // Three builds of the same arithmetic give bit-identical results: a scalar reference, OpenCV's
 // universal intrinsics at the compiler's baseline (SSE2, NEON) and, on x86, the same source
@@ -69,6 +69,8 @@ struct BandOutput {  // (row1 - row0) x W each
   int16_t* winner = nullptr;  // k of the smallest sum
   int16_t* best = nullptr;    // the sum there
   int16_t* second = nullptr;  // the smallest sum at |k - winner| > 1 (kNoCost if none)
+  int16_t* below = nullptr;   // the sums at winner - 1 and winner + 1 (kNoCost outside 0..Dp-1)
+  int16_t* above = nullptr;
 };
 
 void AggregateBandScalar(const BandInput& input, const BandBuffers& buffers, const BandOutput& output);

@@ -208,7 +208,7 @@ void ForwardRow(const BandInput& in, const BandBuffers& buffers, bool first_row,
 }
 
 // The right-to-left path, the five-path sum, its winner and the runner-up away from it.
-void BackwardRow(const BandInput& in, const BandBuffers& buffers, int16_t* winner, int16_t* best, int16_t* second) {
+void BackwardRow(const BandInput& in, const BandBuffers& buffers, const BandOutput& out, size_t row_offset) {
   const int W = in.width, Dp = in.padded_disparities, stride = buffers.path_stride;
   const S16 p1 = cv::vx_setall_s16(in.p1), no_cost = cv::vx_setall_s16(kNoCost);
   alignas(64) int16_t iota_values[kLanes16];
@@ -252,9 +252,12 @@ void BackwardRow(const BandInput& in, const BandBuffers& buffers, int16_t* winne
       low_away = cv::v_min(low_away, cv::v_select(near, no_cost, cv::vx_load(buffers.total + k)));
       index = index + step;
     }
-    winner[x] = k_best;
-    best[x] = smallest;
-    second[x] = cv::v_reduce_min(low_away);
+    const size_t o = row_offset + x;
+    out.winner[o] = k_best;
+    out.best[o] = smallest;
+    out.second[o] = cv::v_reduce_min(low_away);
+    out.below[o] = k_best > 0 ? buffers.total[k_best - 1] : kNoCost;
+    out.above[o] = k_best + 1 < Dp ? buffers.total[k_best + 1] : kNoCost;
   }
 }
 
@@ -282,8 +285,7 @@ void WBS_SGM_ENTRY(const BandInput& in, const BandBuffers& buffers, const BandOu
     WindowCostRow(in, buffers);
     const int parity = (y - in.row0) & 1;
     ForwardRow(in, buffers, y == in.row0, parity);
-    const size_t o = static_cast<size_t>(y - in.row0) * W;
-    BackwardRow(in, buffers, out.winner + o, out.best + o, out.second + o);
+    BackwardRow(in, buffers, out, static_cast<size_t>(y - in.row0) * W);
   }
 #else
   AggregateBandScalar(in, buffers, out);
