@@ -117,7 +117,8 @@ rectify:
 
 # ---- Dense matching (DenseMatchOptions; the disparity range comes from range:) ----
 dense:
-  algorithm: ml                  # ml | ml_sgm | sgbm | bm
+  algorithm: ml_sgm              # ml | ml_sgm | sgbm | bm (docs/dense_matching.md: ml_sgm is as
+                                 # precise at range as ml, 8x faster and denser near the rover)
   window_radius_px: 7            # ml window (2r+1)^2
   prefilter_sigma_px: 4          # ml: Gaussian blur subtracted first; 0 = off
   alpha_px_per_dn: 0.25          # ml: intensity difference in px of image distance
@@ -140,9 +141,17 @@ dense:
                                  # sub-pixel bias to 0.018 px on clean texture but costs 2-7 points
                                  # of bad-1 on Middlebury: off)
   sgm_window_radius_px: 2        # ml_sgm: window of the ML cost before aggregation
+  sgm_subpixel_radius_px: 7      # ml_sgm: window of the sub-pixel fit and sigma_d (as ml's)
+  sgm_aggregated_subpixel: false # ml_sgm: where that window gives no fit, the aggregated sums'
+                                 # parabola with sigma_d = max_sigma_px instead of no estimate
+                                 # (off here: it biases the near ground by +0.5 %, mars_yard 3-10 m)
   sgm_p1: 0.1                    # ml_sgm: 1 px step penalty (mean -log-likelihood units)
-  sgm_p2: 0.8                    # ml_sgm: larger jump penalty
+  sgm_p2: 1.6                    # ml_sgm: larger jump penalty
   sgm_min_margin: 0.02           # ml_sgm: prune where the next non-adjacent minimum is this close
+  sgm_min_correlation: 0.5       # ml_sgm: prune where the fit window's correlation 1 - SSD / (scatter
+                                 # L + R) is lower: the ground under the mast lies beyond the
+                                 # searched range, and aggregation gives it a wrong disparity
+                                 # (desert_ridge 5 m: 163k such points in 4 pairs, 4k with it)
   sgm_kernel: auto               # ml_sgm: auto (AVX2 where the CPU has it) | avx2 | baseline | scalar
 
 # ---- Search range and triangulation ----
@@ -150,6 +159,11 @@ range:
   min_depth_m: 3                 # nearest terrain: the largest disparity f B / min_depth_m
   max_depth_m: 5000              # farthest terrain: the smallest disparity
   max_disparity_fraction: 0.5    # of the image width, at most
+  from_sparse_matches: false     # narrow the search to the bundle's inlier disparities (off: where
+                                 # features are all far, it cuts off the near terrain)
+  sparse_percentile: 0.005       #   their [p, 1 - p] span,
+  sparse_margin: 0.25            #   widened by this fraction of it plus 2 px, within the above
+  sparse_min_matches: 30         #   and only with at least this many matches
 triangulation:
   min_disparity_px: 0.5
   max_range_m: 5000

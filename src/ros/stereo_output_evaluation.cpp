@@ -194,6 +194,10 @@ PairEvaluation EvaluatePair(const PairOutputs& outputs, const SimulatorTruth& tr
   evaluation.later_stamp_s = motion.later_stamp.toSec();
   evaluation.baseline_m = motion.baseline_m;
   evaluation.latency_s = motion.latency_s;
+  evaluation.seconds_motion = motion.seconds_motion;
+  evaluation.seconds_rectify = motion.seconds_rectify;
+  evaluation.seconds_disparity = motion.seconds_disparity;
+  evaluation.seconds_triangulate = motion.seconds_triangulate;
   evaluation.ok = motion.ok;
   evaluation.failure = motion.failure;
   Eigen::Isometry3d world_cam0, world_cam1;
@@ -308,7 +312,11 @@ std::string SummaryJson(const std::string& bag, const std::vector<PairEvaluation
     json << "],\n     \"avdisc_px\": "
          << JsonNumber(p.scdqem.error.empty() ? p.scdqem.calibration.avdisc : NAN)
          << ", \"rectified_matches_kept\": " << p.scdqem.calibration.matches_kept
-         << ", \"latency_s\": " << JsonNumber(p.latency_s) << "}";
+         << ", \"latency_s\": " << JsonNumber(p.latency_s)
+         << ",\n     \"seconds_motion\": " << JsonNumber(p.seconds_motion)
+         << ", \"seconds_rectify\": " << JsonNumber(p.seconds_rectify)
+         << ", \"seconds_disparity\": " << JsonNumber(p.seconds_disparity)
+         << ", \"seconds_triangulate\": " << JsonNumber(p.seconds_triangulate) << "}";
     if (p.ok) ++ok;
     rotation.push_back(p.rotation_error_deg);
     direction.push_back(p.direction_error_deg);

@@ -75,6 +75,8 @@ class OutputCollector {
 
 struct PairEvaluation {
   double earlier_stamp_s = 0, later_stamp_s = 0, baseline_m = 0, latency_s = 0;
+  // The pipeline's stages (WideBaselineMotion's seconds_*): latency_s also holds the queue.
+  double seconds_motion = 0, seconds_rectify = 0, seconds_disparity = 0, seconds_triangulate = 0;
   bool ok = false;
   std::string failure;
   double rotation_error_deg = NAN, direction_error_deg = NAN;            // refined vs truth

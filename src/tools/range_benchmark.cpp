@@ -279,6 +279,7 @@ int main(int argc, char** argv) {
         ++stats.pairs;
         Eigen::Isometry3d T = prior;
         Eigen::Matrix<double, 5, 5> motion_covariance = Eigen::Matrix<double, 5, 5>::Zero();
+        std::vector<wbs::Match> matches;  // the bundle's inliers, which narrow the searched range
         auto start = std::chrono::steady_clock::now();
         if (mode == "refined" || mode == "sparse" || mode == "refined_truth") {
           wbs::MotionOptions motion = pipeline.motion;
@@ -326,6 +327,7 @@ int main(int argc, char** argv) {
           }
           T = result.T_cam0_cam1;
           motion_covariance = result.covariance;
+          matches = result.matches;
         } else if (mode == "opencv") {
           if (!wbs::OpenCvTwoViewMotion(f0.mono, f1.mono, camera, &T)) {
             std::cerr << scenario_entry.name << " seed " << seed << " opencv: no motion\n";
@@ -364,14 +366,12 @@ int main(int argc, char** argv) {
         const cv::Mat left = wbs::RemapView(rectification, 0, swapped ? f1.mono : f0.mono);
         const cv::Mat right = wbs::RemapView(rectification, 1, swapped ? f0.mono : f1.mono);
         stats.seconds["rectify"].push_back(SecondsSince(start));
-        // The disparity range as ProcessPair sets it.
-        const double fB = rectification.K_rectified(0, 0) * rectification.baseline_m;
+        // The disparity range as ProcessPair sets it (the sparse matches only where refined).
+        const wbs::DisparityRange range = wbs::SearchedDisparities(rectification, camera.width, matches, pipeline);
+        if (!range.problem.empty()) continue;
         wbs::DenseMatchOptions dense = pipeline.dense;
-        dense.min_disparity = std::max(0, static_cast<int>(std::floor(fB / pipeline.max_depth_m)));
-        const int widest = static_cast<int>(camera.width * pipeline.max_disparity_fraction);
-        dense.num_disparities =
-            std::min(widest, static_cast<int>(std::ceil(fB / pipeline.min_depth_m))) -
-            dense.min_disparity + 1;
+        dense.min_disparity = range.min;
+        dense.num_disparities = std::min(2048, range.max - range.min + 1);
         start = std::chrono::steady_clock::now();
         const wbs::DisparityResult disparity = wbs::ComputeDisparity(left, right, dense);
         stats.seconds["disparity"].push_back(SecondsSince(start));

@@ -57,11 +57,15 @@ struct DenseMatchOptions {
   int sgm_subpixel_radius_px = 7;    // ml_sgm: the window of the sub-pixel fit and sigma_d (as ml's:
                                      // a wider window, a finer disparity at range)
   double sgm_p1 = 0.1;               // ml_sgm: penalty of a 1 px step, in mean -log-likelihood
-  double sgm_p2 = 0.8;               // ml_sgm: penalty of a larger jump
+  double sgm_p2 = 1.6;               // ml_sgm: penalty of a larger jump
   double sgm_min_margin = 0.02;      // ml_sgm: prune where the next non-adjacent minimum is this close
   bool sgm_aggregated_subpixel = true;  // ml_sgm: where the window's Gaussian term gives no
                                      // sub-pixel fit, take the aggregated sums' parabola (sigma_d
                                      // = max_sigma_px) instead of dropping the pixel
+  double sgm_min_correlation = -1;  // ml_sgm: prune where the sub-pixel window's correlation at
+                                     // the match, 1 - SSD / (scatter L + scatter R), is lower:
+                                     // terrain outside the searched range (the rover's config
+                                     // sets 0.5); -1 = off, as for pairs whose range covers all
   std::string sgm_kernel = "auto";   // ml_sgm: auto (AVX2 where the CPU has it) | avx2 | baseline |
                                      // scalar (the reference; slow); all give identical results
 
@@ -71,8 +75,9 @@ struct DenseMatchOptions {
 
 struct DisparityResult {
   cv::Mat disparity;  // CV_32F, NaN where undefined
-  cv::Mat sigma;      // CV_32F, px (ml); NaN where undefined or unknown (sgbm, bm)
+  cv::Mat sigma;      // CV_32F, px (ml, ml_sgm); NaN where undefined or unknown (sgbm, bm)
   int valid = 0;
+  // Pixels removed, by reason; "likelihood" is ml's mean log-likelihood, ml_sgm's correlation.
   int pruned_likelihood = 0, pruned_ambiguous = 0, pruned_sigma = 0, pruned_speckle = 0,
       pruned_left_right = 0;
   double seconds = 0.0;

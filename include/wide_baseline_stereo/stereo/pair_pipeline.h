@@ -22,11 +22,28 @@ namespace wide_baseline_stereo {
 struct PairPipelineOptions {
   MotionOptions motion;
   RectifyOptions rectify;
-  DenseMatchOptions dense;          // min_disparity / num_disparities are set from the range
+  // min_disparity / num_disparities are set from the range. The rover's matcher is ml_sgm with
+  // the correlation test (the searched range leaves out the ground under the mast, which the
+  // aggregation would give a wrong disparity) and without the aggregated sub-pixel fallback
+  // (it biases the near ground by +0.5 %): docs/dense_matching.md.
+  DenseMatchOptions dense = [] {
+    DenseMatchOptions rover;
+    rover.algorithm = "ml_sgm";
+    rover.sgm_min_correlation = 0.5;
+    rover.sgm_aggregated_subpixel = false;
+    return rover;
+  }();
   TriangulationOptions triangulation;
   double min_depth_m = 3.0;         // nearest terrain searched densely: the largest disparity
   double max_depth_m = 5000.0;      // farthest: the smallest disparity
   double max_disparity_fraction = 0.5;  // never search more than this fraction of the width
+  // Narrow the search to the disparities of the bundle's inlier matches: their
+  // [sparse_percentile, 1 - sparse_percentile] span widened by sparse_margin (a fraction of it,
+  // plus 2 px), within the depth range; where fewer than sparse_min_matches, the depth range.
+  bool from_sparse_matches = false;
+  double sparse_percentile = 0.005;
+  double sparse_margin = 0.25;
+  int sparse_min_matches = 30;
 
   /// Keys "high_pass.*", "forstner.*", "matching.*", "ransac.*", "bundle.*", "motion.min_matches",
   /// "rectify.*", "dense.*" (without the two disparity counts), "triangulation.*", "range.*".
@@ -34,6 +51,16 @@ struct PairPipelineOptions {
   std::vector<YamlSection> Sections();
   std::string Check() const;
 };
+
+/// The disparities dense matching searches on `rectification` (PairPipelineOptions' range).
+struct DisparityRange {
+  int min = 0, max = 0;       // px, inclusive
+  bool from_matches = false;  // narrowed by the sparse matches
+  std::string problem;        // non-empty: nothing to search, and why
+};
+/// `matches`: the bundle's inliers, undistorted px of frames 0 and 1 (may be empty).
+DisparityRange SearchedDisparities(const Rectification& rectification, int image_width,
+                                   const std::vector<Match>& matches, const PairPipelineOptions& options);
 
 /// Which stages run: a caller with nobody listening to clouds skips the dense stages.
 enum class PairStages { kMotionOnly, kRectify, kDisparity, kAll };
@@ -46,6 +73,7 @@ struct PairResult {
   Rectification rectification;
   cv::Mat left_rect, right_rect;    // CV_8UC1 rectified views (left may be frame 1: see swapped)
   int min_disparity = 0, max_disparity = 0;  // px, the searched range
+  bool disparity_range_from_matches = false;  // narrowed by the sparse matches
   DisparityResult disparity;
   PairUncertainty uncertainty;  // the motion's and the baseline's, behind every range_sigma
   std::vector<TriangulatedPoint> points;  // left rectified optical frame

@@ -37,18 +37,18 @@ struct MlTables {
   }
 };
 
-// Removes estimates whose mean log-likelihood (if given) or margin to the next peak is too low,
+// ml: removes estimates whose mean log-likelihood or margin to the next peak is too low,
 // or whose sigma_d is too large, and counts each reason.
-void Prune(const cv::Mat* mean, double min_mean, const cv::Mat& margin, double min_margin, double max_sigma,
+void Prune(const cv::Mat& mean, double min_mean, const cv::Mat& margin, double min_margin, double max_sigma,
            DisparityResult* result) {
   for (int y = 0; y < result->disparity.rows; ++y) {
     float* d = result->disparity.ptr<float>(y);
     float* sigma = result->sigma.ptr<float>(y);
-    const float* m = mean != nullptr ? mean->ptr<float>(y) : nullptr;
+    const float* m = mean.ptr<float>(y);
     const float* g = margin.ptr<float>(y);
     for (int x = 0; x < result->disparity.cols; ++x) {
       if (!std::isfinite(d[x])) continue;
-      if (m != nullptr && m[x] < min_mean) {
+      if (m[x] < min_mean) {
         d[x] = sigma[x] = kNaN;
         ++result->pruned_likelihood;
       } else if (g[x] < min_margin) {
@@ -232,7 +232,7 @@ DisparityResult MaximumLikelihood(const cv::Mat& left, const cv::Mat& right,
                 &result.disparity, &result.sigma, &mean, &margin, &cross_check_failed);
     }
   });
-  Prune(&mean, options.min_mean_log_likelihood, margin, options.min_likelihood_margin, options.max_sigma_px, &result);
+  Prune(mean, options.min_mean_log_likelihood, margin, options.min_likelihood_margin, options.max_sigma_px, &result);
   if (options.left_right_check) {
     for (int y = 0; y < left.rows; ++y) {
       float* d = result.disparity.ptr<float>(y);
@@ -422,12 +422,29 @@ class RowSquaredDifferences {
 // winners, and the left-right check: the right view's winner at x - d is the left winner of
 // lowest cost that lands there (as OpenCV's SGBM approximates it).
 struct PruneCounts {
-  int left_right = 0, ambiguous = 0, sigma = 0;
+  int left_right = 0, ambiguous = 0, sigma = 0, likelihood = 0;
 };
+// Window sums of I and I^2 over the sub-pixel window (replicated border), for the correlation test.
+struct WindowMoments {
+  cv::Mat sum, squares;  // CV_32F
+  WindowMoments(const cv::Mat& image, int radius) {
+    cv::Mat values;
+    image.convertTo(values, CV_32F);
+    const cv::Size window(2 * radius + 1, 2 * radius + 1);
+    cv::boxFilter(values, sum, CV_32F, window, {-1, -1}, false, cv::BORDER_REPLICATE);
+    cv::boxFilter(values.mul(values), squares, CV_32F, window, {-1, -1}, false, cv::BORDER_REPLICATE);
+  }
+  float Scatter(int x, int y, float n) const {  // sum of (I - mean)^2
+    const float s = sum.at<float>(y, x);
+    return squares.at<float>(y, x) - s * s / n;
+  }
+};
+
 void FinishSemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int row0, int row1,
                           const SemiGlobalPlan& plan, const sgm::BandOutput& band,
-                          const DenseMatchOptions& options, float quadratic_factor, cv::Mat* disparity,
-                          cv::Mat* sigma, PruneCounts* pruned) {
+                          const DenseMatchOptions& options, float quadratic_factor,
+                          const WindowMoments& left_moments, const WindowMoments& right_moments,
+                          cv::Mat* disparity, cv::Mat* sigma, PruneCounts* pruned) {
   const int W = left.cols, D = options.num_disparities, d0 = options.min_disparity;
   const int r = options.sgm_subpixel_radius_px, window = 2 * r + 1;
   std::vector<int16_t> right_cost(W), right_winner(W);
@@ -476,7 +493,10 @@ void FinishSemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int 
       SubpixelFit fit = FitAround(d, ssd);
       if (!fit.ok && std::abs(fit.offset) > 0.5f && fit.offset == fit.offset) {
         shift = fit.offset > 0 ? 1 : -1;
-        if (x - (d + shift) - 1 >= 0 && x - (d + shift) + 1 <= W - 1) fit = FitAround(d + shift, ssd);
+        // Within the searched range and the image: below min_disparity means "invalid" downstream.
+        if (k + shift >= 1 && k + shift <= D - 2 && x - (d + shift) - 1 >= 0 && x - (d + shift) + 1 <= W - 1) {
+          fit = FitAround(d + shift, ssd);
+        }
       }
       if (!fit.ok && options.sgm_aggregated_subpixel) {
         // Where the window's own term is flat or peaks elsewhere (little texture), the sub-pixel
@@ -491,6 +511,17 @@ void FinishSemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int 
       if (!fit.ok) continue;
       if (fit.sigma > options.max_sigma_px) {
         ++pruned->sigma;
+        continue;
+      }
+      // The window's correlation at the match, 1 - SSD / (scatter of L + scatter of R): near 1 for
+      // the true match, near 0 for terrain whose disparity lies outside the searched range
+      // (which the aggregation still gives a consistent, wrong disparity). Flat windows pass.
+      const float samples = static_cast<float>(window * window);
+      const float scatter = left_moments.Scatter(x, y, samples) + right_moments.Scatter(x - d - shift, y, samples);
+      const float ssd_min = static_cast<float>(std::min({ssd[0], ssd[1], ssd[2]}));
+      if (options.sgm_min_correlation > -1 && scatter > samples &&
+          1.0f - ssd_min / scatter < options.sgm_min_correlation) {
+        ++pruned->likelihood;
         continue;
       }
       out_d[x] = static_cast<float>(d + shift) + fit.offset;
@@ -516,6 +547,8 @@ DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& 
   const float quadratic_factor = static_cast<float>(-1.0 / (2 * sigma_intensity * sigma_intensity));
   result.disparity.create(left.size(), CV_32F);
   result.sigma.create(left.size(), CV_32F);
+  const WindowMoments left_moments(left, options.sgm_subpixel_radius_px),
+      right_moments(right, options.sgm_subpixel_radius_px);
   const int bands = std::max(1, std::min(cv::getNumThreads(), left.rows / 64));
   std::vector<PruneCounts> pruned(bands);
   cv::parallel_for_(cv::Range(0, bands), [&](const cv::Range& range) {
@@ -529,13 +562,14 @@ DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& 
                                 buffers.below.data(), buffers.above.data()};
       kernel(in, buffers.view, out);
       FinishSemiGlobalBand(left, right_padded, in.row0, in.row1, plan, out, options, quadratic_factor,
-                           &result.disparity, &result.sigma, &pruned[b]);
+                           left_moments, right_moments, &result.disparity, &result.sigma, &pruned[b]);
     }
   });
   for (const PruneCounts& count : pruned) {
     result.pruned_left_right += count.left_right;
     result.pruned_ambiguous += count.ambiguous;
     result.pruned_sigma += count.sigma;
+    result.pruned_likelihood += count.likelihood;
   }
   return result;
 }
@@ -664,6 +698,7 @@ std::vector<OptionField> DenseMatchOptions::Fields() {
           {"left_right_check", &left_right_check},
           {"left_right_tolerance_px", &left_right_tolerance_px},
           {"sgm_aggregated_subpixel", &sgm_aggregated_subpixel},
+          {"sgm_min_correlation", &sgm_min_correlation},
           {"sgm_kernel", &sgm_kernel},
           {"uniqueness_ratio", &uniqueness_ratio},
           {"subpixel_iterations", &subpixel_iterations},
@@ -681,6 +716,9 @@ std::string DenseMatchOptions::Check() const {
   if (subpixel_iterations < 0 || subpixel_iterations > 10) return "subpixel_iterations must be in 0..10";
   if (sgm_window_radius_px < 0 || sgm_window_radius_px > 7) return "sgm_window_radius_px must be in 0..7";
   if (sgm_subpixel_radius_px < 1 || sgm_subpixel_radius_px > 15) return "sgm_subpixel_radius_px must be in 1..15";
+  if (!(sgm_min_correlation >= -1 && sgm_min_correlation <= 1)) {
+    return "sgm_min_correlation must be in [-1, 1] (-1 = off)";
+  }
   if (!(sgm_p1 >= 0 && sgm_p2 >= sgm_p1)) return "sgm_p1 and sgm_p2 must satisfy 0 <= p1 <= p2";
   if (min_disparity < 0) return "min_disparity must be >= 0";
   if (num_disparities < 2 || num_disparities > 2048) return "num_disparities must be in 2..2048";

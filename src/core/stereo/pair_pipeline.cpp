@@ -35,7 +35,11 @@ std::vector<YamlSection> PairPipelineOptions::Sections() {
   sections.push_back({"range",
                       {{"min_depth_m", &min_depth_m},
                        {"max_depth_m", &max_depth_m},
-                       {"max_disparity_fraction", &max_disparity_fraction}}});
+                       {"max_disparity_fraction", &max_disparity_fraction},
+                       {"from_sparse_matches", &from_sparse_matches},
+                       {"sparse_percentile", &sparse_percentile},
+                       {"sparse_margin", &sparse_margin},
+                       {"sparse_min_matches", &sparse_min_matches}}});
   return sections;
 }
 
@@ -54,6 +58,9 @@ std::string PairPipelineOptions::Check() const {
   if (!(max_disparity_fraction > 0 && max_disparity_fraction <= 1)) {
     return "range: max_disparity_fraction must be in (0, 1]";
   }
+  if (!(sparse_percentile >= 0 && sparse_percentile < 0.5)) return "range: sparse_percentile must be in [0, 0.5)";
+  if (!(sparse_margin >= 0)) return "range: sparse_margin must be >= 0";
+  if (sparse_min_matches < 2) return "range: sparse_min_matches must be >= 2";
   return "";
 }
 
@@ -68,6 +75,48 @@ PairUncertainty PairUncertaintyOf(const Rectification& rectification,
                                    ? baseline_std_m
                                    : baseline_std_fraction * rectification.baseline_m;
   return uncertainty;
+}
+
+DisparityRange SearchedDisparities(const Rectification& rectification, int image_width,
+                                   const std::vector<Match>& matches, const PairPipelineOptions& options) {
+  DisparityRange range;
+  // d = f B / Z over the depth range, within a fraction of the width.
+  const double fB = rectification.K_rectified(0, 0) * rectification.baseline_m;
+  range.min = std::max(0, static_cast<int>(std::floor(fB / options.max_depth_m)));
+  const int widest = static_cast<int>(image_width * options.max_disparity_fraction);
+  range.max = std::min(widest, static_cast<int>(std::ceil(fB / options.min_depth_m)));
+  if (range.max <= range.min + 1) {
+    range.problem = "the depth range " + std::to_string(options.min_depth_m) + ".." +
+                    std::to_string(options.max_depth_m) + " m gives no disparity to search at a " +
+                    std::to_string(rectification.baseline_m) + " m baseline";
+    return range;
+  }
+  if (!options.from_sparse_matches || static_cast<int>(matches.size()) < options.sparse_min_matches) return range;
+  // The matches' disparities in the rectified frame (the left view is frame 1 when swapped).
+  std::vector<double> disparities;
+  disparities.reserve(matches.size());
+  for (const Match& m : matches) {
+    const cv::Point2f& left = rectification.swapped ? m.position1 : m.position0;
+    const cv::Point2f& right = rectification.swapped ? m.position0 : m.position1;
+    const Eigen::Vector3d l = rectification.homography[0] * Eigen::Vector3d(left.x, left.y, 1);
+    const Eigen::Vector3d r = rectification.homography[1] * Eigen::Vector3d(right.x, right.y, 1);
+    const double d = l.x() / l.z() - r.x() / r.z();
+    if (std::isfinite(d)) disparities.push_back(d);
+  }
+  if (static_cast<int>(disparities.size()) < options.sparse_min_matches) return range;
+  std::sort(disparities.begin(), disparities.end());
+  const size_t n = disparities.size();
+  const double low = disparities[static_cast<size_t>(options.sparse_percentile * (n - 1))];
+  const double high = disparities[static_cast<size_t>((1 - options.sparse_percentile) * (n - 1))];
+  const double widen = options.sparse_margin * (high - low) + 2;
+  const int narrowed_min = std::max(range.min, static_cast<int>(std::floor(low - widen)));
+  const int narrowed_max = std::min(range.max, static_cast<int>(std::ceil(high + widen)));
+  if (narrowed_max > narrowed_min + 1) {
+    range.min = narrowed_min;
+    range.max = narrowed_max;
+    range.from_matches = true;
+  }
+  return range;
 }
 
 PairResult ProcessPair(const cv::Mat& gray0, const cv::Mat& gray1, const PinholeCamera& camera,
@@ -130,16 +179,12 @@ PairResult ProcessPair(const cv::Mat& gray0, const cv::Mat& gray1, const Pinhole
     return result;
   }
 
-  // d = f B / Z over the depth range, within a fraction of the width.
-  const double fB = result.rectification.K_rectified(0, 0) * result.rectification.baseline_m;
-  result.min_disparity = std::max(0, static_cast<int>(std::floor(fB / options.max_depth_m)));
-  const int widest = static_cast<int>(camera.width * options.max_disparity_fraction);
-  result.max_disparity = std::min(widest, static_cast<int>(std::ceil(fB / options.min_depth_m)));
-  if (result.max_disparity <= result.min_disparity + 1) {
-    return fail("disparity", "the depth range " + std::to_string(options.min_depth_m) + ".." +
-                                 std::to_string(options.max_depth_m) + " m gives no disparity to search at a " +
-                                 std::to_string(result.rectification.baseline_m) + " m baseline");
-  }
+  const DisparityRange range =
+      SearchedDisparities(result.rectification, camera.width, result.motion.matches, options);
+  if (!range.problem.empty()) return fail("disparity", range.problem);
+  result.min_disparity = range.min;
+  result.max_disparity = range.max;
+  result.disparity_range_from_matches = range.from_matches;
   DenseMatchOptions dense = options.dense;
   dense.min_disparity = result.min_disparity;
   dense.num_disparities = std::min(2048, result.max_disparity - result.min_disparity + 1);
