@@ -349,3 +349,41 @@ TEST(DenseMatching, RunnerUpSurvivesAPeakThatDriftsAcrossAdjacentDisparities) {
     ASSERT_EQ(tracked.second, second) << trial;
   }
 }
+
+// Terrain whose disparity lies beyond the searched range gets a consistent, wrong disparity
+// from ml_sgm's aggregation; the correlation test (sgm_min_correlation) removes it and keeps
+// the terrain inside the range.
+TEST(DenseMatching, CorrelationTestRemovesTerrainBeyondTheSearchedRange) {
+  const cv::Mat big = TexturedImage(4 * 320 + 400, 4 * 240, kSeed + 5);
+  cv::Mat left, right, far_right, near_right;
+  cv::resize(big(cv::Rect(0, 0, 4 * 320, 4 * 240)), left, {320, 240}, 0, 0, cv::INTER_AREA);
+  cv::resize(big(cv::Rect(40, 0, 4 * 320, 4 * 240)), far_right, {320, 240}, 0, 0, cv::INTER_AREA);   // 10 px
+  cv::resize(big(cv::Rect(240, 0, 4 * 320, 4 * 240)), near_right, {320, 240}, 0, 0, cv::INTER_AREA);  // 60 px
+  right = far_right.clone();
+  near_right(cv::Rect(0, 160, 320, 80)).copyTo(right(cv::Rect(0, 160, 320, 80)));  // rows >= 160 at 60 px
+  wbs::DenseMatchOptions options;
+  options.algorithm = "ml_sgm";
+  options.num_disparities = 32;  // 0..31: the bottom band lies beyond it
+  auto count = [&](double min_correlation, int* far_right_count, int* near_count) {
+    options.sgm_min_correlation = min_correlation;
+    const wbs::DisparityResult result = wbs::ComputeDisparity(left, right, options);
+    EXPECT_EQ(result.error, "");
+    *far_right_count = *near_count = 0;
+    for (int y = 20; y < 220; ++y) {
+      for (int x = 80; x < 300; ++x) {
+        const float d = result.disparity.at<float>(y, x);
+        if (!std::isfinite(d) || std::abs(y - 160) < 12) continue;
+        if (y < 160) *far_right_count += std::abs(d - 10.0f) < 1.0f;
+        else ++*near_count;  // every estimate there is wrong
+      }
+    }
+  };
+  int far_off = 0, near_off = 0, far_on = 0, near_on = 0;
+  count(-1, &far_off, &near_off);
+  count(0.5, &far_on, &near_on);
+  std::cout << "beyond the range: " << near_off << " estimates without the test, " << near_on << " with it; inside: "
+            << far_off << " and " << far_on << " right\n";
+  EXPECT_GT(near_off, 1000);            // the aggregation's wrong, consistent disparity
+  EXPECT_LT(near_on, near_off / 10);
+  EXPECT_GT(far_on, 0.95 * far_off);    // the terrain inside the range stays
+}

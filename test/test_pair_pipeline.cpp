@@ -362,3 +362,51 @@ TEST(RefineMotion, AGyroPriorOfAFewThousandthsOfADegreeIsKept) {
   std::cout << "mars_yard 1 m with a 0.003 deg gyro prior 0.002 deg off: rotation error " << error << " deg\n";
   EXPECT_LT(error, 0.006);
 }
+
+// range.from_sparse_matches narrows the search to the bundle's inlier disparities; without
+// enough matches the depth range stands. On mars_yard features cover the scene, so the true
+// disparities of the cloud's pixels stay inside the narrowed range.
+TEST(ProcessPair, SparseMatchesNarrowTheSearchedDisparities) {
+  const auto scene = wbs::testing_scenes::MarsYardPair(WBS_CONFIG_DIR, 5);  // 1 m
+  const Eigen::Isometry3d prior = wbs::testing_scenes::WithHeadingError(scene.truth, 1.0);
+  wbs::PairPipelineOptions options;
+  const wbs::PairResult full = wbs::ProcessPair(scene.frame0.mono, scene.frame1.mono, scene.camera, {}, prior,
+                                                options, wbs::PairStages::kRectify);
+  ASSERT_TRUE(full.ok) << full.failure;
+  const wbs::DisparityRange depth_range =
+      wbs::SearchedDisparities(full.rectification, scene.camera.width, {}, options);
+  EXPECT_FALSE(depth_range.from_matches);
+  options.from_sparse_matches = true;
+  const wbs::DisparityRange narrowed =
+      wbs::SearchedDisparities(full.rectification, scene.camera.width, full.motion.matches, options);
+  ASSERT_TRUE(narrowed.from_matches);
+  std::cout << "searched disparities " << depth_range.min << ".." << depth_range.max << " px, from "
+            << full.motion.matches.size() << " matches " << narrowed.min << ".." << narrowed.max << " px\n";
+  EXPECT_GE(narrowed.min, depth_range.min);
+  EXPECT_LE(narrowed.max, depth_range.max);
+  EXPECT_LT(narrowed.max - narrowed.min, depth_range.max - depth_range.min);
+  const wbs::PairResult pair =
+      wbs::ProcessPair(scene.frame0.mono, scene.frame1.mono, scene.camera, {}, prior, options);
+  ASSERT_TRUE(pair.ok) << pair.failure;
+  EXPECT_TRUE(pair.disparity_range_from_matches);
+  EXPECT_EQ(pair.min_disparity, narrowed.min);
+  EXPECT_EQ(pair.max_disparity, narrowed.max);
+  // The true disparity f B / Z of the cloud's pixels lies inside the narrowed range: the true
+  // point on camera 0's ray through the estimate (the left view is camera 0 in this pair).
+  ASSERT_FALSE(pair.rectification.swapped);
+  const double fB = pair.rectification.K_rectified(0, 0) * pair.rectification.baseline_m;
+  const Eigen::Isometry3d& cam0_rect = pair.rectification.T_cam0_left_rectified;
+  int inside = 0, compared = 0;
+  for (const wbs::TriangulatedPoint& point : pair.points) {
+    const Eigen::Vector3d in_cam0 = cam0_rect * Eigen::Vector3d(point.x, point.y, point.z);
+    const Eigen::Vector3d pixel = scene.camera.K() * in_cam0;
+    const double truth_depth = wbs::SampleTruthDepth(scene.frame0.depth, pixel.x() / pixel.z(), pixel.y() / pixel.z());
+    if (!std::isfinite(truth_depth)) continue;
+    const Eigen::Vector3d truth_rect = cam0_rect.inverse() * (in_cam0 * (truth_depth / in_cam0.z()));
+    const double truth_disparity = fB / truth_rect.z();
+    ++compared;
+    inside += truth_disparity >= narrowed.min - 1 && truth_disparity <= narrowed.max + 1;
+  }
+  ASSERT_GT(compared, 10000);
+  EXPECT_GT(static_cast<double>(inside) / compared, 0.99);
+}

@@ -4,6 +4,7 @@
 #include "wide_baseline_stereo/stereo/runner_up.h"
 
 #include <opencv2/calib3d.hpp>
+#include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -362,12 +363,14 @@ SemiGlobalKernel ChooseKernel(const std::string& name, std::string* chosen, std:
 }
 
 // Window sums of (L - R(. - d))^2 over (2r+1)^2 at pixels of one row (replicated borders;
-// `right_padded` has one more pixel on every side), for d = first, first + 1, first + 2. Winners
-// come in runs of one disparity, so a window at x + 1 with the same `first` slides by a column.
+// `right_padded` has one more pixel on every side), for d = first, first + 1, first + 2.
+// Winners come in runs of one disparity: for a run, the column sums are computed once (8
+// columns at a time in SIMD) and each window is a difference of their prefix sums.
 class RowSquaredDifferences {
  public:
-  RowSquaredDifferences(const cv::Mat& left, const cv::Mat& right_padded, int y, int r)
-      : width_(left.cols), radius_(r), rows_(2 * r + 1) {
+  RowSquaredDifferences(const cv::Mat& left, const cv::Mat& right_padded, int y, int r, const int16_t* winner,
+                        int min_disparity)
+      : width_(left.cols), radius_(r), rows_(2 * r + 1), winner_(winner), min_disparity_(min_disparity) {
     for (int i = 0; i < rows_; ++i) {
       const int yy = std::min(std::max(y - r + i, 0), left.rows - 1);
       left_rows_[i] = left.ptr<uint8_t>(yy);
@@ -376,26 +379,70 @@ class RowSquaredDifferences {
   }
   // sums[j] at d = first + j.
   void At(int x, int first, int* sums) {
-    int column[3];
-    if (x == last_x_ + 1 && first == last_first_) {
-      Columns(x + radius_, first, column);
-      for (int j = 0; j < 3; ++j) sums_[j] += column[j];
-      Columns(x - radius_ - 1, first, column);
-      for (int j = 0; j < 3; ++j) sums_[j] -= column[j];
-    } else {
-      sums_[0] = sums_[1] = sums_[2] = 0;
-      for (int dx = -radius_; dx <= radius_; ++dx) {
-        Columns(x + dx, first, column);
-        for (int j = 0; j < 3; ++j) sums_[j] += column[j];
+    if (first != run_first_ || x < run_begin_ || x >= run_end_) {
+      if (winner_[x] + min_disparity_ - 1 != first) {  // a refit off the winner: this pixel only
+        for (int j = 0; j < 3; ++j) sums[j] = 0;
+        int column[3];
+        for (int dx = -radius_; dx <= radius_; ++dx) {
+          Columns(x + dx, first, column);
+          for (int j = 0; j < 3; ++j) sums[j] += column[j];
+        }
+        return;
       }
+      BuildRun(x, first);
     }
-    last_x_ = x;
-    last_first_ = first;
-    std::copy(sums_, sums_ + 3, sums);
+    const int i = x - run_begin_;
+    for (int j = 0; j < 3; ++j) sums[j] = prefix_[j][i + 2 * radius_ + 1] - prefix_[j][i];
   }
 
  private:
-  // Column sums of the squared differences at x for d = first, first + 1, first + 2.
+  // The run of pixels from x on with this winner, and the prefix sums of its columns.
+  void BuildRun(int x, int first) {
+    run_first_ = first;
+    run_begin_ = x;
+    run_end_ = x + 1;
+    while (run_end_ < width_ && winner_[run_end_] + min_disparity_ - 1 == first) ++run_end_;
+    const int begin = run_begin_ - radius_, count = run_end_ - run_begin_ + 2 * radius_;
+    for (int j = 0; j < 3; ++j) {
+      columns_[j].resize(count);
+      prefix_[j].assign(count + 1, 0);
+    }
+    for (int c = 0; c < count;) {
+      const int x0 = begin + c;
+#if CV_SIMD128
+      // 8 columns inside the image whose right pixels need no clamping: SIMD.
+      if (c + 8 <= count && x0 >= first + 1 && x0 + 7 <= width_ - 1) {
+        cv::v_int32x4 low[3], high[3];
+        for (int j = 0; j < 3; ++j) low[j] = high[j] = cv::v_setzero_s32();
+        for (int i = 0; i < rows_; ++i) {
+          const cv::v_int16x8 l = cv::v_reinterpret_as_s16(cv::v_load_expand(left_rows_[i] + x0));
+          for (int j = 0; j < 3; ++j) {
+            const cv::v_int16x8 difference =
+                l - cv::v_reinterpret_as_s16(cv::v_load_expand(right_rows_[i] + x0 - first - j));
+            cv::v_int32x4 a, b;
+            cv::v_mul_expand(difference, difference, a, b);
+            low[j] += a;
+            high[j] += b;
+          }
+        }
+        for (int j = 0; j < 3; ++j) {
+          cv::v_store(columns_[j].data() + c, low[j]);
+          cv::v_store(columns_[j].data() + c + 4, high[j]);
+        }
+        c += 8;
+        continue;
+      }
+#endif
+      int column[3];
+      Columns(x0, first, column);
+      for (int j = 0; j < 3; ++j) columns_[j][c] = column[j];
+      ++c;
+    }
+    for (int j = 0; j < 3; ++j) {
+      for (int c = 0; c < count; ++c) prefix_[j][c + 1] = prefix_[j][c] + columns_[j][c];
+    }
+  }
+  // Column sums of the squared differences at x (clamped) for d = first, first + 1, first + 2.
   void Columns(int x, int first, int* out) const {
     x = std::min(std::max(x, 0), width_ - 1);
     int xr[3];
@@ -413,21 +460,24 @@ class RowSquaredDifferences {
   }
   static constexpr int kMaxRows = 31;  // sgm_subpixel_radius_px <= 15
   int width_, radius_, rows_;
+  const int16_t* winner_;
+  int min_disparity_;
   const uint8_t* left_rows_[kMaxRows];
   const uint8_t* right_rows_[kMaxRows];
-  int last_x_ = -2, last_first_ = -1, sums_[3] = {0, 0, 0};
+  int run_first_ = -1, run_begin_ = 0, run_end_ = 0;
+  std::vector<int> columns_[3], prefix_[3];
 };
 
-// Sub-pixel disparity, sigma_d and the margin per pixel of rows [row0, row1) from the kernel's
-// winners, and the left-right check: the right view's winner at x - d is the left winner of
-// lowest cost that lands there (as OpenCV's SGBM approximates it).
+// Pixels ml_sgm removed, by reason ("likelihood": the correlation test).
 struct PruneCounts {
   int left_right = 0, ambiguous = 0, sigma = 0, likelihood = 0;
 };
+
 // Window sums of I and I^2 over the sub-pixel window (replicated border), for the correlation test.
 struct WindowMoments {
   cv::Mat sum, squares;  // CV_32F
-  WindowMoments(const cv::Mat& image, int radius) {
+  WindowMoments(const cv::Mat& image, int radius, bool needed) {
+    if (!needed) return;
     cv::Mat values;
     image.convertTo(values, CV_32F);
     const cv::Size window(2 * radius + 1, 2 * radius + 1);
@@ -440,6 +490,10 @@ struct WindowMoments {
   }
 };
 
+// Sub-pixel disparity and sigma_d per pixel of rows [row0, row1) from the kernel's winners, and
+// the pruning: the left-right check (the right view's winner at x - d is the left winner of
+// lowest cost that lands there, as OpenCV's SGBM approximates it), the margin, sigma_d and the
+// correlation test.
 void FinishSemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int row0, int row1,
                           const SemiGlobalPlan& plan, const sgm::BandOutput& band,
                           const DenseMatchOptions& options, float quadratic_factor,
@@ -467,7 +521,7 @@ void FinishSemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int 
     float* out_sigma = sigma->ptr<float>(y);
     int x = 0;
     int ssd[3];
-    RowSquaredDifferences squared_differences(left, right_padded, y, r);
+    RowSquaredDifferences squared_differences(left, right_padded, y, r, winner, d0);
     auto FitAround = [&](int centre, int* sums) {
       squared_differences.At(x, centre - 1, sums);
       return FitSubpixel(quadratic_factor * sums[0], quadratic_factor * sums[1], quadratic_factor * sums[2],
@@ -516,13 +570,15 @@ void FinishSemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int 
       // The window's correlation at the match, 1 - SSD / (scatter of L + scatter of R): near 1 for
       // the true match, near 0 for terrain whose disparity lies outside the searched range
       // (which the aggregation still gives a consistent, wrong disparity). Flat windows pass.
-      const float samples = static_cast<float>(window * window);
-      const float scatter = left_moments.Scatter(x, y, samples) + right_moments.Scatter(x - d - shift, y, samples);
-      const float ssd_min = static_cast<float>(std::min({ssd[0], ssd[1], ssd[2]}));
-      if (options.sgm_min_correlation > -1 && scatter > samples &&
-          1.0f - ssd_min / scatter < options.sgm_min_correlation) {
-        ++pruned->likelihood;
-        continue;
+      if (options.sgm_min_correlation > -1) {
+        const float samples = static_cast<float>(window * window);
+        const float scatter =
+            left_moments.Scatter(x, y, samples) + right_moments.Scatter(x - d - shift, y, samples);
+        const float ssd_min = static_cast<float>(std::min({ssd[0], ssd[1], ssd[2]}));
+        if (scatter > samples && 1.0f - ssd_min / scatter < options.sgm_min_correlation) {
+          ++pruned->likelihood;
+          continue;
+        }
       }
       out_d[x] = static_cast<float>(d + shift) + fit.offset;
       out_sigma[x] = fit.sigma;
@@ -547,8 +603,9 @@ DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& 
   const float quadratic_factor = static_cast<float>(-1.0 / (2 * sigma_intensity * sigma_intensity));
   result.disparity.create(left.size(), CV_32F);
   result.sigma.create(left.size(), CV_32F);
-  const WindowMoments left_moments(left, options.sgm_subpixel_radius_px),
-      right_moments(right, options.sgm_subpixel_radius_px);
+  const bool correlation_test = options.sgm_min_correlation > -1;
+  const WindowMoments left_moments(left, options.sgm_subpixel_radius_px, correlation_test),
+      right_moments(right, options.sgm_subpixel_radius_px, correlation_test);
   const int bands = std::max(1, std::min(cv::getNumThreads(), left.rows / 64));
   std::vector<PruneCounts> pruned(bands);
   cv::parallel_for_(cv::Range(0, bands), [&](const cv::Range& range) {
