@@ -295,7 +295,8 @@ TEST(DenseMatching, SemiGlobalKernelsAgreeBitForBitWithTheScalarReference) {
   left(cv::Rect(60, 20, 30, 20)).setTo(128);
   right(cv::Rect(50, 20, 30, 20)).setTo(128);
   left(cv::Rect(120, 0, 20, 15)).setTo(255);
-  for (const auto& range : {std::pair<int, int>{0, 40}, std::pair<int, int>{5, 17}, std::pair<int, int>{2, 64}}) {
+  for (const auto& range :
+       {std::pair<int, int>{0, 40}, std::pair<int, int>{5, 17}, std::pair<int, int>{2, 64}}) {
     wbs::DenseMatchOptions options;
     options.algorithm = "ml_sgm";
     options.min_disparity = range.first;
@@ -311,11 +312,14 @@ TEST(DenseMatching, SemiGlobalKernelsAgreeBitForBitWithTheScalarReference) {
       options.sgm_kernel = kernel;
       const wbs::DisparityResult result = wbs::ComputeDisparity(left, right, options);
       ASSERT_EQ(result.error, "") << kernel;
-      SCOPED_TRACE(kernel + " (ran " + result.kernel + "), range " + std::to_string(range.first) + "+" +
-                   std::to_string(range.second));
+      SCOPED_TRACE(kernel + " (ran " + result.kernel + "), range " + std::to_string(range.first) +
+                   "+" + std::to_string(range.second));
       EXPECT_EQ(result.valid, reference.valid);
-      EXPECT_EQ(std::memcmp(result.disparity.data, reference.disparity.data, left.total() * sizeof(float)), 0);
-      EXPECT_EQ(std::memcmp(result.sigma.data, reference.sigma.data, left.total() * sizeof(float)), 0);
+      EXPECT_EQ(std::memcmp(result.disparity.data, reference.disparity.data,
+                            left.total() * sizeof(float)),
+                0);
+      EXPECT_EQ(std::memcmp(result.sigma.data, reference.sigma.data, left.total() * sizeof(float)),
+                0);
     }
   }
 }
@@ -340,7 +344,8 @@ TEST(DenseMatching, RunnerUpSurvivesAPeakThatDriftsAcrossAdjacentDisparities) {
     std::vector<float> scores(2 + rng.uniform(0, 20));
     for (float& v : scores) v = static_cast<float>(rng.uniform(0, 8));  // ties on purpose
     const wbs::RunnerUp tracked = runner_up(scores);
-    const int best_d = static_cast<int>(std::max_element(scores.begin(), scores.end()) - scores.begin());
+    const int best_d =
+        static_cast<int>(std::max_element(scores.begin(), scores.end()) - scores.begin());
     float second = -INFINITY;
     for (int d = 0; d < static_cast<int>(scores.size()); ++d) {
       if (std::abs(d - best_d) > 1) second = std::max(second, scores[d]);
@@ -357,10 +362,13 @@ TEST(DenseMatching, CorrelationTestRemovesTerrainBeyondTheSearchedRange) {
   const cv::Mat big = TexturedImage(4 * 320 + 400, 4 * 240, kSeed + 5);
   cv::Mat left, right, far_right, near_right;
   cv::resize(big(cv::Rect(0, 0, 4 * 320, 4 * 240)), left, {320, 240}, 0, 0, cv::INTER_AREA);
-  cv::resize(big(cv::Rect(40, 0, 4 * 320, 4 * 240)), far_right, {320, 240}, 0, 0, cv::INTER_AREA);   // 10 px
-  cv::resize(big(cv::Rect(240, 0, 4 * 320, 4 * 240)), near_right, {320, 240}, 0, 0, cv::INTER_AREA);  // 60 px
+  cv::resize(big(cv::Rect(40, 0, 4 * 320, 4 * 240)), far_right, {320, 240}, 0, 0,
+             cv::INTER_AREA);  // 10 px
+  cv::resize(big(cv::Rect(240, 0, 4 * 320, 4 * 240)), near_right, {320, 240}, 0, 0,
+             cv::INTER_AREA);  // 60 px
   right = far_right.clone();
-  near_right(cv::Rect(0, 160, 320, 80)).copyTo(right(cv::Rect(0, 160, 320, 80)));  // rows >= 160 at 60 px
+  near_right(cv::Rect(0, 160, 320, 80))
+      .copyTo(right(cv::Rect(0, 160, 320, 80)));  // rows >= 160 at 60 px
   wbs::DenseMatchOptions options;
   options.algorithm = "ml_sgm";
   options.num_disparities = 32;  // 0..31: the bottom band lies beyond it
@@ -373,17 +381,19 @@ TEST(DenseMatching, CorrelationTestRemovesTerrainBeyondTheSearchedRange) {
       for (int x = 80; x < 300; ++x) {
         const float d = result.disparity.at<float>(y, x);
         if (!std::isfinite(d) || std::abs(y - 160) < 12) continue;
-        if (y < 160) *far_right_count += std::abs(d - 10.0f) < 1.0f;
-        else ++*near_count;  // every estimate there is wrong
+        if (y < 160)
+          *far_right_count += std::abs(d - 10.0f) < 1.0f;
+        else
+          ++*near_count;  // every estimate there is wrong
       }
     }
   };
   int far_off = 0, near_off = 0, far_on = 0, near_on = 0;
   count(-1, &far_off, &near_off);
   count(0.5, &far_on, &near_on);
-  std::cout << "beyond the range: " << near_off << " estimates without the test, " << near_on << " with it; inside: "
-            << far_off << " and " << far_on << " right\n";
-  EXPECT_GT(near_off, 1000);            // the aggregation's wrong, consistent disparity
+  std::cout << "beyond the range: " << near_off << " estimates without the test, " << near_on
+            << " with it; inside: " << far_off << " and " << far_on << " right\n";
+  EXPECT_GT(near_off, 1000);  // the aggregation's wrong, consistent disparity
   EXPECT_LT(near_on, near_off / 10);
-  EXPECT_GT(far_on, 0.95 * far_off);    // the terrain inside the range stays
+  EXPECT_GT(far_on, 0.95 * far_off);  // the terrain inside the range stays
 }

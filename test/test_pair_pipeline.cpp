@@ -370,18 +370,19 @@ TEST(ProcessPair, SparseMatchesNarrowTheSearchedDisparities) {
   const auto scene = wbs::testing_scenes::MarsYardPair(WBS_CONFIG_DIR, 5);  // 1 m
   const Eigen::Isometry3d prior = wbs::testing_scenes::WithHeadingError(scene.truth, 1.0);
   wbs::PairPipelineOptions options;
-  const wbs::PairResult full = wbs::ProcessPair(scene.frame0.mono, scene.frame1.mono, scene.camera, {}, prior,
-                                                options, wbs::PairStages::kRectify);
+  const wbs::PairResult full = wbs::ProcessPair(scene.frame0.mono, scene.frame1.mono, scene.camera,
+                                                {}, prior, options, wbs::PairStages::kRectify);
   ASSERT_TRUE(full.ok) << full.failure;
   const wbs::DisparityRange depth_range =
       wbs::SearchedDisparities(full.rectification, scene.camera.width, {}, options);
   EXPECT_FALSE(depth_range.from_matches);
   options.from_sparse_matches = true;
-  const wbs::DisparityRange narrowed =
-      wbs::SearchedDisparities(full.rectification, scene.camera.width, full.motion.matches, options);
+  const wbs::DisparityRange narrowed = wbs::SearchedDisparities(
+      full.rectification, scene.camera.width, full.motion.matches, options);
   ASSERT_TRUE(narrowed.from_matches);
   std::cout << "searched disparities " << depth_range.min << ".." << depth_range.max << " px, from "
-            << full.motion.matches.size() << " matches " << narrowed.min << ".." << narrowed.max << " px\n";
+            << full.motion.matches.size() << " matches " << narrowed.min << ".." << narrowed.max
+            << " px\n";
   EXPECT_GE(narrowed.min, depth_range.min);
   EXPECT_LE(narrowed.max, depth_range.max);
   EXPECT_LT(narrowed.max - narrowed.min, depth_range.max - depth_range.min);
@@ -400,9 +401,11 @@ TEST(ProcessPair, SparseMatchesNarrowTheSearchedDisparities) {
   for (const wbs::TriangulatedPoint& point : pair.points) {
     const Eigen::Vector3d in_cam0 = cam0_rect * Eigen::Vector3d(point.x, point.y, point.z);
     const Eigen::Vector3d pixel = scene.camera.K() * in_cam0;
-    const double truth_depth = wbs::SampleTruthDepth(scene.frame0.depth, pixel.x() / pixel.z(), pixel.y() / pixel.z());
+    const double truth_depth =
+        wbs::SampleTruthDepth(scene.frame0.depth, pixel.x() / pixel.z(), pixel.y() / pixel.z());
     if (!std::isfinite(truth_depth)) continue;
-    const Eigen::Vector3d truth_rect = cam0_rect.inverse() * (in_cam0 * (truth_depth / in_cam0.z()));
+    const Eigen::Vector3d truth_rect =
+        cam0_rect.inverse() * (in_cam0 * (truth_depth / in_cam0.z()));
     const double truth_disparity = fB / truth_rect.z();
     ++compared;
     inside += truth_disparity >= narrowed.min - 1 && truth_disparity <= narrowed.max + 1;

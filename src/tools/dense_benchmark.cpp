@@ -59,7 +59,8 @@ int main(int argc, char** argv) {
   const wbs::CommandLine line = wbs::ParseCommandLine(argc, argv, {"speed_only", "memory"});
   if (!line.error.empty() || line.positional.size() != 1) {
     if (!line.error.empty()) std::cerr << line.error << "\n";
-    std::cerr << "usage: dense_benchmark DATA_DIR [--algorithms ml,ml_sgm,sgbm,bm] [--repeats 5] [--speed-only]"
+    std::cerr << "usage: dense_benchmark DATA_DIR [--algorithms ml,ml_sgm,sgbm,bm] [--repeats 5] "
+                 "[--speed-only]"
                  " [--memory] [--dense.OPTION VALUE ...]\n";
     return 2;
   }
@@ -88,11 +89,14 @@ int main(int argc, char** argv) {
     const wbs::DisparityResult result = wbs::ComputeDisparity(left, right, options);
     rusage usage{};
     getrusage(RUSAGE_SELF, &usage);
-    std::printf("ml_sgm (%s) 2048x1536, 512 disparities: %.3f s, %d estimates, peak memory %.0f MiB %s\n",
-                result.kernel.c_str(), result.seconds, result.valid, usage.ru_maxrss / 1024.0, result.error.c_str());
+    std::printf(
+        "ml_sgm (%s) 2048x1536, 512 disparities: %.3f s, %d estimates, peak memory %.0f MiB %s\n",
+        result.kernel.c_str(), result.seconds, result.valid, usage.ru_maxrss / 1024.0,
+        result.error.c_str());
     return result.error.empty() ? 0 : 1;
   }
-  const int repeats = line.options.count("repeats") ? std::max(1, std::stoi(line.options.at("repeats"))) : 5;
+  const int repeats =
+      line.options.count("repeats") ? std::max(1, std::stoi(line.options.at("repeats"))) : 5;
   const bool speed_only = line.options.count("speed_only") > 0;
   const std::filesystem::path data(line.positional[0]);
   const struct {
@@ -167,7 +171,8 @@ int main(int argc, char** argv) {
   cv::Mat left, right;
   RandomTexturePair({1024, 768}, 40, &left, &right);
   std::printf("\n== speed, 1024x768 random texture (seed 1), %d interleaved rounds\n", repeats);
-  std::printf("%-16s %6s %9s %9s %11s %13s\n", "algo", "disp", "best s", "median s", "best/sgbm", "median/sgbm");
+  std::printf("%-16s %6s %9s %9s %11s %13s\n", "algo", "disp", "best s", "median s", "best/sgbm",
+              "median/sgbm");
   for (int disparities : {128, 256}) {
     std::vector<std::vector<double>> seconds(algorithms.size());
     std::vector<double> sgbm;
@@ -184,11 +189,13 @@ int main(int argc, char** argv) {
         (a < algorithms.size() ? seconds[a] : sgbm).push_back(result.seconds);
       }
     }
-    const double sgbm_best = *std::min_element(sgbm.begin(), sgbm.end()), sgbm_median = Median(sgbm);
+    const double sgbm_best = *std::min_element(sgbm.begin(), sgbm.end()),
+                 sgbm_median = Median(sgbm);
     for (size_t a = 0; a < algorithms.size(); ++a) {
-      const double best = *std::min_element(seconds[a].begin(), seconds[a].end()), median = Median(seconds[a]);
-      std::printf("%-16s %6d %9.4f %9.4f %10.2fx %12.2fx\n", algorithms[a].c_str(), disparities, best, median,
-                  best / sgbm_best, median / sgbm_median);
+      const double best = *std::min_element(seconds[a].begin(), seconds[a].end()),
+                   median = Median(seconds[a]);
+      std::printf("%-16s %6d %9.4f %9.4f %10.2fx %12.2fx\n", algorithms[a].c_str(), disparities,
+                  best, median, best / sgbm_best, median / sgbm_median);
     }
   }
   rusage usage{};

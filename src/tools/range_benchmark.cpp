@@ -367,7 +367,8 @@ int main(int argc, char** argv) {
         const cv::Mat right = wbs::RemapView(rectification, 1, swapped ? f0.mono : f1.mono);
         stats.seconds["rectify"].push_back(SecondsSince(start));
         // The disparity range as ProcessPair sets it (the sparse matches only where refined).
-        const wbs::DisparityRange range = wbs::SearchedDisparities(rectification, camera.width, matches, pipeline);
+        const wbs::DisparityRange range =
+            wbs::SearchedDisparities(rectification, camera.width, matches, pipeline);
         if (!range.problem.empty()) continue;
         wbs::DenseMatchOptions dense = pipeline.dense;
         dense.min_disparity = range.min;

@@ -62,7 +62,8 @@ int main(int argc, char** argv) {
     wbs::WritePfm(out, result.disparity);
     const std::string stem = out.size() > 4 && out.substr(out.size() - 4) == ".pfm"
                                  ? out.substr(0, out.size() - 4) : out;
-    if (options.algorithm == "ml" || options.algorithm == "ml_sgm") wbs::WritePfm(stem + "_sigma.pfm", result.sigma);
+    if (options.algorithm == "ml" || options.algorithm == "ml_sgm")
+      wbs::WritePfm(stem + "_sigma.pfm", result.sigma);
     cv::Mat scaled, colour;
     result.disparity.convertTo(scaled, CV_8U, 255.0 / std::max(1, max_disparity));
     cv::applyColorMap(scaled, colour, cv::COLORMAP_TURBO);

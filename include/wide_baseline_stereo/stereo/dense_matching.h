@@ -54,20 +54,20 @@ struct DenseMatchOptions {
   int subpixel_iterations = 0;       // ml, ml_sgm: Gauss-Newton steps on the resampled window after
                                      // the parabola (0 = the parabola alone)
   int sgm_window_radius_px = 2;      // ml_sgm: the ML cost's window before aggregation
-  int sgm_subpixel_radius_px = 7;    // ml_sgm: the window of the sub-pixel fit and sigma_d (as ml's:
-                                     // a wider window, a finer disparity at range)
+  int sgm_subpixel_radius_px = 7;  // ml_sgm: the window of the sub-pixel fit and sigma_d (as ml's:
+                                   // a wider window, a finer disparity at range)
   double sgm_p1 = 0.1;               // ml_sgm: penalty of a 1 px step, in mean -log-likelihood
   double sgm_p2 = 1.6;               // ml_sgm: penalty of a larger jump
   double sgm_min_margin = 0.02;      // ml_sgm: prune where the next non-adjacent minimum is this close
   bool sgm_aggregated_subpixel = true;  // ml_sgm: where the window's Gaussian term gives no
-                                     // sub-pixel fit, take the aggregated sums' parabola (sigma_d
-                                     // = max_sigma_px) instead of dropping the pixel
+                                        // sub-pixel fit, take the aggregated sums' parabola
+                                        // (sigma_d = max_sigma_px) instead of dropping the pixel
   double sgm_min_correlation = -1;  // ml_sgm: prune where the sub-pixel window's correlation at
-                                     // the match, 1 - SSD / (scatter L + scatter R), is lower:
-                                     // terrain outside the searched range (the rover's config
-                                     // sets 0.5); -1 = off, as for pairs whose range covers all
-  std::string sgm_kernel = "auto";   // ml_sgm: auto (AVX2 where the CPU has it) | avx2 | baseline |
-                                     // scalar (the reference; slow); all give identical results
+                                    // the match, 1 - SSD / (scatter L + scatter R), is lower:
+                                    // terrain outside the searched range (the rover's config
+                                    // sets 0.5); -1 = off, as for pairs whose range covers all
+  std::string sgm_kernel = "auto";  // ml_sgm: auto (AVX2 where the CPU has it) | avx2 | baseline |
+                                    // scalar (the reference; slow); all give identical results
 
   std::vector<OptionField> Fields();
   std::string Check() const;

@@ -60,7 +60,8 @@ struct DisparityRange {
 };
 /// `matches`: the bundle's inliers, undistorted px of frames 0 and 1 (may be empty).
 DisparityRange SearchedDisparities(const Rectification& rectification, int image_width,
-                                   const std::vector<Match>& matches, const PairPipelineOptions& options);
+                                   const std::vector<Match>& matches,
+                                   const PairPipelineOptions& options);
 
 /// Which stages run: a caller with nobody listening to clouds skips the dense stages.
 enum class PairStages { kMotionOnly, kRectify, kDisparity, kAll };

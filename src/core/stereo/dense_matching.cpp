@@ -40,8 +40,8 @@ struct MlTables {
 
 // ml: removes estimates whose mean log-likelihood or margin to the next peak is too low,
 // or whose sigma_d is too large, and counts each reason.
-void Prune(const cv::Mat& mean, double min_mean, const cv::Mat& margin, double min_margin, double max_sigma,
-           DisparityResult* result) {
+void Prune(const cv::Mat& mean, double min_mean, const cv::Mat& margin, double min_margin,
+           double max_sigma, DisparityResult* result) {
   for (int y = 0; y < result->disparity.rows; ++y) {
     float* d = result->disparity.ptr<float>(y);
     float* sigma = result->sigma.ptr<float>(y);
@@ -233,7 +233,8 @@ DisparityResult MaximumLikelihood(const cv::Mat& left, const cv::Mat& right,
                 &result.disparity, &result.sigma, &mean, &margin, &cross_check_failed);
     }
   });
-  Prune(mean, options.min_mean_log_likelihood, margin, options.min_likelihood_margin, options.max_sigma_px, &result);
+  Prune(mean, options.min_mean_log_likelihood, margin, options.min_likelihood_margin,
+        options.max_sigma_px, &result);
   if (options.left_right_check) {
     for (int y = 0; y < left.rows; ++y) {
       float* d = result.disparity.ptr<float>(y);
@@ -260,7 +261,8 @@ struct SemiGlobalPlan {
   sgm::BandInput input;  // without the band's rows
   float unit = 1;        // mean -log-likelihood per pixel of one integer step: 1 / (scale area)
 };
-SemiGlobalPlan PlanSemiGlobal(const cv::Mat& left, const cv::Mat& right, const DenseMatchOptions& options) {
+SemiGlobalPlan PlanSemiGlobal(const cv::Mat& left, const cv::Mat& right,
+                              const DenseMatchOptions& options) {
   SemiGlobalPlan plan;
   sgm::BandInput& in = plan.input;
   const int r = options.sgm_window_radius_px, area = (2 * r + 1) * (2 * r + 1);
@@ -272,7 +274,8 @@ SemiGlobalPlan PlanSemiGlobal(const cv::Mat& left, const cv::Mat& right, const D
     const double ll = std::log((1 - p) * std::exp(-distance * distance / (2 * s * s)) + p);
     in.cost_table[a] = static_cast<uint8_t>(std::lround(std::min(255.0, -scale * ll)));
   }
-  in.neighbour_shift = static_cast<uint8_t>(std::clamp<long>(std::lround(1.0 / options.alpha_px_per_dn), 0, 255));
+  in.neighbour_shift =
+      static_cast<uint8_t>(std::clamp<long>(std::lround(1.0 / options.alpha_px_per_dn), 0, 255));
   in.p1 = static_cast<int16_t>(std::lround(options.sgm_p1 * area * scale));
   in.p2 = static_cast<int16_t>(std::lround(options.sgm_p2 * area * scale));
   in.left = left.data;
@@ -283,8 +286,8 @@ SemiGlobalPlan PlanSemiGlobal(const cv::Mat& left, const cv::Mat& right, const D
   in.height = left.rows;
   in.min_disparity = options.min_disparity;
   in.disparities = options.num_disparities;
-  in.padded_disparities = (options.num_disparities + sgm::kDisparityAlign - 1) / sgm::kDisparityAlign *
-                          sgm::kDisparityAlign;
+  in.padded_disparities = (options.num_disparities + sgm::kDisparityAlign - 1) /
+                          sgm::kDisparityAlign * sgm::kDisparityAlign;
   in.radius = r;
   plan.unit = static_cast<float>(1.0 / (scale * area));
   return plan;
@@ -340,7 +343,8 @@ struct SemiGlobalBuffers {
   }
 };
 
-using SemiGlobalKernel = void (*)(const sgm::BandInput&, const sgm::BandBuffers&, const sgm::BandOutput&);
+using SemiGlobalKernel = void (*)(const sgm::BandInput&, const sgm::BandBuffers&,
+                                  const sgm::BandOutput&);
 
 // The kernel `name` asks for ("auto": AVX2 where this build and CPU have it), or why none.
 SemiGlobalKernel ChooseKernel(const std::string& name, std::string* chosen, std::string* problem) {
@@ -368,9 +372,13 @@ SemiGlobalKernel ChooseKernel(const std::string& name, std::string* chosen, std:
 // columns at a time in SIMD) and each window is a difference of their prefix sums.
 class RowSquaredDifferences {
  public:
-  RowSquaredDifferences(const cv::Mat& left, const cv::Mat& right_padded, int y, int r, const int16_t* winner,
-                        int min_disparity)
-      : width_(left.cols), radius_(r), rows_(2 * r + 1), winner_(winner), min_disparity_(min_disparity) {
+  RowSquaredDifferences(const cv::Mat& left, const cv::Mat& right_padded, int y, int r,
+                        const int16_t* winner, int min_disparity)
+      : width_(left.cols),
+        radius_(r),
+        rows_(2 * r + 1),
+        winner_(winner),
+        min_disparity_(min_disparity) {
     for (int i = 0; i < rows_; ++i) {
       const int yy = std::min(std::max(y - r + i, 0), left.rows - 1);
       left_rows_[i] = left.ptr<uint8_t>(yy);
@@ -482,7 +490,8 @@ struct WindowMoments {
     image.convertTo(values, CV_32F);
     const cv::Size window(2 * radius + 1, 2 * radius + 1);
     cv::boxFilter(values, sum, CV_32F, window, {-1, -1}, false, cv::BORDER_REPLICATE);
-    cv::boxFilter(values.mul(values), squares, CV_32F, window, {-1, -1}, false, cv::BORDER_REPLICATE);
+    cv::boxFilter(values.mul(values), squares, CV_32F, window, {-1, -1}, false,
+                  cv::BORDER_REPLICATE);
   }
   float Scatter(int x, int y, float n) const {  // sum of (I - mean)^2
     const float s = sum.at<float>(y, x);
@@ -524,14 +533,15 @@ void FinishSemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int 
     RowSquaredDifferences squared_differences(left, right_padded, y, r, winner, d0);
     auto FitAround = [&](int centre, int* sums) {
       squared_differences.At(x, centre - 1, sums);
-      return FitSubpixel(quadratic_factor * sums[0], quadratic_factor * sums[1], quadratic_factor * sums[2],
-                         static_cast<float>(window * window), options);
+      return FitSubpixel(quadratic_factor * sums[0], quadratic_factor * sums[1],
+                         quadratic_factor * sums[2], static_cast<float>(window * window), options);
     };
     for (x = 0; x < W; ++x) {
       const int k = winner[x], d = d0 + k;
       out_d[x] = out_sigma[x] = kNaN;
       if (k == 0 || k >= D - 1 || x - d - 1 < 0 || x - d + 1 > W - 1) continue;
-      if (options.left_right_check && std::abs(right_winner[x - d] - k) > options.left_right_tolerance_px) {
+      if (options.left_right_check &&
+          std::abs(right_winner[x - d] - k) > options.left_right_tolerance_px) {
         ++pruned->left_right;
         continue;
       }
@@ -548,7 +558,8 @@ void FinishSemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int 
       if (!fit.ok && std::abs(fit.offset) > 0.5f && fit.offset == fit.offset) {
         shift = fit.offset > 0 ? 1 : -1;
         // Within the searched range and the image: below min_disparity means "invalid" downstream.
-        if (k + shift >= 1 && k + shift <= D - 2 && x - (d + shift) - 1 >= 0 && x - (d + shift) + 1 <= W - 1) {
+        if (k + shift >= 1 && k + shift <= D - 2 && x - (d + shift) - 1 >= 0 &&
+            x - (d + shift) + 1 <= W - 1) {
           fit = FitAround(d + shift, ssd);
         }
       }
@@ -559,7 +570,8 @@ void FinishSemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int 
         const int curvature = below[x] + above[x] - 2 * best[x];
         shift = 0;
         fit.ok = true;
-        fit.offset = curvature > 0 ? 0.5f * static_cast<float>(below[x] - above[x]) / curvature : 0.0f;
+        fit.offset =
+            curvature > 0 ? 0.5f * static_cast<float>(below[x] - above[x]) / curvature : 0.0f;
         fit.sigma = static_cast<float>(options.max_sigma_px);
       }
       if (!fit.ok) continue;
@@ -618,8 +630,9 @@ DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& 
       const sgm::BandOutput out{buffers.winner.data(), buffers.best.data(), buffers.second.data(),
                                 buffers.below.data(), buffers.above.data()};
       kernel(in, buffers.view, out);
-      FinishSemiGlobalBand(left, right_padded, in.row0, in.row1, plan, out, options, quadratic_factor,
-                           left_moments, right_moments, &result.disparity, &result.sigma, &pruned[b]);
+      FinishSemiGlobalBand(left, right_padded, in.row0, in.row1, plan, out, options,
+                           quadratic_factor, left_moments, right_moments, &result.disparity,
+                           &result.sigma, &pruned[b]);
     }
   });
   for (const PruneCounts& count : pruned) {
@@ -725,8 +738,10 @@ void AddSlantUncertainty(const cv::Mat& disparity, int radius, double factor, cv
     for (int x = 0; x < cols; ++x) {
       const float d = row[x];
       if (!(d == d)) continue;
-      const float gx = slope(x >= radius ? row[x - radius] : kNaN, d, x + radius < cols ? row[x + radius] : kNaN);
-      const float gy = slope(above != nullptr ? above[x] : kNaN, d, below != nullptr ? below[x] : kNaN);
+      const float gx = slope(x >= radius ? row[x - radius] : kNaN, d,
+                             x + radius < cols ? row[x + radius] : kNaN);
+      const float gy =
+          slope(above != nullptr ? above[x] : kNaN, d, below != nullptr ? below[x] : kNaN);
       const float spread = scale * std::sqrt(gx * gx + gy * gy);
       s[x] = std::sqrt(s[x] * s[x] + spread * spread);
     }
@@ -772,7 +787,8 @@ std::string DenseMatchOptions::Check() const {
   }
   if (subpixel_iterations < 0 || subpixel_iterations > 10) return "subpixel_iterations must be in 0..10";
   if (sgm_window_radius_px < 0 || sgm_window_radius_px > 7) return "sgm_window_radius_px must be in 0..7";
-  if (sgm_subpixel_radius_px < 1 || sgm_subpixel_radius_px > 15) return "sgm_subpixel_radius_px must be in 1..15";
+  if (sgm_subpixel_radius_px < 1 || sgm_subpixel_radius_px > 15)
+    return "sgm_subpixel_radius_px must be in 1..15";
   if (!(sgm_min_correlation >= -1 && sgm_min_correlation <= 1)) {
     return "sgm_min_correlation must be in [-1, 1] (-1 = off)";
   }
@@ -790,13 +806,15 @@ std::string DenseMatchOptions::Check() const {
   if (!(sigma_slant_factor >= 0)) return "sigma_slant_factor must be >= 0 (0 = off)";
   if (speckle_window_px < 0 || !(speckle_range_px >= 0)) return "speckle settings must be >= 0";
   if (!(left_right_tolerance_px > 0)) return "left_right_tolerance_px must be > 0";
-  if (sgm_kernel != "auto" && sgm_kernel != "avx2" && sgm_kernel != "baseline" && sgm_kernel != "scalar") {
+  if (sgm_kernel != "auto" && sgm_kernel != "avx2" && sgm_kernel != "baseline" &&
+      sgm_kernel != "scalar") {
     return "sgm_kernel must be auto, avx2, baseline or scalar, not '" + sgm_kernel + "'";
   }
   if (algorithm == "ml_sgm") {
     // The kernel's cost index stops at 15 DN, and a neighbour is a whole number of DN away.
     if (alpha_px_per_dn * 15 < 3 * match_sigma_px) {
-      return "ml_sgm needs alpha_px_per_dn x 15 >= 3 x match_sigma_px (its cost table has 16 levels)";
+      return "ml_sgm needs alpha_px_per_dn x 15 >= 3 x match_sigma_px (its cost table has 16 "
+             "levels)";
     }
     if (1.0 / alpha_px_per_dn > 255) return "ml_sgm needs alpha_px_per_dn >= 1/255";
   }
@@ -906,16 +924,17 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
     result = match(left_filtered, right_filtered, options);
     if (!result.error.empty()) return result;
     if (options.subpixel_iterations > 0) {
-      RefineSubpixel(left_filtered, right_filtered, options.algorithm == "ml" ? options.window_radius_px
-                                                                               : options.sgm_subpixel_radius_px,
-                     options.subpixel_iterations, &result.disparity);
+      RefineSubpixel(
+          left_filtered, right_filtered,
+          options.algorithm == "ml" ? options.window_radius_px : options.sgm_subpixel_radius_px,
+          options.subpixel_iterations, &result.disparity);
     }
-    result.pruned_speckle = RemoveSpeckles(&result.disparity, options.speckle_window_px,
-                                           options.speckle_range_px);
-    AddSlantUncertainty(result.disparity,
-                        options.algorithm == "ml" ? options.window_radius_px
-                                                  : options.sgm_subpixel_radius_px,
-                        options.sigma_slant_factor, &result.sigma);
+    result.pruned_speckle =
+        RemoveSpeckles(&result.disparity, options.speckle_window_px, options.speckle_range_px);
+    AddSlantUncertainty(
+        result.disparity,
+        options.algorithm == "ml" ? options.window_radius_px : options.sgm_subpixel_radius_px,
+        options.sigma_slant_factor, &result.sigma);
     result.sigma.setTo(kNaN, ~(result.disparity == result.disparity));
   } else {
     result = OpenCvMatcher(left, right, options);

@@ -58,7 +58,8 @@ std::string PairPipelineOptions::Check() const {
   if (!(max_disparity_fraction > 0 && max_disparity_fraction <= 1)) {
     return "range: max_disparity_fraction must be in (0, 1]";
   }
-  if (!(sparse_percentile >= 0 && sparse_percentile < 0.5)) return "range: sparse_percentile must be in [0, 0.5)";
+  if (!(sparse_percentile >= 0 && sparse_percentile < 0.5))
+    return "range: sparse_percentile must be in [0, 0.5)";
   if (!(sparse_margin >= 0)) return "range: sparse_margin must be >= 0";
   if (sparse_min_matches < 2) return "range: sparse_min_matches must be >= 2";
   return "";
@@ -78,7 +79,8 @@ PairUncertainty PairUncertaintyOf(const Rectification& rectification,
 }
 
 DisparityRange SearchedDisparities(const Rectification& rectification, int image_width,
-                                   const std::vector<Match>& matches, const PairPipelineOptions& options) {
+                                   const std::vector<Match>& matches,
+                                   const PairPipelineOptions& options) {
   DisparityRange range;
   // d = f B / Z over the depth range, within a fraction of the width.
   const double fB = rectification.K_rectified(0, 0) * rectification.baseline_m;
@@ -91,7 +93,8 @@ DisparityRange SearchedDisparities(const Rectification& rectification, int image
                     std::to_string(rectification.baseline_m) + " m baseline";
     return range;
   }
-  if (!options.from_sparse_matches || static_cast<int>(matches.size()) < options.sparse_min_matches) return range;
+  if (!options.from_sparse_matches || static_cast<int>(matches.size()) < options.sparse_min_matches)
+    return range;
   // The matches' disparities in the rectified frame (the left view is frame 1 when swapped).
   std::vector<double> disparities;
   disparities.reserve(matches.size());

@@ -11,7 +11,9 @@ namespace wide_baseline_stereo {
 namespace sgm {
 namespace {
 
-int16_t SaturatingAdd(int a, int b) { return static_cast<int16_t>(std::clamp(a + b, -32768, 32767)); }
+int16_t SaturatingAdd(int a, int b) {
+  return static_cast<int16_t>(std::clamp(a + b, -32768, 32767));
+}
 
 // Cost of left pixel (x, y) against the right pixel x - d, per sgm_kernel.h.
 uint8_t PixelCost(const BandInput& in, int x, int y, int d) {
@@ -19,20 +21,25 @@ uint8_t PixelCost(const BandInput& in, int x, int y, int d) {
   const int xr = x - d;
   if (xr < 1 || xr > in.width - 2) return in.cost_table[kCostLevels - 1];
   auto right = [&](int column, int row) {
-    return static_cast<int>(in.right[static_cast<size_t>(std::clamp(row, 0, in.height - 1)) * in.right_step + column]);
+    return static_cast<int>(
+        in.right[static_cast<size_t>(std::clamp(row, 0, in.height - 1)) * in.right_step + column]);
   };
   const int a = in.left[static_cast<size_t>(y) * in.left_step + x];
   const int centre = std::abs(a - right(xr, y));
   const int neighbour = std::min({std::abs(a - right(xr - 1, y)), std::abs(a - right(xr + 1, y)),
                                   std::abs(a - right(xr, y - 1)), std::abs(a - right(xr, y + 1))});
-  const int index = std::min({centre, std::min(255, neighbour + in.neighbour_shift), kCostLevels - 1});
+  const int index =
+      std::min({centre, std::min(255, neighbour + in.neighbour_shift), kCostLevels - 1});
   return in.cost_table[index];
 }
 
 // One path step at k for the path vector `previous` (Dp values) with minimum `previous_min`.
-int16_t Step(const int16_t* previous, int k, int D, int cost, const BandInput& in, int previous_min) {
-  const int before = k > 0 ? previous[k - 1] : kNoCost, after = k + 1 < D ? previous[k + 1] : kNoCost;
-  const int m = std::min({static_cast<int>(previous[k]), static_cast<int>(SaturatingAdd(std::min(before, after), in.p1)),
+int16_t Step(const int16_t* previous, int k, int D, int cost, const BandInput& in,
+             int previous_min) {
+  const int before = k > 0 ? previous[k - 1] : kNoCost,
+            after = k + 1 < D ? previous[k + 1] : kNoCost;
+  const int m = std::min({static_cast<int>(previous[k]),
+                          static_cast<int>(SaturatingAdd(std::min(before, after), in.p1)),
                           previous_min + in.p2});
   return SaturatingAdd(cost, m - previous_min);
 }
@@ -56,7 +63,8 @@ void AggregateBandScalar(const BandInput& in, const BandBuffers&, const BandOutp
             total += PixelCost(in, std::clamp(x + dx, 0, W - 1), y + dy, in.min_disparity + k);
           }
         }
-        cost[x * Dp + k] = static_cast<int16_t>(k < in.disparities ? total : std::max(total, int{kPaddedCost}));
+        cost[x * Dp + k] =
+            static_cast<int16_t>(k < in.disparities ? total : std::max(total, int{kPaddedCost}));
       }
     }
     const bool first = y == in.row0;
@@ -67,12 +75,15 @@ void AggregateBandScalar(const BandInput& in, const BandBuffers&, const BandOutp
         const int c = cost[o + k];
         left[o + k] = x == 0 ? c : Step(&left[o - Dp], k, Dp, c, in, minimum(&left[o - Dp]));
         up[now][o + k] = first ? c : Step(&up[before][o], k, Dp, c, in, minimum(&up[before][o]));
-        up_left[now][o + k] =
-            first || x == 0 ? c : Step(&up_left[before][o - Dp], k, Dp, c, in, minimum(&up_left[before][o - Dp]));
-        up_right[now][o + k] =
-            first || x == W - 1 ? c : Step(&up_right[before][o + Dp], k, Dp, c, in, minimum(&up_right[before][o + Dp]));
-        sum[o + k] = SaturatingAdd(SaturatingAdd(SaturatingAdd(left[o + k], up[now][o + k]), up_left[now][o + k]),
-                                   up_right[now][o + k]);
+        up_left[now][o + k] = first || x == 0 ? c
+                                              : Step(&up_left[before][o - Dp], k, Dp, c, in,
+                                                     minimum(&up_left[before][o - Dp]));
+        up_right[now][o + k] = first || x == W - 1 ? c
+                                                   : Step(&up_right[before][o + Dp], k, Dp, c, in,
+                                                          minimum(&up_right[before][o + Dp]));
+        sum[o + k] = SaturatingAdd(
+            SaturatingAdd(SaturatingAdd(left[o + k], up[now][o + k]), up_left[now][o + k]),
+            up_right[now][o + k]);
       }
     }
     for (int x = W - 1; x >= 0; --x) {

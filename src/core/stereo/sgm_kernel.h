@@ -37,7 +37,7 @@ struct BandInput {
   int width = 0, height = 0;
   int row0 = 0, row1 = 0;  // the band, rows [row0, row1)
   int min_disparity = 0, disparities = 0, padded_disparities = 0;
-  int radius = 2;          // window (2r+1)^2
+  int radius = 2;  // window (2r+1)^2
   uint8_t cost_table[kCostLevels] = {};
   uint8_t neighbour_shift = 4;
   int16_t p1 = 0, p2 = 0;
@@ -59,13 +59,14 @@ struct BandBuffers {
   int16_t* min_up[2] = {};
   int16_t* min_up_left[2] = {};
   int16_t* min_up_right[2] = {};
-  int16_t* horizontal_paths = nullptr;  // 4 x path_stride: left-to-right and right-to-left, x parity
-  int16_t* total = nullptr;             // Dp
-  int16_t* padded_cost = nullptr;      // Dp: 0, or kPaddedCost at k >= disparities
-  int path_stride = 0;                 // Dp + 2 kPathGuard
+  int16_t* horizontal_paths =
+      nullptr;                     // 4 x path_stride: left-to-right and right-to-left, x parity
+  int16_t* total = nullptr;        // Dp
+  int16_t* padded_cost = nullptr;  // Dp: 0, or kPaddedCost at k >= disparities
+  int path_stride = 0;             // Dp + 2 kPathGuard
 };
 
-struct BandOutput {  // (row1 - row0) x W each
+struct BandOutput {           // (row1 - row0) x W each
   int16_t* winner = nullptr;  // k of the smallest sum
   int16_t* best = nullptr;    // the sum there
   int16_t* second = nullptr;  // the smallest sum at |k - winner| > 1 (kNoCost if none)
@@ -73,12 +74,15 @@ struct BandOutput {  // (row1 - row0) x W each
   int16_t* above = nullptr;
 };
 
-void AggregateBandScalar(const BandInput& input, const BandBuffers& buffers, const BandOutput& output);
+void AggregateBandScalar(const BandInput& input, const BandBuffers& buffers,
+                         const BandOutput& output);
 // Universal intrinsics at the compiler's baseline.
-void AggregateBandBaseline(const BandInput& input, const BandBuffers& buffers, const BandOutput& output);
+void AggregateBandBaseline(const BandInput& input, const BandBuffers& buffers,
+                           const BandOutput& output);
 // The same source built for AVX2; false when this build has none (not x86, or no compiler support).
 bool Avx2KernelBuilt();
-void AggregateBandAvx2(const BandInput& input, const BandBuffers& buffers, const BandOutput& output);
+void AggregateBandAvx2(const BandInput& input, const BandBuffers& buffers,
+                       const BandOutput& output);
 
 }  // namespace sgm
 }  // namespace wide_baseline_stereo

@@ -29,7 +29,8 @@ bool Avx2KernelBuilt() { return true; }
 namespace wide_baseline_stereo {
 namespace sgm {
 bool Avx2KernelBuilt() { return false; }
-void AggregateBandAvx2(const BandInput& input, const BandBuffers& buffers, const BandOutput& output) {
+void AggregateBandAvx2(const BandInput& input, const BandBuffers& buffers,
+                       const BandOutput& output) {
   AggregateBandBaseline(input, buffers, output);
 }
 }  // namespace sgm

@@ -32,7 +32,8 @@ inline int MinInt(int a, int b) { return a < b ? a : b; }
 // `table` holds the 16 entries twice (both 128-bit halves of an AVX2 register).
 inline U8 Lookup16(const uint8_t* table, const U8& index) {
 #if CV_SIMD256 && CV_AVX2
-  return U8(_mm256_shuffle_epi8(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(table)), index.val));
+  return U8(
+      _mm256_shuffle_epi8(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(table)), index.val));
 #elif CV_SSSE3
   return U8(_mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(table)), index.val));
 #elif CV_NEON && defined(__aarch64__)
@@ -52,7 +53,8 @@ void PixelCostRow(const BandInput& in, const BandBuffers& buffers, int y, uint8_
   const uint8_t* mirrored[3];
   for (int i = 0; i < 3; ++i) {  // mirrored[W - x] = R(x): disparities run forwards in memory
     uint8_t* row = buffers.reversed_rows + static_cast<size_t>(i) * buffers.reversed_length;
-    const uint8_t* r = in.right + static_cast<size_t>(ClampInt(y - 1 + i, 0, in.height - 1)) * in.right_step;
+    const uint8_t* r =
+        in.right + static_cast<size_t>(ClampInt(y - 1 + i, 0, in.height - 1)) * in.right_step;
     for (int x = 0; x < W; ++x) row[W - x] = r[x];
     mirrored[i] = row;
   }
@@ -71,7 +73,8 @@ void PixelCostRow(const BandInput& in, const BandBuffers& buffers, int y, uint8_
       continue;
     }
     const int base = W - x + d0;
-    const uint8_t *centre = mirrored[1] + base, *above = mirrored[0] + base, *below = mirrored[2] + base;
+    const uint8_t *centre = mirrored[1] + base, *above = mirrored[0] + base,
+                  *below = mirrored[2] + base;
     const U8 a = cv::vx_setall_u8(l[x]);
     for (int k = begin / kLanes8 * kLanes8; k < end; k += kLanes8) {
       const U8 c = cv::v_absdiff(a, cv::vx_load(centre + k));
@@ -112,14 +115,17 @@ void WindowCostRow(const BandInput& in, const BandBuffers& buffers) {
   auto column = [&](int x) { return v + static_cast<size_t>(ClampInt(x, 0, W - 1)) * Dp; };
   for (int k = 0; k < Dp; k += kLanes16) {
     U16 sum = cv::vx_load(column(0) + k);
-    for (int dx = 1; dx <= r; ++dx) sum = sum + cv::vx_load(column(-dx) + k) + cv::vx_load(column(dx) + k);
+    for (int dx = 1; dx <= r; ++dx)
+      sum = sum + cv::vx_load(column(-dx) + k) + cv::vx_load(column(dx) + k);
     cv::v_store(h + k, sum);
   }
   for (int x = 1; x < W; ++x) {
-    const uint16_t *add = column(x + r), *drop = column(x - r - 1), *previous = h + static_cast<size_t>(x - 1) * Dp;
+    const uint16_t *add = column(x + r), *drop = column(x - r - 1),
+                   *previous = h + static_cast<size_t>(x - 1) * Dp;
     uint16_t* out = h + static_cast<size_t>(x) * Dp;
     for (int k = 0; k < Dp; k += kLanes16) {
-      cv::v_store(out + k, cv::vx_load(previous + k) + cv::vx_load(add + k) - cv::vx_load(drop + k));
+      cv::v_store(out + k,
+                  cv::vx_load(previous + k) + cv::vx_load(add + k) - cv::vx_load(drop + k));
     }
   }
 }
@@ -127,14 +133,16 @@ void WindowCostRow(const BandInput& in, const BandBuffers& buffers) {
 // One path step: c + min(L'(k), min(L'(k - 1), L'(k + 1)) + P1, min L' + P2) - min L'.
 inline S16 Step(const int16_t* previous, const S16& cost, const S16& p1, const S16& previous_min,
                 const S16& previous_min_p2) {
-  const S16 m = cv::v_min(
-      cv::v_min(cv::vx_load(previous), cv::v_min(cv::vx_load(previous - 1), cv::vx_load(previous + 1)) + p1),
-      previous_min_p2);
+  const S16 m =
+      cv::v_min(cv::v_min(cv::vx_load(previous),
+                          cv::v_min(cv::vx_load(previous - 1), cv::vx_load(previous + 1)) + p1),
+                previous_min_p2);
   return cost + (m - previous_min);
 }
 
 inline S16 WindowCost(const BandBuffers& buffers, size_t offset, int k) {
-  return cv::v_max(cv::vx_load(buffers.window_cost + offset + k), cv::vx_load(buffers.padded_cost + k));
+  return cv::v_max(cv::vx_load(buffers.window_cost + offset + k),
+                   cv::vx_load(buffers.padded_cost + k));
 }
 
 // The causal paths of row y: left-to-right, up, up-left, up-right, summed into forward_sum.
@@ -143,28 +151,37 @@ void ForwardRow(const BandInput& in, const BandBuffers& buffers, bool first_row,
   const S16 p1 = cv::vx_setall_s16(in.p1), no_cost = cv::vx_setall_s16(kNoCost);
   const int16_t *up_before = buffers.up[1 - parity], *up_left_before = buffers.up_left[1 - parity],
                 *up_right_before = buffers.up_right[1 - parity];
-  const int16_t *min_up_before = buffers.min_up[1 - parity], *min_up_left_before = buffers.min_up_left[1 - parity],
+  const int16_t *min_up_before = buffers.min_up[1 - parity],
+                *min_up_left_before = buffers.min_up_left[1 - parity],
                 *min_up_right_before = buffers.min_up_right[1 - parity];
-  int16_t *up_now = buffers.up[parity], *up_left_now = buffers.up_left[parity], *up_right_now = buffers.up_right[parity];
+  int16_t *up_now = buffers.up[parity], *up_left_now = buffers.up_left[parity],
+          *up_right_now = buffers.up_right[parity];
   int16_t min_left = 0;
   for (int x = 0; x < W; ++x) {
     const size_t c_offset = static_cast<size_t>(x) * Dp;
     const size_t p_offset = static_cast<size_t>(x) * stride + kPathGuard;
-    const int16_t* left_before = buffers.horizontal_paths + static_cast<size_t>((x + 1) & 1) * stride + kPathGuard;
+    const int16_t* left_before =
+        buffers.horizontal_paths + static_cast<size_t>((x + 1) & 1) * stride + kPathGuard;
     int16_t* left_now = buffers.horizontal_paths + static_cast<size_t>(x & 1) * stride + kPathGuard;
-    const bool left_start = x == 0, up_left_start = first_row || x == 0, up_right_start = first_row || x == W - 1;
-    const S16 m_left = cv::vx_setall_s16(min_left), m_left_p2 = cv::vx_setall_s16(static_cast<int16_t>(min_left + in.p2));
+    const bool left_start = x == 0, up_left_start = first_row || x == 0,
+               up_right_start = first_row || x == W - 1;
+    const S16 m_left = cv::vx_setall_s16(min_left),
+              m_left_p2 = cv::vx_setall_s16(static_cast<int16_t>(min_left + in.p2));
     const int16_t mu = first_row ? 0 : min_up_before[x];
     const int16_t mul = up_left_start ? 0 : min_up_left_before[x - 1];
     const int16_t mur = up_right_start ? 0 : min_up_right_before[x + 1];
-    const S16 m_up = cv::vx_setall_s16(mu), m_up_p2 = cv::vx_setall_s16(static_cast<int16_t>(mu + in.p2));
-    const S16 m_ul = cv::vx_setall_s16(mul), m_ul_p2 = cv::vx_setall_s16(static_cast<int16_t>(mul + in.p2));
-    const S16 m_ur = cv::vx_setall_s16(mur), m_ur_p2 = cv::vx_setall_s16(static_cast<int16_t>(mur + in.p2));
+    const S16 m_up = cv::vx_setall_s16(mu),
+              m_up_p2 = cv::vx_setall_s16(static_cast<int16_t>(mu + in.p2));
+    const S16 m_ul = cv::vx_setall_s16(mul),
+              m_ul_p2 = cv::vx_setall_s16(static_cast<int16_t>(mul + in.p2));
+    const S16 m_ur = cv::vx_setall_s16(mur),
+              m_ur_p2 = cv::vx_setall_s16(static_cast<int16_t>(mur + in.p2));
     S16 low_left = no_cost, low_up = no_cost, low_up_left = no_cost, low_up_right = no_cost;
     const int16_t* cost = buffers.window_cost + c_offset;
     int16_t* sum = buffers.forward_sum + c_offset;
     if (!left_start && !up_left_start && !up_right_start) {  // the common case, without branches
-      const int16_t *up_previous = up_before + p_offset, *up_left_previous = up_left_before + p_offset - stride,
+      const int16_t *up_previous = up_before + p_offset,
+                    *up_left_previous = up_left_before + p_offset - stride,
                     *up_right_previous = up_right_before + p_offset + stride;
       for (int k = 0; k < Dp; k += kLanes16) {
         const S16 c = cv::v_max(cv::vx_load(cost + k), cv::vx_load(buffers.padded_cost + k));
@@ -187,8 +204,11 @@ void ForwardRow(const BandInput& in, const BandBuffers& buffers, bool first_row,
         const S16 c = WindowCost(buffers, c_offset, k);
         const S16 l = left_start ? c : Step(left_before + k, c, p1, m_left, m_left_p2);
         const S16 u = first_row ? c : Step(up_before + p_offset + k, c, p1, m_up, m_up_p2);
-        const S16 ul = up_left_start ? c : Step(up_left_before + p_offset - stride + k, c, p1, m_ul, m_ul_p2);
-        const S16 ur = up_right_start ? c : Step(up_right_before + p_offset + stride + k, c, p1, m_ur, m_ur_p2);
+        const S16 ul =
+            up_left_start ? c : Step(up_left_before + p_offset - stride + k, c, p1, m_ul, m_ul_p2);
+        const S16 ur = up_right_start
+                           ? c
+                           : Step(up_right_before + p_offset + stride + k, c, p1, m_ur, m_ur_p2);
         cv::v_store(left_now + k, l);
         cv::v_store(up_now + p_offset + k, u);
         cv::v_store(up_left_now + p_offset + k, ul);
@@ -208,17 +228,21 @@ void ForwardRow(const BandInput& in, const BandBuffers& buffers, bool first_row,
 }
 
 // The right-to-left path, the five-path sum, its winner and the runner-up away from it.
-void BackwardRow(const BandInput& in, const BandBuffers& buffers, const BandOutput& out, size_t row_offset) {
+void BackwardRow(const BandInput& in, const BandBuffers& buffers, const BandOutput& out,
+                 size_t row_offset) {
   const int W = in.width, Dp = in.padded_disparities, stride = buffers.path_stride;
   const S16 p1 = cv::vx_setall_s16(in.p1), no_cost = cv::vx_setall_s16(kNoCost);
   alignas(64) int16_t iota_values[kLanes16];
   for (int i = 0; i < kLanes16; ++i) iota_values[i] = static_cast<int16_t>(i);
-  const S16 iota = cv::vx_load(iota_values), step = cv::vx_setall_s16(static_cast<int16_t>(kLanes16));
+  const S16 iota = cv::vx_load(iota_values),
+            step = cv::vx_setall_s16(static_cast<int16_t>(kLanes16));
   int16_t min_right = 0;
   for (int x = W - 1; x >= 0; --x) {
     const size_t c_offset = static_cast<size_t>(x) * Dp;
-    const int16_t* right_before = buffers.horizontal_paths + static_cast<size_t>(2 + ((x + 1) & 1)) * stride + kPathGuard;
-    int16_t* right_now = buffers.horizontal_paths + static_cast<size_t>(2 + (x & 1)) * stride + kPathGuard;
+    const int16_t* right_before =
+        buffers.horizontal_paths + static_cast<size_t>(2 + ((x + 1) & 1)) * stride + kPathGuard;
+    int16_t* right_now =
+        buffers.horizontal_paths + static_cast<size_t>(2 + (x & 1)) * stride + kPathGuard;
     const bool start = x == W - 1;
     const S16 m_right = cv::vx_setall_s16(min_right),
               m_right_p2 = cv::vx_setall_s16(static_cast<int16_t>(min_right + in.p2));
@@ -237,12 +261,14 @@ void BackwardRow(const BandInput& in, const BandBuffers& buffers, const BandOutp
       for (int k = 0; k < Dp; k += kLanes16) accumulate(k, WindowCost(buffers, c_offset, k));
     } else {
       for (int k = 0; k < Dp; k += kLanes16) {
-        accumulate(k, Step(right_before + k, WindowCost(buffers, c_offset, k), p1, m_right, m_right_p2));
+        accumulate(
+            k, Step(right_before + k, WindowCost(buffers, c_offset, k), p1, m_right, m_right_p2));
       }
     }
     min_right = cv::v_reduce_min(low_right);
     const int16_t smallest = cv::v_reduce_min(low_total);
-    const int16_t k_best = cv::v_reduce_min(cv::v_select(low_total == cv::vx_setall_s16(smallest), low_index, no_cost));
+    const int16_t k_best = cv::v_reduce_min(
+        cv::v_select(low_total == cv::vx_setall_s16(smallest), low_index, no_cost));
     const S16 near_low = cv::vx_setall_s16(static_cast<int16_t>(k_best - 1)),
               near_high = cv::vx_setall_s16(static_cast<int16_t>(k_best + 1));
     S16 low_away = no_cost;
@@ -269,7 +295,9 @@ void WBS_SGM_ENTRY(const BandInput& in, const BandBuffers& buffers, const BandOu
 #if CV_SIMD
   const int W = in.width, Dp = in.padded_disparities, r = in.radius, window = 2 * r + 1;
   const size_t row_cells = static_cast<size_t>(W) * Dp;
-  auto slot = [&](int i) { return buffers.pixel_cost_ring + static_cast<size_t>(i % window) * row_cells; };
+  auto slot = [&](int i) {
+    return buffers.pixel_cost_ring + static_cast<size_t>(i % window) * row_cells;
+  };
   std::memset(buffers.vertical, 0, row_cells * sizeof(uint16_t));
   for (int dy = -r; dy <= r; ++dy) {
     PixelCostRow(in, buffers, in.row0 + dy, slot(dy + r));
