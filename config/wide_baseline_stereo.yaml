@@ -22,6 +22,8 @@ max_image_pixels: 16777216       # larger images are refused (or scaled down, be
 scale_down_large_images: false   # true: images above max_image_pixels are halved until they fit
 diagnostics_period_s: 1.0        # diagnostic_updater period, s
 warn_throttle_s: 5.0             # same bad-input warning at most this often, s
+publish_rectified_tf: true       # broadcast odom_frame -> <camera>_rectified at each pair's stamp,
+                                 # so that rviz can place left/image_rect, disparity and the cloud
 
 # ---- Frame buffer and baseline policy (FrameBufferOptions) ----
 buffer:

@@ -17,6 +17,7 @@ std::string FlatName(const std::string& reconfigure_name) {
 std::vector<OptionField> NodeInterfaceOptions::Fields() {
   return {{"odom_source", &odom_source},
           {"odom_frame", &odom_frame},
+          {"publish_rectified_tf", &publish_rectified_tf},
           {"camera_frame", &camera_frame},
           {"base_frame", &base_frame},
           {"image_transport", &image_transport},

@@ -10,9 +10,11 @@
 
 #include <diagnostic_msgs/DiagnosticArray.h>
 #include <ros/ros.h>
+#include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/PointCloud2.h>
 #include <stereo_msgs/DisparityImage.h>
+#include <tf2_msgs/TFMessage.h>
 #include <wide_baseline_stereo/WideBaselineMotion.h>
 
 #include <limits>
@@ -46,6 +48,12 @@ struct PairOutputs {
   WideBaselineMotion motion;
   sensor_msgs::PointCloud2ConstPtr cloud;
   cv::Mat left_rect, right_rect, disparity;  // disparity CV_32F with NaN undefined
+  double disparity_f = NAN, disparity_T = NAN;  // DisparityImage's f (px) and T (m)
+  sensor_msgs::CameraInfoConstPtr left_info;    // left/camera_info of the rectified view
+  // /tf's <camera>_rectified at the pair's stamp, in the cloud's frame, if it was broadcast.
+  bool rectified_tf = false;
+  std::string rectified_tf_parent, rectified_tf_child;
+  Eigen::Isometry3d T_parent_rectified = Eigen::Isometry3d::Identity();
 };
 
 /// Subscribes to a nodelet's outputs under `nodelet_namespace` and to /diagnostics.
@@ -65,6 +73,8 @@ class OutputCollector {
   void OnRight(const sensor_msgs::ImageConstPtr& image);
   void StoreRectified(const sensor_msgs::Image& image, cv::Mat PairOutputs::*view);
   void OnDisparity(const stereo_msgs::DisparityImageConstPtr& disparity);
+  void OnLeftInfo(const sensor_msgs::CameraInfoConstPtr& info);
+  void OnTf(const tf2_msgs::TFMessageConstPtr& message);
   void OnDiagnostics(const diagnostic_msgs::DiagnosticArrayConstPtr& array);
 
   mutable std::mutex mutex_;
@@ -84,6 +94,10 @@ struct PairEvaluation {
   double true_baseline_m = NAN;  // the simulator's; baseline_m is the odometry's
   Eigen::Vector3d rotation_error_axes_deg = Eigen::Vector3d::Constant(NAN);  // rectified x, y (yaw), z
   int points = 0;
+  // The cloud carried into <camera>_rectified by the broadcast tf and projected with the left
+  // rectified camera_info lands where the disparity image says: median |d - f T / z| (px);
+  // NaN where the tf, the camera_info or the disparity is missing.
+  double rectified_frame_disparity_error_px = NAN;
   DepthComparison depth;             // with the odometry's baseline length, as published
   DepthComparison depth_true_length; // the cloud rescaled to the true length: the image-based error
   PairScore scdqem;  // of the published rectified pair (no ground truth: DCB/SDC inputs only)

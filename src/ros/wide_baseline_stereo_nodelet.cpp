@@ -61,6 +61,7 @@ void WideBaselineStereoNodelet::onInit() {
 
   tf_buffer_ = std::make_unique<tf2_ros::Buffer>(ros::Duration(std::max(30.0, interface_.odom_history_s)));
   tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_, node);
+  tf_broadcaster_ = std::make_unique<tf2_ros::TransformBroadcaster>();
   transport_ = std::make_unique<image_transport::ImageTransport>(node);
   private_transport_ = std::make_unique<image_transport::ImageTransport>(private_node);
 
@@ -541,6 +542,16 @@ void WideBaselineStereoNodelet::Publish(const PairJob& job, const PairResult& re
   rectified_header.stamp = stamp;
   rectified_header.frame_id = camera_frame + "_rectified";
   const bool rectified = !result.left_rect.empty();
+  if (rectified && interface_.publish_rectified_tf) {
+    // Where the rectified images, the disparity and their camera_info sit: the left rectified
+    // optical frame, through the pose the pair was formed with (as the cloud), at the pair's stamp.
+    geometry_msgs::TransformStamped transform = tf2::eigenToTransform(
+        job.earlier.T_odom_camera * result.rectification.T_cam0_left_rectified);
+    transform.header.stamp = stamp;
+    transform.header.frame_id = interface_.odom_frame;
+    transform.child_frame_id = rectified_header.frame_id;
+    tf_broadcaster_->sendTransform(transform);
+  }
   if (rectified) {
     const Rectification& r = result.rectification;
     if (left_publisher_.getNumSubscribers() > 0 || right_publisher_.getNumSubscribers() > 0) {

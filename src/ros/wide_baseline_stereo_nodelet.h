@@ -21,6 +21,7 @@
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/Imu.h>
 #include <tf2_ros/buffer.h>
+#include <tf2_ros/transform_broadcaster.h>
 #include <tf2_ros/transform_listener.h>
 #include <wide_baseline_stereo/WideBaselineStereoConfig.h>
 
@@ -116,6 +117,7 @@ class WideBaselineStereoNodelet : public nodelet::Nodelet {
 
   std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
   std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
+  std::unique_ptr<tf2_ros::TransformBroadcaster> tf_broadcaster_;  // <camera>_rectified per pair
   std::unique_ptr<image_transport::ImageTransport> transport_, private_transport_;
   image_transport::Subscriber image_subscriber_;
   ros::Subscriber compressed_subscriber_, camera_info_subscriber_, odometry_subscriber_, imu_subscriber_;
