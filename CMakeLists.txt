@@ -129,6 +129,7 @@ set(WBS_ROS_TOOLS scdqem_scorer:src/ros/scdqem_scorer_main.cpp
 # name:source:the core families it links (scoring+stereo = the stereo tools that read datasets).
 set(WBS_CORE_TOOLS stereo_match:src/tools/stereo_match.cpp:scoring+stereo
   scdqem_benchmark:src/tools/scdqem_benchmark.cpp:scoring
+  scdqem_merge:src/tools/scdqem_merge.cpp:scoring
   terrain_benchmark:src/tools/terrain_benchmark.cpp:simulation
   motion_benchmark:src/tools/motion_benchmark.cpp:stereo+simulation
   dense_benchmark:src/tools/dense_benchmark.cpp:scoring+stereo
@@ -150,6 +151,11 @@ foreach(entry IN LISTS WBS_ROS_TOOLS WBS_CORE_TOOLS)
   endif()
   list(APPEND WBS_EXECUTABLES ${name})
 endforeach()
+# scdqem_merge reads the scorer's JSON reports (Debian's libjsoncpp-dev).
+if(NOT TARGET JsonCpp::JsonCpp)  # PCL's dependencies may have found it already
+  find_package(jsoncpp REQUIRED)
+endif()
+target_link_libraries(scdqem_merge JsonCpp::JsonCpp)
 
 install(TARGETS ${WBS_CORE_LIBRARIES} wide_baseline_stereo_ros wide_baseline_stereo_nodelet
   ${WBS_EXECUTABLES}
@@ -207,9 +213,11 @@ if(CATKIN_ENABLE_TESTING)
   # rostest: the scorer publishes its messages; a listener checks their values.
   # The executables as users run them.
   catkin_add_gtest(test_scorer_cli test/test_scorer_cli.cpp test/gtest_main.cpp)
-  add_dependencies(test_scorer_cli scdqem_scorer dataset_to_bag stereo_match)
+  add_dependencies(test_scorer_cli scdqem_scorer scdqem_merge dataset_to_bag stereo_match)
+  target_link_libraries(test_scorer_cli JsonCpp::JsonCpp)
   target_compile_definitions(test_scorer_cli PRIVATE
     WBS_SCORER="$<TARGET_FILE:scdqem_scorer>" WBS_IMPORTER="$<TARGET_FILE:dataset_to_bag>"
+    WBS_MERGE="$<TARGET_FILE:scdqem_merge>"
     WBS_STEREO_MATCH="$<TARGET_FILE:stereo_match>"
     WBS_FIXTURES="${WBS_FIXTURES}" WBS_TEST_OUT="${WBS_TEST_OUT}")
 

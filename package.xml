@@ -34,6 +34,7 @@
   <depend>libopencv-dev</depend>
   <depend>eigen</depend>
   <depend>libceres-dev</depend>
+  <depend>libjsoncpp-dev</depend>
   <depend>libpcl-all-dev</depend>
 
   <test_depend>rostest</test_depend>

@@ -1,8 +1,10 @@
 // The scdqem_scorer and dataset_to_bag executables as a user runs them (no roscore).
 #include <gtest/gtest.h>
+#include <json/json.h>
 
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -174,4 +176,89 @@ TEST(ScorerCli, ProgressBarOnATerminalOnly) {
   EXPECT_NE(terminal.output.find("] 2/2"), std::string::npos) << terminal.output;
   const CommandResult piped = Execute(kScorer + " " + bag);
   EXPECT_EQ(piped.output.find("] 2/2"), std::string::npos) << piped.output;
+}
+
+namespace {
+
+Json::Value ReadJson(const std::string& path) {
+  std::ifstream in(path);
+  Json::Value root;
+  Json::CharReaderBuilder reader;
+  std::string errors;
+  EXPECT_TRUE(Json::parseFromStream(reader, in, &root, &errors)) << path << ": " << errors;
+  return root;
+}
+
+// The dataset figures of a merged run against an unsharded one: equal to 1e-9 (null stays null).
+void ExpectSameDataset(const Json::Value& merged, const Json::Value& whole) {
+  for (const char* key : {"pairs", "pairs_with_matches", "pairs_with_ground_truth", "mean_avdisc", "std_avdisc",
+                          "DCB", "SDC", "POA", "CPL"}) {
+    const Json::Value& a = merged["dataset"][key];
+    const Json::Value& b = whole["dataset"][key];
+    if (b.isNull()) {
+      EXPECT_TRUE(a.isNull()) << key;
+    } else {
+      ASSERT_TRUE(a.isNumeric()) << key;
+      EXPECT_NEAR(a.asDouble(), b.asDouble(), 1e-9) << key;
+    }
+  }
+}
+
+}  // namespace
+
+// Four pairs (the fixture bag twice) scored whole, then in 4 and in 5 shards (one of them empty),
+// with and without ground truth: scdqem_merge gives the whole run's figures, every pair once.
+TEST(ScorerCli, ShardsMergeToTheWholeRun) {
+  const std::string bag = FixtureBag();
+  const std::string copy = kOut + "/fixture_copy.bag";
+  fs::copy_file(bag, copy, fs::copy_options::overwrite_existing);
+  for (const std::string& extra : {std::string(), std::string(" --disparity-topic ''")}) {
+    SCOPED_TRACE(extra.empty() ? "with ground truth" : "without ground truth");
+    const std::string base = kScorer + " " + bag + " " + copy + " --quiet" + extra;
+    CommandResult run = Execute(base + " --json " + kOut + "/whole.json");
+    ASSERT_EQ(run.status, 0) << run.output;
+    const Json::Value whole = ReadJson(kOut + "/whole.json");
+    ASSERT_EQ(whole["dataset"]["pairs"].asInt(), 4);
+    for (int count : {4, 5}) {
+      std::string parts;
+      for (int index = 0; index < count; ++index) {
+        const std::string part = kOut + "/part" + std::to_string(index) + "of" + std::to_string(count) + ".json";
+        run = Execute(base + " --shard " + std::to_string(index) + "/" + std::to_string(count) + " --json " + part);
+        ASSERT_EQ(run.status, 0) << run.output;  // the empty fifth shard too
+        const Json::Value shard = ReadJson(part);
+        EXPECT_EQ(shard["shard"]["count"].asInt(), count);
+        EXPECT_EQ(shard["pairs"].size(), index < 4 ? 1u : 0u);
+        if (index < 4) {
+          EXPECT_EQ(shard["pairs"][0]["index"].asInt(), index);
+        }
+        parts += " " + part;
+      }
+      run = Execute(std::string(WBS_MERGE) + parts + " --quiet --json " + kOut + "/merged.json --csv " + kOut +
+                    "/merged.csv --plot " + kOut + "/merged.png");
+      ASSERT_EQ(run.status, 0) << run.output;
+      const Json::Value merged = ReadJson(kOut + "/merged.json");
+      ExpectSameDataset(merged, whole);
+      ASSERT_EQ(merged["pairs"].size(), 4u);
+      for (int i = 0; i < 4; ++i) EXPECT_EQ(merged["pairs"][i]["index"].asInt(), i);
+      const std::string csv = ReadFile(kOut + "/merged.csv");
+      EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 5) << csv;
+      EXPECT_GT(fs::file_size(kOut + "/merged.png"), 1000u);
+    }
+  }
+  // The same shard twice, a shard scored with another H, and a file that is not a report are
+  // named and refused.
+  CommandResult run = Execute(std::string(WBS_MERGE) + " " + kOut + "/part0of4.json " + kOut + "/part0of4.json --quiet");
+  EXPECT_EQ(run.status, 2);
+  EXPECT_NE(run.output.find("is also in"), std::string::npos) << run.output;
+  run = Execute(kScorer + " " + bag + " --quiet --H 3 --shard 1/4 --json " + kOut + "/other_h.json");
+  ASSERT_EQ(run.status, 0) << run.output;
+  run = Execute(std::string(WBS_MERGE) + " " + kOut + "/part0of4.json " + kOut + "/other_h.json --quiet");
+  EXPECT_EQ(run.status, 2);
+  EXPECT_NE(run.output.find("\"H\""), std::string::npos) << run.output;
+  run = Execute(std::string(WBS_MERGE) + " " + kOut + "/merged.csv --quiet");
+  EXPECT_EQ(run.status, 2);
+  EXPECT_NE(run.output.find("merged.csv: not a JSON report"), std::string::npos) << run.output;
+  run = Execute(kScorer + " " + bag + " --shard 4/4");
+  EXPECT_EQ(run.status, 2);
+  EXPECT_NE(run.output.find("--shard takes I/N"), std::string::npos) << run.output;
 }

@@ -10,6 +10,7 @@
 #include <sensor_msgs/Image.h>
 #include <stereo_msgs/DisparityImage.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <iomanip>
@@ -120,7 +121,8 @@ bool HeaderStamp(const rosbag::MessageInstance& message, double* stamp, std::str
 // decodes each message when the bag reaches it, scores a pair as soon as its parts are in,
 // and frees them. Only pairs whose messages are far apart in the bag are held meanwhile.
 bool ScoreBag(const std::string& bag_path, const BagScoringOptions& options,
-              const ScdqemOptions& scdqem, BagScoringRun* run, const PairProgress& progress) {
+              const ScdqemOptions& scdqem, BagScoringRun* run, const PairProgress& progress,
+              const std::function<bool(double stamp_s)>& include) {
   std::map<std::string, Role> roles = {{options.topics.left, Role::kLeft}, {options.topics.right, Role::kRight}};
   if (!options.topics.disparity.empty()) roles[options.topics.disparity] = Role::kDisparity;
   if (!options.topics.occlusion_mask.empty()) roles[options.topics.occlusion_mask] = Role::kMask;
@@ -192,8 +194,13 @@ bool ScoreBag(const std::string& bag_path, const BagScoringOptions& options,
   std::map<std::pair<Role, int>, std::vector<size_t>> needed_by;
   const std::vector<double> disparity_stamps = stamps_of(Role::kDisparity);
   const std::vector<double> mask_stamps = stamps_of(Role::kMask);
+  std::vector<bool> wanted_pair(pairs.size(), true);
   for (size_t p = 0; p < pairs.size(); ++p) {
     const double stamp = lefts[pairs[p].first].stamp_s;
+    if (include && !include(stamp)) {
+      wanted_pair[p] = false;
+      continue;
+    }
     needed_by[{Role::kLeft, lefts[pairs[p].first].message_index}].push_back(p);
     needed_by[{Role::kRight, rights[pairs[p].second].message_index}].push_back(p);
     states[p].parts_needed = 2;
@@ -216,6 +223,8 @@ bool ScoreBag(const std::string& bag_path, const BagScoringOptions& options,
 
   std::vector<PairRecord> records(pairs.size());
   std::vector<bool> scored(pairs.size(), false);
+  const int total = static_cast<int>(std::count(wanted_pair.begin(), wanted_pair.end(), true));
+  if (total == 0) return bag_ok;  // nothing of this bag is wanted: no second read
   int done = 0;
   auto score = [&](size_t p) {
     PairState& state = states[p];
@@ -245,7 +254,7 @@ bool ScoreBag(const std::string& bag_path, const BagScoringOptions& options,
     state = PairState();  // free the images
     scored[p] = true;
     ++done;
-    if (progress) progress(record, done, static_cast<int>(pairs.size()));
+    if (progress) progress(record, done, total);
   };
   try {
     rosbag::View view(*bag, rosbag::TopicQuery(topics));
@@ -283,10 +292,22 @@ bool ScoreBag(const std::string& bag_path, const BagScoringOptions& options,
     bag_ok = false;
   }
   for (size_t p = 0; p < pairs.size(); ++p) {
-    if (!scored[p]) score(p);  // parts lost to a corrupt record: scored with what arrived
+    if (wanted_pair[p] && !scored[p]) score(p);  // parts lost to a corrupt record: scored with what arrived
   }
-  for (PairRecord& record : records) run->records.push_back(std::move(record));
+  for (size_t p = 0; p < pairs.size(); ++p) {
+    if (wanted_pair[p]) run->records.push_back(std::move(records[p]));
+  }
   return bag_ok;
+}
+
+std::vector<double> ListPairStamps(const std::string& bag_path, const BagScoringOptions& options) {
+  std::vector<double> stamps;
+  BagScoringRun scratch;  // its issues are reported when the pairs are scored
+  ScoreBag(bag_path, options, ScdqemOptions(), &scratch, {}, [&stamps](double stamp_s) {
+    stamps.push_back(stamp_s);
+    return false;
+  });
+  return stamps;
 }
 
 }  // namespace wide_baseline_stereo

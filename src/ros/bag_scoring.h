@@ -44,7 +44,12 @@ using PairProgress = std::function<void(const PairRecord& record, int done, int 
 
 /// Scores every pair of one bag and appends to `run`. Returns false if the bag itself could not
 /// be read (the reason is in run->issues); pairs read before a corrupt chunk are still scored.
+/// `include` (optional) picks the pairs to score by their left stamp; the others are not read.
 bool ScoreBag(const std::string& bag_path, const BagScoringOptions& options,
-              const ScdqemOptions& scdqem, BagScoringRun* run, const PairProgress& progress = {});
+              const ScdqemOptions& scdqem, BagScoringRun* run, const PairProgress& progress = {},
+              const std::function<bool(double stamp_s)>& include = {});
+
+/// The left stamps of the pairs ScoreBag would score in one bag (stamps only: no image is decoded).
+std::vector<double> ListPairStamps(const std::string& bag_path, const BagScoringOptions& options);
 
 }  // namespace wide_baseline_stereo

@@ -7,8 +7,11 @@
 #include <ros/ros.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <iostream>
+#include <map>
+#include <tuple>
 
 namespace wbs = wide_baseline_stereo;
 
@@ -30,12 +33,30 @@ Metrics (defaults in config/scorer.yaml):
   --mask-occluded-value 128  --cpl-reading intersect|literal  --sdc-formula stddev|printed
 Output:
   --csv FILE  --json FILE  --plot FILE.png  --occlusion-map-dir DIR  --quiet
+  --shard I/N          score only the pairs whose index i (stamp order across all the bags
+                       given) has i mod N = I; the JSON's "partial" lets scdqem_merge add the
+                       shards up (docs/scdqem.md)
   --publish            publish ~pair_score and ~dataset_score (latched; needs a roscore)
   --wait-for-subscribers S  with --publish, wait up to S s for subscribers (default 2)
   --linger S           with --publish, keep the node up S s after the last message
                        (default 2; negative = until shutdown)
 Exit status: 0 when at least one pair was scored, 1 when none, 2 on bad options.
 )";
+
+// "I/N" with 0 <= I < N.
+bool ParseShard(const std::string& text, wbs::ShardInfo* shard) {
+  const size_t slash = text.find('/');
+  if (slash == std::string::npos) return false;
+  try {
+    size_t used_index = 0, used_count = 0;
+    shard->index = std::stoi(text.substr(0, slash), &used_index);
+    shard->count = std::stoi(text.substr(slash + 1), &used_count);
+    if (used_index != slash || used_count != text.size() - slash - 1) return false;
+  } catch (const std::exception&) {
+    return false;
+  }
+  return shard->count >= 1 && shard->index >= 0 && shard->index < shard->count;
+}
 
 void PrintProgress(int done, int total, const std::string& bag) {
   const int width = 30;
@@ -83,7 +104,7 @@ int main(int argc, char** argv) {
   }
   const std::vector<std::string> own = {"config",  "csv",    "json",  "plot",
                                         "publish", "quiet",  "help",  "linger",
-                                        "wait_for_subscribers"};
+                                        "wait_for_subscribers", "shard"};
   for (const auto& [raw_key, value] : line.options) {
     if (std::find(own.begin(), own.end(), raw_key) != own.end()) continue;
     const std::string key = raw_key == "H" ? "h_threshold_px" : raw_key;
@@ -102,6 +123,12 @@ int main(int argc, char** argv) {
   }
   if (line.positional.empty()) {
     std::cerr << "scdqem_scorer: no bag given\n" << kUsage;
+    return 2;
+  }
+  wbs::ShardInfo shard;
+  const bool sharded = line.options.count("shard") > 0;
+  if (sharded && !ParseShard(line.options.at("shard"), &shard)) {
+    std::cerr << "scdqem_scorer: --shard takes I/N with 0 <= I < N, not '" << line.options.at("shard") << "'\n";
     return 2;
   }
   double linger_s = 2.0;
@@ -138,8 +165,30 @@ int main(int argc, char** argv) {
 
   const bool quiet = line.options.count("quiet") > 0;
   const bool show_progress = !quiet && isatty(STDOUT_FILENO);
+  // With --shard: every pair of every bag gets its index in stamp order (ties: bag order, then
+  // pair order), and this process scores those with index mod N = I.
+  std::vector<std::map<double, int>> global_index(line.positional.size());
+  if (sharded) {
+    std::vector<std::tuple<double, size_t, size_t>> all;  // stamp, bag, pair in the bag
+    for (size_t b = 0; b < line.positional.size(); ++b) {
+      const std::vector<double> stamps = wbs::ListPairStamps(line.positional[b], bag_options);
+      for (size_t p = 0; p < stamps.size(); ++p) all.emplace_back(stamps[p], b, p);
+    }
+    std::sort(all.begin(), all.end());
+    for (size_t i = 0; i < all.size(); ++i) global_index[std::get<1>(all[i])][std::get<0>(all[i])] = static_cast<int>(i);
+  }
   wbs::BagScoringRun run;
-  for (const std::string& bag : line.positional) {
+  for (size_t b = 0; b < line.positional.size(); ++b) {
+    const std::string& bag = line.positional[b];
+    const std::map<double, int>& indices = global_index[b];
+    std::function<bool(double)> include;
+    if (sharded) {
+      include = [&indices, &shard](double stamp_s) {
+        const auto found = indices.find(stamp_s);
+        return found != indices.end() && found->second % shard.count == shard.index;
+      };
+    }
+    const size_t first = run.records.size();
     wbs::ScoreBag(bag, bag_options, scdqem, &run,
                   [&](const wbs::PairRecord& record, int done, int total) {
                     if (show_progress) PrintProgress(done, total, bag);
@@ -147,7 +196,15 @@ int main(int argc, char** argv) {
                       pair_publisher.publish(
                           wbs::ToPairScoreMsg(record, static_cast<int>(run.records.size()) - 1));
                     }
-                  });
+                  },
+                  include);
+    if (sharded) {
+      for (size_t r = first; r < run.records.size(); ++r) run.records[r].index = indices.at(run.records[r].stamp_s);
+    }
+  }
+  if (sharded) {
+    std::sort(run.records.begin(), run.records.end(),
+              [](const wbs::PairRecord& a, const wbs::PairRecord& b) { return a.index < b.index; });
   }
   for (const std::string& issue : run.issues) std::cerr << "warning: " << issue << "\n";
 
@@ -156,13 +213,14 @@ int main(int argc, char** argv) {
   const wbs::DatasetScore dataset = wbs::AggregateScores(scores, scdqem);
   if (!quiet) std::cout << wbs::FormatTable(run.records, dataset);
 
-  int status = dataset.pairs > 0 ? 0 : 1;
+  // An empty shard is a normal part of a sharded run: it still writes its (empty) outputs.
+  int status = dataset.pairs > 0 || (sharded && run.records.empty()) ? 0 : 1;
   if (line.options.count("csv") && !wbs::WriteCsv(line.options.at("csv"), run.records)) {
     std::cerr << "scdqem_scorer: cannot write " << line.options.at("csv") << "\n";
     status = 1;
   }
   if (line.options.count("json") &&
-      !wbs::WriteJson(line.options.at("json"), run.records, dataset, scdqem)) {
+      !wbs::WriteJson(line.options.at("json"), run.records, dataset, scdqem, shard)) {
     std::cerr << "scdqem_scorer: cannot write " << line.options.at("json") << "\n";
     status = 1;
   }
@@ -178,6 +236,6 @@ int main(int argc, char** argv) {
       ros::WallDuration(0.05).sleep();
     }
   }
-  if (dataset.pairs == 0) std::cerr << "scdqem_scorer: no pair could be scored\n";
+  if (dataset.pairs == 0 && !(sharded && run.records.empty())) std::cerr << "scdqem_scorer: no pair could be scored\n";
   return status;
 }

@@ -120,6 +120,20 @@ PairScore ScorePair(const cv::Mat& left_gray, const cv::Mat& right_gray,
                     const cv::Mat& raw_disparity, const cv::Mat& occlusion_mask,
                     const ScdqemOptions& options, cv::Mat* occlusion_map = nullptr);
 
+/// What the dataset figures need from a set of pairs, as sums, so that the sets of several
+/// processes (shards) merge exactly: scdqem_scorer's JSON "partial", scdqem_merge.
+struct ScorePartial {
+  int pairs = 0, pairs_with_matches = 0, pairs_with_ground_truth = 0;
+  double sum_avdisc = 0, sum_avdisc_squares = 0;  // over the pairs with kept matches, px, px^2
+  double sum_poa = 0, sum_cpl = 0;                // of POA_e, CPL_e over the pairs with ground truth
+  void Add(const PairScore& pair);                // pairs with `error` are not counted
+  void Merge(const ScorePartial& other);
+};
+
+/// The dataset figures from the sums: the standard deviation about the centre c is
+/// sqrt(sum v^2 / n - 2 c mean + c^2) (population).
+DatasetScore FinishScores(const ScorePartial& partial, const ScdqemOptions& options);
+
 /// DCB, SDC, POA, CPL over the pairs that were scored (pairs with `error` are skipped).
 DatasetScore AggregateScores(const std::vector<PairScore>& pairs, const ScdqemOptions& options);
 

@@ -1,5 +1,6 @@
 #include "wide_baseline_stereo/scoring/scdqem.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <set>
@@ -233,48 +234,64 @@ PairScore ScorePair(const cv::Mat& left_gray, const cv::Mat& right_gray,
   return score;
 }
 
-DatasetScore AggregateScores(const std::vector<PairScore>& pairs, const ScdqemOptions& options) {
-  DatasetScore dataset;
-  double sum = 0.0;
-  double poa_sum = 0.0;
-  double cpl_sum = 0.0;
-  std::vector<double> avdiscs;
-  for (const PairScore& pair : pairs) {
-    if (!pair.error.empty()) continue;
-    ++dataset.pairs;
-    if (pair.calibration.matches_kept > 0) {
-      avdiscs.push_back(pair.calibration.avdisc);
-      sum += pair.calibration.avdisc;
-    }
-    if (pair.has_ground_truth) {
-      ++dataset.pairs_with_ground_truth;
-      poa_sum += pair.ground_truth.poa;
-      cpl_sum += pair.ground_truth.cpl;
-    }
+void ScorePartial::Add(const PairScore& pair) {
+  if (!pair.error.empty()) return;
+  ++pairs;
+  if (pair.calibration.matches_kept > 0) {
+    ++pairs_with_matches;
+    sum_avdisc += pair.calibration.avdisc;
+    sum_avdisc_squares += pair.calibration.avdisc * pair.calibration.avdisc;
   }
-  dataset.pairs_with_matches = static_cast<int>(avdiscs.size());
-  if (avdiscs.empty()) {
+  if (pair.has_ground_truth) {
+    ++pairs_with_ground_truth;
+    sum_poa += pair.ground_truth.poa;
+    sum_cpl += pair.ground_truth.cpl;
+  }
+}
+
+void ScorePartial::Merge(const ScorePartial& other) {
+  pairs += other.pairs;
+  pairs_with_matches += other.pairs_with_matches;
+  pairs_with_ground_truth += other.pairs_with_ground_truth;
+  sum_avdisc += other.sum_avdisc;
+  sum_avdisc_squares += other.sum_avdisc_squares;
+  sum_poa += other.sum_poa;
+  sum_cpl += other.sum_cpl;
+}
+
+DatasetScore FinishScores(const ScorePartial& partial, const ScdqemOptions& options) {
+  DatasetScore dataset;
+  dataset.pairs = partial.pairs;
+  dataset.pairs_with_matches = partial.pairs_with_matches;
+  dataset.pairs_with_ground_truth = partial.pairs_with_ground_truth;
+  if (partial.pairs_with_matches == 0) {
     dataset.mean_avdisc = dataset.std_avdisc = dataset.dcb = dataset.sdc = kNaN;
   } else {
-    dataset.mean_avdisc = sum / avdiscs.size();
+    const double n = partial.pairs_with_matches;
+    dataset.mean_avdisc = partial.sum_avdisc / n;
     // Eq. 3 as printed subtracts DCB; the evident intent is the mean AVDISC (docs/scdqem.md).
-    const double centre =
-        options.sdc_formula == SdcFormula::kStdDev
-            ? dataset.mean_avdisc
-            : 1.0 / (1.0 + std::abs(dataset.mean_avdisc));
-    double squares = 0.0;
-    for (double value : avdiscs) squares += (value - centre) * (value - centre);
-    dataset.std_avdisc = std::sqrt(squares / avdiscs.size());
+    const double centre = options.sdc_formula == SdcFormula::kStdDev
+                              ? dataset.mean_avdisc
+                              : 1.0 / (1.0 + std::abs(dataset.mean_avdisc));
+    const double variance =
+        partial.sum_avdisc_squares / n - 2.0 * centre * dataset.mean_avdisc + centre * centre;
+    dataset.std_avdisc = std::sqrt(std::max(0.0, variance));
     dataset.dcb = 1.0 / (1.0 + std::abs(dataset.mean_avdisc));
     dataset.sdc = 1.0 / (1.0 + dataset.std_avdisc);
   }
-  if (dataset.pairs_with_ground_truth > 0) {
-    dataset.poa = poa_sum / dataset.pairs_with_ground_truth;
-    dataset.cpl = cpl_sum / dataset.pairs_with_ground_truth;
+  if (partial.pairs_with_ground_truth > 0) {
+    dataset.poa = partial.sum_poa / partial.pairs_with_ground_truth;
+    dataset.cpl = partial.sum_cpl / partial.pairs_with_ground_truth;
   } else {
     dataset.poa = dataset.cpl = kNaN;
   }
   return dataset;
+}
+
+DatasetScore AggregateScores(const std::vector<PairScore>& pairs, const ScdqemOptions& options) {
+  ScorePartial partial;
+  for (const PairScore& pair : pairs) partial.Add(pair);
+  return FinishScores(partial, options);
 }
 
 }  // namespace wide_baseline_stereo

@@ -77,7 +77,7 @@ bool WriteCsv(const std::string& path, const std::vector<PairRecord>& records) {
     const PairRecord& record = records[i];
     const PairScore& score = record.score;
     const CalibrationScore& c = score.calibration;
-    out << i << "," << CsvField(record.source) << "," << CsvField(record.label) << ","
+    out << (record.index >= 0 ? record.index : static_cast<int>(i)) << "," << CsvField(record.source) << "," << CsvField(record.label) << ","
         << JsonNumber(record.stamp_s) << "," << c.keypoints_left << "," << c.keypoints_right << ","
         << c.matches << "," << c.matches_kept << ","
         << (score.error.empty() ? field(c.avdisc) : "") << "," << (score.has_ground_truth ? 1 : 0)
@@ -89,7 +89,14 @@ bool WriteCsv(const std::string& path, const std::vector<PairRecord>& records) {
 }
 
 std::string FormatJson(const std::vector<PairRecord>& records, const DatasetScore& dataset,
-                       const ScdqemOptions& options) {
+                       const ScdqemOptions& options, const ShardInfo& shard) {
+  ScorePartial partial;
+  for (const PairRecord& record : records) partial.Add(record.score);
+  auto exact = [](double value) {  // the sums round-trip: merged shards equal one run to 1e-15
+    std::ostringstream text;
+    text << std::setprecision(17) << value;
+    return text.str();
+  };
   std::ostringstream out;
   out << "{\n  \"dataset\": {\n"
       << "    \"pairs\": " << dataset.pairs << ",\n"
@@ -107,12 +114,19 @@ std::string FormatJson(const std::vector<PairRecord>& records, const DatasetScor
       << "    \"occlusion_tolerance_px\": " << JsonNumber(options.occlusion_tolerance_px) << ",\n"
       << "    \"cpl_reading\": " << JsonString(CplReadingName(options.cpl_reading)) << ",\n"
       << "    \"sdc_formula\": " << JsonString(SdcFormulaName(options.sdc_formula)) << "\n"
-      << "  },\n  \"pairs\": [";
+      << "  },\n  \"shard\": {\"index\": " << shard.index << ", \"count\": " << shard.count << "},\n"
+      << "  \"partial\": {\"pairs\": " << partial.pairs << ", \"pairs_with_matches\": " << partial.pairs_with_matches
+      << ", \"pairs_with_ground_truth\": " << partial.pairs_with_ground_truth
+      << ", \"sum_avdisc\": " << exact(partial.sum_avdisc)
+      << ", \"sum_avdisc_squares\": " << exact(partial.sum_avdisc_squares)
+      << ", \"sum_poa\": " << exact(partial.sum_poa) << ", \"sum_cpl\": " << exact(partial.sum_cpl)
+      << "},\n  \"pairs\": [";
   for (size_t i = 0; i < records.size(); ++i) {
     const PairRecord& record = records[i];
     const PairScore& score = record.score;
     const CalibrationScore& c = score.calibration;
-    out << (i ? "," : "") << "\n    {\"index\": " << i << ", \"source\": "
+    out << (i ? "," : "") << "\n    {\"index\": " << (record.index >= 0 ? record.index : static_cast<int>(i))
+        << ", \"source\": "
         << JsonString(record.source) << ", \"label\": " << JsonString(record.label)
         << ", \"stamp\": " << JsonNumber(record.stamp_s);
     if (!score.error.empty()) {
@@ -135,10 +149,10 @@ std::string FormatJson(const std::vector<PairRecord>& records, const DatasetScor
 }
 
 bool WriteJson(const std::string& path, const std::vector<PairRecord>& records,
-               const DatasetScore& dataset, const ScdqemOptions& options) {
+               const DatasetScore& dataset, const ScdqemOptions& options, const ShardInfo& shard) {
   std::ofstream out(path);
   if (!out) return false;
-  out << FormatJson(records, dataset, options);
+  out << FormatJson(records, dataset, options, shard);
   return static_cast<bool>(out);
 }
 
