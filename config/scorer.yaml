@@ -23,5 +23,6 @@ bag:
   right_topic: /stereo/right/image_rect
   disparity_topic: /stereo/left/disparity_gt
   occlusion_mask_topic: /stereo/left/occlusion_mask
+  pair_label_topic: /stereo/pair_label  # std_msgs/String at the pair's stamp: its name; "" = none
   stamp_tolerance_s: 0.005       # s, max stamp gap when pairing left, right, GT and mask
   occlusion_map_dir: ""          # "" = off; else writes <index>_occlusion.png there

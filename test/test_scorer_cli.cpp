@@ -67,6 +67,10 @@ TEST(ScorerCli, WritesTableJsonCsvPlotAndOcclusionMaps) {
     EXPECT_NE(json.find(key), std::string::npos) << key << "\n" << json;
   }
   EXPECT_EQ(json.find("null"), std::string::npos) << "every figure exists with ground truth";
+  // dataset_to_bag names each pair (/stereo/pair_label), and the reports show the name.
+  EXPECT_NE(json.find("\"label\": \"tsukuba\""), std::string::npos) << json;
+  EXPECT_NE(json.find("\"label\": \"venus\""), std::string::npos) << json;
+  EXPECT_NE(run.output.find("venus"), std::string::npos) << run.output;
   const std::string csv = ReadFile(kOut + "/s.csv");
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 3) << csv;  // header + 2 pairs
   EXPECT_GT(fs::file_size(kOut + "/s.png"), 1000u);
@@ -82,6 +86,16 @@ TEST(ScorerCli, WithoutGroundTruthPoaAndCplAreNull) {
   const std::string json = ReadFile(kOut + "/nogt.json");
   EXPECT_NE(json.find("\"POA\": null"), std::string::npos) << json;
   EXPECT_NE(json.find("\"CPL\": null"), std::string::npos) << json;
+}
+
+TEST(ScorerCli, PairsWithoutANameKeepTheirStamp) {
+  const std::string bag = FixtureBag();
+  const CommandResult run = Execute(kScorer + " " + bag + " --pair-label-topic '' --quiet --json " + kOut +
+                                    "/unnamed.json");
+  ASSERT_EQ(run.status, 0) << run.output;
+  const std::string json = ReadFile(kOut + "/unnamed.json");
+  EXPECT_NE(json.find("\"label\": \"t="), std::string::npos) << json;
+  EXPECT_EQ(json.find("tsukuba"), std::string::npos) << json;
 }
 
 TEST(ScorerCli, BadOptionsExitTwoAndSayWhy) {

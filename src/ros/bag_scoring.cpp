@@ -8,6 +8,7 @@
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 #include <sensor_msgs/Image.h>
+#include <std_msgs/String.h>
 #include <stereo_msgs/DisparityImage.h>
 
 #include <algorithm>
@@ -41,6 +42,7 @@ std::string SetBagOption(const std::string& key, const std::string& value,
   else if (key == "right_topic") options->topics.right = value;
   else if (key == "disparity_topic") options->topics.disparity = value;
   else if (key == "occlusion_mask_topic") options->topics.occlusion_mask = value;
+  else if (key == "pair_label_topic") options->topics.pair_label = value;
   else if (key == "occlusion_map_dir") options->occlusion_map_dir = value;
   else if (key == "stamp_tolerance_s") {
     try {
@@ -63,6 +65,7 @@ std::map<std::string, std::string> BagOptionValues(const BagScoringOptions& opti
           {"right_topic", options.topics.right},
           {"disparity_topic", options.topics.disparity},
           {"occlusion_mask_topic", options.topics.occlusion_mask},
+          {"pair_label_topic", options.topics.pair_label},
           {"occlusion_map_dir", options.occlusion_map_dir},
           {"stamp_tolerance_s", tolerance.str()}};
 }
@@ -75,7 +78,7 @@ struct MessageStamp {
   int message_index = 0;
 };
 
-enum class Role { kLeft, kRight, kDisparity, kMask };
+enum class Role { kLeft, kRight, kDisparity, kMask, kLabel };
 
 // Decodes one message of `role`; "" or why not.
 std::string Decode(const rosbag::MessageInstance& message, Role role, cv::Mat* mat) {
@@ -126,6 +129,8 @@ bool ScoreBag(const std::string& bag_path, const BagScoringOptions& options,
   std::map<std::string, Role> roles = {{options.topics.left, Role::kLeft}, {options.topics.right, Role::kRight}};
   if (!options.topics.disparity.empty()) roles[options.topics.disparity] = Role::kDisparity;
   if (!options.topics.occlusion_mask.empty()) roles[options.topics.occlusion_mask] = Role::kMask;
+  if (!options.topics.pair_label.empty()) roles[options.topics.pair_label] = Role::kLabel;
+  std::vector<std::pair<double, std::string>> labels;  // (bag time, name), read in the first pass
   std::vector<std::string> topics;
   for (const auto& [topic, role] : roles) topics.push_back(topic);
   std::map<Role, std::vector<MessageStamp>> stamps;
@@ -147,6 +152,12 @@ bool ScoreBag(const std::string& bag_path, const BagScoringOptions& options,
         const int index = counts[topic]++;
         ++readable;
         double stamp = message.getTime().toSec();
+        if (roles.at(topic) == Role::kLabel) {  // tiny: kept from the first pass
+          const auto label = message.instantiate<std_msgs::String>();
+          if (label) labels.emplace_back(stamp, label->data);
+          else run->issues.push_back(Where(bag_path, topic, index, stamp) + ": not a std_msgs/String; ignored");
+          continue;
+        }
         std::string error;
         if (!HeaderStamp(message, &stamp, &error)) {
           run->issues.push_back(Where(bag_path, topic, index, stamp) + ": " + error + "; skipped");
@@ -164,6 +175,9 @@ bool ScoreBag(const std::string& bag_path, const BagScoringOptions& options,
     return false;
   }
 
+  std::sort(labels.begin(), labels.end());
+  std::vector<double> label_stamps;
+  for (const auto& entry : labels) label_stamps.push_back(entry.first);
   auto stamps_of = [&stamps](Role role) {
     std::vector<double> values;
     for (const MessageStamp& m : stamps[role]) values.push_back(m.stamp_s);
@@ -232,9 +246,14 @@ bool ScoreBag(const std::string& bag_path, const BagScoringOptions& options,
     PairRecord& record = records[p];
     record.source = bag_path;
     record.stamp_s = left.stamp_s;
-    std::ostringstream label;
-    label << "t=" << std::fixed << std::setprecision(3) << left.stamp_s;
-    record.label = label.str();
+    const int named = NearestStamp(label_stamps, left.stamp_s, options.stamp_tolerance_s);
+    if (named >= 0) {
+      record.label = labels[named].second;
+    } else {
+      std::ostringstream label;
+      label << "t=" << std::fixed << std::setprecision(3) << left.stamp_s;
+      record.label = label.str();
+    }
     const std::string where = Where(bag_path, options.topics.left, left.message_index, left.stamp_s);
     cv::Mat occlusion_map;
     if (!state.left_error.empty() || !state.right_error.empty()) {

@@ -19,6 +19,9 @@ struct BagTopics {
   std::string occlusion_mask = "/stereo/left/occlusion_mask";  // mono8; "" = none
   std::string left_camera_info = "/stereo/left/camera_info";    // written by dataset_to_bag
   std::string right_camera_info = "/stereo/right/camera_info";
+  // std_msgs/String at the pair's stamp (bag time): the sample's name, which the reports show
+  // instead of the stamp; written by dataset_to_bag. "" = none.
+  std::string pair_label = "/stereo/pair_label";
 };
 
 struct BagScoringOptions {

@@ -5,6 +5,7 @@
 #include <opencv2/imgproc.hpp>
 #include <rosbag/bag.h>
 #include <sensor_msgs/CameraInfo.h>
+#include <std_msgs/String.h>
 #include <stereo_msgs/DisparityImage.h>
 
 namespace wide_baseline_stereo {
@@ -70,6 +71,11 @@ void WriteDatasetBag(const std::vector<StereoSample>& samples, const std::string
     }
     if (!sample.occlusion_mask.empty()) {
       bag.write(topics.occlusion_mask, header.stamp, MatToImage(sample.occlusion_mask, header));
+    }
+    if (!topics.pair_label.empty() && !sample.name.empty()) {
+      std_msgs::String label;
+      label.data = sample.name;
+      bag.write(topics.pair_label, header.stamp, label);
     }
   }
   bag.close();

@@ -158,31 +158,38 @@ bool WriteJson(const std::string& path, const std::vector<PairRecord>& records,
 
 bool WriteAvdiscPlot(const std::string& path, const std::vector<PairRecord>& records,
                      const DatasetScore& dataset, double h_threshold_px) {
-  const int width = 800;
-  const int height = 400;
-  const int left = 70, right = 20, top = 30, bottom = 50;
+  // Top: AVDISC per pair, the mean and, where it fits, the +-H window of kept matches. Below:
+  // the kept matches per pair. Along the bottom: the pairs' labels (as many as fit).
+  const int width = 900, height = 560;
+  const int left = 70, right = 20, top = 30, plot_bottom = 330, bars_top = 355, bars_bottom = 455;
   cv::Mat canvas(height, width, CV_8UC3, cv::Scalar(255, 255, 255));
   std::vector<std::pair<int, double>> points;
   double extent = 0.5;
+  int most_kept = 1;
   for (size_t i = 0; i < records.size(); ++i) {
     const PairScore& score = records[i].score;
     if (score.error.empty() && std::isfinite(score.calibration.avdisc)) {
       points.emplace_back(static_cast<int>(i), score.calibration.avdisc);
       extent = std::max(extent, std::abs(score.calibration.avdisc) * 1.2);
     }
+    most_kept = std::max(most_kept, score.calibration.matches_kept);
   }
-  extent = std::min(extent, h_threshold_px);
+  extent = std::min(extent, 1.1 * h_threshold_px);
   const int n = std::max<int>(1, static_cast<int>(records.size()) - 1);
   auto to_x = [&](double i) { return left + static_cast<int>(i * (width - left - right) / n); };
-  auto to_y = [&](double v) {
-    return top + static_cast<int>((extent - v) / (2 * extent) * (height - top - bottom));
-  };
-  const cv::Scalar axis(0, 0, 0), grid(210, 210, 210), line(200, 80, 0), mean(0, 0, 200);
-  cv::rectangle(canvas, {left, top}, {width - right, height - bottom}, axis, 1);
+  auto to_y = [&](double v) { return top + static_cast<int>((extent - v) / (2 * extent) * (plot_bottom - top)); };
+  const cv::Scalar axis(0, 0, 0), grid(210, 210, 210), line(200, 80, 0), mean(0, 0, 200), window(0, 150, 0),
+      bar(150, 150, 150);
+  cv::rectangle(canvas, {left, top}, {width - right, plot_bottom}, axis, 1);
   for (int k = -2; k <= 2; ++k) {
     const double v = extent * k / 2.0;
     cv::line(canvas, {left, to_y(v)}, {width - right, to_y(v)}, k == 0 ? axis : grid, 1);
     cv::putText(canvas, Number(v, 2), {5, to_y(v) + 4}, cv::FONT_HERSHEY_SIMPLEX, 0.4, axis, 1);
+  }
+  if (h_threshold_px <= extent) {
+    for (const double v : {-h_threshold_px, h_threshold_px}) {
+      cv::line(canvas, {left, to_y(v)}, {width - right, to_y(v)}, window, 1, cv::LINE_AA);
+    }
   }
   if (std::isfinite(dataset.mean_avdisc)) {
     cv::line(canvas, {left, to_y(dataset.mean_avdisc)}, {width - right, to_y(dataset.mean_avdisc)},
@@ -196,13 +203,34 @@ bool WriteAvdiscPlot(const std::string& path, const std::vector<PairRecord>& rec
     }
     cv::circle(canvas, p, 3, line, cv::FILLED, cv::LINE_AA);
   }
-  cv::putText(canvas, "AVDISC per pair (px, y_left - y_right); red: mean " +
-                          Number(dataset.mean_avdisc, 3) + "  DCB " + Number(dataset.dcb, 3) +
-                          "  SDC " + Number(dataset.sdc, 3),
-              {left, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.45, axis, 1, cv::LINE_AA);
-  cv::putText(canvas, "pair index (0.." + std::to_string(records.size() ? records.size() - 1 : 0) +
-                          ")",
-              {width / 2 - 60, height - 15}, cv::FONT_HERSHEY_SIMPLEX, 0.45, axis, 1, cv::LINE_AA);
+  cv::putText(canvas, "AVDISC per pair (px, y_left - y_right); red: mean " + Number(dataset.mean_avdisc, 3) +
+                          "  DCB " + Number(dataset.dcb, 3) + "  SDC " + Number(dataset.sdc, 3) + "; kept |dy| <= H = " +
+                          Number(h_threshold_px, 2) + " px" + (h_threshold_px <= extent ? " (green)" : ""),
+              {left, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.42, axis, 1, cv::LINE_AA);
+  // The kept matches per pair, as bars.
+  cv::rectangle(canvas, {left, bars_top}, {width - right, bars_bottom}, axis, 1);
+  const int bar_width = std::max(1, std::min(12, (width - left - right) / std::max<int>(1, records.size()) - 2));
+  for (size_t i = 0; i < records.size(); ++i) {
+    const int kept = records[i].score.calibration.matches_kept;
+    const int x = to_x(static_cast<double>(i)), y = bars_bottom - kept * (bars_bottom - bars_top) / most_kept;
+    cv::rectangle(canvas, {x - bar_width / 2, y}, {x + bar_width / 2, bars_bottom}, bar, cv::FILLED);
+  }
+  cv::putText(canvas, "kept matches per pair (max " + std::to_string(most_kept) + ")", {left, bars_top - 6},
+              cv::FONT_HERSHEY_SIMPLEX, 0.42, axis, 1, cv::LINE_AA);
+  cv::putText(canvas, std::to_string(most_kept), {5, bars_top + 10}, cv::FONT_HERSHEY_SIMPLEX, 0.4, axis, 1);
+  cv::putText(canvas, "0", {5, bars_bottom}, cv::FONT_HERSHEY_SIMPLEX, 0.4, axis, 1);
+  // Labels in two staggered rows, every k-th so that they do not overlap (about 12 characters each).
+  const int label_px = 75, spacing = std::max(1, (width - left - right) / std::max(1, n));
+  const int every = std::max(1, (2 * label_px + spacing - 1) / (2 * spacing));
+  for (size_t i = 0; i < records.size(); i += every) {
+    std::string label = records[i].label;
+    if (label.size() > 12) label = label.substr(0, 11) + "~";
+    const int row = static_cast<int>((i / every) % 2);
+    cv::putText(canvas, label, {to_x(static_cast<double>(i)) - 3 * static_cast<int>(label.size()), bars_bottom + 18 + 16 * row},
+                cv::FONT_HERSHEY_SIMPLEX, 0.35, axis, 1, cv::LINE_AA);
+  }
+  cv::putText(canvas, "pairs (" + std::to_string(records.size()) + ", by index" + (every > 1 ? "; every " + std::to_string(every) + "th labelled" : std::string()) + ")",
+              {width / 2 - 80, height - 12}, cv::FONT_HERSHEY_SIMPLEX, 0.45, axis, 1, cv::LINE_AA);
   try {
     return cv::imwrite(path, canvas);
   } catch (const cv::Exception&) {
