@@ -88,6 +88,28 @@ TEST(ScorerCli, WithoutGroundTruthPoaAndCplAreNull) {
   EXPECT_NE(json.find("\"CPL\": null"), std::string::npos) << json;
 }
 
+// --robust is the ratio test at 0.8 with cross-checking, and the report says so; an explicit
+// --ratio-test still decides.
+TEST(ScorerCli, RobustModeIsRecordedInTheReport) {
+  const std::string bag = FixtureBag();
+  CommandResult run = Execute(kScorer + " " + bag + " --quiet --json " + kOut + "/plain.json");
+  ASSERT_EQ(run.status, 0) << run.output;
+  std::string json = ReadFile(kOut + "/plain.json");
+  EXPECT_NE(json.find("\"ratio_test\": 0,"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"cross_check\": false"), std::string::npos) << json;
+  run = Execute(kScorer + " " + bag + " --robust --quiet --json " + kOut + "/robust.json");
+  ASSERT_EQ(run.status, 0) << run.output;
+  json = ReadFile(kOut + "/robust.json");
+  EXPECT_NE(json.find("\"ratio_test\": 0.8,"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"cross_check\": true"), std::string::npos) << json;
+  run = Execute(kScorer + " " + bag + " --robust --ratio-test 0.7 --quiet --json " + kOut + "/robust07.json");
+  ASSERT_EQ(run.status, 0) << run.output;
+  EXPECT_NE(ReadFile(kOut + "/robust07.json").find("\"ratio_test\": 0.7,"), std::string::npos);
+  // A robust shard and a plain one do not merge.
+  run = Execute(std::string(WBS_MERGE) + " " + kOut + "/plain.json " + kOut + "/robust.json --quiet");
+  EXPECT_EQ(run.status, 2);
+}
+
 TEST(ScorerCli, PairsWithoutANameKeepTheirStamp) {
   const std::string bag = FixtureBag();
   const CommandResult run = Execute(kScorer + " " + bag + " --pair-label-topic '' --quiet --json " + kOut +

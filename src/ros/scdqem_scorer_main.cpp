@@ -29,6 +29,8 @@ Input:
 Metrics (defaults in config/scorer.yaml):
   --detector surf|sift|akaze|orb  --hessian-threshold 400  --H / --h-threshold-px 5
   --ratio-test 0  --cross-check  --max-features 0  --surf-octaves 4  --surf-octave-layers 3
+  --robust             the ratio test at 0.8 and cross-checking: the way to measure calibration
+                       (the plain best match, the default, is the paper's)
   --occlusion-rule ordering|equality  --occlusion-tolerance-px 0  --occlusion-min-fraction 0  --gt-undefined-at-or-below 0
   --mask-occluded-value 128  --cpl-reading intersect|literal  --sdc-formula stddev|printed
 Output:
@@ -73,7 +75,7 @@ int main(int argc, char** argv) {
   // Strips ROS remapping arguments (__name:=, topic:=) that roslaunch adds; contacts no master.
   ros::init(argc, argv, "scdqem_scorer", ros::init_options::NoSigintHandler);
   const wbs::CommandLine line =
-      wbs::ParseCommandLine(argc, argv, {"publish", "quiet", "help", "cross_check", "surf_upright"});
+      wbs::ParseCommandLine(argc, argv, {"publish", "quiet", "help", "cross_check", "surf_upright", "robust"});
   if (line.options.count("help")) {
     std::cout << kUsage;
     return 0;
@@ -104,7 +106,9 @@ int main(int argc, char** argv) {
   }
   const std::vector<std::string> own = {"config",  "csv",    "json",  "plot",
                                         "publish", "quiet",  "help",  "linger",
-                                        "wait_for_subscribers", "shard"};
+                                        "wait_for_subscribers", "shard", "robust"};
+  // --robust first, so that an explicit --ratio-test or --cross-check still decides.
+  if (line.options.count("robust")) wbs::UseRobustMatching(&scdqem);
   for (const auto& [raw_key, value] : line.options) {
     if (std::find(own.begin(), own.end(), raw_key) != own.end()) continue;
     const std::string key = raw_key == "H" ? "h_threshold_px" : raw_key;

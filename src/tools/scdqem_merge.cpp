@@ -2,7 +2,8 @@
 // Adds up the JSON reports of `scdqem_scorer --shard I/N` runs (or of any scdqem_scorer runs):
 // the dataset figures come from the summed "partial" blocks, so they equal one unsharded run's;
 // the pairs are listed in index order. Every part must use the same metric settings (detector,
-// H, occlusion rule and tolerance, CPL reading, SDC formula). docs/scdqem.md has examples.
+// H, occlusion rule and tolerance, CPL reading, SDC formula, ratio test, cross-check).
+// docs/scdqem.md has examples.
 #include "wide_baseline_stereo/options_io.h"
 #include "wide_baseline_stereo/scoring/score_report.h"
 #include "wide_baseline_stereo/scoring/scdqem_options.h"
@@ -29,7 +30,8 @@ const char kUsage[] =
 const std::pair<const char*, const char*> kSettings[] = {
     {"detector", "detector"},         {"H", "h_threshold_px"},
     {"occlusion_rule", "occlusion_rule"}, {"occlusion_tolerance_px", "occlusion_tolerance_px"},
-    {"cpl_reading", "cpl_reading"},   {"sdc_formula", "sdc_formula"}};
+    {"cpl_reading", "cpl_reading"},   {"sdc_formula", "sdc_formula"},
+    {"ratio_test", "ratio_test"},     {"cross_check", "cross_check"}};
 
 double NumberOrNaN(const Json::Value& value) { return value.isNumeric() ? value.asDouble() : NAN; }
 

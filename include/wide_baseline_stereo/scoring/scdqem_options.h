@@ -16,4 +16,9 @@ std::string SetScdqemOption(const std::string& key, const std::string& value,
 /// Every key SetScdqemOption accepts, with the current value of `options` as text.
 std::map<std::string, std::string> ScdqemOptionValues(const ScdqemOptions& options);
 
+/// scdqem_scorer --robust: the Lowe ratio test at 0.8 and mutual cross-checking, which keep the
+/// mismatches that pull the mean AVDISC toward 0 out (docs/scdqem.md). The plain best match stays
+/// the default, to compare with the paper's Table 5.
+void UseRobustMatching(ScdqemOptions* options);
+
 }  // namespace wide_baseline_stereo

@@ -59,4 +59,9 @@ std::map<std::string, std::string> ScdqemOptionValues(const ScdqemOptions& optio
   return values;
 }
 
+void UseRobustMatching(ScdqemOptions* options) {
+  options->features.ratio_test = 0.8;
+  options->features.cross_check = true;
+}
+
 }  // namespace wide_baseline_stereo

@@ -113,7 +113,9 @@ std::string FormatJson(const std::vector<PairRecord>& records, const DatasetScor
       << "    \"occlusion_rule\": " << JsonString(OcclusionRuleName(options.occlusion_rule)) << ",\n"
       << "    \"occlusion_tolerance_px\": " << JsonNumber(options.occlusion_tolerance_px) << ",\n"
       << "    \"cpl_reading\": " << JsonString(CplReadingName(options.cpl_reading)) << ",\n"
-      << "    \"sdc_formula\": " << JsonString(SdcFormulaName(options.sdc_formula)) << "\n"
+      << "    \"sdc_formula\": " << JsonString(SdcFormulaName(options.sdc_formula)) << ",\n"
+      << "    \"ratio_test\": " << JsonNumber(options.features.ratio_test) << ",\n"
+      << "    \"cross_check\": " << (options.features.cross_check ? "true" : "false") << "\n"
       << "  },\n  \"shard\": {\"index\": " << shard.index << ", \"count\": " << shard.count << "},\n"
       << "  \"partial\": {\"pairs\": " << partial.pairs << ", \"pairs_with_matches\": " << partial.pairs_with_matches
       << ", \"pairs_with_ground_truth\": " << partial.pairs_with_ground_truth
