@@ -101,7 +101,8 @@ const NodeletRun& CollectedRun() {
               << " m: median " << 100 * band.depth.median_abs_relative << " %, within 5 % "
               << band.depth.within_5_percent << "; range_std: within 3 sigma "
               << e.depth.within_3_sigma << ", beyond 5 sigma " << e.depth.beyond_5_sigma
-              << "; latency " << e.latency_s << " s; the cloud in <camera>_rectified against the disparity: "
+              << "; latency " << e.latency_s
+              << " s; the cloud in <camera>_rectified against the disparity: "
               << e.rectified_frame_disparity_error_px << " px\n";
     PrintBands(e);
     for (const auto& bin : e.depth.bins) {
@@ -134,7 +135,8 @@ TEST(EndToEnd, MotionPointsAndRangeWithinBounds) {
     EXPECT_LT(pair.depth.median_abs_relative, Param("max_depth_error_relative", 0.05));
     EXPECT_GT(pair.depth.within_5_percent, Param("min_within_5_percent", 0.8));
     // The broadcast <camera>_rectified frame places the cloud on the published disparity.
-    EXPECT_LT(pair.rectified_frame_disparity_error_px, Param("max_rectified_frame_disparity_error_px", 0.05))
+    EXPECT_LT(pair.rectified_frame_disparity_error_px,
+              Param("max_rectified_frame_disparity_error_px", 0.05))
         << "no <camera>_rectified tf, camera_info or disparity for this pair, or they disagree";
     ASSERT_GT(band.depth.compared, Param("min_band_points", 1000));
     EXPECT_LT(band.depth.median_abs_relative, Param("max_band_depth_error_relative", 0.05));

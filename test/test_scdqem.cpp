@@ -1,5 +1,5 @@
-#include "wide_baseline_stereo/scoring/scdqem.h"
 #include "wide_baseline_stereo/scoring/dataset_io.h"
+#include "wide_baseline_stereo/scoring/scdqem.h"
 #include "wide_baseline_stereo/scoring/scdqem_options.h"
 
 #include "test_images.h"
@@ -262,8 +262,8 @@ TEST(Scdqem, EqualityRuleIsEq4AsPrinted) {
 // best match lets mismatches pull the mean toward 0 (measured DCB 0.444 against the true
 // 0.421, SDC 0.556 against 0.537); robust gives 0.424 and 0.542.
 TEST(Scdqem, RobustMatchingRecoversInjectedVerticalShifts) {
-  const wbs::DatasetLoad load =
-      wbs::LoadDataset(wbs::DatasetFormat::kMiddlebury2003, std::string(WBS_FIXTURES) + "/middlebury2003");
+  const wbs::DatasetLoad load = wbs::LoadDataset(wbs::DatasetFormat::kMiddlebury2003,
+                                                 std::string(WBS_FIXTURES) + "/middlebury2003");
   ASSERT_EQ(load.samples.size(), 2u);
   wbs::ScdqemOptions plain, robust;
   wbs::UseRobustMatching(&robust);
@@ -274,8 +274,8 @@ TEST(Scdqem, RobustMatchingRecoversInjectedVerticalShifts) {
     for (int k = 0; k < 12; ++k) {
       const double shift = 0.25 * k;  // y_right = y_left - shift: AVDISC +shift
       cv::Mat shifted;
-      cv::warpAffine(right, shifted, cv::Mat(cv::Matx23d(1, 0, 0, 0, 1, -shift)), right.size(), cv::INTER_CUBIC,
-                     cv::BORDER_REFLECT);
+      cv::warpAffine(right, shifted, cv::Mat(cv::Matx23d(1, 0, 0, 0, 1, -shift)), right.size(),
+                     cv::INTER_CUBIC, cv::BORDER_REFLECT);
       wbs::PairScore score;
       score.calibration = wbs::ScoreCalibration(left, shifted, plain);
       plain_scores.push_back(score);
@@ -288,9 +288,10 @@ TEST(Scdqem, RobustMatchingRecoversInjectedVerticalShifts) {
   for (double s : shifts) mean += s / shifts.size();
   for (double s : shifts) squares += (s - mean) * (s - mean) / shifts.size();
   const double true_dcb = 1 / (1 + mean), true_sdc = 1 / (1 + std::sqrt(squares));
-  const wbs::DatasetScore p = wbs::AggregateScores(plain_scores, plain), r = wbs::AggregateScores(robust_scores, robust);
-  std::cout << "true DCB " << true_dcb << " SDC " << true_sdc << "; plain " << p.dcb << " " << p.sdc << "; robust "
-            << r.dcb << " " << r.sdc << "\n";
+  const wbs::DatasetScore p = wbs::AggregateScores(plain_scores, plain),
+                          r = wbs::AggregateScores(robust_scores, robust);
+  std::cout << "true DCB " << true_dcb << " SDC " << true_sdc << "; plain " << p.dcb << " " << p.sdc
+            << "; robust " << r.dcb << " " << r.sdc << "\n";
   EXPECT_NEAR(r.dcb, true_dcb, 0.03);  // the bound; measured 0.003
   EXPECT_NEAR(r.sdc, true_sdc, 0.03);  // measured 0.005
   EXPECT_LT(std::abs(r.dcb - true_dcb), std::abs(p.dcb - true_dcb));

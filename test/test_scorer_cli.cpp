@@ -102,18 +102,20 @@ TEST(ScorerCli, RobustModeIsRecordedInTheReport) {
   json = ReadFile(kOut + "/robust.json");
   EXPECT_NE(json.find("\"ratio_test\": 0.8,"), std::string::npos) << json;
   EXPECT_NE(json.find("\"cross_check\": true"), std::string::npos) << json;
-  run = Execute(kScorer + " " + bag + " --robust --ratio-test 0.7 --quiet --json " + kOut + "/robust07.json");
+  run = Execute(kScorer + " " + bag + " --robust --ratio-test 0.7 --quiet --json " + kOut +
+                "/robust07.json");
   ASSERT_EQ(run.status, 0) << run.output;
   EXPECT_NE(ReadFile(kOut + "/robust07.json").find("\"ratio_test\": 0.7,"), std::string::npos);
   // A robust shard and a plain one do not merge.
-  run = Execute(std::string(WBS_MERGE) + " " + kOut + "/plain.json " + kOut + "/robust.json --quiet");
+  run =
+      Execute(std::string(WBS_MERGE) + " " + kOut + "/plain.json " + kOut + "/robust.json --quiet");
   EXPECT_EQ(run.status, 2);
 }
 
 TEST(ScorerCli, PairsWithoutANameKeepTheirStamp) {
   const std::string bag = FixtureBag();
-  const CommandResult run = Execute(kScorer + " " + bag + " --pair-label-topic '' --quiet --json " + kOut +
-                                    "/unnamed.json");
+  const CommandResult run = Execute(kScorer + " " + bag + " --pair-label-topic '' --quiet --json " +
+                                    kOut + "/unnamed.json");
   ASSERT_EQ(run.status, 0) << run.output;
   const std::string json = ReadFile(kOut + "/unnamed.json");
   EXPECT_NE(json.find("\"label\": \"t="), std::string::npos) << json;
@@ -227,8 +229,8 @@ Json::Value ReadJson(const std::string& path) {
 
 // The dataset figures of a merged run against an unsharded one: equal to 1e-9 (null stays null).
 void ExpectSameDataset(const Json::Value& merged, const Json::Value& whole) {
-  for (const char* key : {"pairs", "pairs_with_matches", "pairs_with_ground_truth", "mean_avdisc", "std_avdisc",
-                          "DCB", "SDC", "POA", "CPL"}) {
+  for (const char* key : {"pairs", "pairs_with_matches", "pairs_with_ground_truth", "mean_avdisc",
+                          "std_avdisc", "DCB", "SDC", "POA", "CPL"}) {
     const Json::Value& a = merged["dataset"][key];
     const Json::Value& b = whole["dataset"][key];
     if (b.isNull()) {
@@ -258,8 +260,10 @@ TEST(ScorerCli, ShardsMergeToTheWholeRun) {
     for (int count : {4, 5}) {
       std::string parts;
       for (int index = 0; index < count; ++index) {
-        const std::string part = kOut + "/part" + std::to_string(index) + "of" + std::to_string(count) + ".json";
-        run = Execute(base + " --shard " + std::to_string(index) + "/" + std::to_string(count) + " --json " + part);
+        const std::string part =
+            kOut + "/part" + std::to_string(index) + "of" + std::to_string(count) + ".json";
+        run = Execute(base + " --shard " + std::to_string(index) + "/" + std::to_string(count) +
+                      " --json " + part);
         ASSERT_EQ(run.status, 0) << run.output;  // the empty fifth shard too
         const Json::Value shard = ReadJson(part);
         EXPECT_EQ(shard["shard"]["count"].asInt(), count);
@@ -269,8 +273,8 @@ TEST(ScorerCli, ShardsMergeToTheWholeRun) {
         }
         parts += " " + part;
       }
-      run = Execute(std::string(WBS_MERGE) + parts + " --quiet --json " + kOut + "/merged.json --csv " + kOut +
-                    "/merged.csv --plot " + kOut + "/merged.png");
+      run = Execute(std::string(WBS_MERGE) + parts + " --quiet --json " + kOut +
+                    "/merged.json --csv " + kOut + "/merged.csv --plot " + kOut + "/merged.png");
       ASSERT_EQ(run.status, 0) << run.output;
       const Json::Value merged = ReadJson(kOut + "/merged.json");
       ExpectSameDataset(merged, whole);
@@ -283,12 +287,15 @@ TEST(ScorerCli, ShardsMergeToTheWholeRun) {
   }
   // The same shard twice, a shard scored with another H, and a file that is not a report are
   // named and refused.
-  CommandResult run = Execute(std::string(WBS_MERGE) + " " + kOut + "/part0of4.json " + kOut + "/part0of4.json --quiet");
+  CommandResult run = Execute(std::string(WBS_MERGE) + " " + kOut + "/part0of4.json " + kOut +
+                              "/part0of4.json --quiet");
   EXPECT_EQ(run.status, 2);
   EXPECT_NE(run.output.find("is also in"), std::string::npos) << run.output;
-  run = Execute(kScorer + " " + bag + " --quiet --H 3 --shard 1/4 --json " + kOut + "/other_h.json");
+  run =
+      Execute(kScorer + " " + bag + " --quiet --H 3 --shard 1/4 --json " + kOut + "/other_h.json");
   ASSERT_EQ(run.status, 0) << run.output;
-  run = Execute(std::string(WBS_MERGE) + " " + kOut + "/part0of4.json " + kOut + "/other_h.json --quiet");
+  run = Execute(std::string(WBS_MERGE) + " " + kOut + "/part0of4.json " + kOut +
+                "/other_h.json --quiet");
   EXPECT_EQ(run.status, 2);
   EXPECT_NE(run.output.find("\"H\""), std::string::npos) << run.output;
   run = Execute(std::string(WBS_MERGE) + " " + kOut + "/merged.csv --quiet");

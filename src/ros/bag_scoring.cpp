@@ -4,17 +4,17 @@
 #include "wide_baseline_stereo/options_io.h"
 #include "wide_baseline_stereo/scoring/stamp_pairing.h"
 
-#include <opencv2/imgcodecs.hpp>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 #include <sensor_msgs/Image.h>
 #include <std_msgs/String.h>
 #include <stereo_msgs/DisparityImage.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include <algorithm>
 #include <cmath>
-#include <memory>
 #include <iomanip>
+#include <memory>
 #include <sstream>
 
 namespace wide_baseline_stereo {
@@ -42,7 +42,8 @@ std::string SetBagOption(const std::string& key, const std::string& value,
   else if (key == "right_topic") options->topics.right = value;
   else if (key == "disparity_topic") options->topics.disparity = value;
   else if (key == "occlusion_mask_topic") options->topics.occlusion_mask = value;
-  else if (key == "pair_label_topic") options->topics.pair_label = value;
+  else if (key == "pair_label_topic")
+    options->topics.pair_label = value;
   else if (key == "occlusion_map_dir") options->occlusion_map_dir = value;
   else if (key == "stamp_tolerance_s") {
     try {
@@ -154,8 +155,11 @@ bool ScoreBag(const std::string& bag_path, const BagScoringOptions& options,
         double stamp = message.getTime().toSec();
         if (roles.at(topic) == Role::kLabel) {  // tiny: kept from the first pass
           const auto label = message.instantiate<std_msgs::String>();
-          if (label) labels.emplace_back(stamp, label->data);
-          else run->issues.push_back(Where(bag_path, topic, index, stamp) + ": not a std_msgs/String; ignored");
+          if (label)
+            labels.emplace_back(stamp, label->data);
+          else
+            run->issues.push_back(Where(bag_path, topic, index, stamp) +
+                                  ": not a std_msgs/String; ignored");
           continue;
         }
         std::string error;
@@ -311,7 +315,8 @@ bool ScoreBag(const std::string& bag_path, const BagScoringOptions& options,
     bag_ok = false;
   }
   for (size_t p = 0; p < pairs.size(); ++p) {
-    if (wanted_pair[p] && !scored[p]) score(p);  // parts lost to a corrupt record: scored with what arrived
+    if (wanted_pair[p] && !scored[p])
+      score(p);  // parts lost to a corrupt record: scored with what arrived
   }
   for (size_t p = 0; p < pairs.size(); ++p) {
     if (wanted_pair[p]) run->records.push_back(std::move(records[p]));

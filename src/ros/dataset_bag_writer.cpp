@@ -2,11 +2,11 @@
 
 #include "image_conversions.h"
 
-#include <opencv2/imgproc.hpp>
 #include <rosbag/bag.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <std_msgs/String.h>
 #include <stereo_msgs/DisparityImage.h>
+#include <opencv2/imgproc.hpp>
 
 namespace wide_baseline_stereo {
 namespace {

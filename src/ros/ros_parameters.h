@@ -30,7 +30,7 @@ struct NodeInterfaceOptions {
   bool scale_down_large_images = false;
   double diagnostics_period_s = 1.0;
   double warn_throttle_s = 5.0;
-  bool publish_rectified_tf = true;      // broadcast odom_frame -> <camera>_rectified per pair
+  bool publish_rectified_tf = true;  // broadcast odom_frame -> <camera>_rectified per pair
 
   std::vector<OptionField> Fields();
   std::string Check() const;

@@ -74,8 +74,8 @@ void PrintProgress(int done, int total, const std::string& bag) {
 int main(int argc, char** argv) {
   // Strips ROS remapping arguments (__name:=, topic:=) that roslaunch adds; contacts no master.
   ros::init(argc, argv, "scdqem_scorer", ros::init_options::NoSigintHandler);
-  const wbs::CommandLine line =
-      wbs::ParseCommandLine(argc, argv, {"publish", "quiet", "help", "cross_check", "surf_upright", "robust"});
+  const wbs::CommandLine line = wbs::ParseCommandLine(
+      argc, argv, {"publish", "quiet", "help", "cross_check", "surf_upright", "robust"});
   if (line.options.count("help")) {
     std::cout << kUsage;
     return 0;
@@ -104,9 +104,10 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  const std::vector<std::string> own = {"config",  "csv",    "json",  "plot",
-                                        "publish", "quiet",  "help",  "linger",
-                                        "wait_for_subscribers", "shard", "robust"};
+  const std::vector<std::string> own = {"config", "csv",     "json",
+                                        "plot",   "publish", "quiet",
+                                        "help",   "linger",  "wait_for_subscribers",
+                                        "shard",  "robust"};
   // --robust first, so that an explicit --ratio-test or --cross-check still decides.
   if (line.options.count("robust")) wbs::UseRobustMatching(&scdqem);
   for (const auto& [raw_key, value] : line.options) {
@@ -132,7 +133,8 @@ int main(int argc, char** argv) {
   wbs::ShardInfo shard;
   const bool sharded = line.options.count("shard") > 0;
   if (sharded && !ParseShard(line.options.at("shard"), &shard)) {
-    std::cerr << "scdqem_scorer: --shard takes I/N with 0 <= I < N, not '" << line.options.at("shard") << "'\n";
+    std::cerr << "scdqem_scorer: --shard takes I/N with 0 <= I < N, not '"
+              << line.options.at("shard") << "'\n";
     return 2;
   }
   double linger_s = 2.0;
@@ -179,7 +181,8 @@ int main(int argc, char** argv) {
       for (size_t p = 0; p < stamps.size(); ++p) all.emplace_back(stamps[p], b, p);
     }
     std::sort(all.begin(), all.end());
-    for (size_t i = 0; i < all.size(); ++i) global_index[std::get<1>(all[i])][std::get<0>(all[i])] = static_cast<int>(i);
+    for (size_t i = 0; i < all.size(); ++i)
+      global_index[std::get<1>(all[i])][std::get<0>(all[i])] = static_cast<int>(i);
   }
   wbs::BagScoringRun run;
   for (size_t b = 0; b < line.positional.size(); ++b) {
@@ -193,17 +196,19 @@ int main(int argc, char** argv) {
       };
     }
     const size_t first = run.records.size();
-    wbs::ScoreBag(bag, bag_options, scdqem, &run,
-                  [&](const wbs::PairRecord& record, int done, int total) {
-                    if (show_progress) PrintProgress(done, total, bag);
-                    if (publish) {
-                      pair_publisher.publish(
-                          wbs::ToPairScoreMsg(record, static_cast<int>(run.records.size()) - 1));
-                    }
-                  },
-                  include);
+    wbs::ScoreBag(
+        bag, bag_options, scdqem, &run,
+        [&](const wbs::PairRecord& record, int done, int total) {
+          if (show_progress) PrintProgress(done, total, bag);
+          if (publish) {
+            pair_publisher.publish(
+                wbs::ToPairScoreMsg(record, static_cast<int>(run.records.size()) - 1));
+          }
+        },
+        include);
     if (sharded) {
-      for (size_t r = first; r < run.records.size(); ++r) run.records[r].index = indices.at(run.records[r].stamp_s);
+      for (size_t r = first; r < run.records.size(); ++r)
+        run.records[r].index = indices.at(run.records[r].stamp_s);
     }
   }
   if (sharded) {
@@ -240,6 +245,7 @@ int main(int argc, char** argv) {
       ros::WallDuration(0.05).sleep();
     }
   }
-  if (dataset.pairs == 0 && !(sharded && run.records.empty())) std::cerr << "scdqem_scorer: no pair could be scored\n";
+  if (dataset.pairs == 0 && !(sharded && run.records.empty()))
+    std::cerr << "scdqem_scorer: no pair could be scored\n";
   return status;
 }

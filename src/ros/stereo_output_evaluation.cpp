@@ -11,7 +11,6 @@
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/point_cloud2_iterator.h>
 #include <tf2_eigen/tf2_eigen.h>
-#include <tf2_eigen/tf2_eigen.h>
 
 #include <algorithm>
 #include <cmath>
@@ -92,7 +91,8 @@ OutputCollector::OutputCollector(ros::NodeHandle& node, const std::string& ns) {
   subscribers_.push_back(node.subscribe(ns + "/left/image_rect", 5, &OutputCollector::OnLeft, this));
   subscribers_.push_back(node.subscribe(ns + "/right/image_rect", 5, &OutputCollector::OnRight, this));
   subscribers_.push_back(node.subscribe(ns + "/disparity", 5, &OutputCollector::OnDisparity, this));
-  subscribers_.push_back(node.subscribe(ns + "/left/camera_info", 5, &OutputCollector::OnLeftInfo, this));
+  subscribers_.push_back(
+      node.subscribe(ns + "/left/camera_info", 5, &OutputCollector::OnLeftInfo, this));
   subscribers_.push_back(node.subscribe("/tf", 100, &OutputCollector::OnTf, this));
   subscribers_.push_back(node.subscribe("/diagnostics", 20, &OutputCollector::OnDiagnostics, this));
 }
@@ -132,7 +132,8 @@ void OutputCollector::OnTf(const tf2_msgs::TFMessageConstPtr& message) {
   const std::string suffix = "_rectified";
   for (const geometry_msgs::TransformStamped& transform : message->transforms) {
     const std::string& child = transform.child_frame_id;
-    if (child.size() < suffix.size() || child.compare(child.size() - suffix.size(), suffix.size(), suffix) != 0) {
+    if (child.size() < suffix.size() ||
+        child.compare(child.size() - suffix.size(), suffix.size(), suffix) != 0) {
       continue;
     }
     std::lock_guard<std::mutex> lock(mutex_);
@@ -247,19 +248,22 @@ PairEvaluation EvaluatePair(const PairOutputs& outputs, const SimulatorTruth& tr
     const std::vector<TriangulatedPoint> points = CloudPoints(*outputs.cloud);
     evaluation.points = static_cast<int>(points.size());
     if (outputs.rectified_tf && outputs.left_info && !outputs.disparity.empty() &&
-        outputs.rectified_tf_parent == outputs.cloud->header.frame_id && std::isfinite(outputs.disparity_T)) {
+        outputs.rectified_tf_parent == outputs.cloud->header.frame_id &&
+        std::isfinite(outputs.disparity_T)) {
       // The cloud in the broadcast frame, projected with the published rectified camera.
       const Eigen::Isometry3d rectified_from_cloud = outputs.T_parent_rectified.inverse();
       const boost::array<double, 12>& P = outputs.left_info->P;
       std::vector<double> errors;
       for (size_t i = 0; i < points.size(); i += 7) {  // every 7th point is plenty
-        const Eigen::Vector3d p = rectified_from_cloud * Eigen::Vector3d(points[i].x, points[i].y, points[i].z);
+        const Eigen::Vector3d p =
+            rectified_from_cloud * Eigen::Vector3d(points[i].x, points[i].y, points[i].z);
         if (!(p.z() > 0)) continue;
         const int u = static_cast<int>(std::lround(P[0] * p.x() / p.z() + P[2]));
         const int v = static_cast<int>(std::lround(P[5] * p.y() / p.z() + P[6]));
         if (u < 0 || v < 0 || u >= outputs.disparity.cols || v >= outputs.disparity.rows) continue;
         const float d = outputs.disparity.at<float>(v, u);
-        if (std::isfinite(d)) errors.push_back(std::abs(d - outputs.disparity_f * outputs.disparity_T / p.z()));
+        if (std::isfinite(d))
+          errors.push_back(std::abs(d - outputs.disparity_f * outputs.disparity_T / p.z()));
       }
       if (!errors.empty()) evaluation.rectified_frame_disparity_error_px = Median(errors);
     }

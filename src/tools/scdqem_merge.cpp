@@ -5,8 +5,8 @@
 // H, occlusion rule and tolerance, CPL reading, SDC formula, ratio test, cross-check).
 // docs/scdqem.md has examples.
 #include "wide_baseline_stereo/options_io.h"
-#include "wide_baseline_stereo/scoring/score_report.h"
 #include "wide_baseline_stereo/scoring/scdqem_options.h"
+#include "wide_baseline_stereo/scoring/score_report.h"
 
 #include <json/json.h>
 
@@ -22,16 +22,21 @@ namespace wbs = wide_baseline_stereo;
 namespace {
 
 const char kUsage[] =
-    "usage: scdqem_merge PART.json... [--json OUT.json] [--csv OUT.csv] [--plot OUT.png] [--quiet]\n"
+    "usage: scdqem_merge PART.json... [--json OUT.json] [--csv OUT.csv] [--plot OUT.png] "
+    "[--quiet]\n"
     "Merges scdqem_scorer JSON reports (e.g. the shards of --shard I/N) into one.\n"
     "Exit status: 0 merged, 1 an output could not be written, 2 bad input (the file is named).\n";
 
 // The settings that must agree across parts, as (JSON key in "dataset", SetScdqemOption key).
 const std::pair<const char*, const char*> kSettings[] = {
-    {"detector", "detector"},         {"H", "h_threshold_px"},
-    {"occlusion_rule", "occlusion_rule"}, {"occlusion_tolerance_px", "occlusion_tolerance_px"},
-    {"cpl_reading", "cpl_reading"},   {"sdc_formula", "sdc_formula"},
-    {"ratio_test", "ratio_test"},     {"cross_check", "cross_check"}};
+    {"detector", "detector"},
+    {"H", "h_threshold_px"},
+    {"occlusion_rule", "occlusion_rule"},
+    {"occlusion_tolerance_px", "occlusion_tolerance_px"},
+    {"cpl_reading", "cpl_reading"},
+    {"sdc_formula", "sdc_formula"},
+    {"ratio_test", "ratio_test"},
+    {"cross_check", "cross_check"}};
 
 double NumberOrNaN(const Json::Value& value) { return value.isNumeric() ? value.asDouble() : NAN; }
 
@@ -86,7 +91,8 @@ int main(int argc, char** argv) {
     }
   }
   if (!line.error.empty() || line.positional.empty()) {
-    std::cerr << "scdqem_merge: " << (line.error.empty() ? "no report given" : line.error) << "\n" << kUsage;
+    std::cerr << "scdqem_merge: " << (line.error.empty() ? "no report given" : line.error) << "\n"
+              << kUsage;
     return 2;
   }
   wbs::ScorePartial partial;
@@ -100,21 +106,23 @@ int main(int argc, char** argv) {
     Json::CharReaderBuilder reader;
     std::string errors;
     if (!in || !Json::parseFromStream(reader, in, &root, &errors) || !root.isObject()) {
-      std::cerr << "scdqem_merge: " << path << ": not a JSON report" << (errors.empty() ? "" : " (" + errors + ")")
-                << "\n";
+      std::cerr << "scdqem_merge: " << path << ": not a JSON report"
+                << (errors.empty() ? "" : " (" + errors + ")") << "\n";
       return 2;
     }
     const Json::Value& sums = root["partial"];
     if (!sums.isObject() || !root["dataset"].isObject() || !root["pairs"].isArray()) {
-      std::cerr << "scdqem_merge: " << path
-                << ": no \"partial\", \"dataset\" or \"pairs\" (not written by this scdqem_scorer)\n";
+      std::cerr
+          << "scdqem_merge: " << path
+          << ": no \"partial\", \"dataset\" or \"pairs\" (not written by this scdqem_scorer)\n";
       return 2;
     }
     const Json::Value& dataset = root["dataset"];
     if (first_dataset.isNull()) {
       first_dataset = dataset;
       for (const auto& [json_key, option_key] : kSettings) {
-        const std::string error = wbs::SetScdqemOption(option_key, Text(dataset[json_key]), &options);
+        const std::string error =
+            wbs::SetScdqemOption(option_key, Text(dataset[json_key]), &options);
         if (!error.empty()) {
           std::cerr << "scdqem_merge: " << path << ": \"" << json_key << "\": " << error << "\n";
           return 2;
@@ -123,8 +131,9 @@ int main(int argc, char** argv) {
     } else {
       for (const auto& [json_key, option_key] : kSettings) {
         if (dataset[json_key] != first_dataset[json_key]) {
-          std::cerr << "scdqem_merge: " << path << ": \"" << json_key << "\" is " << Text(dataset[json_key]) << ", but "
-                    << line.positional.front() << " has " << Text(first_dataset[json_key])
+          std::cerr << "scdqem_merge: " << path << ": \"" << json_key << "\" is "
+                    << Text(dataset[json_key]) << ", but " << line.positional.front() << " has "
+                    << Text(first_dataset[json_key])
                     << ": parts scored with different settings do not merge\n";
           return 2;
         }
@@ -143,8 +152,8 @@ int main(int argc, char** argv) {
       wbs::PairRecord record = RecordFrom(pair);
       const auto [where, fresh] = index_source.emplace(record.index, path);
       if (!fresh) {
-        std::cerr << "scdqem_merge: " << path << ": pair index " << record.index << " is also in " << where->second
-                  << " (the same shard twice, or shards of different runs)\n";
+        std::cerr << "scdqem_merge: " << path << ": pair index " << record.index << " is also in "
+                  << where->second << " (the same shard twice, or shards of different runs)\n";
         return 2;
       }
       records.push_back(std::move(record));
@@ -155,7 +164,8 @@ int main(int argc, char** argv) {
   const wbs::DatasetScore dataset = wbs::FinishScores(partial, options);
   if (!line.options.count("quiet")) std::cout << wbs::FormatTable(records, dataset);
   int status = 0;
-  if (line.options.count("json") && !wbs::WriteJson(line.options.at("json"), records, dataset, options)) {
+  if (line.options.count("json") &&
+      !wbs::WriteJson(line.options.at("json"), records, dataset, options)) {
     std::cerr << "scdqem_merge: cannot write " << line.options.at("json") << "\n";
     status = 1;
   }

@@ -125,8 +125,8 @@ PairScore ScorePair(const cv::Mat& left_gray, const cv::Mat& right_gray,
 struct ScorePartial {
   int pairs = 0, pairs_with_matches = 0, pairs_with_ground_truth = 0;
   double sum_avdisc = 0, sum_avdisc_squares = 0;  // over the pairs with kept matches, px, px^2
-  double sum_poa = 0, sum_cpl = 0;                // of POA_e, CPL_e over the pairs with ground truth
-  void Add(const PairScore& pair);                // pairs with `error` are not counted
+  double sum_poa = 0, sum_cpl = 0;  // of POA_e, CPL_e over the pairs with ground truth
+  void Add(const PairScore& pair);  // pairs with `error` are not counted
   void Merge(const ScorePartial& other);
 };
 

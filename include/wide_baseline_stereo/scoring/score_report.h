@@ -33,7 +33,8 @@ bool WriteCsv(const std::string& path, const std::vector<PairRecord>& records);
 std::string FormatJson(const std::vector<PairRecord>& records, const DatasetScore& dataset,
                        const ScdqemOptions& options, const ShardInfo& shard = {});
 bool WriteJson(const std::string& path, const std::vector<PairRecord>& records,
-               const DatasetScore& dataset, const ScdqemOptions& options, const ShardInfo& shard = {});
+               const DatasetScore& dataset, const ScdqemOptions& options,
+               const ShardInfo& shard = {});
 
 /// PNG line plot of AVDISC per pair with the mean and the +-H band.
 bool WriteAvdiscPlot(const std::string& path, const std::vector<PairRecord>& records,

@@ -77,13 +77,14 @@ bool WriteCsv(const std::string& path, const std::vector<PairRecord>& records) {
     const PairRecord& record = records[i];
     const PairScore& score = record.score;
     const CalibrationScore& c = score.calibration;
-    out << (record.index >= 0 ? record.index : static_cast<int>(i)) << "," << CsvField(record.source) << "," << CsvField(record.label) << ","
+    out << (record.index >= 0 ? record.index : static_cast<int>(i)) << ","
+        << CsvField(record.source) << "," << CsvField(record.label) << ","
         << JsonNumber(record.stamp_s) << "," << c.keypoints_left << "," << c.keypoints_right << ","
-        << c.matches << "," << c.matches_kept << ","
-        << (score.error.empty() ? field(c.avdisc) : "") << "," << (score.has_ground_truth ? 1 : 0)
-        << "," << field(Poa(score)) << "," << field(Cpl(score)) << ","
-        << score.ground_truth.occluded_pixels << "," << score.ground_truth.defined_pixels << ","
-        << score.ground_truth.matchable_pixels << "," << CsvField(score.error) << "\n";
+        << c.matches << "," << c.matches_kept << "," << (score.error.empty() ? field(c.avdisc) : "")
+        << "," << (score.has_ground_truth ? 1 : 0) << "," << field(Poa(score)) << ","
+        << field(Cpl(score)) << "," << score.ground_truth.occluded_pixels << ","
+        << score.ground_truth.defined_pixels << "," << score.ground_truth.matchable_pixels << ","
+        << CsvField(score.error) << "\n";
   }
   return static_cast<bool>(out);
 }
@@ -110,14 +111,17 @@ std::string FormatJson(const std::vector<PairRecord>& records, const DatasetScor
       << "    \"CPL\": " << JsonNumber(dataset.cpl) << ",\n"
       << "    \"detector\": " << JsonString(DetectorName(options.features.detector)) << ",\n"
       << "    \"H\": " << JsonNumber(options.h_threshold_px) << ",\n"
-      << "    \"occlusion_rule\": " << JsonString(OcclusionRuleName(options.occlusion_rule)) << ",\n"
+      << "    \"occlusion_rule\": " << JsonString(OcclusionRuleName(options.occlusion_rule))
+      << ",\n"
       << "    \"occlusion_tolerance_px\": " << JsonNumber(options.occlusion_tolerance_px) << ",\n"
       << "    \"cpl_reading\": " << JsonString(CplReadingName(options.cpl_reading)) << ",\n"
       << "    \"sdc_formula\": " << JsonString(SdcFormulaName(options.sdc_formula)) << ",\n"
       << "    \"ratio_test\": " << JsonNumber(options.features.ratio_test) << ",\n"
       << "    \"cross_check\": " << (options.features.cross_check ? "true" : "false") << "\n"
-      << "  },\n  \"shard\": {\"index\": " << shard.index << ", \"count\": " << shard.count << "},\n"
-      << "  \"partial\": {\"pairs\": " << partial.pairs << ", \"pairs_with_matches\": " << partial.pairs_with_matches
+      << "  },\n  \"shard\": {\"index\": " << shard.index << ", \"count\": " << shard.count
+      << "},\n"
+      << "  \"partial\": {\"pairs\": " << partial.pairs
+      << ", \"pairs_with_matches\": " << partial.pairs_with_matches
       << ", \"pairs_with_ground_truth\": " << partial.pairs_with_ground_truth
       << ", \"sum_avdisc\": " << exact(partial.sum_avdisc)
       << ", \"sum_avdisc_squares\": " << exact(partial.sum_avdisc_squares)
@@ -127,9 +131,10 @@ std::string FormatJson(const std::vector<PairRecord>& records, const DatasetScor
     const PairRecord& record = records[i];
     const PairScore& score = record.score;
     const CalibrationScore& c = score.calibration;
-    out << (i ? "," : "") << "\n    {\"index\": " << (record.index >= 0 ? record.index : static_cast<int>(i))
-        << ", \"source\": "
-        << JsonString(record.source) << ", \"label\": " << JsonString(record.label)
+    out << (i ? "," : "")
+        << "\n    {\"index\": " << (record.index >= 0 ? record.index : static_cast<int>(i))
+        << ", \"source\": " << JsonString(record.source)
+        << ", \"label\": " << JsonString(record.label)
         << ", \"stamp\": " << JsonNumber(record.stamp_s);
     if (!score.error.empty()) {
       out << ", \"error\": " << JsonString(score.error) << "}";
@@ -179,9 +184,11 @@ bool WriteAvdiscPlot(const std::string& path, const std::vector<PairRecord>& rec
   extent = std::min(extent, 1.1 * h_threshold_px);
   const int n = std::max<int>(1, static_cast<int>(records.size()) - 1);
   auto to_x = [&](double i) { return left + static_cast<int>(i * (width - left - right) / n); };
-  auto to_y = [&](double v) { return top + static_cast<int>((extent - v) / (2 * extent) * (plot_bottom - top)); };
-  const cv::Scalar axis(0, 0, 0), grid(210, 210, 210), line(200, 80, 0), mean(0, 0, 200), window(0, 150, 0),
-      bar(150, 150, 150);
+  auto to_y = [&](double v) {
+    return top + static_cast<int>((extent - v) / (2 * extent) * (plot_bottom - top));
+  };
+  const cv::Scalar axis(0, 0, 0), grid(210, 210, 210), line(200, 80, 0), mean(0, 0, 200),
+      window(0, 150, 0), bar(150, 150, 150);
   cv::rectangle(canvas, {left, top}, {width - right, plot_bottom}, axis, 1);
   for (int k = -2; k <= 2; ++k) {
     const double v = extent * k / 2.0;
@@ -205,33 +212,45 @@ bool WriteAvdiscPlot(const std::string& path, const std::vector<PairRecord>& rec
     }
     cv::circle(canvas, p, 3, line, cv::FILLED, cv::LINE_AA);
   }
-  cv::putText(canvas, "AVDISC per pair (px, y_left - y_right); red: mean " + Number(dataset.mean_avdisc, 3) +
-                          "  DCB " + Number(dataset.dcb, 3) + "  SDC " + Number(dataset.sdc, 3) + "; kept |dy| <= H = " +
-                          Number(h_threshold_px, 2) + " px" + (h_threshold_px <= extent ? " (green)" : ""),
+  cv::putText(canvas,
+              "AVDISC per pair (px, y_left - y_right); red: mean " +
+                  Number(dataset.mean_avdisc, 3) + "  DCB " + Number(dataset.dcb, 3) + "  SDC " +
+                  Number(dataset.sdc, 3) + "; kept |dy| <= H = " + Number(h_threshold_px, 2) +
+                  " px" + (h_threshold_px <= extent ? " (green)" : ""),
               {left, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.42, axis, 1, cv::LINE_AA);
   // The kept matches per pair, as bars.
   cv::rectangle(canvas, {left, bars_top}, {width - right, bars_bottom}, axis, 1);
-  const int bar_width = std::max(1, std::min(12, (width - left - right) / std::max<int>(1, records.size()) - 2));
+  const int bar_width =
+      std::max(1, std::min(12, (width - left - right) / std::max<int>(1, records.size()) - 2));
   for (size_t i = 0; i < records.size(); ++i) {
     const int kept = records[i].score.calibration.matches_kept;
-    const int x = to_x(static_cast<double>(i)), y = bars_bottom - kept * (bars_bottom - bars_top) / most_kept;
-    cv::rectangle(canvas, {x - bar_width / 2, y}, {x + bar_width / 2, bars_bottom}, bar, cv::FILLED);
+    const int x = to_x(static_cast<double>(i)),
+              y = bars_bottom - kept * (bars_bottom - bars_top) / most_kept;
+    cv::rectangle(canvas, {x - bar_width / 2, y}, {x + bar_width / 2, bars_bottom}, bar,
+                  cv::FILLED);
   }
-  cv::putText(canvas, "kept matches per pair (max " + std::to_string(most_kept) + ")", {left, bars_top - 6},
-              cv::FONT_HERSHEY_SIMPLEX, 0.42, axis, 1, cv::LINE_AA);
-  cv::putText(canvas, std::to_string(most_kept), {5, bars_top + 10}, cv::FONT_HERSHEY_SIMPLEX, 0.4, axis, 1);
+  cv::putText(canvas, "kept matches per pair (max " + std::to_string(most_kept) + ")",
+              {left, bars_top - 6}, cv::FONT_HERSHEY_SIMPLEX, 0.42, axis, 1, cv::LINE_AA);
+  cv::putText(canvas, std::to_string(most_kept), {5, bars_top + 10}, cv::FONT_HERSHEY_SIMPLEX, 0.4,
+              axis, 1);
   cv::putText(canvas, "0", {5, bars_bottom}, cv::FONT_HERSHEY_SIMPLEX, 0.4, axis, 1);
-  // Labels in two staggered rows, every k-th so that they do not overlap (about 12 characters each).
+  // Labels in two staggered rows, every k-th so that they do not overlap (about 12 characters
+  // each).
   const int label_px = 75, spacing = std::max(1, (width - left - right) / std::max(1, n));
   const int every = std::max(1, (2 * label_px + spacing - 1) / (2 * spacing));
   for (size_t i = 0; i < records.size(); i += every) {
     std::string label = records[i].label;
     if (label.size() > 12) label = label.substr(0, 11) + "~";
     const int row = static_cast<int>((i / every) % 2);
-    cv::putText(canvas, label, {to_x(static_cast<double>(i)) - 3 * static_cast<int>(label.size()), bars_bottom + 18 + 16 * row},
+    cv::putText(canvas, label,
+                {to_x(static_cast<double>(i)) - 3 * static_cast<int>(label.size()),
+                 bars_bottom + 18 + 16 * row},
                 cv::FONT_HERSHEY_SIMPLEX, 0.35, axis, 1, cv::LINE_AA);
   }
-  cv::putText(canvas, "pairs (" + std::to_string(records.size()) + ", by index" + (every > 1 ? "; every " + std::to_string(every) + "th labelled" : std::string()) + ")",
+  cv::putText(canvas,
+              "pairs (" + std::to_string(records.size()) + ", by index" +
+                  (every > 1 ? "; every " + std::to_string(every) + "th labelled" : std::string()) +
+                  ")",
               {width / 2 - 80, height - 12}, cv::FONT_HERSHEY_SIMPLEX, 0.45, axis, 1, cv::LINE_AA);
   try {
     return cv::imwrite(path, canvas);
