@@ -40,7 +40,7 @@ std::string LoadYamlSections(const std::string& path, const std::vector<YamlSect
 std::vector<OptionField> FlattenSections(const std::vector<YamlSection>& sections);
 
 /// Text of a number for JSON: up to 12 significant digits, `null` for NaN and infinity.
-std::string JsonNumber(double value);
+std::string JsonNumber(double value, int significant_digits = 12);
 /// A JSON string literal with quotes, backslashes and control characters escaped.
 std::string JsonString(const std::string& text);
 

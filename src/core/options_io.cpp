@@ -129,10 +129,10 @@ std::vector<OptionField> FlattenSections(const std::vector<YamlSection>& section
   return all;
 }
 
-std::string JsonNumber(double value) {
+std::string JsonNumber(double value, int significant_digits) {
   if (!std::isfinite(value)) return "null";
   std::ostringstream out;
-  out << std::setprecision(12) << value;
+  out << std::setprecision(significant_digits) << value;
   return out.str();
 }
 

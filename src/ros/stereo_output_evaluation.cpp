@@ -138,9 +138,7 @@ void OutputCollector::OnTf(const tf2_msgs::TFMessageConstPtr& message) {
     }
     std::lock_guard<std::mutex> lock(mutex_);
     PairOutputs& pair = pairs_[transform.header.stamp.toSec()];
-    pair.rectified_tf = true;
     pair.rectified_tf_parent = transform.header.frame_id;
-    pair.rectified_tf_child = child;
     pair.T_parent_rectified = tf2::transformToEigen(transform);
   }
 }
@@ -247,7 +245,7 @@ PairEvaluation EvaluatePair(const PairOutputs& outputs, const SimulatorTruth& tr
   if (outputs.cloud) {
     const std::vector<TriangulatedPoint> points = CloudPoints(*outputs.cloud);
     evaluation.points = static_cast<int>(points.size());
-    if (outputs.rectified_tf && outputs.left_info && !outputs.disparity.empty() &&
+    if (outputs.left_info && !outputs.disparity.empty() &&
         outputs.rectified_tf_parent == outputs.cloud->header.frame_id &&
         std::isfinite(outputs.disparity_T)) {
       // The cloud in the broadcast frame, projected with the published rectified camera.

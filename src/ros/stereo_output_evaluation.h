@@ -50,9 +50,8 @@ struct PairOutputs {
   cv::Mat left_rect, right_rect, disparity;  // disparity CV_32F with NaN undefined
   double disparity_f = NAN, disparity_T = NAN;  // DisparityImage's f (px) and T (m)
   sensor_msgs::CameraInfoConstPtr left_info;    // left/camera_info of the rectified view
-  // /tf's <camera>_rectified at the pair's stamp, in the cloud's frame, if it was broadcast.
-  bool rectified_tf = false;
-  std::string rectified_tf_parent, rectified_tf_child;
+  // /tf's <camera>_rectified at the pair's stamp, if it was broadcast ("" parent: it was not).
+  std::string rectified_tf_parent;
   Eigen::Isometry3d T_parent_rectified = Eigen::Isometry3d::Identity();
 };
 

@@ -542,11 +542,12 @@ void WideBaselineStereoNodelet::Publish(const PairJob& job, const PairResult& re
   rectified_header.stamp = stamp;
   rectified_header.frame_id = camera_frame + "_rectified";
   const bool rectified = !result.left_rect.empty();
+  // The left rectified optical frame in odom, through the pose the pair was formed with: where
+  // the rectified images, the disparity and the cloud's points come from.
+  const Eigen::Isometry3d T_odom_rectified =
+      job.earlier.T_odom_camera * result.rectification.T_cam0_left_rectified;
   if (rectified && interface_.publish_rectified_tf) {
-    // Where the rectified images, the disparity and their camera_info sit: the left rectified
-    // optical frame, through the pose the pair was formed with (as the cloud), at the pair's stamp.
-    geometry_msgs::TransformStamped transform = tf2::eigenToTransform(
-        job.earlier.T_odom_camera * result.rectification.T_cam0_left_rectified);
+    geometry_msgs::TransformStamped transform = tf2::eigenToTransform(T_odom_rectified);
     transform.header.stamp = stamp;
     transform.header.frame_id = interface_.odom_frame;
     transform.child_frame_id = rectified_header.frame_id;
@@ -590,9 +591,6 @@ void WideBaselineStereoNodelet::Publish(const PairJob& job, const PairResult& re
   }
   if (result.ok && points_publisher_.getNumSubscribers() > 0 && !result.left_rect.empty() &&
       !disparity.empty()) {
-    // Left rectified optical frame -> odometry frame, through the pose the pair was formed with.
-    const Eigen::Isometry3d T_odom_points =
-        job.earlier.T_odom_camera * result.rectification.T_cam0_left_rectified;
     sensor_msgs::PointCloud2 cloud;
     cloud.header.stamp = stamp;
     cloud.header.frame_id = interface_.odom_frame;
@@ -610,7 +608,7 @@ void WideBaselineStereoNodelet::Publish(const PairJob& job, const PairResult& re
         intensity(cloud, "intensity"), range(cloud, "range"), range_std(cloud, "range_std"),
         range_std_matching(cloud, "range_std_matching");
     for (const TriangulatedPoint& point : result.points) {
-      const Eigen::Vector3d p = T_odom_points * Eigen::Vector3d(point.x, point.y, point.z);
+      const Eigen::Vector3d p = T_odom_rectified * Eigen::Vector3d(point.x, point.y, point.z);
       *x = static_cast<float>(p.x());
       *y = static_cast<float>(p.y());
       *z = static_cast<float>(p.z());

@@ -93,11 +93,8 @@ std::string FormatJson(const std::vector<PairRecord>& records, const DatasetScor
                        const ScdqemOptions& options, const ShardInfo& shard) {
   ScorePartial partial;
   for (const PairRecord& record : records) partial.Add(record.score);
-  auto exact = [](double value) {  // the sums round-trip: merged shards equal one run to 1e-15
-    std::ostringstream text;
-    text << std::setprecision(17) << value;
-    return text.str();
-  };
+  // 17 digits: the sums round-trip, so merged shards equal one run to 1e-15.
+  auto exact = [](double value) { return JsonNumber(value, 17); };
   std::ostringstream out;
   out << "{\n  \"dataset\": {\n"
       << "    \"pairs\": " << dataset.pairs << ",\n"

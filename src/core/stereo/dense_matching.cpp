@@ -836,61 +836,28 @@ int RemoveSpeckles(cv::Mat* disparity, int max_size, double max_difference) {
     }
   }
   if (!(low <= high)) return 0;  // nothing estimated
-  if ((high - low) * 16 < 32000 && max_difference * 16 < 32000) {
-    // OpenCV's filterSpeckles on 1/16 px fixed point (as StereoSGBM): regions of at most
-    // max_size - 1 px whose neighbours differ by at most max_difference (to 1/16 px); -1 = none.
-    cv::Mat fixed_point(disparity->size(), CV_16S);
-    for (int y = 0; y < disparity->rows; ++y) {
-      const float* d = disparity->ptr<float>(y);
-      int16_t* f = fixed_point.ptr<int16_t>(y);
-      for (int x = 0; x < disparity->cols; ++x) {
-        f[x] = d[x] == d[x] ? static_cast<int16_t>(std::lround((d[x] - low) * 16)) : -1;
-      }
+  // OpenCV's filterSpeckles (as StereoSGBM) on fixed point: 1/16 px, coarser only where the
+  // disparities span more than int16 holds at that step. Regions of at most max_size - 1 px whose
+  // neighbours differ by at most max_difference (to the step); -1 = none.
+  const double steps_per_px = std::min(16.0, 32000.0 / std::max(1.0, static_cast<double>(high - low)));
+  cv::Mat fixed_point(disparity->size(), CV_16S);
+  for (int y = 0; y < disparity->rows; ++y) {
+    const float* d = disparity->ptr<float>(y);
+    int16_t* f = fixed_point.ptr<int16_t>(y);
+    for (int x = 0; x < disparity->cols; ++x) {
+      f[x] = d[x] == d[x] ? static_cast<int16_t>(std::lround((d[x] - low) * steps_per_px)) : -1;
     }
-    cv::filterSpeckles(fixed_point, -1, max_size - 1, std::floor(max_difference * 16));
-    int removed = 0;
-    for (int y = 0; y < disparity->rows; ++y) {
-      float* d = disparity->ptr<float>(y);
-      const int16_t* f = fixed_point.ptr<int16_t>(y);
-      for (int x = 0; x < disparity->cols; ++x) {
-        if (f[x] < 0 && d[x] == d[x]) {
-          d[x] = kNaN;
-          ++removed;
-        }
-      }
-    }
-    return removed;
   }
-  const int rows = disparity->rows, cols = disparity->cols;
-  std::vector<int> label(static_cast<size_t>(rows) * cols, -1);
-  std::vector<int> stack, region;
-  int removed = 0, next = 0;
-  for (int start = 0; start < rows * cols; ++start) {
-    const float value = disparity->at<float>(start / cols, start % cols);
-    if (label[start] >= 0 || !std::isfinite(value)) continue;
-    region.clear();
-    stack.assign(1, start);
-    label[start] = next;
-    while (!stack.empty()) {
-      const int i = stack.back();
-      stack.pop_back();
-      region.push_back(i);
-      const int y = i / cols, x = i % cols;
-      const float here = disparity->at<float>(y, x);
-      const int neighbours[4][2] = {{x - 1, y}, {x + 1, y}, {x, y - 1}, {x, y + 1}};
-      for (const auto& n : neighbours) {
-        if (n[0] < 0 || n[1] < 0 || n[0] >= cols || n[1] >= rows) continue;
-        const int j = n[1] * cols + n[0];
-        const float there = disparity->at<float>(n[1], n[0]);
-        if (label[j] >= 0 || !std::isfinite(there) || std::abs(there - here) > max_difference) continue;
-        label[j] = next;
-        stack.push_back(j);
+  cv::filterSpeckles(fixed_point, -1, max_size - 1, std::floor(max_difference * steps_per_px));
+  int removed = 0;
+  for (int y = 0; y < disparity->rows; ++y) {
+    float* d = disparity->ptr<float>(y);
+    const int16_t* f = fixed_point.ptr<int16_t>(y);
+    for (int x = 0; x < disparity->cols; ++x) {
+      if (f[x] < 0 && d[x] == d[x]) {
+        d[x] = kNaN;
+        ++removed;
       }
-    }
-    ++next;
-    if (static_cast<int>(region.size()) < max_size) {
-      for (int i : region) disparity->at<float>(i / cols, i % cols) = kNaN;
-      removed += static_cast<int>(region.size());
     }
   }
   return removed;
@@ -923,18 +890,16 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
     const auto match = options.algorithm == "ml" ? MaximumLikelihood : SemiGlobalMaximumLikelihood;
     result = match(left_filtered, right_filtered, options);
     if (!result.error.empty()) return result;
+    // The window the sub-pixel fit and sigma_d come from.
+    const int fit_radius =
+        options.algorithm == "ml" ? options.window_radius_px : options.sgm_subpixel_radius_px;
     if (options.subpixel_iterations > 0) {
-      RefineSubpixel(
-          left_filtered, right_filtered,
-          options.algorithm == "ml" ? options.window_radius_px : options.sgm_subpixel_radius_px,
-          options.subpixel_iterations, &result.disparity);
+      RefineSubpixel(left_filtered, right_filtered, fit_radius, options.subpixel_iterations,
+                     &result.disparity);
     }
     result.pruned_speckle =
         RemoveSpeckles(&result.disparity, options.speckle_window_px, options.speckle_range_px);
-    AddSlantUncertainty(
-        result.disparity,
-        options.algorithm == "ml" ? options.window_radius_px : options.sgm_subpixel_radius_px,
-        options.sigma_slant_factor, &result.sigma);
+    AddSlantUncertainty(result.disparity, fit_radius, options.sigma_slant_factor, &result.sigma);
     result.sigma.setTo(kNaN, ~(result.disparity == result.disparity));
   } else {
     result = OpenCvMatcher(left, right, options);
