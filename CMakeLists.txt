@@ -75,6 +75,7 @@ add_library(wide_baseline_stereo_stereo
   src/core/stereo/rectification.cpp
   src/core/stereo/triangulation.cpp
   src/core/stereo/pair_pipeline.cpp
+  src/core/stereo/surveyed_depth.cpp
   src/core/stereo/frame_buffer.cpp)
 target_include_directories(wide_baseline_stereo_stereo SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
 # The ml_sgm kernel again for AVX2, chosen at run time (x86 only; the baseline build serves the rest).
@@ -90,7 +91,8 @@ target_link_libraries(wide_baseline_stereo_stereo PUBLIC wide_baseline_stereo_co
 add_library(wide_baseline_stereo_simulation
   src/core/simulation/terrain_world.cpp
   src/core/simulation/terrain_render.cpp
-  src/core/simulation/rover_path.cpp)
+  src/core/simulation/rover_path.cpp
+  src/core/simulation/image_sequence.cpp)
 target_link_libraries(wide_baseline_stereo_simulation PUBLIC wide_baseline_stereo_common ${OpenCV_LIBS}
   Eigen3::Eigen)
 
@@ -107,6 +109,7 @@ add_library(wide_baseline_stereo_ros
   src/ros/bag_scoring.cpp
   src/ros/score_messages.cpp
   src/ros/dataset_bag_writer.cpp
+  src/ros/rover_bag_writer.cpp
   src/ros/ros_parameters.cpp
   src/ros/stereo_output_evaluation.cpp)
 target_include_directories(wide_baseline_stereo_ros PUBLIC src/ros)
@@ -123,6 +126,7 @@ target_link_libraries(wide_baseline_stereo_nodelet wide_baseline_stereo_ros)
 set(WBS_ROS_TOOLS scdqem_scorer:src/ros/scdqem_scorer_main.cpp
   dataset_to_bag:src/ros/dataset_to_bag_main.cpp
   terrain_simulator:src/ros/terrain_simulator_main.cpp
+  sequence_to_bag:src/ros/sequence_to_bag_main.cpp
   wide_baseline_pair:src/ros/wide_baseline_pair_main.cpp
   wide_baseline_stereo_node:src/ros/wide_baseline_stereo_node.cpp
   demo_summary:src/ros/demo_summary_main.cpp)
@@ -185,7 +189,8 @@ if(CATKIN_ENABLE_TESTING)
     test/test_surf.cpp test/test_scdqem.cpp test/test_dataset_io.cpp
     test/test_stamp_pairing.cpp test/test_options.cpp test/test_terrain_simulator.cpp
     test/test_motion_refinement.cpp test/test_dense_matching.cpp test/test_rectification.cpp
-    test/test_triangulation.cpp test/test_pair_pipeline.cpp test/gtest_main.cpp)
+    test/test_triangulation.cpp test/test_pair_pipeline.cpp test/test_image_sequence.cpp
+    test/gtest_main.cpp)
   target_link_libraries(test_core wide_baseline_stereo_core)
   target_compile_definitions(test_core PRIVATE
     WBS_FIXTURES="${WBS_FIXTURES}" WBS_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config"
@@ -204,9 +209,10 @@ if(CATKIN_ENABLE_TESTING)
   # Bags through the ROS adapter, no roscore: conversion, bad messages, real-data regression.
   catkin_add_gtest(test_bag_scoring test/test_bag_scoring.cpp test/test_ros_conversions.cpp test/gtest_main.cpp)
   target_link_libraries(test_bag_scoring wide_baseline_stereo_ros)
-  add_dependencies(test_bag_scoring terrain_simulator wide_baseline_pair)
+  add_dependencies(test_bag_scoring terrain_simulator wide_baseline_pair sequence_to_bag)
   target_compile_definitions(test_bag_scoring PRIVATE
     WBS_SIMULATOR="$<TARGET_FILE:terrain_simulator>" WBS_PAIR_TOOL="$<TARGET_FILE:wide_baseline_pair>"
+    WBS_SEQUENCE_TOOL="$<TARGET_FILE:sequence_to_bag>"
     WBS_FIXTURES="${WBS_FIXTURES}" WBS_SHARED_DATA="${WBS_SHARED_DATA}"
     WBS_TEST_OUT="${WBS_TEST_OUT}" WBS_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config")
 
@@ -255,6 +261,21 @@ if(CATKIN_ENABLE_TESTING)
   # The same pair with the simulator's gyro as the rotation prior.
   add_rostest(test/nodelet_desert_ridge_imu.test ARGS bag:=${WBS_TEST_OUT}/desert_ridge.bag
     DEPENDENCIES test_nodelet_e2e wbs_desert_ridge_bag wide_baseline_stereo_nodelet)
+  # A real sequence (issue 16): Herz-Jesu-P8 through sequence_to_bag, where ../shared/data has it.
+  set(WBS_HERZJESU ${WBS_SHARED_DATA}/strecha-herzjesu-P8)
+  if(IS_DIRECTORY ${WBS_HERZJESU})
+    set(bag ${WBS_TEST_OUT}/herzjesu.bag)
+    add_custom_command(OUTPUT ${bag}
+      COMMAND sequence_to_bag --format strecha ${WBS_HERZJESU}/images ${WBS_HERZJESU}/gt_dense_cameras ${bag}
+      DEPENDS sequence_to_bag
+      COMMENT "Importing Herz-Jesu-P8 into ${bag}")
+    add_custom_target(wbs_herzjesu_bag DEPENDS ${bag})
+    add_dependencies(tests wbs_herzjesu_bag)
+    add_rostest(test/nodelet_herzjesu.test ARGS bag:=${bag}
+      DEPENDENCIES test_nodelet_e2e wbs_herzjesu_bag wide_baseline_stereo_nodelet)
+  else()
+    message(STATUS "${WBS_HERZJESU} is absent: the Herz-Jesu rostest is not registered")
+  endif()
   foreach(test_node test_nodelet_e2e test_nodelet_bad_input test_nodelet_soak test_nodelet_reload)
     add_executable(${test_node} EXCLUDE_FROM_ALL test/${test_node}.cpp)
     target_include_directories(${test_node} SYSTEM PRIVATE ${GTEST_INCLUDE_DIRS})

@@ -9,8 +9,10 @@
 #include "test_images.h"
 
 #include <gtest/gtest.h>
-#include "wide_baseline_stereo/stereo/motion_refinement.h"
+#include "wide_baseline_stereo/simulation/image_sequence.h"
 #include "wide_baseline_stereo/simulation/terrain_simulator.h"
+#include "wide_baseline_stereo/stereo/motion_refinement.h"
+#include "wide_baseline_stereo/stereo/pair_pipeline.h"
 
 #include <camera_calibration_parsers/parse.h>
 #include <geometry_msgs/PoseStamped.h>
@@ -19,6 +21,8 @@
 #include <rosbag/view.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/image_encodings.h>
+#include <tf2_eigen/tf2_eigen.h>
+#include <tf2_msgs/TFMessage.h>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -380,6 +384,95 @@ TEST(TerrainSimulatorBag, WritesEveryTopicWithMatchingStamps) {
                          "--camera.supersampling 9 2> /dev/null").c_str()), 0);
 }
 
+// sequence_to_bag on a small Strecha-format folder: the simulator's topics, the intrinsics
+// scaled to --width, odometry at 50 Hz that (without drift) places the camera on its truth.
+TEST(SequenceToBag, ImportsAStrechaFolderOnTheSimulatorsTopics) {
+  const std::string dir = OutPath("sequence_strecha");
+  fs::remove_all(dir);
+  fs::create_directories(dir + "/images");
+  fs::create_directories(dir + "/cameras");
+  std::vector<Eigen::Isometry3d> truth;
+  for (int i = 0; i < 3; ++i) {
+    cv::Mat image(100, 200, CV_8UC3);
+    cv::randu(image, 0, 255);
+    const std::string name = "img" + std::to_string(i) + ".png";
+    cv::imwrite(dir + "/images/" + name, image);
+    Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+    pose.linear() = Eigen::AngleAxisd(0.05 * i, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    pose.translation() = Eigen::Vector3d(0.8 * i, 0.1 * i, 0.0);
+    truth.push_back(pose);
+    // Intrinsics for 400x200 images: the tool scales them to the 200x100 files, then to --width.
+    std::ofstream(dir + "/cameras/" + name + ".camera")
+        << std::setprecision(17) << "400 0 199.5\n0 400 99.5\n0 0 1\n0 0 0\n"
+        << pose.rotation() << "\n"
+        << pose.translation().transpose() << "\n400 200\n";
+  }
+  const std::string tool = std::string(WBS_SEQUENCE_TOOL);
+  const std::string command =
+      tool + " --format strecha " + dir + "/images " + dir + "/cameras " + dir +
+      "/out.bag --width 100 --rate-hz 2 --odometry-drift 0,0,0,0 > /dev/null";
+  ASSERT_EQ(std::system(command.c_str()), 0) << command;
+  rosbag::Bag bag(dir + "/out.bag", rosbag::bagmode::Read);
+  std::map<std::string, int> counts;
+  std::vector<nav_msgs::Odometry> odometry;
+  std::vector<geometry_msgs::PoseStamped> poses;
+  Eigen::Isometry3d base_from_camera = Eigen::Isometry3d::Identity();
+  for (const rosbag::MessageInstance& message : rosbag::View(bag)) {
+    ++counts[message.getTopic()];
+    if (auto image = message.instantiate<sensor_msgs::Image>()) {
+      EXPECT_EQ(image->encoding, "mono8");
+      EXPECT_EQ(image->width, 100u);
+      EXPECT_EQ(image->height, 50u);
+      EXPECT_EQ(image->header.frame_id, "mast_camera_optical_frame");
+    }
+    if (auto info = message.instantiate<sensor_msgs::CameraInfo>()) {
+      EXPECT_DOUBLE_EQ(info->K[0], 100.0);  // 400 px at 400 wide, 100 px at 100 wide
+      EXPECT_DOUBLE_EQ(info->K[2], 49.5);
+      EXPECT_DOUBLE_EQ(info->K[5], 24.5);
+    }
+    if (auto odom = message.instantiate<nav_msgs::Odometry>()) odometry.push_back(*odom);
+    if (auto pose = message.instantiate<geometry_msgs::PoseStamped>()) poses.push_back(*pose);
+    if (auto tf = message.instantiate<tf2_msgs::TFMessage>();
+        tf && message.getTopic() == "/tf_static") {
+      base_from_camera = tf2::transformToEigen(tf->transforms.at(0));
+      EXPECT_EQ(tf->transforms[0].child_frame_id, "mast_camera_optical_frame");
+    }
+  }
+  EXPECT_EQ(counts["/mast_camera/image_raw"], 3);
+  EXPECT_EQ(counts["/mast_camera/camera_info"], 3);
+  EXPECT_EQ(counts["/tf_static"], 1);
+  EXPECT_EQ(counts["/odom"], 51);  // 1000 to 1001 s at 50 Hz
+  EXPECT_EQ(counts["/tf"], counts["/odom"]);
+  ASSERT_EQ(poses.size(), 3u);
+  for (size_t i = 0; i < poses.size(); ++i) {
+    EXPECT_DOUBLE_EQ(poses[i].header.stamp.toSec(), 1000.0 + 0.5 * i);
+    Eigen::Isometry3d world_from_camera;
+    tf2::fromMsg(poses[i].pose, world_from_camera);
+    EXPECT_TRUE(world_from_camera.isApprox(truth[i], 1e-9));
+    // The odometry at the frame's stamp, through the mount, is the camera (odom = world at the
+    // start).
+    const auto at =
+        std::find_if(odometry.begin(), odometry.end(), [&](const nav_msgs::Odometry& odom) {
+          return std::abs(odom.header.stamp.toSec() - poses[i].header.stamp.toSec()) < 1e-6;
+        });
+    ASSERT_NE(at, odometry.end());
+    Eigen::Isometry3d odom_from_base;
+    tf2::fromMsg(at->pose.pose, odom_from_base);
+    EXPECT_TRUE((odom_from_base * base_from_camera).isApprox(truth[i], 1e-6));
+  }
+  // Bad input: a missing pose file is named, and the exit status is 2.
+  fs::remove(dir + "/cameras/img1.png.camera");
+  const std::string bad = tool + " --format strecha " + dir + "/images " + dir + "/cameras " + dir +
+                          "/bad.bag 2> " + dir + "/stderr.txt";
+  EXPECT_EQ(WEXITSTATUS(std::system(bad.c_str())), 2);
+  std::stringstream stderr_text;
+  stderr_text << std::ifstream(dir + "/stderr.txt").rdbuf();
+  EXPECT_NE(stderr_text.str().find("img1.png.camera"), std::string::npos) << stderr_text.str();
+  EXPECT_EQ(WEXITSTATUS(std::system(
+                (tool + " --format tum a b c.bag --odometry-drift 1,2 2> /dev/null").c_str())),
+            2);
+}
+
 TEST(WideBaselinePairTool, RefinesASimulatedPairFromFiles) {
   // Two mars_yard frames 0.8 m apart, written by the simulator as PNG with their true poses.
   const std::string dir = OutPath("pair_tool");
@@ -448,44 +541,6 @@ TEST(WideBaselinePairTool, RefinesASimulatedPairFromFiles) {
 // ---- Real images with surveyed cameras: does range_sigma cover the truth? ----
 
 namespace {
-
-// Depth of SIFT matches triangulated with the surveyed cameras (camera 0's frame), kept where
-// both reprojection errors are below 0.5 px: the truth that the Herz-Jesu set gives.
-std::vector<Eigen::Vector3d> SurveyedPoints(const cv::Mat& a, const cv::Mat& b,
-                                            const Eigen::Matrix3d& K,
-                                            const Eigen::Isometry3d& truth_T_cam0_cam1) {
-  cv::Ptr<cv::SIFT> sift = cv::SIFT::create(4000);
-  std::vector<cv::KeyPoint> ka, kb;
-  cv::Mat da, db;
-  sift->detectAndCompute(a, cv::noArray(), ka, da);
-  sift->detectAndCompute(b, cv::noArray(), kb, db);
-  std::vector<std::vector<cv::DMatch>> knn;
-  cv::BFMatcher(cv::NORM_L2).knnMatch(da, db, knn, 2);
-  const Eigen::Isometry3d cam1_from_cam0 = truth_T_cam0_cam1.inverse();
-  auto project = [&K](const Eigen::Vector3d& p) {
-    return Eigen::Vector2d((K * p / p.z()).head<2>());
-  };
-  std::vector<Eigen::Vector3d> points;
-  for (const auto& pair : knn) {
-    if (pair.size() < 2 || pair[0].distance > 0.8f * pair[1].distance) continue;
-    const cv::Point2f pa = ka[pair[0].queryIdx].pt, pb = kb[pair[0].trainIdx].pt;
-    const Eigen::Vector2d xa(pa.x, pa.y), xb(pb.x, pb.y);
-    // Midpoint of the two rays (camera 0's frame).
-    const Eigen::Vector3d ra = K.inverse() * Eigen::Vector3d(pa.x, pa.y, 1.0);
-    const Eigen::Vector3d rb =
-        truth_T_cam0_cam1.linear() * (K.inverse() * Eigen::Vector3d(pb.x, pb.y, 1.0));
-    const Eigen::Vector3d cb = truth_T_cam0_cam1.translation();
-    Eigen::Matrix2d A;
-    A << ra.dot(ra), -ra.dot(rb), ra.dot(rb), -rb.dot(rb);
-    const Eigen::Vector2d s = A.inverse() * Eigen::Vector2d(ra.dot(cb), rb.dot(cb));
-    if (!(s.x() > 0 && s.y() > 0)) continue;
-    const Eigen::Vector3d p = 0.5 * (s.x() * ra + cb + s.y() * rb);
-    const Eigen::Vector3d in_b = cam1_from_cam0 * p;
-    if (p.z() <= 0 || in_b.z() <= 0) continue;
-    if ((project(p) - xa).norm() < 0.5 && (project(in_b) - xb).norm() < 0.5) points.push_back(p);
-  }
-  return points;
-}
 
 // A pose block {"rotation": [qx, qy, qz, qw], "translation": [x, y, z]} after `key` in `text`.
 bool PoseAfter(const std::string& text, const std::string& key, Eigen::Isometry3d* pose) {
@@ -581,8 +636,9 @@ TEST(RealDataUncertainty, HerzJesuRangeStdCoversTheSurveyedDepth) {
     ASSERT_FALSE(disparity.empty() || range_std.empty());
     int pair_total = 0, pair_within_1 = 0, pair_within_3 = 0;
     std::vector<double> relative;
-    for (const Eigen::Vector3d& p0 : SurveyedPoints(a, b, K, truth)) {
-      const Eigen::Vector3d p = T_cam0_left_rectified.inverse() * p0;  // the left rectified frame
+    for (const wbs::SurveyedPoint& surveyed : wbs::SurveyedPoints(a, b, K, truth)) {
+      const Eigen::Vector3d p =
+          T_cam0_left_rectified.inverse() * surveyed.position;  // the left rectified frame
       if (p.z() <= 0) continue;
       const int u = static_cast<int>(std::lround(f * p.x() / p.z() + cx)),
                 v = static_cast<int>(std::lround(f * p.y() / p.z() + cy));

@@ -119,19 +119,29 @@ const NodeletRun& CollectedRun() {
 TEST(EndToEnd, MotionPointsAndRangeWithinBounds) {
   const NodeletRun& run = CollectedRun();
   ASSERT_GE(static_cast<double>(run.pairs.size()), Param("min_pairs", 1));
+  int failed = 0;
   for (size_t i = 0; i < run.pairs.size(); ++i) {
     const wbs::PairEvaluation& pair = run.pairs[i];
     const wbs::PairEvaluation& band = run.band_pairs[i];
     SCOPED_TRACE("pair ending at " + std::to_string(pair.later_stamp_s));
-    ASSERT_TRUE(pair.ok) << pair.failure;
+    // The motion is refined before rectification can refuse a pair: checked either way.
     EXPECT_LT(pair.rotation_error_deg, Param("max_rotation_error_deg", 0.3));
     EXPECT_LT(pair.direction_error_deg, Param("max_direction_error_deg", 2.0));
     // With imu.enabled the prior's rotation is the gyro's: it must be far better than odometry's.
     if (Param("max_prior_rotation_error_deg", -1) > 0) {
       EXPECT_LT(pair.prior_rotation_error_deg, Param("max_prior_rotation_error_deg", -1));
     }
+    // A real sequence may hold pairs that cannot be rectified (motion along the view): they
+    // must say why, and no more of them than max_failed_pairs.
+    if (!pair.ok) {
+      ++failed;
+      EXPECT_FALSE(pair.failure.empty());
+      std::cout << "pair ending at " << pair.later_stamp_s << " refused: " << pair.failure << "\n";
+      continue;
+    }
     EXPECT_GE(pair.points, Param("min_points", 50000));
-    ASSERT_GT(pair.depth.compared, pair.points / 2);
+    // Dense truth (the simulator) covers most points; surveyed truth (real sequences) a few.
+    ASSERT_GT(pair.depth.compared, Param("min_compared_fraction", 0.5) * pair.points);
     EXPECT_LT(pair.depth.median_abs_relative, Param("max_depth_error_relative", 0.05));
     EXPECT_GT(pair.depth.within_5_percent, Param("min_within_5_percent", 0.8));
     // The broadcast <camera>_rectified frame places the cloud on the published disparity.
@@ -142,6 +152,7 @@ TEST(EndToEnd, MotionPointsAndRangeWithinBounds) {
     EXPECT_LT(band.depth.median_abs_relative, Param("max_band_depth_error_relative", 0.05));
     EXPECT_GT(band.depth.within_5_percent, Param("min_band_within_5_percent", 0.8));
   }
+  EXPECT_LE(failed, Param("max_failed_pairs", 0)) << "pairs without a cloud";
 }
 
 // The image-based error per distance band: the cloud rescaled to the true baseline length, so
@@ -153,6 +164,7 @@ TEST(EndToEnd, RangePerDistanceBandWithinBounds) {
   const double min_points = Param("band_min_points_checked", 2000);
   int checked = 0;
   for (const wbs::PairEvaluation& pair : run.pairs) {
+    if (!pair.ok) continue;  // counted by MotionPointsAndRangeWithinBounds
     SCOPED_TRACE("pair ending at " + std::to_string(pair.later_stamp_s));
     ASSERT_EQ(pair.depth_true_length.bands.size(), max_median.size());
     for (size_t b = 0; b < max_median.size(); ++b) {
@@ -176,12 +188,16 @@ TEST(EndToEnd, RangePerDistanceBandWithinBounds) {
 TEST(EndToEnd, RangeStdCoversTheTruth) {
   const NodeletRun& run = CollectedRun();
   ASSERT_FALSE(run.pairs.empty());
+  int checked = 0;
   for (const wbs::PairEvaluation& pair : run.pairs) {
+    if (!pair.ok) continue;
+    ++checked;
     SCOPED_TRACE("pair ending at " + std::to_string(pair.later_stamp_s));
     ASSERT_GT(pair.depth.compared, 0);
     EXPECT_GE(pair.depth.within_3_sigma, Param("min_within_3_sigma", 0.9));
     EXPECT_LE(pair.depth.beyond_5_sigma, Param("max_beyond_5_sigma", 0.02));
   }
+  EXPECT_GT(checked, 0);
 }
 
 // The simulator's odometry states a constant position covariance, which does not grow between
@@ -191,6 +207,7 @@ TEST(EndToEnd, BaselineStdComesFromTheFractionWhereTheOdometryCovarianceDoesNotG
   const NodeletRun& run = CollectedRun();
   ASSERT_FALSE(run.outputs.empty());
   for (const auto& [stamp, pair] : run.outputs) {
+    if (!pair.motion.ok) continue;
     SCOPED_TRACE("pair at " + std::to_string(stamp));
     EXPECT_FALSE(pair.motion.baseline_std_from_odometry);
     EXPECT_NEAR(pair.motion.baseline_std_m, 0.03 * pair.motion.baseline_m, 1e-9);
@@ -224,7 +241,9 @@ TEST(EndToEnd, PublishedRectifiedPairsScoreThroughTheOfflineScorer) {
   options.topics.occlusion_mask = "";
   wbs::BagScoringRun scored;
   ASSERT_TRUE(wbs::ScoreBag(bag_path, options, wbs::ScdqemOptions(), &scored));
-  ASSERT_EQ(scored.records.size(), run.pairs.size());
+  const auto ok = std::count_if(run.pairs.begin(), run.pairs.end(),
+                                [](const wbs::PairEvaluation& pair) { return pair.ok; });
+  ASSERT_EQ(static_cast<long>(scored.records.size()), static_cast<long>(ok));
   std::vector<wbs::PairScore> scores;
   for (const wbs::PairRecord& record : scored.records) scores.push_back(record.score);
   const wbs::DatasetScore dataset = wbs::AggregateScores(scores, wbs::ScdqemOptions());

@@ -52,6 +52,8 @@ std::string SimulatorTruth::Load(const std::string& bag_path) {
         have_camera = true;
       }
     }
+    has_dense_depth_ =
+        rosbag::View(bag, rosbag::TopicQuery(std::string("/ground_truth/depth"))).size() > 0;
     if (poses_.empty() || !have_camera) {
       return bag_path + ": no /ground_truth/camera_pose or /mast_camera/camera_info (not a simulator bag?)";
     }
@@ -83,6 +85,37 @@ std::string SimulatorTruth::Depth(double stamp_s, cv::Mat* depth) const {
     return path_ + ": " + exception.what();
   }
   return path_ + ": no ground_truth/depth at " + std::to_string(stamp_s) + " s";
+}
+
+std::string SimulatorTruth::SurveyedDepth(double stamp_s, double other_stamp_s,
+                                          cv::Mat* depth) const {
+  Eigen::Isometry3d world_a, world_b;
+  if (!Pose(stamp_s, &world_a) || !Pose(other_stamp_s, &world_b))
+    return path_ + ": no ground_truth/camera_pose at " + std::to_string(stamp_s) + " or " +
+           std::to_string(other_stamp_s) + " s";
+  std::map<double, cv::Mat> images;
+  try {
+    rosbag::Bag bag(path_, rosbag::bagmode::Read);
+    for (double stamp : {stamp_s, other_stamp_s}) {
+      rosbag::View view(bag, rosbag::TopicQuery(std::string("/mast_camera/image_raw")),
+                        ros::Time(stamp) - ros::Duration(1e-3),
+                        ros::Time(stamp) + ros::Duration(1e-3));
+      for (const rosbag::MessageInstance& message : view) {
+        const auto image = message.instantiate<sensor_msgs::Image>();
+        std::string error;
+        if (image && !ImageToGray8(*image, &images[stamp], &error)) return path_ + ": " + error;
+      }
+    }
+  } catch (const std::exception& exception) {
+    return path_ + ": " + exception.what();
+  }
+  if (images[stamp_s].empty() || images[other_stamp_s].empty())
+    return path_ + ": no mast_camera/image_raw at " + std::to_string(stamp_s) + " or " +
+           std::to_string(other_stamp_s) + " s";
+  const std::vector<SurveyedPoint> points = SurveyedPoints(
+      images[stamp_s], images[other_stamp_s], camera_.K(), world_a.inverse() * world_b);
+  *depth = SparseDepthImage(points, images[stamp_s].size());
+  return "";
 }
 
 OutputCollector::OutputCollector(ros::NodeHandle& node, const std::string& ns) {
@@ -269,8 +302,14 @@ PairEvaluation EvaluatePair(const PairOutputs& outputs, const SimulatorTruth& tr
     // the comparison measures stereo, not odometry drift.
     const bool left_is_later = motion.views_swapped;
     const Eigen::Isometry3d odom_from_left = FromPose(left_is_later ? motion.camera1_in_odom : motion.camera0_in_odom);
+    const double left_stamp = left_is_later ? evaluation.later_stamp_s : evaluation.earlier_stamp_s;
+    const double right_stamp =
+        left_is_later ? evaluation.earlier_stamp_s : evaluation.later_stamp_s;
     cv::Mat depth;
-    if (truth.Depth(left_is_later ? evaluation.later_stamp_s : evaluation.earlier_stamp_s, &depth).empty()) {
+    const std::string no_depth = truth.has_dense_depth()
+                                     ? truth.Depth(left_stamp, &depth)
+                                     : truth.SurveyedDepth(left_stamp, right_stamp, &depth);
+    if (no_depth.empty()) {
       evaluation.depth =
           CompareToTruthDepth(points, odom_from_left.inverse(), truth.camera(), depth, min_truth_depth_m,
                               max_truth_depth_m);

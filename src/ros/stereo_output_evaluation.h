@@ -33,6 +33,11 @@ class SimulatorTruth {
   bool Pose(double stamp_s, Eigen::Isometry3d* world_from_camera) const;
   /// The ground_truth/depth image at `stamp_s` (read from the bag on demand), CV_32F metres.
   std::string Depth(double stamp_s, cv::Mat* depth) const;
+  /// Real sequences (sequence_to_bag) have surveyed poses and no depth images: SurveyedPoints of
+  /// the raw images at `stamp_s` and `other_stamp_s` with the true cameras, as a sparse depth
+  /// image of the view at `stamp_s`.
+  std::string SurveyedDepth(double stamp_s, double other_stamp_s, cv::Mat* depth) const;
+  bool has_dense_depth() const { return has_dense_depth_; }
   const PinholeCamera& camera() const { return camera_; }
   double last_image_stamp_s() const { return last_image_stamp_s_; }
   size_t image_count() const { return poses_.size(); }
@@ -42,6 +47,7 @@ class SimulatorTruth {
   std::map<double, Eigen::Isometry3d> poses_;
   PinholeCamera camera_;
   double last_image_stamp_s_ = 0.0;
+  bool has_dense_depth_ = false;
 };
 
 struct PairOutputs {

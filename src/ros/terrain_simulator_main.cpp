@@ -1,23 +1,18 @@
 // terrain_simulator --scenario NAME|FILE.yaml --seed N --out OUT.bag [--png-dir DIR]
 // Renders a mast-camera sequence of procedural terrain with exact ground truth into a bag.
 #include "image_conversions.h"
+#include "rover_bag_writer.h"
 
 #include <cv_bridge/cv_bridge.h>
 #include "wide_baseline_stereo/scoring/dataset_io.h"
 #include "wide_baseline_stereo/options_io.h"
 #include "wide_baseline_stereo/simulation/terrain_simulator.h"
 
-#include <geometry_msgs/PoseStamped.h>
-#include <geometry_msgs/TransformStamped.h>
-#include <nav_msgs/Odometry.h>
-#include <opencv2/imgcodecs.hpp>
 #include <ros/package.h>
 #include <ros/ros.h>
-#include <rosbag/bag.h>
-#include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Imu.h>
 #include <sensor_msgs/image_encodings.h>
-#include <tf2_msgs/TFMessage.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include <chrono>
 #include <cmath>
@@ -43,38 +38,6 @@ Topics: mast_camera/image_raw, mast_camera/camera_info, odom (nav_msgs/Odometry)
         (odom -> base_link), /tf_static (base_link -> mast_camera_optical_frame),
         ground_truth/camera_pose (PoseStamped, world frame), ground_truth/depth (32FC1, m).
 )";
-
-constexpr char kWorldFrame[] = "world";
-constexpr char kOdomFrame[] = "odom";
-constexpr char kBaseFrame[] = "base_link";
-constexpr char kCameraFrame[] = "mast_camera_optical_frame";
-
-geometry_msgs::Pose ToPose(const Eigen::Isometry3d& transform) {
-  geometry_msgs::Pose pose;
-  pose.position.x = transform.translation().x();
-  pose.position.y = transform.translation().y();
-  pose.position.z = transform.translation().z();
-  const Eigen::Quaterniond q(transform.rotation());
-  pose.orientation.x = q.x();
-  pose.orientation.y = q.y();
-  pose.orientation.z = q.z();
-  pose.orientation.w = q.w();
-  return pose;
-}
-
-geometry_msgs::TransformStamped ToTransform(const Eigen::Isometry3d& transform, const ros::Time& stamp,
-                                            const std::string& parent, const std::string& child) {
-  geometry_msgs::TransformStamped out;
-  out.header.stamp = stamp;
-  out.header.frame_id = parent;
-  out.child_frame_id = child;
-  const geometry_msgs::Pose pose = ToPose(transform);
-  out.transform.translation.x = pose.position.x;
-  out.transform.translation.y = pose.position.y;
-  out.transform.translation.z = pose.position.z;
-  out.transform.rotation = pose.orientation;
-  return out;
-}
 
 std::string ResolveScenario(const std::string& name) {
   if (fs::exists(name)) return name;
@@ -166,29 +129,20 @@ int main(int argc, char** argv) {
                << std::setprecision(9);
   }
   try {
-    rosbag::Bag bag(line.options.at("out"), rosbag::bagmode::Write);
+    wbs::RoverBagWriter writer(line.options.at("out"));
+    rosbag::Bag& bag = writer.bag();
     const ros::Time first(frames.front().time_s);
-    tf2_msgs::TFMessage static_tf;
-    static_tf.transforms.push_back(ToTransform(base_from_camera, first, kBaseFrame, kCameraFrame));
-    bag.write("/tf_static", first, static_tf);
+    writer.WriteCameraMount(first, base_from_camera);
     std::mt19937_64 gyro_random(seed * 7919u + 17u);
     std::normal_distribution<double> gyro_noise(0.0, 1.0);
     for (size_t i = 0; i < dense.size(); ++i) {
       const ros::Time stamp(dense[i].time_s);
-      nav_msgs::Odometry odom;
-      odom.header.stamp = stamp;
-      odom.header.frame_id = kOdomFrame;
-      odom.child_frame_id = kBaseFrame;
-      odom.pose.pose = ToPose(odometry[i].world_from_base());
-      const double sigma_xy = std::max(1e-4, scenario.odometry.noise_xy_m);
-      odom.pose.covariance[0] = odom.pose.covariance[7] = sigma_xy * sigma_xy;
-      odom.pose.covariance[14] = odom.pose.covariance[21] = odom.pose.covariance[28] = 1e-6;
-      odom.pose.covariance[35] = std::pow(std::max(1e-4, scenario.odometry.noise_yaw_deg * M_PI / 180), 2);
-      if (i > 0) {
-        const double dt = dense[i].time_s - dense[i - 1].time_s;
-        odom.twist.twist.linear.x = (dense[i].distance_m - dense[i - 1].distance_m) / dt;
-      }
-      bag.write("/odom", stamp, odom);
+      const double speed = i > 0 ? (dense[i].distance_m - dense[i - 1].distance_m) /
+                                       (dense[i].time_s - dense[i - 1].time_s)
+                                 : 0.0;
+      writer.WriteOdometry(stamp, odometry[i].world_from_base(), speed,
+                           scenario.odometry.noise_xy_m,
+                           scenario.odometry.noise_yaw_deg * M_PI / 180);
       // The gyro: the true yaw rate over the step to the next pose (the rover stays level), with
       // a constant bias and white rate noise of density ARW (per sample ARW / sqrt(dt)).
       if (i + 1 < dense.size()) {
@@ -197,7 +151,7 @@ int main(int argc, char** argv) {
         const double noise = scenario.odometry.gyro_noise_deg_per_sqrt_s * degree / std::sqrt(dt);
         sensor_msgs::Imu imu;
         imu.header.stamp = stamp;
-        imu.header.frame_id = kBaseFrame;
+        imu.header.frame_id = writer.frames().base;
         imu.orientation_covariance[0] = -1;  // no orientation estimate
         imu.angular_velocity.x = noise * gyro_noise(gyro_random);
         imu.angular_velocity.y = noise * gyro_noise(gyro_random);
@@ -207,9 +161,6 @@ int main(int argc, char** argv) {
         imu.linear_acceleration_covariance[0] = -1;  // no accelerometer
         bag.write("/imu", stamp, imu);
       }
-      tf2_msgs::TFMessage tf;
-      tf.transforms.push_back(ToTransform(odometry[i].world_from_base(), stamp, kOdomFrame, kBaseFrame));
-      bag.write("/tf", stamp, tf);
     }
     for (size_t i = 0; i < frames.size(); ++i) {
       const ros::Time stamp(frames[i].time_s);
@@ -222,29 +173,15 @@ int main(int argc, char** argv) {
       std_msgs::Header header;
       header.stamp = stamp;
       header.seq = static_cast<uint32_t>(i);
-      header.frame_id = kCameraFrame;
+      header.frame_id = writer.frames().camera;
       sensor_msgs::Image image;
       if (encoding == "rgb8") {
         cv_bridge::CvImage(header, "rgb8", frame.rgb).toImageMsg(image);
       } else {
         image = wbs::MatToImage(frame.mono, header);
       }
-      bag.write("/mast_camera/image_raw", stamp, image);
-      sensor_msgs::CameraInfo info;
-      info.header = header;
-      info.width = scenario.camera.width;
-      info.height = scenario.camera.height;
-      info.distortion_model = "plumb_bob";
-      info.D = {scenario.camera.k1, scenario.camera.k2, 0.0, 0.0, 0.0};
-      info.K = {K(0, 0), 0, K(0, 2), 0, K(1, 1), K(1, 2), 0, 0, 1};
-      info.R = {1, 0, 0, 0, 1, 0, 0, 0, 1};
-      info.P = {K(0, 0), 0, K(0, 2), 0, 0, K(1, 1), K(1, 2), 0, 0, 0, 1, 0};
-      bag.write("/mast_camera/camera_info", stamp, info);
-      geometry_msgs::PoseStamped truth;
-      truth.header.stamp = stamp;
-      truth.header.frame_id = kWorldFrame;
-      truth.pose = ToPose(world_from_camera);
-      bag.write("/ground_truth/camera_pose", stamp, truth);
+      writer.WriteFrame(stamp, static_cast<uint32_t>(i), image, K,
+                        {scenario.camera.k1, scenario.camera.k2, 0.0, 0.0, 0.0}, world_from_camera);
       bag.write("/ground_truth/depth", stamp, wbs::MatToImage(frame.depth, header));
       if (!png_dir.empty()) {
         char name[64];

@@ -272,11 +272,6 @@ std::string LoadMotionOptions(const std::string& path, MotionOptions* options);
 std::string ReadPoseYaml(const std::string& path, Eigen::Isometry3d* pose,
                          double* baseline_std_m = nullptr);
 
-/// A Strecha et al. (2008) `.camera` file: K (3 lines), distortion (1), R camera-to-world (3),
-/// C the centre in the world (1). False if it cannot be read.
-bool ReadStrechaCamera(const std::string& path, Eigen::Matrix3d* K,
-                       Eigen::Isometry3d* world_from_camera);
-
 struct Rectification;
 /// {"prior": {...}, "refined": {"rotation": [qx, qy, qz, qw], "translation": [...]},
 ///  "covariance": [25 numbers, row-major], "diagnostics": {...}, "baseline_std_m": S,

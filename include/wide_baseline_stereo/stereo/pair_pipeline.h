@@ -162,6 +162,21 @@ DepthComparison CompareToTruthDepth(const std::vector<TriangulatedPoint>& points
                                     double max_truth_depth_m = std::numeric_limits<double>::infinity(),
                                     double baseline_scale = 1.0);
 
+/// Depth truth for real images with surveyed cameras (no dense truth): SIFT matches (4000
+/// features, ratio 0.8) of two CV_8UC1 views of one undistorted camera, triangulated with the
+/// surveyed T_a_b (midpoint of the rays), kept where both reprojection errors are below
+/// `max_reprojection_px`. Points in camera a's frame, with their pixel in image a.
+struct SurveyedPoint {
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  cv::Point2f pixel;
+};
+std::vector<SurveyedPoint> SurveyedPoints(const cv::Mat& gray_a, const cv::Mat& gray_b,
+                                          const Eigen::Matrix3d& K, const Eigen::Isometry3d& T_a_b,
+                                          double max_reprojection_px = 0.5);
+/// The points as a sparse depth image of camera a for CompareToTruthDepth: z at each point's
+/// nearest pixel, NaN elsewhere.
+cv::Mat SparseDepthImage(const std::vector<SurveyedPoint>& points, const cv::Size& size);
+
 /// Depth of `depth` (CV_32F, NaN undefined) at the sub-pixel position (u, v): bilinear where the
 /// four neighbours are finite and agree within 5 %, else the nearest pixel; NaN outside.
 double SampleTruthDepth(const cv::Mat& depth, double u, double v);

@@ -59,22 +59,6 @@ std::string ReadPoseYaml(const std::string& path, Eigen::Isometry3d* pose, doubl
   return "";
 }
 
-bool ReadStrechaCamera(const std::string& path, Eigen::Matrix3d* K,
-                       Eigen::Isometry3d* world_from_camera) {
-  std::ifstream in(path);
-  double k[9], distortion[3], R[9], C[3];
-  for (double& v : k) in >> v;
-  for (double& v : distortion) in >> v;
-  for (double& v : R) in >> v;
-  for (double& v : C) in >> v;
-  if (!in) return false;
-  *K = Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(k);
-  *world_from_camera = Eigen::Isometry3d::Identity();
-  world_from_camera->linear() = Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(R);
-  world_from_camera->translation() = Eigen::Vector3d(C[0], C[1], C[2]);
-  return true;
-}
-
 std::string MotionJson(const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionResult& result,
                        const Rectification* rectification, double baseline_std_m) {
   const MotionDiagnostics& d = result.diagnostics;
