@@ -8,6 +8,8 @@
   <arg name="record" default="" doc="bag to record the outputs into; empty = none"/>
   <arg name="summary_dir" default="" doc="folder for summary.json, points.ply, disparity.png, rectified pair"/>
   <arg name="rviz" default="false"/>
+  <arg name="rviz_config" default="$(find wide_baseline_stereo)/config/wide_baseline_stereo.rviz"
+       doc="config/follow_camera.rviz looks about 12 m ahead of base_link, wherever the camera goes"/>
   <arg name="params" default="" doc="YAML overlay for the nodelet"/>
   <arg name="name" default="wide_baseline_stereo"/>
 
@@ -26,5 +28,5 @@
         name="demo_summary" required="true" output="screen"
         args="--truth-bag $(arg bag) --out $(arg summary_dir) --nodelet /$(arg name)"/>
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"
-        args="-d $(find wide_baseline_stereo)/config/wide_baseline_stereo.rviz"/>
+        args="-d $(arg rviz_config)"/>
 </launch>
