@@ -460,6 +460,51 @@ TEST(SequenceToBag, ImportsAStrechaFolderOnTheSimulatorsTopics) {
     tf2::fromMsg(at->pose.pose, odom_from_base);
     EXPECT_TRUE((odom_from_base * base_from_camera).isApprox(truth[i], 1e-6));
   }
+  // The same images as a TUM trajectory with --camera, and the odometry from a file: odom then
+  // carries the file's poses, resampled at --odometry-rate-hz.
+  {
+    std::ofstream trajectory(dir + "/trajectory.txt");
+    std::ofstream odometry_file(dir + "/odometry.txt");
+    trajectory << std::setprecision(17);
+    odometry_file << std::setprecision(17);
+    for (int i = 0; i < 3; ++i) {
+      const Eigen::Quaterniond q(truth[i].rotation());
+      const Eigen::Vector3d& t = truth[i].translation();
+      trajectory << 20.0 + i << " " << t.x() << " " << t.y() << " " << t.z() << " " << q.x() << " "
+                 << q.y() << " " << q.z() << " " << q.w() << "\n";
+      odometry_file << 20.0 + i << " " << 2.0 * i << " 0 0 0 0 0 1\n";
+    }
+  }
+  Eigen::Matrix3d K_tum;
+  K_tum << 200, 0, 99.5, 0, 200, 49.5, 0, 0, 1;
+  ASSERT_TRUE(WritePinholeCameraYaml(dir + "/K.yaml", "mast_camera", K_tum, 200, 100));
+  const std::string tum = tool + " --format tum " + dir + "/images " + dir + "/trajectory.txt " +
+                          dir + "/tum.bag --camera " + dir + "/K.yaml --width 0 --odometry " + dir +
+                          "/odometry.txt --odometry-rate-hz 10 > /dev/null";
+  ASSERT_EQ(std::system(tum.c_str()), 0) << tum;
+  {
+    rosbag::Bag tum_bag(dir + "/tum.bag", rosbag::bagmode::Read);
+    int odom_count = 0, info_count = 0;
+    for (const rosbag::MessageInstance& message : rosbag::View(tum_bag)) {
+      if (auto odom = message.instantiate<nav_msgs::Odometry>()) {
+        ++odom_count;
+        // The file's poses: x = 2 m/s from 20 s, interpolated.
+        EXPECT_NEAR(odom->pose.pose.position.x, 2.0 * (odom->header.stamp.toSec() - 20.0), 1e-6);
+      }
+      if (auto info = message.instantiate<sensor_msgs::CameraInfo>()) {
+        ++info_count;
+        EXPECT_DOUBLE_EQ(info->K[0], 200.0);  // the YAML's K at the images' own size
+        EXPECT_EQ(info->width, 200u);
+      }
+    }
+    EXPECT_EQ(odom_count, 21);  // 20 to 22 s at 10 Hz
+    EXPECT_EQ(info_count, 3);
+  }
+  // TUM without --camera has no intrinsics: refused.
+  EXPECT_EQ(WEXITSTATUS(std::system((tool + " --format tum " + dir + "/images " + dir +
+                                     "/trajectory.txt " + dir + "/x.bag 2> /dev/null")
+                                        .c_str())),
+            2);
   // Bad input: a missing pose file is named, and the exit status is 2.
   fs::remove(dir + "/cameras/img1.png.camera");
   const std::string bad = tool + " --format strecha " + dir + "/images " + dir + "/cameras " + dir +
