@@ -142,7 +142,11 @@ dense:
   subpixel_iterations: 0         # ml, ml_sgm: Gauss-Newton steps on the resampled window (3 cuts the
                                  # sub-pixel bias to 0.018 px on clean texture but costs 2-7 points
                                  # of bad-1 on Middlebury: off)
-  sgm_window_radius_px: 2        # ml_sgm: window of the ML cost before aggregation
+  sgm_window_radius_px: 3        # ml_sgm: window of the ML cost before aggregation
+  sgm_cost: sobel                # ml_sgm: the aggregated cost compares the x derivative clipped at
+                                 # +-sgm_sobel_cap (SGBM's prefilter) | intensity (the high-passed
+                                 # image, which the sub-pixel fit and sigma_d always use)
+  sgm_sobel_cap: 15              # ml_sgm: that clip (3x3 Sobel: 8 x the gradient in DN/px)
   sgm_subpixel_radius_px: 7      # ml_sgm: window of the sub-pixel fit and sigma_d (as ml's)
   sgm_aggregated_subpixel: false # ml_sgm: where that window gives no fit, the aggregated sums'
                                  # parabola with sigma_d = max_sigma_px instead of no estimate

@@ -284,6 +284,40 @@ TEST(DenseMatching, SemiGlobalMlRecoversAConstantDisparityAndAStep) {
   EXPECT_GT(static_cast<double>(right_on_far) / far_total, 0.95);
 }
 
+// The views' exposures differ (right = 1.8 left - 70, clipped): the Sobel cost compares
+// derivatives clipped at +-15, which a gain barely changes, while the high-passed intensities
+// differ by 80 % of the texture's contrast. The sub-pixel fit stays on the intensities in both.
+TEST(DenseMatching, SobelCostHoldsAcrossAGainAndOffsetBetweenTheViews) {
+  cv::Mat left, right;
+  ShiftedPair(9.5, kSeed + 3, &left, &right);
+  right.convertTo(right, CV_8U, 1.8, -70.0);
+  left = Noisy(left, 5);
+  right = Noisy(right, 6);
+  auto correct = [&](const std::string& cost) {
+    wbs::DenseMatchOptions options;
+    options.algorithm = "ml_sgm";
+    options.num_disparities = 32;
+    options.sgm_cost = cost;
+    const wbs::DisparityResult result = wbs::ComputeDisparity(left, right, options);
+    EXPECT_EQ(result.error, "");
+    const cv::Mat d = result.disparity(cv::Rect(40, 20, 240, 200));
+    const cv::Mat good = (d == d) & (cv::abs(d - 9.5) < 1.0);
+    const double fraction = static_cast<double>(cv::countNonZero(good)) / d.total();
+    std::cout << "ml_sgm, " << cost << " cost, gain 1.8 and offset -70: " << 100 * fraction
+              << " % within 1 px\n";
+    return fraction;
+  };
+  const double sobel = correct("sobel"), intensity = correct("intensity");
+  EXPECT_GT(sobel, 0.95);
+  EXPECT_GT(sobel, intensity + 0.05);  // measured 100 % against 89.5 %
+  wbs::DenseMatchOptions bad;
+  bad.sgm_cost = "census";
+  EXPECT_NE(bad.Check().find("sgm_cost"), std::string::npos);
+  bad.sgm_cost = "sobel";
+  bad.sgm_sobel_cap = 0;
+  EXPECT_NE(bad.Check().find("sgm_sobel_cap"), std::string::npos);
+}
+
 // Every build of the ml_sgm kernel gives the scalar reference's result bit for bit: odd sizes, a
 // disparity range that is not a whole number of vectors, an offset range, and a flat patch
 // (ties everywhere) with saturated texture beside it.

@@ -1,5 +1,6 @@
 // dense_benchmark DATA_DIR [--algorithms ml,ml_sgm,sgbm,bm] [--repeats 5] [--speed-only]
-//                 [--memory] [--dense.OPTION VALUE ...]
+//                 [--memory] [--OPTION VALUE ...]   (any DenseMatchOptions key, e.g. --sgm_cost
+//                 intensity)
 // Accuracy and speed of the dense matchers on the real data in DATA_DIR (../shared/data), all
 // algorithms in one run, on non-occluded ground-truth pixels. An algorithm may name an ml_sgm
 // kernel: ml_sgm:baseline, ml_sgm:scalar. Speed: seeded random texture at 1024x768 with 128 and
@@ -61,7 +62,7 @@ int main(int argc, char** argv) {
     if (!line.error.empty()) std::cerr << line.error << "\n";
     std::cerr << "usage: dense_benchmark DATA_DIR [--algorithms ml,ml_sgm,sgbm,bm] [--repeats 5] "
                  "[--speed-only]"
-                 " [--memory] [--dense.OPTION VALUE ...]\n";
+                 " [--memory] [--OPTION VALUE ...] (DenseMatchOptions keys)\n";
     return 2;
   }
   std::vector<std::string> algorithms = {"ml", "ml_sgm", "sgbm", "bm"};

@@ -53,7 +53,7 @@ struct DenseMatchOptions {
   int uniqueness_ratio = 10;         // sgbm/bm, OpenCV percent
   int subpixel_iterations = 0;       // ml, ml_sgm: Gauss-Newton steps on the resampled window after
                                      // the parabola (0 = the parabola alone)
-  int sgm_window_radius_px = 2;      // ml_sgm: the ML cost's window before aggregation
+  int sgm_window_radius_px = 3;      // ml_sgm: the ML cost's window before aggregation
   int sgm_subpixel_radius_px = 7;  // ml_sgm: the window of the sub-pixel fit and sigma_d (as ml's:
                                    // a wider window, a finer disparity at range)
   double sgm_p1 = 0.1;               // ml_sgm: penalty of a 1 px step, in mean -log-likelihood
@@ -66,6 +66,10 @@ struct DenseMatchOptions {
                                     // the match, 1 - SSD / (scatter L + scatter R), is lower:
                                     // terrain outside the searched range (the rover's config
                                     // sets 0.5); -1 = off, as for pairs whose range covers all
+  std::string sgm_cost = "sobel";   // ml_sgm: what the aggregated cost compares: sobel (the x
+                                    // derivative clipped at +-sgm_sobel_cap, as SGBM's prefilter)
+                                    // | intensity (the high-passed image the sub-pixel fit uses)
+  int sgm_sobel_cap = 15;           // ml_sgm: clip of the 3x3 Sobel derivative, DN per px x 8
   std::string sgm_kernel = "auto";  // ml_sgm: auto (AVX2 where the CPU has it) | avx2 | baseline |
                                     // scalar (the reference; slow); all give identical results
 

@@ -598,7 +598,10 @@ void FinishSemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int 
   }
 }
 
+// `cost_left`, `cost_right` feed the aggregated cost; `left`, `right` the sub-pixel fit, sigma_d
+// and the correlation test.
 DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& right,
+                                            const cv::Mat& cost_left, const cv::Mat& cost_right,
                                             const DenseMatchOptions& options) {
   DisparityResult result;
   std::string problem;
@@ -607,7 +610,7 @@ DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& 
     result.error = problem;
     return result;
   }
-  const SemiGlobalPlan plan = PlanSemiGlobal(left, right, options);
+  const SemiGlobalPlan plan = PlanSemiGlobal(cost_left, cost_right, options);
   cv::Mat right_padded;
   cv::copyMakeBorder(right, right_padded, 1, 1, 1, 1, cv::BORDER_REPLICATE);
   // The Gaussian term alone: -a^2 / (2 sigma_I^2), sigma_I = match_sigma / alpha (MlTables).
@@ -778,7 +781,9 @@ std::vector<OptionField> DenseMatchOptions::Fields() {
           {"sgm_subpixel_radius_px", &sgm_subpixel_radius_px},
           {"sgm_p1", &sgm_p1},
           {"sgm_p2", &sgm_p2},
-          {"sgm_min_margin", &sgm_min_margin}};
+          {"sgm_min_margin", &sgm_min_margin},
+          {"sgm_cost", &sgm_cost},
+          {"sgm_sobel_cap", &sgm_sobel_cap}};
 }
 
 std::string DenseMatchOptions::Check() const {
@@ -818,6 +823,9 @@ std::string DenseMatchOptions::Check() const {
     }
     if (1.0 / alpha_px_per_dn > 255) return "ml_sgm needs alpha_px_per_dn >= 1/255";
   }
+  if (sgm_cost != "sobel" && sgm_cost != "intensity")
+    return "sgm_cost must be sobel or intensity, not '" + sgm_cost + "'";
+  if (sgm_sobel_cap < 1 || sgm_sobel_cap > 127) return "sgm_sobel_cap must be in 1..127";
   if (uniqueness_ratio < 0 || uniqueness_ratio > 100) return "uniqueness_ratio must be in 0..100";
   return "";
 }
@@ -887,8 +895,26 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
       return out;
     };
     const cv::Mat left_filtered = prefilter(left), right_filtered = prefilter(right);
-    const auto match = options.algorithm == "ml" ? MaximumLikelihood : SemiGlobalMaximumLikelihood;
-    result = match(left_filtered, right_filtered, options);
+    if (options.algorithm == "ml") {
+      result = MaximumLikelihood(left_filtered, right_filtered, options);
+    } else if (options.sgm_cost == "sobel") {
+      // The aggregated cost on the x derivative, clipped (as SGBM prefilters): it ignores the
+      // views' gain and offset differences, and its table does not saturate on contrast as
+      // early as the intensity's. The fit and sigma_d stay on the high-passed intensities.
+      auto derivative = [&](const cv::Mat& image) {
+        cv::Mat dx, out;
+        cv::Sobel(image, dx, CV_16S, 1, 0, 3);
+        const int cap = options.sgm_sobel_cap;
+        cv::min(cv::max(dx, -cap), cap, dx);
+        dx.convertTo(out, CV_8U, 1.0, 128.0);
+        return out;
+      };
+      result = SemiGlobalMaximumLikelihood(left_filtered, right_filtered, derivative(left),
+                                           derivative(right), options);
+    } else {
+      result = SemiGlobalMaximumLikelihood(left_filtered, right_filtered, left_filtered,
+                                           right_filtered, options);
+    }
     if (!result.error.empty()) return result;
     // The window the sub-pixel fit and sigma_d come from.
     const int fit_radius =
