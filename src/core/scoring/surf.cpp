@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
+#include <type_traits>
 
 namespace wide_baseline_stereo {
 namespace {
@@ -14,11 +15,20 @@ constexpr int kFilterSizeStep = 6;    // per layer, within the first octave
 constexpr double kOrientationSigma = 2.5;  // in units of scale s (as in OpenCV)
 constexpr double kDescriptorSigma = 3.3;   // in units of s (Bay et al.)
 
-// Sums of axis-aligned boxes on an integral image (CV_64F, (rows+1) x (cols+1)).
+// Sums of axis-aligned boxes on an integral image ((rows+1) x (cols+1)): int32 where the whole
+// image's sum fits (255 x pixels < 2^31, up to 8.4 Mpx), which halves the memory traffic of the
+// double version the larger images take; the sums are exact either way.
+// std::lround without the library call for x >= 0 (halves away from zero; it may differ only
+// an ulp below a half).
+inline int Round(double x) {
+  return x >= 0 && x < 2147483647.0 ? static_cast<int>(x + 0.5) : static_cast<int>(std::lround(x));
+}
+
+template <typename Sum>
 class IntegralImage {
  public:
   explicit IntegralImage(const cv::Mat& image) {
-    cv::integral(image, sum_, CV_64F);
+    cv::integral(image, sum_, cv::DataType<Sum>::depth);
     rows_ = image.rows;
     cols_ = image.cols;
   }
@@ -32,21 +42,28 @@ class IntegralImage {
     c0 = std::clamp(c0, 0, cols_);
     c1 = std::clamp(c1, 0, cols_);
     if (r1 <= r0 || c1 <= c0) return 0.0;
-    return sum_.at<double>(r1, c1) - sum_.at<double>(r0, c1) - sum_.at<double>(r1, c0) +
-           sum_.at<double>(r0, c0);
+    return BoxInside(r0, c0, r1, c1);
   }
+  const Sum* Row(int r) const { return sum_.ptr<Sum>(r); }
   // Unclipped version for the detector, whose loops keep every box inside the image.
   double BoxInside(int r0, int c0, int r1, int c1) const {
-    const double* top = sum_.ptr<double>(r0);
-    const double* bottom = sum_.ptr<double>(r1);
-    return bottom[c1] - top[c1] - bottom[c0] + top[c0];
+    const Sum* top = sum_.ptr<Sum>(r0);
+    const Sum* bottom = sum_.ptr<Sum>(r1);
+    using Wide = std::conditional_t<std::is_integral_v<Sum>, int64_t, double>;
+    return static_cast<double>(static_cast<Wide>(bottom[c1]) - top[c1] - bottom[c0] + top[c0]);
   }
 
   // Haar wavelet responses of side `size` centred at (x, y): right minus left, bottom minus top.
+  // Where the wavelet lies inside the image (nearly always), the boxes need no clipping.
   void Haar(double x, double y, int size, double* dx, double* dy) const {
     const int half = size / 2;
-    const int c = static_cast<int>(std::lround(x));
-    const int r = static_cast<int>(std::lround(y));
+    const int c = Round(x);
+    const int r = Round(y);
+    if (r - half >= 0 && c - half >= 0 && r + half <= rows_ && c + half <= cols_) {
+      *dx = BoxInside(r - half, c, r + half, c + half) - BoxInside(r - half, c - half, r + half, c);
+      *dy = BoxInside(r, c - half, r + half, c + half) - BoxInside(r - half, c - half, r, c + half);
+      return;
+    }
     *dx = Box(r - half, c, r + half, c + half) - Box(r - half, c - half, r + half, c);
     *dy = Box(r, c - half, r + half, c + half) - Box(r - half, c - half, r, c + half);
   }
@@ -66,7 +83,8 @@ struct ResponseLayer {
   cv::Mat laplacian_sign;  // CV_8S
 };
 
-void ComputeResponses(const IntegralImage& integral, ResponseLayer* layer) {
+template <typename Sum>
+void ComputeResponses(const IntegralImage<Sum>& integral, ResponseLayer* layer) {
   const int size = layer->filter_size;
   const int lobe = size / 3;
   const int half = size / 2;
@@ -76,32 +94,44 @@ void ComputeResponses(const IntegralImage& integral, ResponseLayer* layer) {
   const double inverse_square_area = 1.0 / (static_cast<double>(lobe) * lobe);
   const int grid_rows = integral.rows() / layer->step;
   const int grid_cols = integral.cols() / layer->step;
-  layer->det = cv::Mat::zeros(grid_rows, grid_cols, CV_32F);
-  layer->laplacian_sign = cv::Mat::zeros(grid_rows, grid_cols, CV_8S);
+  // create() keeps the previous image's memory when the size is the same (the layers are reused
+  // per thread): fresh pages for every image cost more than the responses.
+  layer->det.create(grid_rows, grid_cols, CV_32F);
+  layer->laplacian_sign.create(grid_rows, grid_cols, CV_8S);
+  layer->det.setTo(0);
+  layer->laplacian_sign.setTo(0);
   layer->margin = (half + 1) / layer->step + 1;
+  using Wide = std::conditional_t<std::is_integral_v<Sum>, int64_t, double>;
   for (int gr = layer->margin; gr < grid_rows - layer->margin; ++gr) {
     const int r = gr * layer->step;
     if (r - half < 0 || r + half + 1 > integral.rows()) continue;
     float* det_row = layer->det.ptr<float>(gr);
     int8_t* sign_row = layer->laplacian_sign.ptr<int8_t>(gr);
+    // The ten integral rows this grid row's boxes read, once per row.
+    const Sum *xx_top = integral.Row(r - lobe + 1), *xx_bottom = integral.Row(r + lobe);
+    const Sum *yy_top = integral.Row(r - half), *yy_bottom = integral.Row(r + half + 1);
+    const Sum *yy_mid_top = integral.Row(r - lobe / 2),
+              *yy_mid_bottom = integral.Row(r - lobe / 2 + lobe);
+    const Sum *xy_top = integral.Row(r - lobe), *xy_centre = integral.Row(r);
+    const Sum *xy_below = integral.Row(r + 1), *xy_bottom = integral.Row(r + lobe + 1);
+    auto box = [](const Sum* top, const Sum* bottom, int c0, int c1) {
+      return static_cast<Wide>(bottom[c1]) - top[c1] - bottom[c0] + top[c0];
+    };
     for (int gc = layer->margin; gc < grid_cols - layer->margin; ++gc) {
       const int c = gc * layer->step;
       if (c - half < 0 || c + half + 1 > integral.cols()) continue;
       // Dxx: lobes +1 -2 +1 side by side along x, each lobe x lobe wide, 2*lobe-1 tall.
-      const double dxx = integral.BoxInside(r - lobe + 1, c - half, r + lobe, c + half + 1) -
-                         3.0 * integral.BoxInside(r - lobe + 1, c - lobe / 2, r + lobe,
-                                                  c - lobe / 2 + lobe);
-      const double dyy = integral.BoxInside(r - half, c - lobe + 1, r + half + 1, c + lobe) -
-                         3.0 * integral.BoxInside(r - lobe / 2, c - lobe + 1, r - lobe / 2 + lobe,
-                                                  c + lobe);
+      const Wide dxx = box(xx_top, xx_bottom, c - half, c + half + 1) -
+                       3 * box(xx_top, xx_bottom, c - lobe / 2, c - lobe / 2 + lobe);
+      const Wide dyy = box(yy_top, yy_bottom, c - lobe + 1, c + lobe) -
+                       3 * box(yy_mid_top, yy_mid_bottom, c - lobe + 1, c + lobe);
       // Dxy: four lobe x lobe squares around the centre, one pixel apart.
-      const double dxy = integral.BoxInside(r - lobe, c - lobe, r, c) +
-                         integral.BoxInside(r + 1, c + 1, r + lobe + 1, c + lobe + 1) -
-                         integral.BoxInside(r - lobe, c + 1, r, c + lobe + 1) -
-                         integral.BoxInside(r + 1, c - lobe, r + lobe + 1, c);
-      const double nxx = dxx * inverse_lobe_area;
-      const double nyy = dyy * inverse_lobe_area;
-      const double nxy = dxy * inverse_square_area;
+      const Wide dxy =
+          box(xy_top, xy_centre, c - lobe, c) + box(xy_below, xy_bottom, c + 1, c + lobe + 1) -
+          box(xy_top, xy_centre, c + 1, c + lobe + 1) - box(xy_below, xy_bottom, c - lobe, c);
+      const double nxx = static_cast<double>(dxx) * inverse_lobe_area;
+      const double nyy = static_cast<double>(dyy) * inverse_lobe_area;
+      const double nxy = static_cast<double>(dxy) * inverse_square_area;
       // 0.9 balances the box approximation against the Gaussian (Bay et al., eq. 3).
       det_row[gc] = static_cast<float>(nxx * nyy - 0.81 * nxy * nxy);
       sign_row[gc] = (nxx + nyy) >= 0 ? 1 : -1;
@@ -175,14 +205,15 @@ const GaussianTables& Gaussians() {
   return tables;
 }
 
-float DominantOrientation(const IntegralImage& integral, const cv::KeyPoint& keypoint) {
+template <typename Sum>
+float DominantOrientation(const IntegralImage<Sum>& integral, const cv::KeyPoint& keypoint) {
   const double s = keypoint.size * 1.2 / kBaseFilterSize;
   const int haar_size = std::max(2, 2 * static_cast<int>(std::lround(2.0 * s)));  // ~4s, even
-  constexpr int kSamples = 109;  // integer (i, j) with i*i + j*j < 36
-  double angles[kSamples];
-  double responses_x[kSamples];
-  double responses_y[kSamples];
-  int count = 0;
+  // The responses summed per 5-degree bin of their angle: a window of pi/3 starting at bin
+  // `step` holds exactly the samples of bins step .. step + 11 (mod 72), so the 72 windows cost
+  // 72 x 12 additions instead of 72 passes over the 109 samples.
+  constexpr int kBins = 72, kWindowBins = 12;
+  double bin_x[kBins] = {}, bin_y[kBins] = {};
   for (int i = -6; i <= 6; ++i) {
     for (int j = -6; j <= 6; ++j) {
       if (i * i + j * j >= 36) continue;
@@ -190,27 +221,20 @@ float DominantOrientation(const IntegralImage& integral, const cv::KeyPoint& key
       double dy = 0.0;
       integral.Haar(keypoint.pt.x + j * s, keypoint.pt.y + i * s, haar_size, &dx, &dy);
       const double weight = Gaussians().orientation[i * i + j * j];
-      responses_x[count] = weight * dx;
-      responses_y[count] = weight * dy;
-      angles[count] = std::atan2(dy, dx);
-      ++count;
+      const int bin = static_cast<int>((std::atan2(dy, dx) + CV_PI) / (CV_PI / 36.0));
+      bin_x[bin % kBins] += weight * dx;
+      bin_y[bin % kBins] += weight * dy;
     }
   }
-  // Sliding window of pi/3 in 5-degree steps; the longest summed vector gives the angle.
+  // The longest summed vector over the windows gives the angle.
   double best_norm = -1.0;
   double best_angle = 0.0;
-  constexpr double kWindow = CV_PI / 3.0;
-  for (int step = 0; step < 72; ++step) {
-    const double start = -CV_PI + step * (CV_PI / 36.0);
+  for (int step = 0; step < kBins; ++step) {
     double sum_x = 0.0;
     double sum_y = 0.0;
-    for (int k = 0; k < count; ++k) {
-      double delta = angles[k] - start;
-      if (delta < 0) delta += 2 * CV_PI;
-      if (delta < kWindow) {
-        sum_x += responses_x[k];
-        sum_y += responses_y[k];
-      }
+    for (int k = 0; k < kWindowBins; ++k) {
+      sum_x += bin_x[(step + k) % kBins];
+      sum_y += bin_y[(step + k) % kBins];
     }
     const double norm = sum_x * sum_x + sum_y * sum_y;
     if (norm > best_norm) {
@@ -224,7 +248,8 @@ float DominantOrientation(const IntegralImage& integral, const cv::KeyPoint& key
 }
 
 // 4x4 sub-regions x (sum dx, sum dy, sum |dx|, sum |dy|) over a 20s square rotated to the angle.
-void Describe(const IntegralImage& integral, const cv::KeyPoint& keypoint, float* descriptor) {
+template <typename Sum>
+void Describe(const IntegralImage<Sum>& integral, const cv::KeyPoint& keypoint, float* descriptor) {
   const double s = keypoint.size * 1.2 / kBaseFilterSize;
   const int haar_size = std::max(2, 2 * static_cast<int>(std::lround(s)));  // ~2s, even
   const double angle = keypoint.angle * CV_PI / 180.0;
@@ -278,19 +303,23 @@ std::string SurfOptions::Print() const {
   return out.str();
 }
 
-void DetectAndDescribeSurf(const cv::Mat& image, const SurfOptions& options,
-                           std::vector<cv::KeyPoint>* keypoints, cv::Mat* descriptors) {
-  CV_Assert(image.type() == CV_8UC1);
-  CV_Assert(keypoints != nullptr);
-  keypoints->clear();
-  const IntegralImage integral(image);
+namespace {
+
+template <typename Sum>
+void DetectAndDescribeOn(const cv::Mat& image, const SurfOptions& options,
+                         std::vector<cv::KeyPoint>* keypoints, cv::Mat* descriptors) {
+  const IntegralImage<Sum> integral(image);
   const int layers_per_octave = options.octave_layers + 2;
 
   for (int octave = 0; octave < options.octaves; ++octave) {
     const int step = 1 << octave;
     const int largest = (kBaseFilterSize + kFilterSizeStep * (layers_per_octave - 1)) << octave;
     if (largest + 2 * step > std::min(image.rows, image.cols)) break;
-    std::vector<ResponseLayer> layers(layers_per_octave);
+    // One set of layers per octave and thread, kept between images (see ComputeResponses).
+    thread_local std::vector<std::vector<ResponseLayer>> kept_layers;
+    if (static_cast<int>(kept_layers.size()) <= octave) kept_layers.resize(octave + 1);
+    std::vector<ResponseLayer>& layers = kept_layers[octave];
+    layers.resize(layers_per_octave);
     for (int l = 0; l < layers_per_octave; ++l) {
       layers[l].filter_size = (kBaseFilterSize + kFilterSizeStep * l) << octave;
       layers[l].step = step;
@@ -342,6 +371,20 @@ void DetectAndDescribeSurf(const cv::Mat& image, const SurfOptions& options,
       if (descriptors != nullptr) Describe(integral, keypoint, descriptors->ptr<float>(k));
     }
   });
+}
+
+}  // namespace
+
+void DetectAndDescribeSurf(const cv::Mat& image, const SurfOptions& options,
+                           std::vector<cv::KeyPoint>* keypoints, cv::Mat* descriptors) {
+  CV_Assert(image.type() == CV_8UC1);
+  CV_Assert(keypoints != nullptr);
+  keypoints->clear();
+  if (255.0 * (image.rows + 1.0) * (image.cols + 1.0) < 2147483647.0) {
+    DetectAndDescribeOn<int>(image, options, keypoints, descriptors);
+  } else {
+    DetectAndDescribeOn<double>(image, options, keypoints, descriptors);
+  }
 }
 
 }  // namespace wide_baseline_stereo
