@@ -101,7 +101,7 @@ void ComputeResponses(const IntegralImage<Sum>& integral, ResponseLayer* layer) 
   layer->det.setTo(0);
   layer->laplacian_sign.setTo(0);
   layer->margin = (half + 1) / layer->step + 1;
-  using Wide = std::conditional_t<std::is_integral_v<Sum>, int64_t, double>;
+  using Wide = std::conditional_t<std::is_integral_v<Sum>, int32_t, double>;
   for (int gr = layer->margin; gr < grid_rows - layer->margin; ++gr) {
     const int r = gr * layer->step;
     if (r - half < 0 || r + half + 1 > integral.rows()) continue;
@@ -114,12 +114,24 @@ void ComputeResponses(const IntegralImage<Sum>& integral, ResponseLayer* layer) 
               *yy_mid_bottom = integral.Row(r - lobe / 2 + lobe);
     const Sum *xy_top = integral.Row(r - lobe), *xy_centre = integral.Row(r);
     const Sum *xy_below = integral.Row(r + 1), *xy_bottom = integral.Row(r + lobe + 1);
+    // int32 integral: the corners' difference wraps modulo 2^32 to the exact box sum, which is
+    // small (< 255 x 27 x 27 x 3 with the lobes' factors), so int32 holds every response term.
     auto box = [](const Sum* top, const Sum* bottom, int c0, int c1) {
-      return static_cast<Wide>(bottom[c1]) - top[c1] - bottom[c0] + top[c0];
+      if constexpr (std::is_integral_v<Sum>) {
+        return static_cast<Wide>(
+            static_cast<uint32_t>(bottom[c1]) - static_cast<uint32_t>(top[c1]) -
+            static_cast<uint32_t>(bottom[c0]) + static_cast<uint32_t>(top[c0]));
+      } else {
+        return bottom[c1] - top[c1] - bottom[c0] + top[c0];
+      }
     };
-    for (int gc = layer->margin; gc < grid_cols - layer->margin; ++gc) {
-      const int c = gc * layer->step;
-      if (c - half < 0 || c + half + 1 > integral.cols()) continue;
+    // The columns whose boxes lie inside the image: no test in the loop, which the compiler
+    // can then vectorise.
+    const int step = layer->step;
+    const int gc_begin = std::max(layer->margin, (half + step - 1) / step);
+    const int gc_end = std::min(grid_cols - layer->margin, (integral.cols() - half - 1) / step + 1);
+    for (int gc = gc_begin; gc < gc_end; ++gc) {
+      const int c = gc * step;
       // Dxx: lobes +1 -2 +1 side by side along x, each lobe x lobe wide, 2*lobe-1 tall.
       const Wide dxx = box(xx_top, xx_bottom, c - half, c + half + 1) -
                        3 * box(xx_top, xx_bottom, c - lobe / 2, c - lobe / 2 + lobe);
