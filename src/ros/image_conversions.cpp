@@ -1,8 +1,9 @@
 #include "image_conversions.h"
 
+#include <camera_calibration_parsers/parse.h>
 #include <cv_bridge/cv_bridge.h>
-#include <opencv2/imgproc.hpp>
 #include <sensor_msgs/image_encodings.h>
+#include <opencv2/imgproc.hpp>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -222,6 +223,15 @@ sensor_msgs::CameraInfo RectifiedCameraInfo(const Eigen::Matrix3d& K, int width,
   const double Tx = right ? -K(0, 0) * baseline_m : 0.0;
   info.P = {K(0, 0), 0, K(0, 2), Tx, 0, K(1, 1), K(1, 2), 0, 0, 0, 1, 0};
   return info;
+}
+
+std::string ReadCameraInfoYaml(const std::string& path, sensor_msgs::CameraInfo* info,
+                               PinholeCamera* camera, std::vector<double>* distortion) {
+  std::string name, error;
+  if (!camera_calibration_parsers::readCalibration(path, name, *info))
+    return path + ": not a camera_info YAML that camera_calibration_parsers can read";
+  if (!CameraFromInfo(*info, camera, distortion, &error)) return path + ": " + error;
+  return "";
 }
 
 }  // namespace wide_baseline_stereo

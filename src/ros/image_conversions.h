@@ -37,6 +37,11 @@ sensor_msgs::Image MatToImage(const cv::Mat& mat, const std_msgs::Header& header
 bool CameraFromInfo(const sensor_msgs::CameraInfo& info, PinholeCamera* camera,
                     std::vector<double>* distortion, std::string* error);
 
+/// Reads a camera_info YAML (camera_calibration_parsers' format) and checks it with
+/// CameraFromInfo; "" or what is wrong, naming the file.
+std::string ReadCameraInfoYaml(const std::string& path, sensor_msgs::CameraInfo* info,
+                               PinholeCamera* camera, std::vector<double>* distortion);
+
 /// The camera_info of a rectified view: K_rectified, no distortion, identity R, and for the
 /// right view P's Tx = -f B (as stereo_image_proc expects).
 sensor_msgs::CameraInfo RectifiedCameraInfo(const Eigen::Matrix3d& K_rectified, int width, int height,

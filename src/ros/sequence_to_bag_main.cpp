@@ -9,7 +9,6 @@
 #include "wide_baseline_stereo/options_io.h"
 #include "wide_baseline_stereo/simulation/image_sequence.h"
 
-#include <camera_calibration_parsers/parse.h>
 #include <cv_bridge/cv_bridge.h>
 #include <ros/ros.h>
 #include <sensor_msgs/CameraInfo.h>
@@ -137,15 +136,11 @@ int main(int argc, char** argv) {
   }
   if (line.options.count("camera")) {
     sensor_msgs::CameraInfo info;
-    std::string name;
-    if (!camera_calibration_parsers::readCalibration(line.options.at("camera"), name, info)) {
-      std::cerr << "sequence_to_bag: " << line.options.at("camera")
-                << ": not a camera_info YAML that camera_calibration_parsers can read\n";
-      return 2;
-    }
     wbs::PinholeCamera pinhole;
-    if (!wbs::CameraFromInfo(info, &pinhole, &sequence.camera.distortion, &error)) {
-      std::cerr << "sequence_to_bag: " << line.options.at("camera") << ": " << error << "\n";
+    error = wbs::ReadCameraInfoYaml(line.options.at("camera"), &info, &pinhole,
+                                    &sequence.camera.distortion);
+    if (!error.empty()) {
+      std::cerr << "sequence_to_bag: " << error << "\n";
       return 2;
     }
     sequence.camera.K =

@@ -80,10 +80,11 @@ int main(int argc, char** argv) {
     return 2;
   }
   sensor_msgs::CameraInfo info;
-  std::string camera_name;
-  if (!camera_calibration_parsers::readCalibration(line.options.at("camera"), camera_name, info)) {
-    std::cerr << "wide_baseline_pair: " << line.options.at("camera")
-              << ": not a camera_info YAML that camera_calibration_parsers can read\n";
+  wbs::PinholeCamera camera;
+  std::vector<double> distortion;
+  error = wbs::ReadCameraInfoYaml(line.options.at("camera"), &info, &camera, &distortion);
+  if (!error.empty()) {
+    std::cerr << "wide_baseline_pair: " << error << "\n";
     return 2;
   }
   if (info.width != static_cast<uint32_t>(left.cols) || info.height != static_cast<uint32_t>(left.rows)) {
@@ -97,12 +98,6 @@ int main(int argc, char** argv) {
   error = wbs::ReadPoseYaml(line.options.at("prior"), &prior, &baseline_std_m);
   if (!error.empty()) {
     std::cerr << "wide_baseline_pair: " << error << "\n";
-    return 2;
-  }
-  wbs::PinholeCamera camera;
-  std::vector<double> distortion;
-  if (!wbs::CameraFromInfo(info, &camera, &distortion, &error)) {
-    std::cerr << "wide_baseline_pair: " << line.options.at("camera") << ": " << error << "\n";
     return 2;
   }
   const wbs::PairResult pair = wbs::ProcessPair(left, right, camera, distortion, prior, options,

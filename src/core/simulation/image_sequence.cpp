@@ -1,5 +1,7 @@
 #include "wide_baseline_stereo/simulation/image_sequence.h"
 
+#include "odometry_drift.h"
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -358,21 +360,18 @@ std::vector<StampedPose> DriftingOdometry(const std::vector<StampedPose>& world_
                                           const OdometryOptions& options, uint64_t seed) {
   std::vector<StampedPose> odometry;
   if (world_from_base.empty()) return odometry;
-  std::mt19937_64 random(seed * 6364136223846793005ull + 1442695040888963407ull);
-  std::normal_distribution<double> gaussian(0.0, 1.0);
-  const double scale = 1.0 + options.drift_percent / 100.0;
-  const double drift_per_m = options.heading_drift_deg_per_m * kDegToRad;
+  OdometryDrift drift(options, seed);
   Eigen::Isometry3d dead_reckoned = world_from_base.front().pose;
   for (size_t i = 0; i < world_from_base.size(); ++i) {
     if (i > 0) {
       const Eigen::Isometry3d step =
           world_from_base[i - 1].pose.inverse() * world_from_base[i].pose;
-      const double heading_error = drift_per_m * step.translation().norm();
+      const double heading_error = drift.heading_rad_per_m * step.translation().norm();
       // The step travelled on the heading halfway through its extra turn, as the planar model.
       Eigen::Isometry3d reported_step = Eigen::Isometry3d::Identity();
       reported_step.translation() =
           Eigen::AngleAxisd(0.5 * heading_error, Eigen::Vector3d::UnitZ()) *
-          (scale * step.translation());
+          (drift.scale * step.translation());
       reported_step.linear() =
           Eigen::AngleAxisd(heading_error, Eigen::Vector3d::UnitZ()) * step.linear();
       dead_reckoned = dead_reckoned * reported_step;
@@ -380,10 +379,11 @@ std::vector<StampedPose> DriftingOdometry(const std::vector<StampedPose>& world_
     StampedPose reported;
     reported.stamp_s = world_from_base[i].stamp_s;
     reported.pose = dead_reckoned;
-    reported.pose.translation() +=
-        options.noise_xy_m * Eigen::Vector3d(gaussian(random), gaussian(random), gaussian(random));
+    // One draw after another (argument evaluation order is unspecified).
+    const double noise_x = drift.Noise(), noise_y = drift.Noise(), noise_z = drift.Noise();
+    reported.pose.translation() += options.noise_xy_m * Eigen::Vector3d(noise_x, noise_y, noise_z);
     reported.pose.linear() = reported.pose.linear() *
-                             Eigen::AngleAxisd(options.noise_yaw_deg * kDegToRad * gaussian(random),
+                             Eigen::AngleAxisd(options.noise_yaw_deg * kDegToRad * drift.Noise(),
                                                Eigen::Vector3d::UnitZ())
                                  .toRotationMatrix();
     odometry.push_back(reported);

@@ -1,5 +1,7 @@
 #include "wide_baseline_stereo/simulation/terrain_simulator.h"
 
+#include "odometry_drift.h"
+
 #include <algorithm>
 #include <cmath>
 #include <random>
@@ -193,14 +195,12 @@ std::vector<RoverPose> SimulateOdometry(const std::vector<RoverPose>& truth,
                                         const OdometryOptions& options, uint64_t seed) {
   std::vector<RoverPose> odometry;
   if (truth.empty()) return odometry;
-  std::mt19937_64 random(seed * 6364136223846793005ull + 1442695040888963407ull);
-  std::normal_distribution<double> gaussian(0.0, 1.0);
+  OdometryDrift drift(options, seed);
   // Dead reckoning with a scale error and a heading error that grows with distance; the white
   // noise is added to each reported pose and does not accumulate.
   Eigen::Vector2d position = truth[0].position.head<2>();
   double yaw = truth[0].yaw_rad;
-  const double scale = 1.0 + options.drift_percent / 100.0;
-  const double drift_per_m = options.heading_drift_deg_per_m * kDegToRad;
+  const double scale = drift.scale, drift_per_m = drift.heading_rad_per_m;
   for (size_t i = 0; i < truth.size(); ++i) {
     if (i > 0) {
       const Eigen::Vector2d step = truth[i].position.head<2>() - truth[i - 1].position.head<2>();
@@ -216,9 +216,9 @@ std::vector<RoverPose> SimulateOdometry(const std::vector<RoverPose>& truth,
       yaw += turn + drift_per_m * distance;
     }
     RoverPose reported = truth[i];
-    reported.position.x() = position.x() + options.noise_xy_m * gaussian(random);
-    reported.position.y() = position.y() + options.noise_xy_m * gaussian(random);
-    reported.yaw_rad = WrapAngle(yaw + options.noise_yaw_deg * kDegToRad * gaussian(random));
+    reported.position.x() = position.x() + options.noise_xy_m * drift.Noise();
+    reported.position.y() = position.y() + options.noise_xy_m * drift.Noise();
+    reported.yaw_rad = WrapAngle(yaw + options.noise_yaw_deg * kDegToRad * drift.Noise());
     odometry.push_back(reported);
   }
   return odometry;
