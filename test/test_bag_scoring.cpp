@@ -505,6 +505,18 @@ TEST(SequenceToBag, ImportsAStrechaFolderOnTheSimulatorsTopics) {
                                      "/trajectory.txt " + dir + "/x.bag 2> /dev/null")
                                         .c_str())),
             2);
+  // An image that does not decode: named, exit status 1, and no half-written bag left.
+  fs::copy_file(dir + "/cameras/img2.png.camera", dir + "/cameras/img3.png.camera");
+  std::ofstream(dir + "/images/img3.png") << "not a PNG";
+  const std::string corrupt = tool + " --format strecha " + dir + "/images " + dir + "/cameras " +
+                              dir + "/corrupt.bag > /dev/null 2> " + dir + "/corrupt.txt";
+  EXPECT_EQ(WEXITSTATUS(std::system(corrupt.c_str())), 1);
+  std::stringstream corrupt_text;
+  corrupt_text << std::ifstream(dir + "/corrupt.txt").rdbuf();
+  EXPECT_NE(corrupt_text.str().find("img3.png: cannot read the image"), std::string::npos)
+      << corrupt_text.str();
+  EXPECT_FALSE(fs::exists(dir + "/corrupt.bag"));
+  fs::remove(dir + "/images/img3.png");
   // Bad input: a missing pose file is named, and the exit status is 2.
   fs::remove(dir + "/cameras/img1.png.camera");
   const std::string bad = tool + " --format strecha " + dir + "/images " + dir + "/cameras " + dir +

@@ -17,6 +17,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <iomanip>
 #include <iostream>
 #include <sstream>
@@ -79,6 +80,13 @@ std::string ParseNumber(const wbs::CommandLine& line, const std::string& key, do
   if (found->second.empty() || *end != '\0' || !std::isfinite(*value))
     return "--" + found->first + ": '" + found->second + "' is not a number";
   return "";
+}
+
+// A bad image midway: no half-written bag is left behind; exit status 1.
+int Abandon(wbs::RoverBagWriter* writer, const std::string& out) {
+  writer->Close();
+  std::filesystem::remove(out);
+  return 1;
 }
 
 }  // namespace
@@ -196,14 +204,14 @@ int main(int argc, char** argv) {
                                  encoding == "rgb8" ? cv::IMREAD_COLOR : cv::IMREAD_GRAYSCALE);
       if (image.empty()) {
         std::cerr << "sequence_to_bag: " << frame.image_path << ": cannot read the image\n";
-        return 1;
+        return Abandon(&writer, out);
       }
       if (i == 0) first_size = image.size();
       if (image.size() != first_size) {
         std::cerr << "sequence_to_bag: " << frame.image_path << " is " << image.cols << "x"
                   << image.rows << ", the first image " << first_size.width << "x"
                   << first_size.height << " (one camera)\n";
-        return 1;
+        return Abandon(&writer, out);
       }
       // The intrinsics for the image as read, then as resized.
       Eigen::Matrix3d K = sequence.camera.K;
@@ -239,6 +247,7 @@ int main(int argc, char** argv) {
     writer.Close();
   } catch (const std::exception& exception) {
     std::cerr << "sequence_to_bag: cannot write " << out << ": " << exception.what() << "\n";
+    std::filesystem::remove(out);
     return 1;
   }
   std::cout << "wrote " << sequence.frames.size() << " frames and " << odometry.size()

@@ -89,6 +89,11 @@ std::string SimulatorTruth::Depth(double stamp_s, cv::Mat* depth) const {
 
 std::string SimulatorTruth::SurveyedDepth(double stamp_s, double other_stamp_s,
                                           cv::Mat* depth) const {
+  const auto kept = surveyed_depth_.find({stamp_s, other_stamp_s});
+  if (kept != surveyed_depth_.end()) {
+    *depth = kept->second;
+    return "";
+  }
   Eigen::Isometry3d world_a, world_b;
   if (!Pose(stamp_s, &world_a) || !Pose(other_stamp_s, &world_b))
     return path_ + ": no ground_truth/camera_pose at " + std::to_string(stamp_s) + " or " +
@@ -115,6 +120,7 @@ std::string SimulatorTruth::SurveyedDepth(double stamp_s, double other_stamp_s,
   const std::vector<SurveyedPoint> points = SurveyedPoints(
       images[stamp_s], images[other_stamp_s], camera_.K(), world_a.inverse() * world_b);
   *depth = SparseDepthImage(points, images[stamp_s].size());
+  surveyed_depth_[{stamp_s, other_stamp_s}] = *depth;
   return "";
 }
 

@@ -35,7 +35,8 @@ class SimulatorTruth {
   std::string Depth(double stamp_s, cv::Mat* depth) const;
   /// Real sequences (sequence_to_bag) have surveyed poses and no depth images: SurveyedPoints of
   /// the raw images at `stamp_s` and `other_stamp_s` with the true cameras, as a sparse depth
-  /// image of the view at `stamp_s`.
+  /// image of the view at `stamp_s`. Kept per pair of stamps: EvaluatePair runs once per
+  /// depth range, and the SIFT triangulation is the expensive part (not thread-safe).
   std::string SurveyedDepth(double stamp_s, double other_stamp_s, cv::Mat* depth) const;
   bool has_dense_depth() const { return has_dense_depth_; }
   const PinholeCamera& camera() const { return camera_; }
@@ -48,6 +49,7 @@ class SimulatorTruth {
   PinholeCamera camera_;
   double last_image_stamp_s_ = 0.0;
   bool has_dense_depth_ = false;
+  mutable std::map<std::pair<double, double>, cv::Mat> surveyed_depth_;
 };
 
 struct PairOutputs {
