@@ -3,8 +3,8 @@
 //                 intensity)
 // Accuracy and speed of the dense matchers on the real data in DATA_DIR (../shared/data), all
 // algorithms in one run, on non-occluded ground-truth pixels. An algorithm may name an ml_sgm
-// kernel: ml_sgm:baseline, ml_sgm:scalar. Speed: seeded random texture at 1024x768 with 128 and
-// 256 disparities, the algorithms interleaved in each of --repeats rounds, best and median, and
+// kernel: ml_sgm:baseline, ml_sgm:scalar. Speed: seeded random texture at 1024x768 with 128, 256
+// and 512 disparities, the algorithms interleaved in each of --repeats rounds, best and median, and
 // each as a ratio to sgbm's (SGBM_3WAY) in the same rounds. --memory instead runs ml_sgm once at
 // 2048x1536 with 512 disparities and prints the peak resident memory.
 //   Middlebury 2014 trainingQ and Middlebury 2001/2003: bad-1 %, bad-2 % (on estimates),
@@ -174,7 +174,7 @@ int main(int argc, char** argv) {
   std::printf("\n== speed, 1024x768 random texture (seed 1), %d interleaved rounds\n", repeats);
   std::printf("%-16s %6s %9s %9s %11s %13s\n", "algo", "disp", "best s", "median s", "best/sgbm",
               "median/sgbm");
-  for (int disparities : {128, 256}) {
+  for (int disparities : {128, 256, 512}) {  // 512: what the nodelet searches on desert_ridge
     std::vector<std::vector<double>> seconds(algorithms.size());
     std::vector<double> sgbm;
     for (int round = 0; round < repeats; ++round) {

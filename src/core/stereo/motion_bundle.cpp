@@ -290,7 +290,9 @@ MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCam
     solver.function_tolerance = 1e-12;
     solver.gradient_tolerance = 1e-14;
     solver.parameter_tolerance = 1e-12;
-    solver.num_threads = 2;
+    // One thread: on two hyperthreads, Ceres' thread pool doubled the time of these small
+    // problems (1000 residuals: 0.21 s against 0.11 s over two mars_yard pairs).
+    solver.num_threads = 1;
     ceres::Solver::Summary summary;
     ceres::Solve(solver, &problem, &summary);
     d.iterations += static_cast<int>(summary.iterations.size());

@@ -53,6 +53,16 @@ struct SeedMap {
   }
 };
 
+// What does not change with the motion, for one choice of the left camera: the pixels, the
+// right image's gradients and each pixel's last fit.
+struct DenseSide {
+  bool ready = false;
+  std::vector<Feature> pixels;
+  cv::Mat gx, gy;
+  std::vector<char> fitted;  // the last fit converged (precise enough or not)
+  std::vector<Match> fit;    // its correspondence, as a match of this side's left camera
+};
+
 }  // namespace
 
 MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const cv::Mat& image0,
@@ -77,6 +87,7 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
   }
 
   Eigen::Isometry3d current = first.T_cam0_cam1;
+  DenseSide sides[2];
   for (int iteration = 0; iteration < dense.max_iterations; ++iteration) {
     // Seeds: the pair rectified with the current solution, and a quick disparity at low resolution.
     auto start = std::chrono::steady_clock::now();
@@ -112,25 +123,32 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
                   dense.seed_pyramid_level};
     d.seconds_dense_seed += SecondsSince(start);
 
-    // Pixels of the left camera spread over the whole image, the corners included.
+    // Pixels of the left camera spread over the whole image, the corners included; found
+    // once per choice of the left camera, since they do not depend on the motion.
     start = std::chrono::steady_clock::now();
-    ForstnerOptions forstner = options.forstner;
-    forstner.grid_columns = dense.grid_columns;
-    forstner.grid_rows = dense.grid_rows;
-    forstner.max_features = dense.max_correspondences;
-    forstner.min_strength = dense.min_strength;
-    forstner.min_roundness = dense.min_roundness;
-    forstner.border_px = std::max(forstner.border_px, radius + 2);
     const cv::Mat& left_image = left == 0 ? image0 : image1;
     const cv::Mat& right_image = left == 0 ? image1 : image0;
-    const std::vector<Feature> pixels = DetectForstner(left_image, forstner);
+    DenseSide& side = sides[left];
+    if (!side.ready) {
+      ForstnerOptions forstner = options.forstner;
+      forstner.grid_columns = dense.grid_columns;
+      forstner.grid_rows = dense.grid_rows;
+      forstner.max_features = dense.max_correspondences;
+      forstner.min_strength = dense.min_strength;
+      forstner.min_roundness = dense.min_roundness;
+      forstner.border_px = std::max(forstner.border_px, radius + 2);
+      side.pixels = DetectForstner(left_image, forstner);
+      cv::Sobel(right_image, side.gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
+      cv::Sobel(right_image, side.gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
+      side.fitted.assign(side.pixels.size(), 0);
+      side.fit.assign(side.pixels.size(), Match());
+      side.ready = true;
+    }
+    const std::vector<Feature>& pixels = side.pixels;
     d.seconds_dense_features += SecondsSince(start);
 
     // Each pixel in x and y between the original images, from the seed's position and shear.
     start = std::chrono::steady_clock::now();
-    cv::Mat gx, gy;
-    cv::Sobel(right_image, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
-    cv::Sobel(right_image, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
     std::vector<Match> found(pixels.size());
     // How far each pixel got: 1 seeded, 2 fitted, 3 precise enough (a match).
     std::vector<char> stage(pixels.size(), 0);
@@ -140,6 +158,19 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
         Eigen::Vector2d centre, x_plus, x_minus, y_plus, y_minus;
         if (!seeds.Map(p, &centre)) continue;
         stage[i] = 1;
+        // A fit converges to the same point from anywhere in its basin: where the last one
+        // lies within the fit's 2 px of the new seed, it stands (and so does its precision).
+        if (side.fitted[i]) {
+          const Match& last = side.fit[i];
+          const cv::Point2f in_right = left == 0 ? last.position1 : last.position0;
+          if (std::hypot(in_right.x - centre.x(), in_right.y - centre.y()) <= 2.0) {
+            stage[i] = 2;
+            if (!(last.position_std <= dense.max_position_std_px)) continue;
+            found[i] = last;
+            stage[i] = 3;
+            continue;
+          }
+        }
         // The local warp from the disparity 4 px either side; flat where a neighbour has none.
         const double step = 4.0;
         double affine[4] = {1, 0, 0, 1};
@@ -157,15 +188,20 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
         cv::Point2d t(centre.x(), centre.y());
         double std_px = 0;
         const cv::Point c0(cvRound(p.x()), cvRound(p.y()));
-        if (!RefineAffineMatch(left_image, right_image, gx, gy, c0, radius, affine, &t, &std_px))
+        side.fitted[i] = 0;
+        if (!RefineAffineMatch(left_image, right_image, side.gx, side.gy, c0, radius, affine, &t,
+                               &std_px))
           continue;
         stage[i] = 2;
-        if (!(std_px <= dense.max_position_std_px)) continue;
         const cv::Point2f in_left(static_cast<float>(c0.x), static_cast<float>(c0.y));
         const cv::Point2f in_right(static_cast<float>(t.x), static_cast<float>(t.y));
-        found[i].position0 = left == 0 ? in_left : in_right;
-        found[i].position1 = left == 0 ? in_right : in_left;
-        found[i].position_std = static_cast<float>(std_px);
+        Match& fit = side.fit[i];
+        fit.position0 = left == 0 ? in_left : in_right;
+        fit.position1 = left == 0 ? in_right : in_left;
+        fit.position_std = static_cast<float>(std_px);
+        side.fitted[i] = 1;
+        if (!(std_px <= dense.max_position_std_px)) continue;
+        found[i] = fit;
         stage[i] = 3;
       }
     });

@@ -71,40 +71,60 @@ bool ProjectAtDepth(const PinholeCamera& camera, const Eigen::Isometry3d& cam1_f
   return true;
 }
 
-inline float Bilinear(const cv::Mat& image, double x, double y) {
-  const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
-  const float tx = static_cast<float>(x - x0), ty = static_cast<float>(y - y0);
-  const float* row0 = image.ptr<float>(y0);
-  const float* row1 = image.ptr<float>(y0 + 1);
-  return (1 - ty) * ((1 - tx) * row0[x0] + tx * row0[x0 + 1]) +
-         ty * ((1 - tx) * row1[x0] + tx * row1[x0 + 1]);
-}
-
 }  // namespace
 
 bool RefineAffineMatch(const cv::Mat& image0, const cv::Mat& image1, const cv::Mat& gx1,
                        const cv::Mat& gy1, const cv::Point& c0, int radius, double* a, cv::Point2d* t,
                        double* std_px) {
   const cv::Point2d start = *t;
-  const int n = (2 * radius + 1) * (2 * radius + 1);
+  const int side = 2 * radius + 1;
+  const int n = side * side;
+  // The template does not move: read it once.
+  float template0[51 * 51];
+  CV_Assert(side <= 51);
+  for (int v = -radius; v <= radius; ++v) {
+    const float* row = image0.ptr<float>(c0.y + v) + c0.x;
+    for (int u = -radius; u <= radius; ++u) template0[(v + radius) * side + u + radius] = row[u];
+  }
   for (int iteration = 0; iteration < 15; ++iteration) {
-    Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
-    Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
+    // The upper triangle of H = sum J J^T (the same products and order as the full outer
+    // product, so the solution is unchanged); one set of bilinear weights per sample.
+    double h[21] = {0};
+    double g[6] = {0};
     double squares = 0.0;
     for (int v = -radius; v <= radius; ++v) {
+      const float* template_row = template0 + (v + radius) * side + radius;
       for (int u = -radius; u <= radius; ++u) {
         const double x = t->x + a[0] * u + a[1] * v, y = t->y + a[2] * u + a[3] * v;
         if (x < 1 || y < 1 || x > image1.cols - 3 || y > image1.rows - 3) return false;
-        const double r = Bilinear(image1, x, y) - image0.at<float>(c0.y + v, c0.x + u);
-        const double gx = Bilinear(gx1, x, y), gy = Bilinear(gy1, x, y);
-        Eigen::Matrix<double, 6, 1> J;
-        J << gx * u, gx * v, gy * u, gy * v, gx, gy;
-        H += J * J.transpose();
-        g += J * r;
+        // x, y >= 1 here, so truncation is the floor (std::floor is a libm call on SSE2).
+        const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
+        const float tx = static_cast<float>(x - x0), ty = static_cast<float>(y - y0);
+        auto sample = [&](const cv::Mat& image) {
+          const float* row0 = image.ptr<float>(y0);
+          const float* row1 = image.ptr<float>(y0 + 1);
+          return (1 - ty) * ((1 - tx) * row0[x0] + tx * row0[x0 + 1]) +
+                 ty * ((1 - tx) * row1[x0] + tx * row1[x0 + 1]);
+        };
+        const double r = sample(image1) - template_row[u];
+        const double gx = sample(gx1), gy = sample(gy1);
+        const double J[6] = {gx * u, gx * v, gy * u, gy * v, gx, gy};
+        int k = 0;
+        for (int i = 0; i < 6; ++i) {
+          for (int j = i; j < 6; ++j) h[k++] += J[i] * J[j];
+          g[i] += J[i] * r;
+        }
         squares += r * r;
       }
     }
-    const Eigen::Matrix<double, 6, 1> step = -H.ldlt().solve(g);
+    Eigen::Matrix<double, 6, 6> H;
+    Eigen::Matrix<double, 6, 1> gradient;
+    int k = 0;
+    for (int i = 0; i < 6; ++i) {
+      for (int j = i; j < 6; ++j) H(i, j) = H(j, i) = h[k++];
+      gradient[i] = g[i];
+    }
+    const Eigen::Matrix<double, 6, 1> step = -H.ldlt().solve(gradient);
     if (!step.allFinite()) return false;
     a[0] += step[0];
     a[1] += step[1];
