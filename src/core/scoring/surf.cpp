@@ -1,5 +1,6 @@
 #include "wide_baseline_stereo/scoring/surf.h"
 
+#include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -14,6 +15,7 @@ constexpr int kBaseFilterSize = 9;    // 9x9 box filter approximates a Gaussian 
 constexpr int kFilterSizeStep = 6;    // per layer, within the first octave
 constexpr double kOrientationSigma = 2.5;  // in units of scale s (as in OpenCV)
 constexpr double kDescriptorSigma = 3.3;   // in units of s (Bay et al.)
+constexpr int kResponseBands = 8;          // row bands per layer, the parallel tasks
 
 // Sums of axis-aligned boxes on an integral image ((rows+1) x (cols+1)): int32 where the whole
 // image's sum fits (255 x pixels < 2^31, up to 8.4 Mpx), which halves the memory traffic of the
@@ -83,8 +85,23 @@ struct ResponseLayer {
   cv::Mat laplacian_sign;  // CV_8S
 };
 
+// Sizes the layer's grids for this image (ComputeResponses zeroes them).
 template <typename Sum>
-void ComputeResponses(const IntegralImage<Sum>& integral, ResponseLayer* layer) {
+void PrepareLayer(const IntegralImage<Sum>& integral, ResponseLayer* layer) {
+  const int grid_rows = integral.rows() / layer->step;
+  const int grid_cols = integral.cols() / layer->step;
+  // create() keeps the previous image's memory when the size is the same (the layers are reused
+  // per thread): fresh pages for every image cost more than the responses.
+  layer->det.create(grid_rows, grid_cols, CV_32F);
+  layer->laplacian_sign.create(grid_rows, grid_cols, CV_8S);
+  layer->margin = (layer->filter_size / 2 + 1) / layer->step + 1;
+}
+
+// The responses of grid rows [row_begin, row_end) of a prepared layer, zero where a cell has
+// none (the border).
+template <typename Sum>
+void ComputeResponses(const IntegralImage<Sum>& integral, int row_begin, int row_end,
+                      ResponseLayer* layer) {
   const int size = layer->filter_size;
   const int lobe = size / 3;
   const int half = size / 2;
@@ -92,17 +109,13 @@ void ComputeResponses(const IntegralImage<Sum>& integral, ResponseLayer* layer) 
   // and the same threshold means the same contrast at every scale.
   const double inverse_lobe_area = 1.0 / (static_cast<double>(lobe) * (2 * lobe - 1));
   const double inverse_square_area = 1.0 / (static_cast<double>(lobe) * lobe);
-  const int grid_rows = integral.rows() / layer->step;
-  const int grid_cols = integral.cols() / layer->step;
-  // create() keeps the previous image's memory when the size is the same (the layers are reused
-  // per thread): fresh pages for every image cost more than the responses.
-  layer->det.create(grid_rows, grid_cols, CV_32F);
-  layer->laplacian_sign.create(grid_rows, grid_cols, CV_8S);
-  layer->det.setTo(0);
-  layer->laplacian_sign.setTo(0);
-  layer->margin = (half + 1) / layer->step + 1;
+  const int grid_rows = layer->det.rows;
+  const int grid_cols = layer->det.cols;
+  layer->det.rowRange(row_begin, row_end).setTo(0);
+  layer->laplacian_sign.rowRange(row_begin, row_end).setTo(0);
   using Wide = std::conditional_t<std::is_integral_v<Sum>, int32_t, double>;
-  for (int gr = layer->margin; gr < grid_rows - layer->margin; ++gr) {
+  for (int gr = std::max(row_begin, layer->margin);
+       gr < std::min(row_end, grid_rows - layer->margin); ++gr) {
     const int r = gr * layer->step;
     if (r - half < 0 || r + half + 1 > integral.rows()) continue;
     float* det_row = layer->det.ptr<float>(gr);
@@ -130,7 +143,51 @@ void ComputeResponses(const IntegralImage<Sum>& integral, ResponseLayer* layer) 
     const int step = layer->step;
     const int gc_begin = std::max(layer->margin, (half + step - 1) / step);
     const int gc_end = std::min(grid_cols - layer->margin, (integral.cols() - half - 1) / step + 1);
-    for (int gc = gc_begin; gc < gc_end; ++gc) {
+    int gc = gc_begin;
+#if CV_SIMD128_64F
+    // The first octave (step 1, most of the work) four columns at a time: the same int32 box
+    // sums and the same double products in the same order, so the responses are bit-identical.
+    if constexpr (std::is_integral_v<Sum> && sizeof(Sum) == 4) {
+      if (step == 1) {
+        const cv::v_float64x2 lobe_scale = cv::v_setall_f64(inverse_lobe_area),
+                              square_scale = cv::v_setall_f64(inverse_square_area),
+                              balance = cv::v_setall_f64(0.81);
+        auto vbox = [](const Sum* top, const Sum* bottom, int c0, int c1) {
+          return (cv::v_load(reinterpret_cast<const int*>(bottom) + c1) -
+                  cv::v_load(reinterpret_cast<const int*>(top) + c1)) -
+                 (cv::v_load(reinterpret_cast<const int*>(bottom) + c0) -
+                  cv::v_load(reinterpret_cast<const int*>(top) + c0));
+        };
+        for (; gc + 4 <= gc_end; gc += 4) {
+          const int c = gc;
+          const cv::v_int32x4 xx_lobe = vbox(xx_top, xx_bottom, c - lobe / 2, c - lobe / 2 + lobe);
+          const cv::v_int32x4 yy_lobe = vbox(yy_mid_top, yy_mid_bottom, c - lobe + 1, c + lobe);
+          const cv::v_int32x4 dxx =
+              vbox(xx_top, xx_bottom, c - half, c + half + 1) - (xx_lobe + xx_lobe + xx_lobe);
+          const cv::v_int32x4 dyy =
+              vbox(yy_top, yy_bottom, c - lobe + 1, c + lobe) - (yy_lobe + yy_lobe + yy_lobe);
+          const cv::v_int32x4 dxy = vbox(xy_top, xy_centre, c - lobe, c) +
+                                    vbox(xy_below, xy_bottom, c + 1, c + lobe + 1) -
+                                    vbox(xy_top, xy_centre, c + 1, c + lobe + 1) -
+                                    vbox(xy_below, xy_bottom, c - lobe, c);
+          const cv::v_float64x2 nxx_low = cv::v_cvt_f64(dxx) * lobe_scale,
+                                nxx_high = cv::v_cvt_f64_high(dxx) * lobe_scale;
+          const cv::v_float64x2 nyy_low = cv::v_cvt_f64(dyy) * lobe_scale,
+                                nyy_high = cv::v_cvt_f64_high(dyy) * lobe_scale;
+          const cv::v_float64x2 nxy_low = cv::v_cvt_f64(dxy) * square_scale,
+                                nxy_high = cv::v_cvt_f64_high(dxy) * square_scale;
+          cv::v_store(det_row + gc,
+                      cv::v_cvt_f32(nxx_low * nyy_low - balance * nxy_low * nxy_low,
+                                    nxx_high * nyy_high - balance * nxy_high * nxy_high));
+          double trace[4];
+          cv::v_store(trace, nxx_low + nyy_low);
+          cv::v_store(trace + 2, nxx_high + nyy_high);
+          for (int k = 0; k < 4; ++k) sign_row[gc + k] = trace[k] >= 0 ? 1 : -1;
+        }
+      }
+    }
+#endif
+    for (; gc < gc_end; ++gc) {
       const int c = gc * step;
       // Dxx: lobes +1 -2 +1 side by side along x, each lobe x lobe wide, 2*lobe-1 tall.
       const Wide dxx = box(xx_top, xx_bottom, c - half, c + half + 1) -
@@ -217,6 +274,30 @@ const GaussianTables& Gaussians() {
   return tables;
 }
 
+// floor((atan2(dy, dx) + pi) / (pi / 36)), exactly as std::atan2 gives it: a polynomial for
+// atan (|error| < 1e-5 rad, Abramowitz & Stegun 4.4.49) decides unless it lands within 2e-3 of a
+// bin's edge (1.7e-4 rad), where std::atan2 does. atan2 per sample was a tenth of all SURF time.
+inline int OrientationBin(double dx, double dy) {
+  constexpr double kBinWidth = CV_PI / 36.0, kEdge = 2e-3;
+  const double ax = std::abs(dx), ay = std::abs(dy);
+  const double big = std::max(ax, ay), small = std::min(ax, ay);
+  if (big > 0) {
+    const double z = small / big, z2 = z * z;
+    double angle =
+        z * (0.9998660 + z2 * (-0.3302995 + z2 * (0.1801410 + z2 * (-0.0851330 + z2 * 0.0208351))));
+    if (ay > ax) angle = CV_PI / 2 - angle;
+    if (dx < 0) angle = CV_PI - angle;
+    if (dy < 0) angle = -angle;
+    const double position = (angle + CV_PI) / kBinWidth;
+    if (position > kEdge) {
+      const int bin = static_cast<int>(position);
+      const double fraction = position - bin;
+      if (fraction > kEdge && fraction < 1 - kEdge) return bin;
+    }
+  }
+  return static_cast<int>((std::atan2(dy, dx) + CV_PI) / kBinWidth);
+}
+
 template <typename Sum>
 float DominantOrientation(const IntegralImage<Sum>& integral, const cv::KeyPoint& keypoint) {
   const double s = keypoint.size * 1.2 / kBaseFilterSize;
@@ -233,7 +314,7 @@ float DominantOrientation(const IntegralImage<Sum>& integral, const cv::KeyPoint
       double dy = 0.0;
       integral.Haar(keypoint.pt.x + j * s, keypoint.pt.y + i * s, haar_size, &dx, &dy);
       const double weight = Gaussians().orientation[i * i + j * j];
-      const int bin = static_cast<int>((std::atan2(dy, dx) + CV_PI) / (CV_PI / 36.0));
+      const int bin = OrientationBin(dx, dy);
       bin_x[bin % kBins] += weight * dx;
       bin_y[bin % kBins] += weight * dy;
     }
@@ -336,32 +417,52 @@ void DetectAndDescribeOn(const cv::Mat& image, const SurfOptions& options,
       layers[l].filter_size = (kBaseFilterSize + kFilterSizeStep * l) << octave;
       layers[l].step = step;
     }
-    cv::parallel_for_(cv::Range(0, layers_per_octave), [&](const cv::Range& range) {
-      for (int l = range.start; l < range.end; ++l) ComputeResponses(integral, &layers[l]);
+    for (ResponseLayer& layer : layers) PrepareLayer(integral, &layer);
+    // Bands of rows of every layer: five layers alone would leave one of two threads idle for
+    // a fifth of the time.
+    const int grid_rows = layers[0].det.rows;
+    const int bands = std::max(1, std::min(kResponseBands, grid_rows / 16));
+    cv::parallel_for_(cv::Range(0, layers_per_octave * bands), [&](const cv::Range& range) {
+      for (int task = range.start; task < range.end; ++task) {
+        const int band = task % bands;
+        ComputeResponses(integral, grid_rows * band / bands, grid_rows * (band + 1) / bands,
+                         &layers[task / bands]);
+      }
     });
+    // The extrema, per band of rows in parallel, joined in row order (the order of one pass).
     const int size_step = kFilterSizeStep << octave;
     for (int l = 1; l + 1 < layers_per_octave; ++l) {
       const ResponseLayer& below = layers[l - 1];
       const ResponseLayer& middle = layers[l];
       const ResponseLayer& above = layers[l + 1];
       const int margin = above.margin + 1;  // the largest filter must fit, plus the 3x3 window
-      for (int gr = margin; gr < middle.det.rows - margin; ++gr) {
-        const float* row = middle.det.ptr<float>(gr);
-        for (int gc = margin; gc < middle.det.cols - margin; ++gc) {
-          const float value = row[gc];
-          if (value <= options.hessian_threshold) continue;
-          if (!IsLocalMaximum(below, middle, above, gr, gc, value)) continue;
-          cv::Vec3d offset;
-          if (!InterpolatePeak(below, middle, above, gr, gc, &offset)) continue;
-          cv::KeyPoint keypoint;
-          keypoint.pt.x = static_cast<float>((gc + offset[0]) * step);
-          keypoint.pt.y = static_cast<float>((gr + offset[1]) * step);
-          keypoint.size = static_cast<float>(middle.filter_size + offset[2] * size_step);
-          keypoint.response = value;
-          keypoint.octave = octave;
-          keypoint.class_id = middle.laplacian_sign.at<int8_t>(gr, gc);
-          keypoints->push_back(keypoint);
+      std::vector<std::vector<cv::KeyPoint>> found(bands);
+      cv::parallel_for_(cv::Range(0, bands), [&](const cv::Range& range) {
+        for (int band = range.start; band < range.end; ++band) {
+          const int row_begin = std::max(margin, grid_rows * band / bands);
+          const int row_end = std::min(middle.det.rows - margin, grid_rows * (band + 1) / bands);
+          for (int gr = row_begin; gr < row_end; ++gr) {
+            const float* row = middle.det.ptr<float>(gr);
+            for (int gc = margin; gc < middle.det.cols - margin; ++gc) {
+              const float value = row[gc];
+              if (value <= options.hessian_threshold) continue;
+              if (!IsLocalMaximum(below, middle, above, gr, gc, value)) continue;
+              cv::Vec3d offset;
+              if (!InterpolatePeak(below, middle, above, gr, gc, &offset)) continue;
+              cv::KeyPoint keypoint;
+              keypoint.pt.x = static_cast<float>((gc + offset[0]) * step);
+              keypoint.pt.y = static_cast<float>((gr + offset[1]) * step);
+              keypoint.size = static_cast<float>(middle.filter_size + offset[2] * size_step);
+              keypoint.response = value;
+              keypoint.octave = octave;
+              keypoint.class_id = middle.laplacian_sign.at<int8_t>(gr, gc);
+              found[band].push_back(keypoint);
+            }
+          }
         }
+      });
+      for (const auto& band_keypoints : found) {
+        keypoints->insert(keypoints->end(), band_keypoints.begin(), band_keypoints.end());
       }
     }
   }
