@@ -330,7 +330,9 @@ TEST(DenseMatching, SemiGlobalKernelsAgreeBitForBitWithTheScalarReference) {
   right(cv::Rect(50, 20, 30, 20)).setTo(128);
   left(cv::Rect(120, 0, 20, 15)).setTo(255);
   for (const auto& range :
-       {std::pair<int, int>{0, 40}, std::pair<int, int>{5, 17}, std::pair<int, int>{2, 64}}) {
+       {std::pair<int, int>{0, 40}, std::pair<int, int>{5, 17}, std::pair<int, int>{2, 64},
+        // Nearly every column left of the range: the paths over its active disparities only.
+        std::pair<int, int>{1, 150}}) {
     wbs::DenseMatchOptions options;
     options.algorithm = "ml_sgm";
     options.min_disparity = range.first;

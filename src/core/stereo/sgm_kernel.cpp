@@ -71,7 +71,12 @@ void AggregateBandScalar(const BandInput& in, const BandBuffers&, const BandOutp
     const int now = (y - in.row0) & 1, before = 1 - now;
     for (int x = 0; x < W; ++x) {
       const size_t o = static_cast<size_t>(x) * Dp;
+      const int active = ActiveDisparities(in, x);
       for (int k = 0; k < Dp; ++k) {
+        if (k >= active) {
+          left[o + k] = up[now][o + k] = up_left[now][o + k] = up_right[now][o + k] = kNoCost;
+          continue;
+        }
         const int c = cost[o + k];
         left[o + k] = x == 0 ? c : Step(&left[o - Dp], k, Dp, c, in, minimum(&left[o - Dp]));
         up[now][o + k] = first ? c : Step(&up[before][o], k, Dp, c, in, minimum(&up[before][o]));
@@ -89,8 +94,13 @@ void AggregateBandScalar(const BandInput& in, const BandBuffers&, const BandOutp
     for (int x = W - 1; x >= 0; --x) {
       const size_t o = static_cast<size_t>(x) * Dp;
       int best = kNoCost + 1, winner = 0;
-      std::vector<int> total(Dp);
+      std::vector<int> total(Dp, kNoCost);
+      const int active = ActiveDisparities(in, x);
       for (int k = 0; k < Dp; ++k) {
+        if (k >= active) {
+          right[o + k] = kNoCost;
+          continue;
+        }
         const int c = cost[o + k];
         right[o + k] = x == W - 1 ? c : Step(&right[o + Dp], k, Dp, c, in, minimum(&right[o + Dp]));
         total[k] = SaturatingAdd(sum[o + k], right[o + k]);

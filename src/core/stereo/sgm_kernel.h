@@ -12,6 +12,10 @@
 //   L(x, k) = C(x, k) + min(L'(k), min(L'(k - 1), L'(k + 1)) + P1, min L' + P2) - min L'
 // in saturating int16, and per pixel the kernel returns the winner (first k of the smallest
 // sum), the sum there, the sums either side of it and the smallest sum at |k - winner| > 1.
+// Column x has only the disparities whose right pixel lies right of the image's first column,
+// k < ActiveDisparities(x) (at least one): the paths hold kNoCost at the others, and the minima,
+// the winner and the sums count only these. The columns left of the range thus cost less, as in
+// OpenCV's SGBM, which leaves them without a disparity.
 //
 // Three builds of the same arithmetic give bit-identical results: a scalar reference, OpenCV's
 // universal intrinsics at the compiler's baseline (SSE2, NEON) and, on x86, the same source
@@ -73,6 +77,13 @@ struct BandOutput {           // (row1 - row0) x W each
   int16_t* below = nullptr;   // the sums at winner - 1 and winner + 1 (kNoCost outside 0..Dp-1)
   int16_t* above = nullptr;
 };
+
+// The disparities column x can have: the right pixel x - min_disparity - k >= 1 (cost_table[15]
+// beyond it), at least one, at most `disparities`.
+inline int ActiveDisparities(const BandInput& in, int x) {
+  const int count = x - in.min_disparity;
+  return count < 1 ? 1 : (count > in.disparities ? in.disparities : count);
+}
 
 void AggregateBandScalar(const BandInput& input, const BandBuffers& buffers,
                          const BandOutput& output);

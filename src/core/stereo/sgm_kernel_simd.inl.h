@@ -7,6 +7,7 @@
 #include <opencv2/core/hal/intrin.hpp>
 
 #include <cstring>
+#include <type_traits>
 
 #ifndef WBS_SGM_ENTRY
 #error "define WBS_SGM_ENTRY before including sgm_kernel_simd.inl.h"
@@ -27,6 +28,19 @@ static_assert(kDisparityAlign % kLanes8 == 0, "the padded disparities must hold 
 inline int ClampInt(int v, int lo, int hi) { return v < lo ? lo : (v > hi ? hi : v); }
 inline int MaxInt(int a, int b) { return a > b ? a : b; }
 inline int MinInt(int a, int b) { return a < b ? a : b; }
+
+// The elements of column x the paths compute: its active disparities and the two above them,
+// whose kNoCost the next column's steps read, in whole vectors.
+inline int ComputedEnd(const BandInput& in, int x) {
+  return MinInt(in.padded_disparities,
+                (ActiveDisparities(in, x) + 2 + kLanes16 - 1) / kLanes16 * kLanes16);
+}
+
+inline S16 Iota16() {
+  alignas(64) int16_t values[kLanes16];
+  for (int i = 0; i < kLanes16; ++i) values[i] = static_cast<int16_t>(i);
+  return cv::vx_load(values);
+}
 
 // table[index] for 16-entry tables: one byte shuffle where the instruction set has one.
 // `table` holds the 16 entries twice (both 128-bit halves of an AVX2 register).
@@ -156,10 +170,14 @@ void ForwardRow(const BandInput& in, const BandBuffers& buffers, bool first_row,
                 *min_up_right_before = buffers.min_up_right[1 - parity];
   int16_t *up_now = buffers.up[parity], *up_left_now = buffers.up_left[parity],
           *up_right_now = buffers.up_right[parity];
+  const S16 iota = Iota16(), lanes = cv::vx_setall_s16(static_cast<int16_t>(kLanes16));
   int16_t min_left = 0;
   for (int x = 0; x < W; ++x) {
     const size_t c_offset = static_cast<size_t>(x) * Dp;
     const size_t p_offset = static_cast<size_t>(x) * stride + kPathGuard;
+    const int end = ComputedEnd(in, x);
+    const S16 active = cv::vx_setall_s16(static_cast<int16_t>(ActiveDisparities(in, x)));
+    S16 index = iota;
     const int16_t* left_before =
         buffers.horizontal_paths + static_cast<size_t>((x + 1) & 1) * stride + kPathGuard;
     int16_t* left_now = buffers.horizontal_paths + static_cast<size_t>(x & 1) * stride + kPathGuard;
@@ -183,32 +201,52 @@ void ForwardRow(const BandInput& in, const BandBuffers& buffers, bool first_row,
       const int16_t *up_previous = up_before + p_offset,
                     *up_left_previous = up_left_before + p_offset - stride,
                     *up_right_previous = up_right_before + p_offset + stride;
-      for (int k = 0; k < Dp; k += kLanes16) {
+      // Whole vectors of active disparities need no mask; the last one or two do.
+      auto body = [&](int k, const S16& keep, auto masked) {
         const S16 c = cv::v_max(cv::vx_load(cost + k), cv::vx_load(buffers.padded_cost + k));
-        const S16 l = Step(left_before + k, c, p1, m_left, m_left_p2);
-        const S16 u = Step(up_previous + k, c, p1, m_up, m_up_p2);
+        S16 l = Step(left_before + k, c, p1, m_left, m_left_p2);
+        S16 u = Step(up_previous + k, c, p1, m_up, m_up_p2);
+        S16 ul = Step(up_left_previous + k, c, p1, m_ul, m_ul_p2);
+        S16 ur = Step(up_right_previous + k, c, p1, m_ur, m_ur_p2);
+        if constexpr (decltype(masked)::value) {
+          l = cv::v_select(keep, l, no_cost);
+          u = cv::v_select(keep, u, no_cost);
+          ul = cv::v_select(keep, ul, no_cost);
+          ur = cv::v_select(keep, ur, no_cost);
+        }
         cv::v_store(left_now + k, l);
         cv::v_store(up_now + p_offset + k, u);
         low_left = cv::v_min(low_left, l);
         low_up = cv::v_min(low_up, u);
-        const S16 ul = Step(up_left_previous + k, c, p1, m_ul, m_ul_p2);
-        const S16 ur = Step(up_right_previous + k, c, p1, m_ur, m_ur_p2);
         cv::v_store(up_left_now + p_offset + k, ul);
         cv::v_store(up_right_now + p_offset + k, ur);
         low_up_left = cv::v_min(low_up_left, ul);
         low_up_right = cv::v_min(low_up_right, ur);
         cv::v_store(sum + k, ((l + u) + ul) + ur);
+      };
+      const int whole = ActiveDisparities(in, x) / kLanes16 * kLanes16;
+      int k = 0;
+      for (; k < whole; k += kLanes16) body(k, no_cost, std::false_type());
+      for (S16 at = iota + cv::vx_setall_s16(static_cast<int16_t>(k)); k < end;
+           k += kLanes16, at = at + lanes) {
+        body(k, at < active, std::true_type());
       }
     } else {
-      for (int k = 0; k < Dp; k += kLanes16) {
+      for (int k = 0; k < end; k += kLanes16) {
+        const S16 keep = index < active;
+        index = index + lanes;
         const S16 c = WindowCost(buffers, c_offset, k);
-        const S16 l = left_start ? c : Step(left_before + k, c, p1, m_left, m_left_p2);
-        const S16 u = first_row ? c : Step(up_before + p_offset + k, c, p1, m_up, m_up_p2);
-        const S16 ul =
+        S16 l = left_start ? c : Step(left_before + k, c, p1, m_left, m_left_p2);
+        S16 u = first_row ? c : Step(up_before + p_offset + k, c, p1, m_up, m_up_p2);
+        S16 ul =
             up_left_start ? c : Step(up_left_before + p_offset - stride + k, c, p1, m_ul, m_ul_p2);
-        const S16 ur = up_right_start
-                           ? c
-                           : Step(up_right_before + p_offset + stride + k, c, p1, m_ur, m_ur_p2);
+        S16 ur = up_right_start
+                     ? c
+                     : Step(up_right_before + p_offset + stride + k, c, p1, m_ur, m_ur_p2);
+        l = cv::v_select(keep, l, no_cost);
+        u = cv::v_select(keep, u, no_cost);
+        ul = cv::v_select(keep, ul, no_cost);
+        ur = cv::v_select(keep, ur, no_cost);
         cv::v_store(left_now + k, l);
         cv::v_store(up_now + p_offset + k, u);
         cv::v_store(up_left_now + p_offset + k, ul);
@@ -232,13 +270,12 @@ void BackwardRow(const BandInput& in, const BandBuffers& buffers, const BandOutp
                  size_t row_offset) {
   const int W = in.width, Dp = in.padded_disparities, stride = buffers.path_stride;
   const S16 p1 = cv::vx_setall_s16(in.p1), no_cost = cv::vx_setall_s16(kNoCost);
-  alignas(64) int16_t iota_values[kLanes16];
-  for (int i = 0; i < kLanes16; ++i) iota_values[i] = static_cast<int16_t>(i);
-  const S16 iota = cv::vx_load(iota_values),
-            step = cv::vx_setall_s16(static_cast<int16_t>(kLanes16));
+  const S16 iota = Iota16(), step = cv::vx_setall_s16(static_cast<int16_t>(kLanes16));
   int16_t min_right = 0;
   for (int x = W - 1; x >= 0; --x) {
     const size_t c_offset = static_cast<size_t>(x) * Dp;
+    const int end = ComputedEnd(in, x);
+    const S16 active = cv::vx_setall_s16(static_cast<int16_t>(ActiveDisparities(in, x)));
     const int16_t* right_before =
         buffers.horizontal_paths + static_cast<size_t>(2 + ((x + 1) & 1)) * stride + kPathGuard;
     int16_t* right_now =
@@ -247,10 +284,18 @@ void BackwardRow(const BandInput& in, const BandBuffers& buffers, const BandOutp
     const S16 m_right = cv::vx_setall_s16(min_right),
               m_right_p2 = cv::vx_setall_s16(static_cast<int16_t>(min_right + in.p2));
     S16 low_right = no_cost, low_total = no_cost, low_index = no_cost, index = iota;
-    auto accumulate = [&](int k, const S16& r) {
+    const int whole = ActiveDisparities(in, x) / kLanes16 * kLanes16;
+    auto accumulate = [&](int k, const S16& computed) {
+      S16 r = computed, t;
+      if (k < whole) {  // a whole vector of active disparities: no mask
+        t = cv::vx_load(buffers.forward_sum + c_offset + k) + r;
+      } else {
+        const S16 keep = index < active;
+        r = cv::v_select(keep, r, no_cost);
+        t = cv::v_select(keep, cv::vx_load(buffers.forward_sum + c_offset + k) + r, no_cost);
+      }
       cv::v_store(right_now + k, r);
       low_right = cv::v_min(low_right, r);
-      const S16 t = cv::vx_load(buffers.forward_sum + c_offset + k) + r;
       cv::v_store(buffers.total + k, t);
       const S16 lower = t < low_total;  // strict: each lane keeps its first k of the minimum
       low_total = cv::v_min(low_total, t);
@@ -258,9 +303,9 @@ void BackwardRow(const BandInput& in, const BandBuffers& buffers, const BandOutp
       index = index + step;
     };
     if (start) {
-      for (int k = 0; k < Dp; k += kLanes16) accumulate(k, WindowCost(buffers, c_offset, k));
+      for (int k = 0; k < end; k += kLanes16) accumulate(k, WindowCost(buffers, c_offset, k));
     } else {
-      for (int k = 0; k < Dp; k += kLanes16) {
+      for (int k = 0; k < end; k += kLanes16) {
         accumulate(
             k, Step(right_before + k, WindowCost(buffers, c_offset, k), p1, m_right, m_right_p2));
       }
@@ -273,7 +318,7 @@ void BackwardRow(const BandInput& in, const BandBuffers& buffers, const BandOutp
               near_high = cv::vx_setall_s16(static_cast<int16_t>(k_best + 1));
     S16 low_away = no_cost;
     index = iota;
-    for (int k = 0; k < Dp; k += kLanes16) {
+    for (int k = 0; k < end; k += kLanes16) {
       const S16 near = (index >= near_low) & (index <= near_high);
       low_away = cv::v_min(low_away, cv::v_select(near, no_cost, cv::vx_load(buffers.total + k)));
       index = index + step;
