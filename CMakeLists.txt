@@ -55,6 +55,8 @@ target_link_libraries(wide_baseline_stereo_common PUBLIC opencv_core)
 add_library(wide_baseline_stereo_scoring
   src/core/scoring/surf.cpp
   src/core/scoring/features.cpp
+  src/core/scoring/descriptor_match.cpp
+  src/core/scoring/descriptor_match_avx2.cpp
   src/core/scoring/scdqem.cpp
   src/core/scoring/scdqem_options.cpp
   src/core/scoring/dataset_io.cpp
@@ -84,6 +86,9 @@ check_cxx_compiler_flag(-mavx2 WBS_COMPILER_HAS_AVX2)
 if(WBS_COMPILER_HAS_AVX2 AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|i.86")
   set_source_files_properties(src/core/stereo/sgm_kernel_avx2.cpp PROPERTIES
     COMPILE_OPTIONS "-mavx2" COMPILE_DEFINITIONS WBS_SGM_AVX2)
+  # The descriptor matcher too (scoring library), with FMA: chosen where the CPU has both.
+  set_source_files_properties(src/core/scoring/descriptor_match_avx2.cpp PROPERTIES
+    COMPILE_OPTIONS "-mavx2;-mfma" COMPILE_DEFINITIONS WBS_MATCH_AVX2)
 endif()
 target_link_libraries(wide_baseline_stereo_stereo PUBLIC wide_baseline_stereo_common ${OpenCV_LIBS}
   Eigen3::Eigen Ceres::ceres ${PCL_LIBRARIES})

@@ -4,6 +4,7 @@
 #include "test_images.h"
 
 #include <gtest/gtest.h>
+#include <opencv2/features2d.hpp>
 
 #include <cmath>
 
@@ -183,4 +184,52 @@ TEST(Features, RatioTestAndCrossCheckOnlyRemoveMatches) {
   EXPECT_GT(kept, 0u);
   strict.ratio_test = 1.5;
   EXPECT_NE(strict.Check(), "");
+}
+
+// KnnMatchL2 against OpenCV's BFMatcher on unit-length random descriptors (ties have zero
+// probability): the same nearest row for every query, the distances to rounding, and the
+// runner-up's distance for the ratio test; the edge cases and the widths it does not take.
+TEST(Features, KnnMatchL2AgreesWithBruteForceMatcher) {
+  cv::RNG rng(7);
+  for (const cv::Size size : {cv::Size(64, 1), cv::Size(64, 333), cv::Size(128, 71)}) {
+    cv::Mat query(size.height + 6, size.width, CV_32F), train(size.height, size.width, CV_32F);
+    rng.fill(query, cv::RNG::NORMAL, 0, 1);
+    rng.fill(train, cv::RNG::NORMAL, 0, 1);
+    for (cv::Mat* m : {&query, &train}) {
+      for (int r = 0; r < m->rows; ++r) cv::normalize(m->row(r), m->row(r));
+    }
+    // A query equal to a train row: distance 0 to it.
+    train.row(0).copyTo(query.row(query.rows - 1));
+    ASSERT_TRUE(wbs::KnnMatchL2Supported(query, train));
+    cv::BFMatcher matcher(cv::NORM_L2, false);
+    std::vector<std::vector<cv::DMatch>> reference;
+    matcher.knnMatch(query, train, reference, 2);
+    // Both kernels: the baseline one is tested even where AVX2 is chosen.
+    for (const auto& [k, baseline] :
+         {std::pair<int, bool>{1, false}, {2, false}, {1, true}, {2, true}}) {
+      const auto ours = wbs::KnnMatchL2(query, train, k, baseline);
+      ASSERT_EQ(ours.size(), static_cast<size_t>(query.rows));
+      for (int i = 0; i < query.rows; ++i) {
+        SCOPED_TRACE("k " + std::to_string(k) + (baseline ? " baseline" : "") + ", row " +
+                     std::to_string(i) + " of " + std::to_string(size.height));
+        ASSERT_EQ(ours[i].size(), std::min<size_t>(k, reference[i].size()));
+        EXPECT_EQ(ours[i][0].queryIdx, i);
+        EXPECT_EQ(ours[i][0].trainIdx, reference[i][0].trainIdx);
+        EXPECT_NEAR(ours[i][0].distance, reference[i][0].distance, 1e-5);
+        if (k == 2 && reference[i].size() == 2) {
+          EXPECT_EQ(ours[i][1].trainIdx, -1);
+          EXPECT_NEAR(ours[i][1].distance, reference[i][1].distance, 1e-5);
+        }
+      }
+      EXPECT_EQ(ours.back()[0].trainIdx, 0);
+      EXPECT_NEAR(ours.back()[0].distance, 0.0, 1e-3);
+    }
+  }
+  // Widths it does not take, and no train rows.
+  EXPECT_FALSE(wbs::KnnMatchL2Supported(cv::Mat(3, 61, CV_32F), cv::Mat(3, 61, CV_32F)));
+  EXPECT_FALSE(wbs::KnnMatchL2Supported(cv::Mat(3, 64, CV_8U), cv::Mat(3, 64, CV_8U)));
+  EXPECT_FALSE(wbs::KnnMatchL2Supported(cv::Mat(3, 64, CV_32F), cv::Mat(3, 128, CV_32F)));
+  const auto none = wbs::KnnMatchL2(cv::Mat::ones(2, 64, CV_32F), cv::Mat(0, 64, CV_32F), 2);
+  ASSERT_EQ(none.size(), 2u);
+  EXPECT_TRUE(none[0].empty());
 }

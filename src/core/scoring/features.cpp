@@ -73,9 +73,24 @@ std::vector<cv::DMatch> MatchFeatures(const FeatureSet& left, const FeatureSet& 
   if (left.descriptors.empty() || right.descriptors.empty()) return matches;
   const int norm = left.descriptors.depth() == CV_8U ? cv::NORM_HAMMING : cv::NORM_L2;
   cv::BFMatcher matcher(norm, false);
+  const bool ours = norm == cv::NORM_L2 && KnnMatchL2Supported(left.descriptors, right.descriptors);
+  // The best match of each row of `query` in `train`.
+  auto best_matches = [&](const cv::Mat& query, const cv::Mat& train) {
+    std::vector<cv::DMatch> best;
+    if (!ours) {
+      matcher.match(query, train, best);
+      return best;
+    }
+    for (const auto& candidates : KnnMatchL2(query, train, 1)) best.push_back(candidates[0]);
+    return best;
+  };
   if (options.ratio_test > 0.0 && right.descriptors.rows >= 2) {
     std::vector<std::vector<cv::DMatch>> knn;
-    matcher.knnMatch(left.descriptors, right.descriptors, knn, 2);
+    if (ours) {
+      knn = KnnMatchL2(left.descriptors, right.descriptors, 2);
+    } else {
+      matcher.knnMatch(left.descriptors, right.descriptors, knn, 2);
+    }
     for (const auto& candidates : knn) {
       if (candidates.size() == 2 &&
           candidates[0].distance < options.ratio_test * candidates[1].distance) {
@@ -83,11 +98,10 @@ std::vector<cv::DMatch> MatchFeatures(const FeatureSet& left, const FeatureSet& 
       }
     }
   } else {
-    matcher.match(left.descriptors, right.descriptors, matches);
+    matches = best_matches(left.descriptors, right.descriptors);
   }
   if (options.cross_check) {
-    std::vector<cv::DMatch> backward;
-    matcher.match(right.descriptors, left.descriptors, backward);
+    const std::vector<cv::DMatch> backward = best_matches(right.descriptors, left.descriptors);
     std::vector<cv::DMatch> mutual;
     for (const cv::DMatch& match : matches) {
       if (backward[match.trainIdx].trainIdx == match.queryIdx) mutual.push_back(match);

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <type_traits>
 
@@ -306,7 +307,7 @@ float DominantOrientation(const IntegralImage<Sum>& integral, const cv::KeyPoint
   // `step` holds exactly the samples of bins step .. step + 11 (mod 72), so the 72 windows cost
   // 72 x 12 additions instead of 72 passes over the 109 samples.
   constexpr int kBins = 72, kWindowBins = 12;
-  double bin_x[kBins] = {}, bin_y[kBins] = {};
+  double bin_x[kBins + kWindowBins] = {}, bin_y[kBins + kWindowBins] = {};
   for (int i = -6; i <= 6; ++i) {
     for (int j = -6; j <= 6; ++j) {
       if (i * i + j * j >= 36) continue;
@@ -322,12 +323,17 @@ float DominantOrientation(const IntegralImage<Sum>& integral, const cv::KeyPoint
   // The longest summed vector over the windows gives the angle.
   double best_norm = -1.0;
   double best_angle = 0.0;
+  // The first window's bins again after the last: the windows read on without a modulo.
+  for (int k = 0; k < kWindowBins; ++k) {
+    bin_x[kBins + k] = bin_x[k];
+    bin_y[kBins + k] = bin_y[k];
+  }
   for (int step = 0; step < kBins; ++step) {
     double sum_x = 0.0;
     double sum_y = 0.0;
     for (int k = 0; k < kWindowBins; ++k) {
-      sum_x += bin_x[(step + k) % kBins];
-      sum_y += bin_y[(step + k) % kBins];
+      sum_x += bin_x[step + k];
+      sum_y += bin_y[step + k];
     }
     const double norm = sum_x * sum_x + sum_y * sum_y;
     if (norm > best_norm) {
@@ -437,13 +443,30 @@ void DetectAndDescribeOn(const cv::Mat& image, const SurfOptions& options,
       const ResponseLayer& above = layers[l + 1];
       const int margin = above.margin + 1;  // the largest filter must fit, plus the 3x3 window
       std::vector<std::vector<cv::KeyPoint>> found(bands);
+#if CV_SIMD128
+      // The largest float <= the threshold: a float exceeds it exactly where it exceeds the
+      // double threshold, which is the scalar test.
+      float threshold_float = static_cast<float>(options.hessian_threshold);
+      if (static_cast<double>(threshold_float) > options.hessian_threshold) {
+        threshold_float = std::nextafter(threshold_float, -std::numeric_limits<float>::infinity());
+      }
+      const cv::v_float32x4 threshold_vector = cv::v_setall_f32(threshold_float);
+#endif
       cv::parallel_for_(cv::Range(0, bands), [&](const cv::Range& range) {
         for (int band = range.start; band < range.end; ++band) {
           const int row_begin = std::max(margin, grid_rows * band / bands);
           const int row_end = std::min(middle.det.rows - margin, grid_rows * (band + 1) / bands);
           for (int gr = row_begin; gr < row_end; ++gr) {
             const float* row = middle.det.ptr<float>(gr);
-            for (int gc = margin; gc < middle.det.cols - margin; ++gc) {
+            const int gc_end = middle.det.cols - margin;
+            for (int gc = margin; gc < gc_end; ++gc) {
+#if CV_SIMD128
+              // Nearly every cell is below the threshold: skip four at a time.
+              if (gc + 4 <= gc_end && !cv::v_check_any(cv::v_load(row + gc) > threshold_vector)) {
+                gc += 3;
+                continue;
+              }
+#endif
               const float value = row[gc];
               if (value <= options.hessian_threshold) continue;
               if (!IsLocalMaximum(below, middle, above, gr, gc, value)) continue;
