@@ -1,17 +1,8 @@
 // The nearest-two descriptor kernel built for AVX2 (CMakeLists.txt compiles this file alone
 // with -mavx2 -mfma and WBS_MATCH_AVX2; the library chooses it at run time where the CPU has
-// AVX2 and FMA). As sgm_kernel_avx2.cpp: OpenCV's headers outside OpenCV's own build enable
-// only SSE2 universal intrinsics, so the instruction sets are declared before any include.
+// AVX2 and FMA). avx2_intrinsics.h says why it comes before any include.
 #if defined(WBS_MATCH_AVX2)
-#define CV_CPU_DISPATCH_MODE AVX2
-#define CV_SSE3 1
-#define CV_SSSE3 1
-#define CV_SSE4_1 1
-#define CV_SSE4_2 1
-#define CV_AVX 1
-#define CV_AVX2 1
-#define CV_FMA3 1
-#include <immintrin.h>
+#include "../avx2_intrinsics.h"
 
 #define WBS_MATCH_ENTRY NearestTwoAvx2
 #include "descriptor_match_kernel.inl.h"
