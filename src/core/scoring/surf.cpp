@@ -354,28 +354,33 @@ void Describe(const IntegralImage<Sum>& integral, const cv::KeyPoint& keypoint, 
   const double angle = keypoint.angle * CV_PI / 180.0;
   const double cos_a = std::cos(angle);
   const double sin_a = std::sin(angle);
-  std::fill(descriptor, descriptor + 64, 0.0f);
-  for (int i = 0; i < 20; ++i) {      // rows of samples, v in units of s
-    for (int j = 0; j < 20; ++j) {    // columns, u in units of s
+  const auto& weights = Gaussians().descriptor;
+  // Sums per cell in locals; each cell still adds its samples in raster order.
+  float sums[64] = {};
+  for (int i = 0; i < 20; ++i) {  // rows of samples, v in units of s
+    const double v = i - 9.5;
+    const double v_sin = v * sin_a, v_cos = v * cos_a;
+    float* row_cells = sums + 16 * (i / 5);
+    for (int j = 0; j < 20; ++j) {  // columns, u in units of s
       const double u = j - 9.5;
-      const double v = i - 9.5;
       // Sample position rotated into the image.
-      const double x = keypoint.pt.x + s * (u * cos_a - v * sin_a);
-      const double y = keypoint.pt.y + s * (u * sin_a + v * cos_a);
+      const double x = keypoint.pt.x + s * (u * cos_a - v_sin);
+      const double y = keypoint.pt.y + s * (u * sin_a + v_cos);
       double dx = 0.0;
       double dy = 0.0;
       integral.Haar(x, y, haar_size, &dx, &dy);
       // Rotate the response into the keypoint frame.
       const double rx = cos_a * dx + sin_a * dy;
       const double ry = -sin_a * dx + cos_a * dy;
-      const double weight = Gaussians().descriptor[i][j];
-      float* cell = descriptor + 4 * ((i / 5) * 4 + (j / 5));
+      const double weight = weights[i][j];
+      float* cell = row_cells + 4 * (j / 5);
       cell[0] += static_cast<float>(weight * rx);
       cell[1] += static_cast<float>(weight * ry);
       cell[2] += static_cast<float>(weight * std::abs(rx));
       cell[3] += static_cast<float>(weight * std::abs(ry));
     }
   }
+  std::copy(sums, sums + 64, descriptor);
   double norm = 0.0;
   for (int k = 0; k < 64; ++k) norm += descriptor[k] * descriptor[k];
   norm = std::sqrt(norm);
