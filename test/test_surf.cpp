@@ -225,6 +225,21 @@ TEST(Features, KnnMatchL2AgreesWithBruteForceMatcher) {
       EXPECT_NEAR(ours.back()[0].distance, 0.0, 1e-3);
     }
   }
+  // Views into wider matrices (rows not contiguous) match as their copies do.
+  {
+    cv::Mat wide_query(40, 96, CV_32F), wide_train(50, 96, CV_32F);
+    rng.fill(wide_query, cv::RNG::NORMAL, 0, 1);
+    rng.fill(wide_train, cv::RNG::NORMAL, 0, 1);
+    const cv::Mat query = wide_query.colRange(8, 72), train = wide_train.colRange(16, 80);
+    ASSERT_FALSE(query.isContinuous());
+    const auto views = wbs::KnnMatchL2(query, train, 2);
+    const auto copies = wbs::KnnMatchL2(query.clone(), train.clone(), 2);
+    for (int i = 0; i < query.rows; ++i) {
+      EXPECT_EQ(views[i][0].trainIdx, copies[i][0].trainIdx);
+      EXPECT_EQ(views[i][0].distance, copies[i][0].distance);
+      EXPECT_EQ(views[i][1].distance, copies[i][1].distance);
+    }
+  }
   // Widths it does not take, and no train rows.
   EXPECT_FALSE(wbs::KnnMatchL2Supported(cv::Mat(3, 61, CV_32F), cv::Mat(3, 61, CV_32F)));
   EXPECT_FALSE(wbs::KnnMatchL2Supported(cv::Mat(3, 64, CV_8U), cv::Mat(3, 64, CV_8U)));

@@ -4,8 +4,8 @@
 
 #include <opencv2/core.hpp>
 
+#include <algorithm>
 #include <cmath>
-#include <limits>
 
 namespace wide_baseline_stereo {
 
@@ -17,30 +17,30 @@ bool KnnMatchL2Supported(const cv::Mat& query, const cv::Mat& train) {
 std::vector<std::vector<cv::DMatch>> KnnMatchL2(const cv::Mat& query, const cv::Mat& train, int k,
                                                 bool baseline_kernel) {
   CV_Assert(KnnMatchL2Supported(query, train) && (k == 1 || k == 2));
-  const cv::Mat q = query.isContinuous() ? query : query.clone();
-  const cv::Mat t = train.isContinuous() ? train : train.clone();
-  descriptor_match::Descriptors queries{q.ptr<float>(), q.rows, q.cols,
-                                        static_cast<size_t>(q.cols)};
-  descriptor_match::Descriptors trains{t.ptr<float>(), t.rows, t.cols, static_cast<size_t>(t.cols)};
+  // Rows by their step, so a view into a larger matrix needs no copy.
+  const descriptor_match::Descriptors queries{query.ptr<float>(), query.rows, query.cols,
+                                              query.step1()};
+  const descriptor_match::Descriptors trains{train.ptr<float>(), train.rows, train.cols,
+                                             train.step1()};
   const bool avx2 = !baseline_kernel && descriptor_match::Avx2KernelBuilt() &&
                     cv::checkHardwareSupport(CV_CPU_AVX2) && cv::checkHardwareSupport(CV_CPU_FMA3);
   const descriptor_match::NearestTwoKernel kernel =
       avx2 ? descriptor_match::NearestTwoAvx2 : descriptor_match::NearestTwoBaseline;
-  std::vector<int> index(q.rows, -1);
-  std::vector<float> best(q.rows), second(q.rows);
+  std::vector<int> index(query.rows, -1);
+  std::vector<float> best(query.rows), second(query.rows);
   // Blocks of 64 query rows (multiples of the kernel's four), one task each.
   constexpr int kBlock = 64;
-  cv::parallel_for_(cv::Range(0, (q.rows + kBlock - 1) / kBlock), [&](const cv::Range& range) {
+  cv::parallel_for_(cv::Range(0, (query.rows + kBlock - 1) / kBlock), [&](const cv::Range& range) {
     for (int block = range.start; block < range.end; ++block) {
-      kernel(queries, trains, block * kBlock, std::min(q.rows, (block + 1) * kBlock), index.data(),
-             best.data(), second.data());
+      kernel(queries, trains, block * kBlock, std::min(query.rows, (block + 1) * kBlock),
+             index.data(), best.data(), second.data());
     }
   });
-  std::vector<std::vector<cv::DMatch>> matches(q.rows);
-  for (int i = 0; i < q.rows; ++i) {
+  std::vector<std::vector<cv::DMatch>> matches(query.rows);
+  for (int i = 0; i < query.rows; ++i) {
     if (index[i] < 0) continue;
     matches[i].emplace_back(i, index[i], std::sqrt(best[i]));
-    if (k == 2 && t.rows >= 2) {
+    if (k == 2 && train.rows >= 2) {
       // The runner-up's index is not kept: the ratio test needs only its distance.
       matches[i].emplace_back(i, -1, std::sqrt(second[i]));
     }

@@ -414,6 +414,15 @@ void DetectAndDescribeOn(const cv::Mat& image, const SurfOptions& options,
                          std::vector<cv::KeyPoint>* keypoints, cv::Mat* descriptors) {
   const IntegralImage<Sum> integral(image);
   const int layers_per_octave = options.octave_layers + 2;
+#if CV_SIMD128
+  // The largest float <= the threshold: a float exceeds it exactly where it exceeds the
+  // double threshold, which is the scalar test.
+  float threshold_float = static_cast<float>(options.hessian_threshold);
+  if (static_cast<double>(threshold_float) > options.hessian_threshold) {
+    threshold_float = std::nextafter(threshold_float, -std::numeric_limits<float>::infinity());
+  }
+  const cv::v_float32x4 threshold_vector = cv::v_setall_f32(threshold_float);
+#endif
 
   for (int octave = 0; octave < options.octaves; ++octave) {
     const int step = 1 << octave;
@@ -448,15 +457,6 @@ void DetectAndDescribeOn(const cv::Mat& image, const SurfOptions& options,
       const ResponseLayer& above = layers[l + 1];
       const int margin = above.margin + 1;  // the largest filter must fit, plus the 3x3 window
       std::vector<std::vector<cv::KeyPoint>> found(bands);
-#if CV_SIMD128
-      // The largest float <= the threshold: a float exceeds it exactly where it exceeds the
-      // double threshold, which is the scalar test.
-      float threshold_float = static_cast<float>(options.hessian_threshold);
-      if (static_cast<double>(threshold_float) > options.hessian_threshold) {
-        threshold_float = std::nextafter(threshold_float, -std::numeric_limits<float>::infinity());
-      }
-      const cv::v_float32x4 threshold_vector = cv::v_setall_f32(threshold_float);
-#endif
       cv::parallel_for_(cv::Range(0, bands), [&](const cv::Range& range) {
         for (int band = range.start; band < range.end; ++band) {
           const int row_begin = std::max(margin, grid_rows * band / bands);

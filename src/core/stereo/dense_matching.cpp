@@ -298,7 +298,7 @@ SemiGlobalPlan PlanSemiGlobal(const cv::Mat& left, const cv::Mat& right,
 struct SemiGlobalBuffers {
   std::vector<uint8_t> reversed, ring;
   std::vector<uint16_t> vertical;
-  std::vector<int16_t> window_cost, forward_sum, paths, minima, horizontal, total, padded;
+  std::vector<int16_t> window_cost, forward_sum, paths, minima, horizontal, total;
   std::vector<int16_t> winner, best, second, below, above;  // the band's output
   sgm::BandBuffers view;
   void Prepare(const sgm::BandInput& in) {
@@ -315,8 +315,6 @@ struct SemiGlobalBuffers {
     minima.resize(6 * static_cast<size_t>(W));
     horizontal.assign(4 * static_cast<size_t>(stride), sgm::kNoCost);
     total.resize(Dp);
-    padded.assign(Dp, 0);
-    std::fill(padded.begin() + in.disparities, padded.end(), sgm::kPaddedCost);
     const size_t pixels = static_cast<size_t>(in.row1 - in.row0) * W;
     winner.resize(pixels);
     best.resize(pixels);
@@ -338,7 +336,6 @@ struct SemiGlobalBuffers {
     }
     view.horizontal_paths = horizontal.data();
     view.total = total.data();
-    view.padded_cost = padded.data();
     view.path_stride = stride;
   }
 };

@@ -63,8 +63,7 @@ void AggregateBandScalar(const BandInput& in, const BandBuffers&, const BandOutp
             total += PixelCost(in, std::clamp(x + dx, 0, W - 1), y + dy, in.min_disparity + k);
           }
         }
-        cost[x * Dp + k] =
-            static_cast<int16_t>(k < in.disparities ? total : std::max(total, int{kPaddedCost}));
+        cost[x * Dp + k] = static_cast<int16_t>(total);
       }
     }
     const bool first = y == in.row0;

@@ -30,7 +30,6 @@ namespace sgm {
 constexpr int kCostLevels = 16;         // the cost index is clamped to 0..15
 constexpr int kDisparityAlign = 32;     // padded disparities: whole 32-byte vectors
 constexpr int kPathGuard = 16;          // int16 slots before each path vector (a sentinel at -1)
-constexpr int16_t kPaddedCost = 16383;  // window cost at padded disparities: never a minimum
 constexpr int16_t kNoCost = 32767;      // saturated int16: "none"
 
 struct BandInput {
@@ -66,7 +65,6 @@ struct BandBuffers {
   int16_t* horizontal_paths =
       nullptr;                     // 4 x path_stride: left-to-right and right-to-left, x parity
   int16_t* total = nullptr;        // Dp
-  int16_t* padded_cost = nullptr;  // Dp: 0, or kPaddedCost at k >= disparities
   int path_stride = 0;             // Dp + 2 kPathGuard
 };
 
@@ -74,7 +72,7 @@ struct BandOutput {           // (row1 - row0) x W each
   int16_t* winner = nullptr;  // k of the smallest sum
   int16_t* best = nullptr;    // the sum there
   int16_t* second = nullptr;  // the smallest sum at |k - winner| > 1 (kNoCost if none)
-  int16_t* below = nullptr;   // the sums at winner - 1 and winner + 1 (kNoCost outside 0..Dp-1)
+  int16_t* below = nullptr;   // the sums at winner - 1 and winner + 1 (kNoCost where inactive)
   int16_t* above = nullptr;
 };
 

@@ -155,8 +155,7 @@ inline S16 Step(const int16_t* previous, const S16& cost, const S16& p1, const S
 }
 
 inline S16 WindowCost(const BandBuffers& buffers, size_t offset, int k) {
-  return cv::v_max(cv::vx_load(buffers.window_cost + offset + k),
-                   cv::vx_load(buffers.padded_cost + k));
+  return cv::vx_load(buffers.window_cost + offset + k);
 }
 
 // The causal paths of row y: left-to-right, up, up-left, up-right, summed into forward_sum.
@@ -177,7 +176,6 @@ void ForwardRow(const BandInput& in, const BandBuffers& buffers, bool first_row,
     const size_t p_offset = static_cast<size_t>(x) * stride + kPathGuard;
     const int end = ComputedEnd(in, x);
     const S16 active = cv::vx_setall_s16(static_cast<int16_t>(ActiveDisparities(in, x)));
-    S16 index = iota;
     const int16_t* left_before =
         buffers.horizontal_paths + static_cast<size_t>((x + 1) & 1) * stride + kPathGuard;
     int16_t* left_now = buffers.horizontal_paths + static_cast<size_t>(x & 1) * stride + kPathGuard;
@@ -203,7 +201,7 @@ void ForwardRow(const BandInput& in, const BandBuffers& buffers, bool first_row,
                     *up_right_previous = up_right_before + p_offset + stride;
       // Whole vectors of active disparities need no mask; the last one or two do.
       auto body = [&](int k, const S16& keep, auto masked) {
-        const S16 c = cv::v_max(cv::vx_load(cost + k), cv::vx_load(buffers.padded_cost + k));
+        const S16 c = cv::vx_load(cost + k);
         S16 l = Step(left_before + k, c, p1, m_left, m_left_p2);
         S16 u = Step(up_previous + k, c, p1, m_up, m_up_p2);
         S16 ul = Step(up_left_previous + k, c, p1, m_ul, m_ul_p2);
@@ -231,7 +229,8 @@ void ForwardRow(const BandInput& in, const BandBuffers& buffers, bool first_row,
            k += kLanes16, at = at + lanes) {
         body(k, at < active, std::true_type());
       }
-    } else {
+    } else {  // a path starts here: every vector masked, as this is one column in many
+      S16 index = iota;
       for (int k = 0; k < end; k += kLanes16) {
         const S16 keep = index < active;
         index = index + lanes;
