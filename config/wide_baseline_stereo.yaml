@@ -159,6 +159,15 @@ dense:
                                  # searched range, and aggregation gives it a wrong disparity
                                  # (desert_ridge 5 m: 163k such points in 4 pairs, 4k with it)
   sgm_kernel: auto               # ml_sgm: auto (AVX2 where the CPU has it) | avx2 | baseline | scalar
+  sgm_guide_level: 2             # ml_sgm: 0 = every row searches the whole range; 2 = an ml_sgm pass
+                                 # at 1/4 resolution first, and each band of rows searches only the
+                                 # span it found there (mars_yard: 37 % of the cells, fewer gross
+                                 # errors); a band where it found little searches the whole range
+  sgm_guide_band_rows: 64        #   rows per band
+  sgm_guide_warmup_rows: 16      #   rows above a band its vertical paths settle on (discarded)
+  sgm_guide_margin_px: 16        #   px added either side of the span
+  sgm_guide_min_coverage: 0.05   #   bands whose guide rows hold fewer estimates: the whole range
+  sgm_guide_outlier_fraction: 0.01  # the guide's estimates left out of the span, half each end
 
 # ---- Search range and triangulation ----
 range:

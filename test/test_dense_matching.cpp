@@ -433,3 +433,56 @@ TEST(DenseMatching, CorrelationTestRemovesTerrainBeyondTheSearchedRange) {
   EXPECT_LT(near_on, near_off / 10);
   EXPECT_GT(far_on, 0.95 * far_off);  // the terrain inside the range stays
 }
+
+// Rows 0-127 are flat, rows 128-191 lie at 10 px and rows 192-255 at 40 px, searched over 0..95.
+// The guide (ml_sgm at 1/4 resolution) narrows the bands of 64 rows that reach textured rows to
+// the disparities they hold, and leaves the first band, where it found nothing, to the whole
+// range; what the narrowed bands find agrees with the search over the whole range.
+TEST(DenseMatching, GuideNarrowsEachBandOfRowsToTheDisparitiesItHolds) {
+  const cv::Mat big = TexturedImage(4 * 320 + 400, 4 * 256, kSeed + 6);
+  cv::Mat left, right, near_right;
+  cv::resize(big(cv::Rect(0, 0, 4 * 320, 4 * 256)), left, {320, 256}, 0, 0, cv::INTER_AREA);
+  cv::resize(big(cv::Rect(40, 0, 4 * 320, 4 * 256)), right, {320, 256}, 0, 0, cv::INTER_AREA);
+  cv::resize(big(cv::Rect(160, 0, 4 * 320, 4 * 256)), near_right, {320, 256}, 0, 0, cv::INTER_AREA);
+  near_right.rowRange(192, 256).copyTo(right.rowRange(192, 256));
+  left.rowRange(0, 128).setTo(128);
+  right.rowRange(0, 128).setTo(128);
+  wbs::DenseMatchOptions options;
+  options.algorithm = "ml_sgm";
+  options.num_disparities = 96;
+  options.sgm_aggregated_subpixel = false;  // the rover's settings (PairPipelineOptions)
+  options.sgm_min_correlation = 0.5;
+  const wbs::DisparityResult whole = wbs::ComputeDisparity(left, right, options);
+  ASSERT_EQ(whole.error, "");
+  EXPECT_EQ(whole.guided_bands, 0);
+  EXPECT_DOUBLE_EQ(whole.searched_fraction, 1.0);
+  options.sgm_guide_level = 2;
+  const wbs::DisparityResult guided = wbs::ComputeDisparity(left, right, options);
+  ASSERT_EQ(guided.error, "");
+  std::cout << "guided: " << guided.guided_bands << " of 4 bands narrowed, "
+            << guided.searched_fraction << " of the cells searched\n";
+  EXPECT_EQ(guided.guided_bands, 3);         // the flat band keeps the whole range
+  EXPECT_LT(guided.searched_fraction, 0.8);  // measured 0.76: the flat band is a quarter of it
+  int both = 0, agree = 0, whole_count = 0, guided_count = 0, right_count = 0;
+  for (int y = 136; y < 248; ++y) {
+    if (std::abs(y - 192) < 12) continue;  // the rows the windows straddle
+    for (int x = 60; x < 310; ++x) {
+      const float a = whole.disparity.at<float>(y, x), b = guided.disparity.at<float>(y, x);
+      whole_count += std::isfinite(a);
+      guided_count += std::isfinite(b);
+      right_count += std::isfinite(b) && std::abs(b - (y < 192 ? 10.0f : 40.0f)) < 1.0f;
+      if (std::isfinite(a) && std::isfinite(b)) {
+        ++both;
+        agree += std::abs(a - b) < 0.05f;
+      }
+    }
+  }
+  ASSERT_GT(whole_count, 18000);
+  EXPECT_GT(guided_count, 0.98 * whole_count);
+  EXPECT_GT(agree, 0.97 * both);
+  EXPECT_GT(right_count, 0.97 * guided_count);
+
+  options.sgm_guide_band_rows = 4;
+  EXPECT_NE(wbs::ComputeDisparity(left, right, options).error.find("sgm_guide_band_rows"),
+            std::string::npos);
+}

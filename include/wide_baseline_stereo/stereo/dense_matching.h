@@ -72,6 +72,18 @@ struct DenseMatchOptions {
   int sgm_sobel_cap = 15;           // ml_sgm: clip of the 3x3 Sobel derivative, DN per px x 8
   std::string sgm_kernel = "auto";  // ml_sgm: auto (AVX2 where the CPU has it) | avx2 | baseline |
                                     // scalar (the reference; slow); all give identical results
+  int sgm_guide_level = 0;          // ml_sgm: 0 = every row searches the whole range; L = an
+                                    // ml_sgm pass at 1/2^L resolution first, and each band of
+                                    // rows searches only the span it found there (plus margin)
+  int sgm_guide_band_rows = 64;     // ml_sgm guided: rows per band
+  int sgm_guide_warmup_rows = 16;   // ml_sgm guided: rows above a band that its vertical paths
+                                    // run over first (and discard), so they start settled
+  int sgm_guide_margin_px = 16;     // ml_sgm guided: full-resolution px added either side of the
+                                    // span
+  double sgm_guide_min_coverage = 0.05;  // ml_sgm guided: a band whose coarse rows have fewer
+                                         // estimates than this fraction searches the whole range
+  double sgm_guide_outlier_fraction = 0.01;  // ml_sgm guided: the guide's estimates left out of a
+                                             // band's span, half at either end (its mismatches)
 
   std::vector<OptionField> Fields();
   std::string Check() const;
@@ -86,6 +98,10 @@ struct DisparityResult {
       pruned_left_right = 0;
   double seconds = 0.0;
   std::string kernel;  // ml_sgm: the kernel that ran (avx2, baseline or scalar)
+  // ml_sgm: the (x, d) cells aggregated, as a fraction of the whole range's (guided < 1), and
+  // how many bands of rows the guide narrowed.
+  double searched_fraction = 1.0;
+  int guided_bands = 0;
   std::string error;  // non-empty: nothing was computed, and why
 };
 

@@ -25,12 +25,14 @@ struct PairPipelineOptions {
   // min_disparity / num_disparities are set from the range. The rover's matcher is ml_sgm with
   // the correlation test (the searched range leaves out the ground under the mast, which the
   // aggregation would give a wrong disparity) and without the aggregated sub-pixel fallback
-  // (it biases the near ground by +0.5 %): docs/dense_matching.md.
+  // (it biases the near ground by +0.5 %), and guided by a quarter-resolution pass: terrain
+  // holds a narrow span of disparities per band of rows (mars_yard: 37 % of the range's cells).
   DenseMatchOptions dense = [] {
     DenseMatchOptions rover;
     rover.algorithm = "ml_sgm";
     rover.sgm_min_correlation = 0.5;
     rover.sgm_aggregated_subpixel = false;
+    rover.sgm_guide_level = 2;
     return rover;
   }();
   TriangulationOptions triangulation;

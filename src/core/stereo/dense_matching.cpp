@@ -386,11 +386,11 @@ class RowSquaredDifferences {
   void At(int x, int first, int* sums) {
     if (first != run_first_ || x < run_begin_ || x >= run_end_) {
       if (winner_[x] + min_disparity_ - 1 != first) {  // a refit off the winner: this pixel only
-        for (int j = 0; j < 3; ++j) sums[j] = 0;
-        int column[3];
-        for (int dx = -radius_; dx <= radius_; ++dx) {
-          Columns(x + dx, first, column);
-          for (int j = 0; j < 3; ++j) sums[j] += column[j];
+        const int count = 2 * radius_ + 1;
+        FillColumns(x - radius_, count, first, &refit_);
+        for (int j = 0; j < 3; ++j) {
+          sums[j] = 0;
+          for (int c = 0; c < count; ++c) sums[j] += refit_[j][c];
         }
         return;
       }
@@ -407,48 +407,59 @@ class RowSquaredDifferences {
     run_begin_ = x;
     run_end_ = x + 1;
     while (run_end_ < width_ && winner_[run_end_] + min_disparity_ - 1 == first) ++run_end_;
-    const int begin = run_begin_ - radius_, count = run_end_ - run_begin_ + 2 * radius_;
+    const int count = run_end_ - run_begin_ + 2 * radius_;
+    FillColumns(run_begin_ - radius_, count, first, &columns_);
     for (int j = 0; j < 3; ++j) {
-      columns_[j].resize(count);
-      prefix_[j].assign(count + 1, 0);
-    }
-    for (int c = 0; c < count;) {
-      const int x0 = begin + c;
-#if CV_SIMD128
-      // 8 columns inside the image whose right pixels need no clamping: SIMD.
-      if (c + 8 <= count && x0 >= first + 1 && x0 + 7 <= width_ - 1) {
-        cv::v_int32x4 low[3], high[3];
-        for (int j = 0; j < 3; ++j) low[j] = high[j] = cv::v_setzero_s32();
-        for (int i = 0; i < rows_; ++i) {
-          const cv::v_int16x8 l = cv::v_reinterpret_as_s16(cv::v_load_expand(left_rows_[i] + x0));
-          for (int j = 0; j < 3; ++j) {
-            const cv::v_int16x8 difference =
-                l - cv::v_reinterpret_as_s16(cv::v_load_expand(right_rows_[i] + x0 - first - j));
-            cv::v_int32x4 a, b;
-            cv::v_mul_expand(difference, difference, a, b);
-            low[j] += a;
-            high[j] += b;
-          }
-        }
-        for (int j = 0; j < 3; ++j) {
-          cv::v_store(columns_[j].data() + c, low[j]);
-          cv::v_store(columns_[j].data() + c + 4, high[j]);
-        }
-        c += 8;
-        continue;
-      }
-#endif
-      int column[3];
-      Columns(x0, first, column);
-      for (int j = 0; j < 3; ++j) columns_[j][c] = column[j];
-      ++c;
-    }
-    for (int j = 0; j < 3; ++j) {
+      prefix_[j].resize(count + 1);
+      prefix_[j][0] = 0;
       for (int c = 0; c < count; ++c) prefix_[j][c + 1] = prefix_[j][c] + columns_[j][c];
     }
   }
-  // Column sums of the squared differences at x (clamped) for d = first, first + 1, first + 2.
-  void Columns(int x, int first, int* out) const {
+  // (*out)[j][c]: the column sums at x = begin + c (clamped) for d = first + j, c < count.
+  void FillColumns(int begin, int count, int first, std::vector<int> (*out)[3]) const {
+    for (int j = 0; j < 3; ++j) (*out)[j].resize(count);
+    // Columns inside the image whose right pixels need no clamping: [simd_begin, simd_end).
+    const int simd_begin = std::min(count, std::max(0, std::max(0, first + 1) - begin));
+    const int simd_end = std::max(simd_begin, std::min(count, width_ - begin));
+    int c = 0;
+    for (; c < simd_begin; ++c) Columns(begin + c, first, out, c);
+#if CV_SIMD128
+    if (simd_end - simd_begin >= 8) {
+      // 8 columns at a time; the last 8 overlap the previous ones rather than fall to scalar.
+      for (;; c += 8) {
+        if (c + 8 > simd_end) c = simd_end - 8;
+        SimdColumns(begin + c, first, out, c);
+        if (c + 8 == simd_end) break;
+      }
+      c = simd_end;
+    }
+#endif
+    for (; c < count; ++c) Columns(begin + c, first, out, c);
+  }
+#if CV_SIMD128
+  // Columns x0 .. x0 + 7, none clamped, into (*out)[j][c .. c + 7].
+  void SimdColumns(int x0, int first, std::vector<int> (*out)[3], int c) const {
+    cv::v_int32x4 low[3], high[3];
+    for (int j = 0; j < 3; ++j) low[j] = high[j] = cv::v_setzero_s32();
+    for (int i = 0; i < rows_; ++i) {
+      const cv::v_int16x8 l = cv::v_reinterpret_as_s16(cv::v_load_expand(left_rows_[i] + x0));
+      for (int j = 0; j < 3; ++j) {
+        const cv::v_int16x8 difference =
+            l - cv::v_reinterpret_as_s16(cv::v_load_expand(right_rows_[i] + x0 - first - j));
+        cv::v_int32x4 a, b;
+        cv::v_mul_expand(difference, difference, a, b);
+        low[j] += a;
+        high[j] += b;
+      }
+    }
+    for (int j = 0; j < 3; ++j) {
+      cv::v_store((*out)[j].data() + c, low[j]);
+      cv::v_store((*out)[j].data() + c + 4, high[j]);
+    }
+  }
+#endif
+  // Column sums of the squared differences at x (clamped) for d = first + j, into (*out)[j][c].
+  void Columns(int x, int first, std::vector<int> (*out)[3], int c) const {
     x = std::min(std::max(x, 0), width_ - 1);
     int xr[3];
     for (int j = 0; j < 3; ++j) xr[j] = std::min(std::max(x - first - j, -1), width_);
@@ -461,7 +472,7 @@ class RowSquaredDifferences {
         total[j] += difference * difference;
       }
     }
-    std::copy(total, total + 3, out);
+    for (int j = 0; j < 3; ++j) (*out)[j][c] = total[j];
   }
   static constexpr int kMaxRows = 31;  // sgm_subpixel_radius_px <= 15
   int width_, radius_, rows_;
@@ -470,7 +481,7 @@ class RowSquaredDifferences {
   const uint8_t* left_rows_[kMaxRows];
   const uint8_t* right_rows_[kMaxRows];
   int run_first_ = -1, run_begin_ = 0, run_end_ = 0;
-  std::vector<int> columns_[3], prefix_[3];
+  std::vector<int> columns_[3], prefix_[3], refit_[3];
 };
 
 // Pixels ml_sgm removed, by reason ("likelihood": the correlation test).
@@ -505,7 +516,7 @@ void FinishSemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int 
                           const DenseMatchOptions& options, float quadratic_factor,
                           const WindowMoments& left_moments, const WindowMoments& right_moments,
                           cv::Mat* disparity, cv::Mat* sigma, PruneCounts* pruned) {
-  const int W = left.cols, D = options.num_disparities, d0 = options.min_disparity;
+  const int W = left.cols, D = plan.input.disparities, d0 = plan.input.min_disparity;
   const int r = options.sgm_subpixel_radius_px, window = 2 * r + 1;
   std::vector<int16_t> right_cost(W), right_winner(W);
   for (int y = row0; y < row1; ++y) {
@@ -595,10 +606,86 @@ void FinishSemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int 
   }
 }
 
+// A band of rows [row0, row1) and the disparities it searches; its paths start at `warm0`.
+struct SearchBand {
+  int warm0 = 0, row0 = 0, row1 = 0;
+  int min_disparity = 0, disparities = 0;
+  bool guided = false;
+};
+
+// Without a guide: one band per core over the whole range. With one (`guide`, the disparity at
+// 1/2^level resolution, NaN undefined): bands of sgm_guide_band_rows, each over the span of the
+// guide's estimates in its rows (and the fit window's), widened by the margin, within the range.
+// The span is the band's across all columns, so terrain a band shares with nearer or farther
+// terrain keeps the whole span of both.
+std::vector<SearchBand> PlanSearchBands(int rows, const cv::Mat& guide, int level,
+                                        const DenseMatchOptions& options) {
+  const int first = options.min_disparity,
+            last = options.min_disparity + options.num_disparities - 1;
+  std::vector<SearchBand> bands;
+  if (guide.empty()) {
+    const int count = std::max(1, std::min(cv::getNumThreads(), rows / 64));
+    for (int b = 0; b < count; ++b) {
+      SearchBand band;
+      band.row0 = band.warm0 = rows * b / count;
+      band.row1 = rows * (b + 1) / count;
+      band.min_disparity = first;
+      band.disparities = options.num_disparities;
+      bands.push_back(band);
+    }
+    return bands;
+  }
+  const double scale = 1 << level;
+  const int reach = options.sgm_subpixel_radius_px + options.sgm_window_radius_px;
+  std::vector<float> values;
+  for (int row0 = 0; row0 < rows; row0 += options.sgm_guide_band_rows) {
+    SearchBand band;
+    band.row0 = row0;
+    band.row1 = std::min(rows, row0 + options.sgm_guide_band_rows);
+    band.warm0 = std::max(0, row0 - options.sgm_guide_warmup_rows);
+    band.min_disparity = first;
+    band.disparities = options.num_disparities;
+    // The guide's rows that hold this band's rows, and the windows' reach beyond them.
+    const int g0 = std::max(0, static_cast<int>(std::floor((band.warm0 - reach) / scale)));
+    const int g1 =
+        std::min(guide.rows, static_cast<int>(std::ceil((band.row1 + reach) / scale)) + 1);
+    values.clear();
+    for (int y = g0; y < g1; ++y) {
+      const float* d = guide.ptr<float>(y);
+      for (int x = 0; x < guide.cols; ++x) {
+        if (d[x] == d[x]) values.push_back(d[x]);
+      }
+    }
+    const size_t estimates = values.size();
+    const double coverage = g1 > g0 ? estimates / (static_cast<double>(g1 - g0) * guide.cols) : 0;
+    if (estimates > 0 && coverage >= options.sgm_guide_min_coverage) {
+      // The span without the guide's own stray estimates (its tails' outlier fraction).
+      const size_t tail = static_cast<size_t>(0.5 * options.sgm_guide_outlier_fraction * estimates);
+      std::nth_element(values.begin(), values.begin() + tail, values.end());
+      const float low = values[tail];
+      std::nth_element(values.begin(), values.end() - 1 - tail, values.end());
+      const float high = values[estimates - 1 - tail];
+      const int lo =
+          std::max(first, static_cast<int>(std::floor(low * scale)) - options.sgm_guide_margin_px);
+      const int hi =
+          std::min(last, static_cast<int>(std::ceil(high * scale)) + options.sgm_guide_margin_px);
+      if (hi - lo + 1 < options.num_disparities && hi - lo >= 2) {
+        band.min_disparity = lo;
+        band.disparities = hi - lo + 1;
+        band.guided = true;
+      }
+    }
+    bands.push_back(band);
+  }
+  return bands;
+}
+
 // `cost_left`, `cost_right` feed the aggregated cost; `left`, `right` the sub-pixel fit, sigma_d
-// and the correlation test.
+// and the correlation test. `guide` (may be empty): a disparity at 1/2^guide_level resolution
+// that narrows each band's search (PlanSearchBands).
 DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& right,
                                             const cv::Mat& cost_left, const cv::Mat& cost_right,
+                                            const cv::Mat& guide, int guide_level,
                                             const DenseMatchOptions& options) {
   DisparityResult result;
   std::string problem;
@@ -618,23 +705,51 @@ DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& 
   const bool correlation_test = options.sgm_min_correlation > -1;
   const WindowMoments left_moments(left, options.sgm_subpixel_radius_px, correlation_test),
       right_moments(right, options.sgm_subpixel_radius_px, correlation_test);
-  const int bands = std::max(1, std::min(cv::getNumThreads(), left.rows / 64));
-  std::vector<PruneCounts> pruned(bands);
-  cv::parallel_for_(cv::Range(0, bands), [&](const cv::Range& range) {
-    for (int b = range.start; b < range.end; ++b) {
-      sgm::BandInput in = plan.input;
-      in.row0 = left.rows * b / bands;
-      in.row1 = left.rows * (b + 1) / bands;
-      thread_local SemiGlobalBuffers buffers;
-      buffers.Prepare(in);
-      const sgm::BandOutput out{buffers.winner.data(), buffers.best.data(), buffers.second.data(),
-                                buffers.below.data(), buffers.above.data()};
-      kernel(in, buffers.view, out);
-      FinishSemiGlobalBand(left, right_padded, in.row0, in.row1, plan, out, options,
-                           quadratic_factor, left_moments, right_moments, &result.disparity,
-                           &result.sigma, &pruned[b]);
+  const std::vector<SearchBand> bands = PlanSearchBands(left.rows, guide, guide_level, options);
+  const int band_count = static_cast<int>(bands.size());
+  std::vector<PruneCounts> pruned(band_count);
+  cv::parallel_for_(
+      cv::Range(0, band_count),
+      [&](const cv::Range& range) {
+        for (int b = range.start; b < range.end; ++b) {
+          const SearchBand& band = bands[b];
+          SemiGlobalPlan band_plan = plan;
+          sgm::BandInput& in = band_plan.input;
+          in.row0 = band.warm0;
+          in.row1 = band.row1;
+          in.min_disparity = band.min_disparity;
+          in.disparities = band.disparities;
+          in.padded_disparities = (band.disparities + sgm::kDisparityAlign - 1) /
+                                  sgm::kDisparityAlign * sgm::kDisparityAlign;
+          thread_local SemiGlobalBuffers buffers;
+          buffers.Prepare(in);
+          kernel(in, buffers.view,
+                 {buffers.winner.data(), buffers.best.data(), buffers.second.data(),
+                  buffers.below.data(), buffers.above.data()});
+          // The warm-up rows only settle the vertical paths: the output starts at row0.
+          const size_t skip = static_cast<size_t>(band.row0 - band.warm0) * left.cols;
+          const sgm::BandOutput out{buffers.winner.data() + skip, buffers.best.data() + skip,
+                                    buffers.second.data() + skip, buffers.below.data() + skip,
+                                    buffers.above.data() + skip};
+          FinishSemiGlobalBand(left, right_padded, band.row0, band.row1, band_plan, out, options,
+                               quadratic_factor, left_moments, right_moments, &result.disparity,
+                               &result.sigma, &pruned[b]);
+        }
+      },
+      band_count);
+  // The cells aggregated (warm-up rows included) against one pass over the whole range.
+  double searched = 0, whole = 0;
+  for (const SearchBand& band : bands) {
+    sgm::BandInput in = plan.input;
+    in.min_disparity = band.min_disparity;
+    in.disparities = band.disparities;
+    for (int x = 0; x < left.cols; ++x) {
+      searched += static_cast<double>(band.row1 - band.warm0) * sgm::ActiveDisparities(in, x);
+      whole += static_cast<double>(band.row1 - band.row0) * sgm::ActiveDisparities(plan.input, x);
     }
-  });
+    result.guided_bands += band.guided;
+  }
+  result.searched_fraction = whole > 0 ? searched / whole : 1.0;
   for (const PruneCounts& count : pruned) {
     result.pruned_left_right += count.left_right;
     result.pruned_ambiguous += count.ambiguous;
@@ -772,6 +887,12 @@ std::vector<OptionField> DenseMatchOptions::Fields() {
           {"sgm_aggregated_subpixel", &sgm_aggregated_subpixel},
           {"sgm_min_correlation", &sgm_min_correlation},
           {"sgm_kernel", &sgm_kernel},
+          {"sgm_guide_level", &sgm_guide_level},
+          {"sgm_guide_band_rows", &sgm_guide_band_rows},
+          {"sgm_guide_warmup_rows", &sgm_guide_warmup_rows},
+          {"sgm_guide_margin_px", &sgm_guide_margin_px},
+          {"sgm_guide_min_coverage", &sgm_guide_min_coverage},
+          {"sgm_guide_outlier_fraction", &sgm_guide_outlier_fraction},
           {"uniqueness_ratio", &uniqueness_ratio},
           {"subpixel_iterations", &subpixel_iterations},
           {"sgm_window_radius_px", &sgm_window_radius_px},
@@ -820,6 +941,15 @@ std::string DenseMatchOptions::Check() const {
     }
     if (1.0 / alpha_px_per_dn > 255) return "ml_sgm needs alpha_px_per_dn >= 1/255";
   }
+  if (sgm_guide_level < 0 || sgm_guide_level > 4)
+    return "sgm_guide_level must be in 0..4 (0 = off)";
+  if (sgm_guide_band_rows < 8) return "sgm_guide_band_rows must be >= 8";
+  if (sgm_guide_warmup_rows < 0) return "sgm_guide_warmup_rows must be >= 0";
+  if (sgm_guide_margin_px < 1) return "sgm_guide_margin_px must be >= 1";
+  if (!(sgm_guide_min_coverage >= 0 && sgm_guide_min_coverage <= 1))
+    return "sgm_guide_min_coverage must be in [0, 1]";
+  if (!(sgm_guide_outlier_fraction >= 0 && sgm_guide_outlier_fraction < 0.5))
+    return "sgm_guide_outlier_fraction must be in [0, 0.5)";
   if (sgm_cost != "sobel" && sgm_cost != "intensity")
     return "sgm_cost must be sobel or intensity, not '" + sgm_cost + "'";
   if (sgm_sobel_cap < 1 || sgm_sobel_cap > 127) return "sgm_sobel_cap must be in 1..127";
@@ -892,6 +1022,30 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
       return out;
     };
     const cv::Mat left_filtered = prefilter(left), right_filtered = prefilter(right);
+    // The guide: the same matcher on both images at 1/2^level (its windows and range scaled).
+    cv::Mat guide;
+    if (options.algorithm == "ml_sgm" && options.sgm_guide_level > 0) {
+      const int scale = 1 << options.sgm_guide_level;
+      cv::Mat small_left = left, small_right = right;
+      for (int level = 0; level < options.sgm_guide_level; ++level) {
+        cv::pyrDown(small_left, small_left);
+        cv::pyrDown(small_right, small_right);
+      }
+      DenseMatchOptions coarse = options;
+      coarse.sgm_guide_level = 0;
+      coarse.min_disparity = options.min_disparity / scale;
+      coarse.num_disparities =
+          std::max(2, (options.min_disparity + options.num_disparities + scale - 1) / scale + 1 -
+                          coarse.min_disparity);
+      coarse.prefilter_sigma_px = options.prefilter_sigma_px / scale;
+      coarse.sgm_subpixel_radius_px = std::max(2, options.sgm_subpixel_radius_px / scale);
+      coarse.speckle_window_px = options.speckle_window_px / (scale * scale);
+      coarse.sigma_slant_factor = 0;
+      if (small_left.cols > coarse.min_disparity + 2) {
+        const DisparityResult coarse_result = ComputeDisparity(small_left, small_right, coarse);
+        if (coarse_result.error.empty()) guide = coarse_result.disparity;
+      }
+    }
     if (options.algorithm == "ml") {
       result = MaximumLikelihood(left_filtered, right_filtered, options);
     } else if (options.sgm_cost == "sobel") {
@@ -906,11 +1060,12 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
         dx.convertTo(out, CV_8U, 1.0, 128.0);
         return out;
       };
-      result = SemiGlobalMaximumLikelihood(left_filtered, right_filtered, derivative(left),
-                                           derivative(right), options);
+      result =
+          SemiGlobalMaximumLikelihood(left_filtered, right_filtered, derivative(left),
+                                      derivative(right), guide, options.sgm_guide_level, options);
     } else {
       result = SemiGlobalMaximumLikelihood(left_filtered, right_filtered, left_filtered,
-                                           right_filtered, options);
+                                           right_filtered, guide, options.sgm_guide_level, options);
     }
     if (!result.error.empty()) return result;
     // The window the sub-pixel fit and sigma_d come from.

@@ -287,9 +287,13 @@ MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCam
     ceres::Solver::Options solver;
     solver.linear_solver_type = ceres::DENSE_SCHUR;
     solver.max_num_iterations = options.bundle.max_iterations;
-    solver.function_tolerance = 1e-12;
-    solver.gradient_tolerance = 1e-14;
-    solver.parameter_tolerance = 1e-12;
+    // 100x tighter than Ceres' default cost tolerance: over 30 pairs of mars_yard and crater the
+    // rotation error was no worse than at 1e-12 (0.0168 against 0.0187 deg, 0.045 against
+    // 0.054 deg), the dense bundles took 35 % less time, and one crater pair that did not
+    // converge in 50 iterations at 1e-12 converged.
+    solver.function_tolerance = 1e-8;
+    solver.gradient_tolerance = 1e-10;
+    solver.parameter_tolerance = 1e-8;
     // One thread: on two hyperthreads, Ceres' thread pool doubled the time of these small
     // problems (1000 residuals: 0.21 s against 0.11 s over two mars_yard pairs).
     solver.num_threads = 1;
