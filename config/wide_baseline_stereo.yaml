@@ -106,7 +106,7 @@ dense_refinement:                # second refinement on thousands of corresponde
   min_strength: 0.15             # Forstner w, (DN/px)^2; low: the fit's std decides
   min_roundness: 0.1
   seed_pyramid_level: 1          # seeds from an sgbm disparity at 1/2^level resolution
-  first_seed_pyramid_level: 2    # the first iteration's (on the sparse motion), 8x cheaper
+  first_seed_pyramid_level: 1    # the first iteration's (2: 8x cheaper; doubled a Herz-Jesu pair's error)
   seed_min_depth_m: 3            # nearest terrain the seeding disparity searches
   max_position_std_px: 0.2       # affine fit precision needed
   max_iterations: 3

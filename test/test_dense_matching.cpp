@@ -486,3 +486,27 @@ TEST(DenseMatching, GuideNarrowsEachBandOfRowsToTheDisparitiesItHolds) {
   EXPECT_NE(wbs::ComputeDisparity(left, right, options).error.find("sgm_guide_band_rows"),
             std::string::npos);
 }
+
+// Every disparity asked for can come out, the range's ends included: ml_sgm searches one more
+// either side (the sub-pixel parabola needs both neighbours of the winner).
+TEST(DenseMatching, SemiGlobalMlEstimatesTheEndsOfTheSearchedRange) {
+  cv::Mat left, right;
+  ShiftedPair(31.0, kSeed + 7, &left, &right);
+  const cv::Rect inner(60, 20, 240, 200);
+  wbs::DenseMatchOptions options;
+  options.algorithm = "ml_sgm";
+  for (const auto& [min_disparity, count] : {std::make_pair(0, 32), std::make_pair(31, 8)}) {
+    options.min_disparity = min_disparity;
+    options.num_disparities = count;  // 31 is the last, then the first, disparity searched
+    const wbs::DisparityResult result = wbs::ComputeDisparity(left, right, options);
+    ASSERT_EQ(result.error, "");
+    const cv::Mat d = result.disparity(inner);
+    const cv::Mat valid = d == d;
+    EXPECT_GT(cv::countNonZero(valid), 0.95 * inner.area()) << min_disparity << " + " << count;
+    EXPECT_NEAR(cv::mean(d, valid)[0], 31.0, 0.05) << min_disparity << " + " << count;
+    double low = 0, high = 0;
+    cv::minMaxLoc(d, &low, &high, nullptr, nullptr, valid);
+    EXPECT_GE(low, min_disparity - 0.5);
+    EXPECT_LE(high, min_disparity + count - 1 + 0.5);
+  }
+}

@@ -1046,6 +1046,16 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
         if (coarse_result.error.empty()) guide = coarse_result.disparity;
       }
     }
+    // ml_sgm gives no estimate at the searched range's ends (no parabola there): it searches one
+    // more disparity either side, where there is one, so that every disparity asked for can
+    // come out (Middlebury 2001's tsukuba holds its lamp at the last of 0..14).
+    DenseMatchOptions searched = options;
+    if (options.algorithm == "ml_sgm") {
+      const int below = options.min_disparity > 0 ? 1 : 0;
+      const int above = options.num_disparities < 2048 ? 1 : 0;
+      searched.min_disparity -= below;
+      searched.num_disparities += below + above;
+    }
     if (options.algorithm == "ml") {
       result = MaximumLikelihood(left_filtered, right_filtered, options);
     } else if (options.sgm_cost == "sobel") {
@@ -1062,10 +1072,11 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
       };
       result =
           SemiGlobalMaximumLikelihood(left_filtered, right_filtered, derivative(left),
-                                      derivative(right), guide, options.sgm_guide_level, options);
+                                      derivative(right), guide, options.sgm_guide_level, searched);
     } else {
-      result = SemiGlobalMaximumLikelihood(left_filtered, right_filtered, left_filtered,
-                                           right_filtered, guide, options.sgm_guide_level, options);
+      result =
+          SemiGlobalMaximumLikelihood(left_filtered, right_filtered, left_filtered, right_filtered,
+                                      guide, options.sgm_guide_level, searched);
     }
     if (!result.error.empty()) return result;
     // The window the sub-pixel fit and sigma_d come from.
