@@ -284,10 +284,7 @@ SemiGlobalPlan PlanSemiGlobal(const cv::Mat& left, const cv::Mat& right,
   in.right_step = right.step;
   in.width = left.cols;
   in.height = left.rows;
-  in.min_disparity = options.min_disparity;
-  in.disparities = options.num_disparities;
-  in.padded_disparities = (options.num_disparities + sgm::kDisparityAlign - 1) /
-                          sgm::kDisparityAlign * sgm::kDisparityAlign;
+  sgm::SetDisparities(options.min_disparity, options.num_disparities, &in);
   in.radius = r;
   plan.unit = static_cast<float>(1.0 / (scale * area));
   return plan;
@@ -717,10 +714,7 @@ DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& 
           sgm::BandInput& in = band_plan.input;
           in.row0 = band.warm0;
           in.row1 = band.row1;
-          in.min_disparity = band.min_disparity;
-          in.disparities = band.disparities;
-          in.padded_disparities = (band.disparities + sgm::kDisparityAlign - 1) /
-                                  sgm::kDisparityAlign * sgm::kDisparityAlign;
+          sgm::SetDisparities(band.min_disparity, band.disparities, &in);
           thread_local SemiGlobalBuffers buffers;
           buffers.Prepare(in);
           kernel(in, buffers.view,
@@ -741,8 +735,7 @@ DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& 
   double searched = 0, whole = 0;
   for (const SearchBand& band : bands) {
     sgm::BandInput in = plan.input;
-    in.min_disparity = band.min_disparity;
-    in.disparities = band.disparities;
+    sgm::SetDisparities(band.min_disparity, band.disparities, &in);
     for (int x = 0; x < left.cols; ++x) {
       searched += static_cast<double>(band.row1 - band.warm0) * sgm::ActiveDisparities(in, x);
       whole += static_cast<double>(band.row1 - band.row0) * sgm::ActiveDisparities(plan.input, x);

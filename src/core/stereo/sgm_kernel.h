@@ -76,6 +76,13 @@ struct BandOutput {           // (row1 - row0) x W each
   int16_t* above = nullptr;
 };
 
+// Searches disparities [min_disparity, min_disparity + count), padded to whole vectors.
+inline void SetDisparities(int min_disparity, int count, BandInput* in) {
+  in->min_disparity = min_disparity;
+  in->disparities = count;
+  in->padded_disparities = (count + kDisparityAlign - 1) / kDisparityAlign * kDisparityAlign;
+}
+
 // The disparities column x can have: the right pixel x - min_disparity - k >= 1 (cost_table[15]
 // beyond it), at least one, at most `disparities`.
 inline int ActiveDisparities(const BandInput& in, int x) {
