@@ -487,17 +487,17 @@ TEST(DenseMatching, GuideNarrowsEachBandOfRowsToTheDisparitiesItHolds) {
             std::string::npos);
 }
 
-// Every disparity asked for can come out, the range's ends included: ml_sgm searches one more
-// either side (the sub-pixel parabola needs both neighbours of the winner).
-TEST(DenseMatching, SemiGlobalMlEstimatesTheEndsOfTheSearchedRange) {
+// The last disparity of the range can come out: the window's parabola reads the images either
+// side of it, beyond the aggregated range.
+TEST(DenseMatching, SemiGlobalMlEstimatesTheLastDisparityOfTheRange) {
   cv::Mat left, right;
   ShiftedPair(31.0, kSeed + 7, &left, &right);
   const cv::Rect inner(60, 20, 240, 200);
   wbs::DenseMatchOptions options;
   options.algorithm = "ml_sgm";
-  for (const auto& [min_disparity, count] : {std::make_pair(0, 32), std::make_pair(31, 8)}) {
+  for (const auto& [min_disparity, count] : {std::make_pair(0, 32), std::make_pair(24, 8)}) {
     options.min_disparity = min_disparity;
-    options.num_disparities = count;  // 31 is the last, then the first, disparity searched
+    options.num_disparities = count;  // 31 is the last disparity searched
     const wbs::DisparityResult result = wbs::ComputeDisparity(left, right, options);
     ASSERT_EQ(result.error, "");
     const cv::Mat d = result.disparity(inner);

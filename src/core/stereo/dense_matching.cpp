@@ -544,7 +544,12 @@ void FinishSemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int 
     for (x = 0; x < W; ++x) {
       const int k = winner[x], d = d0 + k;
       out_d[x] = out_sigma[x] = kNaN;
-      if (k == 0 || k >= D - 1 || x - d - 1 < 0 || x - d + 1 > W - 1) continue;
+      // The range's last disparity counts too (Middlebury 2001's tsukuba holds its lamp at the
+      // last of 0..14): the window's parabola reads the images either side of it, and where the
+      // truth lies beyond, it peaks beyond half a pixel and is refused. The first does not: far,
+      // weak texture piles its mismatches there (desert_ridge 30-100 m: RMS 1.6 m -> 480 m).
+      if (k == 0 || x - d - 1 < 0 || x - d + 1 > W - 1) continue;
+      const bool at_end = k == D - 1;
       if (options.left_right_check &&
           std::abs(right_winner[x - d] - k) > options.left_right_tolerance_px) {
         ++pruned->left_right;
@@ -563,12 +568,12 @@ void FinishSemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int 
       if (!fit.ok && std::abs(fit.offset) > 0.5f && fit.offset == fit.offset) {
         shift = fit.offset > 0 ? 1 : -1;
         // Within the searched range and the image: below min_disparity means "invalid" downstream.
-        if (k + shift >= 1 && k + shift <= D - 2 && x - (d + shift) - 1 >= 0 &&
+        if (k + shift >= 1 && k + shift <= D - 1 && x - (d + shift) - 1 >= 0 &&
             x - (d + shift) + 1 <= W - 1) {
           fit = FitAround(d + shift, ssd);
         }
       }
-      if (!fit.ok && options.sgm_aggregated_subpixel) {
+      if (!fit.ok && options.sgm_aggregated_subpixel && !at_end) {
         // Where the window's own term is flat or peaks elsewhere (little texture), the sub-pixel
         // offset comes from the aggregated sums' parabola, as SGBM's does, and sigma_d is the
         // largest kept (max_sigma_px): the window says nothing finer.
@@ -1039,16 +1044,6 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
         if (coarse_result.error.empty()) guide = coarse_result.disparity;
       }
     }
-    // ml_sgm gives no estimate at the searched range's ends (no parabola there): it searches one
-    // more disparity either side, where there is one, so that every disparity asked for can
-    // come out (Middlebury 2001's tsukuba holds its lamp at the last of 0..14).
-    DenseMatchOptions searched = options;
-    if (options.algorithm == "ml_sgm") {
-      const int below = options.min_disparity > 0 ? 1 : 0;
-      const int above = options.num_disparities < 2048 ? 1 : 0;
-      searched.min_disparity -= below;
-      searched.num_disparities += below + above;
-    }
     if (options.algorithm == "ml") {
       result = MaximumLikelihood(left_filtered, right_filtered, options);
     } else if (options.sgm_cost == "sobel") {
@@ -1065,11 +1060,10 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
       };
       result =
           SemiGlobalMaximumLikelihood(left_filtered, right_filtered, derivative(left),
-                                      derivative(right), guide, options.sgm_guide_level, searched);
+                                      derivative(right), guide, options.sgm_guide_level, options);
     } else {
-      result =
-          SemiGlobalMaximumLikelihood(left_filtered, right_filtered, left_filtered, right_filtered,
-                                      guide, options.sgm_guide_level, searched);
+      result = SemiGlobalMaximumLikelihood(left_filtered, right_filtered, left_filtered,
+                                           right_filtered, guide, options.sgm_guide_level, options);
     }
     if (!result.error.empty()) return result;
     // The window the sub-pixel fit and sigma_d come from.
