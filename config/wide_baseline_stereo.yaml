@@ -106,7 +106,6 @@ dense_refinement:                # second refinement on thousands of corresponde
   min_strength: 0.15             # Forstner w, (DN/px)^2; low: the fit's std decides
   min_roundness: 0.1
   seed_pyramid_level: 1          # seeds from an sgbm disparity at 1/2^level resolution
-  first_seed_pyramid_level: 1    # the first iteration's (2: 8x cheaper; doubled a Herz-Jesu pair's error)
   seed_min_depth_m: 3            # nearest terrain the seeding disparity searches
   max_position_std_px: 0.2       # affine fit precision needed
   max_iterations: 3
@@ -162,7 +161,7 @@ dense:
   sgm_kernel: auto               # ml_sgm: auto (AVX2 where the CPU has it) | avx2 | baseline | scalar
   sgm_guide_level: 2             # ml_sgm: 0 = every row searches the whole range; 2 = an ml_sgm pass
                                  # at 1/4 resolution first, and each band of rows searches only the
-                                 # span it found there (mars_yard: 37 % of the cells, fewer gross
+                                 # span it found there (mars_yard: 36 % of the cells, fewer gross
                                  # errors); a band where it found little searches the whole range
   sgm_guide_band_rows: 64        #   rows per band
   sgm_guide_warmup_rows: 16      #   rows above a band its vertical paths settle on (discarded)

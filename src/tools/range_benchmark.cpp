@@ -377,6 +377,8 @@ int main(int argc, char** argv) {
         const wbs::DisparityResult disparity = wbs::ComputeDisparity(left, right, dense);
         stats.seconds["disparity"].push_back(SecondsSince(start));
         if (!disparity.error.empty()) continue;
+        // The share of the (x, d) cells ml_sgm aggregated (dense.sgm_guide_level narrows it).
+        stats.seconds["disparity_searched_fraction"].push_back(disparity.searched_fraction);
         start = std::chrono::steady_clock::now();
         // The stated uncertainty: the motion's covariance (none for opencv, truth and prior:
         // their sigma is the matcher's alone) and the odometry's sigma_B.

@@ -169,9 +169,6 @@ struct DenseRefinementOptions {
   double min_strength = 0.15;       // Forstner w of the high-passed image, (DN/px)^2: low, since
   double min_roundness = 0.1;       // the affine fit's own std decides what is precise enough
   int seed_pyramid_level = 1;       // the seeding disparity at 1/2^level resolution (sgbm)
-  int first_seed_pyramid_level = 1;  // the first iteration's, on the sparse motion's rectification
-                                     // (2 is 8x cheaper and was within noise over 30 simulated
-                                     // pairs, but doubled a Herz-Jesu pair's rotation error)
   double seed_min_depth_m = 3.0;    // nearest terrain the seeding disparity searches
   double max_position_std_px = 0.2; // drop matches whose affine fit is less precise
   int max_iterations = 3;

@@ -26,7 +26,7 @@ struct PairPipelineOptions {
   // the correlation test (the searched range leaves out the ground under the mast, which the
   // aggregation would give a wrong disparity) and without the aggregated sub-pixel fallback
   // (it biases the near ground by +0.5 %), and guided by a quarter-resolution pass: terrain
-  // holds a narrow span of disparities per band of rows (mars_yard: 37 % of the range's cells).
+  // holds a narrow span of disparities per band of rows (mars_yard: 36 % of the range's cells).
   DenseMatchOptions dense = [] {
     DenseMatchOptions rover;
     rover.algorithm = "ml_sgm";

@@ -620,7 +620,7 @@ struct SearchBand {
 // guide's estimates in its rows (and the fit window's), widened by the margin, within the range.
 // The span is the band's across all columns, so terrain a band shares with nearer or farther
 // terrain keeps the whole span of both.
-std::vector<SearchBand> PlanSearchBands(int rows, const cv::Mat& guide, int level,
+std::vector<SearchBand> PlanSearchBands(int rows, const cv::Mat& guide,
                                         const DenseMatchOptions& options) {
   const int first = options.min_disparity,
             last = options.min_disparity + options.num_disparities - 1;
@@ -637,7 +637,7 @@ std::vector<SearchBand> PlanSearchBands(int rows, const cv::Mat& guide, int leve
     }
     return bands;
   }
-  const double scale = 1 << level;
+  const double scale = 1 << options.sgm_guide_level;
   const int reach = options.sgm_subpixel_radius_px + options.sgm_window_radius_px;
   std::vector<float> values;
   for (int row0 = 0; row0 < rows; row0 += options.sgm_guide_band_rows) {
@@ -683,11 +683,11 @@ std::vector<SearchBand> PlanSearchBands(int rows, const cv::Mat& guide, int leve
 }
 
 // `cost_left`, `cost_right` feed the aggregated cost; `left`, `right` the sub-pixel fit, sigma_d
-// and the correlation test. `guide` (may be empty): a disparity at 1/2^guide_level resolution
-// that narrows each band's search (PlanSearchBands).
+// and the correlation test. `guide` (may be empty): a disparity at 1/2^sgm_guide_level
+// resolution that narrows each band's search (PlanSearchBands).
 DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& right,
                                             const cv::Mat& cost_left, const cv::Mat& cost_right,
-                                            const cv::Mat& guide, int guide_level,
+                                            const cv::Mat& guide,
                                             const DenseMatchOptions& options) {
   DisparityResult result;
   std::string problem;
@@ -707,7 +707,7 @@ DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& 
   const bool correlation_test = options.sgm_min_correlation > -1;
   const WindowMoments left_moments(left, options.sgm_subpixel_radius_px, correlation_test),
       right_moments(right, options.sgm_subpixel_radius_px, correlation_test);
-  const std::vector<SearchBand> bands = PlanSearchBands(left.rows, guide, guide_level, options);
+  const std::vector<SearchBand> bands = PlanSearchBands(left.rows, guide, options);
   const int band_count = static_cast<int>(bands.size());
   std::vector<PruneCounts> pruned(band_count);
   cv::parallel_for_(
@@ -738,13 +738,13 @@ DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& 
       band_count);
   // The cells aggregated (warm-up rows included) against one pass over the whole range.
   double searched = 0, whole = 0;
+  for (int x = 0; x < left.cols; ++x) whole += sgm::ActiveDisparities(plan.input, x);
+  whole *= left.rows;
   for (const SearchBand& band : bands) {
     sgm::BandInput in = plan.input;
     sgm::SetDisparities(band.min_disparity, band.disparities, &in);
-    for (int x = 0; x < left.cols; ++x) {
+    for (int x = 0; x < left.cols; ++x)
       searched += static_cast<double>(band.row1 - band.warm0) * sgm::ActiveDisparities(in, x);
-      whole += static_cast<double>(band.row1 - band.row0) * sgm::ActiveDisparities(plan.input, x);
-    }
     result.guided_bands += band.guided;
   }
   result.searched_fraction = whole > 0 ? searched / whole : 1.0;
@@ -859,6 +859,32 @@ void AddSlantUncertainty(const cv::Mat& disparity, int radius, double factor, cv
       s[x] = std::sqrt(s[x] * s[x] + spread * spread);
     }
   }
+}
+
+// ml_sgm's guide (sgm_guide_level > 0): the same matcher on both images at 1/2^level, its range,
+// windows and prefilter scaled; empty where off, or where the small images hold no range.
+cv::Mat GuideDisparity(const cv::Mat& left, const cv::Mat& right,
+                       const DenseMatchOptions& options) {
+  if (options.sgm_guide_level <= 0) return cv::Mat();
+  const int scale = 1 << options.sgm_guide_level;
+  cv::Mat small_left = left, small_right = right;
+  for (int level = 0; level < options.sgm_guide_level; ++level) {
+    cv::pyrDown(small_left, small_left);
+    cv::pyrDown(small_right, small_right);
+  }
+  DenseMatchOptions coarse = options;
+  coarse.sgm_guide_level = 0;
+  coarse.min_disparity = options.min_disparity / scale;
+  coarse.num_disparities =
+      std::max(2, (options.min_disparity + options.num_disparities + scale - 1) / scale + 1 -
+                      coarse.min_disparity);
+  coarse.prefilter_sigma_px = options.prefilter_sigma_px / scale;
+  coarse.sgm_subpixel_radius_px = std::max(2, options.sgm_subpixel_radius_px / scale);
+  coarse.speckle_window_px = options.speckle_window_px / (scale * scale);
+  coarse.sigma_slant_factor = 0;
+  if (small_left.cols <= coarse.min_disparity + 2) return cv::Mat();
+  const DisparityResult coarse_result = ComputeDisparity(small_left, small_right, coarse);
+  return coarse_result.error.empty() ? coarse_result.disparity : cv::Mat();
 }
 
 }  // namespace
@@ -1020,30 +1046,8 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
       return out;
     };
     const cv::Mat left_filtered = prefilter(left), right_filtered = prefilter(right);
-    // The guide: the same matcher on both images at 1/2^level (its windows and range scaled).
-    cv::Mat guide;
-    if (options.algorithm == "ml_sgm" && options.sgm_guide_level > 0) {
-      const int scale = 1 << options.sgm_guide_level;
-      cv::Mat small_left = left, small_right = right;
-      for (int level = 0; level < options.sgm_guide_level; ++level) {
-        cv::pyrDown(small_left, small_left);
-        cv::pyrDown(small_right, small_right);
-      }
-      DenseMatchOptions coarse = options;
-      coarse.sgm_guide_level = 0;
-      coarse.min_disparity = options.min_disparity / scale;
-      coarse.num_disparities =
-          std::max(2, (options.min_disparity + options.num_disparities + scale - 1) / scale + 1 -
-                          coarse.min_disparity);
-      coarse.prefilter_sigma_px = options.prefilter_sigma_px / scale;
-      coarse.sgm_subpixel_radius_px = std::max(2, options.sgm_subpixel_radius_px / scale);
-      coarse.speckle_window_px = options.speckle_window_px / (scale * scale);
-      coarse.sigma_slant_factor = 0;
-      if (small_left.cols > coarse.min_disparity + 2) {
-        const DisparityResult coarse_result = ComputeDisparity(small_left, small_right, coarse);
-        if (coarse_result.error.empty()) guide = coarse_result.disparity;
-      }
-    }
+    const cv::Mat guide =
+        options.algorithm == "ml_sgm" ? GuideDisparity(left, right, options) : cv::Mat();
     if (options.algorithm == "ml") {
       result = MaximumLikelihood(left_filtered, right_filtered, options);
     } else if (options.sgm_cost == "sobel") {
@@ -1058,12 +1062,11 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
         dx.convertTo(out, CV_8U, 1.0, 128.0);
         return out;
       };
-      result =
-          SemiGlobalMaximumLikelihood(left_filtered, right_filtered, derivative(left),
-                                      derivative(right), guide, options.sgm_guide_level, options);
+      result = SemiGlobalMaximumLikelihood(left_filtered, right_filtered, derivative(left),
+                                           derivative(right), guide, options);
     } else {
       result = SemiGlobalMaximumLikelihood(left_filtered, right_filtered, left_filtered,
-                                           right_filtered, guide, options.sgm_guide_level, options);
+                                           right_filtered, guide, options);
     }
     if (!result.error.empty()) return result;
     // The window the sub-pixel fit and sigma_d come from.

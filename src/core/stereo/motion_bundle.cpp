@@ -101,7 +101,6 @@ std::vector<OptionField> DenseRefinementOptions::Fields() {
           {"min_strength", &min_strength},
           {"min_roundness", &min_roundness},
           {"seed_pyramid_level", &seed_pyramid_level},
-          {"first_seed_pyramid_level", &first_seed_pyramid_level},
           {"seed_min_depth_m", &seed_min_depth_m},
           {"max_position_std_px", &max_position_std_px},
           {"max_iterations", &max_iterations},
@@ -115,8 +114,6 @@ std::string DenseRefinementOptions::Check() const {
   if (!(min_strength >= 0)) return "min_strength must be >= 0";
   if (!(min_roundness >= 0 && min_roundness <= 1)) return "min_roundness must be in [0, 1]";
   if (seed_pyramid_level < 0 || seed_pyramid_level > 3) return "seed_pyramid_level must be in 0..3";
-  if (first_seed_pyramid_level < 0 || first_seed_pyramid_level > 3)
-    return "first_seed_pyramid_level must be in 0..3";
   if (!(seed_min_depth_m > 0)) return "seed_min_depth_m must be > 0";
   if (!(max_position_std_px > 0)) return "max_position_std_px must be > 0";
   if (max_iterations < 1) return "max_iterations must be >= 1";

@@ -103,13 +103,11 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
     const cv::Mat& right_gray = left == 0 ? gray1 : gray0;
     cv::Mat left_rect = RemapView(rectification, 0, left_gray);
     cv::Mat right_rect = RemapView(rectification, 1, right_gray);
-    const int seed_level =
-        iteration == 0 ? dense.first_seed_pyramid_level : dense.seed_pyramid_level;
-    for (int level = 0; level < seed_level; ++level) {
+    for (int level = 0; level < dense.seed_pyramid_level; ++level) {
       cv::pyrDown(left_rect, left_rect);
       cv::pyrDown(right_rect, right_rect);
     }
-    const double scale = 1 << seed_level;
+    const double scale = 1 << dense.seed_pyramid_level;
     const double fB = rectification.K_rectified(0, 0) * rectification.baseline_m / scale;
     DenseMatchOptions seed_options;
     seed_options.algorithm = "sgbm";
@@ -122,7 +120,7 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
       break;
     }
     SeedMap seeds{&rectification, rectification.homography[1].inverse(), seed.disparity,
-                  seed_level};
+                  dense.seed_pyramid_level};
     d.seconds_dense_seed += SecondsSince(start);
 
     // Pixels of the left camera spread over the whole image, the corners included; found
