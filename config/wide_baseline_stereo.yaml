@@ -153,6 +153,11 @@ dense:
                                  # (off here: it biases the near ground by +0.5 %, mars_yard 3-10 m)
   sgm_p1: 0.1                    # ml_sgm: 1 px step penalty (mean -log-likelihood units)
   sgm_p2: 1.6                    # ml_sgm: larger jump penalty
+  sgm_p2_edge_dn: 0              # ml_sgm: 0 = P2 everywhere; e = a jump where the left image
+                                 # changes by g > e DN costs max(P1, P2 e / g). Off here: on the
+                                 # simulator (with P1 0.3, P2 2.5) desert_ridge 30-100 m RMS went
+                                 # 1.6 -> 305 m and mars_yard's guide searched 49 % of the cells,
+                                 # not 36 %; dense_benchmark's real pairs gain (docs/dense_matching.md)
   sgm_min_margin: 0.02           # ml_sgm: prune where the next non-adjacent minimum is this close
   sgm_min_correlation: 0.5       # ml_sgm: prune where the fit window's correlation 1 - SSD / (scatter
                                  # L + R) is lower: the ground under the mast lies beyond the

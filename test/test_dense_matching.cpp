@@ -319,8 +319,8 @@ TEST(DenseMatching, SobelCostHoldsAcrossAGainAndOffsetBetweenTheViews) {
 }
 
 // Every build of the ml_sgm kernel gives the scalar reference's result bit for bit: odd sizes, a
-// disparity range that is not a whole number of vectors, an offset range, and a flat patch
-// (ties everywhere) with saturated texture beside it.
+// disparity range that is not a whole number of vectors, an offset range, a flat patch (ties
+// everywhere) with saturated texture beside it, and P2 constant or following the image's edges.
 TEST(DenseMatching, SemiGlobalKernelsAgreeBitForBitWithTheScalarReference) {
   cv::Mat left, right;
   ShiftedPair(9.5, kSeed + 3, &left, &right);
@@ -332,32 +332,34 @@ TEST(DenseMatching, SemiGlobalKernelsAgreeBitForBitWithTheScalarReference) {
   for (const auto& range :
        {std::pair<int, int>{0, 40}, std::pair<int, int>{5, 17}, std::pair<int, int>{2, 64},
         // Nearly every column left of the range: the paths over its active disparities only.
-        std::pair<int, int>{1, 150}}) {
-    wbs::DenseMatchOptions options;
-    options.algorithm = "ml_sgm";
-    options.min_disparity = range.first;
-    options.num_disparities = range.second;
-    options.sgm_kernel = "scalar";
-    const wbs::DisparityResult reference = wbs::ComputeDisparity(left, right, options);
-    ASSERT_EQ(reference.error, "");
-    ASSERT_EQ(reference.kernel, "scalar");
-    ASSERT_GT(reference.valid, left.total() / 4);
-    std::vector<std::string> kernels = {"baseline", "auto"};
-    if (cv::checkHardwareSupport(CV_CPU_AVX2)) kernels.push_back("avx2");
-    for (const std::string& kernel : kernels) {
-      options.sgm_kernel = kernel;
-      const wbs::DisparityResult result = wbs::ComputeDisparity(left, right, options);
-      ASSERT_EQ(result.error, "") << kernel;
-      SCOPED_TRACE(kernel + " (ran " + result.kernel + "), range " + std::to_string(range.first) +
-                   "+" + std::to_string(range.second));
-      EXPECT_EQ(result.valid, reference.valid);
-      EXPECT_EQ(std::memcmp(result.disparity.data, reference.disparity.data,
-                            left.total() * sizeof(float)),
-                0);
-      EXPECT_EQ(std::memcmp(result.sigma.data, reference.sigma.data, left.total() * sizeof(float)),
-                0);
+        std::pair<int, int>{1, 150}})
+    for (const double edge_dn : {0.0, 12.0}) {
+      wbs::DenseMatchOptions options;
+      options.algorithm = "ml_sgm";
+      options.min_disparity = range.first;
+      options.num_disparities = range.second;
+      options.sgm_p2_edge_dn = edge_dn;
+      options.sgm_kernel = "scalar";
+      const wbs::DisparityResult reference = wbs::ComputeDisparity(left, right, options);
+      ASSERT_EQ(reference.error, "");
+      ASSERT_EQ(reference.kernel, "scalar");
+      ASSERT_GT(reference.valid, left.total() / 4);
+      std::vector<std::string> kernels = {"baseline", "auto"};
+      if (cv::checkHardwareSupport(CV_CPU_AVX2)) kernels.push_back("avx2");
+      for (const std::string& kernel : kernels) {
+        options.sgm_kernel = kernel;
+        const wbs::DisparityResult result = wbs::ComputeDisparity(left, right, options);
+        ASSERT_EQ(result.error, "") << kernel;
+        SCOPED_TRACE(kernel + " (ran " + result.kernel + "), range " + std::to_string(range.first) +
+                     "+" + std::to_string(range.second) + ", edge " + std::to_string(edge_dn));
+        EXPECT_EQ(result.valid, reference.valid);
+        EXPECT_EQ(std::memcmp(result.disparity.data, reference.disparity.data,
+                              left.total() * sizeof(float)),
+                  0);
+        EXPECT_EQ(
+            std::memcmp(result.sigma.data, reference.sigma.data, left.total() * sizeof(float)), 0);
+      }
     }
-  }
 }
 
 // A peak that drifts across adjacent disparities keeps the earlier values that end up two or
@@ -509,4 +511,55 @@ TEST(DenseMatching, SemiGlobalMlEstimatesTheLastDisparityOfTheRange) {
     EXPECT_GE(low, min_disparity - 0.5);
     EXPECT_LE(high, min_disparity + count - 1 + 0.5);
   }
+}
+
+// A textured square in front of weak background texture: with P2 following the left image's
+// edges (sgm_p2_edge_dn), the square's disparity stops at its intensity edge instead of
+// spreading over the background beside it (foreground fattening).
+TEST(DenseMatching, EdgeAwareP2KeepsTheForegroundInsideItsImageEdge) {
+  const int width = 320, height = 240, near = 14, far = 4;
+  const cv::Rect square(140, 70, 90, 100);  // in the left image
+  cv::Mat background, foreground;
+  TexturedImage(width + 32, height, kSeed + 7).convertTo(background, CV_8U, 0.25, 70);
+  TexturedImage(width + 32, height, kSeed + 8).convertTo(foreground, CV_8U, 0.5, 150);
+  cv::Mat left(height, width, CV_8U), right(height, width, CV_8U);
+  for (int y = 0; y < height; ++y) {
+    for (int x = 0; x < width; ++x) {
+      left.at<uint8_t>(y, x) =
+          square.contains({x, y}) ? foreground.at<uint8_t>(y, x) : background.at<uint8_t>(y, x);
+      // right(x) shows the left's x + d: the square where x + near lies inside it.
+      right.at<uint8_t>(y, x) = square.contains({x + near, y}) ? foreground.at<uint8_t>(y, x + near)
+                                                               : background.at<uint8_t>(y, x + far);
+    }
+  }
+  left = Noisy(left, kSeed + 9);
+  right = Noisy(right, kSeed + 10);
+  // The background in the 8 columns right of the square, where fattening puts the square.
+  const cv::Rect beside(square.x + square.width, square.y, 8, square.height);
+  struct Counts {
+    int wrong_beside, right_beside, right_inside;
+  };
+  auto count = [&](double edge_dn) {
+    wbs::DenseMatchOptions options;
+    options.algorithm = "ml_sgm";
+    options.num_disparities = 24;
+    options.sgm_p2_edge_dn = edge_dn;
+    const wbs::DisparityResult result = wbs::ComputeDisparity(left, right, options);
+    EXPECT_EQ(result.error, "");
+    const cv::Mat d = result.disparity(beside);
+    const int wrong = cv::countNonZero((d == d) & (cv::abs(d - far) > 2));
+    const int right_estimates = cv::countNonZero((d == d) & (cv::abs(d - far) <= 1));
+    const cv::Mat inside = result.disparity(square);
+    const int square_right = cv::countNonZero((inside == inside) & (cv::abs(inside - near) <= 1));
+    std::cout << "edge " << edge_dn << ": beside the square " << wrong << " wrong, "
+              << right_estimates << " within 1 px of " << far << " of " << beside.area()
+              << "; the square " << square_right << " of " << square.area() << "\n";
+    return Counts{wrong, right_estimates, square_right};
+  };
+  const Counts constant = count(0), edge_aware = count(8);
+  // Measured: 140 wrong beside the square with a constant P2, 53 with edge_dn 8; 487 and 591
+  // within 1 px; the square 8825 and 8915 of 9000.
+  EXPECT_LT(edge_aware.wrong_beside, 0.6 * constant.wrong_beside);
+  EXPECT_GT(edge_aware.right_beside, constant.right_beside + 50);
+  EXPECT_GT(edge_aware.right_inside, 0.98 * square.area());
 }

@@ -1,18 +1,23 @@
 // dense_benchmark DATA_DIR [--algorithms ml,ml_sgm,sgbm,bm] [--repeats 5] [--speed-only]
-//                 [--memory] [--OPTION VALUE ...]   (any DenseMatchOptions key, e.g. --sgm_cost
-//                 intensity)
+//                 [--memory] [--per-pair] [--save-dir DIR] [--OPTION VALUE ...]   (any
+//                 DenseMatchOptions key, e.g. --sgm_cost intensity)
 // Accuracy and speed of the dense matchers on the real data in DATA_DIR (../shared/data), all
 // algorithms in one run, on non-occluded ground-truth pixels. An algorithm may name an ml_sgm
-// kernel: ml_sgm:baseline, ml_sgm:scalar. Speed: seeded random texture at 1024x768 with 128, 256
-// and 512 disparities, the algorithms interleaved in each of --repeats rounds, best and median, and
-// each as a ratio to sgbm's (SGBM_3WAY) in the same rounds. --memory instead runs ml_sgm once at
-// 2048x1536 with 512 disparities and prints the peak resident memory.
+// kernel (ml_sgm:baseline, ml_sgm:scalar) and options of its own (ml_sgm@sgm_p2_edge_dn=0). Speed:
+// seeded random texture at 1024x768 with 128, 256 and 512 disparities, the algorithms interleaved
+// in each of --repeats rounds, best and median, and each as a ratio to sgbm's (SGBM_3WAY) in the
+// same rounds. --memory instead runs ml_sgm once at 2048x1536 with 512 disparities and prints the
+// peak resident memory.
 //   Middlebury 2014 trainingQ and Middlebury 2001/2003: bad-1 %, bad-2 % (on estimates),
-//   bad-2 with missing counted bad, mean |error|, density; KITTI 2012: > 3 px %, density.
+//   bad-2 with missing counted bad, mean |error|, density; KITTI 2012: > 3 px %, density. Then
+//   a held-out pair that chose no setting: KITTI 2015 000046 (the same figures).
 // The disparity range is the dataset's own (calib.txt ndisp, info.txt), 128 for KITTI.
+// --per-pair adds a row per pair; --save-dir writes each disparity as DIR/SET_PAIR_ALGO.pfm
+// (NaN where undefined), for looking at where the errors lie.
 #include "wide_baseline_stereo/scoring/dataset_io.h"
 #include "wide_baseline_stereo/stereo/dense_matching.h"
 
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <sys/resource.h>
@@ -29,11 +34,26 @@ namespace wbs = wide_baseline_stereo;
 
 namespace {
 
-// "ml_sgm:baseline" -> algorithm ml_sgm, kernel baseline.
-void ApplyAlgorithm(const std::string& name, wbs::DenseMatchOptions* options) {
-  const size_t colon = name.find(':');
-  options->algorithm = name.substr(0, colon);
-  if (colon != std::string::npos) options->sgm_kernel = name.substr(colon + 1);
+// "ml_sgm:baseline" -> algorithm ml_sgm, kernel baseline; "ml_sgm@sgm_p2_edge_dn=0" also sets
+// that option, so that two settings of one matcher are timed in the same rounds. "" or the error.
+std::string ApplyAlgorithm(const std::string& name, wbs::DenseMatchOptions* options) {
+  const size_t at = name.find('@');
+  const std::string matcher = name.substr(0, at);
+  const size_t colon = matcher.find(':');
+  options->algorithm = matcher.substr(0, colon);
+  if (colon != std::string::npos) options->sgm_kernel = matcher.substr(colon + 1);
+  for (size_t begin = at; begin != std::string::npos;) {
+    const size_t end = name.find('@', begin + 1);
+    const std::string setting =
+        name.substr(begin + 1, end == std::string::npos ? end : end - begin - 1);
+    const size_t equals = setting.find('=');
+    if (equals == std::string::npos) return name + ": '" + setting + "' is not KEY=VALUE";
+    const std::string problem = wbs::SetOptionField(options->Fields(), setting.substr(0, equals),
+                                                    setting.substr(equals + 1));
+    if (!problem.empty()) return name + ": " + problem;
+    begin = end;
+  }
+  return "";
 }
 
 double Median(std::vector<double> values) {
@@ -54,15 +74,31 @@ struct Totals {
   int pairs = 0;
 };
 
+// One table row: KITTI's > 3 px figures or Middlebury's bad-1 / bad-2.
+void PrintRow(const std::string& label, bool kitti, const Totals& t) {
+  const double e = std::max(1.0, t.estimated), n = std::max(1.0, t.evaluated);
+  if (kitti) {
+    std::printf("%-6s %9.1f %12.1f %9.1f %9.3f\n", label.c_str(), 100 * t.bad3 / e,
+                100 * (t.bad3 + t.evaluated - t.estimated) / n, 100 * t.estimated / n,
+                t.seconds / std::max(1, t.pairs));
+  } else {
+    std::printf("%-6s %8.1f %8.1f %11.1f %9.2f %9.1f %9.3f\n", label.c_str(), 100 * t.bad1 / e,
+                100 * t.bad2 / e, 100 * (t.bad2 + t.evaluated - t.estimated) / n, t.absolute / e,
+                100 * t.estimated / n, t.seconds / std::max(1, t.pairs));
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  const wbs::CommandLine line = wbs::ParseCommandLine(argc, argv, {"speed_only", "memory"});
+  const wbs::CommandLine line =
+      wbs::ParseCommandLine(argc, argv, {"speed_only", "memory", "per_pair"});
   if (!line.error.empty() || line.positional.size() != 1) {
     if (!line.error.empty()) std::cerr << line.error << "\n";
     std::cerr << "usage: dense_benchmark DATA_DIR [--algorithms ml,ml_sgm,sgbm,bm] [--repeats 5] "
                  "[--speed-only]"
-                 " [--memory] [--OPTION VALUE ...] (DenseMatchOptions keys)\n";
+                 " [--memory] [--per-pair] [--save-dir DIR] [--OPTION VALUE ...]"
+                 " (DenseMatchOptions keys)\n";
     return 2;
   }
   std::vector<std::string> algorithms = {"ml", "ml_sgm", "sgbm", "bm"};
@@ -72,14 +108,29 @@ int main(int argc, char** argv) {
     std::string name;
     while (std::getline(list, name, ',')) algorithms.push_back(name);
   }
-  const std::vector<std::string> own = {"algorithms", "repeats", "speed_only", "memory"};
+  const std::vector<std::string> own = {"algorithms", "repeats",  "speed_only",
+                                        "memory",     "per_pair", "save_dir"};
+  const bool per_pair = line.options.count("per_pair") > 0;
+  const std::string save_dir = line.options.count("save_dir") ? line.options.at("save_dir") : "";
+  if (!save_dir.empty()) {
+    std::error_code failed;
+    std::filesystem::create_directories(save_dir, failed);
+    if (failed) {
+      std::cerr << "--save-dir " << save_dir << ": " << failed.message() << "\n";
+      return 2;
+    }
+  }
   auto options_for = [&](const std::string& algorithm, wbs::DenseMatchOptions* options) {
     const std::string problem = wbs::ApplyCommandLine(line, own, options->Fields());
     if (!problem.empty()) {
       std::cerr << problem << "\n";
       std::exit(2);
     }
-    ApplyAlgorithm(algorithm, options);
+    const std::string setting = ApplyAlgorithm(algorithm, options);
+    if (!setting.empty()) {
+      std::cerr << setting << "\n";
+      std::exit(2);
+    }
   };
   if (line.options.count("memory")) {
     cv::Mat left, right;
@@ -106,7 +157,10 @@ int main(int argc, char** argv) {
     bool kitti;
   } sets[] = {{"middlebury2014-MiddEval3-trainingQ", wbs::DatasetFormat::kMiddlebury2014, false},
               {"middlebury-v2-localexp", wbs::DatasetFormat::kMiddlebury2003, false},
-              {"kitti2012-stereo-m3n", wbs::DatasetFormat::kKitti, true}};
+              {"kitti2012-stereo-m3n", wbs::DatasetFormat::kKitti, true},
+              // Held out: no setting was chosen on it. Its truth includes occluded pixels, so
+              // the missing-counted figure counts them too.
+              {"kitti2015-stereo-sttr", wbs::DatasetFormat::kKitti, true}};
   std::printf("OpenCV threads %d\n", cv::getNumThreads());
   for (const auto& set : sets) {
     if (speed_only) break;
@@ -134,6 +188,14 @@ int main(int argc, char** argv) {
           std::cerr << sample.name << ": " << result.error << "\n";
           continue;
         }
+        if (!save_dir.empty()) {
+          std::string file = std::string(set.folder) + "_" + sample.name + "_" + algorithm;
+          std::replace(file.begin(), file.end(), '/', '_');
+          std::replace(file.begin(), file.end(), ':', '_');
+          const std::string path = (std::filesystem::path(save_dir) / (file + ".pfm")).string();
+          if (!cv::imwrite(path, result.disparity)) std::cerr << path << ": not written\n";
+        }
+        const Totals before = t;
         ++t.pairs;
         t.seconds += result.seconds;
         for (int y = 0; y < sample.disparity.rows; ++y) {
@@ -155,24 +217,27 @@ int main(int argc, char** argv) {
             t.bad3 += error > 3.0;
           }
         }
+        if (per_pair) {
+          Totals pair = t;
+          pair.evaluated -= before.evaluated;
+          pair.estimated -= before.estimated;
+          pair.bad1 -= before.bad1;
+          pair.bad2 -= before.bad2;
+          pair.bad3 -= before.bad3;
+          pair.absolute -= before.absolute;
+          pair.seconds -= before.seconds;
+          pair.pairs = 1;
+          PrintRow("  " + sample.name, set.kitti, pair);
+        }
       }
-      const double e = std::max(1.0, t.estimated), n = std::max(1.0, t.evaluated);
-      if (set.kitti) {
-        std::printf("%-6s %9.1f %12.1f %9.1f %9.3f\n", algorithm.c_str(), 100 * t.bad3 / e,
-                    100 * (t.bad3 + t.evaluated - t.estimated) / n, 100 * t.estimated / n,
-                    t.seconds / std::max(1, t.pairs));
-      } else {
-        std::printf("%-6s %8.1f %8.1f %11.1f %9.2f %9.1f %9.3f\n", algorithm.c_str(),
-                    100 * t.bad1 / e, 100 * t.bad2 / e, 100 * (t.bad2 + t.evaluated - t.estimated) / n,
-                    t.absolute / e, 100 * t.estimated / n, t.seconds / std::max(1, t.pairs));
-      }
+      PrintRow(algorithm, set.kitti, t);
     }
   }
   // Speed: the algorithms interleaved in every round, so that the machine's drift hits all alike.
   cv::Mat left, right;
   RandomTexturePair({1024, 768}, 40, &left, &right);
   std::printf("\n== speed, 1024x768 random texture (seed 1), %d interleaved rounds\n", repeats);
-  std::printf("%-16s %6s %9s %9s %11s %13s\n", "algo", "disp", "best s", "median s", "best/sgbm",
+  std::printf("%-24s %6s %9s %9s %11s %13s\n", "algo", "disp", "best s", "median s", "best/sgbm",
               "median/sgbm");
   for (int disparities : {128, 256, 512}) {  // 512: what the nodelet searches on desert_ridge
     std::vector<std::vector<double>> seconds(algorithms.size());
@@ -195,7 +260,7 @@ int main(int argc, char** argv) {
     for (size_t a = 0; a < algorithms.size(); ++a) {
       const double best = *std::min_element(seconds[a].begin(), seconds[a].end()),
                    median = Median(seconds[a]);
-      std::printf("%-16s %6d %9.4f %9.4f %10.2fx %12.2fx\n", algorithms[a].c_str(), disparities,
+      std::printf("%-24s %6d %9.4f %9.4f %10.2fx %12.2fx\n", algorithms[a].c_str(), disparities,
                   best, median, best / sgbm_best, median / sgbm_median);
     }
   }

@@ -56,8 +56,11 @@ struct DenseMatchOptions {
   int sgm_window_radius_px = 3;      // ml_sgm: the ML cost's window before aggregation
   int sgm_subpixel_radius_px = 7;  // ml_sgm: the window of the sub-pixel fit and sigma_d (as ml's:
                                    // a wider window, a finer disparity at range)
-  double sgm_p1 = 0.1;               // ml_sgm: penalty of a 1 px step, in mean -log-likelihood
-  double sgm_p2 = 1.6;               // ml_sgm: penalty of a larger jump
+  double sgm_p1 = 0.3;             // ml_sgm: penalty of a 1 px step, in mean -log-likelihood
+  double sgm_p2 = 2.5;             // ml_sgm: penalty of a larger jump
+  double sgm_p2_edge_dn = 8;       // ml_sgm: where the left intensities of a path's two pixels
+                                   // differ by g > this (DN), a jump costs max(P1, P2 e / g):
+                                   // depth edges follow image edges; 0 = P2 everywhere
   double sgm_min_margin = 0.02;      // ml_sgm: prune where the next non-adjacent minimum is this close
   bool sgm_aggregated_subpixel = true;  // ml_sgm: where the window's Gaussian term gives no
                                         // sub-pixel fit, take the aggregated sums' parabola

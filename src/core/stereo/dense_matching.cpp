@@ -261,7 +261,7 @@ struct SemiGlobalPlan {
   sgm::BandInput input;  // without the band's rows
   float unit = 1;        // mean -log-likelihood per pixel of one integer step: 1 / (scale area)
 };
-SemiGlobalPlan PlanSemiGlobal(const cv::Mat& left, const cv::Mat& right,
+SemiGlobalPlan PlanSemiGlobal(const cv::Mat& left, const cv::Mat& right, const cv::Mat& edge,
                               const DenseMatchOptions& options) {
   SemiGlobalPlan plan;
   sgm::BandInput& in = plan.input;
@@ -278,6 +278,18 @@ SemiGlobalPlan PlanSemiGlobal(const cv::Mat& left, const cv::Mat& right,
       static_cast<uint8_t>(std::clamp<long>(std::lround(1.0 / options.alpha_px_per_dn), 0, 255));
   in.p1 = static_cast<int16_t>(std::lround(options.sgm_p1 * area * scale));
   in.p2 = static_cast<int16_t>(std::lround(options.sgm_p2 * area * scale));
+  if (options.sgm_p2_edge_dn > 0) {
+    // Up to e DN of difference a jump costs P2; beyond, P2 e / g (Hirschmueller's P2 / g,
+    // where image noise leaves P2 whole), never below P1.
+    const double e = options.sgm_p2_edge_dn;
+    for (int g = 0; g < 256; ++g) {
+      const double factor = g <= e ? 1.0 : e / g;
+      in.p2_by_difference[g] =
+          static_cast<int16_t>(std::max<long>(in.p1, std::lround(in.p2 * factor)));
+    }
+    in.edge = edge.data;
+    in.edge_step = edge.step;
+  }
   in.left = left.data;
   in.left_step = left.step;
   in.right = right.data;
@@ -295,7 +307,7 @@ SemiGlobalPlan PlanSemiGlobal(const cv::Mat& left, const cv::Mat& right,
 struct SemiGlobalBuffers {
   std::vector<uint8_t> reversed, ring;
   std::vector<uint16_t> vertical;
-  std::vector<int16_t> window_cost, forward_sum, paths, minima, horizontal, total;
+  std::vector<int16_t> window_cost, forward_sum, paths, minima, horizontal, total, path_p2;
   std::vector<int16_t> winner, best, second, below, above;  // the band's output
   sgm::BandBuffers view;
   void Prepare(const sgm::BandInput& in) {
@@ -312,6 +324,7 @@ struct SemiGlobalBuffers {
     minima.resize(6 * static_cast<size_t>(W));
     horizontal.assign(4 * static_cast<size_t>(stride), sgm::kNoCost);
     total.resize(Dp);
+    path_p2.resize(sgm::kPathPenalties * static_cast<size_t>(W));
     const size_t pixels = static_cast<size_t>(in.row1 - in.row0) * W;
     winner.resize(pixels);
     best.resize(pixels);
@@ -333,6 +346,7 @@ struct SemiGlobalBuffers {
     }
     view.horizontal_paths = horizontal.data();
     view.total = total.data();
+    view.path_p2 = path_p2.data();
     view.path_stride = stride;
   }
 };
@@ -687,7 +701,7 @@ std::vector<SearchBand> PlanSearchBands(int rows, const cv::Mat& guide,
 // resolution that narrows each band's search (PlanSearchBands).
 DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& right,
                                             const cv::Mat& cost_left, const cv::Mat& cost_right,
-                                            const cv::Mat& guide,
+                                            const cv::Mat& edge, const cv::Mat& guide,
                                             const DenseMatchOptions& options) {
   DisparityResult result;
   std::string problem;
@@ -696,7 +710,7 @@ DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& 
     result.error = problem;
     return result;
   }
-  const SemiGlobalPlan plan = PlanSemiGlobal(cost_left, cost_right, options);
+  const SemiGlobalPlan plan = PlanSemiGlobal(cost_left, cost_right, edge, options);
   cv::Mat right_padded;
   cv::copyMakeBorder(right, right_padded, 1, 1, 1, 1, cv::BORDER_REPLICATE);
   // The Gaussian term alone: -a^2 / (2 sigma_I^2), sigma_I = match_sigma / alpha (MlTables).
@@ -923,6 +937,7 @@ std::vector<OptionField> DenseMatchOptions::Fields() {
           {"sgm_subpixel_radius_px", &sgm_subpixel_radius_px},
           {"sgm_p1", &sgm_p1},
           {"sgm_p2", &sgm_p2},
+          {"sgm_p2_edge_dn", &sgm_p2_edge_dn},
           {"sgm_min_margin", &sgm_min_margin},
           {"sgm_cost", &sgm_cost},
           {"sgm_sobel_cap", &sgm_sobel_cap}};
@@ -940,6 +955,7 @@ std::string DenseMatchOptions::Check() const {
     return "sgm_min_correlation must be in [-1, 1] (-1 = off)";
   }
   if (!(sgm_p1 >= 0 && sgm_p2 >= sgm_p1)) return "sgm_p1 and sgm_p2 must satisfy 0 <= p1 <= p2";
+  if (!(sgm_p2_edge_dn >= 0)) return "sgm_p2_edge_dn must be >= 0 (0 = a constant P2)";
   if (min_disparity < 0) return "min_disparity must be >= 0";
   if (num_disparities < 2 || num_disparities > 2048) return "num_disparities must be in 2..2048";
   if (window_radius_px < 1 || window_radius_px > 15) return "window_radius_px must be in 1..15";
@@ -1063,10 +1079,10 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
         return out;
       };
       result = SemiGlobalMaximumLikelihood(left_filtered, right_filtered, derivative(left),
-                                           derivative(right), guide, options);
+                                           derivative(right), left, guide, options);
     } else {
       result = SemiGlobalMaximumLikelihood(left_filtered, right_filtered, left_filtered,
-                                           right_filtered, guide, options);
+                                           right_filtered, left, guide, options);
     }
     if (!result.error.empty()) return result;
     // The window the sub-pixel fit and sigma_d come from.

@@ -34,13 +34,13 @@ uint8_t PixelCost(const BandInput& in, int x, int y, int d) {
 }
 
 // One path step at k for the path vector `previous` (Dp values) with minimum `previous_min`.
-int16_t Step(const int16_t* previous, int k, int D, int cost, const BandInput& in,
-             int previous_min) {
+int16_t Step(const int16_t* previous, int k, int D, int cost, const BandInput& in, int previous_min,
+             int p2) {
   const int before = k > 0 ? previous[k - 1] : kNoCost,
             after = k + 1 < D ? previous[k + 1] : kNoCost;
   const int m = std::min({static_cast<int>(previous[k]),
                           static_cast<int>(SaturatingAdd(std::min(before, after), in.p1)),
-                          previous_min + in.p2});
+                          previous_min + p2});
   return SaturatingAdd(cost, m - previous_min);
 }
 
@@ -77,14 +77,20 @@ void AggregateBandScalar(const BandInput& in, const BandBuffers&, const BandOutp
           continue;
         }
         const int c = cost[o + k];
-        left[o + k] = x == 0 ? c : Step(&left[o - Dp], k, Dp, c, in, minimum(&left[o - Dp]));
-        up[now][o + k] = first ? c : Step(&up[before][o], k, Dp, c, in, minimum(&up[before][o]));
-        up_left[now][o + k] = first || x == 0 ? c
-                                              : Step(&up_left[before][o - Dp], k, Dp, c, in,
-                                                     minimum(&up_left[before][o - Dp]));
-        up_right[now][o + k] = first || x == W - 1 ? c
-                                                   : Step(&up_right[before][o + Dp], k, Dp, c, in,
-                                                          minimum(&up_right[before][o + Dp]));
+        left[o + k] = x == 0 ? c
+                             : Step(&left[o - Dp], k, Dp, c, in, minimum(&left[o - Dp]),
+                                    PathP2(in, x, y, -1, 0));
+        up[now][o + k] = first ? c
+                               : Step(&up[before][o], k, Dp, c, in, minimum(&up[before][o]),
+                                      PathP2(in, x, y, 0, -1));
+        up_left[now][o + k] =
+            first || x == 0 ? c
+                            : Step(&up_left[before][o - Dp], k, Dp, c, in,
+                                   minimum(&up_left[before][o - Dp]), PathP2(in, x, y, -1, -1));
+        up_right[now][o + k] =
+            first || x == W - 1 ? c
+                                : Step(&up_right[before][o + Dp], k, Dp, c, in,
+                                       minimum(&up_right[before][o + Dp]), PathP2(in, x, y, 1, -1));
         sum[o + k] = SaturatingAdd(
             SaturatingAdd(SaturatingAdd(left[o + k], up[now][o + k]), up_left[now][o + k]),
             up_right[now][o + k]);
@@ -101,7 +107,9 @@ void AggregateBandScalar(const BandInput& in, const BandBuffers&, const BandOutp
           continue;
         }
         const int c = cost[o + k];
-        right[o + k] = x == W - 1 ? c : Step(&right[o + Dp], k, Dp, c, in, minimum(&right[o + Dp]));
+        right[o + k] = x == W - 1 ? c
+                                  : Step(&right[o + Dp], k, Dp, c, in, minimum(&right[o + Dp]),
+                                         PathP2(in, x, y, 1, 0));
         total[k] = SaturatingAdd(sum[o + k], right[o + k]);
         if (total[k] < best) {
           best = total[k];

@@ -10,12 +10,14 @@
 // falls outside the image get cost_table[15]. The window cost is the (2r+1)^2 box sum (replicated
 // border), the five causal and anti-causal paths (left, right, up, up-left, up-right) are
 //   L(x, k) = C(x, k) + min(L'(k), min(L'(k - 1), L'(k + 1)) + P1, min L' + P2) - min L'
-// in saturating int16, and per pixel the kernel returns the winner (first k of the smallest
-// sum), the sum there, the sums either side of it and the smallest sum at |k - winner| > 1.
-// Column x has only the disparities whose right pixel lies right of the image's first column,
-// k < ActiveDisparities(x) (at least one): the paths hold kNoCost at the others, and the minima,
-// the winner and the sums count only these. The columns left of the range thus cost less, as in
-// OpenCV's SGBM, which leaves them without a disparity.
+// in saturating int16, where P2 is constant or, with an edge image E, p2_by_difference[|E(p) -
+// E(p - r)|] for the step from p - r to p (a jump is cheaper across an intensity edge), and per
+// pixel the kernel returns the winner (first k of the smallest sum), the sum there, the sums either
+// side of it and the smallest sum at |k - winner| > 1. Column x has only the disparities whose
+// right pixel lies right of the image's first column, k < ActiveDisparities(x) (at least one): the
+// paths hold kNoCost at the others, and the minima, the winner and the sums count only these. The
+// columns left of the range thus cost less, as in OpenCV's SGBM, which leaves them without a
+// disparity.
 //
 // Three builds of the same arithmetic give bit-identical results: a scalar reference, OpenCV's
 // universal intrinsics at the compiler's baseline (SSE2, NEON) and, on x86, the same source
@@ -44,6 +46,11 @@ struct BandInput {
   uint8_t cost_table[kCostLevels] = {};
   uint8_t neighbour_shift = 4;
   int16_t p1 = 0, p2 = 0;
+  // Optional (nullptr: P2 everywhere): the left intensities whose differences along a path
+  // choose its P2 from the table.
+  const uint8_t* edge = nullptr;
+  size_t edge_step = 0;
+  int16_t p2_by_difference[256] = {};
 };
 
 // Buffers the caller allocates (BandLayout gives the sizes), so that the kernels allocate nothing.
@@ -65,6 +72,7 @@ struct BandBuffers {
   int16_t* horizontal_paths =
       nullptr;                     // 4 x path_stride: left-to-right and right-to-left, x parity
   int16_t* total = nullptr;        // Dp
+  int16_t* path_p2 = nullptr;      // kPathPenalties x W: the row's P2 per path (with an edge image)
   int path_stride = 0;             // Dp + 2 kPathGuard
 };
 
@@ -89,6 +97,38 @@ inline int ActiveDisparities(const BandInput& in, int x) {
   const int count = x - in.min_disparity;
   return count < 1 ? 1 : (count > in.disparities ? in.disparities : count);
 }
+
+namespace {  // internal linkage: each instruction set's build keeps its own copy
+// P2 for the path step from (x + dx, y + dy) to (x, y), both clamped into the image.
+inline int16_t PathP2(const BandInput& in, int x, int y, int dx, int dy) {
+  if (in.edge == nullptr) return in.p2;
+  auto at = [&](int column, int row) {
+    column = column < 0 ? 0 : (column >= in.width ? in.width - 1 : column);
+    row = row < 0 ? 0 : (row >= in.height ? in.height - 1 : row);
+    return static_cast<int>(in.edge[static_cast<size_t>(row) * in.edge_step + column]);
+  };
+  const int difference = at(x, y) - at(x + dx, y + dy);
+  return in.p2_by_difference[difference < 0 ? -difference : difference];
+}
+
+// PathP2 for all x of row y, one array of W per path (kPathPenalties x W): what the SIMD builds
+// read, so that the per-pixel lookups run in one tight loop per row.
+enum PathPenalty { kFromLeft, kFromUp, kFromUpLeft, kFromUpRight, kFromRight, kPathPenalties };
+inline void PathP2Row(const BandInput& in, int y, int16_t* out) {
+  const int W = in.width;
+  const uint8_t* now = in.edge + static_cast<size_t>(y) * in.edge_step;
+  const uint8_t* above = in.edge + static_cast<size_t>(y > 0 ? y - 1 : 0) * in.edge_step;
+  auto p2 = [&](int a, int b) { return in.p2_by_difference[a > b ? a - b : b - a]; };
+  for (int x = 0; x < W; ++x) {
+    const int left = x > 0 ? x - 1 : 0, right = x + 1 < W ? x + 1 : W - 1, e = now[x];
+    out[kFromLeft * W + x] = p2(e, now[left]);
+    out[kFromUp * W + x] = p2(e, above[x]);
+    out[kFromUpLeft * W + x] = p2(e, above[left]);
+    out[kFromUpRight * W + x] = p2(e, above[right]);
+    out[kFromRight * W + x] = p2(e, now[right]);
+  }
+}
+}  // namespace
 
 void AggregateBandScalar(const BandInput& input, const BandBuffers& buffers,
                          const BandOutput& output);

@@ -170,6 +170,11 @@ void ForwardRow(const BandInput& in, const BandBuffers& buffers, bool first_row,
   int16_t *up_now = buffers.up[parity], *up_left_now = buffers.up_left[parity],
           *up_right_now = buffers.up_right[parity];
   const S16 iota = Iota16(), lanes = cv::vx_setall_s16(static_cast<int16_t>(kLanes16));
+  // P2 per path at x: the row's table (PathP2Row) or the constant.
+  const int16_t* penalties = in.edge != nullptr ? buffers.path_p2 : nullptr;
+  auto p2_at = [&](PathPenalty path, int x) {
+    return penalties != nullptr ? penalties[path * W + x] : in.p2;
+  };
   int16_t min_left = 0;
   for (int x = 0; x < W; ++x) {
     const size_t c_offset = static_cast<size_t>(x) * Dp;
@@ -182,16 +187,16 @@ void ForwardRow(const BandInput& in, const BandBuffers& buffers, bool first_row,
     const bool left_start = x == 0, up_left_start = first_row || x == 0,
                up_right_start = first_row || x == W - 1;
     const S16 m_left = cv::vx_setall_s16(min_left),
-              m_left_p2 = cv::vx_setall_s16(static_cast<int16_t>(min_left + in.p2));
+              m_left_p2 = cv::vx_setall_s16(static_cast<int16_t>(min_left + p2_at(kFromLeft, x)));
     const int16_t mu = first_row ? 0 : min_up_before[x];
     const int16_t mul = up_left_start ? 0 : min_up_left_before[x - 1];
     const int16_t mur = up_right_start ? 0 : min_up_right_before[x + 1];
     const S16 m_up = cv::vx_setall_s16(mu),
-              m_up_p2 = cv::vx_setall_s16(static_cast<int16_t>(mu + in.p2));
+              m_up_p2 = cv::vx_setall_s16(static_cast<int16_t>(mu + p2_at(kFromUp, x)));
     const S16 m_ul = cv::vx_setall_s16(mul),
-              m_ul_p2 = cv::vx_setall_s16(static_cast<int16_t>(mul + in.p2));
+              m_ul_p2 = cv::vx_setall_s16(static_cast<int16_t>(mul + p2_at(kFromUpLeft, x)));
     const S16 m_ur = cv::vx_setall_s16(mur),
-              m_ur_p2 = cv::vx_setall_s16(static_cast<int16_t>(mur + in.p2));
+              m_ur_p2 = cv::vx_setall_s16(static_cast<int16_t>(mur + p2_at(kFromUpRight, x)));
     S16 low_left = no_cost, low_up = no_cost, low_up_left = no_cost, low_up_right = no_cost;
     const int16_t* cost = buffers.window_cost + c_offset;
     int16_t* sum = buffers.forward_sum + c_offset;
@@ -281,7 +286,8 @@ void BackwardRow(const BandInput& in, const BandBuffers& buffers, const BandOutp
         buffers.horizontal_paths + static_cast<size_t>(2 + (x & 1)) * stride + kPathGuard;
     const bool start = x == W - 1;
     const S16 m_right = cv::vx_setall_s16(min_right),
-              m_right_p2 = cv::vx_setall_s16(static_cast<int16_t>(min_right + in.p2));
+              m_right_p2 = cv::vx_setall_s16(static_cast<int16_t>(
+                  min_right + (in.edge != nullptr ? buffers.path_p2[kFromRight * W + x] : in.p2)));
     S16 low_right = no_cost, low_total = no_cost, low_index = no_cost, index = iota;
     const int whole = ActiveDisparities(in, x) / kLanes16 * kLanes16;
     auto accumulate = [&](int k, const S16& computed) {
@@ -355,6 +361,7 @@ void WBS_SGM_ENTRY(const BandInput& in, const BandBuffers& buffers, const BandOu
       AddRow(buffers.vertical, s, row_cells);
     }
     WindowCostRow(in, buffers);
+    if (in.edge != nullptr) PathP2Row(in, y, buffers.path_p2);
     const int parity = (y - in.row0) & 1;
     ForwardRow(in, buffers, y == in.row0, parity);
     BackwardRow(in, buffers, out, static_cast<size_t>(y - in.row0) * W);
