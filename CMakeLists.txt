@@ -74,18 +74,23 @@ add_library(wide_baseline_stereo_stereo
   src/core/stereo/dense_matching.cpp
   src/core/stereo/sgm_kernel.cpp
   src/core/stereo/sgm_kernel_avx2.cpp
+  src/core/stereo/sgm_kernel_sse41.cpp
   src/core/stereo/rectification.cpp
   src/core/stereo/triangulation.cpp
   src/core/stereo/pair_pipeline.cpp
   src/core/stereo/surveyed_depth.cpp
   src/core/stereo/frame_buffer.cpp)
 target_include_directories(wide_baseline_stereo_stereo SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
-# The ml_sgm kernel again for AVX2, chosen at run time (x86 only; the baseline build serves the rest).
+# The ml_sgm kernel again for AVX2 and for SSE4.1, chosen at run time (x86 only; the baseline
+# build serves the rest).
 include(CheckCXXCompilerFlag)
 check_cxx_compiler_flag(-mavx2 WBS_COMPILER_HAS_AVX2)
 if(WBS_COMPILER_HAS_AVX2 AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|i.86")
   set_source_files_properties(src/core/stereo/sgm_kernel_avx2.cpp PROPERTIES
     COMPILE_OPTIONS "-mavx2" COMPILE_DEFINITIONS WBS_SGM_AVX2)
+  # And for SSE4.1: 128-bit vectors with a byte shuffle, for x86 CPUs without AVX2.
+  set_source_files_properties(src/core/stereo/sgm_kernel_sse41.cpp PROPERTIES
+    COMPILE_OPTIONS "-msse4.1" COMPILE_DEFINITIONS WBS_SGM_SSE41)
   # The descriptor matcher too (scoring library), with FMA: chosen where the CPU has both.
   set_source_files_properties(src/core/scoring/descriptor_match_avx2.cpp PROPERTIES
     COMPILE_OPTIONS "-mavx2;-mfma" COMPILE_DEFINITIONS WBS_MATCH_AVX2)

@@ -158,12 +158,16 @@ dense:
                                  # simulator (with P1 0.3, P2 2.5) desert_ridge 30-100 m RMS went
                                  # 1.6 -> 305 m and mars_yard's guide searched 49 % of the cells,
                                  # not 36 %; dense_benchmark's real pairs gain (docs/dense_matching.md)
+  sgm_paths: 5                   # ml_sgm: 5 paths (left, right, up, up-left, up-right) | 3 (no
+                                 # diagonals; dense_benchmark's default). 3 here took 25 % off the
+                                 # disparity stage, but let gross errors into mars_yard 3-10 m
+                                 # (RMS 0.05 -> 13.8 m, range_benchmark --pairs 4)
   sgm_min_margin: 0.02           # ml_sgm: prune where the next non-adjacent minimum is this close
   sgm_min_correlation: 0.5       # ml_sgm: prune where the fit window's correlation 1 - SSD / (scatter
                                  # L + R) is lower: the ground under the mast lies beyond the
                                  # searched range, and aggregation gives it a wrong disparity
                                  # (desert_ridge 5 m: 163k such points in 4 pairs, 4k with it)
-  sgm_kernel: auto               # ml_sgm: auto (AVX2 where the CPU has it) | avx2 | baseline | scalar
+  sgm_kernel: auto               # ml_sgm: auto (AVX2, else SSE4.1) | avx2 | sse41 | baseline | scalar
   sgm_guide_level: 2             # ml_sgm: 0 = every row searches the whole range; 2 = an ml_sgm pass
                                  # at 1/4 resolution first, and each band of rows searches only the
                                  # span it found there (mars_yard: 36 % of the cells, fewer gross

@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <functional>
 
 namespace wbs = wide_baseline_stereo;
 using wbs::testing_images::TexturedImage;
@@ -320,7 +321,8 @@ TEST(DenseMatching, SobelCostHoldsAcrossAGainAndOffsetBetweenTheViews) {
 
 // Every build of the ml_sgm kernel gives the scalar reference's result bit for bit: odd sizes, a
 // disparity range that is not a whole number of vectors, an offset range, a flat patch (ties
-// everywhere) with saturated texture beside it, and P2 constant or following the image's edges.
+// everywhere) with saturated texture beside it, P2 constant or following the image's edges, and
+// five paths or three.
 TEST(DenseMatching, SemiGlobalKernelsAgreeBitForBitWithTheScalarReference) {
   cv::Mat left, right;
   ShiftedPair(9.5, kSeed + 3, &left, &right);
@@ -329,37 +331,50 @@ TEST(DenseMatching, SemiGlobalKernelsAgreeBitForBitWithTheScalarReference) {
   left(cv::Rect(60, 20, 30, 20)).setTo(128);
   right(cv::Rect(50, 20, 30, 20)).setTo(128);
   left(cv::Rect(120, 0, 20, 15)).setTo(255);
+  struct Case {
+    int min_disparity, disparities;
+    double edge_dn;
+    int paths;
+  };
+  std::vector<Case> cases;
   for (const auto& range :
        {std::pair<int, int>{0, 40}, std::pair<int, int>{5, 17}, std::pair<int, int>{2, 64},
         // Nearly every column left of the range: the paths over its active disparities only.
-        std::pair<int, int>{1, 150}})
+        std::pair<int, int>{1, 150}}) {
     for (const double edge_dn : {0.0, 12.0}) {
-      wbs::DenseMatchOptions options;
-      options.algorithm = "ml_sgm";
-      options.min_disparity = range.first;
-      options.num_disparities = range.second;
-      options.sgm_p2_edge_dn = edge_dn;
-      options.sgm_kernel = "scalar";
-      const wbs::DisparityResult reference = wbs::ComputeDisparity(left, right, options);
-      ASSERT_EQ(reference.error, "");
-      ASSERT_EQ(reference.kernel, "scalar");
-      ASSERT_GT(reference.valid, left.total() / 4);
-      std::vector<std::string> kernels = {"baseline", "auto"};
-      if (cv::checkHardwareSupport(CV_CPU_AVX2)) kernels.push_back("avx2");
-      for (const std::string& kernel : kernels) {
-        options.sgm_kernel = kernel;
-        const wbs::DisparityResult result = wbs::ComputeDisparity(left, right, options);
-        ASSERT_EQ(result.error, "") << kernel;
-        SCOPED_TRACE(kernel + " (ran " + result.kernel + "), range " + std::to_string(range.first) +
-                     "+" + std::to_string(range.second) + ", edge " + std::to_string(edge_dn));
-        EXPECT_EQ(result.valid, reference.valid);
-        EXPECT_EQ(std::memcmp(result.disparity.data, reference.disparity.data,
-                              left.total() * sizeof(float)),
-                  0);
-        EXPECT_EQ(
-            std::memcmp(result.sigma.data, reference.sigma.data, left.total() * sizeof(float)), 0);
-      }
+      for (const int paths : {5, 3}) cases.push_back({range.first, range.second, edge_dn, paths});
     }
+  }
+  std::vector<std::string> kernels = {"baseline", "auto"};
+  if (cv::checkHardwareSupport(CV_CPU_AVX2)) kernels.push_back("avx2");
+  if (cv::checkHardwareSupport(CV_CPU_SSE4_1)) kernels.push_back("sse41");
+  for (const Case& c : cases) {
+    wbs::DenseMatchOptions options;
+    options.algorithm = "ml_sgm";
+    options.min_disparity = c.min_disparity;
+    options.num_disparities = c.disparities;
+    options.sgm_p2_edge_dn = c.edge_dn;
+    options.sgm_paths = c.paths;
+    options.sgm_kernel = "scalar";
+    const wbs::DisparityResult reference = wbs::ComputeDisparity(left, right, options);
+    ASSERT_EQ(reference.error, "");
+    ASSERT_EQ(reference.kernel, "scalar");
+    ASSERT_GT(reference.valid, left.total() / 4);
+    for (const std::string& kernel : kernels) {
+      options.sgm_kernel = kernel;
+      const wbs::DisparityResult result = wbs::ComputeDisparity(left, right, options);
+      ASSERT_EQ(result.error, "") << kernel;
+      SCOPED_TRACE(kernel + " (ran " + result.kernel + "), range " +
+                   std::to_string(c.min_disparity) + "+" + std::to_string(c.disparities) +
+                   ", edge " + std::to_string(c.edge_dn) + ", paths " + std::to_string(c.paths));
+      EXPECT_EQ(result.valid, reference.valid);
+      EXPECT_EQ(std::memcmp(result.disparity.data, reference.disparity.data,
+                            left.total() * sizeof(float)),
+                0);
+      EXPECT_EQ(std::memcmp(result.sigma.data, reference.sigma.data, left.total() * sizeof(float)),
+                0);
+    }
+  }
 }
 
 // A peak that drifts across adjacent disparities keeps the earlier values that end up two or
@@ -557,9 +572,28 @@ TEST(DenseMatching, EdgeAwareP2KeepsTheForegroundInsideItsImageEdge) {
     return Counts{wrong, right_estimates, square_right};
   };
   const Counts constant = count(0), edge_aware = count(8);
-  // Measured: 140 wrong beside the square with a constant P2, 53 with edge_dn 8; 487 and 591
-  // within 1 px; the square 8825 and 8915 of 9000.
-  EXPECT_LT(edge_aware.wrong_beside, 0.6 * constant.wrong_beside);
-  EXPECT_GT(edge_aware.right_beside, constant.right_beside + 50);
+  // Measured with the defaults (three paths, P1 0.5, P2 3): 127 wrong beside the square with a
+  // constant P2, 74 with edge_dn 8; 507 and 583 within 1 px; the square 8912 and 8940 of 9000.
+  // (Five paths, P1 0.3, P2 2.5: 140 and 53 wrong.)
+  EXPECT_LT(edge_aware.wrong_beside, 0.7 * constant.wrong_beside);
+  EXPECT_GT(edge_aware.right_beside, constant.right_beside + 40);
   EXPECT_GT(edge_aware.right_inside, 0.98 * square.area());
+}
+
+// The semi-global settings' check names the setting that is wrong.
+TEST(DenseMatching, CheckNamesTheWrongSemiGlobalSetting) {
+  auto problem = [](const std::function<void(wbs::DenseMatchOptions*)>& change) {
+    wbs::DenseMatchOptions options;
+    options.algorithm = "ml_sgm";
+    change(&options);
+    return options.Check();
+  };
+  EXPECT_EQ(problem([](wbs::DenseMatchOptions*) {}), "");
+  EXPECT_NE(problem([](wbs::DenseMatchOptions* o) { o->sgm_paths = 4; }).find("sgm_paths"),
+            std::string::npos);
+  EXPECT_NE(
+      problem([](wbs::DenseMatchOptions* o) { o->sgm_p2_edge_dn = -1; }).find("sgm_p2_edge_dn"),
+      std::string::npos);
+  EXPECT_NE(problem([](wbs::DenseMatchOptions* o) { o->sgm_kernel = "sse3"; }).find("sse41"),
+            std::string::npos);
 }

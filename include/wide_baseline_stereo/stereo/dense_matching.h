@@ -56,11 +56,13 @@ struct DenseMatchOptions {
   int sgm_window_radius_px = 3;      // ml_sgm: the ML cost's window before aggregation
   int sgm_subpixel_radius_px = 7;  // ml_sgm: the window of the sub-pixel fit and sigma_d (as ml's:
                                    // a wider window, a finer disparity at range)
-  double sgm_p1 = 0.3;             // ml_sgm: penalty of a 1 px step, in mean -log-likelihood
-  double sgm_p2 = 2.5;             // ml_sgm: penalty of a larger jump
+  double sgm_p1 = 0.5;             // ml_sgm: penalty of a 1 px step, in mean -log-likelihood
+  double sgm_p2 = 3.0;             // ml_sgm: penalty of a larger jump
   double sgm_p2_edge_dn = 8;       // ml_sgm: where the left intensities of a path's two pixels
                                    // differ by g > this (DN), a jump costs max(P1, P2 e / g):
                                    // depth edges follow image edges; 0 = P2 everywhere
+  int sgm_paths = 3;               // ml_sgm: 3 = left, right, up (SGBM_3WAY's); 5 = also
+                                   // up-left and up-right (2/3 more aggregation)
   double sgm_min_margin = 0.02;      // ml_sgm: prune where the next non-adjacent minimum is this close
   bool sgm_aggregated_subpixel = true;  // ml_sgm: where the window's Gaussian term gives no
                                         // sub-pixel fit, take the aggregated sums' parabola
@@ -73,7 +75,8 @@ struct DenseMatchOptions {
                                     // derivative clipped at +-sgm_sobel_cap, as SGBM's prefilter)
                                     // | intensity (the high-passed image the sub-pixel fit uses)
   int sgm_sobel_cap = 15;           // ml_sgm: clip of the 3x3 Sobel derivative, DN per px x 8
-  std::string sgm_kernel = "auto";  // ml_sgm: auto (AVX2 where the CPU has it) | avx2 | baseline |
+  std::string sgm_kernel = "auto";  // ml_sgm: auto (AVX2, else SSE4.1, where the CPU has it) |
+                                    // avx2 | sse41 | baseline (the compiler's: SSE2, NEON) |
                                     // scalar (the reference; slow); all give identical results
   int sgm_guide_level = 0;          // ml_sgm: 0 = every row searches the whole range; L = an
                                     // ml_sgm pass at 1/2^L resolution first, and each band of
@@ -100,7 +103,7 @@ struct DisparityResult {
   int pruned_likelihood = 0, pruned_ambiguous = 0, pruned_sigma = 0, pruned_speckle = 0,
       pruned_left_right = 0;
   double seconds = 0.0;
-  std::string kernel;  // ml_sgm: the kernel that ran (avx2, baseline or scalar)
+  std::string kernel;  // ml_sgm: the kernel that ran (avx2, sse41, baseline or scalar)
   // ml_sgm: the (x, d) cells aggregated, as a fraction of the whole range's (guided < 1), and
   // how many bands of rows the guide narrowed.
   double searched_fraction = 1.0;

@@ -27,8 +27,9 @@ struct PairPipelineOptions {
   // aggregation would give a wrong disparity) and without the aggregated sub-pixel fallback
   // (it biases the near ground by +0.5 %), and guided by a quarter-resolution pass: terrain
   // holds a narrow span of disparities per band of rows (mars_yard: 36 % of the range's cells).
-  // Its P2 is constant, with the smaller P1 and P2: on the simulator's terrain the image-edge P2
-  // let gross errors into desert_ridge's 30-300 m and widened mars_yard's guided spans.
+  // Its P2 is constant, with the smaller P1 and P2, on five paths: on the simulator's terrain the
+  // image-edge P2 let gross errors into desert_ridge's 30-300 m and widened mars_yard's guided
+  // spans, and three paths let them into mars_yard's 3-10 m.
   DenseMatchOptions dense = [] {
     DenseMatchOptions rover;
     rover.algorithm = "ml_sgm";
@@ -38,6 +39,7 @@ struct PairPipelineOptions {
     rover.sgm_p1 = 0.1;
     rover.sgm_p2 = 1.6;
     rover.sgm_p2_edge_dn = 0;
+    rover.sgm_paths = 5;
     return rover;
   }();
   TriangulationOptions triangulation;

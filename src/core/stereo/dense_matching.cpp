@@ -278,6 +278,7 @@ SemiGlobalPlan PlanSemiGlobal(const cv::Mat& left, const cv::Mat& right, const c
       static_cast<uint8_t>(std::clamp<long>(std::lround(1.0 / options.alpha_px_per_dn), 0, 255));
   in.p1 = static_cast<int16_t>(std::lround(options.sgm_p1 * area * scale));
   in.p2 = static_cast<int16_t>(std::lround(options.sgm_p2 * area * scale));
+  in.diagonal_paths = options.sgm_paths == 5;
   if (options.sgm_p2_edge_dn > 0) {
     // Up to e DN of difference a jump costs P2; beyond, P2 e / g (Hirschmueller's P2 / g,
     // where image noise leaves P2 whole), never below P1.
@@ -354,21 +355,34 @@ struct SemiGlobalBuffers {
 using SemiGlobalKernel = void (*)(const sgm::BandInput&, const sgm::BandBuffers&,
                                   const sgm::BandOutput&);
 
-// The kernel `name` asks for ("auto": AVX2 where this build and CPU have it), or why none.
+// The kernel `name` asks for ("auto": AVX2, else SSE4.1, where this build and CPU have it), or
+// why none.
 SemiGlobalKernel ChooseKernel(const std::string& name, std::string* chosen, std::string* problem) {
-  const bool avx2 = sgm::Avx2KernelBuilt() && cv::checkHardwareSupport(CV_CPU_AVX2);
+  struct Built {
+    const char* name;
+    bool built;
+    int cpu_feature;
+    SemiGlobalKernel kernel;
+  };
+  const Built dispatched[] = {
+      {"avx2", sgm::Avx2KernelBuilt(), CV_CPU_AVX2, sgm::AggregateBandAvx2},
+      {"sse41", sgm::Sse41KernelBuilt(), CV_CPU_SSE4_1, sgm::AggregateBandSse41}};
   if (name == "scalar") {
     *chosen = "scalar";
     return sgm::AggregateBandScalar;
   }
-  if (name == "avx2" || (name == "auto" && avx2)) {
-    if (!avx2) {
-      *problem = sgm::Avx2KernelBuilt() ? "sgm_kernel avx2: this CPU has no AVX2"
-                                        : "sgm_kernel avx2: this build has no AVX2 kernel";
+  for (const Built& build : dispatched) {
+    const bool runs = build.built && cv::checkHardwareSupport(build.cpu_feature);
+    if (name == build.name && !runs) {
+      *problem =
+          std::string("sgm_kernel ") + build.name +
+          (build.built ? ": this CPU lacks its instructions" : ": this build has no such kernel");
       return nullptr;
     }
-    *chosen = "avx2";
-    return sgm::AggregateBandAvx2;
+    if (name == build.name || (name == "auto" && runs)) {
+      *chosen = build.name;
+      return build.kernel;
+    }
   }
   *chosen = "baseline";
   return sgm::AggregateBandBaseline;
@@ -570,7 +584,8 @@ void FinishSemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int 
         continue;
       }
       // The margin to the best sum away from the winner, in mean -log-likelihood per path.
-      if (static_cast<float>(second[x] - best[x]) * plan.unit / 5.0f < options.sgm_min_margin) {
+      if (static_cast<float>(second[x] - best[x]) * plan.unit / options.sgm_paths <
+          options.sgm_min_margin) {
         ++pruned->ambiguous;
         continue;
       }
@@ -938,6 +953,7 @@ std::vector<OptionField> DenseMatchOptions::Fields() {
           {"sgm_p1", &sgm_p1},
           {"sgm_p2", &sgm_p2},
           {"sgm_p2_edge_dn", &sgm_p2_edge_dn},
+          {"sgm_paths", &sgm_paths},
           {"sgm_min_margin", &sgm_min_margin},
           {"sgm_cost", &sgm_cost},
           {"sgm_sobel_cap", &sgm_sobel_cap}};
@@ -956,6 +972,7 @@ std::string DenseMatchOptions::Check() const {
   }
   if (!(sgm_p1 >= 0 && sgm_p2 >= sgm_p1)) return "sgm_p1 and sgm_p2 must satisfy 0 <= p1 <= p2";
   if (!(sgm_p2_edge_dn >= 0)) return "sgm_p2_edge_dn must be >= 0 (0 = a constant P2)";
+  if (sgm_paths != 3 && sgm_paths != 5) return "sgm_paths must be 3 or 5";
   if (min_disparity < 0) return "min_disparity must be >= 0";
   if (num_disparities < 2 || num_disparities > 2048) return "num_disparities must be in 2..2048";
   if (window_radius_px < 1 || window_radius_px > 15) return "window_radius_px must be in 1..15";
@@ -969,9 +986,9 @@ std::string DenseMatchOptions::Check() const {
   if (!(sigma_slant_factor >= 0)) return "sigma_slant_factor must be >= 0 (0 = off)";
   if (speckle_window_px < 0 || !(speckle_range_px >= 0)) return "speckle settings must be >= 0";
   if (!(left_right_tolerance_px > 0)) return "left_right_tolerance_px must be > 0";
-  if (sgm_kernel != "auto" && sgm_kernel != "avx2" && sgm_kernel != "baseline" &&
-      sgm_kernel != "scalar") {
-    return "sgm_kernel must be auto, avx2, baseline or scalar, not '" + sgm_kernel + "'";
+  if (sgm_kernel != "auto" && sgm_kernel != "avx2" && sgm_kernel != "sse41" &&
+      sgm_kernel != "baseline" && sgm_kernel != "scalar") {
+    return "sgm_kernel must be auto, avx2, sse41, baseline or scalar, not '" + sgm_kernel + "'";
   }
   if (algorithm == "ml_sgm") {
     // The kernel's cost index stops at 15 DN, and a neighbour is a whole number of DN away.

@@ -83,6 +83,8 @@ void AggregateBandScalar(const BandInput& in, const BandBuffers&, const BandOutp
         up[now][o + k] = first ? c
                                : Step(&up[before][o], k, Dp, c, in, minimum(&up[before][o]),
                                       PathP2(in, x, y, 0, -1));
+        sum[o + k] = SaturatingAdd(left[o + k], up[now][o + k]);
+        if (!in.diagonal_paths) continue;
         up_left[now][o + k] =
             first || x == 0 ? c
                             : Step(&up_left[before][o - Dp], k, Dp, c, in,
@@ -91,9 +93,8 @@ void AggregateBandScalar(const BandInput& in, const BandBuffers&, const BandOutp
             first || x == W - 1 ? c
                                 : Step(&up_right[before][o + Dp], k, Dp, c, in,
                                        minimum(&up_right[before][o + Dp]), PathP2(in, x, y, 1, -1));
-        sum[o + k] = SaturatingAdd(
-            SaturatingAdd(SaturatingAdd(left[o + k], up[now][o + k]), up_left[now][o + k]),
-            up_right[now][o + k]);
+        sum[o + k] =
+            SaturatingAdd(SaturatingAdd(sum[o + k], up_left[now][o + k]), up_right[now][o + k]);
       }
     }
     for (int x = W - 1; x >= 0; --x) {

@@ -8,7 +8,8 @@
 // the ML mixture's best of centre and neighbour (a neighbour is 1 px = neighbour_shift DN of
 // distance further), as a table of the clamped index. Cells whose right pixel or a neighbour
 // falls outside the image get cost_table[15]. The window cost is the (2r+1)^2 box sum (replicated
-// border), the five causal and anti-causal paths (left, right, up, up-left, up-right) are
+// border), the five causal and anti-causal paths (left, right, up, up-left, up-right), or the
+// first three alone (diagonal_paths false, as SGBM_3WAY), are
 //   L(x, k) = C(x, k) + min(L'(k), min(L'(k - 1), L'(k + 1)) + P1, min L' + P2) - min L'
 // in saturating int16, where P2 is constant or, with an edge image E, p2_by_difference[|E(p) -
 // E(p - r)|] for the step from p - r to p (a jump is cheaper across an intensity edge), and per
@@ -21,7 +22,7 @@
 //
 // Three builds of the same arithmetic give bit-identical results: a scalar reference, OpenCV's
 // universal intrinsics at the compiler's baseline (SSE2, NEON) and, on x86, the same source
-// built for AVX2 and chosen at run time.
+// built for AVX2 and for SSE4.1 and chosen at run time.
 
 #include <cstddef>
 #include <cstdint>
@@ -31,6 +32,7 @@ namespace sgm {
 
 constexpr int kCostLevels = 16;         // the cost index is clamped to 0..15
 constexpr int kDisparityAlign = 32;     // padded disparities: whole 32-byte vectors
+constexpr int kMaxPaddedDisparities = 2048;  // DenseMatchOptions allows up to 2048 disparities
 constexpr int kPathGuard = 16;          // int16 slots before each path vector (a sentinel at -1)
 constexpr int16_t kNoCost = 32767;      // saturated int16: "none"
 
@@ -46,6 +48,7 @@ struct BandInput {
   uint8_t cost_table[kCostLevels] = {};
   uint8_t neighbour_shift = 4;
   int16_t p1 = 0, p2 = 0;
+  bool diagonal_paths = true;  // the up-left and up-right paths too (five in all, else three)
   // Optional (nullptr: P2 everywhere): the left intensities whose differences along a path
   // choose its P2 from the table.
   const uint8_t* edge = nullptr;
@@ -139,6 +142,10 @@ void AggregateBandBaseline(const BandInput& input, const BandBuffers& buffers,
 bool Avx2KernelBuilt();
 void AggregateBandAvx2(const BandInput& input, const BandBuffers& buffers,
                        const BandOutput& output);
+// And for SSE4.1 (128-bit, with SSSE3's byte shuffle), for x86 CPUs without AVX2.
+bool Sse41KernelBuilt();
+void AggregateBandSse41(const BandInput& input, const BandBuffers& buffers,
+                        const BandOutput& output);
 
 }  // namespace sgm
 }  // namespace wide_baseline_stereo

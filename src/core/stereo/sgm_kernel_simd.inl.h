@@ -42,26 +42,62 @@ inline S16 Iota16() {
   return cv::vx_load(values);
 }
 
-// table[index] for 16-entry tables: one byte shuffle where the instruction set has one.
-// `table` holds the 16 entries twice (both 128-bit halves of an AVX2 register).
-inline U8 Lookup16(const uint8_t* table, const U8& index) {
+// table[index] for the 16-entry cost table: one byte shuffle where the instruction set has one.
+// `table` holds the 16 entries twice (both 128-bit halves of an AVX2 register). Without a
+// shuffle (SSE2), the table is its first entry plus each step table[j] - table[j - 1] where
+// index >= j, in wrapping bytes; `steps` lists the steps that are not zero.
+struct CostSteps {
+  int count = 0;
+  U8 at_least[kCostLevels - 1], step[kCostLevels - 1];  // index > j - 1, and its step
+};
+inline CostSteps MakeCostSteps(const uint8_t* table) {
+  CostSteps steps;
+  for (int j = 1; j < kCostLevels; ++j) {
+    if (table[j] == table[j - 1]) continue;
+    steps.at_least[steps.count] = cv::vx_setall_u8(static_cast<uint8_t>(j - 1));
+    steps.step[steps.count] = cv::vx_setall_u8(static_cast<uint8_t>(table[j] - table[j - 1]));
+    ++steps.count;
+  }
+  return steps;
+}
+inline U8 Lookup16(const uint8_t* table, const CostSteps& steps, const U8& index) {
 #if CV_SIMD256 && CV_AVX2
+  (void)steps;
   return U8(
       _mm256_shuffle_epi8(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(table)), index.val));
 #elif CV_SSSE3
+  (void)steps;
   return U8(_mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(table)), index.val));
 #elif CV_NEON && defined(__aarch64__)
+  (void)steps;
   return U8(vqtbl1q_u8(vld1q_u8(table), index.val));
 #else
-  alignas(64) uint8_t lanes[kLanes8];
-  cv::v_store(lanes, index);
-  for (int i = 0; i < kLanes8; ++i) lanes[i] = table[lanes[i]];
-  return cv::vx_load(lanes);
+  U8 value = cv::vx_setall_u8(table[0]);
+  for (int i = 0; i < steps.count; ++i)
+    value = cv::v_add_wrap(value, (index > steps.at_least[i]) & steps.step[i]);
+  return value;
 #endif
 }
 
-// Pixel costs of image row y (clamped) for all x and all padded disparities.
-void PixelCostRow(const BandInput& in, const BandBuffers& buffers, int y, uint8_t* out) {
+// Folds one x's new pixel costs into the slot they replace and the window's column sums:
+// vertical += fresh - slot, slot = fresh (one pass instead of a subtract and an add pass).
+inline void SlideColumn(const uint8_t* fresh, uint8_t* slot, uint16_t* vertical, int count) {
+  for (int k = 0; k < count; k += kLanes8) {
+    const U8 now = cv::vx_load(fresh + k), before = cv::vx_load(slot + k);
+    cv::v_store(slot + k, now);
+    U16 now_low, now_high, before_low, before_high;
+    cv::v_expand(now, now_low, now_high);
+    cv::v_expand(before, before_low, before_high);
+    cv::v_store(vertical + k, cv::vx_load(vertical + k) + now_low - before_low);
+    cv::v_store(vertical + k + kLanes16,
+                cv::vx_load(vertical + k + kLanes16) + now_high - before_high);
+  }
+}
+
+// Pixel costs of image row y (clamped) for all x and all padded disparities, into `out`; with
+// `vertical`, `out` holds the row that leaves the window and the sums slide (SlideColumn).
+void PixelCostRow(const BandInput& in, const BandBuffers& buffers, int y, uint8_t* out,
+                  uint16_t* vertical = nullptr) {
   const int W = in.width, Dp = in.padded_disparities, d0 = in.min_disparity;
   y = ClampInt(y, 0, in.height - 1);
   const uint8_t* mirrored[3];
@@ -77,13 +113,17 @@ void PixelCostRow(const BandInput& in, const BandBuffers& buffers, int y, uint8_
   std::memcpy(table, in.cost_table, kCostLevels);
   std::memcpy(table + kCostLevels, in.cost_table, kCostLevels);
   const uint8_t floor_cost = in.cost_table[kCostLevels - 1];
+  const CostSteps steps = MakeCostSteps(in.cost_table);
   const U8 shift = cv::vx_setall_u8(in.neighbour_shift), top = cv::vx_setall_u8(kCostLevels - 1);
+  alignas(64) uint8_t fresh[kMaxPaddedDisparities];
   for (int x = 0; x < W; ++x) {
-    uint8_t* o = out + static_cast<size_t>(x) * Dp;
+    uint8_t* slot = out + static_cast<size_t>(x) * Dp;
+    uint8_t* o = vertical != nullptr ? fresh : slot;
     // The right pixel x - d0 - k and its neighbours lie inside the image for k in [begin, end).
     const int begin = MaxInt(0, x - d0 - W + 2), end = MinInt(Dp, x - d0);
     if (end <= begin) {
       std::memset(o, floor_cost, Dp);
+      if (vertical != nullptr) SlideColumn(fresh, slot, vertical + static_cast<size_t>(x) * Dp, Dp);
       continue;
     }
     const int base = W - x + d0;
@@ -96,10 +136,11 @@ void PixelCostRow(const BandInput& in, const BandBuffers& buffers, int y, uint8_
                                        cv::v_absdiff(a, cv::vx_load(centre + k - 1))),
                              cv::v_min(cv::v_absdiff(a, cv::vx_load(above + k)),
                                        cv::v_absdiff(a, cv::vx_load(below + k))));
-      cv::v_store(o + k, Lookup16(table, cv::v_min(cv::v_min(c, n + shift), top)));
+      cv::v_store(o + k, Lookup16(table, steps, cv::v_min(cv::v_min(c, n + shift), top)));
     }
     std::memset(o, floor_cost, begin);
     std::memset(o + end, floor_cost, Dp - end);
+    if (vertical != nullptr) SlideColumn(fresh, slot, vertical + static_cast<size_t>(x) * Dp, Dp);
   }
 }
 
@@ -109,15 +150,6 @@ void AddRow(uint16_t* sums, const uint8_t* row, size_t count) {
     cv::v_expand(cv::vx_load(row + i), low, high);
     cv::v_store(sums + i, cv::vx_load(sums + i) + low);
     cv::v_store(sums + i + kLanes16, cv::vx_load(sums + i + kLanes16) + high);
-  }
-}
-
-void SubtractRow(uint16_t* sums, const uint8_t* row, size_t count) {
-  for (size_t i = 0; i < count; i += kLanes8) {
-    U16 low, high;
-    cv::v_expand(cv::vx_load(row + i), low, high);
-    cv::v_store(sums + i, cv::vx_load(sums + i) - low);
-    cv::v_store(sums + i + kLanes16, cv::vx_load(sums + i + kLanes16) - high);
   }
 }
 
@@ -158,7 +190,9 @@ inline S16 WindowCost(const BandBuffers& buffers, size_t offset, int k) {
   return cv::vx_load(buffers.window_cost + offset + k);
 }
 
-// The causal paths of row y: left-to-right, up, up-left, up-right, summed into forward_sum.
+// The causal paths of row y: left-to-right, up and, with kDiagonals, up-left and up-right,
+// summed into forward_sum.
+template <bool kDiagonals>
 void ForwardRow(const BandInput& in, const BandBuffers& buffers, bool first_row, int parity) {
   const int W = in.width, Dp = in.padded_disparities, stride = buffers.path_stride;
   const S16 p1 = cv::vx_setall_s16(in.p1), no_cost = cv::vx_setall_s16(kNoCost);
@@ -184,13 +218,13 @@ void ForwardRow(const BandInput& in, const BandBuffers& buffers, bool first_row,
     const int16_t* left_before =
         buffers.horizontal_paths + static_cast<size_t>((x + 1) & 1) * stride + kPathGuard;
     int16_t* left_now = buffers.horizontal_paths + static_cast<size_t>(x & 1) * stride + kPathGuard;
-    const bool left_start = x == 0, up_left_start = first_row || x == 0,
-               up_right_start = first_row || x == W - 1;
+    const bool left_start = x == 0, up_left_start = kDiagonals && (first_row || x == 0),
+               up_right_start = kDiagonals && (first_row || x == W - 1);
     const S16 m_left = cv::vx_setall_s16(min_left),
               m_left_p2 = cv::vx_setall_s16(static_cast<int16_t>(min_left + p2_at(kFromLeft, x)));
     const int16_t mu = first_row ? 0 : min_up_before[x];
-    const int16_t mul = up_left_start ? 0 : min_up_left_before[x - 1];
-    const int16_t mur = up_right_start ? 0 : min_up_right_before[x + 1];
+    const int16_t mul = !kDiagonals || up_left_start ? 0 : min_up_left_before[x - 1];
+    const int16_t mur = !kDiagonals || up_right_start ? 0 : min_up_right_before[x + 1];
     const S16 m_up = cv::vx_setall_s16(mu),
               m_up_p2 = cv::vx_setall_s16(static_cast<int16_t>(mu + p2_at(kFromUp, x)));
     const S16 m_ul = cv::vx_setall_s16(mul),
@@ -200,7 +234,7 @@ void ForwardRow(const BandInput& in, const BandBuffers& buffers, bool first_row,
     S16 low_left = no_cost, low_up = no_cost, low_up_left = no_cost, low_up_right = no_cost;
     const int16_t* cost = buffers.window_cost + c_offset;
     int16_t* sum = buffers.forward_sum + c_offset;
-    if (!left_start && !up_left_start && !up_right_start) {  // the common case, without branches
+    if (!left_start && !first_row && !up_left_start && !up_right_start) {  // the common case
       const int16_t *up_previous = up_before + p_offset,
                     *up_left_previous = up_left_before + p_offset - stride,
                     *up_right_previous = up_right_before + p_offset + stride;
@@ -209,23 +243,29 @@ void ForwardRow(const BandInput& in, const BandBuffers& buffers, bool first_row,
         const S16 c = cv::vx_load(cost + k);
         S16 l = Step(left_before + k, c, p1, m_left, m_left_p2);
         S16 u = Step(up_previous + k, c, p1, m_up, m_up_p2);
-        S16 ul = Step(up_left_previous + k, c, p1, m_ul, m_ul_p2);
-        S16 ur = Step(up_right_previous + k, c, p1, m_ur, m_ur_p2);
         if constexpr (decltype(masked)::value) {
           l = cv::v_select(keep, l, no_cost);
           u = cv::v_select(keep, u, no_cost);
-          ul = cv::v_select(keep, ul, no_cost);
-          ur = cv::v_select(keep, ur, no_cost);
         }
         cv::v_store(left_now + k, l);
         cv::v_store(up_now + p_offset + k, u);
         low_left = cv::v_min(low_left, l);
         low_up = cv::v_min(low_up, u);
-        cv::v_store(up_left_now + p_offset + k, ul);
-        cv::v_store(up_right_now + p_offset + k, ur);
-        low_up_left = cv::v_min(low_up_left, ul);
-        low_up_right = cv::v_min(low_up_right, ur);
-        cv::v_store(sum + k, ((l + u) + ul) + ur);
+        if constexpr (kDiagonals) {
+          S16 ul = Step(up_left_previous + k, c, p1, m_ul, m_ul_p2);
+          S16 ur = Step(up_right_previous + k, c, p1, m_ur, m_ur_p2);
+          if constexpr (decltype(masked)::value) {
+            ul = cv::v_select(keep, ul, no_cost);
+            ur = cv::v_select(keep, ur, no_cost);
+          }
+          cv::v_store(up_left_now + p_offset + k, ul);
+          cv::v_store(up_right_now + p_offset + k, ur);
+          low_up_left = cv::v_min(low_up_left, ul);
+          low_up_right = cv::v_min(low_up_right, ur);
+          cv::v_store(sum + k, ((l + u) + ul) + ur);
+        } else {
+          cv::v_store(sum + k, l + u);
+        }
       };
       const int whole = ActiveDisparities(in, x) / kLanes16 * kLanes16;
       int k = 0;
@@ -242,30 +282,37 @@ void ForwardRow(const BandInput& in, const BandBuffers& buffers, bool first_row,
         const S16 c = WindowCost(buffers, c_offset, k);
         S16 l = left_start ? c : Step(left_before + k, c, p1, m_left, m_left_p2);
         S16 u = first_row ? c : Step(up_before + p_offset + k, c, p1, m_up, m_up_p2);
-        S16 ul =
-            up_left_start ? c : Step(up_left_before + p_offset - stride + k, c, p1, m_ul, m_ul_p2);
-        S16 ur = up_right_start
-                     ? c
-                     : Step(up_right_before + p_offset + stride + k, c, p1, m_ur, m_ur_p2);
         l = cv::v_select(keep, l, no_cost);
         u = cv::v_select(keep, u, no_cost);
-        ul = cv::v_select(keep, ul, no_cost);
-        ur = cv::v_select(keep, ur, no_cost);
         cv::v_store(left_now + k, l);
         cv::v_store(up_now + p_offset + k, u);
-        cv::v_store(up_left_now + p_offset + k, ul);
-        cv::v_store(up_right_now + p_offset + k, ur);
-        cv::v_store(sum + k, ((l + u) + ul) + ur);
         low_left = cv::v_min(low_left, l);
         low_up = cv::v_min(low_up, u);
-        low_up_left = cv::v_min(low_up_left, ul);
-        low_up_right = cv::v_min(low_up_right, ur);
+        if constexpr (kDiagonals) {
+          S16 ul = up_left_start
+                       ? c
+                       : Step(up_left_before + p_offset - stride + k, c, p1, m_ul, m_ul_p2);
+          S16 ur = up_right_start
+                       ? c
+                       : Step(up_right_before + p_offset + stride + k, c, p1, m_ur, m_ur_p2);
+          ul = cv::v_select(keep, ul, no_cost);
+          ur = cv::v_select(keep, ur, no_cost);
+          cv::v_store(up_left_now + p_offset + k, ul);
+          cv::v_store(up_right_now + p_offset + k, ur);
+          cv::v_store(sum + k, ((l + u) + ul) + ur);
+          low_up_left = cv::v_min(low_up_left, ul);
+          low_up_right = cv::v_min(low_up_right, ur);
+        } else {
+          cv::v_store(sum + k, l + u);
+        }
       }
     }
     min_left = cv::v_reduce_min(low_left);
     buffers.min_up[parity][x] = cv::v_reduce_min(low_up);
-    buffers.min_up_left[parity][x] = cv::v_reduce_min(low_up_left);
-    buffers.min_up_right[parity][x] = cv::v_reduce_min(low_up_right);
+    if constexpr (kDiagonals) {
+      buffers.min_up_left[parity][x] = cv::v_reduce_min(low_up_left);
+      buffers.min_up_right[parity][x] = cv::v_reduce_min(low_up_right);
+    }
   }
 }
 
@@ -343,6 +390,10 @@ void BackwardRow(const BandInput& in, const BandBuffers& buffers, const BandOutp
 
 void WBS_SGM_ENTRY(const BandInput& in, const BandBuffers& buffers, const BandOutput& out) {
 #if CV_SIMD
+  if (in.padded_disparities > kMaxPaddedDisparities) {  // beyond PixelCostRow's buffer
+    AggregateBandScalar(in, buffers, out);
+    return;
+  }
   const int W = in.width, Dp = in.padded_disparities, r = in.radius, window = 2 * r + 1;
   const size_t row_cells = static_cast<size_t>(W) * Dp;
   auto slot = [&](int i) {
@@ -355,15 +406,16 @@ void WBS_SGM_ENTRY(const BandInput& in, const BandBuffers& buffers, const BandOu
   }
   for (int y = in.row0; y < in.row1; ++y) {
     if (y > in.row0) {  // slide the window: row y - r - 1 leaves, row y + r enters the same slot
-      uint8_t* s = slot(y - in.row0 + 2 * r);
-      SubtractRow(buffers.vertical, s, row_cells);
-      PixelCostRow(in, buffers, y + r, s);
-      AddRow(buffers.vertical, s, row_cells);
+      PixelCostRow(in, buffers, y + r, slot(y - in.row0 + 2 * r), buffers.vertical);
     }
     WindowCostRow(in, buffers);
     if (in.edge != nullptr) PathP2Row(in, y, buffers.path_p2);
     const int parity = (y - in.row0) & 1;
-    ForwardRow(in, buffers, y == in.row0, parity);
+    if (in.diagonal_paths) {
+      ForwardRow<true>(in, buffers, y == in.row0, parity);
+    } else {
+      ForwardRow<false>(in, buffers, y == in.row0, parity);
+    }
     BackwardRow(in, buffers, out, static_cast<size_t>(y - in.row0) * W);
   }
 #else
