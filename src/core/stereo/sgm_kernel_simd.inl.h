@@ -335,7 +335,10 @@ void BackwardRow(const BandInput& in, const BandBuffers& buffers, const BandOutp
     const S16 m_right = cv::vx_setall_s16(min_right),
               m_right_p2 = cv::vx_setall_s16(static_cast<int16_t>(
                   min_right + (in.edge != nullptr ? buffers.path_p2[kFromRight * W + x] : in.p2)));
-    S16 low_right = no_cost, low_total = no_cost, low_index = no_cost, index = iota;
+    // Per lane (the disparities k = lane mod kLanes16): the smallest sum, its first k, and the
+    // smallest of the lane's other sums, so that the runner-up needs no second pass.
+    S16 low_right = no_cost, low_total = no_cost, low_index = no_cost, low_other = no_cost,
+        index = iota;
     const int whole = ActiveDisparities(in, x) / kLanes16 * kLanes16;
     auto accumulate = [&](int k, const S16& computed) {
       S16 r = computed, t;
@@ -350,6 +353,7 @@ void BackwardRow(const BandInput& in, const BandBuffers& buffers, const BandOutp
       low_right = cv::v_min(low_right, r);
       cv::v_store(buffers.total + k, t);
       const S16 lower = t < low_total;  // strict: each lane keeps its first k of the minimum
+      low_other = cv::v_select(lower, low_total, cv::v_min(low_other, t));
       low_total = cv::v_min(low_total, t);
       low_index = cv::v_select(lower, index, low_index);
       index = index + step;
@@ -366,19 +370,14 @@ void BackwardRow(const BandInput& in, const BandBuffers& buffers, const BandOutp
     const int16_t smallest = cv::v_reduce_min(low_total);
     const int16_t k_best = cv::v_reduce_min(
         cv::v_select(low_total == cv::vx_setall_s16(smallest), low_index, no_cost));
-    const S16 near_low = cv::vx_setall_s16(static_cast<int16_t>(k_best - 1)),
-              near_high = cv::vx_setall_s16(static_cast<int16_t>(k_best + 1));
-    S16 low_away = no_cost;
-    index = iota;
-    for (int k = 0; k < end; k += kLanes16) {
-      const S16 near = (index >= near_low) & (index <= near_high);
-      low_away = cv::v_min(low_away, cv::v_select(near, no_cost, cv::vx_load(buffers.total + k)));
-      index = index + step;
-    }
+    // The smallest sum at |k - k_best| > 1: k_best - 1, k_best and k_best + 1 lie in three
+    // lanes; a lane whose smallest sum sits at one of them gives its other sums' smallest.
+    const S16 near = (low_index >= cv::vx_setall_s16(static_cast<int16_t>(k_best - 1))) &
+                     (low_index <= cv::vx_setall_s16(static_cast<int16_t>(k_best + 1)));
     const size_t o = row_offset + x;
     out.winner[o] = k_best;
     out.best[o] = smallest;
-    out.second[o] = cv::v_reduce_min(low_away);
+    out.second[o] = cv::v_reduce_min(cv::v_select(near, low_other, low_total));
     out.below[o] = k_best > 0 ? buffers.total[k_best - 1] : kNoCost;
     out.above[o] = k_best + 1 < Dp ? buffers.total[k_best + 1] : kNoCost;
   }
