@@ -340,18 +340,24 @@ void BackwardRow(const BandInput& in, const BandBuffers& buffers, const BandOutp
     S16 low_right = no_cost, low_total = no_cost, low_index = no_cost, low_other = no_cost,
         index = iota;
     const int whole = ActiveDisparities(in, x) / kLanes16 * kLanes16;
-    auto accumulate = [&](int k, const S16& computed) {
+    // Locals, not the buffers' members: the vector stores may alias those, and the compiler
+    // would load them again after every store.
+    const int16_t *forward = buffers.forward_sum + c_offset,
+                  *window = buffers.window_cost + c_offset;
+    int16_t* total = buffers.total;
+    // Whole vectors of active disparities need no mask; the last one or two do.
+    auto accumulate = [&](int k, const S16& computed, auto masked) {
       S16 r = computed, t;
-      if (k < whole) {  // a whole vector of active disparities: no mask
-        t = cv::vx_load(buffers.forward_sum + c_offset + k) + r;
-      } else {
+      if constexpr (decltype(masked)::value) {
         const S16 keep = index < active;
         r = cv::v_select(keep, r, no_cost);
-        t = cv::v_select(keep, cv::vx_load(buffers.forward_sum + c_offset + k) + r, no_cost);
+        t = cv::v_select(keep, cv::vx_load(forward + k) + r, no_cost);
+      } else {
+        t = cv::vx_load(forward + k) + r;
       }
       cv::v_store(right_now + k, r);
       low_right = cv::v_min(low_right, r);
-      cv::v_store(buffers.total + k, t);
+      cv::v_store(total + k, t);
       const S16 lower = t < low_total;  // strict: each lane keeps its first k of the minimum
       low_other = cv::v_select(lower, low_total, cv::v_min(low_other, t));
       low_total = cv::v_min(low_total, t);
@@ -359,12 +365,16 @@ void BackwardRow(const BandInput& in, const BandBuffers& buffers, const BandOutp
       index = index + step;
     };
     if (start) {
-      for (int k = 0; k < end; k += kLanes16) accumulate(k, WindowCost(buffers, c_offset, k));
-    } else {
       for (int k = 0; k < end; k += kLanes16) {
-        accumulate(
-            k, Step(right_before + k, WindowCost(buffers, c_offset, k), p1, m_right, m_right_p2));
+        accumulate(k, cv::vx_load(window + k), std::true_type());
       }
+    } else {
+      auto path = [&](int k) {
+        return Step(right_before + k, cv::vx_load(window + k), p1, m_right, m_right_p2);
+      };
+      int k = 0;
+      for (; k < whole; k += kLanes16) accumulate(k, path(k), std::false_type());
+      for (; k < end; k += kLanes16) accumulate(k, path(k), std::true_type());
     }
     min_right = cv::v_reduce_min(low_right);
     const int16_t smallest = cv::v_reduce_min(low_total);
@@ -378,8 +388,8 @@ void BackwardRow(const BandInput& in, const BandBuffers& buffers, const BandOutp
     out.winner[o] = k_best;
     out.best[o] = smallest;
     out.second[o] = cv::v_reduce_min(cv::v_select(near, low_other, low_total));
-    out.below[o] = k_best > 0 ? buffers.total[k_best - 1] : kNoCost;
-    out.above[o] = k_best + 1 < Dp ? buffers.total[k_best + 1] : kNoCost;
+    out.below[o] = k_best > 0 ? total[k_best - 1] : kNoCost;
+    out.above[o] = k_best + 1 < Dp ? total[k_best + 1] : kNoCost;
   }
 }
 
