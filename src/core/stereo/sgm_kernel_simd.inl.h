@@ -138,8 +138,8 @@ void PixelCostRow(const BandInput& in, const BandBuffers& buffers, int y, uint8_
                                        cv::v_absdiff(a, cv::vx_load(below + k))));
       cv::v_store(o + k, Lookup16(table, steps, cv::v_min(cv::v_min(c, n + shift), top)));
     }
-    std::memset(o, floor_cost, begin);
-    std::memset(o + end, floor_cost, Dp - end);
+    if (begin > 0) std::memset(o, floor_cost, begin);  // rare: a call costs more than a check
+    if (end < Dp) std::memset(o + end, floor_cost, Dp - end);
     if (vertical != nullptr) SlideColumn(fresh, slot, vertical + static_cast<size_t>(x) * Dp, Dp);
   }
 }
