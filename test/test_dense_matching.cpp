@@ -36,6 +36,18 @@ void ShiftedPair(double disparity, uint64_t seed, cv::Mat* left, cv::Mat* right)
   cv::resize(big(cv::Rect(shift, 0, 4 * 320, 4 * 240)), *right, {320, 240}, 0, 0, cv::INTER_AREA);
 }
 
+// ml_sgm's disparity over [0, disparities) once `change` has set the options under test.
+cv::Mat SemiGlobalDisparity(const cv::Mat& left, const cv::Mat& right, int disparities,
+                            const std::function<void(wbs::DenseMatchOptions*)>& change) {
+  wbs::DenseMatchOptions options;
+  options.algorithm = "ml_sgm";
+  options.num_disparities = disparities;
+  change(&options);
+  const wbs::DisparityResult result = wbs::ComputeDisparity(left, right, options);
+  EXPECT_EQ(result.error, "");
+  return result.disparity;
+}
+
 }  // namespace
 
 TEST(DenseMatching, KnownConstantDisparityWithinTwoHundredthsOfAPixel) {
@@ -295,13 +307,9 @@ TEST(DenseMatching, SobelCostHoldsAcrossAGainAndOffsetBetweenTheViews) {
   left = Noisy(left, 5);
   right = Noisy(right, 6);
   auto correct = [&](const std::string& cost) {
-    wbs::DenseMatchOptions options;
-    options.algorithm = "ml_sgm";
-    options.num_disparities = 32;
-    options.sgm_cost = cost;
-    const wbs::DisparityResult result = wbs::ComputeDisparity(left, right, options);
-    EXPECT_EQ(result.error, "");
-    const cv::Mat d = result.disparity(cv::Rect(40, 20, 240, 200));
+    const cv::Mat d = SemiGlobalDisparity(left, right, 32, [&](wbs::DenseMatchOptions* o) {
+      o->sgm_cost = cost;
+    })(cv::Rect(40, 20, 240, 200));
     const cv::Mat good = (d == d) & (cv::abs(d - 9.5) < 1.0);
     const double fraction = static_cast<double>(cv::countNonZero(good)) / d.total();
     std::cout << "ml_sgm, " << cost << " cost, gain 1.8 and offset -70: " << 100 * fraction
@@ -310,7 +318,8 @@ TEST(DenseMatching, SobelCostHoldsAcrossAGainAndOffsetBetweenTheViews) {
   };
   const double sobel = correct("sobel"), intensity = correct("intensity");
   EXPECT_GT(sobel, 0.95);
-  EXPECT_GT(sobel, intensity + 0.05);  // measured 100 % against 89.5 %
+  EXPECT_GT(sobel, intensity + 0.05);  // measured 99.98 % against 86.6 % (100 and 89.5 % with
+                                       // five paths, P1 0.1 and P2 1.6)
   wbs::DenseMatchOptions bad;
   bad.sgm_cost = "census";
   EXPECT_NE(bad.Check().find("sgm_cost"), std::string::npos);
@@ -555,16 +564,12 @@ TEST(DenseMatching, EdgeAwareP2KeepsTheForegroundInsideItsImageEdge) {
     int wrong_beside, right_beside, right_inside;
   };
   auto count = [&](double edge_dn) {
-    wbs::DenseMatchOptions options;
-    options.algorithm = "ml_sgm";
-    options.num_disparities = 24;
-    options.sgm_p2_edge_dn = edge_dn;
-    const wbs::DisparityResult result = wbs::ComputeDisparity(left, right, options);
-    EXPECT_EQ(result.error, "");
-    const cv::Mat d = result.disparity(beside);
+    const cv::Mat disparity = SemiGlobalDisparity(
+        left, right, 24, [&](wbs::DenseMatchOptions* o) { o->sgm_p2_edge_dn = edge_dn; });
+    const cv::Mat d = disparity(beside);
     const int wrong = cv::countNonZero((d == d) & (cv::abs(d - far) > 2));
     const int right_estimates = cv::countNonZero((d == d) & (cv::abs(d - far) <= 1));
-    const cv::Mat inside = result.disparity(square);
+    const cv::Mat inside = disparity(square);
     const int square_right = cv::countNonZero((inside == inside) & (cv::abs(inside - near) <= 1));
     std::cout << "edge " << edge_dn << ": beside the square " << wrong << " wrong, "
               << right_estimates << " within 1 px of " << far << " of " << beside.area()
