@@ -107,6 +107,19 @@ TEST(Soak, ThirtyHertzForAMinuteHoldsQueuesMemoryAndLatency) {
             << "; resident " << rss_after_warmup << " MiB after warm-up, " << rss_end << " MiB at the end, "
             << rss_max << " at most; latency p99 " << p99 << " s, median " << DiagnosticValue(diagnostics, "latency median s")
             << " s\n";
+  // Which kernel the matcher ran and how much of the range the guide left it: a plane at one
+  // depth holds a narrow span, so the guide narrows every band.
+  const auto kernel = diagnostics.find("disparity kernel");
+  ASSERT_NE(kernel, diagnostics.end()) << "no disparity kernel in the diagnostics";
+  EXPECT_TRUE(kernel->second == "avx2" || kernel->second == "sse41" ||
+              kernel->second == "baseline" || kernel->second == "scalar")
+      << kernel->second;
+  const double searched = DiagnosticValue(diagnostics, "disparity searched fraction last");
+  std::cout << "soak: disparity kernel " << kernel->second << ", searched fraction " << searched
+            << ", guided bands " << DiagnosticValue(diagnostics, "disparity guided bands last")
+            << "\n";
+  EXPECT_GT(searched, 0.0);
+  EXPECT_LT(searched, 1.0);
   EXPECT_GE(received, 0.95 * frames_sent) << "frames lost before the nodelet";
   EXPECT_GT(processed, 5);
   EXPECT_GT(succeeded, 0.8 * processed);

@@ -694,6 +694,11 @@ void WideBaselineStereoNodelet::Publish(const PairJob& job, const PairResult& re
     if (std::isfinite(job.gyro_sigma_deg)) ++pairs_with_gyro_;
     latencies_s_.push_back(motion.latency_s);
     if (latencies_s_.size() > 200) latencies_s_.pop_front();
+    if (rectified && result.failed_stage != "disparity") {
+      last_kernel_ = result.disparity.kernel;
+      last_searched_fraction_ = result.disparity.searched_fraction;
+      last_guided_bands_ = result.disparity.guided_bands;
+    }
   }
   if (!result.ok) {
     // Counted and logged as "rejected pair_<stage>", with the reason as "last pair_<stage>".
@@ -739,6 +744,11 @@ void WideBaselineStereoNodelet::Diagnose(diagnostic_updater::DiagnosticStatusWra
     status.add("latency median s", sorted[sorted.size() / 2]);
     status.add("latency p99 s", sorted[std::min(sorted.size() - 1, sorted.size() * 99 / 100)]);
     status.add("latency max s", sorted.back());
+  }
+  if (std::isfinite(last_searched_fraction_)) {
+    if (!last_kernel_.empty()) status.add("disparity kernel", last_kernel_);
+    status.add("disparity searched fraction last", last_searched_fraction_);
+    status.add("disparity guided bands last", last_guided_bands_);
   }
 }
 

@@ -27,6 +27,7 @@
 
 #include <boost/thread/recursive_mutex.hpp>
 
+#include <cmath>
 #include <condition_variable>
 #include <deque>
 #include <map>
@@ -147,6 +148,11 @@ class WideBaselineStereoNodelet : public nodelet::Nodelet {
   std::string last_problem_;
   ros::WallTime last_problem_time_;
   std::deque<double> latencies_s_;                // the last 200 pairs
+  // The last disparity stage: the kernel that ran (avx2, sse41, baseline, scalar; "" for the
+  // OpenCV matchers) and the fraction of the range's cells the guide left it to search.
+  std::string last_kernel_;
+  double last_searched_fraction_ = NAN;
+  int last_guided_bands_ = 0;
 };
 
 }  // namespace wide_baseline_stereo
