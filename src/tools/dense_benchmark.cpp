@@ -72,6 +72,16 @@ void RandomTexturePair(cv::Size size, int shift, cv::Mat* left, cv::Mat* right) 
 struct Totals {
   double evaluated = 0, estimated = 0, bad1 = 0, bad2 = 0, bad3 = 0, absolute = 0, seconds = 0;
   int pairs = 0;
+  void Add(const Totals& other) {
+    evaluated += other.evaluated;
+    estimated += other.estimated;
+    bad1 += other.bad1;
+    bad2 += other.bad2;
+    bad3 += other.bad3;
+    absolute += other.absolute;
+    seconds += other.seconds;
+    pairs += other.pairs;
+  }
 };
 
 // One table row: KITTI's > 3 px figures or Middlebury's bad-1 / bad-2.
@@ -195,9 +205,9 @@ int main(int argc, char** argv) {
           const std::string path = (std::filesystem::path(save_dir) / (file + ".pfm")).string();
           if (!cv::imwrite(path, result.disparity)) std::cerr << path << ": not written\n";
         }
-        const Totals before = t;
-        ++t.pairs;
-        t.seconds += result.seconds;
+        Totals pair;  // this pair's counts, then added to the set's
+        pair.pairs = 1;
+        pair.seconds = result.seconds;
         for (int y = 0; y < sample.disparity.rows; ++y) {
           for (int x = 0; x < sample.disparity.cols; ++x) {
             const float truth = sample.disparity.at<float>(y, x);
@@ -206,29 +216,19 @@ int main(int argc, char** argv) {
                 sample.occlusion_mask.at<uint8_t>(y, x) != wbs::kMaskVisible) {
               continue;
             }
-            ++t.evaluated;
+            ++pair.evaluated;
             const float estimate = result.disparity.at<float>(y, x);
             if (!std::isfinite(estimate)) continue;
-            ++t.estimated;
+            ++pair.estimated;
             const double error = std::abs(estimate - truth);
-            t.absolute += error;
-            t.bad1 += error > 1.0;
-            t.bad2 += error > 2.0;
-            t.bad3 += error > 3.0;
+            pair.absolute += error;
+            pair.bad1 += error > 1.0;
+            pair.bad2 += error > 2.0;
+            pair.bad3 += error > 3.0;
           }
         }
-        if (per_pair) {
-          Totals pair = t;
-          pair.evaluated -= before.evaluated;
-          pair.estimated -= before.estimated;
-          pair.bad1 -= before.bad1;
-          pair.bad2 -= before.bad2;
-          pair.bad3 -= before.bad3;
-          pair.absolute -= before.absolute;
-          pair.seconds -= before.seconds;
-          pair.pairs = 1;
-          PrintRow("  " + sample.name, set.kitti, pair);
-        }
+        if (per_pair) PrintRow("  " + sample.name, set.kitti, pair);
+        t.Add(pair);
       }
       PrintRow(algorithm, set.kitti, t);
     }

@@ -186,6 +186,11 @@ inline S16 Step(const int16_t* previous, const S16& cost, const S16& p1, const S
   return cost + (m - previous_min);
 }
 
+// P2 of `path` at column x: the row's table (PathP2Row) with an edge image, else the constant.
+inline int16_t PathP2At(const BandInput& in, const BandBuffers& buffers, PathPenalty path, int x) {
+  return in.edge != nullptr ? buffers.path_p2[path * in.width + x] : in.p2;
+}
+
 inline S16 WindowCost(const BandBuffers& buffers, size_t offset, int k) {
   return cv::vx_load(buffers.window_cost + offset + k);
 }
@@ -204,11 +209,7 @@ void ForwardRow(const BandInput& in, const BandBuffers& buffers, bool first_row,
   int16_t *up_now = buffers.up[parity], *up_left_now = buffers.up_left[parity],
           *up_right_now = buffers.up_right[parity];
   const S16 iota = Iota16(), lanes = cv::vx_setall_s16(static_cast<int16_t>(kLanes16));
-  // P2 per path at x: the row's table (PathP2Row) or the constant.
-  const int16_t* penalties = in.edge != nullptr ? buffers.path_p2 : nullptr;
-  auto p2_at = [&](PathPenalty path, int x) {
-    return penalties != nullptr ? penalties[path * W + x] : in.p2;
-  };
+  auto p2_at = [&](PathPenalty path, int x) { return PathP2At(in, buffers, path, x); };
   int16_t min_left = 0;
   for (int x = 0; x < W; ++x) {
     const size_t c_offset = static_cast<size_t>(x) * Dp;
@@ -333,8 +334,8 @@ void BackwardRow(const BandInput& in, const BandBuffers& buffers, const BandOutp
         buffers.horizontal_paths + static_cast<size_t>(2 + (x & 1)) * stride + kPathGuard;
     const bool start = x == W - 1;
     const S16 m_right = cv::vx_setall_s16(min_right),
-              m_right_p2 = cv::vx_setall_s16(static_cast<int16_t>(
-                  min_right + (in.edge != nullptr ? buffers.path_p2[kFromRight * W + x] : in.p2)));
+              m_right_p2 = cv::vx_setall_s16(
+                  static_cast<int16_t>(min_right + PathP2At(in, buffers, kFromRight, x)));
     // Per lane (the disparities k = lane mod kLanes16): the smallest sum, its first k, and the
     // smallest of the lane's other sums, so that the runner-up needs no second pass.
     S16 low_right = no_cost, low_total = no_cost, low_index = no_cost, low_other = no_cost,
