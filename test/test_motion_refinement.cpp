@@ -140,6 +140,61 @@ TEST(Matching, RecoversAKnownWarp) {
   EXPECT_LT(errors[errors.size() * 9 / 10], 0.5) << "90th percentile px";
 }
 
+TEST(RefineAffineMatch, RecoversAKnownAffineWarpAndRefusesAStartTooFarOff) {
+  const cv::Mat image0 = wbs::testing_images::TexturedImage(320, 240, kSeed);
+  // x1 = M x0 + d: 4 % larger, a 3 % shear, and a sub-pixel translation.
+  const cv::Matx23d warp(1.04, 0.03, -7.3, -0.02, 0.98, 2.6);
+  const cv::Mat image1 = wbs::testing_images::Warp(image0, cv::Mat(warp));
+  const cv::Mat h0 = wbs::HighPass(image0, wbs::HighPassOptions());
+  const cv::Mat target1 = wbs::AffineMatchTarget(wbs::HighPass(image1, wbs::HighPassOptions()));
+  ASSERT_EQ(target1.type(), CV_32FC3);
+  std::vector<double> position_errors, shape_errors, normalised_errors;
+  int refused_far_starts = 0, places = 0;
+  for (int y = 30; y <= 210; y += 20) {
+    for (int x = 30; x <= 290; x += 20) {
+      ++places;
+      const cv::Point c0(x, y);
+      const cv::Point2d truth(warp(0, 0) * x + warp(0, 1) * y + warp(0, 2),
+                              warp(1, 0) * x + warp(1, 1) * y + warp(1, 2));
+      // From the nearest whole pixel and no shear, as the SAD search leaves it.
+      double affine[4] = {1, 0, 0, 1};
+      cv::Point2d t(std::round(truth.x), std::round(truth.y));
+      double std_px = 0;
+      if (wbs::RefineAffineMatch(h0, target1, c0, 7, affine, &t, &std_px)) {
+        const double error = std::hypot(t.x - truth.x, t.y - truth.y);
+        position_errors.push_back(error);
+        normalised_errors.push_back(error / std_px);
+        shape_errors.push_back(
+            std::max({std::abs(affine[0] - warp(0, 0)), std::abs(affine[1] - warp(0, 1)),
+                      std::abs(affine[2] - warp(1, 0)), std::abs(affine[3] - warp(1, 1))}));
+      }
+      // The fit may move 2 px at most: 3.5 px off, it refuses.
+      double start_affine[4] = {1, 0, 0, 1};
+      cv::Point2d far_start(truth.x + 3.5, truth.y);
+      refused_far_starts +=
+          !wbs::RefineAffineMatch(h0, target1, c0, 7, start_affine, &far_start, &std_px);
+    }
+  }
+  ASSERT_GE(position_errors.size(), 0.9 * places);
+  EXPECT_EQ(refused_far_starts, places);
+  auto quantile = [](std::vector<double> values, double q) {
+    std::sort(values.begin(), values.end());
+    return values[static_cast<size_t>(q * (values.size() - 1))];
+  };
+  // Measured: 0.067 and 0.149 px, shape 0.016. The 8-bit, bilinearly warped image is part of
+  // the error; the fit's own std_px is about a third of it here (error / std median 2.8).
+  EXPECT_LT(quantile(position_errors, 0.5), 0.1);
+  EXPECT_LT(quantile(position_errors, 0.9), 0.25);
+  EXPECT_LT(quantile(shape_errors, 0.5), 0.03);
+  for (double ratio : normalised_errors) EXPECT_TRUE(std::isfinite(ratio) && ratio >= 0);
+  // A template that would sample outside the second image.
+  double affine[4] = {1, 0, 0, 1};
+  cv::Point2d at_border(2.0, 120.0);
+  double std_px = 0;
+  EXPECT_FALSE(
+      wbs::RefineAffineMatch(h0, target1, cv::Point(40, 120), 7, affine, &at_border, &std_px));
+}
+
 TEST(ReprojectionCost, HandWorkedResidual) {
   // R = I, t = (1, 0, 0), B = 2, rho = 0.5, x0 = (0.1, 0.2): p ~ (1.1, 0.2, 1).
   const wbs::ReprojectionCost cost({0.1, 0.2}, {860.0, 345.0}, 500, 500, 320, 240, 2.0);

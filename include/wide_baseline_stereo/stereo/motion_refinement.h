@@ -99,14 +99,18 @@ std::vector<Match> MatchFeatures(const cv::Mat& image0, const cv::Mat& image1,
                                  const Eigen::Isometry3d& prior_T_cam0_cam1,
                                  const MatchingOptions& options, MatchingStats* stats);
 
+/// What RefineAffineMatch samples in the second image: CV_32FC3 of (intensity, Sobel / 8 in x,
+/// in y) per pixel, so that one bilinear interpolation of one place serves all three. `image`
+/// is CV_32FC1.
+cv::Mat AffineMatchTarget(const cv::Mat& image);
+
 /// Gauss-Newton on an affine warp x1 = t + A (x0 - c0) of the (2r+1)^2 template of `image0`
-/// around c0 into `image1` (forward additive Lucas-Kanade; CV_32F images, `gx1`, `gy1` the
-/// Sobel / 8 gradients of image1). `affine` (A row-major, 4) and `t` (px) are the start and the
+/// around c0 into the second image (forward additive Lucas-Kanade; `image0` CV_32FC1, `target1`
+/// from AffineMatchTarget). `affine` (A row-major, 4) and `t` (px) are the start and the
 /// result. False if it leaves the image, shears or shrinks implausibly, or moves more than 2 px
 /// from the start. `std_px` from the covariance of the translation: sigma_r^2 (J^T J)^-1.
-bool RefineAffineMatch(const cv::Mat& image0, const cv::Mat& image1, const cv::Mat& gx1,
-                       const cv::Mat& gy1, const cv::Point& c0, int radius, double* affine,
-                       cv::Point2d* t, double* std_px);
+bool RefineAffineMatch(const cv::Mat& image0, const cv::Mat& target1, const cv::Point& c0,
+                       int radius, double* affine, cv::Point2d* t, double* std_px);
 
 struct RansacOptions {
   bool enabled = true;

@@ -54,11 +54,11 @@ struct SeedMap {
 };
 
 // What does not change with the motion, for one choice of the left camera: the pixels, the
-// right image's gradients and each pixel's last fit.
+// right image with its gradients and each pixel's last fit.
 struct DenseSide {
   bool ready = false;
   std::vector<Feature> pixels;
-  cv::Mat gx, gy;
+  cv::Mat target;            // AffineMatchTarget of the right image
   std::vector<char> fitted;  // the last fit converged (precise enough or not)
   std::vector<Match> fit;    // its correspondence, as a match of this side's left camera
 };
@@ -138,8 +138,7 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
       forstner.min_roundness = dense.min_roundness;
       forstner.border_px = std::max(forstner.border_px, radius + 2);
       side.pixels = DetectForstner(left_image, forstner);
-      cv::Sobel(right_image, side.gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
-      cv::Sobel(right_image, side.gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
+      side.target = AffineMatchTarget(right_image);
       side.fitted.assign(side.pixels.size(), 0);
       side.fit.assign(side.pixels.size(), Match());
       side.ready = true;
@@ -189,9 +188,7 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
         double std_px = 0;
         const cv::Point c0(cvRound(p.x()), cvRound(p.y()));
         side.fitted[i] = 0;
-        if (!RefineAffineMatch(left_image, right_image, side.gx, side.gy, c0, radius, affine, &t,
-                               &std_px))
-          continue;
+        if (!RefineAffineMatch(left_image, side.target, c0, radius, affine, &t, &std_px)) continue;
         stage[i] = 2;
         const cv::Point2f in_left(static_cast<float>(c0.x), static_cast<float>(c0.y));
         const cv::Point2f in_right(static_cast<float>(t.x), static_cast<float>(t.y));

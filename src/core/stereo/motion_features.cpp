@@ -1,6 +1,7 @@
 // High-pass filter, Förstner interest operator and hierarchical SAD matching.
 #include "wide_baseline_stereo/stereo/motion_refinement.h"
 
+#include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -73,9 +74,18 @@ bool ProjectAtDepth(const PinholeCamera& camera, const Eigen::Isometry3d& cam1_f
 
 }  // namespace
 
-bool RefineAffineMatch(const cv::Mat& image0, const cv::Mat& image1, const cv::Mat& gx1,
-                       const cv::Mat& gy1, const cv::Point& c0, int radius, double* a, cv::Point2d* t,
-                       double* std_px) {
+cv::Mat AffineMatchTarget(const cv::Mat& image) {
+  CV_Assert(image.type() == CV_32FC1);
+  cv::Mat gx, gy, target;
+  cv::Sobel(image, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
+  cv::Sobel(image, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
+  cv::merge(std::vector<cv::Mat>{image, gx, gy}, target);
+  return target;
+}
+
+bool RefineAffineMatch(const cv::Mat& image0, const cv::Mat& target1, const cv::Point& c0,
+                       int radius, double* a, cv::Point2d* t, double* std_px) {
+  CV_Assert(image0.type() == CV_32FC1 && target1.type() == CV_32FC3);
   const cv::Point2d start = *t;
   const int side = 2 * radius + 1;
   const int n = side * side;
@@ -87,42 +97,54 @@ bool RefineAffineMatch(const cv::Mat& image0, const cv::Mat& image1, const cv::M
     for (int u = -radius; u <= radius; ++u) template0[(v + radius) * side + u + radius] = row[u];
   }
   for (int iteration = 0; iteration < 15; ++iteration) {
-    // The upper triangle of H = sum J J^T (the same products and order as the full outer
-    // product, so the solution is unchanged); one set of bilinear weights per sample.
-    double h[21] = {0};
-    double g[6] = {0};
+    // The upper triangle of H = sum J J^T, row i from column 2 (i / 2) on, in two-double
+    // vectors: every element is the same product, summed in the same order, as one scalar
+    // accumulator per element would give.
+    cv::v_float64x2 h[6][3], g[3];
+    for (int i = 0; i < 6; ++i) h[i][0] = h[i][1] = h[i][2] = cv::v_setzero_f64();
+    g[0] = g[1] = g[2] = cv::v_setzero_f64();
     double squares = 0.0;
     for (int v = -radius; v <= radius; ++v) {
       const float* template_row = template0 + (v + radius) * side + radius;
       for (int u = -radius; u <= radius; ++u) {
         const double x = t->x + a[0] * u + a[1] * v, y = t->y + a[2] * u + a[3] * v;
-        if (x < 1 || y < 1 || x > image1.cols - 3 || y > image1.rows - 3) return false;
+        if (x < 1 || y < 1 || x > target1.cols - 3 || y > target1.rows - 3) return false;
         // x, y >= 1 here, so truncation is the floor (std::floor is a libm call on SSE2).
         const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
         const float tx = static_cast<float>(x - x0), ty = static_cast<float>(y - y0);
-        auto sample = [&](const cv::Mat& image) {
-          const float* row0 = image.ptr<float>(y0);
-          const float* row1 = image.ptr<float>(y0 + 1);
-          return (1 - ty) * ((1 - tx) * row0[x0] + tx * row0[x0 + 1]) +
-                 ty * ((1 - tx) * row1[x0] + tx * row1[x0 + 1]);
-        };
-        const double r = sample(image1) - template_row[u];
-        const double gx = sample(gx1), gy = sample(gy1);
-        const double J[6] = {gx * u, gx * v, gy * u, gy * v, gx, gy};
-        int k = 0;
+        // Intensity and both gradients in the first three lanes (x0 + 2 exists, so the fourth
+        // lane's read stays inside the row).
+        const float* row0 = target1.ptr<float>(y0) + 3 * x0;
+        const float* row1 = target1.ptr<float>(y0 + 1) + 3 * x0;
+        const cv::v_float32x4 wx0 = cv::v_setall_f32(1 - tx), wx1 = cv::v_setall_f32(tx);
+        const cv::v_float32x4 top = wx0 * cv::v_load(row0) + wx1 * cv::v_load(row0 + 3);
+        const cv::v_float32x4 bottom = wx0 * cv::v_load(row1) + wx1 * cv::v_load(row1 + 3);
+        float sampled[4];
+        cv::v_store(sampled, cv::v_setall_f32(1 - ty) * top + cv::v_setall_f32(ty) * bottom);
+        const double r = sampled[0] - template_row[u];
+        const double gx = sampled[1], gy = sampled[2];
+        const cv::v_float64x2 J[3] = {cv::v_float64x2(gx * u, gx * v),
+                                      cv::v_float64x2(gy * u, gy * v), cv::v_float64x2(gx, gy)};
+        const double Js[6] = {gx * u, gx * v, gy * u, gy * v, gx, gy};
+        const cv::v_float64x2 residual = cv::v_setall_f64(r);
         for (int i = 0; i < 6; ++i) {
-          for (int j = i; j < 6; ++j) h[k++] += J[i] * J[j];
-          g[i] += J[i] * r;
+          const cv::v_float64x2 Ji = cv::v_setall_f64(Js[i]);
+          for (int k = i / 2; k < 3; ++k) h[i][k] += Ji * J[k];
         }
+        for (int k = 0; k < 3; ++k) g[k] += J[k] * residual;
         squares += r * r;
       }
     }
+    double rows[6][6], gradient_values[6];
+    for (int i = 0; i < 6; ++i) {
+      for (int k = i / 2; k < 3; ++k) cv::v_store(&rows[i][2 * k], h[i][k]);
+    }
+    for (int k = 0; k < 3; ++k) cv::v_store(&gradient_values[2 * k], g[k]);
     Eigen::Matrix<double, 6, 6> H;
     Eigen::Matrix<double, 6, 1> gradient;
-    int k = 0;
     for (int i = 0; i < 6; ++i) {
-      for (int j = i; j < 6; ++j) H(i, j) = H(j, i) = h[k++];
-      gradient[i] = g[i];
+      for (int j = i; j < 6; ++j) H(i, j) = H(j, i) = rows[i][j];
+      gradient[i] = gradient_values[i];
     }
     const Eigen::Matrix<double, 6, 1> step = -H.ldlt().solve(gradient);
     if (!step.allFinite()) return false;
@@ -142,7 +164,6 @@ bool RefineAffineMatch(const cv::Mat& image0, const cv::Mat& image1, const cv::M
   }
   return false;
 }
-
 
 std::vector<OptionField> HighPassOptions::Fields() { return {{"sigma_px", &sigma_px}}; }
 std::string HighPassOptions::Check() const {
@@ -277,11 +298,8 @@ std::vector<Match> MatchFeatures(const cv::Mat& image0, const cv::Mat& image1,
   const int top = static_cast<int>(pyramid0.size()) - 1;
   const int r = options.template_radius_px;
   const Eigen::Isometry3d cam1_from_cam0 = prior_T_cam0_cam1.inverse();
-  cv::Mat gx1, gy1;
-  if (options.affine_refinement) {
-    cv::Sobel(image1, gx1, CV_32F, 1, 0, 3, 1.0 / 8.0);
-    cv::Sobel(image1, gy1, CV_32F, 0, 1, 3, 1.0 / 8.0);
-  }
+  cv::Mat target1;
+  if (options.affine_refinement) target1 = AffineMatchTarget(image1);
 
   std::vector<Match> raw(features.size());
   std::vector<char> found(features.size(), 0);
@@ -383,7 +401,7 @@ std::vector<Match> MatchFeatures(const cv::Mat& image0, const cv::Mat& image1,
         cv::Point2d t(match.position1.x, match.position1.y);
         double std_px = 0.0;
         double affine[4] = {1, 0, 0, 1};
-        if (!RefineAffineMatch(image0, image1, gx1, gy1, c0, ar, affine, &t, &std_px)) continue;
+        if (!RefineAffineMatch(image0, target1, c0, ar, affine, &t, &std_px)) continue;
         match.position1 = cv::Point2f(static_cast<float>(t.x), static_cast<float>(t.y));
         match.position_std = static_cast<float>(std_px);
       }
