@@ -206,6 +206,40 @@ if(CATKIN_ENABLE_TESTING)
     WBS_FIXTURES="${WBS_FIXTURES}" WBS_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config"
     WBS_TEST_OUT="${WBS_TEST_OUT}")
 
+  # The ml_sgm kernel's baseline SIMD build against its scalar reference, from the kernel's
+  # sources alone (OpenCV's intrinsics are headers): for this host, and for ARM (NEON) with
+  # Debian's cross compiler, run under qemu (scripts/test installs both; about 30 s).
+  set(WBS_KERNEL_CHECK_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test/sgm_kernel_cross_check.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/core/stereo/sgm_kernel.cpp)
+  set(WBS_KERNEL_CHECK_HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/src/core/stereo/sgm_kernel.h
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/core/stereo/sgm_kernel_simd.inl.h
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/core/stereo/sgm_band_buffers.h)
+  add_executable(sgm_kernel_cross_check EXCLUDE_FROM_ALL ${WBS_KERNEL_CHECK_SOURCES})
+  target_include_directories(sgm_kernel_cross_check SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+  add_dependencies(tests sgm_kernel_cross_check)
+  add_test(NAME sgm_kernel_host COMMAND sgm_kernel_cross_check)
+  find_program(WBS_AARCH64_CXX aarch64-linux-gnu-g++)
+  find_program(WBS_QEMU_AARCH64 NAMES qemu-aarch64-static qemu-aarch64)
+  if(WBS_AARCH64_CXX AND WBS_QEMU_AARCH64)
+    set(WBS_KERNEL_CHECK_ARM64 ${CMAKE_CURRENT_BINARY_DIR}/sgm_kernel_cross_check_arm64)
+    set(WBS_KERNEL_CHECK_INCLUDES)
+    foreach(directory ${OpenCV_INCLUDE_DIRS})
+      list(APPEND WBS_KERNEL_CHECK_INCLUDES -isystem ${directory})
+    endforeach()
+    # cvconfig.h sits in the host's multiarch folder; it holds no instruction-set settings.
+    add_custom_command(OUTPUT ${WBS_KERNEL_CHECK_ARM64}
+      COMMAND ${WBS_AARCH64_CXX} -std=c++17 -O2 -static -Wall -Wextra ${WBS_KERNEL_CHECK_INCLUDES}
+        -isystem /usr/include/${CMAKE_LIBRARY_ARCHITECTURE}/opencv4
+        ${WBS_KERNEL_CHECK_SOURCES} -o ${WBS_KERNEL_CHECK_ARM64}
+      DEPENDS ${WBS_KERNEL_CHECK_SOURCES} ${WBS_KERNEL_CHECK_HEADERS}
+      COMMENT "Cross-compiling the ml_sgm kernel check for aarch64 (NEON)" VERBATIM)
+    add_custom_target(sgm_kernel_cross_check_arm64 DEPENDS ${WBS_KERNEL_CHECK_ARM64})
+    add_dependencies(tests sgm_kernel_cross_check_arm64)
+    add_test(NAME sgm_kernel_neon_qemu COMMAND ${WBS_QEMU_AARCH64} ${WBS_KERNEL_CHECK_ARM64})
+  else()
+    message(WARNING "aarch64-linux-gnu-g++ or qemu-aarch64 not found: the NEON kernel check is skipped")
+  endif()
+
   # Leaks: the buffer, pipeline and geometry tests under valgrind (about 20 s).
   find_program(VALGRIND_PROGRAM valgrind)
   if(VALGRIND_PROGRAM)

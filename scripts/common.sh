@@ -19,15 +19,18 @@ WBS_APT_PACKAGES=(
   libtf2-eigen-dev libdiagnostic-updater-dev libdynamic-reconfigure-config-init-mutex-dev
   python3-dynamic-reconfigure python3-rosbag
 )
+# scripts/test only: the ml_sgm kernel's NEON build, cross-compiled and run under qemu.
+WBS_TEST_APT_PACKAGES=(g++-aarch64-linux-gnu qemu-user-static)
 
+# wbs_install [extra Debian packages...]: WBS_APT_PACKAGES and these, where missing.
 wbs_install() {
   local missing=()
-  for package in "${WBS_APT_PACKAGES[@]}"; do
+  for package in "${WBS_APT_PACKAGES[@]}" "$@"; do
     dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q "install ok installed" ||
       missing+=("$package")
   done
   if [ ${#missing[@]} -eq 0 ]; then
-    echo "== all ${#WBS_APT_PACKAGES[@]} Debian packages present"
+    echo "== all $((${#WBS_APT_PACKAGES[@]} + $#)) Debian packages present"
     return
   fi
   echo "== installing ${#missing[@]} missing Debian packages: ${missing[*]}"

@@ -1,5 +1,6 @@
 #include "wide_baseline_stereo/stereo/dense_matching.h"
 
+#include "sgm_band_buffers.h"
 #include "sgm_kernel.h"
 #include "wide_baseline_stereo/stereo/runner_up.h"
 
@@ -302,55 +303,6 @@ SemiGlobalPlan PlanSemiGlobal(const cv::Mat& left, const cv::Mat& right, const c
   plan.unit = static_cast<float>(1.0 / (scale * area));
   return plan;
 }
-
-// The kernel's buffers for one band (sgm_kernel.h); path vectors start as sentinels. One set per
-// thread, kept between calls: fresh pages for every pair cost more than the fills.
-struct SemiGlobalBuffers {
-  std::vector<uint8_t> reversed, ring;
-  std::vector<uint16_t> vertical;
-  std::vector<int16_t> window_cost, forward_sum, paths, minima, horizontal, total, path_p2;
-  std::vector<int16_t> winner, best, second, below, above;  // the band's output
-  sgm::BandBuffers view;
-  void Prepare(const sgm::BandInput& in) {
-    const int W = in.width, Dp = in.padded_disparities, window = 2 * in.radius + 1;
-    const size_t cells = static_cast<size_t>(W) * Dp;
-    const int stride = Dp + 2 * sgm::kPathGuard;
-    view.reversed_length = W + in.min_disparity + Dp + 2 + sgm::kDisparityAlign;
-    reversed.assign(3 * static_cast<size_t>(view.reversed_length), 0);
-    ring.resize(window * cells);
-    vertical.resize(cells);
-    window_cost.resize(cells);
-    forward_sum.resize(cells);
-    paths.assign(6 * static_cast<size_t>(W) * stride, sgm::kNoCost);
-    minima.resize(6 * static_cast<size_t>(W));
-    horizontal.assign(4 * static_cast<size_t>(stride), sgm::kNoCost);
-    total.resize(Dp);
-    path_p2.resize(sgm::kPathPenalties * static_cast<size_t>(W));
-    const size_t pixels = static_cast<size_t>(in.row1 - in.row0) * W;
-    winner.resize(pixels);
-    best.resize(pixels);
-    second.resize(pixels);
-    below.resize(pixels);
-    above.resize(pixels);
-    view.reversed_rows = reversed.data();
-    view.pixel_cost_ring = ring.data();
-    view.vertical = vertical.data();
-    view.window_cost = window_cost.data();
-    view.forward_sum = forward_sum.data();
-    for (int i = 0; i < 2; ++i) {
-      view.up[i] = paths.data() + static_cast<size_t>(0 + i) * W * stride;
-      view.up_left[i] = paths.data() + static_cast<size_t>(2 + i) * W * stride;
-      view.up_right[i] = paths.data() + static_cast<size_t>(4 + i) * W * stride;
-      view.min_up[i] = minima.data() + static_cast<size_t>(0 + i) * W;
-      view.min_up_left[i] = minima.data() + static_cast<size_t>(2 + i) * W;
-      view.min_up_right[i] = minima.data() + static_cast<size_t>(4 + i) * W;
-    }
-    view.horizontal_paths = horizontal.data();
-    view.total = total.data();
-    view.path_p2 = path_p2.data();
-    view.path_stride = stride;
-  }
-};
 
 using SemiGlobalKernel = void (*)(const sgm::BandInput&, const sgm::BandBuffers&,
                                   const sgm::BandOutput&);
@@ -749,16 +701,12 @@ DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& 
           in.row0 = band.warm0;
           in.row1 = band.row1;
           sgm::SetDisparities(band.min_disparity, band.disparities, &in);
-          thread_local SemiGlobalBuffers buffers;
+          thread_local sgm::BandStorage buffers;
           buffers.Prepare(in);
-          kernel(in, buffers.view,
-                 {buffers.winner.data(), buffers.best.data(), buffers.second.data(),
-                  buffers.below.data(), buffers.above.data()});
+          kernel(in, buffers.view, buffers.Output(0));
           // The warm-up rows only settle the vertical paths: the output starts at row0.
-          const size_t skip = static_cast<size_t>(band.row0 - band.warm0) * left.cols;
-          const sgm::BandOutput out{buffers.winner.data() + skip, buffers.best.data() + skip,
-                                    buffers.second.data() + skip, buffers.below.data() + skip,
-                                    buffers.above.data() + skip};
+          const sgm::BandOutput out =
+              buffers.Output(static_cast<size_t>(band.row0 - band.warm0) * left.cols);
           FinishSemiGlobalBand(left, right_padded, band.row0, band.row1, band_plan, out, options,
                                quadratic_factor, left_moments, right_moments, &result.disparity,
                                &result.sigma, &pruned[b]);
