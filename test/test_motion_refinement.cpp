@@ -6,6 +6,8 @@
 #include "test_scenes.h"
 #include "test_images.h"
 
+#include <ceres/ceres.h>
+#include <ceres/covariance.h>
 #include <ceres/gradient_checker.h>
 #include <ceres/sphere_manifold.h>
 #include <gtest/gtest.h>
@@ -243,6 +245,119 @@ TEST(RefineFromMatches, ExactCorrespondencesGiveTheMotionTo1e6) {
   ASSERT_TRUE(soft.ok);
   EXPECT_LT(wbs::RotationErrorDeg(soft.T_cam0_cam1, truth), 0.01);
   EXPECT_LT(wbs::DirectionErrorDeg(soft.T_cam0_cam1, truth), 0.05);
+}
+
+// RefineFromMatches solves its bundle with its own Levenberg-Marquardt (the depths eliminated per
+// match): the same problem built in Ceres, from the same matches, gives the same motion and the
+// same covariance, so the motion's published sigma is the one Ceres' covariance gave.
+TEST(RefineFromMatches, SolutionAndCovarianceAgreeWithCeres) {
+  std::mt19937_64 random(kSeed + 7);
+  const wbs::PinholeCamera camera = Camera640();
+  const Eigen::Isometry3d truth = Pose({0.4, 8.0, -0.6}, {1.5, 0.05, 0.2});
+  std::vector<wbs::Match> matches = ExactMatches(camera, truth, 300, &random);
+  std::normal_distribution<double> noise(0.0, 0.4);
+  for (wbs::Match& match : matches) {
+    match.position1 +=
+        cv::Point2f(static_cast<float>(noise(random)), static_cast<float>(noise(random)));
+  }
+  Eigen::Isometry3d prior = Pose({1.0, 9.0, 0.0}, {1.5, 0.0, 0.25});
+  prior.translation() = prior.translation().normalized() * truth.translation().norm();
+  const wbs::MotionOptions options;  // Cauchy loss, the direction's soft prior, RANSAC
+  const wbs::MotionResult ours = wbs::RefineFromMatches(matches, camera, prior, options);
+  ASSERT_TRUE(ours.ok) << ours.diagnostics.failure;
+  ASSERT_TRUE(ours.diagnostics.covariance_valid);
+  ASSERT_GT(ours.matches.size(), 250u);
+
+  // Ceres on the final inliers, from our solution, to tight tolerances.
+  auto parameters = [](const Eigen::Isometry3d& T_cam0_cam1, double* rotation, double* direction) {
+    const Eigen::Isometry3d cam1_from_cam0 = T_cam0_cam1.inverse();
+    const Eigen::AngleAxisd angle_axis(cam1_from_cam0.rotation());
+    Eigen::Map<Eigen::Vector3d> rotation_vector(rotation), direction_vector(direction);
+    rotation_vector = angle_axis.angle() * angle_axis.axis();
+    direction_vector = cam1_from_cam0.translation().normalized();
+  };
+  double rotation[3], direction[3], prior_rotation[3], prior_direction[3];
+  parameters(ours.T_cam0_cam1, rotation, direction);
+  parameters(prior, prior_rotation, prior_direction);
+  const double baseline = prior.translation().norm();
+  const double lowest = -options.bundle.max_negative_disparity_px / (camera.fx * baseline);
+  ceres::Problem problem;
+  std::vector<double> inverse_depths(ours.matches.size(), 0.1);
+  for (size_t i = 0; i < ours.matches.size(); ++i) {
+    const wbs::Match& m = ours.matches[i];
+    const Eigen::Vector2d x0((m.position0.x - camera.cx) / camera.fx,
+                             (m.position0.y - camera.cy) / camera.fy);
+    problem.AddResidualBlock(
+        wbs::ReprojectionCost::Create(x0, {m.position1.x, m.position1.y}, camera.fx, camera.fy,
+                                      camera.cx, camera.cy, baseline),
+        new ceres::CauchyLoss(options.bundle.loss_scale_px), rotation, direction,
+        &inverse_depths[i]);
+    problem.SetParameterLowerBound(&inverse_depths[i], 0, lowest);
+  }
+  problem.SetManifold(direction, new ceres::SphereManifold<3>());
+  problem.AddResidualBlock(
+      wbs::PriorCost<3>::Create(
+          prior_direction,
+          options.bundle.match_sigma_px / (options.bundle.prior_direction_sigma_deg * M_PI / 180)),
+      nullptr, direction);
+  ceres::Solver::Options solver;
+  solver.linear_solver_type = ceres::DENSE_SCHUR;
+  solver.max_num_iterations = 200;
+  solver.function_tolerance = solver.gradient_tolerance = solver.parameter_tolerance = 1e-15;
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver, &problem, &summary);
+  ASSERT_TRUE(summary.IsSolutionUsable()) << summary.BriefReport();
+  ceres::Covariance covariance{ceres::Covariance::Options()};
+  ASSERT_TRUE(covariance.Compute(
+      {{rotation, rotation}, {rotation, direction}, {direction, direction}}, &problem));
+  double rr[9], rd[6], dd[4];
+  covariance.GetCovarianceBlockInTangentSpace(rotation, rotation, rr);
+  covariance.GetCovarianceBlockInTangentSpace(rotation, direction, rd);
+  covariance.GetCovarianceBlockInTangentSpace(direction, direction, dd);
+  Eigen::Matrix<double, 5, 5> reference;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) reference(i, j) = rr[3 * i + j];
+    for (int j = 0; j < 2; ++j) reference(i, 3 + j) = reference(3 + j, i) = rd[2 * i + j];
+  }
+  for (int i = 0; i < 2; ++i) {
+    for (int j = 0; j < 2; ++j) reference(3 + i, 3 + j) = dd[2 * i + j];
+  }
+  // RefineFromMatches scales by the residuals' variance times covariance_scale squared.
+  double squares = 0;
+  for (size_t i = 0; i < ours.matches.size(); ++i) {
+    const wbs::Match& m = ours.matches[i];
+    const wbs::ReprojectionCost cost(
+        {(m.position0.x - camera.cx) / camera.fx, (m.position0.y - camera.cy) / camera.fy},
+        {m.position1.x, m.position1.y}, camera.fx, camera.fy, camera.cx, camera.cy, baseline);
+    double residual[2];
+    cost(rotation, direction, &inverse_depths[i], residual);
+    squares += residual[0] * residual[0] + residual[1] * residual[1];
+  }
+  reference *= squares / ours.matches.size() * options.bundle.covariance_scale *
+               options.bundle.covariance_scale;
+
+  Eigen::Isometry3d ceres_cam1_from_cam0 = Eigen::Isometry3d::Identity();
+  const Eigen::Vector3d axis(rotation[0], rotation[1], rotation[2]);
+  ceres_cam1_from_cam0.linear() =
+      Eigen::AngleAxisd(axis.norm(), axis.normalized()).toRotationMatrix();
+  ceres_cam1_from_cam0.translation() =
+      baseline * Eigen::Vector3d(direction[0], direction[1], direction[2]);
+  const Eigen::Isometry3d ceres_T = ceres_cam1_from_cam0.inverse();
+  // The two solutions lie within a hundredth of the solution's own sigma of each other.
+  const double rotation_sigma_deg = std::sqrt(reference.topLeftCorner<3, 3>().trace()) * 180 / M_PI;
+  const double direction_sigma_deg =
+      std::sqrt(reference.bottomRightCorner<2, 2>().trace()) * 180 / M_PI;
+  EXPECT_LT(wbs::RotationErrorDeg(ours.T_cam0_cam1, ceres_T), 0.01 * rotation_sigma_deg);
+  EXPECT_LT(wbs::DirectionErrorDeg(ours.T_cam0_cam1, ceres_T), 0.01 * direction_sigma_deg);
+  for (int i = 0; i < 5; ++i) {
+    for (int j = 0; j < 5; ++j) {
+      EXPECT_NEAR(ours.covariance(i, j), reference(i, j),
+                  1e-3 * std::sqrt(reference(i, i) * reference(j, j)))
+          << "covariance (" << i << ", " << j << ")";
+    }
+  }
+  EXPECT_GT(wbs::RotationErrorDeg(prior, truth), 1.0);
+  EXPECT_LT(wbs::RotationErrorDeg(ours.T_cam0_cam1, truth), 3 * rotation_sigma_deg);
 }
 
 TEST(RefineFromMatches, ThirtyPercentOutliersStillGiveTheMotionTo1e6) {

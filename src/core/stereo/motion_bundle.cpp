@@ -2,16 +2,24 @@
 #include "wide_baseline_stereo/stereo/motion_cost.h"
 #include "wide_baseline_stereo/stereo/motion_refinement.h"
 
-#include <ceres/ceres.h>
-#include <ceres/covariance.h>
+#include <ceres/jet.h>
+#include <ceres/loss_function.h>
+#include <ceres/rotation.h>
 #include <ceres/sphere_manifold.h>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <optional>
+#include <string>
+#include <vector>
 
 namespace wide_baseline_stereo {
 namespace {
@@ -36,6 +44,325 @@ double TriangulateInverseDepth(const Eigen::Matrix3d& R, const Eigen::Vector3d& 
   const double denominator = a1 * a1 + a2 * a2;
   if (denominator < 1e-18) return 0.0;
   return std::max(lowest, -(a1 * c1 + a2 * c2) / denominator);
+}
+
+// The bundle's least squares: the motion's five tangent parameters (angle-axis, and the
+// baseline direction on its sphere) and one inverse depth per match, bounded below. Each
+// match's residual depends on its own depth alone, so Levenberg-Marquardt eliminates the depths
+// in closed form (a Schur complement) and solves 5x5 per step, and the motion's covariance is
+// the inverse of the same complement at the solution. The model is Ceres' for this problem:
+// the same residuals and Jacobians (ReprojectionCost and PriorCost through ceres::Jet), the
+// robust loss applied as Ceres' corrector does, the bounds by clamping, its trust-region
+// updates and its function, gradient and parameter tolerances. Against ceres::Solve with
+// DENSE_SCHUR it saves building the problem and the general Schur elimination: the dense
+// bundle's 1000 matches took 0.026 s a call with Ceres.
+struct BundleTerms {
+  std::vector<ReprojectionCost> costs;
+  std::vector<double> weights;                // ScaledLoss factors (1 unless weighted by std)
+  const ceres::LossFunction* loss = nullptr;  // nullptr: squared error
+  std::optional<PriorCost<3>> rotation_prior, direction_prior;
+  double lowest_inverse_depth = 0;
+};
+
+struct BundleState {
+  Eigen::Vector3d rotation, direction;
+  std::vector<double> inverse_depths;
+};
+
+struct BundleSolveSummary {
+  bool usable = false, converged = false;
+  int iterations = 0;  // as Ceres counts them: the start, then every step tried
+  std::string message;
+};
+
+// One linearisation: the corrected residuals and Jacobians (tangent space), and the normal
+// equations' blocks.
+struct BundleLinearisation {
+  double cost = 0;
+  std::vector<Eigen::Vector2d> residuals;
+  std::vector<Eigen::Matrix<double, 2, 5>> motion_jacobians;
+  std::vector<Eigen::Vector2d> depth_jacobians;
+  Eigen::Matrix<double, 5, 5> motion_block = Eigen::Matrix<double, 5, 5>::Zero();
+  Eigen::Matrix<double, 5, 1> motion_gradient = Eigen::Matrix<double, 5, 1>::Zero();
+  std::vector<double> depth_blocks, depth_gradients;
+  std::vector<Eigen::Matrix<double, 5, 1>> cross_blocks;
+  // The priors' residuals and Jacobians (rotation 3, direction 3), zero where off.
+  Eigen::Matrix<double, 6, 1> prior_residuals = Eigen::Matrix<double, 6, 1>::Zero();
+  Eigen::Matrix<double, 6, 5> prior_jacobian = Eigen::Matrix<double, 6, 5>::Zero();
+};
+
+// rho(s) of the loss at s = |r|^2, with the match's weight.
+void EvaluateLoss(const BundleTerms& terms, size_t i, double squared_norm, double rho[3]) {
+  if (terms.loss != nullptr) {
+    terms.loss->Evaluate(squared_norm, rho);
+  } else {
+    rho[0] = squared_norm;
+    rho[1] = 1.0;
+    rho[2] = 0.0;
+  }
+  for (int k = 0; k < 3; ++k) rho[k] *= terms.weights[i];
+}
+
+double BundleCost(const BundleTerms& terms, const BundleState& state) {
+  double cost = 0;
+  for (size_t i = 0; i < terms.costs.size(); ++i) {
+    double residual[2], rho[3];
+    terms.costs[i](state.rotation.data(), state.direction.data(), &state.inverse_depths[i],
+                   residual);
+    EvaluateLoss(terms, i, residual[0] * residual[0] + residual[1] * residual[1], rho);
+    cost += 0.5 * rho[0];
+  }
+  double prior[3];
+  if (terms.rotation_prior) {
+    (*terms.rotation_prior)(state.rotation.data(), prior);
+    cost += 0.5 * (prior[0] * prior[0] + prior[1] * prior[1] + prior[2] * prior[2]);
+  }
+  if (terms.direction_prior) {
+    (*terms.direction_prior)(state.direction.data(), prior);
+    cost += 0.5 * (prior[0] * prior[0] + prior[1] * prior[1] + prior[2] * prior[2]);
+  }
+  return cost;
+}
+
+BundleLinearisation Linearise(const BundleTerms& terms, const BundleState& state) {
+  using Jet = ceres::Jet<double, 7>;
+  const size_t n = terms.costs.size();
+  BundleLinearisation l;
+  l.residuals.resize(n);
+  l.motion_jacobians.resize(n);
+  l.depth_jacobians.resize(n);
+  l.depth_blocks.resize(n);
+  l.depth_gradients.resize(n);
+  l.cross_blocks.resize(n);
+  // The direction's tangent basis (3 x 2, row-major as Ceres gives it).
+  Eigen::Matrix<double, 3, 2, Eigen::RowMajor> tangent;
+  ceres::SphereManifold<3>().PlusJacobian(state.direction.data(), tangent.data());
+  Jet rotation[3], direction[3], depth[1], residual[2];
+  for (int k = 0; k < 3; ++k) {
+    rotation[k] = Jet(state.rotation[k], k);
+    direction[k] = Jet(state.direction[k], 3 + k);
+  }
+  for (size_t i = 0; i < n; ++i) {
+    depth[0] = Jet(state.inverse_depths[i], 6);
+    terms.costs[i](rotation, direction, depth, residual);
+    Eigen::Vector2d r(residual[0].a, residual[1].a);
+    Eigen::Matrix<double, 2, 5> motion;
+    Eigen::Vector2d along_depth;
+    for (int row = 0; row < 2; ++row) {
+      const Eigen::Matrix<double, 7, 1>& v = residual[row].v;
+      motion.block<1, 3>(row, 0) = v.head<3>().transpose();
+      motion.block<1, 2>(row, 3) = v.segment<3>(3).transpose() * tangent;
+      along_depth[row] = v[6];
+    }
+    // Ceres' corrector: sqrt(rho') scales both where rho'' <= 0 (Cauchy, Huber, none).
+    const double squared_norm = r.squaredNorm();
+    double rho[3];
+    EvaluateLoss(terms, i, squared_norm, rho);
+    l.cost += 0.5 * rho[0];
+    const double sqrt_rho1 = std::sqrt(rho[1]);
+    if (squared_norm > 0 && rho[2] > 0) {
+      const double D = 1.0 + 2.0 * squared_norm * rho[2] / rho[1];
+      const double alpha = 1.0 - std::sqrt(D);
+      const double alpha_sq_norm = alpha / squared_norm;
+      const Eigen::RowVector2d rt = r.transpose();
+      motion = sqrt_rho1 * (motion - alpha_sq_norm * r * (rt * motion));
+      along_depth = sqrt_rho1 * (along_depth - alpha_sq_norm * r * (rt * along_depth));
+      r *= sqrt_rho1 / (1.0 - alpha);
+    } else {
+      motion *= sqrt_rho1;
+      along_depth *= sqrt_rho1;
+      r *= sqrt_rho1;
+    }
+    l.residuals[i] = r;
+    l.motion_jacobians[i] = motion;
+    l.depth_jacobians[i] = along_depth;
+    l.motion_block.noalias() += motion.transpose() * motion;
+    l.motion_gradient.noalias() += motion.transpose() * r;
+    l.depth_blocks[i] = along_depth.squaredNorm();
+    l.depth_gradients[i] = along_depth.dot(r);
+    l.cross_blocks[i].noalias() = motion.transpose() * along_depth;
+  }
+  double prior[3];
+  if (terms.rotation_prior) {
+    (*terms.rotation_prior)(state.rotation.data(), prior);
+    const double w = terms.rotation_prior->weight;
+    for (int k = 0; k < 3; ++k) {
+      l.prior_residuals[k] = prior[k];
+      l.prior_jacobian(k, k) = w;
+    }
+  }
+  if (terms.direction_prior) {
+    (*terms.direction_prior)(state.direction.data(), prior);
+    const double w = terms.direction_prior->weight;
+    for (int k = 0; k < 3; ++k) l.prior_residuals[3 + k] = prior[k];
+    l.prior_jacobian.block<3, 2>(3, 3) = w * tangent;
+  }
+  l.cost += 0.5 * l.prior_residuals.squaredNorm();
+  l.motion_block.noalias() += l.prior_jacobian.transpose() * l.prior_jacobian;
+  l.motion_gradient.noalias() += l.prior_jacobian.transpose() * l.prior_residuals;
+  return l;
+}
+
+// The state moved by (motion step, depth steps), the depths clamped to their bound.
+BundleState Moved(const BundleTerms& terms, const BundleState& state,
+                  const Eigen::Matrix<double, 5, 1>& motion_step,
+                  const std::vector<double>& depth_steps) {
+  BundleState moved = state;
+  moved.rotation += motion_step.head<3>();
+  ceres::SphereManifold<3>().Plus(state.direction.data(), motion_step.tail<2>().data(),
+                                  moved.direction.data());
+  for (size_t i = 0; i < depth_steps.size(); ++i) {
+    moved.inverse_depths[i] =
+        std::max(terms.lowest_inverse_depth, state.inverse_depths[i] + depth_steps[i]);
+  }
+  return moved;
+}
+
+double SquaredDistance(const BundleState& a, const BundleState& b) {
+  double sum = (a.rotation - b.rotation).squaredNorm() + (a.direction - b.direction).squaredNorm();
+  for (size_t i = 0; i < a.inverse_depths.size(); ++i) {
+    const double d = a.inverse_depths[i] - b.inverse_depths[i];
+    sum += d * d;
+  }
+  return sum;
+}
+
+double SquaredNorm(const BundleState& a) {
+  double sum = a.rotation.squaredNorm() + a.direction.squaredNorm();
+  for (double rho : a.inverse_depths) sum += rho * rho;
+  return sum;
+}
+
+// Ceres' gradient test: the largest change of x - Plus(x, -gradient), with the bounds.
+double ProjectedGradientMaxNorm(const BundleTerms& terms, const BundleState& state,
+                                const BundleLinearisation& l) {
+  std::vector<double> depth_steps(l.depth_gradients.size());
+  for (size_t i = 0; i < depth_steps.size(); ++i) depth_steps[i] = -l.depth_gradients[i];
+  const BundleState moved = Moved(terms, state, -l.motion_gradient, depth_steps);
+  double most = std::max((state.rotation - moved.rotation).lpNorm<Eigen::Infinity>(),
+                         (state.direction - moved.direction).lpNorm<Eigen::Infinity>());
+  for (size_t i = 0; i < depth_steps.size(); ++i) {
+    most = std::max(most, std::abs(state.inverse_depths[i] - moved.inverse_depths[i]));
+  }
+  return most;
+}
+
+// The motion's block of (J^T J)^-1 (tangent space), or false where the problem is singular.
+bool MotionCovariance(const BundleLinearisation& l, Eigen::Matrix<double, 5, 5>* covariance) {
+  Eigen::Matrix<double, 5, 5> complement = l.motion_block;
+  double largest_depth_block = 0;
+  for (double c : l.depth_blocks) largest_depth_block = std::max(largest_depth_block, c);
+  for (size_t i = 0; i < l.depth_blocks.size(); ++i) {
+    // A depth the residuals do not see leaves J^T J singular (Ceres' QR refuses it too).
+    if (!(l.depth_blocks[i] > 1e-14 * largest_depth_block)) return false;
+    complement.noalias() -= l.cross_blocks[i] * l.cross_blocks[i].transpose() / l.depth_blocks[i];
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 5, 5>> eigen(complement);
+  const Eigen::Matrix<double, 5, 1> values = eigen.eigenvalues();
+  if (!(values[0] > 1e-14 * values[4])) return false;
+  *covariance =
+      eigen.eigenvectors() * values.cwiseInverse().asDiagonal() * eigen.eigenvectors().transpose();
+  return covariance->allFinite();
+}
+
+BundleSolveSummary SolveBundle(const BundleTerms& terms, int max_iterations, BundleState* state,
+                               BundleLinearisation* final_linearisation) {
+  // Ceres' defaults for Levenberg-Marquardt, and the tolerances this bundle used with it.
+  constexpr double kFunctionTolerance = 1e-8, kGradientTolerance = 1e-10,
+                   kParameterTolerance = 1e-8, kMinRelativeDecrease = 1e-3, kMinDiagonal = 1e-6,
+                   kMaxDiagonal = 1e32, kMaxRadius = 1e16, kMinRadius = 1e-32;
+  BundleSolveSummary summary;
+  double radius = 1e4, decrease_factor = 2.0;
+  BundleLinearisation l = Linearise(terms, *state);
+  summary.iterations = 1;
+  if (!std::isfinite(l.cost)) {
+    summary.message = "the cost at the start is not finite";
+    return summary;
+  }
+  summary.usable = true;
+  auto finish = [&](bool converged, const std::string& message) {
+    summary.converged = converged;
+    summary.message = message;
+    *final_linearisation = std::move(l);
+    return summary;
+  };
+  if (ProjectedGradientMaxNorm(terms, *state, l) <= kGradientTolerance) {
+    return finish(true, "gradient tolerance reached");
+  }
+  const size_t n = terms.costs.size();
+  std::vector<double> depth_steps(n), damped_depth(n);
+  // Ceres' Jacobi scaling, fixed at the start: its Levenberg-Marquardt diagonal is that of the
+  // scaled J^T J, clamped, so unscaled it is diag(J^T J) but where the clamp acts.
+  Eigen::Matrix<double, 5, 1> motion_scale;
+  for (int k = 0; k < 5; ++k) motion_scale[k] = 1.0 / (1.0 + std::sqrt(l.motion_block(k, k)));
+  std::vector<double> depth_scale(n);
+  for (size_t i = 0; i < n; ++i) depth_scale[i] = 1.0 / (1.0 + std::sqrt(l.depth_blocks[i]));
+  auto damping = [&](double diagonal, double scale) {
+    return std::clamp(scale * scale * diagonal, kMinDiagonal, kMaxDiagonal) /
+           (scale * scale * radius);
+  };
+  // As Ceres' trust-region loop: a step that meets the parameter or the function tolerance ends
+  // the solve unapplied and uncounted; every other step is counted, and the iteration limit,
+  // the gradient test (after an accepted step) and the smallest radius are checked after it.
+  for (int iteration = 1;; ++iteration) {
+    // (J^T J + D / radius) step = -J^T r, the depths eliminated.
+    Eigen::Matrix<double, 5, 5> reduced = l.motion_block;
+    Eigen::Matrix<double, 5, 1> reduced_gradient = l.motion_gradient;
+    for (int k = 0; k < 5; ++k) reduced(k, k) += damping(l.motion_block(k, k), motion_scale[k]);
+    for (size_t i = 0; i < n; ++i) {
+      damped_depth[i] = l.depth_blocks[i] + damping(l.depth_blocks[i], depth_scale[i]);
+      reduced.noalias() -= l.cross_blocks[i] * l.cross_blocks[i].transpose() / damped_depth[i];
+      reduced_gradient.noalias() -= l.cross_blocks[i] * (l.depth_gradients[i] / damped_depth[i]);
+    }
+    const Eigen::Matrix<double, 5, 1> motion_step = reduced.ldlt().solve(-reduced_gradient);
+    bool valid = motion_step.allFinite();
+    // The linear model's cost change, undamped: -(r^T J step + |J step|^2 / 2).
+    double model_change = 0;
+    for (size_t i = 0; valid && i < n; ++i) {
+      depth_steps[i] =
+          -(l.depth_gradients[i] + l.cross_blocks[i].dot(motion_step)) / damped_depth[i];
+      const Eigen::Vector2d change =
+          l.motion_jacobians[i] * motion_step + l.depth_jacobians[i] * depth_steps[i];
+      model_change -= l.residuals[i].dot(change) + 0.5 * change.squaredNorm();
+    }
+    const Eigen::Matrix<double, 6, 1> prior_change = l.prior_jacobian * motion_step;
+    model_change -= l.prior_residuals.dot(prior_change) + 0.5 * prior_change.squaredNorm();
+    valid = valid && std::isfinite(model_change) && model_change > 0;
+    bool accepted = false;
+    if (valid) {
+      const BundleState candidate = Moved(terms, *state, motion_step, depth_steps);
+      const double step_norm = std::sqrt(SquaredDistance(candidate, *state));
+      if (step_norm <=
+          kParameterTolerance * (std::sqrt(SquaredNorm(*state)) + kParameterTolerance)) {
+        return finish(true, "parameter tolerance reached");
+      }
+      double candidate_cost = BundleCost(terms, candidate);
+      if (!std::isfinite(candidate_cost)) candidate_cost = std::numeric_limits<double>::max();
+      if (std::abs(l.cost - candidate_cost) <= kFunctionTolerance * l.cost) {
+        return finish(true, "function tolerance reached");
+      }
+      const double relative_decrease = (l.cost - candidate_cost) / model_change;
+      if (relative_decrease > kMinRelativeDecrease) {
+        accepted = true;
+        *state = candidate;
+        l = Linearise(terms, *state);
+        radius = std::min(
+            kMaxRadius,
+            radius / std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * relative_decrease - 1.0, 3)));
+        decrease_factor = 2;
+      }
+    }
+    if (!accepted) {
+      radius /= decrease_factor;
+      decrease_factor *= 2;
+    }
+    summary.iterations = iteration + 1;
+    if (iteration >= max_iterations) return finish(false, "maximum number of iterations reached");
+    if (accepted && ProjectedGradientMaxNorm(terms, *state, l) <= kGradientTolerance) {
+      return finish(true, "gradient tolerance reached");
+    }
+    if (radius <= kMinRadius) return finish(true, "the trust region shrank below its minimum");
+  }
 }
 
 }  // namespace
@@ -247,72 +574,65 @@ MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCam
     // Pass 0 on the RANSAC inliers; pass 1 on those within inlier_threshold_px; pass 2 on those
     // within 6 x the median residual, which removes false matches that lie near their
     // epipolar line (a free depth absorbs the along-line part of their error).
-    ceres::Problem problem;
-    std::vector<double> inverse_depths(matches.size());
+    BundleTerms terms;
+    BundleState state;
+    state.rotation = Eigen::Map<const Eigen::Vector3d>(rotation);
+    state.direction = Eigen::Map<const Eigen::Vector3d>(direction);
+    state.inverse_depths.resize(matches.size());
+    std::vector<double>& inverse_depths = state.inverse_depths;
     double column_major[9];
     ceres::AngleAxisToRotationMatrix(rotation, column_major);
     const Eigen::Matrix3d R = Eigen::Map<Eigen::Matrix3d>(column_major);
     const Eigen::Vector3d b = baseline * Eigen::Map<Eigen::Vector3d>(direction);
+    std::unique_ptr<ceres::LossFunction> loss;
+    if (options.bundle.loss == "cauchy")
+      loss = std::make_unique<ceres::CauchyLoss>(options.bundle.loss_scale_px);
+    if (options.bundle.loss == "huber")
+      loss = std::make_unique<ceres::HuberLoss>(options.bundle.loss_scale_px);
+    terms.loss = loss.get();
+    terms.lowest_inverse_depth = lowest_inverse_depth;
+    terms.costs.reserve(matches.size());
+    terms.weights.reserve(matches.size());
     for (size_t i = 0; i < matches.size(); ++i) {
       const Eigen::Vector2d x0 = Normalized(camera, matches[i].position0);
       const Eigen::Vector2d x1 = Normalized(camera, matches[i].position1);
       inverse_depths[i] = TriangulateInverseDepth(R, b, x0, x1, lowest_inverse_depth);
-      ceres::LossFunction* loss = nullptr;
-      if (options.bundle.loss == "cauchy") loss = new ceres::CauchyLoss(options.bundle.loss_scale_px);
-      if (options.bundle.loss == "huber") loss = new ceres::HuberLoss(options.bundle.loss_scale_px);
-      if (weight_of(matches[i]) != 1.0) {
-        loss = new ceres::ScaledLoss(loss, weight_of(matches[i]), ceres::TAKE_OWNERSHIP);
-      }
-      problem.AddResidualBlock(
-          ReprojectionCost::Create(x0, Eigen::Vector2d(matches[i].position1.x, matches[i].position1.y),
-                                   camera.fx, camera.fy, camera.cx, camera.cy, baseline),
-          loss, rotation, direction, &inverse_depths[i]);
-      problem.SetParameterLowerBound(&inverse_depths[i], 0, lowest_inverse_depth);
+      terms.costs.emplace_back(x0, Eigen::Vector2d(matches[i].position1.x, matches[i].position1.y),
+                               camera.fx, camera.fy, camera.cx, camera.cy, baseline);
+      terms.weights.push_back(weight_of(matches[i]));
     }
-    problem.SetManifold(direction, new ceres::SphereManifold<3>());
     // Prior residual (value - prior) / sigma, in units of the match noise.
     const double degree = M_PI / 180.0;
     if (options.bundle.prior_rotation_sigma_deg > 0) {
-      problem.AddResidualBlock(
-          PriorCost<3>::Create(prior_axis_angle, options.bundle.match_sigma_px /
-                                                   (options.bundle.prior_rotation_sigma_deg * degree)),
-          nullptr, rotation);
+      terms.rotation_prior.emplace(
+          prior_axis_angle,
+          options.bundle.match_sigma_px / (options.bundle.prior_rotation_sigma_deg * degree));
     }
     if (options.bundle.prior_direction_sigma_deg > 0) {
-      problem.AddResidualBlock(
-          PriorCost<3>::Create(prior_direction, options.bundle.match_sigma_px /
-                                                    (options.bundle.prior_direction_sigma_deg * degree)),
-          nullptr, direction);
+      terms.direction_prior.emplace(
+          prior_direction,
+          options.bundle.match_sigma_px / (options.bundle.prior_direction_sigma_deg * degree));
     }
-    ceres::Solver::Options solver;
-    solver.linear_solver_type = ceres::DENSE_SCHUR;
-    solver.max_num_iterations = options.bundle.max_iterations;
-    // 100x tighter than Ceres' default cost tolerance: over 30 pairs of mars_yard and crater the
-    // rotation error was no worse than at 1e-12 (0.0168 against 0.0187 deg, 0.045 against
-    // 0.054 deg), the dense bundles took 35 % less time, and one crater pair that did not
-    // converge in 50 iterations at 1e-12 converged.
-    solver.function_tolerance = 1e-8;
-    solver.gradient_tolerance = 1e-10;
-    solver.parameter_tolerance = 1e-8;
-    // One thread: on two hyperthreads, Ceres' thread pool doubled the time of these small
-    // problems (1000 residuals: 0.21 s against 0.11 s over two mars_yard pairs).
-    solver.num_threads = 1;
-    ceres::Solver::Summary summary;
-    ceres::Solve(solver, &problem, &summary);
-    d.iterations += static_cast<int>(summary.iterations.size());
-    d.converged = summary.termination_type == ceres::CONVERGENCE;
-    if (!summary.IsSolutionUsable()) {
+    // The tolerances are 100x tighter than Ceres' default cost tolerance: over 30 pairs of
+    // mars_yard and crater the rotation error was no worse than at 1e-12 (0.0168 against
+    // 0.0187 deg, 0.045 against 0.054 deg), the dense bundles took 35 % less time, and one crater
+    // pair that did not converge in 50 iterations at 1e-12 converged.
+    BundleLinearisation at_solution;
+    const BundleSolveSummary summary =
+        SolveBundle(terms, options.bundle.max_iterations, &state, &at_solution);
+    d.iterations += summary.iterations;
+    d.converged = summary.converged;
+    if (!summary.usable) {
       d.failure = "Levenberg-Marquardt failed: " + summary.message;
       return result;
     }
+    std::copy(state.rotation.data(), state.rotation.data() + 3, rotation);
+    std::copy(state.direction.data(), state.direction.data() + 3, direction);
     // Inliers by residual.
     std::vector<double> norms(matches.size());
     for (size_t i = 0; i < matches.size(); ++i) {
-      const ReprojectionCost cost(Normalized(camera, matches[i].position0),
-                                  Eigen::Vector2d(matches[i].position1.x, matches[i].position1.y),
-                                  camera.fx, camera.fy, camera.cx, camera.cy, baseline);
       double residual[2];
-      cost(rotation, direction, &inverse_depths[i], residual);
+      terms.costs[i](rotation, direction, &inverse_depths[i], residual);
       norms[i] = std::hypot(residual[0], residual[1]);
     }
     double threshold = options.bundle.inlier_threshold_px;
@@ -339,30 +659,15 @@ MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCam
     if (pass == 2 || (pass >= 1 && kept.size() == matches.size())) {
       // Covariance of rotation (3) and direction (2, tangent space), scaled by the residual
       // variance because the residuals are in px, not whitened.
-      ceres::Covariance::Options covariance_options;
-      ceres::Covariance covariance(covariance_options);
-      const std::vector<std::pair<const double*, const double*>> blocks = {
-          {rotation, rotation}, {rotation, direction}, {direction, direction}};
-      result.diagnostics.covariance_valid = covariance.Compute(blocks, &problem);
+      Eigen::Matrix<double, 5, 5> motion_covariance;
+      result.diagnostics.covariance_valid = MotionCovariance(at_solution, &motion_covariance);
       result.covariance.setConstant(std::numeric_limits<double>::quiet_NaN());
       if (result.diagnostics.covariance_valid) {
-        double rr[9], rd[6], dd[4];
-        covariance.GetCovarianceBlockInTangentSpace(rotation, rotation, rr);
-        covariance.GetCovarianceBlockInTangentSpace(rotation, direction, rd);
-        covariance.GetCovarianceBlockInTangentSpace(direction, direction, dd);
         // The variance of a residual of unit weight (all of them, unweighted).
         const double variance =
             std::max(1e-12, weighted_squares / static_cast<double>(kept.size())) *
             options.bundle.covariance_scale * options.bundle.covariance_scale;
-        for (int i = 0; i < 3; ++i) {
-          for (int j = 0; j < 3; ++j) result.covariance(i, j) = rr[3 * i + j] * variance;
-          for (int j = 0; j < 2; ++j) {
-            result.covariance(i, 3 + j) = result.covariance(3 + j, i) = rd[2 * i + j] * variance;
-          }
-        }
-        for (int i = 0; i < 2; ++i) {
-          for (int j = 0; j < 2; ++j) result.covariance(3 + i, 3 + j) = dd[2 * i + j] * variance;
-        }
+        result.covariance = motion_covariance * variance;
       }
       matches.swap(kept);
       break;
