@@ -75,12 +75,7 @@ std::string Compare(const Configuration& c, uint64_t seed) {
   std::vector<uint8_t> left, right;
   MakePair(c.width, c.height, c.min_disparity, c.disparities, seed, &left, &right);
   sgm::BandInput in;
-  in.left = left.data();
-  in.left_step = c.width;
-  in.right = right.data();
-  in.right_step = c.width;
-  in.width = c.width;
-  in.height = c.height;
+  sgm::SetImages(left.data(), c.width, right.data(), c.width, c.width, c.height, &in);
   in.row0 = c.row0;
   in.row1 = c.row1;
   sgm::SetDisparities(c.min_disparity, c.disparities, &in);

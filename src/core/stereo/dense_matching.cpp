@@ -292,12 +292,7 @@ SemiGlobalPlan PlanSemiGlobal(const cv::Mat& left, const cv::Mat& right, const c
     in.edge = edge.data;
     in.edge_step = edge.step;
   }
-  in.left = left.data;
-  in.left_step = left.step;
-  in.right = right.data;
-  in.right_step = right.step;
-  in.width = left.cols;
-  in.height = left.rows;
+  sgm::SetImages(left.data, left.step, right.data, right.step, left.cols, left.rows, &in);
   sgm::SetDisparities(options.min_disparity, options.num_disparities, &in);
   in.radius = r;
   plan.unit = static_cast<float>(1.0 / (scale * area));

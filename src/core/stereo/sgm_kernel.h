@@ -87,6 +87,17 @@ struct BandOutput {           // (row1 - row0) x W each
   int16_t* above = nullptr;
 };
 
+// The pair a band reads: 8-bit rows of `width` pixels, `height` rows, steps in bytes.
+inline void SetImages(const uint8_t* left, size_t left_step, const uint8_t* right,
+                      size_t right_step, int width, int height, BandInput* in) {
+  in->left = left;
+  in->left_step = left_step;
+  in->right = right;
+  in->right_step = right_step;
+  in->width = width;
+  in->height = height;
+}
+
 // Searches disparities [min_disparity, min_disparity + count), padded to whole vectors.
 inline void SetDisparities(int min_disparity, int count, BandInput* in) {
   in->min_disparity = min_disparity;
