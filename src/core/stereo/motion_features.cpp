@@ -72,6 +72,33 @@ bool ProjectAtDepth(const PinholeCamera& camera, const Eigen::Isometry3d& cam1_f
   return true;
 }
 
+// Two doubles: SIMD where the target has 64-bit float lanes (SSE2, AArch64), else the same
+// arithmetic lane by lane (32-bit ARM's NEON has none).
+#if CV_SIMD128_64F
+using Double2 = cv::v_float64x2;
+inline Double2 Double2Of(double a, double b) { return cv::v_float64x2(a, b); }
+inline Double2 Double2All(double a) { return cv::v_setall_f64(a); }
+inline void Store(double* out, const Double2& v) { cv::v_store(out, v); }
+#else
+struct Double2 {
+  double lane[2];
+};
+inline Double2 Double2Of(double a, double b) { return {{a, b}}; }
+inline Double2 Double2All(double a) { return {{a, a}}; }
+inline Double2 operator*(const Double2& a, const Double2& b) {
+  return {{a.lane[0] * b.lane[0], a.lane[1] * b.lane[1]}};
+}
+inline Double2& operator+=(Double2& a, const Double2& b) {
+  a.lane[0] += b.lane[0];
+  a.lane[1] += b.lane[1];
+  return a;
+}
+inline void Store(double* out, const Double2& v) {
+  out[0] = v.lane[0];
+  out[1] = v.lane[1];
+}
+#endif
+
 }  // namespace
 
 cv::Mat AffineMatchTarget(const cv::Mat& image) {
@@ -100,9 +127,9 @@ bool RefineAffineMatch(const cv::Mat& image0, const cv::Mat& target1, const cv::
     // The upper triangle of H = sum J J^T, row i from column 2 (i / 2) on, in two-double
     // vectors: every element is the same product, summed in the same order, as one scalar
     // accumulator per element would give.
-    cv::v_float64x2 h[6][3], g[3];
-    for (int i = 0; i < 6; ++i) h[i][0] = h[i][1] = h[i][2] = cv::v_setzero_f64();
-    g[0] = g[1] = g[2] = cv::v_setzero_f64();
+    Double2 h[6][3], g[3];
+    for (int i = 0; i < 6; ++i) h[i][0] = h[i][1] = h[i][2] = Double2All(0.0);
+    g[0] = g[1] = g[2] = Double2All(0.0);
     double squares = 0.0;
     for (int v = -radius; v <= radius; ++v) {
       const float* template_row = template0 + (v + radius) * side + radius;
@@ -123,12 +150,12 @@ bool RefineAffineMatch(const cv::Mat& image0, const cv::Mat& target1, const cv::
         cv::v_store(sampled, cv::v_setall_f32(1 - ty) * top + cv::v_setall_f32(ty) * bottom);
         const double r = sampled[0] - template_row[u];
         const double gx = sampled[1], gy = sampled[2];
-        const cv::v_float64x2 J[3] = {cv::v_float64x2(gx * u, gx * v),
-                                      cv::v_float64x2(gy * u, gy * v), cv::v_float64x2(gx, gy)};
+        const Double2 J[3] = {Double2Of(gx * u, gx * v), Double2Of(gy * u, gy * v),
+                              Double2Of(gx, gy)};
         const double Js[6] = {gx * u, gx * v, gy * u, gy * v, gx, gy};
-        const cv::v_float64x2 residual = cv::v_setall_f64(r);
+        const Double2 residual = Double2All(r);
         for (int i = 0; i < 6; ++i) {
-          const cv::v_float64x2 Ji = cv::v_setall_f64(Js[i]);
+          const Double2 Ji = Double2All(Js[i]);
           for (int k = i / 2; k < 3; ++k) h[i][k] += Ji * J[k];
         }
         for (int k = 0; k < 3; ++k) g[k] += J[k] * residual;
@@ -137,9 +164,9 @@ bool RefineAffineMatch(const cv::Mat& image0, const cv::Mat& target1, const cv::
     }
     double rows[6][6], gradient_values[6];
     for (int i = 0; i < 6; ++i) {
-      for (int k = i / 2; k < 3; ++k) cv::v_store(&rows[i][2 * k], h[i][k]);
+      for (int k = i / 2; k < 3; ++k) Store(&rows[i][2 * k], h[i][k]);
     }
-    for (int k = 0; k < 3; ++k) cv::v_store(&gradient_values[2 * k], g[k]);
+    for (int k = 0; k < 3; ++k) Store(&gradient_values[2 * k], g[k]);
     Eigen::Matrix<double, 6, 6> H;
     Eigen::Matrix<double, 6, 1> gradient;
     for (int i = 0; i < 6; ++i) {
