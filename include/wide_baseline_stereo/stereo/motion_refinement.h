@@ -91,8 +91,23 @@ struct MatchingStats {
   int after_neighbours = 0;
 };
 
-/// Matches features of image 0 into image 1 (both high-passed CV_32F) around where the prior
-/// and the depth range predict them.
+/// What MatchFeatures reads of a pair (both high-passed CV_32F), built once for all its rounds:
+/// the pyramids (level 0 the images themselves) and, with options.affine_refinement, image 1's
+/// AffineMatchTarget (the dense refinement uses it too).
+struct MatchingImages {
+  std::vector<cv::Mat> pyramid0, pyramid1;
+  cv::Mat target1;
+};
+MatchingImages PrepareMatching(const cv::Mat& image0, const cv::Mat& image1,
+                               const MatchingOptions& options);
+
+/// Matches features of image 0 into image 1 around where the prior and the depth range predict
+/// them.
+std::vector<Match> MatchFeatures(const MatchingImages& images, const std::vector<Feature>& features,
+                                 const PinholeCamera& camera,
+                                 const Eigen::Isometry3d& prior_T_cam0_cam1,
+                                 const MatchingOptions& options, MatchingStats* stats);
+/// The same for one round: PrepareMatching, then MatchFeatures.
 std::vector<Match> MatchFeatures(const cv::Mat& image0, const cv::Mat& image1,
                                  const std::vector<Feature>& features,
                                  const PinholeCamera& camera,
@@ -244,12 +259,14 @@ MotionResult RefineFromMatches(const std::vector<Match>& matches, const PinholeC
                                const Eigen::Isometry3d* start_T_cam0_cam1 = nullptr);
 
 /// The second refinement on dense correspondences, from `first`: `gray0`, `gray1` the CV_8UC1
-/// (undistorted) frames, `image0`, `image1` their high-passed CV_32F versions. Returns `first`
+/// (undistorted) frames, `image0`, `image1` their high-passed CV_32F versions, `target1`
+/// AffineMatchTarget(image1) where the caller has it (else empty: built here). Returns `first`
 /// unchanged, with diagnostics.dense_failure saying why, if it cannot improve on it.
 MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const cv::Mat& image0,
                                const cv::Mat& image1, const PinholeCamera& camera,
-                               const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionResult& first,
-                               const MotionOptions& options);
+                               const Eigen::Isometry3d& prior_T_cam0_cam1,
+                               const MotionResult& first, const MotionOptions& options,
+                               const cv::Mat& target1 = cv::Mat());
 
 /// The motion moved by `delta` in the tangent space of MotionResult::covariance: the rotation
 /// vector of cam1_from_cam0 plus delta[0..2] (rad), its unit translation moved on the sphere by

@@ -722,8 +722,10 @@ MotionResult RefineMotion(const cv::Mat& gray0, const cv::Mat& gray1, const Pinh
   const double seconds_features = SecondsSince(start);
   start = std::chrono::steady_clock::now();
   MatchingStats stats;
-  const std::vector<Match> matches = MatchFeatures(image0, image1, features, camera,
-                                                   prior_T_cam0_cam1, options.matching, &stats);
+  // The pyramids and image 1's affine target serve every round, and the dense refinement.
+  const MatchingImages matching_images = PrepareMatching(image0, image1, options.matching);
+  const std::vector<Match> matches =
+      MatchFeatures(matching_images, features, camera, prior_T_cam0_cam1, options.matching, &stats);
   double seconds_matching = SecondsSince(start);
   MotionResult result;
   if (features.empty()) {
@@ -735,8 +737,8 @@ MotionResult RefineMotion(const cv::Mat& gray0, const cv::Mat& gray1, const Pinh
   start = std::chrono::steady_clock::now();
   for (int iteration = 0; result.ok && iteration < options.rematch_iterations; ++iteration) {
     MatchingStats again_stats;
-    const std::vector<Match> again =
-        MatchFeatures(image0, image1, features, camera, result.T_cam0_cam1, options.matching, &again_stats);
+    const std::vector<Match> again = MatchFeatures(
+        matching_images, features, camera, result.T_cam0_cam1, options.matching, &again_stats);
     const Eigen::Isometry3d start_from = result.T_cam0_cam1;
     MotionResult next = RefineFromMatches(again, camera, prior_T_cam0_cam1, options, &start_from);
     if (!next.ok) break;  // the first solution stands
@@ -748,7 +750,8 @@ MotionResult RefineMotion(const cv::Mat& gray0, const cv::Mat& gray1, const Pinh
   }
   seconds_matching += SecondsSince(start);  // the re-matching, with its bundles
   if (result.ok && options.dense_refinement.enabled) {
-    result = RefineMotionDense(gray0, gray1, image0, image1, camera, prior_T_cam0_cam1, result, options);
+    result = RefineMotionDense(gray0, gray1, image0, image1, camera, prior_T_cam0_cam1, result,
+                               options, matching_images.target1);
   }
   result.diagnostics.matching = stats;
   result.diagnostics.seconds_high_pass = seconds_high_pass;

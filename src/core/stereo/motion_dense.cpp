@@ -68,7 +68,8 @@ struct DenseSide {
 MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const cv::Mat& image0,
                                const cv::Mat& image1, const PinholeCamera& camera,
                                const Eigen::Isometry3d& prior_T_cam0_cam1,
-                               const MotionResult& first, const MotionOptions& options) {
+                               const MotionResult& first, const MotionOptions& options,
+                               const cv::Mat& target1) {
   MotionResult best = first;
   if (!first.ok) return best;
   const DenseRefinementOptions& dense = options.dense_refinement;
@@ -138,7 +139,7 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
       forstner.min_roundness = dense.min_roundness;
       forstner.border_px = std::max(forstner.border_px, radius + 2);
       side.pixels = DetectForstner(left_image, forstner);
-      side.target = AffineMatchTarget(right_image);
+      side.target = left == 0 && !target1.empty() ? target1 : AffineMatchTarget(right_image);
       side.fitted.assign(side.pixels.size(), 0);
       side.fit.assign(side.pixels.size(), Match());
       side.ready = true;

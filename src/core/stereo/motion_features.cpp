@@ -309,24 +309,42 @@ std::string MatchingOptions::Check() const {
   return "";
 }
 
+MatchingImages PrepareMatching(const cv::Mat& image0, const cv::Mat& image1,
+                               const MatchingOptions& options) {
+  CV_Assert(image0.type() == CV_32FC1 && image1.type() == CV_32FC1);
+  MatchingImages images;
+  cv::buildPyramid(image0, images.pyramid0, options.pyramid_levels - 1);
+  cv::buildPyramid(image1, images.pyramid1, options.pyramid_levels - 1);
+  if (options.affine_refinement) images.target1 = AffineMatchTarget(image1);
+  return images;
+}
+
 std::vector<Match> MatchFeatures(const cv::Mat& image0, const cv::Mat& image1,
                                  const std::vector<Feature>& features,
                                  const PinholeCamera& camera,
                                  const Eigen::Isometry3d& prior_T_cam0_cam1,
                                  const MatchingOptions& options, MatchingStats* stats) {
-  CV_Assert(image0.type() == CV_32FC1 && image1.type() == CV_32FC1);
+  return MatchFeatures(PrepareMatching(image0, image1, options), features, camera,
+                       prior_T_cam0_cam1, options, stats);
+}
+
+std::vector<Match> MatchFeatures(const MatchingImages& images, const std::vector<Feature>& features,
+                                 const PinholeCamera& camera,
+                                 const Eigen::Isometry3d& prior_T_cam0_cam1,
+                                 const MatchingOptions& options, MatchingStats* stats) {
+  CV_Assert(static_cast<int>(images.pyramid0.size()) == options.pyramid_levels &&
+            images.pyramid1.size() == images.pyramid0.size() &&
+            (!options.affine_refinement || !images.target1.empty()));
   MatchingStats local;
   MatchingStats& s = stats != nullptr ? *stats : local;
   s = MatchingStats();
   s.features = static_cast<int>(features.size());
-  std::vector<cv::Mat> pyramid0, pyramid1;
-  cv::buildPyramid(image0, pyramid0, options.pyramid_levels - 1);
-  cv::buildPyramid(image1, pyramid1, options.pyramid_levels - 1);
+  const std::vector<cv::Mat>&pyramid0 = images.pyramid0, &pyramid1 = images.pyramid1;
+  const cv::Mat& image0 = pyramid0[0];
+  const cv::Mat& target1 = images.target1;
   const int top = static_cast<int>(pyramid0.size()) - 1;
   const int r = options.template_radius_px;
   const Eigen::Isometry3d cam1_from_cam0 = prior_T_cam0_cam1.inverse();
-  cv::Mat target1;
-  if (options.affine_refinement) target1 = AffineMatchTarget(image1);
 
   std::vector<Match> raw(features.size());
   std::vector<char> found(features.size(), 0);
