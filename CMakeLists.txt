@@ -305,6 +305,17 @@ if(CATKIN_ENABLE_TESTING)
   # The same pair with the simulator's gyro as the rotation prior.
   add_rostest(test/nodelet_desert_ridge_imu.test ARGS bag:=${WBS_TEST_OUT}/desert_ridge.bag
     DEPENDENCIES test_nodelet_e2e wbs_desert_ridge_bag wide_baseline_stereo_nodelet)
+  # Far terrain: a 45 m desert_ridge traverse paired by config/far_terrain.yaml's accuracy policy.
+  set(WBS_TRAVERSE_BAG ${WBS_TEST_OUT}/desert_ridge_traverse.bag)
+  add_custom_command(OUTPUT ${WBS_TRAVERSE_BAG}
+    COMMAND terrain_simulator --scenario ${CMAKE_CURRENT_SOURCE_DIR}/config/scenarios/desert_ridge.yaml
+      --seed 1 --path.frames 19 --out ${WBS_TRAVERSE_BAG}
+    DEPENDS terrain_simulator ${CMAKE_CURRENT_SOURCE_DIR}/config/scenarios/desert_ridge.yaml
+    COMMENT "Simulating ${WBS_TRAVERSE_BAG}")
+  add_custom_target(wbs_desert_ridge_traverse_bag DEPENDS ${WBS_TRAVERSE_BAG})
+  add_dependencies(tests wbs_desert_ridge_traverse_bag)
+  add_rostest(test/nodelet_far_terrain.test ARGS bag:=${WBS_TRAVERSE_BAG}
+    DEPENDENCIES test_nodelet_e2e wbs_desert_ridge_traverse_bag wide_baseline_stereo_nodelet)
   # A real sequence (issue 16): Herz-Jesu-P8 through sequence_to_bag, where ../shared/data has it.
   set(WBS_HERZJESU ${WBS_SHARED_DATA}/strecha-herzjesu-P8)
   if(IS_DIRECTORY ${WBS_HERZJESU})

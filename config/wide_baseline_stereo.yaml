@@ -49,6 +49,11 @@ imu:
   bias_deg_per_s: 0.0005         # residual bias after calibration (1.8 deg/h)
   max_gap_s: 0.25                # samples further apart leave a pair without the prior, s
   history_s: 120                 # samples kept, s
+  planet_rate_deg_per_h: 15.041  # the planet's rotation, which the gyro measures and the prior
+                                 # must not: Earth 15.041, Mars 14.62; 0 if the driver removes it
+  latitude_deg: -999             # north positive; must be set with enabled (-999: not set)
+  odom_x_from_east_deg: 0        # odom frame's x axis, CCW from east (REP-103 ENU: 0)
+  heading_std_deg: 2             # odometry heading's sigma against the map, deg
 
 # ---- Motion refinement (MotionOptions) ----
 motion:
@@ -89,7 +94,8 @@ bundle:
   max_iterations: 50
   inlier_threshold_px: 2
   prior_rotation_sigma_deg: 0    # soft odometry prior; 0 = off (it biased rotation on far scenes)
-  prior_direction_sigma_deg: 5
+  prior_direction_sigma_deg: 1      # odometry's baseline direction: sqrt(this^2 + (per_m B)^2), deg
+  prior_direction_sigma_deg_per_m: 0.15  # half the heading drift per metre (0.3 deg/m: 0.9 deg at 5 m)
   match_sigma_px: 0.5
   weight_by_position_std: false  # true: each match weighted by (match_sigma_px / its std)^2
   min_position_std_px: 0.03      # floor of that std

@@ -16,6 +16,9 @@
   <arg name="base_frame" default="" doc="odometry child frame; empty = the Odometry's child_frame_id"/>
   <arg name="params" default="" doc="YAML overlay over config/wide_baseline_stereo.yaml, loaded last"/>
   <arg name="output" default="screen"/>
+  <arg name="far" default="false"
+       doc="true: a second instance for far terrain (config/far_terrain.yaml: the accuracy policy's long baseline) in the same manager, its own buffer and outputs under /$(arg name)_far/"/>
+  <arg name="far_params" default="$(find wide_baseline_stereo)/config/far_terrain.yaml" doc="the far instance's overlay"/>
 
   <node if="$(arg start_manager)" pkg="nodelet" type="nodelet" name="$(arg manager)" args="manager"
         output="$(arg output)"/>
@@ -27,6 +30,21 @@
     <param name="camera_frame" value="$(arg camera_frame)"/>
     <param name="base_frame" value="$(arg base_frame)"/>
     <rosparam if="$(eval arg('params') != '')" command="load" file="$(arg params)"/>
+    <remap from="image" to="$(arg image)"/>
+    <remap from="image/compressed" to="$(arg image)/compressed"/>
+    <remap from="camera_info" to="$(arg camera_info)"/>
+    <remap from="odom" to="$(arg odom)"/>
+    <remap from="imu" to="$(arg imu)"/>
+  </node>
+  <node if="$(arg far)" pkg="nodelet" type="nodelet" name="$(arg name)_far"
+        args="load wide_baseline_stereo/WideBaselineStereoNodelet $(arg manager)" output="$(arg output)">
+    <rosparam command="load" file="$(find wide_baseline_stereo)/config/wide_baseline_stereo.yaml"/>
+    <param name="odom_source" value="$(arg odom_source)"/>
+    <param name="odom_frame" value="$(arg odom_frame)"/>
+    <param name="camera_frame" value="$(arg camera_frame)"/>
+    <param name="base_frame" value="$(arg base_frame)"/>
+    <rosparam if="$(eval arg('params') != '')" command="load" file="$(arg params)"/>
+    <rosparam command="load" file="$(arg far_params)"/>
     <remap from="image" to="$(arg image)"/>
     <remap from="image/compressed" to="$(arg image)/compressed"/>
     <remap from="camera_info" to="$(arg camera_info)"/>

@@ -602,3 +602,24 @@ TEST(DenseMatching, CheckNamesTheWrongSemiGlobalSetting) {
   EXPECT_NE(problem([](wbs::DenseMatchOptions* o) { o->sgm_kernel = "sse3"; }).find("sse41"),
             std::string::npos);
 }
+
+// A large P2 shrinks ml_sgm's int16 cost scale (every path's window cost plus P2 within 6000)
+// until the cost table is a few levels and no longer tells matches apart: Check refuses it
+// and says how large P2 may be. At r = 3 and an outlier probability of 0.15 that is 27.1.
+TEST(DenseMatchOptions, AP2ThatWouldCollapseTheCostTableIsRefused) {
+  wide_baseline_stereo::DenseMatchOptions options;
+  options.algorithm = "ml_sgm";
+  options.sgm_window_radius_px = 3;
+  options.outlier_probability = 0.15;
+  options.sgm_p2 = 27.0;
+  EXPECT_EQ(options.Check(), "");
+  options.sgm_p2 = 100.0;  // 2.3 levels
+  const std::string problem = options.Check();
+  EXPECT_NE(problem.find("sgm_p2"), std::string::npos) << problem;
+  EXPECT_NE(problem.find("at most 27.1"), std::string::npos) << problem;
+  options.sgm_window_radius_px = 7;  // a wider window leaves less room: at most 4.4
+  options.sgm_p2 = 5.0;
+  EXPECT_NE(options.Check().find("at most 4.4"), std::string::npos) << options.Check();
+  options.algorithm = "sgbm";  // OpenCV's own P2 scale: not bounded here
+  EXPECT_EQ(options.Check(), "");
+}

@@ -27,7 +27,7 @@ constexpr uint64_t kSeed = 99;
 wbs::MotionOptions WithoutPrior() {
   wbs::MotionOptions options;
   options.bundle.prior_rotation_sigma_deg = 0.0;
-  options.bundle.prior_direction_sigma_deg = 0.0;
+  options.bundle.prior_direction_sigma_deg = options.bundle.prior_direction_sigma_deg_per_m = 0.0;
   return options;
 }
 
@@ -295,10 +295,12 @@ TEST(RefineFromMatches, SolutionAndCovarianceAgreeWithCeres) {
     problem.SetParameterLowerBound(&inverse_depths[i], 0, lowest);
   }
   problem.SetManifold(direction, new ceres::SphereManifold<3>());
+  // The prior in the residual unit the bundle's last solve weighed it in.
+  ASSERT_GT(ours.diagnostics.prior_unit_px, 0);
   problem.AddResidualBlock(
       wbs::PriorCost<3>::Create(
           prior_direction,
-          options.bundle.match_sigma_px / (options.bundle.prior_direction_sigma_deg * M_PI / 180)),
+          ours.diagnostics.prior_unit_px / (options.bundle.PriorDirectionSigmaDeg(baseline) * M_PI / 180)),
       nullptr, direction);
   ceres::Solver::Options solver;
   solver.linear_solver_type = ceres::DENSE_SCHUR;

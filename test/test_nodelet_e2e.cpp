@@ -4,6 +4,7 @@
 #include "bag_scoring.h"
 #include "image_conversions.h"
 #include "stereo_output_evaluation.h"
+#include "wide_baseline_stereo/stereo/frame_buffer.h"
 
 #include <gtest/gtest.h>
 #include <ros/ros.h>
@@ -264,6 +265,42 @@ TEST(BaselinePolicy, NoPairBelowTheMinimumAndOneOnceReached) {
   const auto waited = run.diagnostics.find("buffer baseline_short");
   ASSERT_NE(waited, run.diagnostics.end()) << "no frame was held back for a short baseline";
   EXPECT_GE(std::stol(waited->second), 1);
+}
+
+// The accuracy policy (config/far_terrain.yaml) forms the narrowest pair whose predicted sigma_Z
+// at target_distance_m meets target_range_std_m: the first pair lies at the baseline the
+// nodelet's own options ask for, within a frame's spacing, and diagnostics say what it used.
+TEST(BaselinePolicy, AccuracyPolicyFormsTheNarrowestPairThatMeetsIt) {
+  if (!ros::NodeHandle("~").param("check_accuracy_policy", false)) GTEST_SKIP() << "the fixed policy runs here";
+  const NodeletRun& run = CollectedRun();
+  ASSERT_FALSE(run.pairs.empty());
+  // The options the nodelet was given, from its parameters (defaults where unset).
+  const std::string ns = ros::NodeHandle("~").param<std::string>("nodelet", "/wide_baseline_stereo");
+  wbs::FrameBufferOptions buffer;
+  for (const wbs::OptionField& field : buffer.Fields()) {
+    std::string text;
+    XmlRpc::XmlRpcValue value;
+    if (!ros::param::get(ns + "/buffer/" + field.name, value)) continue;
+    if (value.getType() == XmlRpc::XmlRpcValue::TypeDouble) text = std::to_string(static_cast<double>(value));
+    else if (value.getType() == XmlRpc::XmlRpcValue::TypeInt) text = std::to_string(static_cast<int>(value));
+    else if (value.getType() == XmlRpc::XmlRpcValue::TypeString) text = static_cast<std::string>(value);
+    else continue;
+    ASSERT_EQ(wbs::SetOptionField(buffer.Fields(), field.name, text), "") << field.name;
+  }
+  ASSERT_EQ(buffer.policy, "accuracy");
+  double fraction = wbs::TriangulationOptions().baseline_std_fraction;
+  ros::param::get(ns + "/triangulation/baseline_std_fraction", fraction);
+  // The first pair is formed before any pair has measured its yaw sigma: the configured one.
+  const double required = wbs::RequiredBaselineM(buffer, run.truth.camera().fx, fraction);
+  const double spacing = Param("frame_spacing_m", 2.5);
+  const wbs::PairEvaluation& first = run.pairs.front();
+  std::cout << "accuracy policy: required " << required << " m, first pair " << first.baseline_m << " m (odometry), "
+            << first.true_baseline_m << " m (true)\n";
+  EXPECT_GE(first.baseline_m, required);
+  EXPECT_LT(first.baseline_m, required + 1.1 * spacing);
+  for (const wbs::PairEvaluation& pair : run.pairs) EXPECT_LE(pair.baseline_m, buffer.max_baseline_m);
+  EXPECT_NE(run.diagnostics.find("policy baseline required m"), run.diagnostics.end());
+  EXPECT_NE(run.diagnostics.find("policy yaw std deg"), run.diagnostics.end());
 }
 
 int main(int argc, char** argv) {

@@ -18,6 +18,20 @@ using wbs::testing_geometry::Pose;
 namespace {
 
 wbs::PinholeCamera TestCamera() { return wbs::testing_geometry::TestCamera(1000.0); }
+constexpr double kBaselineStdFraction = 0.03;  // triangulation.baseline_std_fraction's default
+
+// The accuracy policy for sigma_Z = range_std_m at distance_m, sigma_d 0.3 px.
+wbs::FrameBufferOptions AccuracyPolicy(double distance_m, double range_std_m, double yaw_std_deg,
+                                       double max_baseline_m = 10.0) {
+  wbs::FrameBufferOptions options;
+  options.policy = "accuracy";
+  options.target_distance_m = distance_m;
+  options.target_range_std_m = range_std_m;
+  options.disparity_std_px = 0.3;
+  options.yaw_std_deg = yaw_std_deg;
+  options.max_baseline_m = max_baseline_m;
+  return options;
+}
 
 // A camera looking along odom +y (optical z), moving along odom +x (its optical x: sideways).
 wbs::BufferedFrame FrameAt(double stamp_s, double x_m, double yaw_deg = 0.0) {
@@ -65,7 +79,7 @@ TEST(PipelineOptions, ConfigYamlMirrorsTheStructDefaults) {
 
 TEST(FrameBuffer, FormsAPairOnlyOnceTheBaselineIsReached) {
   wbs::FrameBufferOptions options;  // fixed, 1..10 m, pairs 0.5 m apart
-  wbs::FrameBuffer buffer(options, TestCamera());
+  wbs::FrameBuffer buffer(options, TestCamera(), kBaselineStdFraction);
   EXPECT_EQ(buffer.Add(FrameAt(0.0, 0.0)).reason_key, "first_frame");
   for (int i = 1; i < 5; ++i) {
     const wbs::PairDecision decision = buffer.Add(FrameAt(i, 0.2 * i));
@@ -87,29 +101,116 @@ TEST(FrameBuffer, FormsAPairOnlyOnceTheBaselineIsReached) {
 }
 
 TEST(FrameBuffer, AccuracyPolicyDerivesTheBaseline) {
-  wbs::FrameBufferOptions options;
-  options.policy = "accuracy";
-  options.target_distance_m = 500;
-  options.target_range_std_m = 25;
-  options.disparity_std_px = 0.3;
-  // B = Z^2 sigma_d / (f sigma_Z) = 250000 * 0.3 / (1000 * 25) = 3 m
-  EXPECT_NEAR(wbs::RequiredBaselineM(options, 1000), 3.0, 1e-12);
-  wbs::FrameBuffer buffer(options, TestCamera());
+  const wbs::FrameBufferOptions options = AccuracyPolicy(500, 25, 0.0);
+  // Matching alone: B = Z^2 sigma_d / (f sigma_Z) = 250000 * 0.3 / (1000 * 25) = 3 m
+  EXPECT_NEAR(wbs::RequiredBaselineM(options, 1000, 0.0), 3.0, 1e-12);
+  wbs::FrameBuffer buffer(options, TestCamera(), 0.0);
   buffer.Add(FrameAt(0, 0));
   EXPECT_FALSE(buffer.Add(FrameAt(1, 2.9)).formed);
-  EXPECT_TRUE(buffer.Add(FrameAt(2, 3.1)).formed);
+  const wbs::PairDecision decision = buffer.Add(FrameAt(2, 3.1));
+  ASSERT_TRUE(decision.formed) << decision.reason;
+  EXPECT_NEAR(decision.predicted_range_std_fraction, 0.05 * 3.0 / 3.1, 1e-9);
+  EXPECT_FALSE(decision.target_unreachable);
+}
+
+// sigma_Z/Z = sqrt((Z sd/(f B))^2 + (Z syaw/B)^2 + (sB/B)^2): worked for Z = 1 km, 2 %, f = 1000,
+// sd = 0.3 px, 0.01 deg of yaw and sB = 1 % of B: B = 1000 * hypot(3e-4, 1.745e-4) / sqrt(4e-4 - 1e-4).
+TEST(FrameBuffer, AccuracyPolicyCountsTheYawAndTheBaselineLength) {
+  wbs::FrameBufferOptions options = AccuracyPolicy(1000, 20, 0.01, 40);
+  const double yaw = 0.01 * M_PI / 180;
+  const double expected = 1000 * std::hypot(3e-4, yaw) / std::sqrt(4e-4 - 1e-4);
+  EXPECT_NEAR(wbs::RequiredBaselineM(options, 1000, 0.01), expected, 1e-9);
+  EXPECT_NEAR(expected, 20.04, 0.01);
+  EXPECT_NEAR(wbs::PredictedRangeStdFraction(1000, expected, 1000, 0.3, yaw, 0.01 * expected), 0.02, 1e-12);
+  // Each term alone: the disparity's, the yaw's, the length's.
+  EXPECT_NEAR(wbs::PredictedRangeStdFraction(1000, 10, 1000, 0.3, 0, 0), 0.03, 1e-12);
+  EXPECT_NEAR(wbs::PredictedRangeStdFraction(1000, 10, 1000, 0, yaw, 0), 100 * yaw, 1e-12);
+  EXPECT_NEAR(wbs::PredictedRangeStdFraction(1000, 10, 1000, 0, 0, 0.2), 0.02, 1e-12);
+
+  wbs::FrameBuffer buffer(options, TestCamera(), 0.01);
+  EXPECT_NEAR(buffer.RequiredBaselineNowM(), expected, 1e-9);
+  buffer.Add(FrameAt(0, 0));
+  wbs::PairDecision decision;
+  for (int i = 1; i <= 19; ++i) {
+    decision = buffer.Add(FrameAt(i, i * 1.0));
+    ASSERT_FALSE(decision.formed) << i;
+    EXPECT_EQ(decision.reason_key, "baseline_short");
+  }
+  EXPECT_NE(decision.reason.find("no pair meets"), std::string::npos) << decision.reason;
+  decision = buffer.Add(FrameAt(20, 20.5));
+  ASSERT_TRUE(decision.formed) << decision.reason;
+  EXPECT_NEAR(decision.baseline_m, 20.5, 1e-9);  // the narrowest that meets 2 %
+  EXPECT_LE(decision.predicted_range_std_fraction, 0.02);
+  EXPECT_LT(decision.predicted_image_range_std_fraction, decision.predicted_range_std_fraction);
+
+  // What the pairs achieve replaces the configured yaw sigma: twice the yaw, a wider pair.
+  for (int i = 0; i < 3; ++i) buffer.RecordPairAccuracy(0.02, 0.3);
+  buffer.RecordPairAccuracy(NAN, -1);  // ignored
+  EXPECT_NEAR(buffer.YawStdDeg(), 0.02, 1e-12);
+  EXPECT_NEAR(buffer.DisparityStdPx(), 0.3, 1e-12);
+  EXPECT_NEAR(buffer.RequiredBaselineNowM(), 1000 * std::hypot(3e-4, 2 * yaw) / std::sqrt(3e-4), 1e-9);
+  options.measured_pairs = 0;  // the configured ones only
+  buffer.SetOptions(options);
+  EXPECT_NEAR(buffer.YawStdDeg(), 0.01, 1e-12);
+}
+
+// A band's figures: the median |dZ|/Z and signed median over the band's points only, the sigma
+// coverage over those with a sigma.
+TEST(DepthBand, FiguresCountOnlyTheBandsPoints) {
+  std::vector<wbs::DepthError> errors;
+  // 500-2000 m: errors of +1, +2, -3 % with sigma 1.5 % of Z; one point without a sigma.
+  for (double relative : {0.01, 0.02, -0.03}) errors.push_back({1000.0, 1000.0 * relative, 15.0, 10.0});
+  errors.push_back({1500.0, 15.0, NAN, NAN});
+  errors.push_back({100.0, 50.0, 1.0, 1.0});  // outside the band
+  const wbs::DepthBandFigures far = wbs::SummariseDepthBand(errors, wbs::kFarBandMinM, wbs::kFarBandMaxM);
+  EXPECT_EQ(far.count, 4);
+  EXPECT_NEAR(far.median_abs_relative, 0.02, 1e-12);  // of 1, 1, 2, 3 % (the upper middle)
+  EXPECT_NEAR(far.bias_relative, 0.01, 1e-12);        // of -3, 1, 1, 2 %
+  EXPECT_NEAR(far.within_1_sigma, 1.0 / 3, 1e-12);    // 1 % of 1.5 %; 2 and 3 % beyond
+  EXPECT_NEAR(far.within_3_sigma, 1.0, 1e-12);
+  EXPECT_NEAR(far.beyond_5_sigma, 0.0, 1e-12);
+  EXPECT_EQ(wbs::SummariseDepthBand(errors, 3000, 5000).count, 0);
+  EXPECT_TRUE(std::isnan(wbs::SummariseDepthBand(errors, 3000, 5000).median_abs_relative));
+}
+
+TEST(FrameBuffer, AccuracyPolicySaysWhenTheTargetIsOutOfReach) {
+  // 2 %; the image terms 0.3 / B: 2 % at 15 m.
+  wbs::FrameBufferOptions options = AccuracyPolicy(1000, 20, 0.0, 40);
+  // The odometry's 3 % of length alone exceeds 2 %: the image terms decide, and it says so.
+  wbs::FrameBuffer scale_bound(options, TestCamera(), 0.03);
+  EXPECT_NEAR(scale_bound.RequiredBaselineNowM(), 15.0, 1e-9);
+  scale_bound.Add(FrameAt(0, 0));
+  EXPECT_FALSE(scale_bound.Add(FrameAt(1, 14.5)).formed);
+  wbs::PairDecision decision = scale_bound.Add(FrameAt(2, 15.5));
+  ASSERT_TRUE(decision.formed) << decision.reason;
+  EXPECT_NEAR(decision.baseline_m, 15.5, 1e-9);
+  EXPECT_TRUE(decision.target_unreachable);
+  EXPECT_NE(decision.policy_note.find("odometry"), std::string::npos) << decision.policy_note;
+  EXPECT_GT(decision.predicted_range_std_fraction, 0.03);
+
+  // No baseline up to max_baseline_m meets it: once the rover has driven that far, the widest
+  // eligible pair is formed with the reason.
+  options.max_baseline_m = 10;
+  wbs::FrameBuffer too_far(options, TestCamera(), 0.0);
+  too_far.Add(FrameAt(0, 0));
+  for (int i = 1; i <= 9; ++i) EXPECT_FALSE(too_far.Add(FrameAt(i, i * 1.0)).formed) << i;
+  decision = too_far.Add(FrameAt(10, 10.5));  // 10.5 m from the first: beyond max; 9.5 m from the second
+  ASSERT_TRUE(decision.formed) << decision.reason;
+  EXPECT_NEAR(decision.baseline_m, 9.5, 1e-9);
+  EXPECT_TRUE(decision.target_unreachable);
+  EXPECT_NE(decision.policy_note.find("max_baseline_m"), std::string::npos) << decision.policy_note;
 }
 
 TEST(FrameBuffer, SkipsTurnsAndPoorOverlapWithTheReason) {
   wbs::FrameBufferOptions options;
   options.max_baseline_m = 100;
-  wbs::FrameBuffer turning(options, TestCamera());
+  wbs::FrameBuffer turning(options, TestCamera(), kBaselineStdFraction);
   turning.Add(FrameAt(0, 0));
   wbs::PairDecision decision = turning.Add(FrameAt(1, 2.0, 30.0));
   EXPECT_EQ(decision.reason_key, "rotation") << decision.reason;
   EXPECT_NE(decision.reason.find("30.0 deg"), std::string::npos) << decision.reason;
 
-  wbs::FrameBuffer far(options, TestCamera());
+  wbs::FrameBuffer far(options, TestCamera(), kBaselineStdFraction);
   far.Add(FrameAt(0, 0));
   decision = far.Add(FrameAt(1, 40.0));  // 40 m sideways at 50 m: the views barely share
   EXPECT_EQ(decision.reason_key, "overlap") << decision.reason;
@@ -117,7 +218,7 @@ TEST(FrameBuffer, SkipsTurnsAndPoorOverlapWithTheReason) {
                                                      FrameAt(1, 40).T_odom_camera, 50.0),
             0.4);
   options.max_baseline_m = 10;
-  wbs::FrameBuffer wide(options, TestCamera());
+  wbs::FrameBuffer wide(options, TestCamera(), kBaselineStdFraction);
   wide.Add(FrameAt(0, 0));
   EXPECT_EQ(wide.Add(FrameAt(1, 12.0)).reason_key, "baseline_wide");
 }
@@ -125,7 +226,7 @@ TEST(FrameBuffer, SkipsTurnsAndPoorOverlapWithTheReason) {
 TEST(FrameBuffer, BadTimeAndPosesAreNamedAndMemoryStaysBounded) {
   wbs::FrameBufferOptions options;
   options.max_frames = 5;
-  wbs::FrameBuffer buffer(options, TestCamera());
+  wbs::FrameBuffer buffer(options, TestCamera(), kBaselineStdFraction);
   buffer.Add(FrameAt(0, 0));
   EXPECT_EQ(buffer.Add(FrameAt(0, 0.5)).reason_key, "duplicate_stamp");
   wbs::BufferedFrame nan_frame = FrameAt(1, 0.5);
@@ -138,7 +239,7 @@ TEST(FrameBuffer, BadTimeAndPosesAreNamedAndMemoryStaysBounded) {
   EXPECT_NE(decision.reason.find("buffer cleared"), std::string::npos);
   EXPECT_EQ(buffer.size(), 1u);
   // Frames closer than keyframe_spacing_m still pair, but are not kept.
-  wbs::FrameBuffer spaced(wbs::FrameBufferOptions(), TestCamera());
+  wbs::FrameBuffer spaced(wbs::FrameBufferOptions(), TestCamera(), kBaselineStdFraction);
   spaced.Add(FrameAt(0, 0));
   for (int i = 1; i <= 30; ++i) spaced.Add(FrameAt(i, 0.01 * i));
   EXPECT_LE(spaced.size(), 4u);
@@ -342,9 +443,63 @@ TEST(GyroHistory, IntegratesAConstantRateAndRefusesWithAReason) {
   bad.angular_velocity.x() = NAN;
   EXPECT_NE(gyro.Add(bad).find("not finite"), std::string::npos);
   // sigma = sqrt(noise^2 t + (bias t)^2): 0.005 deg/sqrt(s) and 0.0005 deg/s over 20 s.
+  options.planet_rate_deg_per_h = 0;
   EXPECT_NEAR(options.RotationSigmaDeg(20.0), std::sqrt(0.005 * 0.005 * 20 + 0.01 * 0.01), 1e-12);
+  // With the planet's rate taken out, a heading error misplaces its horizontal part:
+  // 15.041 deg/h cos(60 deg) 20 s = 0.04178 deg, times 2 deg in rad.
+  options.planet_rate_deg_per_h = 15.041;
+  options.latitude_deg = 60;
+  const double misplaced = 15.041 / 3600 * 0.5 * 20 * 2 * M_PI / 180;
+  EXPECT_NEAR(options.RotationSigmaDeg(20.0),
+              std::sqrt(0.005 * 0.005 * 20 + 0.01 * 0.01 + misplaced * misplaced), 1e-12);
   options.noise_deg_per_sqrt_s = options.bias_deg_per_s = 0;
   EXPECT_NE(options.Check(), "");
+}
+
+// A gyro on a turning planet: it measures the rover's rotation plus the planet's. Standing still
+// at 34.2 deg N for 20 s, Earth turns it by 0.084 deg; taken out with the attitude, nothing is
+// left. Driving a turn, what is left is the turn.
+TEST(GyroHistory, ThePlanetsRotationIsTakenOut) {
+  wbs::GyroOptions options;
+  options.enabled = true;
+  EXPECT_NE(options.Check().find("latitude_deg must be set"), std::string::npos) << options.Check();
+  options.latitude_deg = 34.2;
+  EXPECT_EQ(options.Check(), "");
+  const Eigen::Vector3d planet_enu = wbs::PlanetRateEnu(15.041, 34.2);
+  EXPECT_NEAR(planet_enu.norm(), 15.041 / 3600 * M_PI / 180, 1e-15);
+  EXPECT_NEAR(planet_enu.x(), 0.0, 1e-18);
+  EXPECT_NEAR(std::atan2(planet_enu.z(), planet_enu.y()) * 180 / M_PI, 34.2, 1e-9);
+  // The IMU: x forward, y left, z up, the rover heading 30 deg from east and turning 0.5 deg/s
+  // about its (level) z for 20 s: body rate + planet rate in the body at each instant.
+  const double heading0 = 30 * M_PI / 180, turn_rate = 0.5 * M_PI / 180;
+  wbs::GyroHistory gyro(options);
+  for (int k = 0; k <= 2100; ++k) {
+    const double t = 0.01 * k;
+    // Over 0.01 s the attitude turns 0.005 deg: the sample's rate is the step's mean.
+    const double heading = heading0 + turn_rate * (t + 0.005);
+    const Eigen::Matrix3d R_odom_imu = Eigen::AngleAxisd(heading, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    wbs::GyroSample sample;
+    sample.stamp_s = 100.0 + t;
+    sample.angular_velocity = Eigen::Vector3d(0, 0, turn_rate) + R_odom_imu.transpose() * planet_enu;
+    ASSERT_EQ(gyro.Add(sample), "");
+  }
+  const Eigen::Matrix3d R_odom_imu0 = Eigen::AngleAxisd(heading0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  Eigen::Matrix3d inertial, surface;
+  ASSERT_EQ(gyro.Integrate(100.0, 120.0, &inertial), "");
+  ASSERT_EQ(gyro.IntegrateOverSurface(100.0, 120.0, R_odom_imu0, &surface), "");
+  const Eigen::Matrix3d turn = Eigen::AngleAxisd(turn_rate * 20, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const auto angle_deg = [](const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
+    return Eigen::AngleAxisd(a.transpose() * b).angle() * 180 / M_PI;
+  };
+  EXPECT_NEAR(angle_deg(inertial, turn), 15.041 / 3600 * 20, 2e-4);  // left in: 0.084 deg
+  EXPECT_LT(angle_deg(surface, turn), 1e-5);                          // taken out
+  // The odometry frame turned from ENU: the attitude then says where north is.
+  options.odom_x_from_east_deg = 90;  // odom x points north
+  const Eigen::Matrix3d R_odom_enu =
+      Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  EXPECT_LT((options.PlanetRateInOdom() - R_odom_enu * planet_enu).norm(), 1e-18);
+  options.planet_rate_deg_per_h = -1;
+  EXPECT_NE(options.Check().find("planet_rate_deg_per_h"), std::string::npos);
 }
 
 // A gyro prior weighted by its sigma holds yaw where the images alone cannot: the motion stays
@@ -361,6 +516,60 @@ TEST(RefineMotion, AGyroPriorOfAFewThousandthsOfADegreeIsKept) {
   const double error = wbs::RotationErrorDeg(result.T_cam0_cam1, scene.truth);
   std::cout << "mars_yard 1 m with a 0.003 deg gyro prior 0.002 deg off: rotation error " << error << " deg\n";
   EXPECT_LT(error, 0.006);
+}
+
+// A rotation prior counts for what its sigma says. The bundle scales its covariance by the
+// residual it measures (matches fit to a few hundredths of a px, not to match_sigma_px), so the
+// prior is weighed in that unit too: the stated posterior is the images' covariance combined with
+// the prior's, (C^-1 + I / sigma^2)^-1. Weighed against match_sigma_px instead, a prior counted
+// about a hundred times its weight and its stated sigma came out ten times too small.
+TEST(RefineMotion, ARotationPriorCountsAsMuchAsItsSigmaSays) {
+  const auto scene = wbs::testing_scenes::MarsYardPair(WBS_CONFIG_DIR, 5);
+  const Eigen::Isometry3d prior = wbs::testing_scenes::WithHeadingError(scene.truth, 1.0);
+  wbs::MotionOptions options;
+  const wbs::MotionResult images = wbs::RefineMotion(scene.frame0.mono, scene.frame1.mono, scene.camera, prior, options);
+  ASSERT_TRUE(images.ok) << images.diagnostics.failure;
+  const Eigen::Matrix3d image_rotation = images.covariance.topLeftCorner<3, 3>();
+  ASSERT_TRUE(image_rotation.allFinite());
+  // A prior as strong as the images on their weakest rotation axis.
+  const double sigma_rad = std::sqrt(image_rotation.diagonal().maxCoeff());
+  options.bundle.prior_rotation_sigma_deg = sigma_rad * 180 / M_PI;
+  Eigen::Isometry3d gyro_prior = prior;
+  gyro_prior.linear() = scene.truth.linear();
+  const wbs::MotionResult both =
+      wbs::RefineMotion(scene.frame0.mono, scene.frame1.mono, scene.camera, gyro_prior, options);
+  ASSERT_TRUE(both.ok) << both.diagnostics.failure;
+  const Eigen::Matrix3d expected =
+      (image_rotation.inverse() + Eigen::Matrix3d::Identity() / (sigma_rad * sigma_rad)).inverse();
+  for (int axis = 0; axis < 3; ++axis) {
+    const double ratio = std::sqrt(both.covariance(axis, axis) / expected(axis, axis));
+    std::cout << "rotation axis " << axis << ": images " << std::sqrt(image_rotation(axis, axis)) * 180 / M_PI
+              << " deg, prior " << sigma_rad * 180 / M_PI << " deg, stated "
+              << std::sqrt(both.covariance(axis, axis)) * 180 / M_PI << " deg, expected "
+              << std::sqrt(expected(axis, axis)) * 180 / M_PI << " deg (ratio " << ratio << ")\n";
+    EXPECT_GT(ratio, 0.75) << axis;
+    EXPECT_LT(ratio, 1.33) << axis;
+  }
+}
+
+// A wide baseline on a wide image asks for more than the 2048 disparities a matcher searches:
+// the range keeps its far end and gives up the nearest, so the published max_disparity is the
+// searched one (ProcessPair sets num_disparities from it).
+TEST(ProcessPair, TheSearchedRangeNeverExceedsWhatTheMatcherSearches) {
+  wbs::Rectification rectification;
+  rectification.K_rectified = Eigen::Matrix3d::Identity();
+  rectification.K_rectified(0, 0) = rectification.K_rectified(1, 1) = 1000;
+  rectification.baseline_m = 10;  // f B = 10000 px m: 3334 px at the 3 m minimum depth
+  wbs::PairPipelineOptions options;
+  options.min_depth_m = 3;
+  options.max_depth_m = 5000;  // the far end: floor(10000 / 5000) = 2 px
+  const wbs::DisparityRange range = wbs::SearchedDisparities(rectification, 8192, {}, options);
+  ASSERT_EQ(range.problem, "");
+  EXPECT_EQ(range.min, 2);
+  EXPECT_EQ(range.max - range.min + 1, wbs::kMaxSearchedDisparities);
+  // Within the bound nothing changes: 1024 px wide, half of it searched.
+  const wbs::DisparityRange narrow = wbs::SearchedDisparities(rectification, 1024, {}, options);
+  EXPECT_EQ(narrow.max, 512);
 }
 
 // range.from_sparse_matches narrows the search to the bundle's inlier disparities; without

@@ -286,6 +286,32 @@ TEST(TerrainSimulator, OdometryDriftMatchesItsSettings) {
             wbs::SimulateOdometry(truth, options.odometry, 3).back().position);
 }
 
+TEST(TerrainSimulator, GyroGradesSetBiasAndRandomWalk) {
+  wbs::OdometryOptions odometry;  // mems: 1.8 deg/h, 0.3 deg/sqrt(h), as before the grades
+  EXPECT_EQ(odometry.Check(), "");
+  EXPECT_NEAR(odometry.GyroBiasDegPerS(), 0.0005, 1e-15);
+  EXPECT_NEAR(odometry.GyroNoiseDegPerSqrtS(), 0.005, 1e-15);
+  odometry.gyro_grade = "tactical";  // 1 deg/h, 0.07 deg/sqrt(h)
+  EXPECT_NEAR(odometry.GyroBiasDegPerS(), 1.0 / 3600, 1e-15);
+  EXPECT_NEAR(odometry.GyroNoiseDegPerSqrtS(), 0.07 / 60, 1e-15);
+  odometry.gyro_grade = "navigation";  // 0.1 deg/h, 0.02 deg/sqrt(h)
+  EXPECT_NEAR(odometry.GyroBiasDegPerS(), 0.1 / 3600, 1e-15);
+  EXPECT_NEAR(odometry.GyroNoiseDegPerSqrtS(), 0.02 / 60, 1e-15);
+  EXPECT_EQ(odometry.Check(), "");
+  // A grade sets both figures: giving one as well is a contradiction, named.
+  odometry.gyro_bias_deg_per_s = 0.001;
+  EXPECT_NE(odometry.Check().find("gyro_grade custom"), std::string::npos) << odometry.Check();
+  odometry.gyro_grade = "custom";
+  EXPECT_EQ(odometry.Check(), "");
+  EXPECT_NEAR(odometry.GyroBiasDegPerS(), 0.001, 1e-15);
+  odometry.gyro_grade = "ring_laser";
+  EXPECT_NE(odometry.Check().find("gyro_grade must be"), std::string::npos);
+  odometry.gyro_grade = "mems";
+  odometry.gyro_bias_deg_per_s = 0.0005;
+  odometry.latitude_deg = 95;
+  EXPECT_NE(odometry.Check().find("latitude_deg"), std::string::npos);
+}
+
 TEST(TerrainSimulator, PathShapes) {
   wbs::PathOptions arc;
   arc.shape = "arc";

@@ -319,10 +319,16 @@ PairEvaluation EvaluatePair(const PairOutputs& outputs, const SimulatorTruth& tr
       evaluation.depth =
           CompareToTruthDepth(points, odom_from_left.inverse(), truth.camera(), depth, min_truth_depth_m,
                               max_truth_depth_m);
+      evaluation.far_odometry_length = SummariseDepthBand(
+          TruthDepthErrors(points, odom_from_left.inverse(), truth.camera(), depth), kFarBandMinM, kFarBandMaxM);
       if (std::isfinite(evaluation.true_baseline_m) && evaluation.baseline_m > 0) {
+        const double scale = evaluation.true_baseline_m / evaluation.baseline_m;
         evaluation.depth_true_length =
             CompareToTruthDepth(points, odom_from_left.inverse(), truth.camera(), depth, min_truth_depth_m,
-                                max_truth_depth_m, evaluation.true_baseline_m / evaluation.baseline_m);
+                                max_truth_depth_m, scale);
+        evaluation.far_true_length =
+            SummariseDepthBand(TruthDepthErrors(points, odom_from_left.inverse(), truth.camera(), depth, scale),
+                               kFarBandMinM, kFarBandMaxM);
       }
     }
   }
@@ -334,9 +340,22 @@ PairEvaluation EvaluatePair(const PairOutputs& outputs, const SimulatorTruth& tr
   return evaluation;
 }
 
+namespace {
+std::string BandFiguresJson(const DepthBandFigures& band) {
+  std::ostringstream json;
+  json << "{\"count\": " << band.count << ", \"median_abs_relative\": " << JsonNumber(band.median_abs_relative)
+       << ", \"bias_relative\": " << JsonNumber(band.bias_relative)
+       << ", \"within_1_sigma\": " << JsonNumber(band.within_1_sigma)
+       << ", \"within_3_sigma\": " << JsonNumber(band.within_3_sigma)
+       << ", \"beyond_5_sigma\": " << JsonNumber(band.beyond_5_sigma) << "}";
+  return json.str();
+}
+}  // namespace
+
 std::string SummaryJson(const std::string& bag, const std::vector<PairEvaluation>& pairs,
                         const DatasetScore& scdqem, const std::map<std::string, std::string>& diagnostics) {
   std::ostringstream json;
+  std::vector<double> far_median, far_bias;
   std::vector<double> rotation, direction, prior_rotation, prior_direction, depth_median, latency;
   long points = 0;
   int ok = 0;
@@ -369,6 +388,8 @@ std::string SummaryJson(const std::string& bag, const std::vector<PairEvaluation
          << ",\n     \"rotation_error_axes_deg\": [" << JsonNumber(p.rotation_error_axes_deg.x())
          << ", " << JsonNumber(p.rotation_error_axes_deg.y()) << ", "
          << JsonNumber(p.rotation_error_axes_deg.z()) << "]"
+         << ",\n     \"far_0_5_to_2_km\": {\"true_length\": " << BandFiguresJson(p.far_true_length)
+         << ", \"odometry_length\": " << BandFiguresJson(p.far_odometry_length) << "}"
          << ",\n     \"depth_bands\": [";
     for (size_t b = 0; b < p.depth.bands.size(); ++b) {
       const DepthComparison::Band& odometry = p.depth.bands[b];
@@ -412,6 +433,10 @@ std::string SummaryJson(const std::string& bag, const std::vector<PairEvaluation
     prior_rotation.push_back(p.prior_rotation_error_deg);
     prior_direction.push_back(p.prior_direction_error_deg);
     if (p.depth.compared) depth_median.push_back(p.depth.median_abs_relative);
+    if (p.far_true_length.count > 0) {
+      far_median.push_back(p.far_true_length.median_abs_relative);
+      far_bias.push_back(p.far_true_length.bias_relative);
+    }
     latency.push_back(p.latency_s);
     points += p.points;
   }
@@ -422,6 +447,8 @@ std::string SummaryJson(const std::string& bag, const std::vector<PairEvaluation
        << ",\n  \"prior_rotation_error_deg_median\": " << JsonNumber(Median(prior_rotation))
        << ",\n  \"prior_direction_error_deg_median\": " << JsonNumber(Median(prior_direction))
        << ",\n  \"range_error_median_relative\": " << JsonNumber(Median(depth_median))
+       << ",\n  \"far_0_5_to_2_km_median_abs_relative\": " << JsonNumber(Median(far_median))
+       << ",\n  \"far_0_5_to_2_km_bias_relative\": " << JsonNumber(Median(far_bias))
        << ",\n  \"latency_s_median\": " << JsonNumber(Median(latency))
        << ",\n  \"rectified_dcb\": " << JsonNumber(scdqem.pairs ? scdqem.dcb : NAN)
        << ",\n  \"rectified_sdc\": " << JsonNumber(scdqem.pairs ? scdqem.sdc : NAN)

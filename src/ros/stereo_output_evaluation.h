@@ -107,6 +107,8 @@ struct PairEvaluation {
   double rectified_frame_disparity_error_px = NAN;
   DepthComparison depth;             // with the odometry's baseline length, as published
   DepthComparison depth_true_length; // the cloud rescaled to the true length: the image-based error
+  // 0.5-2 km (kFarBandMinM..kFarBandMaxM), with the true length and with the odometry's.
+  DepthBandFigures far_true_length, far_odometry_length;
   PairScore scdqem;  // of the published rectified pair (no ground truth: DCB/SDC inputs only)
 };
 

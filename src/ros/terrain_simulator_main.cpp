@@ -133,8 +133,7 @@ int main(int argc, char** argv) {
     rosbag::Bag& bag = writer.bag();
     const ros::Time first(frames.front().time_s);
     writer.WriteCameraMount(first, base_from_camera);
-    std::mt19937_64 gyro_random(seed * 7919u + 17u);
-    std::normal_distribution<double> gyro_noise(0.0, 1.0);
+    const std::vector<wbs::GyroReading> gyro = wbs::SimulateGyro(dense, scenario.odometry, seed);
     for (size_t i = 0; i < dense.size(); ++i) {
       const ros::Time stamp(dense[i].time_s);
       const double speed = i > 0 ? (dense[i].distance_m - dense[i - 1].distance_m) /
@@ -143,21 +142,16 @@ int main(int argc, char** argv) {
       writer.WriteOdometry(stamp, odometry[i].world_from_base(), speed,
                            scenario.odometry.noise_xy_m,
                            scenario.odometry.noise_yaw_deg * M_PI / 180);
-      // The gyro: the true yaw rate over the step to the next pose (the rover stays level), with
-      // a constant bias and white rate noise of density ARW (per sample ARW / sqrt(dt)).
-      if (i + 1 < dense.size()) {
-        const double dt = dense[i + 1].time_s - dense[i].time_s;
-        const double degree = M_PI / 180.0;
-        const double noise = scenario.odometry.gyro_noise_deg_per_sqrt_s * degree / std::sqrt(dt);
+      if (i < gyro.size()) {
+        const wbs::GyroReading& reading = gyro[i];
         sensor_msgs::Imu imu;
         imu.header.stamp = stamp;
         imu.header.frame_id = writer.frames().base;
         imu.orientation_covariance[0] = -1;  // no orientation estimate
-        imu.angular_velocity.x = noise * gyro_noise(gyro_random);
-        imu.angular_velocity.y = noise * gyro_noise(gyro_random);
-        imu.angular_velocity.z = std::remainder(dense[i + 1].yaw_rad - dense[i].yaw_rad, 2 * M_PI) / dt +
-                                 scenario.odometry.gyro_bias_deg_per_s * degree + noise * gyro_noise(gyro_random);
-        for (int k : {0, 4, 8}) imu.angular_velocity_covariance[k] = noise * noise;
+        imu.angular_velocity.x = reading.angular_velocity.x();
+        imu.angular_velocity.y = reading.angular_velocity.y();
+        imu.angular_velocity.z = reading.angular_velocity.z();
+        for (int k : {0, 4, 8}) imu.angular_velocity_covariance[k] = reading.noise_rad_per_s * reading.noise_rad_per_s;
         imu.linear_acceleration_covariance[0] = -1;  // no accelerometer
         bag.write("/imu", stamp, imu);
       }

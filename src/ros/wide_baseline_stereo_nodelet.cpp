@@ -28,6 +28,25 @@ std::vector<OptionField> ReconfigurableFields(PairPipelineOptions* pipeline, Fra
   return fields;
 }
 
+// The refined yaw's sigma (rectified y axis), deg; NaN without a valid covariance.
+double AchievedYawStdDeg(const PairResult& result) {
+  return std::sqrt(result.uncertainty.motion_covariance(1, 1)) * 180.0 / M_PI;
+}
+
+// Median of the finite sigma_d, px; NaN where there are none (OpenCV's matchers).
+double MedianDisparityStdPx(const cv::Mat& sigma) {
+  std::vector<float> values;
+  if (sigma.type() != CV_32F) return NAN;
+  for (int row = 0; row < sigma.rows; row += 4) {
+    const float* line = sigma.ptr<float>(row);
+    for (int column = 0; column < sigma.cols; column += 4)
+      if (std::isfinite(line[column])) values.push_back(line[column]);
+  }
+  if (values.empty()) return NAN;
+  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+  return values[values.size() / 2];
+}
+
 }  // namespace
 
 WideBaselineStereoNodelet::~WideBaselineStereoNodelet() {
@@ -231,13 +250,12 @@ void WideBaselineStereoNodelet::OnImu(const sensor_msgs::ImuConstPtr& imu) {
 
 void WideBaselineStereoNodelet::ApplyGyroPrior(PairJob* job) {
   if (!gyro_options_.enabled) return;
-  Eigen::Matrix3d R_imu0_imu1;
-  std::string problem, imu_frame;
+  std::string imu_frame;
   {
     std::lock_guard<std::mutex> lock(gyro_mutex_);
-    problem = gyro_.Integrate(job->earlier.stamp_s, job->later.stamp_s, &R_imu0_imu1);
     imu_frame = imu_frame_;
   }
+  std::string problem = imu_frame.empty() ? "no imu sample received yet" : "";
   Eigen::Matrix3d R_camera_imu;
   if (problem.empty()) {
     try {
@@ -250,15 +268,17 @@ void WideBaselineStereoNodelet::ApplyGyroPrior(PairJob* job) {
                 exception.what();
     }
   }
+  if (problem.empty()) {
+    std::lock_guard<std::mutex> lock(gyro_mutex_);
+    problem = gyro_.PairPrior(job->earlier.stamp_s, job->later.stamp_s, job->earlier.T_odom_camera.linear(),
+                              R_camera_imu, &job->prior, &job->gyro_sigma_deg);
+  }
   if (!problem.empty()) {
     job->gyro_problem = problem;
     Reject("imu_prior", "pair ending at " + std::to_string(job->later.stamp_s) + " s: " + problem +
                             ": odometry's rotation is the prior");
     return;
   }
-  // Only the rotation: odometry still gives the baseline, and its direction in camera 0.
-  job->prior.linear() = R_camera_imu * R_imu0_imu1 * R_camera_imu.transpose();
-  job->gyro_sigma_deg = gyro_options_.RotationSigmaDeg(job->later.stamp_s - job->earlier.stamp_s);
   job->options.motion.bundle.prior_rotation_sigma_deg = job->gyro_sigma_deg;
 }
 
@@ -436,15 +456,29 @@ void WideBaselineStereoNodelet::BufferFrame(WaitingFrame waiting, bool retried) 
       Reject("camera_changed", at + "the image size or calibration changed to " + std::to_string(camera.width) +
                                    "x" + std::to_string(camera.height) + ": frame buffer cleared");
     }
-    buffer_ = std::make_unique<FrameBuffer>(buffer_options_, camera);
+    buffer_ = std::make_unique<FrameBuffer>(buffer_options_, camera, pipeline_.triangulation.baseline_std_fraction);
     buffered_camera_ = camera;
+  }
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    for (const auto& [yaw_std_deg, disparity_std_px] : achieved_accuracy_)
+      buffer_->RecordPairAccuracy(yaw_std_deg, disparity_std_px);
+    achieved_accuracy_.clear();
   }
   const PairDecision decision = buffer_->Add(frame);
   {
     std::lock_guard<std::mutex> lock(stats_mutex_);
     ++decisions_[decision.reason_key];
     last_reason_["buffer " + decision.reason_key] = decision.reason;
+    policy_required_baseline_m_ = buffer_->RequiredBaselineNowM();
+    policy_yaw_std_deg_ = buffer_->YawStdDeg();
+    policy_disparity_std_px_ = buffer_->DisparityStdPx();
+    if (decision.formed) {
+      policy_predicted_fraction_ = decision.predicted_range_std_fraction;
+      policy_note_ = decision.policy_note;
+    }
   }
+  if (decision.target_unreachable) Reject("policy_target_unreachable", at + decision.policy_note);
   if (decision.reason_key == "duplicate_stamp" || decision.reason_key == "time_backwards" ||
       decision.reason_key == "bad_pose") {
     Reject(decision.reason_key, at + decision.reason);
@@ -694,6 +728,8 @@ void WideBaselineStereoNodelet::Publish(const PairJob& job, const PairResult& re
     if (std::isfinite(job.gyro_sigma_deg)) ++pairs_with_gyro_;
     latencies_s_.push_back(motion.latency_s);
     if (latencies_s_.size() > 200) latencies_s_.pop_front();
+    if (result.ok) achieved_accuracy_.emplace_back(AchievedYawStdDeg(result), MedianDisparityStdPx(result.disparity.sigma));
+    while (achieved_accuracy_.size() > 20) achieved_accuracy_.pop_front();
     if (rectified && result.failed_stage != "disparity") {
       last_kernel_ = result.disparity.kernel;
       last_searched_fraction_ = result.disparity.searched_fraction;
@@ -727,6 +763,14 @@ void WideBaselineStereoNodelet::Diagnose(diagnostic_updater::DiagnosticStatusWra
     status.add("pairs with the gyro prior", pairs_with_gyro_);
   }
   status.add("frames buffered", buffer_ ? static_cast<long>(buffer_->size()) : 0L);
+  if (buffer_options_.policy == "accuracy" && std::isfinite(policy_required_baseline_m_)) {
+    status.add("policy baseline required m", policy_required_baseline_m_);
+    status.add("policy yaw std deg", policy_yaw_std_deg_);
+    status.add("policy disparity std px", policy_disparity_std_px_);
+    if (std::isfinite(policy_predicted_fraction_))
+      status.add("policy predicted range std fraction last pair", policy_predicted_fraction_);
+    status.add("policy note last pair", policy_note_.empty() ? "target met" : policy_note_);
+  }
   status.add("frames waiting for odometry", static_cast<long>(waiting_for_odometry_.size()));
   status.add("frames waiting for camera_info", static_cast<long>(waiting_for_camera_info_.size()));
   status.add("resident MiB", ResidentMiB());

@@ -1,25 +1,32 @@
-// range_benchmark [--pairs 20] [--config-dir config] [--scenarios desert_ridge_5m,...]
-//                 [--modes refined,opencv,truth] [--heading-sign 1] [--json OUT.json]
-//                 [--scale-std-percent S] [--sigma-model full|matching]
-//                 [--motion-only] [--<section>.<key> VALUE ...]   (any key of
-//                 config/wide_baseline_stereo.yaml)
-// The whole wide-baseline chain on simulated pairs against the simulator's exact depth:
-// odometry prior (3 % scale, 1 deg heading drift over the pair) -> motion -> rectification ->
-// dense disparity -> triangulation, each pair rendered once and run through every mode:
-//   refined        the product (sparse, then dense motion refinement)
-//   sparse         the sparse refinement alone (dense_refinement.enabled false)
-//   refined_truth  the product's refinement started at the true motion (convergence test)
-//   opencv         SIFT (4000, ratio 0.8) + findEssentialMat (RANSAC, 1 px) + recoverPose
-//   truth, prior   the true or the odometry motion, not refined (the matcher alone / no refinement)
+// range_benchmark [--pairs 20] [--first-seed 1] [--config-dir config]
+//                 [--scenarios desert_ridge_5m,...] [--modes refined,opencv,truth]
+//                 [--imu none|mems|tactical|navigation] [--heading-sign 1] [--json OUT.json]
+//                 [--scale-std-percent S] [--sigma-model full|matching] [--motion-only]
+//                 [--<section>.<key> VALUE ...]   (any key of config/wide_baseline_stereo.yaml)
+// The product's chain, ProcessPair itself, on simulated pairs against the simulator's exact
+// depth. Each pair is what terrain_simulator writes into a bag for the nodelet: the scenario's
+// odometry model (scale error, heading drift, noise) and seed, the frames rendered with the
+// bag's frame seeds, and with --imu the scenario's gyro of that grade, Earth's rotation in it,
+// integrated and taken out as the nodelet does (GyroHistory::PairPrior). Seed N here is the bag
+// of `terrain_simulator --seed N`. Each pair runs through every mode:
+//   refined        the product: ProcessPair (sparse, then dense motion refinement)
+//   sparse         ProcessPair with dense_refinement.enabled false
+//   refined_truth  ProcessPair started at the true rotation (convergence test)
+//   opencv         SIFT (4000, ratio 0.8) + findEssentialMat (RANSAC, 1 px) + recoverPose, then
+//                  ProcessPair's stages after the motion (ProcessPairWithMotion)
+//   truth, prior   the true or the odometry (or gyro) motion, not refined, then the same stages
 // For each distance band it reports the median |dZ|/Z, the signed bias (median dZ/Z) and the
 // RMS, twice: (a) with the baseline length from odometry, (b) with the true length, which leaves
 // the image-based error alone; and how well sigma_Z covers each (the fractions within 1, 2 and
 // 3 sigma, beyond 5 sigma, the RMS of dZ / sigma), with how sigma_Z splits among its matching,
-// motion and baseline terms. The rotation error is split on the rectified frame's axes (y is
-// the yaw that shifts every disparity). Also the stage times, and the disparity's sub-pixel
-// quality against the true disparity (RMS, error / sigma_d, fractional parts).
+// motion and baseline terms; and the same for 0.5-2 km. The rotation error is split on the
+// rectified frame's axes (y is the yaw that shifts every disparity), with its distribution over
+// the pairs and the yaw error against the yaw sigma the pair stated. The JSON holds these per
+// mode and one row per pair ("rows"), so that two runs compare pair by pair.
 #include "wide_baseline_stereo/simulation/terrain_simulator.h"
 #include "wide_baseline_stereo/statistics.h"
+#include "wide_baseline_stereo/stereo/frame_buffer.h"
+#include "wide_baseline_stereo/stereo/gyro_prior.h"
 #include "wide_baseline_stereo/stereo/pair_pipeline.h"
 
 #include <algorithm>
@@ -41,13 +48,21 @@ namespace {
 struct Scenario {
   std::string name, file;
   int first, second;
+  // With an overlay (config/): its buffer section's policy picks the pair among `frames` frames
+  // as the nodelet's FrameBuffer does (first, second unused), and its pipeline keys apply.
+  std::string overlay = "";
+  int frames = 0;
 };
 
 const std::vector<Scenario>& Scenarios() {
   static const std::vector<Scenario> all = {{"desert_ridge_5m", "desert_ridge", 0, 2},
                                             {"desert_ridge_2.5m", "desert_ridge", 0, 1},
                                             {"crater", "crater", 0, 5},
-                                            {"mars_yard_1m", "mars_yard", 0, 5}};
+                                            {"mars_yard_1m", "mars_yard", 0, 5},
+                                            {"desert_ridge_10m", "desert_ridge", 0, 4},
+                                            {"desert_ridge_20m", "desert_ridge", 0, 8},
+                                            {"desert_ridge_30m", "desert_ridge", 0, 12},
+                                            {"desert_ridge_far", "desert_ridge", 0, 0, "far_terrain.yaml", 19}};
   return all;
 }
 
@@ -137,432 +152,668 @@ void AddDisparityQuality(const wbs::Rectification& rectification,
   }
 }
 
-}  // namespace
+// One mode's pooled figures, and the stated yaw sigma beside the yaw error, per pair.
+struct ModeRecord {
+  ModeStats stats;
+  std::vector<double> yaw_over_sigma;  // |yaw error| / stated yaw sigma
+  // The bundle's far correspondences against the truth, per pair: the fitted yaw term (deg)
+  // and the vertical MAD (px).
+  std::vector<double> correspondence_yaw_deg, correspondence_mad_vertical_px, correspondence_mad_horizontal_px;
+  // The baseline policy's pairs: the baseline it picked, the sigma_Z / Z it predicted at its
+  // target distance, and the RMS of dZ / Z measured within 25 % of that distance (true length).
+  std::vector<double> policy_baseline_m, policy_predicted, policy_measured_rms;
+  double target_distance_m = NAN;
+};
 
-int main(int argc, char** argv) {
-  const wbs::CommandLine line = wbs::ParseCommandLine(argc, argv, {"motion_only"});
+struct BenchmarkOptions {
+  int pairs = 20, first_seed = 1;
+  double heading_sign = 1.0;
+  // > 0: the odometry's scale error drawn per pair from N(0, this %), what a stated sigma_B
+  // (triangulation.baseline_std_fraction) promises; 0: the scenario's drift_percent.
+  double scale_std_percent = 0.0;
+  std::string sigma_model = "full";  // full | matching (sigma_Z from sigma_d alone)
+  std::string imu = "none";          // none | a simulator gyro grade
+  bool motion_only = false;
+  std::string config = "config";
+  std::vector<std::string> modes, scenarios;
+};
+
+// A pair as the nodelet gets it from a simulator bag, and its truth.
+struct SimulatedPair {
+  wbs::RenderedFrame frame0, frame1;
+  wbs::PinholeCamera camera;
+  std::vector<double> distortion;
+  Eigen::Isometry3d truth = Eigen::Isometry3d::Identity(), prior = Eigen::Isometry3d::Identity();
+  double gyro_sigma_deg = NAN;  // --imu: the prior's rotation is the gyro's, with this sigma
+  std::string gyro_problem;
+  int first = 0, second = 0;    // the frames paired
+  // With a policy overlay: the sigma_Z / Z at the target distance it predicted for the pair.
+  double predicted_range_std_fraction = NAN, target_distance_m = NAN;
+  std::string policy_note;
+};
+
+// The frames the overlay's baseline policy pairs first, fed as the nodelet feeds its FrameBuffer.
+std::string PolicyPair(const Scenario& entry, const BenchmarkOptions& options, const wbs::PinholeCamera& camera,
+                       const std::vector<wbs::RoverPose>& frames, const std::vector<Eigen::Isometry3d>& T_odom_cameras,
+                       double baseline_std_fraction, SimulatedPair* pair) {
+  wbs::FrameBufferOptions buffer;
+  for (const std::string& file : {options.config + "/wide_baseline_stereo.yaml", options.config + "/" + entry.overlay}) {
+    const std::string error = wbs::LoadYamlSections(file, {{"buffer", buffer.Fields()}});
+    if (!error.empty()) return error;
+  }
+  if (!buffer.Check().empty()) return entry.overlay + ": buffer." + buffer.Check();
+  wbs::FrameBuffer frame_buffer(buffer, camera, baseline_std_fraction);
+  for (size_t i = 0; i < frames.size(); ++i) {
+    wbs::BufferedFrame frame;
+    frame.stamp_s = frames[i].time_s;
+    frame.T_odom_camera = T_odom_cameras[i];
+    const wbs::PairDecision decision = frame_buffer.Add(frame);
+    if (!decision.formed) continue;
+    for (size_t k = 0; k < frames.size(); ++k)
+      if (frames[k].time_s == decision.earlier.stamp_s) pair->first = static_cast<int>(k);
+    pair->second = static_cast<int>(i);
+    pair->predicted_range_std_fraction = decision.predicted_range_std_fraction;
+    pair->target_distance_m = buffer.target_distance_m;
+    pair->policy_note = decision.policy_note;
+    return "";
+  }
+  return "the policy formed no pair in " + std::to_string(frames.size()) + " frames";
+}
+
+std::string SimulatePair(const Scenario& entry, const BenchmarkOptions& options, int seed,
+                         double baseline_std_fraction, SimulatedPair* pair) {
+  wbs::ScenarioOptions scenario;
+  std::string error = scenario.LoadYaml(options.config + "/scenarios/" + entry.file + ".yaml");
+  if (!error.empty()) return error;
+  scenario.terrain.seed = seed;
+  if (scenario.path.frames <= entry.second) scenario.path.frames = entry.second + 1;
+  if (entry.frames > 0) scenario.path.frames = entry.frames;
+  if (options.scale_std_percent > 0) {
+    std::mt19937_64 random(4000 + seed);
+    scenario.odometry.drift_percent = options.scale_std_percent * std::normal_distribution<double>(0.0, 1.0)(random);
+  }
+  scenario.odometry.heading_drift_deg_per_m *= options.heading_sign;
+  if (options.imu != "none") scenario.odometry.gyro_grade = options.imu;
+  error = scenario.Check();
+  if (!error.empty()) return error;
+  const uint64_t world_seed = static_cast<uint64_t>(scenario.terrain.seed);
+  // As terrain_simulator builds the bag: the world, the frames, the odometry and the gyro.
+  const wbs::TerrainWorld world(scenario.terrain, wbs::PathPolyline(scenario.path, 0.5));
+  const auto frames = wbs::FramePoses(scenario.path, world);
+  const auto dense = wbs::DensePoses(scenario.path, world, scenario.odometry.rate_hz);
+  const auto odometry = wbs::SimulateOdometry(dense, scenario.odometry, world_seed);
+  auto odometry_at = [&](double time) -> const wbs::RoverPose* {
+    for (size_t i = 0; i < dense.size(); ++i)
+      if (std::abs(dense[i].time_s - time) < 1e-9) return &odometry[i];
+    return nullptr;
+  };
+  const Eigen::Isometry3d base_from_camera = wbs::BaseFromCamera(scenario.camera);
+  std::vector<Eigen::Isometry3d> T_odom_cameras;
+  for (const wbs::RoverPose& frame : frames) {
+    const wbs::RoverPose* at = odometry_at(frame.time_s);
+    if (!at) return "no odometry pose at a frame's time";
+    T_odom_cameras.push_back(at->world_from_base() * base_from_camera);
+  }
+  const Eigen::Matrix3d K = scenario.camera.K();
+  pair->camera = {K(0, 0), K(1, 1), K(0, 2), K(1, 2), scenario.camera.width, scenario.camera.height};
+  pair->first = entry.first;
+  pair->second = entry.second;
+  if (!entry.overlay.empty()) {
+    error = PolicyPair(entry, options, pair->camera, frames, T_odom_cameras, baseline_std_fraction, pair);
+    if (!error.empty()) return error;
+  }
+  const int first = pair->first, second = pair->second;
+  const Eigen::Isometry3d w0 = frames[first].world_from_base() * base_from_camera;
+  const Eigen::Isometry3d w1 = frames[second].world_from_base() * base_from_camera;
+  const Eigen::Isometry3d& T_odom_cam0 = T_odom_cameras[first];
+  pair->truth = w0.inverse() * w1;
+  pair->prior = T_odom_cam0.inverse() * T_odom_cameras[second];
+  pair->frame0 = wbs::RenderFrame(world, scenario.camera, w0, world_seed * 100003u + first);
+  pair->frame1 = wbs::RenderFrame(world, scenario.camera, w1, world_seed * 100003u + second);
+  pair->distortion = {scenario.camera.k1, scenario.camera.k2, 0.0, 0.0, 0.0};
+  if (options.imu != "none") {
+    // The nodelet's gyro options for this grade, at the scenario's latitude; the IMU is base_link.
+    wbs::GyroOptions gyro;
+    gyro.enabled = true;
+    gyro.noise_deg_per_sqrt_s = scenario.odometry.GyroNoiseDegPerSqrtS();
+    gyro.bias_deg_per_s = scenario.odometry.GyroBiasDegPerS();
+    gyro.planet_rate_deg_per_h = scenario.odometry.planet_rate_deg_per_h;
+    gyro.latitude_deg = scenario.odometry.latitude_deg;
+    gyro.history_s = 1e6;
+    wbs::GyroHistory history(gyro);
+    for (const wbs::GyroReading& reading : wbs::SimulateGyro(dense, scenario.odometry, world_seed)) {
+      wbs::GyroSample sample;
+      sample.stamp_s = reading.time_s;
+      sample.angular_velocity = reading.angular_velocity;
+      history.Add(sample);
+    }
+    pair->gyro_problem = history.PairPrior(frames[first].time_s, frames[second].time_s,
+                                           T_odom_cam0.linear(), base_from_camera.linear().transpose(),
+                                           &pair->prior, &pair->gyro_sigma_deg);
+  }
+  return "";
+}
+
+// A motion that is not refined (truth, prior, OpenCV): no covariance, so sigma_Z is the matcher's.
+wbs::MotionResult FixedMotion(const Eigen::Isometry3d& T_cam0_cam1) {
+  wbs::MotionResult motion;
+  motion.ok = true;
+  motion.T_cam0_cam1 = T_cam0_cam1;
+  motion.covariance.setZero();
+  return motion;
+}
+
+// The mode's PairResult: ProcessPair itself where the motion is refined.
+wbs::PairResult RunMode(const std::string& mode, const SimulatedPair& pair, wbs::PairPipelineOptions pipeline,
+                        wbs::PairStages stages, double* seconds_motion) {
+  const auto start = std::chrono::steady_clock::now();
+  *seconds_motion = NAN;
+  if (std::isfinite(pair.gyro_sigma_deg)) pipeline.motion.bundle.prior_rotation_sigma_deg = pair.gyro_sigma_deg;
+  const double length = pair.prior.translation().norm();
+  if (mode == "refined" || mode == "sparse" || mode == "refined_truth") {
+    if (mode == "sparse") pipeline.motion.dense_refinement.enabled = false;
+    Eigen::Isometry3d from = pair.prior;
+    if (mode == "refined_truth") {
+      from.linear() = pair.truth.linear();
+      from.translation() = pair.truth.translation().normalized() * length;
+    }
+    wbs::PairResult result =
+        wbs::ProcessPair(pair.frame0.mono, pair.frame1.mono, pair.camera, pair.distortion, from, pipeline, stages);
+    *seconds_motion = result.seconds_motion;
+    return result;
+  }
+  Eigen::Isometry3d T = pair.prior;
+  if (mode == "opencv") {
+    if (!wbs::OpenCvTwoViewMotion(pair.frame0.mono, pair.frame1.mono, pair.camera, &T)) {
+      wbs::PairResult failed;
+      failed.failed_stage = "motion";
+      failed.failure = "OpenCV found no motion";
+      return failed;
+    }
+    T.translation() *= length;  // the length from odometry
+    *seconds_motion = SecondsSince(start);
+  } else if (mode == "truth") {
+    T.linear() = pair.truth.linear();
+    T.translation() = pair.truth.translation().normalized() * length;
+  }
+  return wbs::ProcessPairWithMotion(pair.frame0.mono, pair.frame1.mono, pair.camera, pair.distortion, FixedMotion(T),
+                                    pipeline, stages);
+}
+
+std::string BandJson(const wbs::DepthBandFigures& band) {
+  std::ostringstream out;
+  out << "{\"points\": " << band.count << ", \"median_abs_relative\": " << wbs::JsonNumber(band.median_abs_relative)
+      << ", \"bias_relative\": " << wbs::JsonNumber(band.bias_relative)
+      << ", \"within_1_sigma\": " << wbs::JsonNumber(band.within_1_sigma)
+      << ", \"within_3_sigma\": " << wbs::JsonNumber(band.within_3_sigma)
+      << ", \"beyond_5_sigma\": " << wbs::JsonNumber(band.beyond_5_sigma) << "}";
+  return out.str();
+}
+
+// The correspondences that fed the bundle against the simulator's exact ones: image 0's pixel,
+// its true depth, and where the true motion puts it in image 1. The vertical error is fitted
+// with the rotations' signatures (centred px x, y; f): pitch f + y^2/f, roll x, yaw x y / f,
+// and a vertical scale y; the yaw term is what a matching bias costs in yaw.
+struct CorrespondenceErrors {
+  int count = 0;
+  double mad_horizontal_px = NAN, mad_vertical_px = NAN, yaw_term_deg = NAN, yaw_term_std_deg = NAN;
+};
+CorrespondenceErrors MeasureCorrespondences(const std::vector<wbs::Match>& matches, const SimulatedPair& pair,
+                                            double min_depth_m) {
+  const wbs::PinholeCamera& camera = pair.camera;
+  std::vector<double> horizontal, vertical;
+  std::vector<Eigen::Vector4d> rows;
+  const Eigen::Isometry3d T_cam1_cam0 = pair.truth.inverse();
+  for (const wbs::Match& match : matches) {
+    const double depth = wbs::SampleTruthDepth(pair.frame0.depth, match.position0.x, match.position0.y);
+    if (!(depth >= min_depth_m)) continue;
+    const Eigen::Vector3d in0(depth * (match.position0.x - camera.cx) / camera.fx,
+                              depth * (match.position0.y - camera.cy) / camera.fy, depth);
+    const Eigen::Vector3d in1 = T_cam1_cam0 * in0;
+    if (!(in1.z() > 0)) continue;
+    const double u1 = camera.fx * in1.x() / in1.z() + camera.cx, v1 = camera.fy * in1.y() / in1.z() + camera.cy;
+    horizontal.push_back(match.position1.x - u1);
+    vertical.push_back(match.position1.y - v1);
+    const double x = u1 - camera.cx, y = v1 - camera.cy, f = camera.fy;
+    rows.emplace_back(f + y * y / f, x, x * y / f, y);
+  }
+  CorrespondenceErrors errors;
+  errors.count = static_cast<int>(vertical.size());
+  if (errors.count < 10) return errors;
+  auto mad = [](std::vector<double> values) {
+    const double centre = Median(values);
+    for (double& v : values) v = std::abs(v - centre);
+    return Median(values);
+  };
+  errors.mad_horizontal_px = mad(horizontal);
+  errors.mad_vertical_px = mad(vertical);
+  Eigen::MatrixXd A(errors.count, 4);
+  Eigen::VectorXd b(errors.count);
+  for (int i = 0; i < errors.count; ++i) {
+    A.row(i) = rows[i].transpose();
+    b(i) = vertical[i];
+  }
+  const Eigen::Matrix4d normal = A.transpose() * A;
+  const Eigen::Vector4d solution = normal.ldlt().solve(A.transpose() * b);
+  const double residual_variance = (A * solution - b).squaredNorm() / std::max(1, errors.count - 4);
+  errors.yaw_term_deg = solution(2) * 180 / M_PI;
+  errors.yaw_term_std_deg = std::sqrt(residual_variance * normal.inverse()(2, 2)) * 180 / M_PI;
+  return errors;
+}
+
+std::string CorrespondenceJson(const CorrespondenceErrors& errors) {
+  std::ostringstream out;
+  out << "{\"count\": " << errors.count << ", \"mad_horizontal_px\": " << wbs::JsonNumber(errors.mad_horizontal_px)
+      << ", \"mad_vertical_px\": " << wbs::JsonNumber(errors.mad_vertical_px)
+      << ", \"yaw_term_deg\": " << wbs::JsonNumber(errors.yaw_term_deg)
+      << ", \"yaw_term_std_deg\": " << wbs::JsonNumber(errors.yaw_term_std_deg) << "}";
+  return out.str();
+}
+
+constexpr double kFarCorrespondenceM = 300;  // correspondences beyond this are the far ones
+
+constexpr double kFarMin = wbs::kFarBandMinM, kFarMax = wbs::kFarBandMaxM;
+
+// Scores one pair's result against the truth into `record`; returns its JSON row.
+std::string RecordPair(const std::string& scenario, int seed, const std::string& mode, const SimulatedPair& pair,
+                       const wbs::PairResult& result, double seconds_motion, const BenchmarkOptions& options,
+                       const wbs::PairPipelineOptions& pipeline, ModeRecord* record) {
+  ModeStats& stats = record->stats;
+  ++stats.pairs;
+  std::ostringstream row;
+  row << "{\"scenario\": " << wbs::JsonString(scenario) << ", \"seed\": " << seed << ", \"mode\": "
+      << wbs::JsonString(mode) << ", \"ok\": " << (result.ok ? "true" : "false") << ", \"frames\": [" << pair.first
+      << ", " << pair.second << "], \"true_baseline_m\": " << wbs::JsonNumber(pair.truth.translation().norm());
+  if (std::isfinite(pair.predicted_range_std_fraction)) {
+    // What the policy promised at its target distance, beside what the pair measured there
+    // (+-25 %, true length).
+    record->policy_predicted.push_back(pair.predicted_range_std_fraction);
+    record->policy_baseline_m.push_back(pair.truth.translation().norm());
+    row << ", \"policy_predicted_range_std_fraction\": " << wbs::JsonNumber(pair.predicted_range_std_fraction)
+        << ", \"policy_note\": " << wbs::JsonString(pair.policy_note);
+  }
+  if (!result.ok) {
+    std::cerr << scenario << " seed " << seed << " " << mode << ": " << result.failed_stage << ": " << result.failure
+              << "\n";
+    row << ", \"failure\": " << wbs::JsonString(result.failed_stage + ": " + result.failure) << "}";
+    return row.str();
+  }
+  const Eigen::Isometry3d& T = result.motion.T_cam0_cam1;
+  const wbs::MotionDiagnostics& d = result.motion.diagnostics;
+  if (std::isfinite(seconds_motion)) stats.seconds["motion"].push_back(seconds_motion);
+  if (mode == "refined" || mode == "sparse" || mode == "refined_truth") {
+    stats.seconds["sparse_features"].push_back(d.seconds_high_pass + d.seconds_features);
+    stats.seconds["sparse_matching"].push_back(d.seconds_matching);
+    stats.seconds["sparse_ransac_bundle"].push_back(d.seconds_ransac + d.seconds_bundle);
+    stats.seconds["dense_features"].push_back(d.seconds_dense_features);
+    stats.seconds["dense_seed"].push_back(d.seconds_dense_seed);
+    stats.seconds["dense_matching"].push_back(d.seconds_dense_matching);
+    stats.seconds["dense_bundle"].push_back(d.seconds_dense_bundle);
+    stats.seconds["dense_iterations"].push_back(d.dense_iterations);
+    stats.seconds["dense_correspondences"].push_back(d.dense_correspondences);
+    stats.seconds["dense_bundle_inliers"].push_back(d.dense_iterations ? d.bundle_inliers : 0);
+    stats.seconds["sparse_features_found"].push_back(d.matching.features);
+  }
+  // Error axes on the rectified frame of camera 0 (x along the baseline, y the yaw); camera 0's
+  // own axes with --motion-only.
+  const Eigen::Matrix3d frame_from_cam0 = options.motion_only
+                                              ? Eigen::Matrix3d::Identity()
+                                              : Eigen::Matrix3d(result.rectification.T_cam0_left_rectified.rotation().transpose());
+  const Eigen::Vector3d axes = wbs::RotationErrorAxesDeg(T, pair.truth, frame_from_cam0);
+  ++stats.ok;
+  stats.rotation_deg.push_back(wbs::RotationErrorDeg(T, pair.truth));
+  stats.axis_x.push_back(std::abs(axes.x()));
+  stats.axis_y.push_back(axes.y());
+  stats.axis_z.push_back(std::abs(axes.z()));
+  stats.direction_deg.push_back(wbs::DirectionErrorDeg(T, pair.truth));
+  stats.baseline_scale_error.push_back(T.translation().norm() / pair.truth.translation().norm() - 1);
+  row << ", \"rotation_error_deg\": " << wbs::JsonNumber(stats.rotation_deg.back()) << ", \"rotation_error_axes_deg\": ["
+      << wbs::JsonNumber(axes.x()) << ", " << wbs::JsonNumber(axes.y()) << ", " << wbs::JsonNumber(axes.z()) << "]"
+      << ", \"prior_rotation_error_deg\": " << wbs::JsonNumber(wbs::RotationErrorDeg(pair.prior, pair.truth))
+      << ", \"gyro_sigma_deg\": " << wbs::JsonNumber(pair.gyro_sigma_deg)
+      << ", \"direction_error_deg\": " << wbs::JsonNumber(stats.direction_deg.back())
+      << ", \"baseline_scale_error\": " << wbs::JsonNumber(stats.baseline_scale_error.back())
+      << ", \"sparse_features\": " << d.matching.features << ", \"bundle_inliers\": " << d.bundle_inliers
+      << ", \"dense_correspondences\": " << d.dense_correspondences;
+  if (!result.motion.matches.empty()) {
+    const CorrespondenceErrors far = MeasureCorrespondences(result.motion.matches, pair, kFarCorrespondenceM);
+    if (far.count >= 10) {
+      record->correspondence_yaw_deg.push_back(far.yaw_term_deg);
+      record->correspondence_mad_vertical_px.push_back(far.mad_vertical_px);
+      record->correspondence_mad_horizontal_px.push_back(far.mad_horizontal_px);
+    }
+    row << ", \"far_correspondences\": " << CorrespondenceJson(far);
+  }
+  if (options.motion_only) {
+    row << "}";
+    return row.str();
+  }
+  stats.seconds["rectify"].push_back(result.seconds_rectify);
+  stats.seconds["disparity"].push_back(result.seconds_disparity);
+  stats.seconds["triangulate"].push_back(result.seconds_triangulate);
+  stats.seconds["disparity_searched_fraction"].push_back(result.disparity.searched_fraction);
+  wbs::PairUncertainty uncertainty = result.uncertainty;
+  std::vector<wbs::TriangulatedPoint> points = result.points;
+  const wbs::Rectification& rectification = result.rectification;
+  auto triangulate = [&](const wbs::PairUncertainty& with) {
+    return wbs::Triangulate(result.disparity.disparity, result.disparity.sigma, result.left_rect,
+                            rectification.K_rectified, rectification.baseline_m, pipeline.triangulation, with);
+  };
+  if (options.sigma_model == "matching") {
+    uncertainty.baseline_std_m = 0;
+    uncertainty.motion_covariance.setZero();
+    points = triangulate(uncertainty);
+  }
+  // The motion's actual error on RectifiedMotionError's five terms, against its stated sigma.
+  const Eigen::Matrix<double, 5, 1> motion_error = wbs::RectifiedMotionError(rectification, pair.truth);
+  for (int k = 0; k < 5; ++k) {
+    const double variance = uncertainty.motion_covariance(k, k);
+    if (variance > 0) stats.motion_z[k].push_back(motion_error(k) / std::sqrt(variance));
+  }
+  const double yaw_sigma_deg = std::sqrt(uncertainty.motion_covariance(1, 1)) * 180 / M_PI;
+  if (yaw_sigma_deg > 0) record->yaw_over_sigma.push_back(std::abs(axes.y()) / yaw_sigma_deg);
+  // (a) odometry's length and the full sigma; (b) the true length and the image-based sigma.
+  wbs::PairUncertainty image_only = uncertainty;
+  image_only.baseline_std_m = 0;
+  const std::vector<wbs::DepthError> errors =
+      wbs::TruthDepthErrors(points, rectification.T_cam0_left_rectified, pair.camera, pair.frame0.depth);
+  const std::vector<wbs::DepthError> true_errors =
+      wbs::TruthDepthErrors(triangulate(image_only), rectification.T_cam0_left_rectified, pair.camera,
+                            pair.frame0.depth, pair.truth.translation().norm() / T.translation().norm());
+  stats.odometry.insert(stats.odometry.end(), errors.begin(), errors.end());
+  stats.true_length.insert(stats.true_length.end(), true_errors.begin(), true_errors.end());
+  AddTerms(points, rectification, uncertainty, &stats);
+  AddDisparityQuality(rectification, result.disparity, pair.camera,
+                      rectification.swapped ? pair.frame1.depth : pair.frame0.depth, &stats);
+  if (std::isfinite(pair.target_distance_m)) {
+    record->target_distance_m = pair.target_distance_m;
+    double squares = 0;
+    int count = 0;
+    for (const wbs::DepthError& e : true_errors) {
+      if (std::abs(e.truth_m / pair.target_distance_m - 1) > 0.25) continue;
+      squares += std::pow(e.error_m / e.truth_m, 2);
+      ++count;
+    }
+    const double measured = count > 0 ? std::sqrt(squares / count) : NAN;
+    record->policy_measured_rms.push_back(measured);
+    row << ", \"policy_measured_rms_relative\": " << wbs::JsonNumber(measured);
+  }
+  row << ", \"stated_yaw_sigma_deg\": " << wbs::JsonNumber(yaw_sigma_deg) << ", \"points\": " << points.size()
+      << ", \"far_true_length\": " << BandJson(wbs::SummariseDepthBand(true_errors, kFarMin, kFarMax))
+      << ", \"far_odometry_length\": " << BandJson(wbs::SummariseDepthBand(errors, kFarMin, kFarMax)) << ", \"bands\": [";
+  const std::vector<double>& edges = wbs::DepthBandEdges();
+  for (size_t b = 0; b + 1 < edges.size(); ++b) {
+    row << (b ? ", " : "") << "{\"min_m\": " << edges[b] << ", \"max_m\": " << edges[b + 1]
+        << ", \"true_length\": " << BandJson(wbs::SummariseDepthBand(true_errors, edges[b], edges[b + 1]))
+        << ", \"odometry_length\": " << BandJson(wbs::SummariseDepthBand(errors, edges[b], edges[b + 1])) << "}";
+  }
+  row << "], \"seconds\": {\"motion\": " << wbs::JsonNumber(seconds_motion)
+      << ", \"rectify\": " << wbs::JsonNumber(result.seconds_rectify)
+      << ", \"disparity\": " << wbs::JsonNumber(result.seconds_disparity)
+      << ", \"triangulate\": " << wbs::JsonNumber(result.seconds_triangulate) << "}}";
+  return row.str();
+}
+
+double Percentile(std::vector<double> values, double q) {
+  values.erase(std::remove_if(values.begin(), values.end(), [](double v) { return !std::isfinite(v); }), values.end());
+  if (values.empty()) return NAN;
+  std::sort(values.begin(), values.end());
+  return values[static_cast<size_t>(std::lround(q * (values.size() - 1)))];
+}
+
+double Rms(const std::vector<double>& values) {
+  double squares = 0;
+  for (double v : values) squares += v * v;
+  return values.empty() ? NAN : std::sqrt(squares / values.size());
+}
+// The summary of one scenario and mode: printed, and its JSON object.
+std::string SummariseMode(const std::string& mode, ModeRecord& record) {
+  ModeStats& s = record.stats;
+  std::vector<double> abs_yaw;
+  for (double y : s.axis_y) abs_yaw.push_back(std::abs(y));
+  std::printf(
+      "  -- %s: %d/%d pairs; rotation error median %.4f deg, p90 %.4f, max %.4f (axes: x %.4f, y(yaw) %.4f "
+      "[p90 %.4f, signed median %+.4f], z %.4f), direction %.3f deg, baseline-length error median %+.2f %%\n",
+      mode.c_str(), s.ok, s.pairs, Median(s.rotation_deg), Percentile(s.rotation_deg, 0.9),
+      Percentile(s.rotation_deg, 1.0), Median(s.axis_x), Median(abs_yaw), Percentile(abs_yaw, 0.9), Median(s.axis_y),
+      Median(s.axis_z), Median(s.direction_deg), 100 * Median(s.baseline_scale_error));
+  int beyond_3 = 0;
+  for (double r : record.yaw_over_sigma) beyond_3 += r > 3;
+  std::printf(
+      "     motion error / its sigma, RMS over pairs: rotation x %.2f y(yaw) %.2f z %.2f, centre y %.2f z %.2f; "
+      "pairs with |yaw error| > 3 stated sigma: %d of %zu\n",
+      Rms(s.motion_z[0]), Rms(s.motion_z[1]), Rms(s.motion_z[2]), Rms(s.motion_z[3]), Rms(s.motion_z[4]), beyond_3,
+      record.yaw_over_sigma.size());
+  if (!record.correspondence_yaw_deg.empty()) {
+    std::vector<double> abs_yaw_term;
+    for (double y : record.correspondence_yaw_deg) abs_yaw_term.push_back(std::abs(y));
+    std::printf(
+        "     the bundle's correspondences beyond %.0f m against the truth, over %zu pairs: the vertical error's "
+        "fitted yaw term |median| %.4f deg (p90 %.4f, signed median %+.4f), vertical MAD %.4f px, horizontal MAD "
+        "%.4f px\n",
+        kFarCorrespondenceM, abs_yaw_term.size(), Median(abs_yaw_term), Percentile(abs_yaw_term, 0.9),
+        Median(record.correspondence_yaw_deg), Median(record.correspondence_mad_vertical_px),
+        Median(record.correspondence_mad_horizontal_px));
+  }
+  if (!record.policy_predicted.empty()) {
+    std::printf(
+        "     baseline policy: baselines %.1f-%.1f m (median %.1f), predicted sigma_Z/Z at %.0f m median %.2f %%; "
+        "measured RMS of dZ/Z within 25 %% of it (true length) median %.2f %%\n",
+        Percentile(record.policy_baseline_m, 0), Percentile(record.policy_baseline_m, 1), Median(record.policy_baseline_m),
+        record.target_distance_m, 100 * Median(record.policy_predicted), 100 * Median(record.policy_measured_rms));
+  }
+  std::ostringstream json;
+  json << "{\"ok\": " << s.ok << ", \"pairs\": " << s.pairs
+       << ", \"rotation_error_deg\": " << wbs::JsonNumber(Median(s.rotation_deg))
+       << ", \"rotation_error_p90_deg\": " << wbs::JsonNumber(Percentile(s.rotation_deg, 0.9))
+       << ", \"rotation_error_max_deg\": " << wbs::JsonNumber(Percentile(s.rotation_deg, 1.0))
+       << ", \"rotation_error_axes_deg\": [" << wbs::JsonNumber(Median(s.axis_x)) << ", "
+       << wbs::JsonNumber(Median(abs_yaw)) << ", " << wbs::JsonNumber(Median(s.axis_z)) << "]"
+       << ", \"yaw_error_p90_deg\": " << wbs::JsonNumber(Percentile(abs_yaw, 0.9))
+       << ", \"yaw_signed_median_deg\": " << wbs::JsonNumber(Median(s.axis_y))
+       << ", \"yaw_beyond_3_sigma_pairs\": " << beyond_3
+       << ", \"direction_error_deg\": " << wbs::JsonNumber(Median(s.direction_deg))
+       << ", \"far_correspondence_yaw_term_deg_median\": " << wbs::JsonNumber(Median(record.correspondence_yaw_deg))
+       << ", \"far_correspondence_mad_vertical_px_median\": "
+       << wbs::JsonNumber(Median(record.correspondence_mad_vertical_px)) << ", \"motion_z_rms\": [";
+  for (int k = 0; k < 5; ++k) json << (k ? ", " : "") << wbs::JsonNumber(Rms(s.motion_z[k]));
+  json << "]";
+  if (!s.true_length.empty()) {
+    const wbs::DepthBandFigures far = wbs::SummariseDepthBand(s.true_length, kFarMin, kFarMax);
+    const wbs::DepthBandFigures far_odometry = wbs::SummariseDepthBand(s.odometry, kFarMin, kFarMax);
+    std::printf(
+        "     0.5-2 km, all pairs: %d points; true length: median |e| %.2f %%, bias %+.2f %%, within 1/3 sigma "
+        "%.3f / %.3f, beyond 5 sigma %.4f; odometry length: median |e| %.2f %%, bias %+.2f %%\n",
+        far.count, 100 * far.median_abs_relative, 100 * far.bias_relative, far.within_1_sigma, far.within_3_sigma,
+        far.beyond_5_sigma, 100 * far_odometry.median_abs_relative, 100 * far_odometry.bias_relative);
+    json << ", \"far_true_length\": " << BandJson(far) << ", \"far_odometry_length\": " << BandJson(far_odometry);
+  }
+  std::printf("     %-11s %8s | %-52s | %-52s | %s\n", "band m", "points",
+              "odometry length, full sigma: med|e| bias RMS m", "true length, image sigma",
+              "sigma_Z / Z median: matching motion baseline");
+  std::printf("     %-11s %8s | %7s %7s %8s %5s %5s %5s %5s %5s | %7s %7s %8s %5s %5s %5s %5s %5s |\n", "", "",
+              "med|e|", "bias", "RMS m", "1s", "2s", "3s", ">5s", "zRMS", "med|e|", "bias", "RMS m", "1s", "2s", "3s",
+              ">5s", "zRMS");
+  json << ", \"bands\": [";
+  const wbs::DepthComparison odometry = wbs::SummariseDepthErrors(s.odometry);
+  const wbs::DepthComparison image = wbs::SummariseDepthErrors(s.true_length);
+  auto band_json = [](const wbs::DepthComparison::Band& band) {
+    std::ostringstream out;
+    out << "{\"median_abs_relative\": " << wbs::JsonNumber(band.median_abs_relative)
+        << ", \"bias_relative\": " << wbs::JsonNumber(band.median_relative)
+        << ", \"rms_m\": " << wbs::JsonNumber(band.rms_m)
+        << ", \"within_1_sigma\": " << wbs::JsonNumber(band.within_1_sigma)
+        << ", \"within_2_sigma\": " << wbs::JsonNumber(band.within_2_sigma)
+        << ", \"within_3_sigma\": " << wbs::JsonNumber(band.within_3_sigma)
+        << ", \"beyond_5_sigma\": " << wbs::JsonNumber(band.beyond_5_sigma)
+        << ", \"z_rms\": " << wbs::JsonNumber(band.z_rms) << "}";
+    return out.str();
+  };
+  bool first_band = true;
+  for (size_t b = 0; b < odometry.bands.size() && b < image.bands.size(); ++b) {
+    const wbs::DepthComparison::Band& o = odometry.bands[b];
+    const wbs::DepthComparison::Band& t = image.bands[b];
+    if (o.count < 200) continue;
+    const BandTerms& terms = s.terms[b];
+    std::printf(
+        "     %4.0f-%-6.0f %8d | %6.2f%% %+6.2f%% %8.2f %5.3f %5.3f %5.3f %5.3f %5.2f | %6.2f%% %+6.2f%% "
+        "%8.2f %5.3f %5.3f %5.3f %5.3f %5.2f | %.3f%% %.3f%% %.3f%%\n",
+        o.min_depth_m, o.max_depth_m, o.count, 100 * o.median_abs_relative, 100 * o.median_relative, o.rms_m,
+        o.within_1_sigma, o.within_2_sigma, o.within_3_sigma, o.beyond_5_sigma, o.z_rms, 100 * t.median_abs_relative,
+        100 * t.median_relative, t.rms_m, t.within_1_sigma, t.within_2_sigma, t.within_3_sigma, t.beyond_5_sigma,
+        t.z_rms, 100 * Median(terms.matching), 100 * Median(terms.motion), 100 * Median(terms.baseline));
+    json << (first_band ? "" : ", ") << "{\"min_m\": " << o.min_depth_m << ", \"max_m\": " << o.max_depth_m
+         << ", \"points\": " << o.count << ", \"odometry_length\": " << band_json(o)
+         << ", \"true_length\": " << band_json(t) << ", \"sigma_fraction_of_z_median\": {\"matching\": "
+         << wbs::JsonNumber(Median(terms.matching)) << ", \"motion\": " << wbs::JsonNumber(Median(terms.motion))
+         << ", \"baseline\": " << wbs::JsonNumber(Median(terms.baseline)) << "}}";
+    first_band = false;
+  }
+  json << "], \"seconds_median\": {";
+  std::printf("     seconds (median):");
+  bool first_stage = true;
+  for (const auto& [stage, values] : s.seconds) {
+    std::printf(" %s %.3g", stage.c_str(), Median(values));
+    json << (first_stage ? "" : ", ") << wbs::JsonString(stage) << ": " << wbs::JsonNumber(Median(values));
+    first_stage = false;
+  }
+  json << "}}";
+  const long n = std::max(1L, s.disparity_count);
+  std::printf(
+      "\n     disparity vs truth (|e| < 3 px): RMS %.3f px over %ld px, RMS(e / sigma_d) %.2f, over "
+      "|e / sigma_d| <= 5 %.2f (%.1f %% beyond); fractional parts:",
+      std::sqrt(s.disparity_squares / n), s.disparity_count, std::sqrt(s.normalised_squares / n),
+      std::sqrt(s.normalised_inside_squares / std::max(1L, s.normalised_inside)),
+      100.0 * s.normalised_beyond / std::max(1L, s.normalised_inside + s.normalised_beyond));
+  for (long f : s.fractions) std::printf(" %.3f", static_cast<double>(f) / n);
+  std::printf("\n");
+  return json.str();
+}
+
+// "" or what is wrong with the command line; fills `options` and the pipeline's overrides.
+std::string ParseOptions(const wbs::CommandLine& line, BenchmarkOptions* options, wbs::PairPipelineOptions* pipeline) {
+  if (!line.error.empty()) return line.error;
   auto option = [&line](const std::string& key, const std::string& fallback) {
     return line.options.count(key) ? line.options.at(key) : fallback;
   };
-  if (!line.error.empty()) {
-    std::cerr << line.error << "\n";
-    return 2;
+  for (const wbs::OptionField& field :
+       {wbs::OptionField{"pairs", &options->pairs}, wbs::OptionField{"first_seed", &options->first_seed},
+        wbs::OptionField{"heading_sign", &options->heading_sign},
+        wbs::OptionField{"scale_std_percent", &options->scale_std_percent}}) {
+    if (!line.options.count(field.name)) continue;
+    const std::string problem = wbs::SetOptionField({field}, field.name, line.options.at(field.name));
+    if (!problem.empty()) return "--" + problem;
   }
-  int pairs = 20;
-  double heading_sign = 1.0;
-  // The odometry's scale error: a fixed +3 %, or (> 0) drawn per pair from N(0, this %), which
-  // is what a stated sigma_B (triangulation.baseline_std_fraction) promises.
-  double scale_std_percent = 0.0;
-  // full: sigma_Z from sigma_d, the motion and sigma_B; matching: from sigma_d alone (the model
-  // before issue 13, for the before / after table).
-  const std::string sigma_model = option("sigma_model", "full");
-  if (sigma_model != "full" && sigma_model != "matching") {
-    std::cerr << "--sigma-model: '" << sigma_model << "' is not one of full, matching\n";
-    return 2;
+  if (options->pairs < 1) return "--pairs must be >= 1";
+  options->sigma_model = option("sigma_model", "full");
+  if (options->sigma_model != "full" && options->sigma_model != "matching")
+    return "--sigma-model: '" + options->sigma_model + "' is not one of full, matching";
+  options->imu = option("imu", "none");
+  if (options->imu != "none") {
+    wbs::OdometryOptions grade;
+    grade.gyro_grade = options->imu;
+    if (!grade.Check().empty() || options->imu == "custom")
+      return "--imu: '" + options->imu + "' is not one of none, mems, tactical, navigation";
   }
-  for (const auto& [key, target] :
-       {std::make_pair(std::string("pairs"), wbs::OptionField{"pairs", &pairs}),
-        std::make_pair(std::string("heading_sign"),
-                       wbs::OptionField{"heading_sign", &heading_sign}),
-        std::make_pair(std::string("scale_std_percent"),
-                       wbs::OptionField{"scale_std_percent", &scale_std_percent})}) {
-    const std::string problem =
-        line.options.count(key) ? wbs::SetOptionField({target}, key, line.options.at(key)) : "";
-    if (!problem.empty()) {
-      std::cerr << "--" << problem << "\n";
-      return 2;
-    }
-  }
-  if (pairs < 1) {
-    std::cerr << "--pairs must be >= 1\n";
-    return 2;
-  }
-  const std::string config = option("config_dir", "config");
-  // Motion only: no rectification, disparity or range (the rotation axes are then camera 0's).
-  const bool motion_only = option("motion_only", "false") == "true";
-  std::vector<std::string> modes, wanted_scenarios;
-  for (auto [text, list] :
-       {std::make_pair(option("modes", "refined,opencv,truth"), &modes),
-        std::make_pair(option("scenarios", "desert_ridge_5m,desert_ridge_2.5m,crater,mars_yard_1m"),
-                       &wanted_scenarios)}) {
+  options->config = option("config_dir", "config");
+  options->motion_only = option("motion_only", "false") == "true";
+  for (auto [text, list] : {std::make_pair(option("modes", "refined,opencv,truth"), &options->modes),
+                            std::make_pair(option("scenarios", "desert_ridge_5m,desert_ridge_2.5m,crater,mars_yard_1m"),
+                                           &options->scenarios)}) {
     std::stringstream stream(text);
     std::string item;
     while (std::getline(stream, item, ',')) list->push_back(item);
   }
-  for (const std::string& mode : modes) {
-    if (mode != "refined" && mode != "sparse" && mode != "refined_truth" && mode != "opencv" &&
-        mode != "truth" && mode != "prior") {
-      std::cerr << "--modes: '" << mode
-                << "' is not one of refined, sparse, refined_truth, opencv, truth, prior\n";
-      return 2;
+  for (const std::string& mode : options->modes) {
+    if (mode != "refined" && mode != "sparse" && mode != "refined_truth" && mode != "opencv" && mode != "truth" &&
+        mode != "prior") {
+      return "--modes: '" + mode + "' is not one of refined, sparse, refined_truth, opencv, truth, prior";
     }
   }
-  for (const std::string& wanted : wanted_scenarios) {
-    if (std::none_of(Scenarios().begin(), Scenarios().end(),
-                     [&](const Scenario& known) { return known.name == wanted; })) {
-      std::cerr << "--scenarios: '" << wanted
-                << "' is not one of desert_ridge_5m, desert_ridge_2.5m, crater, mars_yard_1m\n";
-      return 2;
-    }
+  for (const std::string& wanted : options->scenarios) {
+    if (std::none_of(Scenarios().begin(), Scenarios().end(), [&](const Scenario& known) { return known.name == wanted; }))
+      return "--scenarios: '" + wanted +
+             "' is not one of desert_ridge_5m, desert_ridge_2.5m, crater, mars_yard_1m, desert_ridge_10m, "
+             "desert_ridge_20m, desert_ridge_30m, desert_ridge_far";
   }
-  wbs::PairPipelineOptions pipeline;
-  const std::string loaded =
-      wbs::LoadYamlSections(config + "/wide_baseline_stereo.yaml", pipeline.Sections());
+  const std::string loaded = wbs::LoadYamlSections(options->config + "/wide_baseline_stereo.yaml", pipeline->Sections());
+  if (!loaded.empty()) return loaded;
   // Any pipeline key overrides the YAML, e.g. --dense_refinement.enabled false.
-  const std::string applied =
-      loaded.empty()
-          ? wbs::ApplyCommandLine(line,
-                                  {"pairs", "config_dir", "heading_sign", "modes", "scenarios",
-                                   "json", "motion_only", "scale_std_percent", "sigma_model"},
-                                  pipeline.Fields())
-          : loaded;
-  if (!applied.empty()) {
-    std::cerr << applied << "\n";
+  return wbs::ApplyCommandLine(line,
+                               {"pairs", "first_seed", "config_dir", "heading_sign", "modes", "scenarios", "json",
+                                "motion_only", "scale_std_percent", "sigma_model", "imu"},
+                               pipeline->Fields());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const wbs::CommandLine line = wbs::ParseCommandLine(argc, argv, {"motion_only"});
+  BenchmarkOptions options;
+  wbs::PairPipelineOptions base_pipeline;
+  const std::string problem = ParseOptions(line, &options, &base_pipeline);
+  if (!problem.empty()) {
+    std::cerr << problem << "\n";
     return 2;
   }
-  std::ostringstream json;
-  json << "{\"pairs_per_scenario\": " << pairs << ", \"heading_sign\": " << heading_sign
+  const wbs::PairStages stages = options.motion_only ? wbs::PairStages::kMotionOnly : wbs::PairStages::kAll;
+  std::ostringstream json, rows;
+  json << "{\"pairs_per_scenario\": " << options.pairs << ", \"first_seed\": " << options.first_seed
+       << ", \"heading_sign\": " << options.heading_sign << ", \"imu\": " << wbs::JsonString(options.imu)
        << ", \"scenarios\": {";
-  bool first_scenario = true;
-  for (const Scenario& scenario_entry : Scenarios()) {
-    if (std::find(wanted_scenarios.begin(), wanted_scenarios.end(), scenario_entry.name) ==
-        wanted_scenarios.end()) {
-      continue;
-    }
-    std::map<std::string, ModeStats> by_mode;
+  bool first_scenario = true, first_row = true;
+  for (const Scenario& entry : Scenarios()) {
+    if (std::find(options.scenarios.begin(), options.scenarios.end(), entry.name) == options.scenarios.end()) continue;
+    std::map<std::string, ModeRecord> by_mode;
     double baseline = 0;
-    for (int seed = 1; seed <= pairs; ++seed) {
-      wbs::ScenarioOptions scenario;
-      const std::string error =
-          scenario.LoadYaml(config + "/scenarios/" + scenario_entry.file + ".yaml");
+    // The overlay's pipeline keys for this scenario, over the command line's.
+    wbs::PairPipelineOptions pipeline = base_pipeline;
+    if (!entry.overlay.empty()) {
+      const std::string error = wbs::LoadYamlSections(options.config + "/" + entry.overlay, pipeline.Sections());
       if (!error.empty()) {
         std::cerr << error << "\n";
         return 2;
       }
-      scenario.terrain.seed = seed;
-      const int first = scenario_entry.first, second = scenario_entry.second;
-      if (scenario.path.frames <= second) scenario.path.frames = second + 1;
-      const wbs::TerrainWorld world(scenario.terrain, wbs::PathPolyline(scenario.path, 0.5));
-      const auto frames = wbs::FramePoses(scenario.path, world);
-      const auto dense_poses = wbs::DensePoses(scenario.path, world, scenario.odometry.rate_hz);
-      wbs::OdometryOptions odometry = scenario.odometry;
-      odometry.drift_percent = 3.0;
-      if (scale_std_percent > 0) {
-        std::mt19937_64 random(4000 + seed);
-        odometry.drift_percent =
-            scale_std_percent * std::normal_distribution<double>(0.0, 1.0)(random);
+    }
+    for (int seed = options.first_seed; seed < options.first_seed + options.pairs; ++seed) {
+      SimulatedPair pair;
+      const std::string error =
+          SimulatePair(entry, options, seed, pipeline.triangulation.baseline_std_fraction, &pair);
+      if (!error.empty()) {
+        std::cerr << entry.name << " seed " << seed << ": " << error << "\n";
+        return 2;
       }
-      odometry.heading_drift_deg_per_m =
-          heading_sign * 1.0 / (frames[second].distance_m - frames[first].distance_m);
-      const auto odom = wbs::SimulateOdometry(dense_poses, odometry, 2000 + seed);
-      auto index_of = [&](double time) {
-        for (size_t i = 0; i < dense_poses.size(); ++i) {
-          if (std::abs(dense_poses[i].time_s - time) < 1e-9) return i;
-        }
-        return size_t(0);
-      };
-      const Eigen::Isometry3d base_from_camera = wbs::BaseFromCamera(scenario.camera);
-      const Eigen::Isometry3d w0 = frames[first].world_from_base() * base_from_camera;
-      const Eigen::Isometry3d w1 = frames[second].world_from_base() * base_from_camera;
-      const Eigen::Isometry3d prior =
-          (odom[index_of(frames[first].time_s)].world_from_base() * base_from_camera).inverse() *
-          (odom[index_of(frames[second].time_s)].world_from_base() * base_from_camera);
-      const Eigen::Isometry3d truth = w0.inverse() * w1;
-      const auto f0 = wbs::RenderFrame(world, scenario.camera, w0, seed * 10 + 1);
-      const auto f1 = wbs::RenderFrame(world, scenario.camera, w1, seed * 10 + 2);
-      const Eigen::Matrix3d K = scenario.camera.K();
-      const wbs::PinholeCamera camera{
-          K(0, 0), K(1, 1), K(0, 2), K(1, 2), scenario.camera.width, scenario.camera.height};
-      baseline = truth.translation().norm();
-      for (const std::string& mode : modes) {
-        ModeStats& stats = by_mode[mode];
-        ++stats.pairs;
-        Eigen::Isometry3d T = prior;
-        Eigen::Matrix<double, 5, 5> motion_covariance = Eigen::Matrix<double, 5, 5>::Zero();
-        std::vector<wbs::Match> matches;  // the bundle's inliers, which narrow the searched range
-        auto start = std::chrono::steady_clock::now();
-        if (mode == "refined" || mode == "sparse" || mode == "refined_truth") {
-          wbs::MotionOptions motion = pipeline.motion;
-          if (mode == "sparse") motion.dense_refinement.enabled = false;
-          Eigen::Isometry3d from = prior;
-          if (mode == "refined_truth") {
-            from.linear() = truth.linear();
-            from.translation() = truth.translation().normalized() * prior.translation().norm();
-          }
-          const wbs::MotionResult result =
-              wbs::RefineMotion(f0.mono, f1.mono, camera, from, motion);
-          const wbs::MotionDiagnostics& d = result.diagnostics;
-          stats.seconds["motion"].push_back(SecondsSince(start));
-          stats.seconds["sparse_features"].push_back(d.seconds_high_pass + d.seconds_features);
-          stats.seconds["sparse_matching"].push_back(d.seconds_matching);
-          stats.seconds["sparse_ransac_bundle"].push_back(d.seconds_ransac + d.seconds_bundle);
-          stats.seconds["dense_features"].push_back(d.seconds_dense_features);
-          stats.seconds["dense_seed"].push_back(d.seconds_dense_seed);
-          stats.seconds["dense_matching"].push_back(d.seconds_dense_matching);
-          stats.seconds["dense_bundle"].push_back(d.seconds_dense_bundle);
-          stats.seconds["dense_iterations"].push_back(d.dense_iterations);
-          stats.seconds["dense_correspondences"].push_back(d.dense_correspondences);
-          stats.seconds["dense_bundle_inliers"].push_back(d.dense_iterations ? d.bundle_inliers
-                                                                             : 0);
-          if (std::getenv("WBS_VERBOSE")) {
-            const wbs::MatchingStats& m = d.dense_matching;
-            std::fprintf(
-                stderr,
-                "%s seed %d %s: dense pixels %d searched %d matched %d unambiguous %d precise %d "
-                "coherent %d, bundle inliers %d, rms %.3f px, rotation error %.4f deg "
-                "%s\n",
-                scenario_entry.name.c_str(), seed, mode.c_str(), m.features, m.searched, m.matched,
-                m.after_ambiguity, m.after_position_std, m.after_neighbours, d.bundle_inliers,
-                d.rms_residual_px, wbs::RotationErrorDeg(result.T_cam0_cam1, truth),
-                d.dense_failure.c_str());
-          }
-          if (!result.ok) {
-            std::cerr << scenario_entry.name << " seed " << seed << " " << mode << ": " << d.failure
-                      << "\n";
-            continue;
-          }
-          if (!d.dense_failure.empty()) {
-            std::cerr << scenario_entry.name << " seed " << seed << " " << mode
-                      << ": dense: " << d.dense_failure << "\n";
-          }
-          T = result.T_cam0_cam1;
-          motion_covariance = result.covariance;
-          matches = result.matches;
-        } else if (mode == "opencv") {
-          if (!wbs::OpenCvTwoViewMotion(f0.mono, f1.mono, camera, &T)) {
-            std::cerr << scenario_entry.name << " seed " << seed << " opencv: no motion\n";
-            continue;
-          }
-          T.translation() *= prior.translation().norm();  // the length from odometry
-          stats.seconds["motion"].push_back(SecondsSince(start));
-        } else if (mode == "truth") {
-          T.linear() = truth.linear();
-          T.translation() = truth.translation().normalized() * prior.translation().norm();
-        }
-        // The motion's errors, the rotation split on the axes of `frame_from_cam0`.
-        auto record_motion = [&](const Eigen::Matrix3d& frame_from_cam0) {
-          ++stats.ok;
-          const Eigen::Vector3d axes = wbs::RotationErrorAxesDeg(T, truth, frame_from_cam0);
-          stats.rotation_deg.push_back(wbs::RotationErrorDeg(T, truth));
-          stats.axis_x.push_back(std::abs(axes.x()));
-          stats.axis_y.push_back(axes.y());
-          stats.axis_z.push_back(std::abs(axes.z()));
-          stats.direction_deg.push_back(wbs::DirectionErrorDeg(T, truth));
-          stats.baseline_scale_error.push_back(T.translation().norm() / truth.translation().norm() -
-                                               1);
-        };
-        if (motion_only) {
-          record_motion(Eigen::Matrix3d::Identity());
-          continue;
-        }
-        start = std::chrono::steady_clock::now();
-        const wbs::Rectification rectification = wbs::Rectify(camera, {}, T, pipeline.rectify);
-        if (!rectification.ok) {
-          std::cerr << scenario_entry.name << " seed " << seed << " " << mode << ": "
-                    << rectification.refusal << "\n";
-          continue;
-        }
-        const bool swapped = rectification.swapped;
-        const cv::Mat left = wbs::RemapView(rectification, 0, swapped ? f1.mono : f0.mono);
-        const cv::Mat right = wbs::RemapView(rectification, 1, swapped ? f0.mono : f1.mono);
-        stats.seconds["rectify"].push_back(SecondsSince(start));
-        // The disparity range as ProcessPair sets it (the sparse matches only where refined).
-        const wbs::DisparityRange range =
-            wbs::SearchedDisparities(rectification, camera.width, matches, pipeline);
-        if (!range.problem.empty()) continue;
-        wbs::DenseMatchOptions dense = pipeline.dense;
-        dense.min_disparity = range.min;
-        dense.num_disparities = std::min(2048, range.max - range.min + 1);
-        start = std::chrono::steady_clock::now();
-        const wbs::DisparityResult disparity = wbs::ComputeDisparity(left, right, dense);
-        stats.seconds["disparity"].push_back(SecondsSince(start));
-        if (!disparity.error.empty()) continue;
-        // The share of the (x, d) cells ml_sgm aggregated (dense.sgm_guide_level narrows it).
-        stats.seconds["disparity_searched_fraction"].push_back(disparity.searched_fraction);
-        start = std::chrono::steady_clock::now();
-        // The stated uncertainty: the motion's covariance (none for opencv, truth and prior:
-        // their sigma is the matcher's alone) and the odometry's sigma_B.
-        wbs::PairUncertainty uncertainty = wbs::PairUncertaintyOf(
-            rectification, T, motion_covariance, NAN, pipeline.triangulation.baseline_std_fraction);
-        if (sigma_model == "matching") {
-          uncertainty.baseline_std_m = 0;
-          uncertainty.motion_covariance.setZero();
-        }
-        // The motion's actual error on the same five terms, against its stated sigma.
-        const Eigen::Matrix<double, 5, 1> motion_error =
-            wbs::RectifiedMotionError(rectification, truth);
-        for (int k = 0; k < 5; ++k) {
-          const double variance = uncertainty.motion_covariance(k, k);
-          if (variance > 0) stats.motion_z[k].push_back(motion_error(k) / std::sqrt(variance));
-        }
-        const std::vector<wbs::TriangulatedPoint> points =
-            wbs::Triangulate(disparity.disparity, disparity.sigma, left, rectification.K_rectified,
-                             rectification.baseline_m, pipeline.triangulation, uncertainty);
-        stats.seconds["triangulate"].push_back(SecondsSince(start));
-        wbs::PairUncertainty image_only = uncertainty;
-        image_only.baseline_std_m = 0;
-        const std::vector<wbs::TriangulatedPoint> image_points =
-            wbs::Triangulate(disparity.disparity, disparity.sigma, left, rectification.K_rectified,
-                             rectification.baseline_m, pipeline.triangulation, image_only);
-        // Camera 0's depth and frame, whichever view became left.
-        const std::vector<wbs::DepthError> errors =
-            wbs::TruthDepthErrors(points, rectification.T_cam0_left_rectified, camera, f0.depth);
-        stats.odometry.insert(stats.odometry.end(), errors.begin(), errors.end());
-        const std::vector<wbs::DepthError> true_errors =
-            wbs::TruthDepthErrors(image_points, rectification.T_cam0_left_rectified, camera,
-                                  f0.depth, truth.translation().norm() / T.translation().norm());
-        stats.true_length.insert(stats.true_length.end(), true_errors.begin(), true_errors.end());
-        AddTerms(points, rectification, uncertainty, &stats);
-        AddDisparityQuality(rectification, disparity, camera, swapped ? f1.depth : f0.depth,
-                            &stats);
-        // Error axes on the rectified frame of camera 0: x along the baseline, y the yaw.
-        record_motion(rectification.T_cam0_left_rectified.rotation().transpose());
+      if (!pair.gyro_problem.empty()) std::cerr << entry.name << " seed " << seed << ": gyro: " << pair.gyro_problem << "\n";
+      baseline = pair.truth.translation().norm();
+      for (const std::string& mode : options.modes) {
+        double seconds_motion = NAN;
+        const wbs::PairResult result = RunMode(mode, pair, pipeline, stages, &seconds_motion);
+        if (result.ok && !result.motion.diagnostics.dense_failure.empty())
+          std::cerr << entry.name << " seed " << seed << " " << mode << ": dense: " << result.motion.diagnostics.dense_failure << "\n";
+        rows << (first_row ? "" : ",") << "\n  "
+             << RecordPair(entry.name, seed, mode, pair, result, seconds_motion, options, pipeline, &by_mode[mode]);
+        first_row = false;
       }
     }
-    std::printf(
-        "\n== %s (frames %d-%d, baseline %.2f m), %d pairs; odometry scale %s, %+.0f deg heading "
-        "over the pair; stated sigma_B %.1f %%\n",
-        scenario_entry.name.c_str(), scenario_entry.first, scenario_entry.second, baseline, pairs,
-        scale_std_percent > 0 ? ("N(0, " + std::to_string(scale_std_percent) + " %)").c_str()
-                              : "+3 %",
-        heading_sign, 100 * pipeline.triangulation.baseline_std_fraction);
-    json << (first_scenario ? "" : ",") << "\n \"" << scenario_entry.name
-         << "\": {\"baseline_m\": " << wbs::JsonNumber(baseline) << ", \"modes\": {";
+    std::printf("\n== %s (frames %d-%d, baseline %.2f m), seeds %d-%d; odometry: the scenario's model%s; gyro: %s; "
+                "stated sigma_B %.1f %%\n",
+                entry.name.c_str(), entry.first, entry.second, baseline, options.first_seed,
+                options.first_seed + options.pairs - 1,
+                options.scale_std_percent > 0 ? (", scale N(0, " + std::to_string(options.scale_std_percent) + " %)").c_str() : "",
+                options.imu.c_str(), 100 * pipeline.triangulation.baseline_std_fraction);
+    if (!entry.overlay.empty()) std::printf("   pairs formed by config/%s's baseline policy\n", entry.overlay.c_str());
+    json << (first_scenario ? "" : ",") << "\n \"" << entry.name << "\": {\"baseline_m\": " << wbs::JsonNumber(baseline)
+         << ", \"modes\": {";
     first_scenario = false;
     bool first_mode = true;
-    for (const std::string& mode : modes) {
-      ModeStats& s = by_mode[mode];
-      std::vector<double> abs_yaw;
-      for (double y : s.axis_y) abs_yaw.push_back(std::abs(y));
-      std::printf(
-          "  -- %s: %d/%d pairs; rotation error median %.4f deg (axes x %.4f, y(yaw) %.4f [signed "
-          "median %+.4f], "
-          "z %.4f), direction %.3f deg, baseline-length error median %+.2f %%\n",
-          mode.c_str(), s.ok, s.pairs, Median(s.rotation_deg), Median(s.axis_x), Median(abs_yaw),
-          Median(s.axis_y), Median(s.axis_z), Median(s.direction_deg),
-          100 * Median(s.baseline_scale_error));
-      auto rms = [](const std::vector<double>& values) {
-        double squares = 0;
-        for (double v : values) squares += v * v;
-        return values.empty() ? NAN : std::sqrt(squares / values.size());
-      };
-      std::printf(
-          "     motion error / its sigma, RMS over pairs: rotation x %.2f y(yaw) %.2f z %.2f, "
-          "centre y %.2f z %.2f\n",
-          rms(s.motion_z[0]), rms(s.motion_z[1]), rms(s.motion_z[2]), rms(s.motion_z[3]),
-          rms(s.motion_z[4]));
-      std::printf("     %-11s %8s | %-52s | %-52s | %s\n", "band m", "points",
-                  "odometry length, full sigma: med|e| bias RMS m", "true length, image sigma",
-                  "sigma_Z / Z median: matching motion baseline");
-      std::printf(
-          "     %-11s %8s | %7s %7s %8s %5s %5s %5s %5s %5s | %7s %7s %8s %5s %5s %5s %5s %5s |\n",
-          "", "", "med|e|", "bias", "RMS m", "1s", "2s", "3s", ">5s", "zRMS", "med|e|", "bias",
-          "RMS m", "1s", "2s", "3s", ">5s", "zRMS");
-      json << (first_mode ? "" : ",") << "\n  \"" << mode << "\": {\"ok\": " << s.ok
-           << ", \"pairs\": " << s.pairs
-           << ", \"rotation_error_deg\": " << wbs::JsonNumber(Median(s.rotation_deg))
-           << ", \"rotation_error_axes_deg\": [" << wbs::JsonNumber(Median(s.axis_x)) << ", "
-           << wbs::JsonNumber(Median(abs_yaw)) << ", " << wbs::JsonNumber(Median(s.axis_z)) << "]"
-           << ", \"yaw_signed_median_deg\": " << wbs::JsonNumber(Median(s.axis_y))
-           << ", \"direction_error_deg\": " << wbs::JsonNumber(Median(s.direction_deg))
-           << ", \"motion_z_rms\": [";
-      for (int k = 0; k < 5; ++k) json << (k ? ", " : "") << wbs::JsonNumber(rms(s.motion_z[k]));
-      json << "], \"bands\": [";
+    for (const std::string& mode : options.modes) {
+      json << (first_mode ? "" : ",") << "\n  \"" << mode << "\": " << SummariseMode(mode, by_mode[mode]);
       first_mode = false;
-      const wbs::DepthComparison odometry = wbs::SummariseDepthErrors(s.odometry);
-      const wbs::DepthComparison image = wbs::SummariseDepthErrors(s.true_length);
-      bool first_band = true;
-      auto band_json = [](const wbs::DepthComparison::Band& band) {
-        std::ostringstream out;
-        out << "{\"median_abs_relative\": " << wbs::JsonNumber(band.median_abs_relative)
-            << ", \"bias_relative\": " << wbs::JsonNumber(band.median_relative)
-            << ", \"rms_m\": " << wbs::JsonNumber(band.rms_m)
-            << ", \"within_1_sigma\": " << wbs::JsonNumber(band.within_1_sigma)
-            << ", \"within_2_sigma\": " << wbs::JsonNumber(band.within_2_sigma)
-            << ", \"within_3_sigma\": " << wbs::JsonNumber(band.within_3_sigma)
-            << ", \"beyond_5_sigma\": " << wbs::JsonNumber(band.beyond_5_sigma)
-            << ", \"z_rms\": " << wbs::JsonNumber(band.z_rms) << "}";
-        return out.str();
-      };
-      if (std::getenv("WBS_VERBOSE")) {
-        // Percentiles of |dZ| / Z and of |dZ| / sigma (image sigma, true length) per band.
-        const std::vector<double>& edges = wbs::DepthBandEdges();
-        for (size_t b = 0; b + 1 < edges.size(); ++b) {
-          std::vector<double> relative, z, z_matching;
-          for (const wbs::DepthError& e : s.true_length) {
-            if (e.truth_m < edges[b] || e.truth_m >= edges[b + 1]) continue;
-            relative.push_back(std::abs(e.error_m) / e.truth_m);
-            z.push_back(std::abs(e.error_m) / e.sigma_m);
-            z_matching.push_back(std::abs(e.error_m) / e.sigma_matching_m);
-          }
-          if (relative.size() < 200) continue;
-          for (auto* values : {&relative, &z, &z_matching})
-            std::sort(values->begin(), values->end());
-          auto at = [](const std::vector<double>& v, double q) {
-            return v[static_cast<size_t>(q * (v.size() - 1))];
-          };
-          std::fprintf(stderr,
-                       "  %s %s %.0f-%.0f |e|/Z p50 %.4f p68 %.4f p90 %.4f p95 %.4f p99 %.4f; |z| "
-                       "p50 %.2f p68 %.2f "
-                       "p90 %.2f p95 %.2f; |z_matching| p50 %.2f p68 %.2f p90 %.2f\n",
-                       scenario_entry.name.c_str(), mode.c_str(), edges[b], edges[b + 1],
-                       at(relative, 0.5), at(relative, 0.68), at(relative, 0.9), at(relative, 0.95),
-                       at(relative, 0.99), at(z, 0.5), at(z, 0.68), at(z, 0.9), at(z, 0.95),
-                       at(z_matching, 0.5), at(z_matching, 0.68), at(z_matching, 0.9));
-        }
-      }
-      for (size_t b = 0; b < odometry.bands.size(); ++b) {
-        const wbs::DepthComparison::Band& o = odometry.bands[b];
-        const wbs::DepthComparison::Band& t = image.bands[b];
-        if (o.count < 200) continue;
-        const BandTerms& terms = s.terms[b];
-        std::printf(
-            "     %4.0f-%-6.0f %8d | %6.2f%% %+6.2f%% %8.2f %5.3f %5.3f %5.3f %5.3f %5.2f | "
-            "%6.2f%% %+6.2f%% "
-            "%8.2f %5.3f %5.3f %5.3f %5.3f %5.2f | %.3f%% %.3f%% %.3f%%\n",
-            o.min_depth_m, o.max_depth_m, o.count, 100 * o.median_abs_relative,
-            100 * o.median_relative, o.rms_m, o.within_1_sigma, o.within_2_sigma, o.within_3_sigma,
-            o.beyond_5_sigma, o.z_rms, 100 * t.median_abs_relative, 100 * t.median_relative,
-            t.rms_m, t.within_1_sigma, t.within_2_sigma, t.within_3_sigma, t.beyond_5_sigma,
-            t.z_rms, 100 * Median(terms.matching), 100 * Median(terms.motion),
-            100 * Median(terms.baseline));
-        json << (first_band ? "" : ", ") << "{\"min_m\": " << o.min_depth_m
-             << ", \"max_m\": " << o.max_depth_m << ", \"points\": " << o.count
-             << ", \"odometry_length\": " << band_json(o) << ", \"true_length\": " << band_json(t)
-             << ", \"sigma_fraction_of_z_median\": {\"matching\": "
-             << wbs::JsonNumber(Median(terms.matching))
-             << ", \"motion\": " << wbs::JsonNumber(Median(terms.motion))
-             << ", \"baseline\": " << wbs::JsonNumber(Median(terms.baseline)) << "}}";
-        first_band = false;
-      }
-      json << "], \"seconds_median\": {";
-      std::printf("     seconds (median):");
-      bool first_stage = true;
-      for (const auto& [stage, values] : s.seconds) {
-        std::printf(" %s %.3g", stage.c_str(), Median(values));
-        json << (first_stage ? "" : ", ") << wbs::JsonString(stage) << ": "
-             << wbs::JsonNumber(Median(values));
-        first_stage = false;
-      }
-      json << "}}";
-      const long n = std::max(1L, s.disparity_count);
-      std::printf(
-          "\n     disparity vs truth (|e| < 3 px): RMS %.3f px over %ld px, RMS(e / sigma_d) %.2f, "
-          "over "
-          "|e / sigma_d| <= 5 %.2f (%.1f %% beyond); fractional parts:",
-          std::sqrt(s.disparity_squares / n), s.disparity_count,
-          std::sqrt(s.normalised_squares / n),
-          std::sqrt(s.normalised_inside_squares / std::max(1L, s.normalised_inside)),
-          100.0 * s.normalised_beyond / std::max(1L, s.normalised_inside + s.normalised_beyond));
-      for (long f : s.fractions) std::printf(" %.3f", static_cast<double>(f) / n);
-      std::printf("\n");
     }
     json << "}}";
     std::fflush(stdout);
   }
-  json << "\n}}\n";
-  if (line.options.count("json")) {
-    std::ofstream(line.options.at("json")) << json.str();
-  }
+  json << "\n}, \"rows\": [" << rows.str() << "\n]}\n";
+  if (line.options.count("json")) std::ofstream(line.options.at("json")) << json.str();
   return 0;
 }

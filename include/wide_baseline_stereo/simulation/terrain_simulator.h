@@ -94,12 +94,30 @@ struct OdometryOptions {
   double noise_xy_m = 0.002;             // white noise per odometry message, position
   double noise_yaw_deg = 0.02;           // white noise per odometry message, heading
   double rate_hz = 10.0;                 // odometry / tf rate (and the imu topic's)
-  double gyro_bias_deg_per_s = 0.0005;   // imu: constant bias of the yaw rate
-  double gyro_noise_deg_per_sqrt_s = 0.005;  // imu: angle random walk
+  // imu: the gyro's grade sets its bias and angle random walk (GyroGrades()); custom takes
+  // the two fields below instead.
+  std::string gyro_grade = "mems";
+  double gyro_bias_deg_per_s = 0.0005;   // imu, custom grade: constant bias of the yaw rate
+  double gyro_noise_deg_per_sqrt_s = 0.005;  // imu, custom grade: angle random walk
+  // imu: the planet's rotation, which the gyro measures (the world is east-north-up):
+  // Earth 15.041, Mars 14.62 deg/h; 0 leaves it out.
+  double planet_rate_deg_per_h = 15.041;
+  double latitude_deg = 34.2;            // north positive (JPL's Mars Yard)
 
   std::vector<OptionField> Fields();
   std::string Check() const;
+  /// The gyro's bias (deg/s) and angle random walk (deg/sqrt(s)) of gyro_grade.
+  double GyroBiasDegPerS() const;
+  double GyroNoiseDegPerSqrtS() const;
 };
+
+/// The simulator's gyro grades: name, bias (deg/h) and angle random walk (deg/sqrt(h)).
+struct GyroGrade {
+  const char* name;
+  double bias_deg_per_h, noise_deg_per_sqrt_h;
+  const char* source;
+};
+const std::vector<GyroGrade>& GyroGrades();
 
 struct ScenarioOptions {
   std::string name = "custom";
@@ -173,6 +191,20 @@ std::vector<RoverPose> DensePoses(const PathOptions& path, const TerrainWorld& w
 /// with scale error, heading drift and white noise from `options`. Deterministic in `seed`.
 std::vector<RoverPose> SimulateOdometry(const std::vector<RoverPose>& truth,
                                         const OdometryOptions& options, uint64_t seed);
+
+/// One reading of the simulator's gyro: base_link's angular velocity (rad/s, as measured) held
+/// from time_s to the next reading, and its white noise's sigma per reading (rad/s).
+struct GyroReading {
+  double time_s = 0.0;
+  Eigen::Vector3d angular_velocity = Eigen::Vector3d::Zero();
+  double noise_rad_per_s = 0.0;
+};
+/// The gyro along `dense` true poses (DensePoses), one reading per pose but the last: the true
+/// yaw rate over the step to the next pose (the rover stays level), the planet's rotation in
+/// base_link (the world is east-north-up), the grade's constant bias about z, and white rate
+/// noise of density ARW (per reading ARW / sqrt(dt)). Deterministic in `seed`.
+std::vector<GyroReading> SimulateGyro(const std::vector<RoverPose>& dense, const OdometryOptions& odometry,
+                                      uint64_t seed);
 
 /// A contact sheet: the given frames (mono) over their colour-mapped depths, scaled to `width`.
 cv::Mat ContactSheet(const std::vector<RenderedFrame>& frames, const std::string& title, int width);

@@ -17,12 +17,18 @@ namespace wide_baseline_stereo {
 
 struct FrameBufferOptions {
   std::string policy = "fixed";        // fixed: baseline in [min_baseline_m, max_baseline_m];
-                                       // accuracy: B = Z^2 sigma_d / (f sigma_Z) at the target
+                                       // accuracy: the narrowest pair whose predicted sigma_Z
+                                       // at target_distance_m meets target_range_std_m, with
+                                       // sigma_Z/Z = sqrt((Z sd/(f B))^2 + (Z syaw/B)^2 + (sB/B)^2)
   double min_baseline_m = 1.0;         // fixed: narrowest pair formed
   double max_baseline_m = 10.0;        // both: widest pair formed (appearance changes)
   double target_distance_m = 500.0;    // accuracy: Z
   double target_range_std_m = 25.0;    // accuracy: sigma_Z wanted at Z
-  double disparity_std_px = 0.3;       // accuracy: sigma_d the matcher achieves
+  double disparity_std_px = 0.3;       // accuracy: sigma_d until pairs have measured theirs
+  double yaw_std_deg = 0.01;           // accuracy: the refined yaw's sigma until pairs have
+                                       // measured theirs (20 deg lens, images only: ~0.01)
+  int measured_pairs = 5;              // accuracy: sigma_d and the yaw sigma are the medians of
+                                       // the last this many pairs (0: the configured ones)
   double max_rotation_deg = 20.0;      // skip pairs whose views turn more than this
   double min_predicted_overlap = 0.4;  // skip pairs sharing less of the image at overlap_depth_m
   double overlap_depth_m = 50.0;       // depth of the scene assumed for the overlap prediction
@@ -47,19 +53,39 @@ struct PairDecision {
   bool formed = false;
   BufferedFrame earlier, later;  // when formed: camera 0 and camera 1
   double baseline_m = 0.0, rotation_deg = 0.0, predicted_overlap = 0.0;
+  // accuracy policy: the pair's predicted sigma_Z / Z at target_distance_m, all terms and
+  // the image terms alone (NaN with the fixed policy), and whether the target is out of reach
+  // (the odometry's baseline sigma alone exceeds it, or no baseline up to max_baseline_m
+  // meets it: the pair then formed is the best there is, and `policy_note` says why).
+  double predicted_range_std_fraction = NAN, predicted_image_range_std_fraction = NAN;
+  bool target_unreachable = false;
+  std::string policy_note;
   std::string reason_key;        // short, for diagnostics counters (see FrameBuffer::Add)
   std::string reason;            // a sentence for the log
 };
 
-/// The baseline the policy asks for, m: min_baseline_m, or Z^2 sigma_d / (f sigma_Z).
-double RequiredBaselineM(const FrameBufferOptions& options, double focal_px);
+/// sigma_Z / Z at distance Z for baseline B: the disparity's, the yaw's and the baseline
+/// length's parts, sqrt((Z sd/(f B))^2 + (Z syaw/B)^2 + (sB/B)^2). yaw in rad.
+double PredictedRangeStdFraction(double distance_m, double baseline_m, double focal_px,
+                                 double disparity_std_px, double yaw_std_rad, double baseline_std_m);
+
+/// The baseline the policy asks for, m: min_baseline_m (fixed), or the narrowest B whose
+/// PredictedRangeStdFraction meets target_range_std_m / target_distance_m with sigma_B =
+/// `baseline_std_fraction` B: B = Z sqrt((sd/f)^2 + syaw^2) / sqrt(s^2 - k^2). Where k >= s no
+/// baseline can, and the image terms alone decide (k dropped).
+double RequiredBaselineM(const FrameBufferOptions& options, double focal_px, double disparity_std_px,
+                         double yaw_std_deg, double baseline_std_fraction);
+/// With the options' configured disparity_std_px and yaw_std_deg.
+double RequiredBaselineM(const FrameBufferOptions& options, double focal_px, double baseline_std_fraction);
 
 /// Fraction of a grid over image 0, put at `depth_m`, that lands inside image 1 in front of it.
 double PredictedOverlap(const PinholeCamera& camera, const Eigen::Isometry3d& T_cam0_cam1, double depth_m);
 
 class FrameBuffer {
  public:
-  FrameBuffer(const FrameBufferOptions& options, const PinholeCamera& camera);
+  /// `baseline_std_fraction`: sigma_B / B where the odometry's covariance says nothing
+  /// (triangulation.baseline_std_fraction).
+  FrameBuffer(const FrameBufferOptions& options, const PinholeCamera& camera, double baseline_std_fraction);
 
   /// Offers the newest frame and says whether it forms a pair with a buffered one. reason_key:
   ///   "formed", "first_frame", "baseline_short", "baseline_wide", "rotation", "overlap",
@@ -73,9 +99,21 @@ class FrameBuffer {
   size_t size() const { return frames_.size(); }
   const FrameBufferOptions& options() const { return options_; }
 
+  /// What a processed pair achieved: its refined yaw's sigma (deg, rectified y axis) and its
+  /// median sigma_d (px). Non-finite or non-positive values are ignored.
+  void RecordPairAccuracy(double yaw_std_deg, double disparity_std_px);
+  /// The sigmas the accuracy policy uses now: medians of the last measured_pairs, or the
+  /// configured ones until there are some.
+  double YawStdDeg() const;
+  double DisparityStdPx() const;
+  /// The baseline the accuracy policy asks for now (min_baseline_m with the fixed policy).
+  double RequiredBaselineNowM() const;
+
  private:
   FrameBufferOptions options_;
   PinholeCamera camera_;
+  double baseline_std_fraction_;
+  std::deque<double> measured_yaw_std_deg_, measured_disparity_std_px_;
   std::deque<BufferedFrame> frames_;
   bool have_last_pair_ = false;
   Eigen::Vector3d last_pair_position_ = Eigen::Vector3d::Zero();

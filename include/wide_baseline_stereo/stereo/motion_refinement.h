@@ -144,8 +144,20 @@ struct BundleOptions {
   // or planar scenes) then falls back on odometry instead of sliding along its ambiguity.
   double prior_rotation_sigma_deg = 0.0;   // off: the data fix rotation well, and a prior
                                            // pulled it 0.1 deg off on distant scenes
-  double prior_direction_sigma_deg = 5.0;
-  double match_sigma_px = 0.5;  // expected match noise; weighs the prior against the matches
+  // The odometry's baseline direction in camera 0, sigma = sqrt(s0^2 + (s_per_m B)^2): a heading
+  // error that grows by k per metre puts the chord k B / 2 off camera 0's heading (the
+  // simulator's 0.3 deg/m: 0.4-0.9 deg over 2.5-5 m pairs, 5 deg over 32 m). Far scenes do not fix
+  // the direction: a loose prior let it wander 2 deg at 2.5 m, and a tight one on a 32 m pair
+  // held it 3 deg off, and yaw with it. 0 and 0 = off.
+  double prior_direction_sigma_deg = 1.0;
+  double prior_direction_sigma_deg_per_m = 0.15;
+  /// The direction prior's sigma for a baseline of `baseline_m`, deg.
+  double PriorDirectionSigmaDeg(double baseline_m) const {
+    return std::hypot(prior_direction_sigma_deg, prior_direction_sigma_deg_per_m * baseline_m);
+  }
+  // Pass 0's residual of unit weight, px, which weighs the priors against the matches until the
+  // bundle has measured its own (each later pass uses that of the one before).
+  double match_sigma_px = 0.5;
   // Each match weighted by (match_sigma_px / its position std)^2, the std floored at
   // min_position_std_px: precise matches count for more, as their Fisher information says.
   bool weight_by_position_std = false;  // off: measured mixed (better on crater, worse on
@@ -223,6 +235,7 @@ struct MotionDiagnostics {
   int ransac_inliers = 0;
   int bundle_inliers = 0;
   double rms_residual_px = 0.0;       // over bundle inliers
+  double prior_unit_px = 0.0;         // the residual unit the last solve weighed the priors in
   int iterations = 0;
   bool converged = false;
   bool covariance_valid = false;      // false: the 5x5 covariance could not be computed (zeros)

@@ -61,7 +61,10 @@ struct PairPipelineOptions {
   std::string Check() const;
 };
 
-/// The disparities dense matching searches on `rectification` (PairPipelineOptions' range).
+/// The most disparities a matcher searches (DenseMatchOptions::num_disparities' bound).
+constexpr int kMaxSearchedDisparities = 2048;
+/// The disparities dense matching searches on `rectification` (PairPipelineOptions' range),
+/// at most kMaxSearchedDisparities of them: beyond, the nearest are given up.
 struct DisparityRange {
   int min = 0, max = 0;       // px, inclusive
   bool from_matches = false;  // narrowed by the sparse matches
@@ -99,6 +102,14 @@ PairResult ProcessPair(const cv::Mat& gray0, const cv::Mat& gray1, const Pinhole
                        const Eigen::Isometry3d& prior_T_cam0_cam1,
                        const PairPipelineOptions& options, PairStages stages = PairStages::kAll,
                        double baseline_std_m = std::numeric_limits<double>::quiet_NaN());
+
+/// ProcessPair's stages after the motion, from a motion given (refined or not: a benchmark's
+/// true or OpenCV motion, with its covariance or zeros). `gray0`, `gray1` as ProcessPair's,
+/// already checked by the caller; seconds_motion stays 0.
+PairResult ProcessPairWithMotion(const cv::Mat& gray0, const cv::Mat& gray1, const PinholeCamera& camera,
+                                 const std::vector<double>& distortion, const MotionResult& motion,
+                                 const PairPipelineOptions& options, PairStages stages = PairStages::kAll,
+                                 double baseline_std_m = std::numeric_limits<double>::quiet_NaN());
 
 /// The uncertainty behind every range_sigma of a pair rectified with `rectification` from the
 /// motion `T_cam0_cam1` and its covariance (MotionResult::covariance): that covariance carried
@@ -159,6 +170,18 @@ std::vector<DepthError> TruthDepthErrors(const std::vector<TriangulatedPoint>& p
 DepthComparison SummariseDepthErrors(
     const std::vector<DepthError>& errors, double min_truth_depth_m = 0.0,
     double max_truth_depth_m = std::numeric_limits<double>::infinity());
+/// One band of errors in a few figures: median |dZ|/Z, the signed median (bias), and how many lie
+/// within 1 and 3 sigma and beyond 5 (points with a finite sigma only). NaN where empty.
+struct DepthBandFigures {
+  int count = 0;
+  double median_abs_relative = NAN, bias_relative = NAN, within_1_sigma = NAN, within_3_sigma = NAN,
+         beyond_5_sigma = NAN;
+};
+/// The errors with a true depth in [min_truth_depth_m, max_truth_depth_m).
+DepthBandFigures SummariseDepthBand(const std::vector<DepthError>& errors, double min_truth_depth_m,
+                                    double max_truth_depth_m);
+/// 0.5-2 km: the far-terrain band the far figures are given in.
+constexpr double kFarBandMinM = 500, kFarBandMaxM = 2000;
 /// 3, 10, 30, 100, 300, 1000, 3000 m: the edges of the bands every range figure is given in.
 const std::vector<double>& DepthBandEdges();
 /// Only points whose true depth lies in [min_truth_depth_m, max_truth_depth_m] are compared.

@@ -1,6 +1,7 @@
 #include "wide_baseline_stereo/simulation/terrain_simulator.h"
 
 #include "odometry_drift.h"
+#include "wide_baseline_stereo/planet_rotation.h"
 
 #include <algorithm>
 #include <cmath>
@@ -117,8 +118,37 @@ std::vector<OptionField> OdometryOptions::Fields() {
           {"noise_xy_m", &noise_xy_m},
           {"noise_yaw_deg", &noise_yaw_deg},
           {"rate_hz", &rate_hz},
+          {"gyro_grade", &gyro_grade},
           {"gyro_bias_deg_per_s", &gyro_bias_deg_per_s},
-          {"gyro_noise_deg_per_sqrt_s", &gyro_noise_deg_per_sqrt_s}};
+          {"gyro_noise_deg_per_sqrt_s", &gyro_noise_deg_per_sqrt_s},
+          {"planet_rate_deg_per_h", &planet_rate_deg_per_h},
+          {"latitude_deg", &latitude_deg}};
+}
+
+const std::vector<GyroGrade>& GyroGrades() {
+  static const std::vector<GyroGrade> grades = {
+      {"mems", 1.8, 0.3, "a good MEMS unit (the simulator's earlier default: 0.0005 deg/s, 0.005 deg/sqrt(s))"},
+      {"tactical", 1.0, 0.07, "LN-200 class fibre-optic gyro (Northrop Grumman LN-200 data sheet: 1 deg/h, 0.07 deg/sqrt(h))"},
+      {"navigation", 0.1, 0.02, "navigation-grade fibre-optic gyro (0.05-1 deg/h bias class)"}};
+  return grades;
+}
+
+namespace {
+const GyroGrade* FindGyroGrade(const std::string& name) {
+  for (const GyroGrade& grade : GyroGrades())
+    if (name == grade.name) return &grade;
+  return nullptr;
+}
+}  // namespace
+
+double OdometryOptions::GyroBiasDegPerS() const {
+  const GyroGrade* grade = FindGyroGrade(gyro_grade);
+  return grade ? grade->bias_deg_per_h / 3600.0 : gyro_bias_deg_per_s;
+}
+
+double OdometryOptions::GyroNoiseDegPerSqrtS() const {
+  const GyroGrade* grade = FindGyroGrade(gyro_grade);
+  return grade ? grade->noise_deg_per_sqrt_h / 60.0 : gyro_noise_deg_per_sqrt_s;
 }
 
 std::string OdometryOptions::Check() const {
@@ -127,6 +157,19 @@ std::string OdometryOptions::Check() const {
   if (!(std::abs(gyro_bias_deg_per_s) < 10 && gyro_noise_deg_per_sqrt_s >= 0)) {
     return "|gyro_bias_deg_per_s| must be < 10 and gyro_noise_deg_per_sqrt_s >= 0";
   }
+  if (gyro_grade != "custom" && !FindGyroGrade(gyro_grade)) {
+    return "gyro_grade must be mems, tactical, navigation or custom, not '" + gyro_grade + "'";
+  }
+  const OdometryOptions defaults;
+  if (gyro_grade != "custom" && (gyro_bias_deg_per_s != defaults.gyro_bias_deg_per_s ||
+                                 gyro_noise_deg_per_sqrt_s != defaults.gyro_noise_deg_per_sqrt_s)) {
+    return "gyro_bias_deg_per_s or gyro_noise_deg_per_sqrt_s is set, but gyro_grade '" + gyro_grade +
+           "' sets both: use gyro_grade custom for your own figures";
+  }
+  if (!(planet_rate_deg_per_h >= 0 && planet_rate_deg_per_h < 1000)) {
+    return "planet_rate_deg_per_h must be in [0, 1000)";
+  }
+  if (!(latitude_deg >= -90 && latitude_deg <= 90)) return "latitude_deg must be in [-90, 90]";
   if (!(noise_xy_m >= 0 && noise_yaw_deg >= 0)) return "noise_xy_m and noise_yaw_deg must be >= 0";
   if (!(rate_hz > 0 && rate_hz <= 1000)) return "rate_hz must be in (0, 1000]";
   return "";
@@ -222,6 +265,29 @@ std::vector<RoverPose> SimulateOdometry(const std::vector<RoverPose>& truth,
     odometry.push_back(reported);
   }
   return odometry;
+}
+
+std::vector<GyroReading> SimulateGyro(const std::vector<RoverPose>& dense, const OdometryOptions& odometry,
+                                      uint64_t seed) {
+  std::mt19937_64 random(seed * 7919u + 17u);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  const Eigen::Vector3d planet_enu = PlanetRateEnu(odometry.planet_rate_deg_per_h, odometry.latitude_deg);
+  std::vector<GyroReading> readings;
+  for (size_t i = 0; i + 1 < dense.size(); ++i) {
+    const double dt = dense[i + 1].time_s - dense[i].time_s;
+    GyroReading reading;
+    reading.time_s = dense[i].time_s;
+    reading.noise_rad_per_s = odometry.GyroNoiseDegPerSqrtS() * kDegToRad / std::sqrt(dt);
+    const Eigen::Vector3d planet_in_base = dense[i].world_from_base().linear().transpose() * planet_enu;
+    // The draws in x, y, z order, as the bags written before the planet's rate had them.
+    const double noise_x = normal(random), noise_y = normal(random), noise_z = normal(random);
+    reading.angular_velocity =
+        planet_in_base + reading.noise_rad_per_s * Eigen::Vector3d(noise_x, noise_y, noise_z);
+    reading.angular_velocity.z() += std::remainder(dense[i + 1].yaw_rad - dense[i].yaw_rad, 2 * M_PI) / dt +
+                                    odometry.GyroBiasDegPerS() * kDegToRad;
+    readings.push_back(reading);
+  }
+  return readings;
 }
 
 }  // namespace wide_baseline_stereo

@@ -258,6 +258,16 @@ DisparityResult MaximumLikelihood(const cv::Mat& left, const cv::Mat& right,
 //
 // The integer form: costs in units of 1 / scale of -log-likelihood, so that the window cost,
 // P1 and P2 are window sums of the float model's per-pixel values, and all five paths fit int16.
+// Costs in units of 1 / scale of -log-likelihood, the scale bounded so that every path's window
+// cost plus P2 stays below 6000 and five of them below int16's 32767: a large P2 shrinks it.
+double SemiGlobalCostScale(const DenseMatchOptions& options) {
+  const int r = options.sgm_window_radius_px, area = (2 * r + 1) * (2 * r + 1);
+  return std::min(16.0, 6000.0 / (area * (-std::log(options.outlier_probability) + options.sgm_p2)));
+}
+// Fewer integer levels than this between a perfect match and the outlier floor, and the cost
+// table no longer tells matches apart.
+constexpr double kMinSemiGlobalCostLevels = 8;
+
 struct SemiGlobalPlan {
   sgm::BandInput input;  // without the band's rows
   float unit = 1;        // mean -log-likelihood per pixel of one integer step: 1 / (scale area)
@@ -268,8 +278,7 @@ SemiGlobalPlan PlanSemiGlobal(const cv::Mat& left, const cv::Mat& right, const c
   sgm::BandInput& in = plan.input;
   const int r = options.sgm_window_radius_px, area = (2 * r + 1) * (2 * r + 1);
   const double p = options.outlier_probability, s = options.match_sigma_px;
-  // Bound every path by C + P2 < 6000 so that five of them stay below int16's 32767.
-  const double scale = std::min(16.0, 6000.0 / (area * (-std::log(p) + options.sgm_p2)));
+  const double scale = SemiGlobalCostScale(options);
   for (int a = 0; a < sgm::kCostLevels; ++a) {
     const double distance = options.alpha_px_per_dn * a;
     const double ll = std::log((1 - p) * std::exp(-distance * distance / (2 * s * s)) + p);
@@ -279,6 +288,9 @@ SemiGlobalPlan PlanSemiGlobal(const cv::Mat& left, const cv::Mat& right, const c
       static_cast<uint8_t>(std::clamp<long>(std::lround(1.0 / options.alpha_px_per_dn), 0, 255));
   in.p1 = static_cast<int16_t>(std::lround(options.sgm_p1 * area * scale));
   in.p2 = static_cast<int16_t>(std::lround(options.sgm_p2 * area * scale));
+  // The int16 headroom: a window's largest cost plus P2 within 6000 (and the rounding), so the
+  // five paths' sum stays below 32767.
+  CV_Assert(area * static_cast<int>(in.cost_table[sgm::kCostLevels - 1]) + in.p2 <= 6000 + area);
   in.diagonal_paths = options.sgm_paths == 5;
   if (options.sgm_p2_edge_dn > 0) {
     // Up to e DN of difference a jump costs P2; beyond, P2 e / g (Hirschmueller's P2 / g,
@@ -934,6 +946,16 @@ std::string DenseMatchOptions::Check() const {
     return "sgm_kernel must be auto, avx2, sse41, baseline or scalar, not '" + sgm_kernel + "'";
   }
   if (algorithm == "ml_sgm") {
+    // A large P2 shrinks the int16 cost scale (SemiGlobalCostScale) until the table is a few levels.
+    const double floor = -std::log(outlier_probability);
+    const double levels = SemiGlobalCostScale(*this) * floor;
+    if (levels < kMinSemiGlobalCostLevels) {
+      const int area = (2 * sgm_window_radius_px + 1) * (2 * sgm_window_radius_px + 1);
+      const double largest = 6000.0 * floor / (area * kMinSemiGlobalCostLevels) - floor;
+      return "sgm_p2 " + std::to_string(sgm_p2) + " leaves ml_sgm's int16 cost table " + std::to_string(levels) +
+             " levels (< 8): at most " + std::to_string(largest) + " with sgm_window_radius_px " +
+             std::to_string(sgm_window_radius_px) + " and outlier_probability " + std::to_string(outlier_probability);
+    }
     // The kernel's cost index stops at 15 DN, and a neighbour is a whole number of DN away.
     if (alpha_px_per_dn * 15 < 3 * match_sigma_px) {
       return "ml_sgm needs alpha_px_per_dn x 15 >= 3 x match_sigma_px (its cost table has 16 "

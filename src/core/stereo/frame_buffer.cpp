@@ -28,6 +28,8 @@ std::vector<OptionField> FrameBufferOptions::Fields() {
           {"target_distance_m", &target_distance_m},
           {"target_range_std_m", &target_range_std_m},
           {"disparity_std_px", &disparity_std_px},
+          {"yaw_std_deg", &yaw_std_deg},
+          {"measured_pairs", &measured_pairs},
           {"max_rotation_deg", &max_rotation_deg},
           {"min_predicted_overlap", &min_predicted_overlap},
           {"overlap_depth_m", &overlap_depth_m},
@@ -47,6 +49,8 @@ std::string FrameBufferOptions::Check() const {
   if (!(target_distance_m > 0 && target_range_std_m > 0 && disparity_std_px > 0)) {
     return "target_distance_m, target_range_std_m and disparity_std_px must be > 0";
   }
+  if (!(yaw_std_deg >= 0 && yaw_std_deg < 10)) return "yaw_std_deg must be in [0, 10)";
+  if (measured_pairs < 0 || measured_pairs > 1000) return "measured_pairs must be in 0..1000";
   if (!(max_rotation_deg > 0 && max_rotation_deg <= 90)) return "max_rotation_deg must be in (0, 90]";
   if (!(min_predicted_overlap >= 0 && min_predicted_overlap < 1)) {
     return "min_predicted_overlap must be in [0, 1)";
@@ -58,11 +62,61 @@ std::string FrameBufferOptions::Check() const {
   return "";
 }
 
-double RequiredBaselineM(const FrameBufferOptions& options, double focal_px) {
+double PredictedRangeStdFraction(double distance_m, double baseline_m, double focal_px,
+                                 double disparity_std_px, double yaw_std_rad, double baseline_std_m) {
+  // Z = f B / d: dZ/Z = Z dd / (f B); a yaw error shifts every disparity by f dpsi, so
+  // dZ/Z = Z dpsi / B; and a length error scales every range: dZ/Z = dB / B.
+  const double matching = distance_m * disparity_std_px / (focal_px * baseline_m);
+  const double yaw = distance_m * yaw_std_rad / baseline_m;
+  const double length = baseline_std_m / baseline_m;
+  return std::sqrt(matching * matching + yaw * yaw + length * length);
+}
+
+double RequiredBaselineM(const FrameBufferOptions& options, double focal_px, double disparity_std_px,
+                         double yaw_std_deg, double baseline_std_fraction) {
   if (options.policy == "fixed") return options.min_baseline_m;
-  // sigma_Z = Z^2 sigma_d / (f B)  =>  B = Z^2 sigma_d / (f sigma_Z)
-  return options.target_distance_m * options.target_distance_m * options.disparity_std_px /
-         (focal_px * options.target_range_std_m);
+  const double wanted = options.target_range_std_m / options.target_distance_m;
+  const double image = std::hypot(disparity_std_px / focal_px, yaw_std_deg * M_PI / 180);
+  const double k = std::abs(baseline_std_fraction);
+  const double room = k < wanted ? std::sqrt(wanted * wanted - k * k) : wanted;
+  return options.target_distance_m * image / room;
+}
+
+double RequiredBaselineM(const FrameBufferOptions& options, double focal_px, double baseline_std_fraction) {
+  return RequiredBaselineM(options, focal_px, options.disparity_std_px, options.yaw_std_deg,
+                           baseline_std_fraction);
+}
+
+namespace {
+double MedianOr(std::deque<double> values, double fallback) {
+  if (values.empty()) return fallback;
+  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+  return values[values.size() / 2];
+}
+}  // namespace
+
+void FrameBuffer::RecordPairAccuracy(double yaw_std_deg, double disparity_std_px) {
+  const size_t kept = static_cast<size_t>(std::max(0, options_.measured_pairs));
+  auto record = [kept](std::deque<double>* values, double value) {
+    if (!(std::isfinite(value) && value > 0)) return;
+    values->push_back(value);
+    while (values->size() > kept) values->pop_front();
+  };
+  record(&measured_yaw_std_deg_, yaw_std_deg);
+  record(&measured_disparity_std_px_, disparity_std_px);
+}
+
+double FrameBuffer::YawStdDeg() const {
+  return options_.measured_pairs > 0 ? MedianOr(measured_yaw_std_deg_, options_.yaw_std_deg) : options_.yaw_std_deg;
+}
+
+double FrameBuffer::DisparityStdPx() const {
+  return options_.measured_pairs > 0 ? MedianOr(measured_disparity_std_px_, options_.disparity_std_px)
+                                     : options_.disparity_std_px;
+}
+
+double FrameBuffer::RequiredBaselineNowM() const {
+  return RequiredBaselineM(options_, camera_.fx, DisparityStdPx(), YawStdDeg(), baseline_std_fraction_);
 }
 
 double PredictedOverlap(const PinholeCamera& camera, const Eigen::Isometry3d& T_cam0_cam1, double depth_m) {
@@ -84,8 +138,9 @@ double PredictedOverlap(const PinholeCamera& camera, const Eigen::Isometry3d& T_
   return static_cast<double>(inside) / (kColumns * kRows);
 }
 
-FrameBuffer::FrameBuffer(const FrameBufferOptions& options, const PinholeCamera& camera)
-    : options_(options), camera_(camera) {}
+FrameBuffer::FrameBuffer(const FrameBufferOptions& options, const PinholeCamera& camera,
+                         double baseline_std_fraction)
+    : options_(options), camera_(camera), baseline_std_fraction_(baseline_std_fraction) {}
 
 void FrameBuffer::Clear() {
   frames_.clear();
@@ -127,22 +182,32 @@ PairDecision FrameBuffer::Add(const BufferedFrame& frame) {
     frames_.push_back(frame);
     return say(cleared.empty() ? "first_frame" : "time_backwards", cleared + "first frame buffered");
   }
-  const double required = RequiredBaselineM(options_, camera_.fx);
+  const bool accuracy = options_.policy == "accuracy";
+  const double required = RequiredBaselineNowM();
+  const double wanted = options_.target_range_std_m / options_.target_distance_m;
+  const double yaw_std_rad = YawStdDeg() * M_PI / 180, disparity_std = DisparityStdPx();
   if (have_last_pair_ && (position - last_pair_position_).norm() < options_.min_pair_spacing_m) {
     if (keep) frames_.push_back(frame);
     return say("pair_spacing", "moved " + Format((position - last_pair_position_).norm()) +
                                    " m since the last pair, less than min_pair_spacing_m");
   }
-  // The narrowest eligible baseline at or above the requirement: most overlap, and appearance
-  // changes least, for the accuracy asked.
-  const BufferedFrame* best = nullptr;
+  // The narrowest eligible baseline that meets the requirement: most overlap, and appearance
+  // changes least, for the accuracy asked. With the accuracy policy each candidate is judged by
+  // its own predicted sigma_Z (its own sigma_B from the odometry where known).
+  struct Candidate {
+    const BufferedFrame* frame = nullptr;
+    double baseline = 0, rotation = 0, overlap = 0, total = NAN, image = NAN;
+    bool odometry_alone_exceeds = false;
+  };
+  Candidate best, widest_eligible;
   double widest = 0.0;
   std::string refusal_key = "baseline_short", refusal;
   for (const BufferedFrame& candidate : frames_) {
     const Eigen::Isometry3d T_cam0_cam1 = candidate.T_odom_camera.inverse() * frame.T_odom_camera;
     const double baseline = T_cam0_cam1.translation().norm();
     widest = std::max(widest, baseline);
-    if (baseline < required) continue;
+    if (!accuracy && baseline < required) continue;
+    if (!(baseline > 0)) continue;
     if (baseline > options_.max_baseline_m) {
       if (refusal.empty()) {
         refusal_key = "baseline_wide";
@@ -164,21 +229,66 @@ PairDecision FrameBuffer::Add(const BufferedFrame& frame) {
                 " m is below min_predicted_overlap";
       continue;
     }
-    if (best == nullptr || baseline < decision.baseline_m) {
-      best = &candidate;
-      decision.baseline_m = baseline;
-      decision.rotation_deg = rotation;
-      decision.predicted_overlap = overlap;
+    Candidate entry{&candidate, baseline, rotation, overlap};
+    if (accuracy) {
+      double baseline_std = BaselineStdFromOdometry(position - candidate.T_odom_camera.translation(),
+                                                    candidate.position_covariance, frame.position_covariance);
+      if (!std::isfinite(baseline_std)) baseline_std = std::abs(baseline_std_fraction_) * baseline;
+      entry.total = PredictedRangeStdFraction(options_.target_distance_m, baseline, camera_.fx, disparity_std,
+                                              yaw_std_rad, baseline_std);
+      entry.image = PredictedRangeStdFraction(options_.target_distance_m, baseline, camera_.fx, disparity_std,
+                                              yaw_std_rad, 0.0);
+      // A length error scales every range, whatever the baseline: where it alone exceeds the
+      // target, no pair can meet it, and the image terms decide.
+      entry.odometry_alone_exceeds = baseline_std / baseline >= wanted;
+      const bool meets = entry.odometry_alone_exceeds ? entry.image <= wanted : entry.total <= wanted;
+      if (widest_eligible.frame == nullptr || baseline > widest_eligible.baseline) widest_eligible = entry;
+      if (!meets) {
+        refusal_key = "baseline_short";
+        refusal = "no pair meets sigma_Z " + Format(options_.target_range_std_m, 1) + " m at " +
+                  Format(options_.target_distance_m, 0) + " m yet: the " + Format(baseline) + " m one predicts " +
+                  Format(entry.total * options_.target_distance_m, 1) + " m (needs about " + Format(required) +
+                  " m)";
+        continue;
+      }
     }
+    if (best.frame == nullptr || baseline < best.baseline) best = entry;
   }
-  if (best != nullptr) {
+  // No baseline up to max_baseline_m can meet the target: the widest eligible pair is the best
+  // there is, once the rover has driven that far.
+  bool unreachable_here = false;
+  if (accuracy && best.frame == nullptr && required > options_.max_baseline_m && widest_eligible.frame != nullptr &&
+      widest >= options_.max_baseline_m) {
+    best = widest_eligible;
+    unreachable_here = true;
+  }
+  if (best.frame != nullptr) {
     decision.formed = true;
-    decision.earlier = *best;
+    decision.earlier = *best.frame;
     decision.later = frame;
+    decision.baseline_m = best.baseline;
+    decision.rotation_deg = best.rotation;
+    decision.predicted_overlap = best.overlap;
+    decision.predicted_range_std_fraction = best.total;
+    decision.predicted_image_range_std_fraction = best.image;
+    if (unreachable_here) {
+      decision.target_unreachable = true;
+      decision.policy_note = "no baseline up to max_baseline_m " + Format(options_.max_baseline_m) +
+                             " m meets the target (needs about " + Format(required) +
+                             " m): the widest eligible pair predicts " + Format(100 * best.total, 1) + " %";
+    } else if (best.odometry_alone_exceeds) {
+      decision.target_unreachable = true;
+      decision.policy_note = "the odometry's baseline sigma alone exceeds the target of " +
+                             Format(100 * wanted, 1) + " %: the pair meets it with the image terms (" +
+                             Format(100 * best.image, 1) + " %), " + Format(100 * best.total, 1) + " % in all";
+    }
     have_last_pair_ = true;
     last_pair_position_ = position;
     if (keep) frames_.push_back(frame);
-    return say("formed", cleared + "pair over a " + Format(decision.baseline_m) + " m baseline");
+    return say("formed", cleared + "pair over a " + Format(decision.baseline_m) + " m baseline" +
+                             (accuracy ? ", predicted sigma_Z/Z " + Format(100 * best.total, 1) + " % at " +
+                                             Format(options_.target_distance_m, 0) + " m"
+                                       : ""));
   }
   if (keep) frames_.push_back(frame);
   if (refusal.empty()) {

@@ -10,7 +10,11 @@ std::vector<OptionField> GyroOptions::Fields() {
           {"noise_deg_per_sqrt_s", &noise_deg_per_sqrt_s},
           {"bias_deg_per_s", &bias_deg_per_s},
           {"max_gap_s", &max_gap_s},
-          {"history_s", &history_s}};
+          {"history_s", &history_s},
+          {"planet_rate_deg_per_h", &planet_rate_deg_per_h},
+          {"latitude_deg", &latitude_deg},
+          {"odom_x_from_east_deg", &odom_x_from_east_deg},
+          {"heading_std_deg", &heading_std_deg}};
 }
 
 std::string GyroOptions::Check() const {
@@ -20,13 +24,45 @@ std::string GyroOptions::Check() const {
   }
   if (!(max_gap_s > 0)) return "max_gap_s must be > 0";
   if (!(history_s > 0)) return "history_s must be > 0";
+  if (!(planet_rate_deg_per_h >= 0 && planet_rate_deg_per_h < 1000)) {
+    return "planet_rate_deg_per_h must be in [0, 1000) (Earth 15.041, Mars 14.62)";
+  }
+  if (planet_rate_deg_per_h > 0 && !(latitude_deg >= -90 && latitude_deg <= 90)) {
+    return "latitude_deg must be set, in [-90, 90] deg north, where planet_rate_deg_per_h > 0: the "
+           "gyro measures the planet's rotation too (" + std::to_string(planet_rate_deg_per_h) +
+           " deg/h) and it is taken out; planet_rate_deg_per_h 0 only if the IMU driver removes it";
+  }
+  if (!std::isfinite(odom_x_from_east_deg)) return "odom_x_from_east_deg must be finite";
+  if (!(heading_std_deg >= 0 && heading_std_deg <= 180)) return "heading_std_deg must be in [0, 180]";
   return "";
 }
 
 double GyroOptions::RotationSigmaDeg(double seconds) const {
   const double t = std::abs(seconds);
-  return std::sqrt(noise_deg_per_sqrt_s * noise_deg_per_sqrt_s * t +
-                   std::pow(bias_deg_per_s * t, 2));
+  // The horizontal part of the planet's rate, placed with a heading heading_std_deg off, is
+  // misplaced by that angle (small-angle: |delta w| = w_h sigma_heading).
+  const double latitude = std::abs(latitude_deg) <= 90 ? latitude_deg * M_PI / 180 : 0.0;
+  const double horizontal_deg = planet_rate_deg_per_h / 3600.0 * std::cos(latitude) * t;
+  return std::sqrt(noise_deg_per_sqrt_s * noise_deg_per_sqrt_s * t + std::pow(bias_deg_per_s * t, 2) +
+                   std::pow(horizontal_deg * heading_std_deg * M_PI / 180, 2));
+}
+
+Eigen::Vector3d GyroOptions::PlanetRateInOdom() const {
+  if (!(planet_rate_deg_per_h > 0)) return Eigen::Vector3d::Zero();
+  // odom = Rz(-odom_x_from_east) enu: a vector's odometry coordinates from its ENU ones.
+  const Eigen::Matrix3d R_enu_odom =
+      Eigen::AngleAxisd(odom_x_from_east_deg * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  return R_enu_odom.transpose() * PlanetRateEnu(planet_rate_deg_per_h, latitude_deg);
+}
+
+Eigen::Matrix3d RemovePlanetRotation(const Eigen::Matrix3d& R_imu0_imu1_inertial,
+                                     const Eigen::Vector3d& planet_rate_in_imu0, double dt_s) {
+  // C_surface_imu(t) = C_surface_inertial(t) C_inertial_imu(t), C_surface_inertial(t) =
+  // exp(-[w]x t); w is the same vector in both frames (it is the axis), so
+  // R_surface = C_s_imu0^T C_s_imu1 = exp(-[w_imu0]x dt) R_inertial.
+  const Eigen::Vector3d angle = planet_rate_in_imu0 * dt_s;
+  if (!(angle.norm() > 0)) return R_imu0_imu1_inertial;
+  return Eigen::AngleAxisd(-angle.norm(), angle.normalized()).toRotationMatrix() * R_imu0_imu1_inertial;
 }
 
 std::string GyroHistory::Add(const GyroSample& sample) {
@@ -64,6 +100,29 @@ std::string GyroHistory::Integrate(double t0_s, double t1_s, Eigen::Matrix3d* R_
       rotation = rotation * Eigen::AngleAxisd(angle.norm(), angle.normalized()).toRotationMatrix();
   }
   *R_imu0_imu1 = rotation;
+  return "";
+}
+
+std::string GyroHistory::IntegrateOverSurface(double t0_s, double t1_s, const Eigen::Matrix3d& R_odom_imu0,
+                                              Eigen::Matrix3d* R_imu0_imu1) const {
+  Eigen::Matrix3d inertial;
+  const std::string problem = Integrate(t0_s, t1_s, &inertial);
+  if (!problem.empty()) return problem;
+  if (!R_odom_imu0.allFinite()) return "the IMU's attitude at the earlier frame is not finite";
+  *R_imu0_imu1 = RemovePlanetRotation(inertial, R_odom_imu0.transpose() * options_.PlanetRateInOdom(),
+                                      t1_s - t0_s);
+  return "";
+}
+
+std::string GyroHistory::PairPrior(double t0_s, double t1_s, const Eigen::Matrix3d& R_odom_cam0,
+                                   const Eigen::Matrix3d& R_camera_imu, Eigen::Isometry3d* prior_T_cam0_cam1,
+                                   double* sigma_deg) const {
+  Eigen::Matrix3d R_imu0_imu1;
+  const std::string problem = IntegrateOverSurface(t0_s, t1_s, R_odom_cam0 * R_camera_imu, &R_imu0_imu1);
+  if (!problem.empty()) return problem;
+  // Only the rotation: odometry still gives the baseline, and its direction in camera 0.
+  prior_T_cam0_cam1->linear() = R_camera_imu * R_imu0_imu1 * R_camera_imu.transpose();
+  *sigma_deg = options_.RotationSigmaDeg(t1_s - t0_s);
   return "";
 }
 

@@ -395,6 +395,7 @@ std::vector<OptionField> BundleOptions::Fields() {
           {"inlier_threshold_px", &inlier_threshold_px},
           {"prior_rotation_sigma_deg", &prior_rotation_sigma_deg},
           {"prior_direction_sigma_deg", &prior_direction_sigma_deg},
+          {"prior_direction_sigma_deg_per_m", &prior_direction_sigma_deg_per_m},
           {"match_sigma_px", &match_sigma_px},
           {"covariance_scale", &covariance_scale},
           {"weight_by_position_std", &weight_by_position_std},
@@ -409,7 +410,7 @@ std::string BundleOptions::Check() const {
   if (!(loss_scale_px > 0)) return "loss_scale_px must be > 0";
   if (max_iterations < 1) return "max_iterations must be >= 1";
   if (!(inlier_threshold_px > 0)) return "inlier_threshold_px must be > 0";
-  if (!(prior_rotation_sigma_deg >= 0 && prior_direction_sigma_deg >= 0)) {
+  if (!(prior_rotation_sigma_deg >= 0 && prior_direction_sigma_deg >= 0 && prior_direction_sigma_deg_per_m >= 0)) {
     return "prior sigmas must be >= 0 (0 = off)";
   }
   if (!(match_sigma_px > 0)) return "match_sigma_px must be > 0";
@@ -570,6 +571,11 @@ MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCam
     return ratio * ratio;
   };
 
+  // The residual of unit weight, px, times covariance_scale: what the covariance is scaled by,
+  // so the priors are weighted in the same unit. Pass 0 assumes match_sigma_px; each later pass
+  // uses the one before's (a prior weighted against an assumed 0.5 px while the matches fit to
+  // 0.05 px counted 100 times too much, and its sigma came out 10 times too small).
+  double unit_residual_px = options.bundle.match_sigma_px;
   for (int pass = 0; pass < 3; ++pass) {
     // Pass 0 on the RANSAC inliers; pass 1 on those within inlier_threshold_px; pass 2 on those
     // within 6 x the median residual, which removes false matches that lie near their
@@ -601,22 +607,21 @@ MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCam
                                camera.fx, camera.fy, camera.cx, camera.cy, baseline);
       terms.weights.push_back(weight_of(matches[i]));
     }
-    // Prior residual (value - prior) / sigma, in units of the match noise.
+    // Prior residual (value - prior) / sigma, in units of the residual of unit weight.
     const double degree = M_PI / 180.0;
     if (options.bundle.prior_rotation_sigma_deg > 0) {
-      terms.rotation_prior.emplace(
-          prior_axis_angle,
-          options.bundle.match_sigma_px / (options.bundle.prior_rotation_sigma_deg * degree));
+      terms.rotation_prior.emplace(prior_axis_angle,
+                                   unit_residual_px / (options.bundle.prior_rotation_sigma_deg * degree));
     }
-    if (options.bundle.prior_direction_sigma_deg > 0) {
-      terms.direction_prior.emplace(
-          prior_direction,
-          options.bundle.match_sigma_px / (options.bundle.prior_direction_sigma_deg * degree));
+    const double direction_sigma_deg = options.bundle.PriorDirectionSigmaDeg(baseline);
+    if (direction_sigma_deg > 0) {
+      terms.direction_prior.emplace(prior_direction, unit_residual_px / (direction_sigma_deg * degree));
     }
     // The tolerances are 100x tighter than Ceres' default cost tolerance: over 30 pairs of
     // mars_yard and crater the rotation error was no worse than at 1e-12 (0.0168 against
     // 0.0187 deg, 0.045 against 0.054 deg), the dense bundles took 35 % less time, and one crater
     // pair that did not converge in 50 iterations at 1e-12 converged.
+    d.prior_unit_px = unit_residual_px;
     BundleLinearisation at_solution;
     const BundleSolveSummary summary =
         SolveBundle(terms, options.bundle.max_iterations, &state, &at_solution);
@@ -652,6 +657,10 @@ MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCam
     }
     d.bundle_inliers = static_cast<int>(kept.size());
     d.rms_residual_px = kept.empty() ? 0.0 : std::sqrt(squares / kept.size());
+    if (!kept.empty()) {
+      unit_residual_px = std::max(1e-6, std::sqrt(weighted_squares / static_cast<double>(kept.size()))) *
+                         options.bundle.covariance_scale;
+    }
     if (d.bundle_inliers < options.min_matches) {
       d.failure = "too few inliers after Levenberg-Marquardt (" + std::to_string(kept.size()) + ")";
       return result;
@@ -664,10 +673,7 @@ MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCam
       result.covariance.setConstant(std::numeric_limits<double>::quiet_NaN());
       if (result.diagnostics.covariance_valid) {
         // The variance of a residual of unit weight (all of them, unweighted).
-        const double variance =
-            std::max(1e-12, weighted_squares / static_cast<double>(kept.size())) *
-            options.bundle.covariance_scale * options.bundle.covariance_scale;
-        result.covariance = motion_covariance * variance;
+        result.covariance = motion_covariance * unit_residual_px * unit_residual_px;
       }
       matches.swap(kept);
       break;

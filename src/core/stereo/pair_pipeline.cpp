@@ -87,6 +87,10 @@ DisparityRange SearchedDisparities(const Rectification& rectification, int image
   range.min = std::max(0, static_cast<int>(std::floor(fB / options.max_depth_m)));
   const int widest = static_cast<int>(image_width * options.max_disparity_fraction);
   range.max = std::min(widest, static_cast<int>(std::ceil(fB / options.min_depth_m)));
+  // The matchers search at most 2048 disparities: keep the far end (the terrain this package is
+  // for) and give up the nearest, so that what is published (DisparityImage.max_disparity) is
+  // what was searched.
+  range.max = std::min(range.max, range.min + kMaxSearchedDisparities - 1);
   if (range.max <= range.min + 1) {
     range.problem = "the depth range " + std::to_string(options.min_depth_m) + ".." +
                     std::to_string(options.max_depth_m) + " m gives no disparity to search at a " +
@@ -159,15 +163,30 @@ PairResult ProcessPair(const cv::Mat& gray0, const cv::Mat& gray1, const Pinhole
     cv::undistort(gray0, undistorted0, K, distortion);
     cv::undistort(gray1, undistorted1, K, distortion);
   }
-  result.motion = RefineMotion(undistorted0, undistorted1, camera, prior_T_cam0_cam1, options.motion);
-  result.seconds_motion = SecondsSince(start);
+  const MotionResult motion = RefineMotion(undistorted0, undistorted1, camera, prior_T_cam0_cam1, options.motion);
+  const double seconds_motion = SecondsSince(start);
+  result = ProcessPairWithMotion(gray0, gray1, camera, distortion, motion, options, stages, baseline_std_m);
+  result.seconds_motion = seconds_motion;
+  return result;
+}
+
+PairResult ProcessPairWithMotion(const cv::Mat& gray0, const cv::Mat& gray1, const PinholeCamera& camera,
+                                 const std::vector<double>& distortion, const MotionResult& motion,
+                                 const PairPipelineOptions& options, PairStages stages, double baseline_std_m) {
+  PairResult result;
+  auto fail = [&result](const std::string& stage, const std::string& why) {
+    result.failed_stage = stage;
+    result.failure = why;
+    return result;
+  };
+  result.motion = motion;
   if (!result.motion.ok) return fail("motion", result.motion.diagnostics.failure);
   if (stages == PairStages::kMotionOnly) {
     result.ok = true;
     return result;
   }
 
-  start = std::chrono::steady_clock::now();
+  auto start = std::chrono::steady_clock::now();
   result.rectification = Rectify(camera, distortion, result.motion.T_cam0_cam1, options.rectify);
   if (!result.rectification.ok) return fail("rectification", result.rectification.refusal);
   result.uncertainty =
@@ -190,7 +209,7 @@ PairResult ProcessPair(const cv::Mat& gray0, const cv::Mat& gray1, const Pinhole
   result.disparity_range_from_matches = range.from_matches;
   DenseMatchOptions dense = options.dense;
   dense.min_disparity = result.min_disparity;
-  dense.num_disparities = std::min(2048, result.max_disparity - result.min_disparity + 1);
+  dense.num_disparities = result.max_disparity - result.min_disparity + 1;  // at most 2048
   start = std::chrono::steady_clock::now();
   result.disparity = ComputeDisparity(result.left_rect, result.right_rect, dense);
   result.seconds_disparity = SecondsSince(start);
@@ -207,6 +226,34 @@ PairResult ProcessPair(const cv::Mat& gray0, const cv::Mat& gray1, const Pinhole
   result.seconds_triangulate = SecondsSince(start);
   result.ok = true;
   return result;
+}
+
+DepthBandFigures SummariseDepthBand(const std::vector<DepthError>& errors, double min_truth_depth_m,
+                                    double max_truth_depth_m) {
+  std::vector<double> relative, absolute;
+  int within_1 = 0, within_3 = 0, beyond_5 = 0, with_sigma = 0;
+  for (const DepthError& e : errors) {
+    if (e.truth_m < min_truth_depth_m || e.truth_m >= max_truth_depth_m) continue;
+    relative.push_back(e.error_m / e.truth_m);
+    absolute.push_back(std::abs(e.error_m) / e.truth_m);
+    if (!(std::isfinite(e.sigma_m) && e.sigma_m > 0)) continue;
+    ++with_sigma;
+    const double z = std::abs(e.error_m) / e.sigma_m;
+    within_1 += z <= 1;
+    within_3 += z <= 3;
+    beyond_5 += z > 5;
+  }
+  DepthBandFigures figures;
+  figures.count = static_cast<int>(relative.size());
+  if (relative.empty()) return figures;
+  figures.median_abs_relative = Median(absolute);
+  figures.bias_relative = Median(relative);
+  if (with_sigma > 0) {
+    figures.within_1_sigma = static_cast<double>(within_1) / with_sigma;
+    figures.within_3_sigma = static_cast<double>(within_3) / with_sigma;
+    figures.beyond_5_sigma = static_cast<double>(beyond_5) / with_sigma;
+  }
+  return figures;
 }
 
 const std::vector<double>& DepthBandEdges() {
