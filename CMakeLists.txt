@@ -328,6 +328,9 @@ if(CATKIN_ENABLE_TESTING)
     add_dependencies(tests wbs_herzjesu_bag)
     add_rostest(test/nodelet_herzjesu.test ARGS bag:=${bag}
       DEPENDENCIES test_nodelet_e2e wbs_herzjesu_bag wide_baseline_stereo_nodelet)
+  elseif("$ENV{WBS_REQUIRE_DATA}" STREQUAL "1")
+    message(FATAL_ERROR "${WBS_HERZJESU} is absent and WBS_REQUIRE_DATA=1 requires it "
+                        "(set WBS_DATA_DIR to the folder holding the datasets)")
   else()
     message(STATUS "${WBS_HERZJESU} is absent: the Herz-Jesu rostest is not registered")
   endif()

@@ -133,11 +133,13 @@ dense:
   match_sigma_px: 0.7            # ml: sigma of the matched density
   outlier_probability: 0.15      # ml: weight of the constant (no match) density
   min_mean_log_likelihood: -1    # ml: prune below; the floor is log(0.15) = -1.9
-  max_sigma_px: 1.0              # ml: prune where sigma_d (before the slant term) is larger
-  sigma_calibration: 1.6         # ml, ml_sgm: sigma_d's factor sqrt(N / N_eff) (correlated window
+  max_sigma_px: 1.0              # ml: prune where sigma_d (before the slant term) is larger;
+                                 # sgbm, bm: sigma_d where the window is flat
+  sigma_calibration: 1.6         # all: sigma_d's factor sqrt(N / N_eff) (correlated window
                                  # pixels), measured on the simulator: docs/uncertainty.md
-  min_sigma_px: 0.02             # ml, ml_sgm: floor of sigma_d
-  sigma_slant_factor: 0.3        # ml, ml_sgm: sigma_d also holds this x r |grad d| (slanted terrain)
+  min_sigma_px: 0.02             # all: floor of sigma_d (sgbm, bm: from the window fit at their
+                                 # disparity over sgm_subpixel_radius_px)
+  sigma_slant_factor: 0.3        # all: sigma_d also holds this x r |grad d| (slanted terrain)
   min_likelihood_margin: 0.005   # ml: prune where the next peak is this close
   speckle_window_px: 100         # regions smaller than this are removed
   speckle_range_px: 2
@@ -198,3 +200,7 @@ triangulation:
   min_disparity_px: 0.5
   max_range_m: 5000
   baseline_std_fraction: 0.03    # sigma_B / B where the odometry's covariance states none (slip)
+  unknown_motion_covariance: omit_motion_term  # the bundle gave no covariance (only with
+                                 # bundle.require_convergence false): omit_motion_term (range_std
+                                 # without the motion term, said in motion/uncertainty_note and
+                                 # diagnostics) | refuse (the pair fails in the motion stage)

@@ -19,6 +19,8 @@ bool converged                  # the bundle's last solve converged
 bool covariance_valid
 geometry_msgs/Pose camera0_in_odom  # the odometry poses of the two optical frames
 geometry_msgs/Pose camera1_in_odom
+bool range_std_has_motion_term  # false: the covariance was unknown, and range_std omits the motion
+string uncertainty_note         # why a source of range_std is left out ("" when none is)
 bool views_swapped              # camera 1 was left of camera 0: the left rectified view is camera 1
 float64 baseline_m
 float64 baseline_std_m          # sigma_B behind every range_std (NaN: not rectified): from the

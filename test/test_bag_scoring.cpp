@@ -29,6 +29,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -42,6 +43,19 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr uint64_t kSeed = 42;
+
+// A real-data test whose folder is absent skips, or fails naming it with WBS_REQUIRE_DATA=1 (CI).
+bool DataRequired() {
+  const char* value = std::getenv("WBS_REQUIRE_DATA");
+  return value != nullptr && std::string(value) == "1";
+}
+#define WBS_SKIP_OR_FAIL_WITHOUT(folder)                                                              \
+  do {                                                                                               \
+    if (!fs::is_directory(folder)) {                                                                 \
+      if (DataRequired()) FAIL() << (folder) << " is absent and WBS_REQUIRE_DATA=1 requires it";     \
+      GTEST_SKIP() << (folder) << " is absent (set WBS_DATA_DIR to the folder holding the datasets)"; \
+    }                                                                                                \
+  } while (false)
 
 std::string OutPath(const std::string& name) {
   fs::create_directories(fs::path(WBS_TEST_OUT) / "bags");
@@ -266,9 +280,7 @@ class RealDataRegression : public ::testing::TestWithParam<RegressionCase> {};
 TEST_P(RealDataRegression, ScoresThroughABag) {
   const RegressionCase& expected = GetParam();
   const fs::path folder = fs::path(WBS_SHARED_DATA) / expected.folder;
-  if (!fs::is_directory(folder)) {
-    GTEST_SKIP() << folder << " is absent (set WBS_DATA_DIR to the folder holding the datasets)";
-  }
+  WBS_SKIP_OR_FAIL_WITHOUT(folder);
   const wbs::DatasetLoad load = wbs::LoadDataset(expected.format, folder.string());
   ASSERT_TRUE(load.errors.empty()) << load.errors.front();
   const std::string path = OutPath(std::string(expected.folder) + ".bag");
@@ -306,7 +318,7 @@ TEST(RealDataKnownAnswer, MotorcycleAvdiscMatchesItsYDisparityGroundTruth) {
   // pixel (mean -0.23 px). AVDISC measures y_left - y_right from keypoints: it must be +0.23.
   const fs::path folder = fs::path(WBS_SHARED_DATA) /
                           "middlebury2014-MiddEval3-trainingQ-Motorcycle-extraGT";
-  if (!fs::is_directory(folder)) GTEST_SKIP() << folder << " is absent";
+  WBS_SKIP_OR_FAIL_WITHOUT(folder);
   const cv::Mat y_truth = wbs::ReadPfm((folder / "trainingQ/Motorcycle/disp0GTy.pfm").string());
   const cv::Mat finite = (y_truth == y_truth) & (y_truth < 1e30f);
   const double mean_y_truth = cv::mean(y_truth, finite)[0];
@@ -625,8 +637,7 @@ bool PoseAfter(const std::string& text, const std::string& key, Eigen::Isometry3
 // lie within 3 range_sigma of the depth the tool measured at their pixel.
 TEST(RealDataUncertainty, HerzJesuRangeStdCoversTheSurveyedDepth) {
   const fs::path folder = fs::path(WBS_SHARED_DATA) / "strecha-herzjesu-P8";
-  if (!fs::is_directory(folder))
-    GTEST_SKIP() << folder << " is absent (set WBS_DATA_DIR to the folder holding the datasets)";
+  WBS_SKIP_OR_FAIL_WITHOUT(folder);
   std::mt19937_64 random(13);
   std::normal_distribution<double> gaussian(0, 1);
   auto random_axis = [&]() {

@@ -112,6 +112,45 @@ TEST(DenseMatching, SigmaPredictsTheObservedError) {
   EXPECT_GT(predicted_rms, rms / 2);
 }
 
+// OpenCV's matchers have no sigma_d of their own: every disparity they give gets the window
+// fit's, and it predicts their error as ml's predicts ml's.
+TEST(DenseMatching, OpenCvMatchersStateASigmaForEveryDisparity) {
+  cv::Mat left, right;
+  ShiftedPair(8.75, kSeed, &left, &right);
+  for (const char* algorithm : {"sgbm", "bm"}) {
+    wbs::DenseMatchOptions options;
+    options.algorithm = algorithm;
+    options.num_disparities = 32;
+    const wbs::DisparityResult result = wbs::ComputeDisparity(Noisy(left, 4), Noisy(right, 3), options);
+    ASSERT_EQ(result.error, "") << algorithm;
+    EXPECT_EQ(result.sigma_source, "window_fit");
+    double squares = 0, predicted = 0;
+    int n = 0, without_sigma = 0;
+    for (int y = 0; y < left.rows; ++y) {
+      for (int x = 0; x < left.cols; ++x) {
+        const float d = result.disparity.at<float>(y, x), s = result.sigma.at<float>(y, x);
+        if (!std::isfinite(d)) {
+          EXPECT_FALSE(std::isfinite(s)) << algorithm << " sigma without a disparity at " << x << ", " << y;
+          continue;
+        }
+        if (!(std::isfinite(s) && s > 0)) ++without_sigma;
+        if (y < 20 || y >= 220 || x < 40 || x >= 280) continue;
+        squares += (d - 8.75) * (d - 8.75);
+        predicted += s * s;
+        ++n;
+      }
+    }
+    EXPECT_EQ(without_sigma, 0) << algorithm;
+    ASSERT_GT(n, 20000) << algorithm;
+    const double rms = std::sqrt(squares / n), predicted_rms = std::sqrt(predicted / n);
+    std::cout << algorithm << ": observed rms " << rms << " px, predicted " << predicted_rms << " px\n";
+    // Measured 0.31 predicted against 0.23 observed (sgbm), 0.083 against 0.063 (bm): 1.3x;
+    // the bounds are that ratio /1.5 and x1.5.
+    EXPECT_GT(predicted_rms, 0.9 * rms) << algorithm;
+    EXPECT_LT(predicted_rms, 2.0 * rms) << algorithm;
+  }
+}
+
 // A surface whose disparity changes along the rows (ground seen from a mast): a flat window
 // meets a spread of disparities that its fit's residual does not show; the slant term adds it.
 TEST(DenseMatching, SigmaGrowsOnSlantedSurfaces) {

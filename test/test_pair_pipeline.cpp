@@ -8,6 +8,9 @@
 #include "wide_baseline_stereo/simulation/terrain_simulator.h"
 
 #include <gtest/gtest.h>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include <cmath>
 #include <iostream>
@@ -621,4 +624,159 @@ TEST(ProcessPair, SparseMatchesNarrowTheSearchedDisparities) {
   }
   ASSERT_GT(compared, 10000);
   EXPECT_GT(static_cast<double>(inside) / compared, 0.99);
+}
+
+// With bundle.require_convergence false a motion may come without a covariance. Its NaN must not
+// reach range_sigma: the motion term is left out and the result says so, or the pair is refused.
+TEST(ProcessPair, AnUnknownMotionCovarianceIsLeftOutAndSaidOrRefused) {
+  const auto scene = wbs::testing_scenes::MarsYardPair(WBS_CONFIG_DIR, 5);  // 1 m
+  wbs::MotionResult motion;
+  motion.ok = true;
+  motion.T_cam0_cam1 = scene.truth;  // covariance: NaN, as an unconverged bundle leaves it
+  ASSERT_FALSE(motion.covariance.allFinite());
+  wbs::PairPipelineOptions options;
+  const wbs::PairResult pair =
+      wbs::ProcessPairWithMotion(scene.frame0.mono, scene.frame1.mono, scene.camera, {}, motion, options);
+  ASSERT_TRUE(pair.ok) << pair.failed_stage << ": " << pair.failure;
+  EXPECT_FALSE(pair.uncertainty.has_motion_term);
+  EXPECT_NE(pair.uncertainty_note.find("matching and baseline terms only"), std::string::npos)
+      << pair.uncertainty_note;
+  ASSERT_GT(pair.points.size(), 20000u);
+  int finite = 0;
+  for (const wbs::TriangulatedPoint& point : pair.points) {
+    finite += std::isfinite(point.range_sigma) && point.range_sigma >= point.range_sigma_matching;
+  }
+  EXPECT_EQ(finite, static_cast<int>(pair.points.size()));
+  // A known covariance leaves no note.
+  motion.covariance.setZero();
+  EXPECT_EQ(wbs::ProcessPairWithMotion(scene.frame0.mono, scene.frame1.mono, scene.camera, {}, motion, options,
+                                       wbs::PairStages::kRectify)
+                .uncertainty_note,
+            "");
+  motion.covariance.setConstant(NAN);
+  options.triangulation.unknown_motion_covariance = "refuse";
+  const wbs::PairResult refused =
+      wbs::ProcessPairWithMotion(scene.frame0.mono, scene.frame1.mono, scene.camera, {}, motion, options);
+  EXPECT_FALSE(refused.ok);
+  EXPECT_EQ(refused.failed_stage, "motion");
+  EXPECT_NE(refused.failure.find("unknown_motion_covariance is refuse"), std::string::npos) << refused.failure;
+  options.triangulation.unknown_motion_covariance = "drop";
+  EXPECT_NE(options.Check().find("unknown_motion_covariance"), std::string::npos);
+}
+
+// Camera 1 left of camera 0: the left rectified view is camera 1's, yet the cloud is placed
+// through camera 0's odometry pose and the refined motion (CloudFrameInOdom). Undoing camera 1's
+// odometry pose instead, as the evaluation once did, brings the prior's error back in.
+TEST(ProcessPair, ASwappedPairsCloudIsPlacedAndEvaluatedThroughCameraZero) {
+  const auto scene = wbs::testing_scenes::MarsYardPair(WBS_CONFIG_DIR, 5);
+  // Played backwards: camera 0 is frame 5, camera 1 frame 0, which lies to its left.
+  const Eigen::Isometry3d truth = scene.truth.inverse();
+  Eigen::Isometry3d odometry = wbs::testing_scenes::WithHeadingError(truth, 1.0);
+  odometry.linear() = Eigen::AngleAxisd(0.7 * M_PI / 180, Eigen::Vector3d::UnitX()).toRotationMatrix() *
+                      odometry.linear();  // and a pitch error: the prior's 0.5-1 deg
+  const wbs::PairResult pair = wbs::ProcessPair(scene.frame1.mono, scene.frame0.mono, scene.camera, {},
+                                                odometry, wbs::PairPipelineOptions());
+  ASSERT_TRUE(pair.ok) << pair.failed_stage << ": " << pair.failure;
+  ASSERT_TRUE(pair.rectification.swapped);
+  Eigen::Isometry3d T_odom_cam0 = Eigen::Isometry3d::Identity();
+  T_odom_cam0.translation() = Eigen::Vector3d(12, -3, 1.5);
+  T_odom_cam0.linear() = Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Isometry3d T_odom_cam1 = T_odom_cam0 * odometry;  // what the odometry says
+  const Eigen::Isometry3d T_odom_cloud = wbs::CloudFrameInOdom(T_odom_cam0, pair.rectification);
+  std::vector<wbs::TriangulatedPoint> in_odom = pair.points;
+  for (wbs::TriangulatedPoint& point : in_odom) {
+    const Eigen::Vector3d p = T_odom_cloud * Eigen::Vector3d(point.x, point.y, point.z);
+    point.x = static_cast<float>(p.x());
+    point.y = static_cast<float>(p.y());
+    point.z = static_cast<float>(p.z());
+  }
+  const wbs::DepthComparison through_camera0 =
+      wbs::CompareToTruthDepth(in_odom, T_odom_cam0.inverse(), scene.camera, scene.frame1.depth);
+  const wbs::DepthComparison through_camera1_odometry =
+      wbs::CompareToTruthDepth(in_odom, T_odom_cam1.inverse(), scene.camera, scene.frame0.depth);
+  std::cout << "swapped pair: median depth error through camera 0 "
+            << 100 * through_camera0.median_abs_relative << " %, through camera 1's odometry "
+            << 100 * through_camera1_odometry.median_abs_relative << " %; within 5 % "
+            << through_camera0.within_5_percent << " and " << through_camera1_odometry.within_5_percent
+            << "; bias " << through_camera0.bias_m << " and " << through_camera1_odometry.bias_m << " m; within 3 sigma "
+            << through_camera0.within_3_sigma << " and " << through_camera1_odometry.within_3_sigma << "\n";
+  ASSERT_GT(through_camera0.compared, 20000);
+  // Measured: median 2.2 %, 0.994 within 5 %; through camera 1's odometry 0.78 within 5 %.
+  EXPECT_LT(through_camera0.median_abs_relative, 0.03);  // as the unswapped pair's
+  EXPECT_GT(through_camera0.within_5_percent, 0.97);
+  EXPECT_LT(through_camera1_odometry.within_5_percent, 0.9);
+}
+
+namespace {
+// `image` as a camera with plumb-bob `distortion` would see it: each distorted pixel samples the
+// undistorted image at its ideal position.
+cv::Mat Distorted(const cv::Mat& image, const wbs::PinholeCamera& camera, const std::vector<double>& distortion) {
+  cv::Mat K;
+  cv::eigen2cv(camera.K(), K);
+  std::vector<cv::Point2f> pixels, ideal;
+  for (int v = 0; v < image.rows; ++v) {
+    for (int u = 0; u < image.cols; ++u) pixels.emplace_back(u, v);
+  }
+  cv::undistortPoints(pixels, ideal, K, distortion, cv::noArray(), K);
+  cv::Mat map(image.size(), CV_32FC2);
+  for (int v = 0; v < image.rows; ++v) {
+    for (int u = 0; u < image.cols; ++u) map.at<cv::Vec2f>(v, u) = {ideal[v * image.cols + u].x, ideal[v * image.cols + u].y};
+  }
+  cv::Mat out;
+  cv::remap(image, out, map, cv::noArray(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  return out;
+}
+}  // namespace
+
+// pyrDown's pixel i is centred on the original's 2i: a spot at (u, v) lands at (u / 2, v / 2),
+// and so must the principal point. The distortion coefficients stay.
+TEST(HalveToFit, HalvesTheCameraAboutPyrDownsPixelCentres) {
+  cv::Mat image(480, 640, CV_8UC1, cv::Scalar(0));
+  cv::circle(image, {401, 157}, 6, cv::Scalar(255), cv::FILLED);
+  wbs::PinholeCamera camera = TestCamera();
+  camera.width = 640;
+  camera.height = 480;
+  const wbs::PinholeCamera full = camera;
+  cv::Mat gray = image;
+  EXPECT_EQ(wbs::HalveToFit(&gray, &camera, 640 * 480 / 3.0), 1);
+  EXPECT_EQ(gray.size(), cv::Size(320, 240));
+  EXPECT_EQ(camera.width, 320);
+  EXPECT_DOUBLE_EQ(camera.fx, full.fx / 2);
+  EXPECT_DOUBLE_EQ(camera.cx, full.cx / 2);
+  EXPECT_DOUBLE_EQ(camera.cy, full.cy / 2);
+  const cv::Moments m = cv::moments(gray);
+  EXPECT_NEAR(m.m10 / m.m00, 401 / 2.0, 0.02);
+  EXPECT_NEAR(m.m01 / m.m00, 157 / 2.0, 0.02);
+  EXPECT_EQ(wbs::HalveToFit(&gray, &camera, 1e9), 0);  // it fits: nothing changes
+  EXPECT_EQ(camera.width, 320);
+}
+
+// Uncorrected radial distortion looks like yaw. A distorted camera's pair gives the same motion
+// at full size and halved (HalveToFit, the coefficients kept); dropping them, as the nodelet once
+// did on downscale, does not.
+TEST(ProcessPair, ADistortedCameraGivesTheSameMotionAtFullAndHalfSize) {
+  const auto scene = wbs::testing_scenes::MarsYardPair(WBS_CONFIG_DIR, 5);
+  const std::vector<double> distortion = {-0.2, 0.05, 0.0005, -0.0003, 0.0};
+  const cv::Mat frame0 = Distorted(scene.frame0.mono, scene.camera, distortion);
+  const cv::Mat frame1 = Distorted(scene.frame1.mono, scene.camera, distortion);
+  const Eigen::Isometry3d prior = wbs::testing_scenes::WithHeadingError(scene.truth, 1.0);
+  auto rotation_error = [&](cv::Mat gray0, cv::Mat gray1, double max_pixels, const std::vector<double>& kept) {
+    wbs::PinholeCamera camera = scene.camera, camera1 = scene.camera;
+    wbs::HalveToFit(&gray0, &camera, max_pixels);
+    wbs::HalveToFit(&gray1, &camera1, max_pixels);
+    const wbs::PairResult pair = wbs::ProcessPair(gray0, gray1, camera, kept, prior, wbs::PairPipelineOptions(),
+                                                  wbs::PairStages::kRectify);
+    EXPECT_TRUE(pair.ok) << pair.failed_stage << ": " << pair.failure;
+    return pair.ok ? wbs::RotationErrorDeg(pair.motion.T_cam0_cam1, scene.truth) : 180.0;
+  };
+  const double full = rotation_error(frame0, frame1, 1e9, distortion);
+  const double half = rotation_error(frame0, frame1, 640 * 480 / 2.0, distortion);
+  const double half_dropped = rotation_error(frame0, frame1, 640 * 480 / 2.0, {});
+  std::cout << "distorted camera: rotation error full size " << full << " deg, halved " << half
+            << " deg, halved without the distortion " << half_dropped << " deg\n";
+  // Measured 0.026, 0.021 and 3.0 deg (ProcessPair threw on any distorted camera before:
+  // cv::undistort into its own input).
+  EXPECT_LT(full, 0.05);
+  EXPECT_LT(half, 0.05);
+  EXPECT_GT(half_dropped, 1.0);
 }

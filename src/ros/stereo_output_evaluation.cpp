@@ -304,30 +304,27 @@ PairEvaluation EvaluatePair(const PairOutputs& outputs, const SimulatorTruth& tr
       }
       if (!errors.empty()) evaluation.rectified_frame_disparity_error_px = Median(errors);
     }
-    // The cloud is in odom through the left camera's odometry pose: undo exactly that pose, so
-    // the comparison measures stereo, not odometry drift.
-    const bool left_is_later = motion.views_swapped;
-    const Eigen::Isometry3d odom_from_left = FromPose(left_is_later ? motion.camera1_in_odom : motion.camera0_in_odom);
-    const double left_stamp = left_is_later ? evaluation.later_stamp_s : evaluation.earlier_stamp_s;
-    const double right_stamp =
-        left_is_later ? evaluation.earlier_stamp_s : evaluation.later_stamp_s;
+    // The cloud is in odom through camera 0's odometry pose whichever view is left
+    // (CloudFrameInOdom): undo exactly that pose and compare with camera 0's truth, so the
+    // comparison measures stereo, not odometry drift.
+    const Eigen::Isometry3d odom_from_camera0 = FromPose(motion.camera0_in_odom);
     cv::Mat depth;
-    const std::string no_depth = truth.has_dense_depth()
-                                     ? truth.Depth(left_stamp, &depth)
-                                     : truth.SurveyedDepth(left_stamp, right_stamp, &depth);
+    const std::string no_depth =
+        truth.has_dense_depth() ? truth.Depth(evaluation.earlier_stamp_s, &depth)
+                                : truth.SurveyedDepth(evaluation.earlier_stamp_s, evaluation.later_stamp_s, &depth);
     if (no_depth.empty()) {
       evaluation.depth =
-          CompareToTruthDepth(points, odom_from_left.inverse(), truth.camera(), depth, min_truth_depth_m,
+          CompareToTruthDepth(points, odom_from_camera0.inverse(), truth.camera(), depth, min_truth_depth_m,
                               max_truth_depth_m);
       evaluation.far_odometry_length = SummariseDepthBand(
-          TruthDepthErrors(points, odom_from_left.inverse(), truth.camera(), depth), kFarBandMinM, kFarBandMaxM);
+          TruthDepthErrors(points, odom_from_camera0.inverse(), truth.camera(), depth), kFarBandMinM, kFarBandMaxM);
       if (std::isfinite(evaluation.true_baseline_m) && evaluation.baseline_m > 0) {
         const double scale = evaluation.true_baseline_m / evaluation.baseline_m;
         evaluation.depth_true_length =
-            CompareToTruthDepth(points, odom_from_left.inverse(), truth.camera(), depth, min_truth_depth_m,
+            CompareToTruthDepth(points, odom_from_camera0.inverse(), truth.camera(), depth, min_truth_depth_m,
                                 max_truth_depth_m, scale);
         evaluation.far_true_length =
-            SummariseDepthBand(TruthDepthErrors(points, odom_from_left.inverse(), truth.camera(), depth, scale),
+            SummariseDepthBand(TruthDepthErrors(points, odom_from_camera0.inverse(), truth.camera(), depth, scale),
                                kFarBandMinM, kFarBandMaxM);
       }
     }

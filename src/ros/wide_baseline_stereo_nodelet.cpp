@@ -99,6 +99,7 @@ void WideBaselineStereoNodelet::onInit() {
   // Wall time: with use_sim_time the clock stops when a bag ends, and diagnostics must not.
   diagnostics_timer_ = private_node.createWallTimer(ros::WallDuration(interface_.diagnostics_period_s),
                                                     [this](const ros::WallTimerEvent&) {
+                                                      std::lock_guard<std::mutex> lock(callback_mutex_);
                                                       ExpireWaitingFrames();
                                                       diagnostics_->force_update();
                                                     });
@@ -161,6 +162,7 @@ void WideBaselineStereoNodelet::Reject(const std::string& key, const std::string
 }
 
 void WideBaselineStereoNodelet::OnCameraInfo(const sensor_msgs::CameraInfoConstPtr& info) {
+  std::lock_guard<std::mutex> lock(callback_mutex_);
   camera_info_ = info;
   // Frames that came before the first camera_info (topics race at start-up) go on now.
   std::deque<RawFrame> waiting;
@@ -186,6 +188,7 @@ void WideBaselineStereoNodelet::ExpireWaitingFrames() {
 }
 
 void WideBaselineStereoNodelet::OnOdometry(const nav_msgs::OdometryConstPtr& odometry) {
+  std::lock_guard<std::mutex> callback_lock(callback_mutex_);
   {
     std::lock_guard<std::mutex> lock(stats_mutex_);
     ++odometry_received_;
@@ -334,6 +337,7 @@ void WideBaselineStereoNodelet::OnCompressedImage(const sensor_msgs::CompressedI
 
 void WideBaselineStereoNodelet::OnDecoded(const std_msgs::Header& header, bool decoded, const std::string& error,
                                           const cv::Mat& gray, ros::WallTime arrival) {
+  std::lock_guard<std::mutex> lock(callback_mutex_);  // decoding above runs outside it
   if (decoded) {
     OnGrayFrame(header, gray, arrival);
     return;
@@ -370,32 +374,22 @@ void WideBaselineStereoNodelet::OnGrayFrame(const std_msgs::Header& header, cv::
     Reject("bad_camera_info", at + error + ": frame dropped");
     return;
   }
-  // Huge frames: refuse, or halve until they fit (the camera model with them).
-  int halvings = 0;
-  while (static_cast<double>(gray.cols) * gray.rows > interface_.max_image_pixels) {
+  // Huge frames: refuse, or halve until they fit (the camera model with them; the distortion
+  // coefficients do not depend on the scale).
+  if (static_cast<double>(gray.cols) * gray.rows > interface_.max_image_pixels) {
     if (!interface_.scale_down_large_images) {
       Reject("image_too_large", at + std::to_string(gray.cols) + "x" + std::to_string(gray.rows) +
                                     " exceeds max_image_pixels " + std::to_string(interface_.max_image_pixels) +
                                     " (set scale_down_large_images): frame dropped");
       return;
     }
-    cv::Mat half;
-    cv::pyrDown(gray, half);
-    gray = half;
-    ++halvings;
-  }
-  if (halvings > 0) {
-    const double scale = std::ldexp(1.0, -halvings);
-    camera.fx *= scale;
-    camera.fy *= scale;
-    camera.cx = (camera.cx + 0.5) * scale - 0.5;
-    camera.cy = (camera.cy + 0.5) * scale - 0.5;
-    camera.width = gray.cols;
-    camera.height = gray.rows;
-    if (!distortion.empty()) {
-      Reject("image_scaled", at + "scaled down with a distorted camera: distortion is ignored");
-      distortion.clear();
+    if (camera.width != gray.cols || camera.height != gray.rows) {
+      Reject("size_mismatch", at + std::to_string(gray.cols) + "x" + std::to_string(gray.rows) +
+                                  " but camera_info says " + std::to_string(camera.width) + "x" +
+                                  std::to_string(camera.height) + ": frame dropped");
+      return;
     }
+    HalveToFit(&gray, &camera, interface_.max_image_pixels);
   }
   if (camera.width != gray.cols || camera.height != gray.rows) {
     Reject("size_mismatch", at + std::to_string(gray.cols) + "x" + std::to_string(gray.rows) +
@@ -512,6 +506,7 @@ void WideBaselineStereoNodelet::BufferFrame(WaitingFrame waiting, bool retried) 
 }
 
 void WideBaselineStereoNodelet::OnReconfigure(WideBaselineStereoConfig& config, uint32_t /*level*/) {
+  std::lock_guard<std::mutex> lock(callback_mutex_);
   PairPipelineOptions pipeline = pipeline_;
   FrameBufferOptions buffer = buffer_options_;
   dynamic_reconfigure::Config message;
@@ -576,10 +571,9 @@ void WideBaselineStereoNodelet::Publish(const PairJob& job, const PairResult& re
   rectified_header.stamp = stamp;
   rectified_header.frame_id = camera_frame + "_rectified";
   const bool rectified = !result.left_rect.empty();
-  // The left rectified optical frame in odom, through the pose the pair was formed with: where
-  // the rectified images, the disparity and the cloud's points come from.
-  const Eigen::Isometry3d T_odom_rectified =
-      job.earlier.T_odom_camera * result.rectification.T_cam0_left_rectified;
+  // The left rectified optical frame in odom, through camera 0's pose: where the rectified
+  // images, the disparity and the cloud's points come from.
+  const Eigen::Isometry3d T_odom_rectified = CloudFrameInOdom(job.earlier.T_odom_camera, result.rectification);
   if (rectified && interface_.publish_rectified_tf) {
     geometry_msgs::TransformStamped transform = tf2::eigenToTransform(T_odom_rectified);
     transform.header.stamp = stamp;
@@ -693,6 +687,8 @@ void WideBaselineStereoNodelet::Publish(const PairJob& job, const PairResult& re
   motion.camera0_in_odom = ToPoseMessage(job.earlier.T_odom_camera);
   motion.camera1_in_odom = ToPoseMessage(job.later.T_odom_camera);
   motion.views_swapped = rectified && result.rectification.swapped;
+  motion.range_std_has_motion_term = result.uncertainty_note.empty();
+  motion.uncertainty_note = result.uncertainty_note;
   motion.baseline_m = prior.translation().norm();
   // The sigma_B the pipeline used (PairUncertaintyOf); none before rectification.
   motion.baseline_std_from_odometry = std::isfinite(job.baseline_std_m);
@@ -732,9 +728,14 @@ void WideBaselineStereoNodelet::Publish(const PairJob& job, const PairResult& re
     while (achieved_accuracy_.size() > 20) achieved_accuracy_.pop_front();
     if (rectified && result.failed_stage != "disparity") {
       last_kernel_ = result.disparity.kernel;
+      last_sigma_source_ = result.disparity.sigma_source;
       last_searched_fraction_ = result.disparity.searched_fraction;
       last_guided_bands_ = result.disparity.guided_bands;
     }
+  }
+  if (!result.uncertainty_note.empty()) {
+    Reject("range_std_without_motion", "pair " + std::to_string(job.earlier.stamp_s) + " -> " +
+                                           std::to_string(job.later.stamp_s) + " s: " + result.uncertainty_note);
   }
   if (!result.ok) {
     // Counted and logged as "rejected pair_<stage>", with the reason as "last pair_<stage>".
@@ -791,6 +792,7 @@ void WideBaselineStereoNodelet::Diagnose(diagnostic_updater::DiagnosticStatusWra
   }
   if (std::isfinite(last_searched_fraction_)) {
     if (!last_kernel_.empty()) status.add("disparity kernel", last_kernel_);
+    status.add("disparity sigma source", last_sigma_source_);
     status.add("disparity searched fraction last", last_searched_fraction_);
     status.add("disparity guided bands last", last_guided_bands_);
   }

@@ -4,6 +4,13 @@
 // publishes the rectified pair, the disparity, its standard deviation, the cloud in the
 // odometry frame, the refined motion and diagnostics. Every algorithm is in the core library;
 // this class only converts messages, keeps time and counts.
+//
+// Threads: the subscriptions, the diagnostics timer and dynamic_reconfigure run on the nodelet's
+// callback queue, the pair pipeline on worker_. The callback state (the buffer, the odometry, the
+// waiting queues, the options, camera_info) is under callback_mutex_, which every callback entry
+// takes, so it stays safe on a multi-threaded queue too; the worker sees only its PairJob copy.
+// The worker's results reach the callbacks and Diagnose through stats_mutex_; the gyro history
+// is under gyro_mutex_.
 
 #include "ros_parameters.h"
 #include "wide_baseline_stereo/stereo/frame_buffer.h"
@@ -90,11 +97,15 @@ class WideBaselineStereoNodelet : public nodelet::Nodelet {
   void WorkerLoop();
   void Publish(const PairJob& job, const PairResult& result);
   void Reject(const std::string& key, const std::string& reason);
+  // Runs in the diagnostics timer, under callback_mutex_; stats_mutex_ for what the worker writes.
   void Diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
   // The stages someone listens to: heavy outputs are computed only while subscribed.
   PairStages StagesWanted() const;
 
-  NodeInterfaceOptions interface_;
+  NodeInterfaceOptions interface_;  // set in onInit, read-only after
+  // Held by every callback entry (OnDecoded, OnCameraInfo, OnOdometry, OnReconfigure, the
+  // diagnostics timer, and so Diagnose): guards the members from pipeline_ to last_image_stamp_s_.
+  std::mutex callback_mutex_;
   PairPipelineOptions pipeline_;
   FrameBufferOptions buffer_options_;
   std::unique_ptr<FrameBuffer> buffer_;
@@ -157,6 +168,7 @@ class WideBaselineStereoNodelet : public nodelet::Nodelet {
   // The last disparity stage: the kernel that ran (avx2, sse41, baseline, scalar; "" for the
   // OpenCV matchers) and the fraction of the range's cells the guide left it to search.
   std::string last_kernel_;
+  std::string last_sigma_source_;  // cost_fit (ml, ml_sgm) or window_fit (sgbm, bm)
   double last_searched_fraction_ = NAN;
   int last_guided_bands_ = 0;
 };

@@ -16,6 +16,10 @@
 //         sigma_d as in ml
 //   sgbm  OpenCV StereoSGBM (MODE_SGBM_3WAY), as in ../shared/ANCHORS.md
 //   bm    OpenCV StereoBM with the x-Sobel prefilter
+//         OpenCV's matchers give no sigma_d: it is the window fit at their disparity, the
+//         Gauss-Newton form of ml's (SSD / N) / sum g^2 over sgm_subpixel_radius_px on the
+//         high-passed images, with sigma_calibration, min_sigma_px and the slant term
+//         (sigma_source "window_fit"; max_sigma_px where the window is flat)
 // Disparity d = x_left - x_right, px; NaN where there is no estimate.
 
 #include "wide_baseline_stereo/options_io.h"
@@ -38,11 +42,12 @@ struct DenseMatchOptions {
   double outlier_probability = 0.15; // ml: weight of the constant density (occlusion, no match)
   double min_mean_log_likelihood = -1.0;  // ml: prune where the window's mean is lower; the
                                           // floor is log(outlier_probability) = -1.9
-  double max_sigma_px = 1.0;        // ml: prune where sigma_d (before the slant term) is larger
-  double sigma_calibration = 1.6;   // ml, ml_sgm: sigma_d's factor sqrt(N / N_eff) for the window's
+  double max_sigma_px = 1.0;        // ml: prune where sigma_d (before the slant term) is larger;
+                                    // sgbm, bm: sigma_d where the window is flat
+  double sigma_calibration = 1.6;   // all: sigma_d's factor sqrt(N / N_eff) for the window's
                                     // correlated pixels, measured on the simulator (config/)
-  double min_sigma_px = 0.02;       // ml, ml_sgm: floor of sigma_d (quantisation, resampling)
-  double sigma_slant_factor = 0.3;  // ml, ml_sgm: sigma_d also holds this times r |grad d|, the
+  double min_sigma_px = 0.02;       // all: floor of sigma_d (quantisation, resampling)
+  double sigma_slant_factor = 0.3;  // all: sigma_d also holds this times r |grad d|, the
                                     // spread a flat window meets on slanted terrain; 0 = off
   double min_likelihood_margin = 0.005; // ml: prune where the best disparity's mean
                                         // log-likelihood beats the next non-adjacent peak by less
@@ -97,7 +102,9 @@ struct DenseMatchOptions {
 
 struct DisparityResult {
   cv::Mat disparity;  // CV_32F, NaN where undefined
-  cv::Mat sigma;      // CV_32F, px (ml, ml_sgm); NaN where undefined or unknown (sgbm, bm)
+  cv::Mat sigma;      // CV_32F, px; NaN exactly where the disparity is
+  std::string sigma_source;  // cost_fit (ml, ml_sgm: the parabola of their cost) | window_fit
+                             // (sgbm, bm: the window's SSD at their disparity)
   int valid = 0;
   // Pixels removed, by reason; "likelihood" is ml's mean log-likelihood, ml_sgm's correlation.
   int pruned_likelihood = 0, pruned_ambiguous = 0, pruned_sigma = 0, pruned_speckle = 0,
@@ -114,6 +121,10 @@ struct DisparityResult {
 /// `left`, `right`: CV_8UC1 of the same size, rectified.
 DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
                                  const DenseMatchOptions& options);
+
+/// The kernel ml_sgm runs for sgm_kernel `requested` on this build and CPU (auto: avx2, else
+/// sse41, else baseline), or "" where it cannot run.
+std::string SemiGlobalKernelFor(const std::string& requested);
 
 /// Removes 4-connected regions smaller than `max_size` px whose neighbours differ by at most
 /// `max_difference`; returns how many pixels became NaN.

@@ -89,6 +89,7 @@ struct PairResult {
   bool disparity_range_from_matches = false;  // narrowed by the sparse matches
   DisparityResult disparity;
   PairUncertainty uncertainty;  // the motion's and the baseline's, behind every range_sigma
+  std::string uncertainty_note;  // non-empty: range_sigma leaves a source out, and why
   std::vector<TriangulatedPoint> points;  // left rectified optical frame
   double seconds_motion = 0, seconds_rectify = 0, seconds_disparity = 0, seconds_triangulate = 0;
 };
@@ -111,10 +112,23 @@ PairResult ProcessPairWithMotion(const cv::Mat& gray0, const cv::Mat& gray1, con
                                  const PairPipelineOptions& options, PairStages stages = PairStages::kAll,
                                  double baseline_std_m = std::numeric_limits<double>::quiet_NaN());
 
+/// Halves `gray` (cv::pyrDown) until it has at most `max_pixels`, and `camera` with it:
+/// pyrDown's pixel i is centred on the original's 2i, so fx, fy, cx and cy halve. The distortion
+/// coefficients act on normalised coordinates and stay as they are. Returns the halvings.
+int HalveToFit(cv::Mat* gray, PinholeCamera* camera, double max_pixels);
+
+/// Where a pair's cloud lies in odom: its points (the left rectified optical frame) placed
+/// through camera 0's odometry pose alone, whichever view rectification made the left one (when
+/// camera 1 is left, T_cam0_left_rectified holds the refined motion, not camera 1's odometry).
+/// The nodelet publishes through it; an evaluation maps the cloud back with camera 0's pose and
+/// compares it with camera 0's truth, so that the pair's own motion error is all that remains.
+Eigen::Isometry3d CloudFrameInOdom(const Eigen::Isometry3d& T_odom_cam0, const Rectification& rectification);
+
 /// The uncertainty behind every range_sigma of a pair rectified with `rectification` from the
 /// motion `T_cam0_cam1` and its covariance (MotionResult::covariance): that covariance carried
 /// to the rectified frame, and sigma_B = `baseline_std_m` where it is finite and > 0, else
-/// `baseline_std_fraction` of the baseline.
+/// `baseline_std_fraction` of the baseline. An unknown (non-finite) covariance becomes zeros
+/// with has_motion_term false.
 PairUncertainty PairUncertaintyOf(const Rectification& rectification,
                                   const Eigen::Isometry3d& T_cam0_cam1,
                                   const Eigen::Matrix<double, 5, 5>& motion_covariance,

@@ -26,6 +26,11 @@ struct TriangulationOptions {
   // sigma_B / B where the odometry states no baseline uncertainty of its own: wheel odometry's
   // scale error (slip), as one standard deviation.
   double baseline_std_fraction = 0.03;
+  // When the motion's covariance is unknown (NaN: the bundle did not converge and
+  // bundle.require_convergence is false): omit_motion_term publishes range_sigma from the
+  // matching and baseline terms alone and says so (PairResult::uncertainty_note); refuse fails
+  // the pair in the motion stage.
+  std::string unknown_motion_covariance = "omit_motion_term";
   std::vector<OptionField> Fields();
   std::string Check() const;
 };
@@ -44,6 +49,7 @@ struct PairUncertainty {
   /// and then every range_sigma is NaN too.
   Eigen::Matrix<double, 5, 5> motion_covariance = Eigen::Matrix<double, 5, 5>::Zero();
   double baseline_std_m = 0;  // sigma_B
+  bool has_motion_term = true;  // false: the motion's covariance was unknown and is left out
 };
 
 /// `disparity` and `sigma` (CV_32F, NaN undefined; sigma may be empty), `image` CV_8UC1 of the

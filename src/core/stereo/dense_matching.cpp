@@ -741,6 +741,31 @@ DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& 
   return result;
 }
 
+// The right image resampled at x - d (where d is finite) and its x gradient there, for the
+// window sums of RefineSubpixel and WindowFitSigma.
+struct WarpedRight {
+  cv::Mat error, gradient;  // e = L - R(x - d), g = dR/dx at x - d; CV_32F
+};
+WarpedRight WarpRight(const cv::Mat& left_f, const cv::Mat& right_f, const cv::Mat& right_gradient,
+                      const cv::Mat& disparity) {
+  cv::Mat map_x(left_f.size(), CV_32F), map_y(left_f.size(), CV_32F);
+  for (int y = 0; y < left_f.rows; ++y) {
+    const float* d = disparity.ptr<float>(y);
+    float* mx = map_x.ptr<float>(y);
+    float* my = map_y.ptr<float>(y);
+    for (int x = 0; x < left_f.cols; ++x) {
+      mx[x] = std::isfinite(d[x]) ? x - d[x] : -1e6f;
+      my[x] = static_cast<float>(y);
+    }
+  }
+  cv::Mat warped;
+  WarpedRight out;
+  cv::remap(right_f, warped, map_x, map_y, cv::INTER_CUBIC, cv::BORDER_CONSTANT, cv::Scalar(0));
+  cv::remap(right_gradient, out.gradient, map_x, map_y, cv::INTER_CUBIC, cv::BORDER_CONSTANT, cv::Scalar(0));
+  out.error = left_f - warped;
+  return out;
+}
+
 // Gauss-Newton refinement of the sub-pixel disparity on the window: the right image is
 // resampled at x - d, and d moves by -sum(g e) / sum(g^2) (g the right image's x gradient,
 // e = L - R(x - d)). The parabola through whole-pixel scores is biased towards whole pixels
@@ -751,24 +776,11 @@ void RefineSubpixel(const cv::Mat& left, const cv::Mat& right, int radius, int i
   right.convertTo(right_f, CV_32F);
   cv::Sobel(right_f, gradient, CV_32F, 1, 0, 3, 1.0 / 8.0);
   const cv::Size window(2 * radius + 1, 2 * radius + 1);
-  cv::Mat map_x(left.size(), CV_32F), map_y(left.size(), CV_32F);
-  for (int y = 0; y < left.rows; ++y) {
-    float* my = map_y.ptr<float>(y);
-    for (int x = 0; x < left.cols; ++x) my[x] = static_cast<float>(y);
-  }
   for (int iteration = 0; iteration < iterations; ++iteration) {
-    for (int y = 0; y < left.rows; ++y) {
-      const float* d = disparity->ptr<float>(y);
-      float* mx = map_x.ptr<float>(y);
-      for (int x = 0; x < left.cols; ++x) mx[x] = std::isfinite(d[x]) ? x - d[x] : -1e6f;
-    }
-    cv::Mat warped, warped_gradient;
-    cv::remap(right_f, warped, map_x, map_y, cv::INTER_CUBIC, cv::BORDER_CONSTANT, cv::Scalar(0));
-    cv::remap(gradient, warped_gradient, map_x, map_y, cv::INTER_CUBIC, cv::BORDER_CONSTANT, cv::Scalar(0));
-    const cv::Mat error = left_f - warped;
+    const WarpedRight warped = WarpRight(left_f, right_f, gradient, *disparity);
     cv::Mat numerator, denominator;
-    cv::boxFilter(warped_gradient.mul(error), numerator, CV_32F, window, {-1, -1}, false);
-    cv::boxFilter(warped_gradient.mul(warped_gradient), denominator, CV_32F, window, {-1, -1}, false);
+    cv::boxFilter(warped.gradient.mul(warped.error), numerator, CV_32F, window, {-1, -1}, false);
+    cv::boxFilter(warped.gradient.mul(warped.gradient), denominator, CV_32F, window, {-1, -1}, false);
     for (int y = 0; y < left.rows; ++y) {
       float* d = disparity->ptr<float>(y);
       const float* n = numerator.ptr<float>(y);
@@ -779,6 +791,48 @@ void RefineSubpixel(const cv::Mat& left, const cv::Mat& right, int radius, int i
       }
     }
   }
+}
+
+// sigma_d of a disparity map that came without one (OpenCV's matchers), from the window's SSD
+// linearised at the given disparity (Gauss-Newton): the window's own optimum lies b = sum g e /
+// sum g^2 away, with the residual r = sum e^2 - b sum g e there. sigma_d^2 = calibration^2
+// (r / N) / sum g^2 (the quantity FitSubpixel takes from ml's parabola, so sigma_d means one thing
+// for every matcher) + b^2: a disparity the window disagrees with is that much less certain.
+// At least `min_sigma`; `max_sigma` where the window is flat (its disparity is a guess).
+cv::Mat WindowFitSigma(const cv::Mat& left, const cv::Mat& right, const cv::Mat& disparity, int radius,
+                       double calibration, double min_sigma, double max_sigma) {
+  cv::Mat left_f, right_f, gradient;
+  left.convertTo(left_f, CV_32F);
+  right.convertTo(right_f, CV_32F);
+  cv::Sobel(right_f, gradient, CV_32F, 1, 0, 3, 1.0 / 8.0);
+  const WarpedRight warped = WarpRight(left_f, right_f, gradient, disparity);
+  const cv::Size window(2 * radius + 1, 2 * radius + 1);
+  cv::Mat squares, g2, ge;
+  cv::boxFilter(warped.error.mul(warped.error), squares, CV_32F, window, {-1, -1}, false);
+  cv::boxFilter(warped.gradient.mul(warped.gradient), g2, CV_32F, window, {-1, -1}, false);
+  cv::boxFilter(warped.gradient.mul(warped.error), ge, CV_32F, window, {-1, -1}, false);
+  const float samples = static_cast<float>(window.area());
+  const float c = static_cast<float>(calibration);
+  cv::Mat sigma(disparity.size(), CV_32F, cv::Scalar(kNaN));
+  for (int y = 0; y < disparity.rows; ++y) {
+    const float* d = disparity.ptr<float>(y);
+    const float* e2 = squares.ptr<float>(y);
+    const float* gg = g2.ptr<float>(y);
+    const float* g_e = ge.ptr<float>(y);
+    float* s = sigma.ptr<float>(y);
+    for (int x = 0; x < disparity.cols; ++x) {
+      if (!(d[x] == d[x])) continue;
+      if (!(gg[x] > 1e-3f)) {
+        s[x] = static_cast<float>(max_sigma);
+        continue;
+      }
+      const float offset = g_e[x] / gg[x];
+      const float residual = std::max(0.0f, e2[x] - offset * g_e[x]);
+      const float variance = c * c * residual / (samples * gg[x]) + offset * offset;
+      s[x] = std::max(static_cast<float>(min_sigma), std::sqrt(variance));
+    }
+  }
+  return sigma;
 }
 
 DisparityResult OpenCvMatcher(const cv::Mat& left, const cv::Mat& right,
@@ -808,7 +862,6 @@ DisparityResult OpenCvMatcher(const cv::Mat& left, const cv::Mat& right,
   DisparityResult result;
   fixed_point.convertTo(result.disparity, CV_32F, 1.0 / 16.0);
   result.disparity.setTo(kNaN, fixed_point < options.min_disparity * 16);
-  result.sigma = cv::Mat(left.size(), CV_32F, cv::Scalar(kNaN));
   return result;
 }
 
@@ -872,6 +925,11 @@ cv::Mat GuideDisparity(const cv::Mat& left, const cv::Mat& right,
 }
 
 }  // namespace
+
+std::string SemiGlobalKernelFor(const std::string& requested) {
+  std::string chosen, problem;
+  return ChooseKernel(requested, &chosen, &problem) != nullptr ? chosen : "";
+}
 
 std::vector<OptionField> DenseMatchOptions::Fields() {
   return {{"algorithm", &algorithm},
@@ -1034,15 +1092,15 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
     result.error = problem;
     return result;
   }
+  // High-pass both images around mid-grey: what remains is texture, not illumination.
+  auto prefilter = [&](const cv::Mat& image) {
+    if (options.prefilter_sigma_px <= 0) return image;
+    cv::Mat blurred, out;
+    cv::GaussianBlur(image, blurred, cv::Size(0, 0), options.prefilter_sigma_px);
+    cv::addWeighted(image, 1.0, blurred, -1.0, 128.0, out, CV_8U);
+    return out;
+  };
   if (options.algorithm == "ml" || options.algorithm == "ml_sgm") {
-    // High-pass both images around mid-grey: what remains is texture, not illumination.
-    auto prefilter = [&](const cv::Mat& image) {
-      if (options.prefilter_sigma_px <= 0) return image;
-      cv::Mat blurred, out;
-      cv::GaussianBlur(image, blurred, cv::Size(0, 0), options.prefilter_sigma_px);
-      cv::addWeighted(image, 1.0, blurred, -1.0, 128.0, out, CV_8U);
-      return out;
-    };
     const cv::Mat left_filtered = prefilter(left), right_filtered = prefilter(right);
     const cv::Mat guide =
         options.algorithm == "ml_sgm" ? GuideDisparity(left, right, options) : cv::Mat();
@@ -1078,8 +1136,16 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
         RemoveSpeckles(&result.disparity, options.speckle_window_px, options.speckle_range_px);
     AddSlantUncertainty(result.disparity, fit_radius, options.sigma_slant_factor, &result.sigma);
     result.sigma.setTo(kNaN, ~(result.disparity == result.disparity));
+    result.sigma_source = "cost_fit";
   } else {
     result = OpenCvMatcher(left, right, options);
+    // OpenCV gives no sigma_d: the window fit at its disparity, on the high-passed images, with
+    // the sub-pixel window, calibration and slant term of ml_sgm.
+    const int fit_radius = options.sgm_subpixel_radius_px;
+    result.sigma = WindowFitSigma(prefilter(left), prefilter(right), result.disparity, fit_radius,
+                                  options.sigma_calibration, options.min_sigma_px, options.max_sigma_px);
+    AddSlantUncertainty(result.disparity, fit_radius, options.sigma_slant_factor, &result.sigma);
+    result.sigma_source = "window_fit";
   }
   result.valid = cv::countNonZero(result.disparity == result.disparity);
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

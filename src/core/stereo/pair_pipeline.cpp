@@ -65,13 +65,38 @@ std::string PairPipelineOptions::Check() const {
   return "";
 }
 
+int HalveToFit(cv::Mat* gray, PinholeCamera* camera, double max_pixels) {
+  int halvings = 0;
+  while (static_cast<double>(gray->cols) * gray->rows > max_pixels && gray->cols > 1 && gray->rows > 1) {
+    cv::Mat half;
+    cv::pyrDown(*gray, half);
+    *gray = half;
+    ++halvings;
+  }
+  const double scale = std::ldexp(1.0, -halvings);
+  camera->fx *= scale;
+  camera->fy *= scale;
+  camera->cx *= scale;
+  camera->cy *= scale;
+  camera->width = gray->cols;
+  camera->height = gray->rows;
+  return halvings;
+}
+
+Eigen::Isometry3d CloudFrameInOdom(const Eigen::Isometry3d& T_odom_cam0, const Rectification& rectification) {
+  return T_odom_cam0 * rectification.T_cam0_left_rectified;
+}
+
 PairUncertainty PairUncertaintyOf(const Rectification& rectification,
                                   const Eigen::Isometry3d& T_cam0_cam1,
                                   const Eigen::Matrix<double, 5, 5>& motion_covariance,
                                   double baseline_std_m, double baseline_std_fraction) {
   PairUncertainty uncertainty;
-  uncertainty.motion_covariance =
-      RectifiedMotionCovariance(rectification, T_cam0_cam1, motion_covariance);
+  uncertainty.has_motion_term = motion_covariance.allFinite();
+  if (uncertainty.has_motion_term) {
+    uncertainty.motion_covariance =
+        RectifiedMotionCovariance(rectification, T_cam0_cam1, motion_covariance);
+  }
   uncertainty.baseline_std_m = std::isfinite(baseline_std_m) && baseline_std_m > 0
                                    ? baseline_std_m
                                    : baseline_std_fraction * rectification.baseline_m;
@@ -160,6 +185,9 @@ PairResult ProcessPair(const cv::Mat& gray0, const cv::Mat& gray1, const Pinhole
   if (AnyNonZero(distortion)) {
     cv::Mat K;
     cv::eigen2cv(camera.K(), K);
+    // Into new images: cv::undistort refuses to write over its input.
+    undistorted0 = cv::Mat();
+    undistorted1 = cv::Mat();
     cv::undistort(gray0, undistorted0, K, distortion);
     cv::undistort(gray1, undistorted1, K, distortion);
   }
@@ -181,6 +209,16 @@ PairResult ProcessPairWithMotion(const cv::Mat& gray0, const cv::Mat& gray1, con
   };
   result.motion = motion;
   if (!result.motion.ok) return fail("motion", result.motion.diagnostics.failure);
+  if (!result.motion.covariance.allFinite() && stages != PairStages::kMotionOnly) {
+    const std::string why = "the motion's covariance is unknown (" +
+                            std::string(result.motion.diagnostics.converged ? "not computable"
+                                                                            : "the bundle did not converge") +
+                            ")";
+    if (options.triangulation.unknown_motion_covariance == "refuse") {
+      return fail("motion", why + " and triangulation.unknown_motion_covariance is refuse");
+    }
+    result.uncertainty_note = why + ": range_std holds the matching and baseline terms only";
+  }
   if (stages == PairStages::kMotionOnly) {
     result.ok = true;
     return result;

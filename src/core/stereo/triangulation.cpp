@@ -12,7 +12,8 @@ namespace wide_baseline_stereo {
 std::vector<OptionField> TriangulationOptions::Fields() {
   return {{"min_disparity_px", &min_disparity_px},
           {"max_range_m", &max_range_m},
-          {"baseline_std_fraction", &baseline_std_fraction}};
+          {"baseline_std_fraction", &baseline_std_fraction},
+          {"unknown_motion_covariance", &unknown_motion_covariance}};
 }
 
 std::string TriangulationOptions::Check() const {
@@ -20,6 +21,10 @@ std::string TriangulationOptions::Check() const {
   if (!(max_range_m > 0)) return "max_range_m must be > 0";
   if (!(baseline_std_fraction >= 0 && baseline_std_fraction < 1))
     return "baseline_std_fraction must be in [0, 1)";
+  if (unknown_motion_covariance != "omit_motion_term" && unknown_motion_covariance != "refuse") {
+    return "unknown_motion_covariance must be omit_motion_term or refuse, not '" +
+           unknown_motion_covariance + "'";
+  }
   return "";
 }
 
