@@ -644,6 +644,7 @@ TEST(RealDataUncertainty, HerzJesuRangeStdCoversTheSurveyedDepth) {
     return Eigen::Vector3d(gaussian(random), gaussian(random), gaussian(random)).normalized();
   };
   int total = 0, within_1 = 0, within_3 = 0;
+  double pair_z_squares = 0;  // each pair's RMS of error / sigma, squared
   for (const auto& [first, second] :
        {std::make_pair(2, 3), std::make_pair(4, 5), std::make_pair(6, 7)}) {
     SCOPED_TRACE("pair " + std::to_string(first) + "-" + std::to_string(second));
@@ -702,7 +703,8 @@ TEST(RealDataUncertainty, HerzJesuRangeStdCoversTheSurveyedDepth) {
     const cv::Mat disparity = wbs::ReadPfm(dir + "/out/disparity.pfm");
     const cv::Mat range_std = wbs::ReadPfm(dir + "/out/range_std.pfm");
     ASSERT_FALSE(disparity.empty() || range_std.empty());
-    int pair_total = 0, pair_within_1 = 0, pair_within_3 = 0;
+    int pair_total = 0, pair_within_1 = 0, pair_within_3 = 0, pair_inside_5 = 0;
+    double z_squares = 0;
     std::vector<double> relative;
     for (const wbs::SurveyedPoint& surveyed : wbs::SurveyedPoints(a, b, K, truth)) {
       const Eigen::Vector3d p =
@@ -720,6 +722,10 @@ TEST(RealDataUncertainty, HerzJesuRangeStdCoversTheSurveyedDepth) {
       ++pair_total;
       pair_within_1 += std::abs(error) <= sigma_z;
       pair_within_3 += std::abs(error) <= 3 * sigma_z;
+      if (std::abs(error) <= 5 * sigma_z) {
+        z_squares += error * error / (sigma_z * sigma_z);
+        ++pair_inside_5;
+      }
       relative.push_back(std::abs(error) / p.z());
     }
     ASSERT_GT(pair_total, 100) << "surveyed points with a measured depth";
@@ -729,10 +735,19 @@ TEST(RealDataUncertainty, HerzJesuRangeStdCoversTheSurveyedDepth) {
               << prior.translation().norm() << " m (true " << truth.translation().norm() << "), "
               << pair_total << " surveyed points; median |dZ|/Z " << relative[relative.size() / 2]
               << "; within 1 sigma " << static_cast<double>(pair_within_1) / pair_total
-              << ", within 3 sigma " << static_cast<double>(pair_within_3) / pair_total << "\n";
+              << ", within 3 sigma " << static_cast<double>(pair_within_3) / pair_total << ", z rms "
+              << std::sqrt(z_squares / std::max(1, pair_inside_5)) << "\n";
+    pair_z_squares += z_squares / std::max(1, pair_inside_5);
     total += pair_total;
     within_1 += pair_within_1;
     within_3 += pair_within_3;
   }
   EXPECT_GE(static_cast<double>(within_3) / total, 0.9);
+  // From the other side: the baseline term (3 %) dominates and is one draw per pair (seeded:
+  // +1.4, -1.2 and -0.1 sigma), so each pair's points lie together, 0.02-0.03 or 0.99 within
+  // 1 sigma. The pairs' z RMS pooled tests it: measured 0.99; 0.7-1.3.
+  const double pooled_z_rms = std::sqrt(pair_z_squares / 3);
+  std::cout << "Herz-Jesu: error / range_std RMS pooled over the 3 pairs " << pooled_z_rms << "\n";
+  EXPECT_GT(pooled_z_rms, 0.7);
+  EXPECT_LT(pooled_z_rms, 1.3);
 }

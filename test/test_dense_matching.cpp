@@ -91,25 +91,30 @@ TEST(DenseMatching, SigmaPredictsTheObservedError) {
   ShiftedPair(8.75, kSeed, &left, &right);
   const wbs::DisparityResult result =
       wbs::ComputeDisparity(Noisy(left, 4), Noisy(right, 3), wbs::DenseMatchOptions());
-  double squares = 0, predicted = 0;
+  double squares = 0, predicted = 0, sum = 0;
   int n = 0;
   for (int y = 20; y < 220; ++y) {
     for (int x = 40; x < 280; ++x) {
       const float d = result.disparity.at<float>(y, x);
       if (!std::isfinite(d)) continue;
       squares += (d - 8.75) * (d - 8.75);
+      sum += d - 8.75;
       predicted += result.sigma.at<float>(y, x) * result.sigma.at<float>(y, x);
       ++n;
     }
   }
   ASSERT_GT(n, 30000);
-  const double rms = std::sqrt(squares / n), predicted_rms = std::sqrt(predicted / n);
-  std::cout << "observed rms " << rms << " px, predicted " << predicted_rms << " px\n";
+  const double rms = std::sqrt(squares / n), predicted_rms = std::sqrt(predicted / n), bias = sum / n;
+  const double spread = std::sqrt(std::max(0.0, squares / n - bias * bias));
+  std::cout << "observed rms " << rms << " px (bias " << bias << ", spread " << spread << "), predicted "
+            << predicted_rms << " px\n";
   EXPECT_LT(rms, 0.1);
-  // Measured 0.022 predicted against 0.037 observed. The calibration factor is the simulator's
-  // (docs/uncertainty.md); on this synthetic pair sigma_d holds within a factor of 2.
-  EXPECT_LT(predicted_rms, 2 * rms);
-  EXPECT_GT(predicted_rms, rms / 2);
+  // Measured: the error is a 0.031 px bias (the parabola's pull to whole pixels, which the
+  // Gauss-Newton steps remove: KnownConstantDisparity...) and a 0.019 px spread, which sigma_d
+  // (0.022) predicts: 1.15x. sigma_d is the random part; the bias bound is 1.5x the measured.
+  EXPECT_LT(std::abs(bias), 0.047);
+  EXPECT_GT(predicted_rms, 0.7 * spread);
+  EXPECT_LT(predicted_rms, 1.3 * spread);
 }
 
 // OpenCV's matchers have no sigma_d of their own: every disparity they give gets the window

@@ -184,11 +184,15 @@ TEST(RefineAffineMatch, RecoversAKnownAffineWarpAndRefusesAStartTooFarOff) {
     return values[static_cast<size_t>(q * (values.size() - 1))];
   };
   // Measured: 0.067 and 0.149 px, shape 0.016. The 8-bit, bilinearly warped image is part of
-  // the error; the fit's own std_px is about a third of it here (error / std median 2.8).
+  // the error and not of std_px, the residual's noise alone (the API says so): error / std_px
+  // has a median of 2.8 here; the bounds are that /1.5 and x1.5.
   EXPECT_LT(quantile(position_errors, 0.5), 0.1);
   EXPECT_LT(quantile(position_errors, 0.9), 0.25);
   EXPECT_LT(quantile(shape_errors, 0.5), 0.03);
   for (double ratio : normalised_errors) EXPECT_TRUE(std::isfinite(ratio) && ratio >= 0);
+  std::cout << "affine fit: error / std_px median " << quantile(normalised_errors, 0.5) << "\n";
+  EXPECT_GT(quantile(normalised_errors, 0.5), 2.8 / 1.5);
+  EXPECT_LT(quantile(normalised_errors, 0.5), 2.8 * 1.5);
   // A template that would sample outside the second image.
   double affine[4] = {1, 0, 0, 1};
   cv::Point2d at_border(2.0, 120.0);

@@ -184,11 +184,21 @@ TEST(EndToEnd, RangePerDistanceBandWithinBounds) {
   EXPECT_GE(checked, Param("band_min_checked", 0));
 }
 
-// Every published range_std is a promise: the truth must fall within 3 sigma of most points
-// (odometry length, all three sources of sigma), and few may lie beyond 5 sigma (gross mismatches).
+// Every published range_std is a promise from both sides (odometry length, all three sources of
+// sigma). Per pair the truth must fall within 3 sigma of most points and few may lie beyond
+// 5 sigma (gross mismatches). Per distance band, the RMS of error / sigma (over the points within
+// 5 sigma), pooled over the pairs with band_sigma_min_points there, must lie within
+// band_min_z_rms..band_max_z_rms: below, sigma is inflated; above, it is too small. The motion
+// and baseline terms are one draw per pair, so pooling over pairs is what tests them; where a
+// test has one pair, its figure is one draw (range_benchmark pools 20 pairs per scenario).
 TEST(EndToEnd, RangeStdCoversTheTruth) {
   const NodeletRun& run = CollectedRun();
   ASSERT_FALSE(run.pairs.empty());
+  const std::vector<double> min_z_rms = BandParam("band_min_z_rms");
+  const std::vector<double> max_z_rms = BandParam("band_max_z_rms");
+  const double min_points = Param("band_sigma_min_points", 2000);
+  std::vector<double> squares(min_z_rms.size(), 0.0);
+  std::vector<int> pairs_in_band(min_z_rms.size(), 0);
   int checked = 0;
   for (const wbs::PairEvaluation& pair : run.pairs) {
     if (!pair.ok) continue;
@@ -197,8 +207,31 @@ TEST(EndToEnd, RangeStdCoversTheTruth) {
     ASSERT_GT(pair.depth.compared, 0);
     EXPECT_GE(pair.depth.within_3_sigma, Param("min_within_3_sigma", 0.9));
     EXPECT_LE(pair.depth.beyond_5_sigma, Param("max_beyond_5_sigma", 0.02));
+    ASSERT_EQ(pair.depth.bands.size(), min_z_rms.size());
+    for (size_t b = 0; b < min_z_rms.size(); ++b) {
+      const auto& band = pair.depth.bands[b];
+      if (band.count < min_points || !std::isfinite(band.z_rms)) continue;
+      squares[b] += band.z_rms * band.z_rms;
+      ++pairs_in_band[b];
+    }
   }
   EXPECT_GT(checked, 0);
+  int bands_checked = 0;
+  for (size_t b = 0; b < min_z_rms.size(); ++b) {
+    if (pairs_in_band[b] == 0 || (min_z_rms[b] < 0 && max_z_rms[b] < 0)) continue;
+    const double pooled = std::sqrt(squares[b] / pairs_in_band[b]);
+    std::cout << "band " << wbs::DepthBandEdges()[b] << "-" << wbs::DepthBandEdges()[b + 1] << " m: z rms "
+              << pooled << " pooled over " << pairs_in_band[b] << " pairs\n";
+    SCOPED_TRACE("band " + std::to_string(wbs::DepthBandEdges()[b]) + " m");
+    if (min_z_rms[b] >= 0) {
+      EXPECT_GT(pooled, min_z_rms[b]) << "sigma inflated";
+    }
+    if (max_z_rms[b] >= 0) {
+      EXPECT_LT(pooled, max_z_rms[b]) << "sigma too small";
+    }
+    ++bands_checked;
+  }
+  EXPECT_GE(bands_checked, Param("band_min_z_rms_checked", 0));
 }
 
 // The simulator's odometry states a constant position covariance, which does not grow between

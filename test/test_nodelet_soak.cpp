@@ -120,11 +120,11 @@ TEST(Soak, ThirtyHertzForAMinuteHoldsQueuesMemoryAndLatency) {
   const double guided_bands = DiagnosticValue(diagnostics, "disparity guided bands last");
   std::cout << "soak: disparity kernel " << kernel->second << ", searched fraction " << searched
             << ", guided bands " << guided_bands << "\n";
-  // 768 rows in bands of sgm_guide_band_rows 64: all 12 narrowed. The fraction measured
-  // MEASURED_FRACTION; the bounds are it /1.5 and x1.5.
+  // 768 rows in bands of sgm_guide_band_rows 64: all 12 narrowed. The fraction measured 0.163;
+  // the bounds are it /1.5 and x1.5.
   EXPECT_EQ(guided_bands, (height + 63) / 64);
-  EXPECT_GT(searched, 0.0);
-  EXPECT_LT(searched, 1.0);
+  EXPECT_GT(searched, 0.163 / 1.5);
+  EXPECT_LT(searched, 0.163 * 1.5);
   EXPECT_GE(received, 0.95 * frames_sent) << "frames lost before the nodelet";
   EXPECT_GT(processed, 5);
   EXPECT_GT(succeeded, 0.8 * processed);

@@ -780,3 +780,36 @@ TEST(ProcessPair, ADistortedCameraGivesTheSameMotionAtFullAndHalfSize) {
   EXPECT_LT(half, 0.05);
   EXPECT_GT(half_dropped, 1.0);
 }
+
+// The motion's stated covariance is a promise from both sides: over 12 seeded mars_yard pairs at
+// the scenario's 1024x768 the rotation's error on the rectified axes, divided by its stated
+// sigma, has an RMS near 1 (pooled over the three axes: too small a sigma gives > 1.3, an
+// inflated one < 0.7). Measured 0.91. At 640x480 the same pairs give 1.56: where pixels are
+// coarse, errors the residual does not show (rendering, interpolation) weigh more.
+TEST(RefineMotion, TheStatedRotationSigmaMatchesTheErrorFromBothSides) {
+  std::vector<double> z;
+  for (uint64_t seed = 1; seed <= 12; ++seed) {
+    const auto scene = wbs::testing_scenes::MarsYardPair(WBS_CONFIG_DIR, 5, seed, true);  // 1 m
+    const Eigen::Isometry3d prior =
+        wbs::testing_scenes::WithHeadingError(scene.truth, seed % 2 ? 1.0 : -0.7);
+    const wbs::PairResult pair = wbs::ProcessPair(scene.frame0.mono, scene.frame1.mono, scene.camera, {},
+                                                  prior, wbs::PairPipelineOptions(), wbs::PairStages::kRectify);
+    ASSERT_TRUE(pair.ok) << "seed " << seed << ": " << pair.failed_stage << ": " << pair.failure;
+    const Eigen::Matrix<double, 5, 1> error = wbs::RectifiedMotionError(pair.rectification, scene.truth);
+    const Eigen::Matrix<double, 5, 5> covariance =
+        wbs::RectifiedMotionCovariance(pair.rectification, pair.motion.T_cam0_cam1, pair.motion.covariance);
+    std::cout << "seed " << seed << ": rotation error / sigma (x, y = yaw, z)";
+    for (int k = 0; k < 3; ++k) {
+      ASSERT_GT(covariance(k, k), 0) << "seed " << seed;
+      z.push_back(error(k) / std::sqrt(covariance(k, k)));
+      std::cout << " " << z.back();
+    }
+    std::cout << "\n";
+  }
+  double squares = 0;
+  for (double value : z) squares += value * value;
+  const double rms = std::sqrt(squares / z.size());
+  std::cout << "rotation error / stated sigma, RMS over " << z.size() << " axis-pairs: " << rms << "\n";
+  EXPECT_GT(rms, 0.7);
+  EXPECT_LT(rms, 1.3);
+}

@@ -7,6 +7,7 @@
 #include <Eigen/Geometry>
 
 #include <cmath>
+#include <cstdint>
 #include <string>
 
 namespace wide_baseline_stereo {
@@ -19,13 +20,17 @@ struct SimulatedPair {
 };
 
 /// Frames 0 and `second` of config/scenarios/mars_yard.yaml (0.2 m apart each) at 640x480,
-/// terrain seed 4, from the scenario file in `config_dir`.
-inline SimulatedPair MarsYardPair(const std::string& config_dir, int second) {
+/// terrain seed 4 (or `terrain_seed`), from the scenario file in `config_dir`; `full_size`: the
+/// scenario's own 1024x768.
+inline SimulatedPair MarsYardPair(const std::string& config_dir, int second, uint64_t terrain_seed = 4,
+                                  bool full_size = false) {
   ScenarioOptions scenario;
   scenario.LoadYaml(config_dir + "/scenarios/mars_yard.yaml");
-  scenario.terrain.seed = 4;
-  scenario.camera.width = 640;
-  scenario.camera.height = 480;
+  scenario.terrain.seed = terrain_seed;
+  if (!full_size) {
+    scenario.camera.width = 640;
+    scenario.camera.height = 480;
+  }
   const TerrainWorld world(scenario.terrain, PathPolyline(scenario.path, 0.5));
   const auto poses = FramePoses(scenario.path, world);
   const Eigen::Isometry3d base_from_camera = BaseFromCamera(scenario.camera);

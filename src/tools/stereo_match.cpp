@@ -1,7 +1,7 @@
 // stereo_match --left L.png --right R.png --max-disparity N --algorithm ml|sgbm|bm --out D.pfm
 // Dense disparity of an already rectified pair (Middlebury, KITTI). Writes D.pfm (little-endian,
 // bottom row first, NaN where undefined, as Middlebury writes it), D.png (colour map for people)
-// and, for ml and ml_sgm, D_sigma.pfm. Other options: --min-disparity, --section-free keys of
+// and D_sigma.pfm (sigma_d, every matcher). Other options: --min-disparity, --section-free keys of
 // DenseMatchOptions (e.g. --window-radius-px 3 --left-right-check).
 #include "wide_baseline_stereo/scoring/dataset_io.h"
 #include "wide_baseline_stereo/stereo/dense_matching.h"
@@ -62,8 +62,7 @@ int main(int argc, char** argv) {
     wbs::WritePfm(out, result.disparity);
     const std::string stem = out.size() > 4 && out.substr(out.size() - 4) == ".pfm"
                                  ? out.substr(0, out.size() - 4) : out;
-    if (options.algorithm == "ml" || options.algorithm == "ml_sgm")
-      wbs::WritePfm(stem + "_sigma.pfm", result.sigma);
+    wbs::WritePfm(stem + "_sigma.pfm", result.sigma);
     cv::Mat scaled, colour;
     result.disparity.convertTo(scaled, CV_8U, 255.0 / std::max(1, max_disparity));
     cv::applyColorMap(scaled, colour, cv::COLORMAP_TURBO);

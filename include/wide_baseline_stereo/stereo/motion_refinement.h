@@ -123,7 +123,10 @@ cv::Mat AffineMatchTarget(const cv::Mat& image);
 /// around c0 into the second image (forward additive Lucas-Kanade; `image0` CV_32FC1, `target1`
 /// from AffineMatchTarget). `affine` (A row-major, 4) and `t` (px) are the start and the
 /// result. False if it leaves the image, shears or shrinks implausibly, or moves more than 2 px
-/// from the start. `std_px` from the covariance of the translation: sigma_r^2 (J^T J)^-1.
+/// from the start. `std_px` from the covariance of the translation: sigma_r^2 (J^T J)^-1, the
+/// residual's noise alone. It leaves out what the residual cannot show (interpolation and
+/// quantisation of a warped image: error / std_px is about 2.8 on the test's synthetic warp), so
+/// it is a relative weight; the bundle scales its covariance by the residual it measures.
 bool RefineAffineMatch(const cv::Mat& image0, const cv::Mat& target1, const cv::Point& c0,
                        int radius, double* affine, cv::Point2d* t, double* std_px);
 
