@@ -43,8 +43,12 @@ catkin_package(
 # One library per family, so that each one's dependencies are plain:
 #   common      the option tables and JSON/YAML helpers every family uses (OpenCV core)
 #   scoring     the stereo-data scorer: SURF, features, SCDQEM, dataset readers, reports (no Ceres)
-#   stereo      the wide-baseline pipeline: motion, rectification, dense matching,
-#               triangulation, the pair pipeline and the frame buffer (Ceres, PCL)
+#   stereo      the wide-baseline pipeline, in sub-families that use only those above them:
+#               geometry (camera, rectification, triangulation), dense (matching and its SIMD
+#               kernels), motion (features, bundle, dense refinement, gyro prior), pipeline
+#               (the pair pipeline and the frame buffer) (Ceres, PCL)
+#   evaluation  truth comparison, surveyed depth and the OpenCV motion baseline: what the tests,
+#               benchmarks and the demo's summary measure with; the nodelet does not link it
 #   simulation  the terrain simulator: world, renderer, rover path (no Ceres, no PCL)
 set(WBS_INCLUDE $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 add_library(wide_baseline_stereo_common src/core/options_io.cpp)
@@ -65,31 +69,31 @@ add_library(wide_baseline_stereo_scoring
 target_link_libraries(wide_baseline_stereo_scoring PUBLIC wide_baseline_stereo_common ${OpenCV_LIBS})
 
 add_library(wide_baseline_stereo_stereo
-  src/core/stereo/motion_features.cpp
-  src/core/stereo/motion_bundle.cpp
-  src/core/stereo/motion_dense.cpp
-  src/core/stereo/gyro_prior.cpp
-  src/core/stereo/motion_opencv.cpp
-  src/core/stereo/motion_io.cpp
-  src/core/stereo/dense_matching.cpp
-  src/core/stereo/sgm_kernel.cpp
-  src/core/stereo/sgm_kernel_avx2.cpp
-  src/core/stereo/sgm_kernel_sse41.cpp
-  src/core/stereo/rectification.cpp
-  src/core/stereo/triangulation.cpp
-  src/core/stereo/pair_pipeline.cpp
-  src/core/stereo/surveyed_depth.cpp
-  src/core/stereo/frame_buffer.cpp)
+  src/core/stereo/geometry/pinhole_camera.cpp
+  src/core/stereo/geometry/rectification.cpp
+  src/core/stereo/geometry/triangulation.cpp
+  src/core/stereo/dense/dense_matching.cpp
+  src/core/stereo/dense/sgm_kernel.cpp
+  src/core/stereo/dense/sgm_kernel_avx2.cpp
+  src/core/stereo/dense/sgm_kernel_sse41.cpp
+  src/core/stereo/motion/motion_features.cpp
+  src/core/stereo/motion/motion_bundle.cpp
+  src/core/stereo/motion/motion_dense.cpp
+  src/core/stereo/motion/gyro_prior.cpp
+  src/core/stereo/motion/motion_io.cpp
+  src/core/stereo/motion/motion_covariance.cpp
+  src/core/stereo/pipeline/pair_pipeline.cpp
+  src/core/stereo/pipeline/frame_buffer.cpp)
 target_include_directories(wide_baseline_stereo_stereo SYSTEM PUBLIC ${PCL_INCLUDE_DIRS})
 # The ml_sgm kernel again for AVX2 and for SSE4.1, chosen at run time (x86 only; the baseline
 # build serves the rest).
 include(CheckCXXCompilerFlag)
 check_cxx_compiler_flag(-mavx2 WBS_COMPILER_HAS_AVX2)
 if(WBS_COMPILER_HAS_AVX2 AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|i.86")
-  set_source_files_properties(src/core/stereo/sgm_kernel_avx2.cpp PROPERTIES
+  set_source_files_properties(src/core/stereo/dense/sgm_kernel_avx2.cpp PROPERTIES
     COMPILE_OPTIONS "-mavx2" COMPILE_DEFINITIONS WBS_SGM_AVX2)
   # And for SSE4.1: 128-bit vectors with a byte shuffle, for x86 CPUs without AVX2.
-  set_source_files_properties(src/core/stereo/sgm_kernel_sse41.cpp PROPERTIES
+  set_source_files_properties(src/core/stereo/dense/sgm_kernel_sse41.cpp PROPERTIES
     COMPILE_OPTIONS "-msse4.1" COMPILE_DEFINITIONS WBS_SGM_SSE41)
   # The descriptor matcher too (scoring library), with FMA: chosen where the CPU has both.
   set_source_files_properties(src/core/scoring/descriptor_match_avx2.cpp PROPERTIES
@@ -106,12 +110,18 @@ add_library(wide_baseline_stereo_simulation
 target_link_libraries(wide_baseline_stereo_simulation PUBLIC wide_baseline_stereo_common ${OpenCV_LIBS}
   Eigen3::Eigen)
 
-# All three families, for the adapters and the core's tests.
+add_library(wide_baseline_stereo_evaluation
+  src/core/evaluation/truth_comparison.cpp
+  src/core/evaluation/surveyed_depth.cpp
+  src/core/evaluation/motion_opencv.cpp)
+target_link_libraries(wide_baseline_stereo_evaluation PUBLIC wide_baseline_stereo_stereo ${OpenCV_LIBS})
+
+# All three product families, for the adapters and the core's tests.
 add_library(wide_baseline_stereo_core INTERFACE)
 target_link_libraries(wide_baseline_stereo_core INTERFACE wide_baseline_stereo_scoring
   wide_baseline_stereo_stereo wide_baseline_stereo_simulation)
 set(WBS_CORE_LIBRARIES wide_baseline_stereo_common wide_baseline_stereo_scoring
-  wide_baseline_stereo_stereo wide_baseline_stereo_simulation)
+  wide_baseline_stereo_stereo wide_baseline_stereo_simulation wide_baseline_stereo_evaluation)
 
 # ---- ROS adapters ----
 add_library(wide_baseline_stereo_ros
@@ -120,13 +130,18 @@ add_library(wide_baseline_stereo_ros
   src/ros/score_messages.cpp
   src/ros/dataset_bag_writer.cpp
   src/ros/rover_bag_writer.cpp
-  src/ros/ros_parameters.cpp
-  src/ros/stereo_output_evaluation.cpp)
+  src/ros/ros_parameters.cpp)
 target_include_directories(wide_baseline_stereo_ros PUBLIC src/ros)
 target_include_directories(wide_baseline_stereo_ros SYSTEM PUBLIC ${catkin_INCLUDE_DIRS})
 target_link_libraries(wide_baseline_stereo_ros PUBLIC wide_baseline_stereo_core ${catkin_LIBRARIES})
 add_dependencies(wide_baseline_stereo_ros ${PROJECT_NAME}_generate_messages_cpp
   ${PROJECT_NAME}_gencfg ${catkin_EXPORTED_TARGETS})
+
+# What a simulator or surveyed bag's outputs score against its truth: demo_summary and the
+# rostests' nodes, not the nodelet.
+add_library(wide_baseline_stereo_ros_evaluation src/ros/stereo_output_evaluation.cpp)
+target_link_libraries(wide_baseline_stereo_ros_evaluation PUBLIC wide_baseline_stereo_ros
+  wide_baseline_stereo_evaluation)
 
 # The nodelet (a plugin, nodelet_plugins.xml) and the same class as a standalone node.
 add_library(wide_baseline_stereo_nodelet src/ros/wide_baseline_stereo_nodelet.cpp)
@@ -145,9 +160,9 @@ set(WBS_CORE_TOOLS stereo_match:src/tools/stereo_match.cpp:scoring+stereo
   scdqem_benchmark:src/tools/scdqem_benchmark.cpp:scoring
   scdqem_merge:src/tools/scdqem_merge.cpp:scoring
   terrain_benchmark:src/tools/terrain_benchmark.cpp:simulation
-  motion_benchmark:src/tools/motion_benchmark.cpp:stereo+simulation
+  motion_benchmark:src/tools/motion_benchmark.cpp:evaluation+simulation
   dense_benchmark:src/tools/dense_benchmark.cpp:scoring+stereo
-  range_benchmark:src/tools/range_benchmark.cpp:stereo+simulation)
+  range_benchmark:src/tools/range_benchmark.cpp:evaluation+simulation)
 set(WBS_EXECUTABLES)
 foreach(entry IN LISTS WBS_ROS_TOOLS WBS_CORE_TOOLS)
   string(REPLACE ":" ";" parts ${entry})
@@ -165,13 +180,15 @@ foreach(entry IN LISTS WBS_ROS_TOOLS WBS_CORE_TOOLS)
   endif()
   list(APPEND WBS_EXECUTABLES ${name})
 endforeach()
+target_link_libraries(demo_summary wide_baseline_stereo_ros_evaluation)
 # scdqem_merge reads the scorer's JSON reports (Debian's libjsoncpp-dev).
 if(NOT TARGET JsonCpp::JsonCpp)  # PCL's dependencies may have found it already
   find_package(jsoncpp REQUIRED)
 endif()
 target_link_libraries(scdqem_merge JsonCpp::JsonCpp)
 
-install(TARGETS ${WBS_CORE_LIBRARIES} wide_baseline_stereo_ros wide_baseline_stereo_nodelet
+install(TARGETS ${WBS_CORE_LIBRARIES} wide_baseline_stereo_ros wide_baseline_stereo_ros_evaluation
+  wide_baseline_stereo_nodelet
   ${WBS_EXECUTABLES}
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
@@ -201,7 +218,7 @@ if(CATKIN_ENABLE_TESTING)
     test/test_motion_refinement.cpp test/test_dense_matching.cpp test/test_rectification.cpp
     test/test_triangulation.cpp test/test_pair_pipeline.cpp test/test_image_sequence.cpp
     test/gtest_main.cpp)
-  target_link_libraries(test_core wide_baseline_stereo_core)
+  target_link_libraries(test_core wide_baseline_stereo_core wide_baseline_stereo_evaluation)
   target_compile_definitions(test_core PRIVATE
     WBS_FIXTURES="${WBS_FIXTURES}" WBS_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config"
     WBS_TEST_OUT="${WBS_TEST_OUT}")
@@ -210,10 +227,10 @@ if(CATKIN_ENABLE_TESTING)
   # sources alone (OpenCV's intrinsics are headers): for this host, and for ARM (NEON) with
   # Debian's cross compiler, run under qemu (scripts/test installs both; about 30 s).
   set(WBS_KERNEL_CHECK_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test/sgm_kernel_cross_check.cpp
-    ${CMAKE_CURRENT_SOURCE_DIR}/src/core/stereo/sgm_kernel.cpp)
-  set(WBS_KERNEL_CHECK_HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/src/core/stereo/sgm_kernel.h
-    ${CMAKE_CURRENT_SOURCE_DIR}/src/core/stereo/sgm_kernel_simd.inl.h
-    ${CMAKE_CURRENT_SOURCE_DIR}/src/core/stereo/sgm_band_buffers.h)
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/core/stereo/dense/sgm_kernel.cpp)
+  set(WBS_KERNEL_CHECK_HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/src/core/stereo/dense/sgm_kernel.h
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/core/stereo/dense/sgm_kernel_simd.inl.h
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/core/stereo/dense/sgm_band_buffers.h)
   add_executable(sgm_kernel_cross_check EXCLUDE_FROM_ALL ${WBS_KERNEL_CHECK_SOURCES})
   target_include_directories(sgm_kernel_cross_check SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
   add_dependencies(tests sgm_kernel_cross_check)
@@ -252,7 +269,7 @@ if(CATKIN_ENABLE_TESTING)
 
   # Bags through the ROS adapter, no roscore: conversion, bad messages, real-data regression.
   catkin_add_gtest(test_bag_scoring test/test_bag_scoring.cpp test/test_ros_conversions.cpp test/gtest_main.cpp)
-  target_link_libraries(test_bag_scoring wide_baseline_stereo_ros)
+  target_link_libraries(test_bag_scoring wide_baseline_stereo_ros wide_baseline_stereo_evaluation)
   add_dependencies(test_bag_scoring terrain_simulator wide_baseline_pair sequence_to_bag)
   target_compile_definitions(test_bag_scoring PRIVATE
     WBS_SIMULATOR="$<TARGET_FILE:terrain_simulator>" WBS_PAIR_TOOL="$<TARGET_FILE:wide_baseline_pair>"
@@ -337,7 +354,7 @@ if(CATKIN_ENABLE_TESTING)
   foreach(test_node test_nodelet_e2e test_nodelet_bad_input test_nodelet_soak test_nodelet_reload)
     add_executable(${test_node} EXCLUDE_FROM_ALL test/${test_node}.cpp)
     target_include_directories(${test_node} SYSTEM PRIVATE ${GTEST_INCLUDE_DIRS})
-    target_link_libraries(${test_node} wide_baseline_stereo_ros ${GTEST_LIBRARIES})
+    target_link_libraries(${test_node} wide_baseline_stereo_ros_evaluation ${GTEST_LIBRARIES})
     add_dependencies(tests ${test_node} wide_baseline_stereo_nodelet)
   endforeach()
   add_rostest(test/nodelet_bad_input.test DEPENDENCIES test_nodelet_bad_input wide_baseline_stereo_nodelet)

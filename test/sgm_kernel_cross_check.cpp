@@ -3,8 +3,8 @@
 // compiled, for ARM (NEON, run under qemu; scripts/check_kernel_cross_builds). The gtest
 // SemiGlobalMlKernelsAreBitIdentical covers the x86 builds through ComputeDisparity.
 //   sgm_kernel_cross_check        exit 0 when every configuration agrees
-#include "../src/core/stereo/sgm_band_buffers.h"
-#include "../src/core/stereo/sgm_kernel.h"
+#include "../src/core/stereo/dense/sgm_band_buffers.h"
+#include "../src/core/stereo/dense/sgm_kernel.h"
 
 #include <opencv2/core/hal/intrin.hpp>  // headers only: which SIMD the baseline build has
 

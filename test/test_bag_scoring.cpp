@@ -3,6 +3,7 @@
 #include "bag_scoring.h"
 #include "dataset_bag_writer.h"
 #include "image_conversions.h"
+#include "wide_baseline_stereo/evaluation/surveyed_depth.h"
 #include "wide_baseline_stereo/options_io.h"
 #include "wide_baseline_stereo/process_memory.h"
 
@@ -11,8 +12,8 @@
 #include <gtest/gtest.h>
 #include "wide_baseline_stereo/simulation/image_sequence.h"
 #include "wide_baseline_stereo/simulation/terrain_simulator.h"
-#include "wide_baseline_stereo/stereo/motion_refinement.h"
-#include "wide_baseline_stereo/stereo/pair_pipeline.h"
+#include "wide_baseline_stereo/stereo/motion/motion_refinement.h"
+#include "wide_baseline_stereo/stereo/pipeline/pair_pipeline.h"
 
 #include <camera_calibration_parsers/parse.h>
 #include <geometry_msgs/PoseStamped.h>

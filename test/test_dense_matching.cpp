@@ -1,5 +1,5 @@
-#include "wide_baseline_stereo/stereo/dense_matching.h"
-#include "wide_baseline_stereo/stereo/runner_up.h"
+#include "wide_baseline_stereo/stereo/dense/dense_matching.h"
+#include "wide_baseline_stereo/stereo/dense/runner_up.h"
 
 #include "test_images.h"
 

@@ -1,7 +1,7 @@
 #pragma once
 // Poses for the geometry tests.
 
-#include "wide_baseline_stereo/stereo/motion_refinement.h"
+#include "wide_baseline_stereo/stereo/motion/motion_refinement.h"
 
 #include <Eigen/Geometry>
 

@@ -1,5 +1,5 @@
-#include "wide_baseline_stereo/stereo/motion_cost.h"
-#include "wide_baseline_stereo/stereo/motion_refinement.h"
+#include "wide_baseline_stereo/stereo/motion/motion_cost.h"
+#include "wide_baseline_stereo/stereo/motion/motion_refinement.h"
 #include "wide_baseline_stereo/simulation/terrain_simulator.h"
 
 #include "test_geometry.h"

@@ -4,7 +4,7 @@
 #include "bag_scoring.h"
 #include "image_conversions.h"
 #include "stereo_output_evaluation.h"
-#include "wide_baseline_stereo/stereo/frame_buffer.h"
+#include "wide_baseline_stereo/stereo/pipeline/frame_buffer.h"
 
 #include <gtest/gtest.h>
 #include <ros/ros.h>

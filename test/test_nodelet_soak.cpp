@@ -6,7 +6,7 @@
 #include "image_conversions.h"
 #include "nodelet_test_support.h"
 #include "stereo_output_evaluation.h"
-#include "wide_baseline_stereo/stereo/dense_matching.h"
+#include "wide_baseline_stereo/stereo/dense/dense_matching.h"
 
 #include <geometry_msgs/TransformStamped.h>
 #include <gtest/gtest.h>

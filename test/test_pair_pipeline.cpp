@@ -2,9 +2,10 @@
 // simulated pair, the frame buffer's baseline policy, and the odometry history.
 #include "test_geometry.h"
 #include "test_scenes.h"
-#include "wide_baseline_stereo/stereo/frame_buffer.h"
-#include "wide_baseline_stereo/stereo/gyro_prior.h"
-#include "wide_baseline_stereo/stereo/pair_pipeline.h"
+#include "wide_baseline_stereo/evaluation/truth_comparison.h"
+#include "wide_baseline_stereo/stereo/pipeline/frame_buffer.h"
+#include "wide_baseline_stereo/stereo/motion/gyro_prior.h"
+#include "wide_baseline_stereo/stereo/pipeline/pair_pipeline.h"
 #include "wide_baseline_stereo/simulation/terrain_simulator.h"
 
 #include <gtest/gtest.h>

@@ -1,4 +1,4 @@
-#include "wide_baseline_stereo/stereo/rectification.h"
+#include "wide_baseline_stereo/stereo/geometry/rectification.h"
 
 #include "test_geometry.h"
 

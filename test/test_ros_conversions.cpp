@@ -3,8 +3,8 @@
 // in config/wide_baseline_stereo.yaml, and the dynamic_reconfigure mapping.
 #include "image_conversions.h"
 #include "ros_parameters.h"
-#include "wide_baseline_stereo/stereo/frame_buffer.h"
-#include "wide_baseline_stereo/stereo/pair_pipeline.h"
+#include "wide_baseline_stereo/stereo/pipeline/frame_buffer.h"
+#include "wide_baseline_stereo/stereo/pipeline/pair_pipeline.h"
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>

@@ -1,7 +1,7 @@
 #pragma once
 // A rendered mars_yard pair for the tests that run the real chain on simulated frames.
 
-#include "wide_baseline_stereo/stereo/motion_refinement.h"
+#include "wide_baseline_stereo/stereo/motion/motion_refinement.h"
 #include "wide_baseline_stereo/simulation/terrain_simulator.h"
 
 #include <Eigen/Geometry>

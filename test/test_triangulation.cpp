@@ -1,5 +1,5 @@
-#include "wide_baseline_stereo/stereo/triangulation.h"
-#include "wide_baseline_stereo/stereo/triangulation_pcl.h"
+#include "wide_baseline_stereo/stereo/geometry/triangulation.h"
+#include "wide_baseline_stereo/stereo/geometry/triangulation_pcl.h"
 
 #include <gtest/gtest.h>
 #include <pcl/io/ply_io.h>

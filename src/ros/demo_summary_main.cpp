@@ -4,7 +4,7 @@
 // DIR/disparity.png, DIR/left_rect.png and DIR/right_rect.png (of the pair with most points).
 #include "stereo_output_evaluation.h"
 #include "wide_baseline_stereo/options_io.h"
-#include "wide_baseline_stereo/stereo/triangulation.h"
+#include "wide_baseline_stereo/stereo/geometry/triangulation.h"
 
 #include <opencv2/imgcodecs.hpp>
 #include <ros/ros.h>

@@ -2,7 +2,7 @@
 // sensor_msgs / stereo_msgs <-> cv::Mat for the scorer and the dataset importer. Every function
 // validates the message (encoding, size, step, payload length) and says what is wrong.
 
-#include "wide_baseline_stereo/stereo/motion_refinement.h"
+#include "wide_baseline_stereo/stereo/motion/motion_refinement.h"
 
 #include <Eigen/Core>
 #include <opencv2/core.hpp>

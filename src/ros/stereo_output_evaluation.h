@@ -4,8 +4,10 @@
 // count, and SCDQEM DCB/SDC of the published rectified pairs. Shared by the demo_summary node
 // and the end-to-end rostests, so the demo and the regression measure the same way.
 
-#include "wide_baseline_stereo/stereo/motion_refinement.h"
-#include "wide_baseline_stereo/stereo/pair_pipeline.h"
+#include "wide_baseline_stereo/evaluation/truth_comparison.h"
+#include "wide_baseline_stereo/evaluation/surveyed_depth.h"
+#include "wide_baseline_stereo/stereo/motion/motion_refinement.h"
+#include "wide_baseline_stereo/stereo/pipeline/pair_pipeline.h"
 #include "wide_baseline_stereo/scoring/scdqem.h"
 
 #include <diagnostic_msgs/DiagnosticArray.h>

@@ -4,7 +4,7 @@
 // holds rotation: [qx, qy, qz, qw] and translation: [tx, ty, tz] of T_cam0_cam1.
 #include "wide_baseline_stereo/scoring/dataset_io.h"
 #include "wide_baseline_stereo/options_io.h"
-#include "wide_baseline_stereo/stereo/pair_pipeline.h"
+#include "wide_baseline_stereo/stereo/pipeline/pair_pipeline.h"
 #include "image_conversions.h"
 
 #include <camera_calibration_parsers/parse.h>

@@ -13,9 +13,9 @@
 // is under gyro_mutex_.
 
 #include "ros_parameters.h"
-#include "wide_baseline_stereo/stereo/frame_buffer.h"
-#include "wide_baseline_stereo/stereo/gyro_prior.h"
-#include "wide_baseline_stereo/stereo/pair_pipeline.h"
+#include "wide_baseline_stereo/stereo/pipeline/frame_buffer.h"
+#include "wide_baseline_stereo/stereo/motion/gyro_prior.h"
+#include "wide_baseline_stereo/stereo/pipeline/pair_pipeline.h"
 
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <dynamic_reconfigure/server.h>

@@ -15,7 +15,7 @@
 // --per-pair adds a row per pair; --save-dir writes each disparity as DIR/SET_PAIR_ALGO.pfm
 // (NaN where undefined), for looking at where the errors lie.
 #include "wide_baseline_stereo/scoring/dataset_io.h"
-#include "wide_baseline_stereo/stereo/dense_matching.h"
+#include "wide_baseline_stereo/stereo/dense/dense_matching.h"
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>

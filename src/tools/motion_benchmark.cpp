@@ -7,9 +7,10 @@
 //     2 degrees of rotation, 3 degrees of baseline direction and 5 % of length.
 // Prints rotation and baseline-direction errors, convergence, epipolar error under prior and
 // refined motion, and the time of every stage. Not a test: timings on shared machines vary.
+#include "wide_baseline_stereo/evaluation/motion_opencv.h"
 #include "wide_baseline_stereo/simulation/image_sequence.h"
 #include "wide_baseline_stereo/simulation/terrain_simulator.h"
-#include "wide_baseline_stereo/stereo/motion_refinement.h"
+#include "wide_baseline_stereo/stereo/motion/motion_refinement.h"
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>

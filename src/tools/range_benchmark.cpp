@@ -23,11 +23,13 @@
 // rectified frame's axes (y is the yaw that shifts every disparity), with its distribution over
 // the pairs and the yaw error against the yaw sigma the pair stated. The JSON holds these per
 // mode and one row per pair ("rows"), so that two runs compare pair by pair.
+#include "wide_baseline_stereo/evaluation/truth_comparison.h"
+#include "wide_baseline_stereo/evaluation/motion_opencv.h"
 #include "wide_baseline_stereo/simulation/terrain_simulator.h"
 #include "wide_baseline_stereo/statistics.h"
-#include "wide_baseline_stereo/stereo/frame_buffer.h"
-#include "wide_baseline_stereo/stereo/gyro_prior.h"
-#include "wide_baseline_stereo/stereo/pair_pipeline.h"
+#include "wide_baseline_stereo/stereo/pipeline/frame_buffer.h"
+#include "wide_baseline_stereo/stereo/motion/gyro_prior.h"
+#include "wide_baseline_stereo/stereo/pipeline/pair_pipeline.h"
 
 #include <algorithm>
 #include <chrono>

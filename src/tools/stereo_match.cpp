@@ -4,7 +4,7 @@
 // and D_sigma.pfm (sigma_d, every matcher). Other options: --min-disparity, --section-free keys of
 // DenseMatchOptions (e.g. --window-radius-px 3 --left-right-check).
 #include "wide_baseline_stereo/scoring/dataset_io.h"
-#include "wide_baseline_stereo/stereo/dense_matching.h"
+#include "wide_baseline_stereo/stereo/dense/dense_matching.h"
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>

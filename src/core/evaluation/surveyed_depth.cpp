@@ -1,6 +1,6 @@
 // Sparse depth truth from surveyed cameras: what real data with known poses and no depth maps
 // can tell about a cloud's range.
-#include "wide_baseline_stereo/stereo/pair_pipeline.h"
+#include "wide_baseline_stereo/evaluation/surveyed_depth.h"
 
 #include <opencv2/features2d.hpp>
 

@@ -1,5 +1,5 @@
 // The OpenCV way of two-view motion, the baseline the refinement is measured against.
-#include "wide_baseline_stereo/stereo/motion_refinement.h"
+#include "wide_baseline_stereo/evaluation/motion_opencv.h"
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>

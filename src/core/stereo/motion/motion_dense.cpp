@@ -1,7 +1,7 @@
 // The second motion refinement on dense correspondences (DenseRefinementOptions).
-#include "wide_baseline_stereo/stereo/dense_matching.h"
-#include "wide_baseline_stereo/stereo/motion_refinement.h"
-#include "wide_baseline_stereo/stereo/rectification.h"
+#include "wide_baseline_stereo/stereo/dense/dense_matching.h"
+#include "wide_baseline_stereo/stereo/motion/motion_refinement.h"
+#include "wide_baseline_stereo/stereo/geometry/rectification.h"
 
 #include <opencv2/imgproc.hpp>
 

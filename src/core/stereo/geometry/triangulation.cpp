@@ -1,6 +1,6 @@
-#include "wide_baseline_stereo/stereo/triangulation.h"
-#include "wide_baseline_stereo/stereo/rectification.h"
-#include "wide_baseline_stereo/stereo/triangulation_pcl.h"
+#include "wide_baseline_stereo/stereo/geometry/triangulation.h"
+#include "wide_baseline_stereo/stereo/geometry/rectification.h"
+#include "wide_baseline_stereo/stereo/geometry/triangulation_pcl.h"
 
 #include <pcl/io/ply_io.h>
 

@@ -2,7 +2,7 @@
 // WBS_SGM_AVX2; the library chooses it at run time where the CPU has AVX2). avx2_intrinsics.h
 // says why it comes before any include.
 #if defined(WBS_SGM_AVX2)
-#include "../avx2_intrinsics.h"
+#include "../../avx2_intrinsics.h"
 
 #define WBS_SGM_ENTRY AggregateBandAvx2
 #include "sgm_kernel_simd.inl.h"

@@ -1,4 +1,4 @@
-#include "wide_baseline_stereo/stereo/gyro_prior.h"
+#include "wide_baseline_stereo/stereo/motion/gyro_prior.h"
 
 #include <algorithm>
 #include <cmath>

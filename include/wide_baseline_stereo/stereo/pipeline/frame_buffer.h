@@ -3,7 +3,7 @@
 // (paper 000, section 2: the baseline is chosen for the range accuracy wanted). ROS-free: the
 // nodelet feeds it frames with their odometry poses and runs the pairs it forms.
 
-#include "wide_baseline_stereo/stereo/motion_refinement.h"
+#include "wide_baseline_stereo/stereo/motion/motion_refinement.h"
 
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>

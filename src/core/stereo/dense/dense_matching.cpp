@@ -1,8 +1,8 @@
-#include "wide_baseline_stereo/stereo/dense_matching.h"
+#include "wide_baseline_stereo/stereo/dense/dense_matching.h"
 
 #include "sgm_band_buffers.h"
 #include "sgm_kernel.h"
-#include "wide_baseline_stereo/stereo/runner_up.h"
+#include "wide_baseline_stereo/stereo/dense/runner_up.h"
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/hal/intrin.hpp>

@@ -3,7 +3,7 @@
 // 128-bit vectors as the baseline's, with SSSE3's byte shuffle for the cost table and SSE4.1's
 // blends. sse41_intrinsics.h says why it comes before any include.
 #if defined(WBS_SGM_SSE41)
-#include "../sse41_intrinsics.h"
+#include "../../sse41_intrinsics.h"
 
 #define WBS_SGM_ENTRY AggregateBandSse41
 #include "sgm_kernel_simd.inl.h"

@@ -1,4 +1,4 @@
-#include "wide_baseline_stereo/stereo/rectification.h"
+#include "wide_baseline_stereo/stereo/geometry/rectification.h"
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
@@ -153,23 +153,6 @@ Eigen::Matrix<double, 5, 1> RectifiedMotionError(const Rectification& rectificat
   error(3) = centre.y();
   error(4) = centre.z();
   return error;
-}
-
-Eigen::Matrix<double, 5, 5> RectifiedMotionCovariance(
-    const Rectification& rectification, const Eigen::Isometry3d& T_cam0_cam1,
-    const Eigen::Matrix<double, 5, 5>& covariance) {
-  if (!covariance.allFinite()) return covariance;
-  // Central differences: the map is smooth and a 1e-6 rad step is far inside its linear range.
-  const double step = 1e-6;
-  Eigen::Matrix<double, 5, 5> jacobian;
-  for (int i = 0; i < 5; ++i) {
-    Eigen::Matrix<double, 5, 1> delta = Eigen::Matrix<double, 5, 1>::Zero();
-    delta(i) = step;
-    jacobian.col(i) = (RectifiedMotionError(rectification, PerturbMotion(T_cam0_cam1, delta)) -
-                       RectifiedMotionError(rectification, PerturbMotion(T_cam0_cam1, -delta))) /
-                      (2 * step);
-  }
-  return jacobian * covariance * jacobian.transpose();
 }
 
 Eigen::Matrix<double, 1, 5> DisparityMotionJacobian(const Eigen::Matrix3d& K_rectified, double x,

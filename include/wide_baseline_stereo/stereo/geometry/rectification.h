@@ -4,7 +4,8 @@
 // camera matrix, so corresponding points share a row and d = x_left - x_right = f B / Z.
 // Poses: T_cam0_cam1 is camera 1 in camera 0's optical frame (metres).
 
-#include "wide_baseline_stereo/stereo/motion_refinement.h"
+#include "wide_baseline_stereo/options_io.h"
+#include "wide_baseline_stereo/stereo/geometry/pinhole_camera.h"
 
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
@@ -47,13 +48,6 @@ Rectification Rectify(const PinholeCamera& camera, const std::vector<double>& di
 /// Zero at the rectified motion itself.
 Eigen::Matrix<double, 5, 1> RectifiedMotionError(const Rectification& rectification,
                                                  const Eigen::Isometry3d& actual_T_cam0_cam1);
-
-/// The motion's 5x5 covariance (MotionResult::covariance, in PerturbMotion's tangent space at
-/// `T_cam0_cam1`, the motion `rectification` was made from) carried to RectifiedMotionError's
-/// five terms. NaN stays NaN.
-Eigen::Matrix<double, 5, 5> RectifiedMotionCovariance(
-    const Rectification& rectification, const Eigen::Isometry3d& T_cam0_cam1,
-    const Eigen::Matrix<double, 5, 5>& covariance);
 
 /// How the measured disparity at left rectified pixel (x, y) with disparity d (px) moves with
 /// RectifiedMotionError's five terms: the right view's rotation shifts it by f (1 + u_r^2) about

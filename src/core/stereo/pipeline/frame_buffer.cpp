@@ -1,4 +1,4 @@
-#include "wide_baseline_stereo/stereo/frame_buffer.h"
+#include "wide_baseline_stereo/stereo/pipeline/frame_buffer.h"
 
 #include <algorithm>
 #include <cmath>

@@ -8,6 +8,8 @@
 // Poses: T_cam0_cam1 is camera 1 in camera 0's optical frame (x right, y down, z forward), m.
 
 #include "wide_baseline_stereo/options_io.h"
+#include "wide_baseline_stereo/stereo/geometry/pinhole_camera.h"
+#include "wide_baseline_stereo/stereo/geometry/rectification.h"
 
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
@@ -17,13 +19,6 @@
 #include <vector>
 
 namespace wide_baseline_stereo {
-
-struct PinholeCamera {
-  double fx = 0, fy = 0, cx = 0, cy = 0;  // px
-  int width = 0, height = 0;
-  Eigen::Matrix3d K() const;
-  std::string Check() const;
-};
 
 struct HighPassOptions {
   double sigma_px = 6.0;  // Gaussian whose blur is subtracted; removes slow illumination changes
@@ -294,12 +289,6 @@ Eigen::Isometry3d PerturbMotion(const Eigen::Isometry3d& T_cam0_cam1,
 MotionResult RefineMotion(const cv::Mat& gray0, const cv::Mat& gray1, const PinholeCamera& camera,
                           const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionOptions& options);
 
-/// The OpenCV way, the baseline to beat (../shared/ANCHORS.md): SIFT (4000), a 0.8 ratio test,
-/// findEssentialMat (RANSAC, 1 px) and recoverPose. T_cam0_cam1 with a unit baseline; false
-/// where it gives no pose.
-bool OpenCvTwoViewMotion(const cv::Mat& gray0, const cv::Mat& gray1, const PinholeCamera& camera,
-                         Eigen::Isometry3d* T_cam0_cam1);
-
 /// Loads sections high_pass:, forstner:, matching:, ransac:, bundle: (and min_matches under
 /// motion:) of a YAML file over `options`; "" or the error naming the file and key.
 std::string LoadMotionOptions(const std::string& path, MotionOptions* options);
@@ -331,5 +320,12 @@ double DirectionErrorDeg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b)
 /// that T_cam0_cam1 predicts in image 1.
 double MeanEpipolarErrorPx(const std::vector<cv::Point2f>& x0, const std::vector<cv::Point2f>& x1,
                            const PinholeCamera& camera, const Eigen::Isometry3d& T_cam0_cam1);
+
+/// The motion's 5x5 covariance (MotionResult::covariance, in PerturbMotion's tangent space at
+/// `T_cam0_cam1`, the motion `rectification` was made from) carried to RectifiedMotionError's
+/// five terms. NaN stays NaN.
+Eigen::Matrix<double, 5, 5> RectifiedMotionCovariance(
+    const Rectification& rectification, const Eigen::Isometry3d& T_cam0_cam1,
+    const Eigen::Matrix<double, 5, 5>& covariance);
 
 }  // namespace wide_baseline_stereo

@@ -1,6 +1,6 @@
 // RANSAC on the essential matrix and the Levenberg-Marquardt refinement, and the pipeline.
-#include "wide_baseline_stereo/stereo/motion_cost.h"
-#include "wide_baseline_stereo/stereo/motion_refinement.h"
+#include "wide_baseline_stereo/stereo/motion/motion_cost.h"
+#include "wide_baseline_stereo/stereo/motion/motion_refinement.h"
 
 #include <ceres/jet.h>
 #include <ceres/loss_function.h>
@@ -366,18 +366,6 @@ BundleSolveSummary SolveBundle(const BundleTerms& terms, int max_iterations, Bun
 }
 
 }  // namespace
-
-Eigen::Matrix3d PinholeCamera::K() const {
-  Eigen::Matrix3d K;
-  K << fx, 0, cx, 0, fy, cy, 0, 0, 1;
-  return K;
-}
-
-std::string PinholeCamera::Check() const {
-  if (!(fx > 0 && fy > 0)) return "focal lengths must be > 0 px";
-  if (width <= 0 || height <= 0) return "image size must be positive";
-  return "";
-}
 
 std::vector<OptionField> RansacOptions::Fields() {
   return {{"enabled", &enabled}, {"threshold_px", &threshold_px}, {"confidence", &confidence}};

@@ -1,6 +1,6 @@
 // Motion options from YAML, pose files, and the motion.json report.
-#include "wide_baseline_stereo/stereo/motion_refinement.h"
-#include "wide_baseline_stereo/stereo/rectification.h"
+#include "wide_baseline_stereo/stereo/motion/motion_refinement.h"
+#include "wide_baseline_stereo/stereo/geometry/rectification.h"
 
 #include <cmath>
 #include <fstream>

@@ -1,5 +1,5 @@
 // High-pass filter, Förstner interest operator and hierarchical SAD matching.
-#include "wide_baseline_stereo/stereo/motion_refinement.h"
+#include "wide_baseline_stereo/stereo/motion/motion_refinement.h"
 
 #include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>

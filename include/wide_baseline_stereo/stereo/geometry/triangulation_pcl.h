@@ -2,7 +2,7 @@
 // The PCL point type of triangulated clouds. Include only where a PCL cloud is needed: PCL
 // headers are heavy.
 
-#include "wide_baseline_stereo/stereo/triangulation.h"
+#include "wide_baseline_stereo/stereo/geometry/triangulation.h"
 
 #define PCL_NO_PRECOMPILE
 #include <pcl/point_cloud.h>
