@@ -166,3 +166,18 @@ TEST(Rectification, RefusesDegenerateGeometryWithAReason) {
   EXPECT_FALSE(r.ok);
   EXPECT_FALSE(r.refusal.empty());
 }
+
+// One definition of the rectified frame: what Rectify builds, in both orders of the views, and
+// what the evaluation's rotation error axes use.
+TEST(Rectification, RectifiedFromCamera0IsRectifysFrame) {
+  for (const double sideways : {0.8, -0.8}) {
+    const Eigen::Isometry3d T = Pose({0.6, -2.5, 0.9}, {sideways, 0.05, 0.2});
+    bool swapped = false;
+    const Eigen::Matrix3d frame = wbs::RectifiedFromCamera0(T, &swapped);
+    const wbs::Rectification r = wbs::Rectify(Camera(), {}, T, wbs::RectifyOptions());
+    ASSERT_TRUE(r.ok) << r.refusal;
+    EXPECT_EQ(swapped, r.swapped);
+    EXPECT_EQ(swapped, sideways < 0);
+    EXPECT_LT((frame - r.T_cam0_left_rectified.rotation().transpose()).norm(), 1e-12);
+  }
+}

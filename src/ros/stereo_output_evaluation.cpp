@@ -271,15 +271,10 @@ PairEvaluation EvaluatePair(const PairOutputs& outputs, const SimulatorTruth& tr
     evaluation.prior_rotation_error_deg = RotationErrorDeg(FromPose(motion.prior), true_motion);
     evaluation.prior_direction_error_deg = DirectionErrorDeg(FromPose(motion.prior), true_motion);
     evaluation.true_baseline_m = true_motion.translation().norm();
-    // On the rectified frame's axes: x along the refined baseline, z the mean optical axis.
+    // On the rectified frame's axes (Rectify's, from the refined motion): y is the yaw.
     const Eigen::Isometry3d refined = FromPose(motion.refined);
-    const Eigen::Vector3d x = refined.translation().normalized();
-    const Eigen::Vector3d y = Eigen::Vector3d::UnitZ().cross(x).normalized();
-    Eigen::Matrix3d rect_from_cam0;
-    rect_from_cam0.row(0) = x.transpose();
-    rect_from_cam0.row(1) = y.transpose();
-    rect_from_cam0.row(2) = x.cross(y).transpose();
-    evaluation.rotation_error_axes_deg = RotationErrorAxesDeg(refined, true_motion, rect_from_cam0);
+    evaluation.rotation_error_axes_deg =
+        RotationErrorAxesDeg(refined, true_motion, RectifiedFromCamera0(refined));
   }
   if (outputs.cloud) {
     const std::vector<TriangulatedPoint> points = CloudPoints(*outputs.cloud);

@@ -458,9 +458,8 @@ std::string RecordPair(const std::string& scenario, int seed, const std::string&
   }
   // Error axes on the rectified frame of camera 0 (x along the baseline, y the yaw); camera 0's
   // own axes with --motion-only.
-  const Eigen::Matrix3d frame_from_cam0 = options.motion_only
-                                              ? Eigen::Matrix3d::Identity()
-                                              : Eigen::Matrix3d(result.rectification.T_cam0_left_rectified.rotation().transpose());
+  const Eigen::Matrix3d frame_from_cam0 =
+      options.motion_only ? Eigen::Matrix3d::Identity() : wbs::RectifiedFromCamera0(T);
   const Eigen::Vector3d axes = wbs::RotationErrorAxesDeg(T, pair.truth, frame_from_cam0);
   ++stats.ok;
   stats.rotation_deg.push_back(wbs::RotationErrorDeg(T, pair.truth));

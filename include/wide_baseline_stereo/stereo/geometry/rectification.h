@@ -37,6 +37,12 @@ struct Rectification {
   cv::Mat map_x[2], map_y[2];         // CV_32F remap tables, rectified pixel -> original pixel
 };
 
+/// The rectified frame's axes in camera 0's frame (Fusiello et al. 2000): x along the baseline
+/// from the left camera to the right one, y orthogonal to it and to the left view's optical
+/// axis, z completing them; `swapped`: camera 1 is the left view. Rectify's frame, and the one
+/// every rotation error "on the rectified axes" is given in.
+Eigen::Matrix3d RectifiedFromCamera0(const Eigen::Isometry3d& T_cam0_cam1, bool* swapped = nullptr);
+
 /// Rectifies from the camera (pinhole K plus plumb_bob distortion `distortion`, may be empty)
 /// and the relative pose. Distortion is undone by the remap tables.
 Rectification Rectify(const PinholeCamera& camera, const std::vector<double>& distortion,

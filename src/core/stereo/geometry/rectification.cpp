@@ -42,6 +42,24 @@ std::string RectifyOptions::Check() const {
   return "";
 }
 
+Eigen::Matrix3d RectifiedFromCamera0(const Eigen::Isometry3d& T_cam0_cam1, bool* swapped) {
+  // The "left" view first: the new x axis must point from the left camera to the right one, or
+  // the rectified images would be upside down.
+  Eigen::Vector3d x_axis = T_cam0_cam1.translation().normalized();
+  const bool camera1_left = x_axis.x() < 0;
+  if (camera1_left) x_axis = -x_axis;
+  if (swapped != nullptr) *swapped = camera1_left;
+  // Fusiello et al. 2000: y orthogonal to x and to the left view's old optical axis.
+  const Eigen::Vector3d old_z =
+      camera1_left ? Eigen::Vector3d(T_cam0_cam1.rotation().col(2)) : Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d y_axis = old_z.cross(x_axis).normalized();
+  Eigen::Matrix3d rectified_from_camera0;
+  rectified_from_camera0.row(0) = x_axis.transpose();
+  rectified_from_camera0.row(1) = y_axis.transpose();
+  rectified_from_camera0.row(2) = x_axis.cross(y_axis).transpose();
+  return rectified_from_camera0;
+}
+
 Rectification Rectify(const PinholeCamera& camera, const std::vector<double>& distortion,
                       const Eigen::Isometry3d& T_cam0_cam1, const RectifyOptions& options) {
   Rectification result;
@@ -54,15 +72,11 @@ Rectification Rectify(const PinholeCamera& camera, const std::vector<double>& di
     result.refusal = problem;
     return result;
   }
-  // Camera i's rotation into camera 0's frame, and the "left" view first: the new x axis must
-  // point from the left camera to the right one, or the rectified images would be upside down.
+  // Camera i's rotation into camera 0's frame, the left view first.
+  const Eigen::Matrix3d rectified_from_reference = RectifiedFromCamera0(T_cam0_cam1, &result.swapped);
   Eigen::Matrix3d camera_rotation[2] = {Eigen::Matrix3d::Identity(), T_cam0_cam1.rotation()};
-  Eigen::Vector3d x_axis = baseline.normalized();
-  if (x_axis.x() < 0) {
-    result.swapped = true;
-    std::swap(camera_rotation[0], camera_rotation[1]);
-    x_axis = -x_axis;
-  }
+  if (result.swapped) std::swap(camera_rotation[0], camera_rotation[1]);
+  const Eigen::Vector3d x_axis = rectified_from_reference.row(0).transpose();
   const double angle_to_axis = std::acos(std::min(1.0, std::abs(x_axis.z()))) * 180.0 / M_PI;
   if (angle_to_axis < options.min_baseline_angle_deg) {
     result.refusal = "the baseline is " + std::to_string(angle_to_axis) +
@@ -70,15 +84,6 @@ Rectification Rectify(const PinholeCamera& camera, const std::vector<double>& di
                      "the image)";
     return result;
   }
-  // New axes (Fusiello et al. 2000): x along the baseline, y orthogonal to it and to the old
-  // optical axis of the left view, z completing the frame.
-  const Eigen::Vector3d old_z = camera_rotation[0].col(2);
-  const Eigen::Vector3d y_axis = old_z.cross(x_axis).normalized();
-  const Eigen::Vector3d z_axis = x_axis.cross(y_axis);
-  Eigen::Matrix3d rectified_from_reference;
-  rectified_from_reference.row(0) = x_axis.transpose();
-  rectified_from_reference.row(1) = y_axis.transpose();
-  rectified_from_reference.row(2) = z_axis.transpose();
   const Eigen::Matrix3d K = camera.K();
   for (int i = 0; i < 2; ++i) {
     result.rectified_from_camera[i] = rectified_from_reference * camera_rotation[i];
