@@ -77,6 +77,8 @@ add_library(wide_baseline_stereo_stereo
   src/core/stereo/dense/sgm_kernel_avx2.cpp
   src/core/stereo/dense/sgm_kernel_sse41.cpp
   src/core/stereo/motion/motion_features.cpp
+  src/core/stereo/motion/motion_refinement.cpp
+  src/core/stereo/motion/motion_options.cpp
   src/core/stereo/motion/motion_bundle.cpp
   src/core/stereo/motion/motion_dense.cpp
   src/core/stereo/motion/gyro_prior.cpp

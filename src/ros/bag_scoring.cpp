@@ -124,6 +124,64 @@ bool HeaderStamp(const rosbag::MessageInstance& message, double* stamp, std::str
 // Two passes keep memory bounded: the first reads only stamps and pairs them; the second
 // decodes each message when the bag reaches it, scores a pair as soon as its parts are in,
 // and frees them. Only pairs whose messages are far apart in the bag are held meanwhile.
+namespace {
+
+// What the first pass of ScoreBag reads: each role's header stamps with their message index on
+// the topic, and the pair labels.
+struct BagIndex {
+  std::unique_ptr<rosbag::Bag> bag;
+  std::map<Role, std::vector<MessageStamp>> stamps;
+  std::vector<std::pair<double, std::string>> labels;  // (bag time, name)
+  long readable = 0;     // messages before a corrupt record, if any
+  bool complete = true;  // false: a corrupt record ended the read
+};
+
+// The first pass over `topics`; false (and why in `issues`) where the bag cannot be opened.
+bool IndexBag(const std::string& bag_path, const BagScoringOptions& options, const std::map<std::string, Role>& roles,
+              const std::vector<std::string>& topics, BagIndex* index, std::vector<std::string>* issues) {
+  try {
+    index->bag = std::make_unique<rosbag::Bag>(bag_path, rosbag::bagmode::Read);
+    rosbag::View view(*index->bag, rosbag::TopicQuery(topics));
+    if (view.size() == 0) {
+      issues->push_back(bag_path + ": no messages on " + options.topics.left + " or " + options.topics.right +
+                        " (see `rosbag info`; set --left-topic/--right-topic)");
+    }
+    std::map<std::string, int> counts;
+    try {
+      for (const rosbag::MessageInstance& message : view) {
+        const std::string& topic = message.getTopic();
+        const int message_index = counts[topic]++;
+        ++index->readable;
+        double stamp = message.getTime().toSec();
+        if (roles.at(topic) == Role::kLabel) {  // tiny: kept from the first pass
+          const auto label = message.instantiate<std_msgs::String>();
+          if (label)
+            index->labels.emplace_back(stamp, label->data);
+          else
+            issues->push_back(Where(bag_path, topic, message_index, stamp) + ": not a std_msgs/String; ignored");
+          continue;
+        }
+        std::string error;
+        if (!HeaderStamp(message, &stamp, &error)) {
+          issues->push_back(Where(bag_path, topic, message_index, stamp) + ": " + error + "; skipped");
+          continue;
+        }
+        index->stamps[roles.at(topic)].push_back({stamp, message_index});
+      }
+    } catch (const std::exception& exception) {
+      // A corrupt chunk ends the read; what was read before it is still scored.
+      issues->push_back(bag_path + ": read stopped by a corrupt record (" + std::string(exception.what()) + ")");
+      index->complete = false;
+    }
+  } catch (const std::exception& exception) {
+    issues->push_back(bag_path + ": cannot open bag (" + std::string(exception.what()) + ")");
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
 bool ScoreBag(const std::string& bag_path, const BagScoringOptions& options,
               const ScdqemOptions& scdqem, BagScoringRun* run, const PairProgress& progress,
               const std::function<bool(double stamp_s)>& include) {
@@ -131,53 +189,15 @@ bool ScoreBag(const std::string& bag_path, const BagScoringOptions& options,
   if (!options.topics.disparity.empty()) roles[options.topics.disparity] = Role::kDisparity;
   if (!options.topics.occlusion_mask.empty()) roles[options.topics.occlusion_mask] = Role::kMask;
   if (!options.topics.pair_label.empty()) roles[options.topics.pair_label] = Role::kLabel;
-  std::vector<std::pair<double, std::string>> labels;  // (bag time, name), read in the first pass
   std::vector<std::string> topics;
   for (const auto& [topic, role] : roles) topics.push_back(topic);
-  std::map<Role, std::vector<MessageStamp>> stamps;
-  bool bag_ok = true;
-  long readable = 0;  // messages before a corrupt record, if any
-  std::unique_ptr<rosbag::Bag> bag;
-  try {
-    bag = std::make_unique<rosbag::Bag>(bag_path, rosbag::bagmode::Read);
-    rosbag::View view(*bag, rosbag::TopicQuery(topics));
-    if (view.size() == 0) {
-      run->issues.push_back(bag_path + ": no messages on " + options.topics.left + " or " +
-                            options.topics.right + " (see `rosbag info`; set --left-topic/"
-                            "--right-topic)");
-    }
-    std::map<std::string, int> counts;
-    try {
-      for (const rosbag::MessageInstance& message : view) {
-        const std::string& topic = message.getTopic();
-        const int index = counts[topic]++;
-        ++readable;
-        double stamp = message.getTime().toSec();
-        if (roles.at(topic) == Role::kLabel) {  // tiny: kept from the first pass
-          const auto label = message.instantiate<std_msgs::String>();
-          if (label)
-            labels.emplace_back(stamp, label->data);
-          else
-            run->issues.push_back(Where(bag_path, topic, index, stamp) +
-                                  ": not a std_msgs/String; ignored");
-          continue;
-        }
-        std::string error;
-        if (!HeaderStamp(message, &stamp, &error)) {
-          run->issues.push_back(Where(bag_path, topic, index, stamp) + ": " + error + "; skipped");
-          continue;
-        }
-        stamps[roles.at(topic)].push_back({stamp, index});
-      }
-    } catch (const std::exception& exception) {
-      // A corrupt chunk ends the read; what was read before it is still scored.
-      run->issues.push_back(bag_path + ": read stopped by a corrupt record (" + std::string(exception.what()) + ")");
-      bag_ok = false;
-    }
-  } catch (const std::exception& exception) {
-    run->issues.push_back(bag_path + ": cannot open bag (" + std::string(exception.what()) + ")");
-    return false;
-  }
+  BagIndex index;
+  if (!IndexBag(bag_path, options, roles, topics, &index, &run->issues)) return false;
+  std::unique_ptr<rosbag::Bag>& bag = index.bag;
+  std::map<Role, std::vector<MessageStamp>>& stamps = index.stamps;
+  std::vector<std::pair<double, std::string>>& labels = index.labels;
+  const long readable = index.readable;
+  bool bag_ok = index.complete;
 
   std::sort(labels.begin(), labels.end());
   std::vector<double> label_stamps;

@@ -563,115 +563,133 @@ void WideBaselineStereoNodelet::WorkerLoop() {
 
 void WideBaselineStereoNodelet::Publish(const PairJob& job, const PairResult& result) {
   const ros::Time stamp(job.later.stamp_s);
-  const std::string& camera_frame = job.later.frame_id;
-  const Eigen::Isometry3d& prior = job.prior;
-  const Eigen::Isometry3d refined = result.motion.ok ? result.motion.T_cam0_cam1 : prior;
-
   std_msgs::Header rectified_header;
   rectified_header.stamp = stamp;
-  rectified_header.frame_id = camera_frame + "_rectified";
-  const bool rectified = !result.left_rect.empty();
+  rectified_header.frame_id = job.later.frame_id + "_rectified";
   // The left rectified optical frame in odom, through camera 0's pose: where the rectified
   // images, the disparity and the cloud's points come from.
   const Eigen::Isometry3d T_odom_rectified = CloudFrameInOdom(job.earlier.T_odom_camera, result.rectification);
-  if (rectified && interface_.publish_rectified_tf) {
+  if (!result.left_rect.empty()) PublishRectified(job, result, rectified_header, T_odom_rectified);
+  if (!result.disparity.disparity.empty()) PublishDisparity(result, rectified_header);
+  if (result.ok && !result.left_rect.empty() && !result.disparity.disparity.empty() &&
+      points_publisher_.getNumSubscribers() > 0) {
+    points_publisher_.publish(CloudMessage(result.points, T_odom_rectified, stamp));
+  }
+  if (result.motion.ok && matches_publisher_.getNumSubscribers() > 0) PublishMatches(job, result);
+  const WideBaselineMotion motion = MotionMessage(job, result);
+  motion_publisher_.publish(motion);
+  RecordPair(job, result, motion.latency_s);
+}
+
+void WideBaselineStereoNodelet::PublishRectified(const PairJob& job, const PairResult& result,
+                                                 const std_msgs::Header& rectified_header,
+                                                 const Eigen::Isometry3d& T_odom_rectified) {
+  if (interface_.publish_rectified_tf) {
     geometry_msgs::TransformStamped transform = tf2::eigenToTransform(T_odom_rectified);
-    transform.header.stamp = stamp;
+    transform.header.stamp = rectified_header.stamp;
     transform.header.frame_id = interface_.odom_frame;
     transform.child_frame_id = rectified_header.frame_id;
     tf_broadcaster_->sendTransform(transform);
   }
-  if (rectified) {
-    const Rectification& r = result.rectification;
-    if (left_publisher_.getNumSubscribers() > 0 || right_publisher_.getNumSubscribers() > 0) {
-      left_publisher_.publish(MatToImage(result.left_rect, rectified_header),
-                              RectifiedCameraInfo(r.K_rectified, job.camera.width, job.camera.height, r.baseline_m,
-                                                  false, rectified_header));
-      right_publisher_.publish(MatToImage(result.right_rect, rectified_header),
-                               RectifiedCameraInfo(r.K_rectified, job.camera.width, job.camera.height, r.baseline_m,
-                                                   true, rectified_header));
-    }
+  const Rectification& r = result.rectification;
+  if (left_publisher_.getNumSubscribers() > 0 || right_publisher_.getNumSubscribers() > 0) {
+    left_publisher_.publish(MatToImage(result.left_rect, rectified_header),
+                            RectifiedCameraInfo(r.K_rectified, job.camera.width, job.camera.height, r.baseline_m,
+                                                false, rectified_header));
+    right_publisher_.publish(MatToImage(result.right_rect, rectified_header),
+                             RectifiedCameraInfo(r.K_rectified, job.camera.width, job.camera.height, r.baseline_m,
+                                                 true, rectified_header));
   }
-  const cv::Mat& disparity = result.disparity.disparity;
-  if (!disparity.empty()) {
-    if (disparity_publisher_.getNumSubscribers() > 0) {
-      stereo_msgs::DisparityImage message;
-      message.header = rectified_header;
-      cv::Mat marked = disparity.clone();
-      // stereo_msgs convention: values below min_disparity are invalid.
-      marked.setTo(static_cast<float>(result.min_disparity - 1), ~(disparity == disparity));
-      message.image = MatToImage(marked, rectified_header);
-      message.f = static_cast<float>(result.rectification.K_rectified(0, 0));
-      message.T = static_cast<float>(result.rectification.baseline_m);
-      message.valid_window.width = static_cast<uint32_t>(disparity.cols);
-      message.valid_window.height = static_cast<uint32_t>(disparity.rows);
-      message.min_disparity = static_cast<float>(result.min_disparity);
-      message.max_disparity = static_cast<float>(result.max_disparity);
-      message.delta_d = 1.0f / 16;
-      disparity_publisher_.publish(message);
-    }
-    if (disparity_color_publisher_.getNumSubscribers() > 0) {
-      disparity_color_publisher_.publish(MatToImage(ColourDisparity(disparity, result.max_disparity), rectified_header));
-    }
-    if (disparity_std_publisher_.getNumSubscribers() > 0 && !result.disparity.sigma.empty()) {
-      disparity_std_publisher_.publish(MatToImage(result.disparity.sigma, rectified_header));
-    }
-  }
-  if (result.ok && points_publisher_.getNumSubscribers() > 0 && !result.left_rect.empty() &&
-      !disparity.empty()) {
-    sensor_msgs::PointCloud2 cloud;
-    cloud.header.stamp = stamp;
-    cloud.header.frame_id = interface_.odom_frame;
-    sensor_msgs::PointCloud2Modifier modifier(cloud);
-    // range (from the left camera) lets rviz colour the cloud by distance.
-    // range_std: all three sources; range_std_matching: sigma_d's alone (docs/uncertainty.md).
-    modifier.setPointCloud2Fields(
-        7, "x", 1, sensor_msgs::PointField::FLOAT32, "y", 1, sensor_msgs::PointField::FLOAT32, "z",
-        1, sensor_msgs::PointField::FLOAT32, "intensity", 1, sensor_msgs::PointField::FLOAT32,
-        "range", 1, sensor_msgs::PointField::FLOAT32, "range_std", 1,
-        sensor_msgs::PointField::FLOAT32, "range_std_matching", 1,
-        sensor_msgs::PointField::FLOAT32);
-    modifier.resize(result.points.size());
-    sensor_msgs::PointCloud2Iterator<float> x(cloud, "x"), y(cloud, "y"), z(cloud, "z"),
-        intensity(cloud, "intensity"), range(cloud, "range"), range_std(cloud, "range_std"),
-        range_std_matching(cloud, "range_std_matching");
-    for (const TriangulatedPoint& point : result.points) {
-      const Eigen::Vector3d p = T_odom_rectified * Eigen::Vector3d(point.x, point.y, point.z);
-      *x = static_cast<float>(p.x());
-      *y = static_cast<float>(p.y());
-      *z = static_cast<float>(p.z());
-      *intensity = point.intensity;
-      *range = std::sqrt(point.x * point.x + point.y * point.y + point.z * point.z);
-      *range_std = point.range_sigma;
-      *range_std_matching = point.range_sigma_matching;
-      ++x, ++y, ++z, ++intensity, ++range, ++range_std, ++range_std_matching;
-    }
-    cloud.is_dense = false;
-    points_publisher_.publish(cloud);
-  }
-  if (result.motion.ok && matches_publisher_.getNumSubscribers() > 0) {
-    cv::Mat side_by_side;
-    cv::hconcat(job.earlier.image, job.later.image, side_by_side);
-    cv::cvtColor(side_by_side, side_by_side, cv::COLOR_GRAY2BGR);
-    const float offset = static_cast<float>(job.earlier.image.cols);
-    for (const Match& match : result.motion.matches) {
-      cv::line(side_by_side, match.position0, match.position1 + cv::Point2f(offset, 0), cv::Scalar(0, 255, 0), 1,
-               cv::LINE_AA);
-      cv::circle(side_by_side, match.position0, 3, cv::Scalar(0, 0, 255), 1, cv::LINE_AA);
-      cv::circle(side_by_side, match.position1 + cv::Point2f(offset, 0), 3, cv::Scalar(0, 0, 255), 1, cv::LINE_AA);
-    }
-    std_msgs::Header header;
-    header.stamp = stamp;
-    header.frame_id = camera_frame;
-    matches_publisher_.publish(MatToImage(side_by_side, header));
-  }
+}
 
+void WideBaselineStereoNodelet::PublishDisparity(const PairResult& result, const std_msgs::Header& rectified_header) {
+  const cv::Mat& disparity = result.disparity.disparity;
+  if (disparity_publisher_.getNumSubscribers() > 0) {
+    stereo_msgs::DisparityImage message;
+    message.header = rectified_header;
+    cv::Mat marked = disparity.clone();
+    // stereo_msgs convention: values below min_disparity are invalid.
+    marked.setTo(static_cast<float>(result.min_disparity - 1), ~(disparity == disparity));
+    message.image = MatToImage(marked, rectified_header);
+    message.f = static_cast<float>(result.rectification.K_rectified(0, 0));
+    message.T = static_cast<float>(result.rectification.baseline_m);
+    message.valid_window.width = static_cast<uint32_t>(disparity.cols);
+    message.valid_window.height = static_cast<uint32_t>(disparity.rows);
+    message.min_disparity = static_cast<float>(result.min_disparity);
+    message.max_disparity = static_cast<float>(result.max_disparity);
+    message.delta_d = 1.0f / 16;
+    disparity_publisher_.publish(message);
+  }
+  if (disparity_color_publisher_.getNumSubscribers() > 0) {
+    disparity_color_publisher_.publish(MatToImage(ColourDisparity(disparity, result.max_disparity), rectified_header));
+  }
+  if (disparity_std_publisher_.getNumSubscribers() > 0 && !result.disparity.sigma.empty()) {
+    disparity_std_publisher_.publish(MatToImage(result.disparity.sigma, rectified_header));
+  }
+}
+
+sensor_msgs::PointCloud2 WideBaselineStereoNodelet::CloudMessage(const std::vector<TriangulatedPoint>& points,
+                                                                 const Eigen::Isometry3d& T_odom_rectified,
+                                                                 const ros::Time& stamp) const {
+  sensor_msgs::PointCloud2 cloud;
+  cloud.header.stamp = stamp;
+  cloud.header.frame_id = interface_.odom_frame;
+  sensor_msgs::PointCloud2Modifier modifier(cloud);
+  // range (from the left camera) lets rviz colour the cloud by distance.
+  // range_std: all three sources; range_std_matching: sigma_d's alone (docs/uncertainty.md).
+  modifier.setPointCloud2Fields(
+      7, "x", 1, sensor_msgs::PointField::FLOAT32, "y", 1, sensor_msgs::PointField::FLOAT32, "z",
+      1, sensor_msgs::PointField::FLOAT32, "intensity", 1, sensor_msgs::PointField::FLOAT32,
+      "range", 1, sensor_msgs::PointField::FLOAT32, "range_std", 1,
+      sensor_msgs::PointField::FLOAT32, "range_std_matching", 1,
+      sensor_msgs::PointField::FLOAT32);
+  modifier.resize(points.size());
+  sensor_msgs::PointCloud2Iterator<float> x(cloud, "x"), y(cloud, "y"), z(cloud, "z"),
+      intensity(cloud, "intensity"), range(cloud, "range"), range_std(cloud, "range_std"),
+      range_std_matching(cloud, "range_std_matching");
+  for (const TriangulatedPoint& point : points) {
+    const Eigen::Vector3d p = T_odom_rectified * Eigen::Vector3d(point.x, point.y, point.z);
+    *x = static_cast<float>(p.x());
+    *y = static_cast<float>(p.y());
+    *z = static_cast<float>(p.z());
+    *intensity = point.intensity;
+    *range = std::sqrt(point.x * point.x + point.y * point.y + point.z * point.z);
+    *range_std = point.range_sigma;
+    *range_std_matching = point.range_sigma_matching;
+    ++x, ++y, ++z, ++intensity, ++range, ++range_std, ++range_std_matching;
+  }
+  cloud.is_dense = false;
+  return cloud;
+}
+
+void WideBaselineStereoNodelet::PublishMatches(const PairJob& job, const PairResult& result) {
+  cv::Mat side_by_side;
+  cv::hconcat(job.earlier.image, job.later.image, side_by_side);
+  cv::cvtColor(side_by_side, side_by_side, cv::COLOR_GRAY2BGR);
+  const float offset = static_cast<float>(job.earlier.image.cols);
+  for (const Match& match : result.motion.matches) {
+    cv::line(side_by_side, match.position0, match.position1 + cv::Point2f(offset, 0), cv::Scalar(0, 255, 0), 1,
+             cv::LINE_AA);
+    cv::circle(side_by_side, match.position0, 3, cv::Scalar(0, 0, 255), 1, cv::LINE_AA);
+    cv::circle(side_by_side, match.position1 + cv::Point2f(offset, 0), 3, cv::Scalar(0, 0, 255), 1, cv::LINE_AA);
+  }
+  std_msgs::Header header;
+  header.stamp = ros::Time(job.later.stamp_s);
+  header.frame_id = job.later.frame_id;
+  matches_publisher_.publish(MatToImage(side_by_side, header));
+}
+
+WideBaselineMotion WideBaselineStereoNodelet::MotionMessage(const PairJob& job, const PairResult& result) const {
+  const ros::Time stamp(job.later.stamp_s);
+  const Eigen::Isometry3d& prior = job.prior;
+  const Eigen::Isometry3d refined = result.motion.ok ? result.motion.T_cam0_cam1 : prior;
+  const bool rectified = !result.left_rect.empty();
   WideBaselineMotion motion;
   motion.header.stamp = stamp;
   motion.header.frame_id = interface_.odom_frame;
   motion.earlier_stamp = ros::Time(job.earlier.stamp_s);
   motion.later_stamp = stamp;
-  motion.camera_frame = camera_frame;
+  motion.camera_frame = job.later.frame_id;
   motion.ok = result.ok;
   motion.failed_stage = result.failed_stage;
   motion.failure = result.failure;
@@ -715,14 +733,17 @@ void WideBaselineStereoNodelet::Publish(const PairJob& job, const PairResult& re
   motion.seconds_disparity = result.seconds_disparity;
   motion.seconds_triangulate = result.seconds_triangulate;
   motion.latency_s = (ros::WallTime::now() - job.arrival).toSec();
-  motion_publisher_.publish(motion);
+  return motion;
+}
 
+void WideBaselineStereoNodelet::RecordPair(const PairJob& job, const PairResult& result, double latency_s) {
+  const bool rectified = !result.left_rect.empty();
   {
     std::lock_guard<std::mutex> lock(stats_mutex_);
     ++pairs_processed_;
     if (result.ok) ++pairs_published_ok_;
     if (std::isfinite(job.gyro_sigma_deg)) ++pairs_with_gyro_;
-    latencies_s_.push_back(motion.latency_s);
+    latencies_s_.push_back(latency_s);
     if (latencies_s_.size() > 200) latencies_s_.pop_front();
     if (result.ok) achieved_accuracy_.emplace_back(AchievedYawStdDeg(result), MedianDisparityStdPx(result.disparity.sigma));
     while (achieved_accuracy_.size() > 20) achieved_accuracy_.pop_front();

@@ -27,9 +27,11 @@
 #include <sensor_msgs/CompressedImage.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/Imu.h>
+#include <sensor_msgs/PointCloud2.h>
 #include <tf2_ros/buffer.h>
 #include <tf2_ros/transform_broadcaster.h>
 #include <tf2_ros/transform_listener.h>
+#include <wide_baseline_stereo/WideBaselineMotion.h>
 #include <wide_baseline_stereo/WideBaselineStereoConfig.h>
 
 #include <boost/thread/recursive_mutex.hpp>
@@ -95,7 +97,16 @@ class WideBaselineStereoNodelet : public nodelet::Nodelet {
   bool CameraPose(const std_msgs::Header& header, Eigen::Isometry3d* T_odom_camera,
                   std::string* why, Eigen::Matrix3d* position_covariance = nullptr);
   void WorkerLoop();
+  // A processed pair's outputs: each part below, then the motion message and the counters.
   void Publish(const PairJob& job, const PairResult& result);
+  void PublishRectified(const PairJob& job, const PairResult& result, const std_msgs::Header& rectified_header,
+                        const Eigen::Isometry3d& T_odom_rectified);
+  void PublishDisparity(const PairResult& result, const std_msgs::Header& rectified_header);
+  sensor_msgs::PointCloud2 CloudMessage(const std::vector<TriangulatedPoint>& points,
+                                        const Eigen::Isometry3d& T_odom_rectified, const ros::Time& stamp) const;
+  void PublishMatches(const PairJob& job, const PairResult& result);
+  WideBaselineMotion MotionMessage(const PairJob& job, const PairResult& result) const;
+  void RecordPair(const PairJob& job, const PairResult& result, double latency_s);
   void Reject(const std::string& key, const std::string& reason);
   // Runs in the diagnostics timer, under callback_mutex_; stats_mutex_ for what the worker writes.
   void Diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);

@@ -1,4 +1,5 @@
-// RANSAC on the essential matrix and the Levenberg-Marquardt refinement, and the pipeline.
+// RANSAC on the essential matrix and the Levenberg-Marquardt bundle over rotation, baseline
+// direction and inverse depths (RefineFromMatches), and the motion's tangent space.
 #include "wide_baseline_stereo/stereo/motion/motion_cost.h"
 #include "wide_baseline_stereo/stereo/motion/motion_refinement.h"
 
@@ -367,106 +368,6 @@ BundleSolveSummary SolveBundle(const BundleTerms& terms, int max_iterations, Bun
 
 }  // namespace
 
-std::vector<OptionField> RansacOptions::Fields() {
-  return {{"enabled", &enabled}, {"threshold_px", &threshold_px}, {"confidence", &confidence}};
-}
-std::string RansacOptions::Check() const {
-  if (!(threshold_px > 0)) return "threshold_px must be > 0";
-  if (!(confidence > 0 && confidence < 1)) return "confidence must be in (0, 1)";
-  return "";
-}
-
-std::vector<OptionField> BundleOptions::Fields() {
-  return {{"loss", &loss},
-          {"loss_scale_px", &loss_scale_px},
-          {"max_iterations", &max_iterations},
-          {"inlier_threshold_px", &inlier_threshold_px},
-          {"prior_rotation_sigma_deg", &prior_rotation_sigma_deg},
-          {"prior_direction_sigma_deg", &prior_direction_sigma_deg},
-          {"prior_direction_sigma_deg_per_m", &prior_direction_sigma_deg_per_m},
-          {"match_sigma_px", &match_sigma_px},
-          {"covariance_scale", &covariance_scale},
-          {"weight_by_position_std", &weight_by_position_std},
-          {"min_position_std_px", &min_position_std_px},
-          {"max_negative_disparity_px", &max_negative_disparity_px},
-          {"require_convergence", &require_convergence}};
-}
-std::string BundleOptions::Check() const {
-  if (loss != "cauchy" && loss != "huber" && loss != "none") {
-    return "loss must be cauchy, huber or none, not '" + loss + "'";
-  }
-  if (!(loss_scale_px > 0)) return "loss_scale_px must be > 0";
-  if (max_iterations < 1) return "max_iterations must be >= 1";
-  if (!(inlier_threshold_px > 0)) return "inlier_threshold_px must be > 0";
-  if (!(prior_rotation_sigma_deg >= 0 && prior_direction_sigma_deg >= 0 && prior_direction_sigma_deg_per_m >= 0)) {
-    return "prior sigmas must be >= 0 (0 = off)";
-  }
-  if (!(match_sigma_px > 0)) return "match_sigma_px must be > 0";
-  if (!(covariance_scale > 0)) return "covariance_scale must be > 0";
-  if (!(min_position_std_px > 0)) return "min_position_std_px must be > 0";
-  if (!(max_negative_disparity_px >= 0)) return "max_negative_disparity_px must be >= 0";
-  return "";
-}
-
-std::vector<OptionField> DenseRefinementOptions::Fields() {
-  return {{"enabled", &enabled},
-          {"min_corner_leverage_px", &min_corner_leverage_px},
-          {"grid_columns", &grid_columns},
-          {"grid_rows", &grid_rows},
-          {"max_correspondences", &max_correspondences},
-          {"min_strength", &min_strength},
-          {"min_roundness", &min_roundness},
-          {"seed_pyramid_level", &seed_pyramid_level},
-          {"seed_min_depth_m", &seed_min_depth_m},
-          {"max_position_std_px", &max_position_std_px},
-          {"max_iterations", &max_iterations},
-          {"stop_rotation_change_deg", &stop_rotation_change_deg},
-          {"covariance_scale", &covariance_scale}};
-}
-std::string DenseRefinementOptions::Check() const {
-  if (!(min_corner_leverage_px >= 0)) return "min_corner_leverage_px must be >= 0 (0 = always)";
-  if (grid_columns < 1 || grid_rows < 1) return "grid_columns and grid_rows must be >= 1";
-  if (max_correspondences < 12) return "max_correspondences must be >= 12";
-  if (!(min_strength >= 0)) return "min_strength must be >= 0";
-  if (!(min_roundness >= 0 && min_roundness <= 1)) return "min_roundness must be in [0, 1]";
-  if (seed_pyramid_level < 0 || seed_pyramid_level > 3) return "seed_pyramid_level must be in 0..3";
-  if (!(seed_min_depth_m > 0)) return "seed_min_depth_m must be > 0";
-  if (!(max_position_std_px > 0)) return "max_position_std_px must be > 0";
-  if (max_iterations < 1) return "max_iterations must be >= 1";
-  if (!(stop_rotation_change_deg > 0)) return "stop_rotation_change_deg must be > 0";
-  if (!(covariance_scale > 0)) return "covariance_scale must be > 0";
-  return "";
-}
-
-std::vector<YamlSection> MotionOptions::Sections() {
-  return {{"high_pass", high_pass.Fields()}, {"forstner", forstner.Fields()},
-          {"matching", matching.Fields()},   {"ransac", ransac.Fields()},
-          {"bundle", bundle.Fields()},       {"dense_refinement", dense_refinement.Fields()},
-          {"motion", {{"min_matches", &min_matches}, {"rematch_iterations", &rematch_iterations}}}};
-}
-
-std::vector<OptionField> MotionOptions::Fields() {
-  std::vector<YamlSection> sections = Sections();
-  sections.pop_back();  // min_matches keeps its short name on the command line
-  std::vector<OptionField> all = FlattenSections(sections);
-  all.push_back({"min_matches", &min_matches});
-  all.push_back({"rematch_iterations", &rematch_iterations});
-  return all;
-}
-
-std::string MotionOptions::Check() const {
-  for (const auto& [name, problem] :
-       {std::make_pair("high_pass", high_pass.Check()), std::make_pair("forstner", forstner.Check()),
-        std::make_pair("matching", matching.Check()), std::make_pair("ransac", ransac.Check()),
-        std::make_pair("bundle", bundle.Check()),
-        std::make_pair("dense_refinement", dense_refinement.Check())}) {
-    if (!problem.empty()) return std::string(name) + "." + problem;
-  }
-  if (min_matches < 6) return "min_matches must be >= 6";
-  if (rematch_iterations < 0) return "rematch_iterations must be >= 0";
-  return "";
-}
-
 namespace {
 
 // The bundle's parameters of a motion: cam1_from_cam0's angle-axis and its unit translation.
@@ -496,6 +397,81 @@ Eigen::Isometry3d PerturbMotion(const Eigen::Isometry3d& T_cam0_cam1,
   return perturbed.inverse();
 }
 
+namespace {
+
+// The matches RANSAC on the essential matrix keeps; false where it finds no matrix.
+bool EssentialInliers(const std::vector<Match>& matches, const PinholeCamera& camera,
+                      const RansacOptions& options, std::vector<Match>* inliers) {
+  std::vector<cv::Point2f> p0, p1;
+  for (const Match& m : matches) {
+    p0.push_back(m.position0);
+    p1.push_back(m.position1);
+  }
+  cv::Mat K;
+  cv::eigen2cv(camera.K(), K);
+  cv::Mat mask;
+  const cv::Mat E = cv::findEssentialMat(p0, p1, K, cv::RANSAC, options.confidence, options.threshold_px, mask);
+  if (E.empty() || mask.empty()) return false;
+  inliers->clear();
+  for (size_t i = 0; i < matches.size(); ++i) {
+    if (mask.at<uint8_t>(static_cast<int>(i))) inliers->push_back(matches[i]);
+  }
+  return true;
+}
+
+// (match_sigma / position std)^2, or 1 where matches are not weighted.
+double MatchWeight(const Match& match, const BundleOptions& bundle) {
+  if (!bundle.weight_by_position_std || !(match.position_std > 0)) return 1.0;
+  const double ratio = bundle.match_sigma_px / std::max<double>(match.position_std, bundle.min_position_std_px);
+  return ratio * ratio;
+}
+
+// One pass's reprojection terms at the motion (rotation, direction): each match's cost and
+// weight, and its inverse depth triangulated as the start.
+void AddMatchTerms(const std::vector<Match>& matches, const PinholeCamera& camera, double baseline,
+                   const double rotation[3], const double direction[3], const BundleOptions& bundle,
+                   BundleTerms* terms, std::vector<double>* inverse_depths) {
+  double column_major[9];
+  ceres::AngleAxisToRotationMatrix(rotation, column_major);
+  const Eigen::Matrix3d R = Eigen::Map<Eigen::Matrix3d>(column_major);
+  const Eigen::Vector3d b = baseline * Eigen::Map<const Eigen::Vector3d>(direction);
+  inverse_depths->resize(matches.size());
+  terms->costs.reserve(matches.size());
+  terms->weights.reserve(matches.size());
+  for (size_t i = 0; i < matches.size(); ++i) {
+    const Eigen::Vector2d x0 = Normalized(camera, matches[i].position0);
+    const Eigen::Vector2d x1 = Normalized(camera, matches[i].position1);
+    (*inverse_depths)[i] = TriangulateInverseDepth(R, b, x0, x1, terms->lowest_inverse_depth);
+    terms->costs.emplace_back(x0, Eigen::Vector2d(matches[i].position1.x, matches[i].position1.y), camera.fx,
+                              camera.fy, camera.cx, camera.cy, baseline);
+    terms->weights.push_back(MatchWeight(matches[i], bundle));
+  }
+}
+
+// Each match's reprojection residual, px, at the solution.
+std::vector<double> ResidualNorms(const BundleTerms& terms, const double rotation[3], const double direction[3],
+                                  const std::vector<double>& inverse_depths) {
+  std::vector<double> norms(terms.costs.size());
+  for (size_t i = 0; i < norms.size(); ++i) {
+    double residual[2];
+    terms.costs[i](rotation, direction, &inverse_depths[i], residual);
+    norms[i] = std::hypot(residual[0], residual[1]);
+  }
+  return norms;
+}
+
+// T_cam0_cam1 from the bundle's parameters: cam1_from_cam0 = [R(rotation) | B direction].
+Eigen::Isometry3d MotionOf(const double rotation[3], const double direction[3], double baseline) {
+  Eigen::Isometry3d cam1_from_cam0 = Eigen::Isometry3d::Identity();
+  double column_major[9];
+  ceres::AngleAxisToRotationMatrix(rotation, column_major);
+  cam1_from_cam0.linear() = Eigen::Map<Eigen::Matrix3d>(column_major);
+  cam1_from_cam0.translation() = baseline * Eigen::Map<const Eigen::Vector3d>(direction).normalized();
+  return cam1_from_cam0.inverse();
+}
+
+}  // namespace
+
 MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCamera& camera,
                                const Eigen::Isometry3d& prior_T_cam0_cam1,
                                const MotionOptions& options, const Eigen::Isometry3d* start_T_cam0_cam1) {
@@ -515,26 +491,9 @@ MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCam
   // RANSAC on the essential matrix removes gross outliers before the iterative step.
   auto start = std::chrono::steady_clock::now();
   std::vector<Match> matches = input;
-  if (options.ransac.enabled) {
-    std::vector<cv::Point2f> p0, p1;
-    for (const Match& m : matches) {
-      p0.push_back(m.position0);
-      p1.push_back(m.position1);
-    }
-    cv::Mat K;
-    cv::eigen2cv(camera.K(), K);
-    cv::Mat mask;
-    const cv::Mat E = cv::findEssentialMat(p0, p1, K, cv::RANSAC, options.ransac.confidence,
-                                           options.ransac.threshold_px, mask);
-    if (E.empty() || mask.empty()) {
-      d.failure = "RANSAC found no essential matrix";
-      return result;
-    }
-    std::vector<Match> inliers;
-    for (size_t i = 0; i < matches.size(); ++i) {
-      if (mask.at<uint8_t>(static_cast<int>(i))) inliers.push_back(matches[i]);
-    }
-    matches.swap(inliers);
+  if (options.ransac.enabled && !EssentialInliers(input, camera, options.ransac, &matches)) {
+    d.failure = "RANSAC found no essential matrix";
+    return result;
   }
   d.ransac_inliers = static_cast<int>(matches.size());
   d.seconds_ransac = SecondsSince(start);
@@ -551,13 +510,6 @@ MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCam
   // rho = d / (f B): the lowest inverse depth the bound allows.
   const double lowest_inverse_depth =
       -options.bundle.max_negative_disparity_px / (std::max(camera.fx, camera.fy) * baseline);
-  // (match_sigma / position std)^2, or 1 where matches are not weighted.
-  auto weight_of = [&options](const Match& match) {
-    if (!options.bundle.weight_by_position_std || !(match.position_std > 0)) return 1.0;
-    const double ratio =
-        options.bundle.match_sigma_px / std::max<double>(match.position_std, options.bundle.min_position_std_px);
-    return ratio * ratio;
-  };
 
   // The residual of unit weight, px, times covariance_scale: what the covariance is scaled by,
   // so the priors are weighted in the same unit. Pass 0 assumes match_sigma_px; each later pass
@@ -572,12 +524,7 @@ MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCam
     BundleState state;
     state.rotation = Eigen::Map<const Eigen::Vector3d>(rotation);
     state.direction = Eigen::Map<const Eigen::Vector3d>(direction);
-    state.inverse_depths.resize(matches.size());
     std::vector<double>& inverse_depths = state.inverse_depths;
-    double column_major[9];
-    ceres::AngleAxisToRotationMatrix(rotation, column_major);
-    const Eigen::Matrix3d R = Eigen::Map<Eigen::Matrix3d>(column_major);
-    const Eigen::Vector3d b = baseline * Eigen::Map<Eigen::Vector3d>(direction);
     std::unique_ptr<ceres::LossFunction> loss;
     if (options.bundle.loss == "cauchy")
       loss = std::make_unique<ceres::CauchyLoss>(options.bundle.loss_scale_px);
@@ -585,16 +532,7 @@ MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCam
       loss = std::make_unique<ceres::HuberLoss>(options.bundle.loss_scale_px);
     terms.loss = loss.get();
     terms.lowest_inverse_depth = lowest_inverse_depth;
-    terms.costs.reserve(matches.size());
-    terms.weights.reserve(matches.size());
-    for (size_t i = 0; i < matches.size(); ++i) {
-      const Eigen::Vector2d x0 = Normalized(camera, matches[i].position0);
-      const Eigen::Vector2d x1 = Normalized(camera, matches[i].position1);
-      inverse_depths[i] = TriangulateInverseDepth(R, b, x0, x1, lowest_inverse_depth);
-      terms.costs.emplace_back(x0, Eigen::Vector2d(matches[i].position1.x, matches[i].position1.y),
-                               camera.fx, camera.fy, camera.cx, camera.cy, baseline);
-      terms.weights.push_back(weight_of(matches[i]));
-    }
+    AddMatchTerms(matches, camera, baseline, rotation, direction, options.bundle, &terms, &inverse_depths);
     // Prior residual (value - prior) / sigma, in units of the residual of unit weight.
     const double degree = M_PI / 180.0;
     if (options.bundle.prior_rotation_sigma_deg > 0) {
@@ -622,12 +560,7 @@ MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCam
     std::copy(state.rotation.data(), state.rotation.data() + 3, rotation);
     std::copy(state.direction.data(), state.direction.data() + 3, direction);
     // Inliers by residual.
-    std::vector<double> norms(matches.size());
-    for (size_t i = 0; i < matches.size(); ++i) {
-      double residual[2];
-      terms.costs[i](rotation, direction, &inverse_depths[i], residual);
-      norms[i] = std::hypot(residual[0], residual[1]);
-    }
+    const std::vector<double> norms = ResidualNorms(terms, rotation, direction, inverse_depths);
     double threshold = options.bundle.inlier_threshold_px;
     if (pass >= 1) {
       std::vector<double> sorted = norms;
@@ -640,7 +573,7 @@ MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCam
       if (norms[i] <= threshold) {
         kept.push_back(matches[i]);
         squares += norms[i] * norms[i];
-        weighted_squares += weight_of(matches[i]) * norms[i] * norms[i];
+        weighted_squares += MatchWeight(matches[i], options.bundle) * norms[i] * norms[i];
       }
     }
     d.bundle_inliers = static_cast<int>(kept.size());
@@ -679,112 +612,10 @@ MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCam
     return result;
   }
 
-  Eigen::Isometry3d cam1_from_cam0 = Eigen::Isometry3d::Identity();
-  double column_major[9];
-  ceres::AngleAxisToRotationMatrix(rotation, column_major);
-  cam1_from_cam0.linear() = Eigen::Map<Eigen::Matrix3d>(column_major);
-  cam1_from_cam0.translation() = baseline * Eigen::Map<Eigen::Vector3d>(direction).normalized();
-  result.T_cam0_cam1 = cam1_from_cam0.inverse();
+  result.T_cam0_cam1 = MotionOf(rotation, direction, baseline);
   result.matches = matches;
   result.ok = true;
   return result;
-}
-
-MotionResult RefineMotion(const cv::Mat& gray0, const cv::Mat& gray1, const PinholeCamera& camera,
-                          const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionOptions& options) {
-  MotionResult failed;
-  std::string problem = options.Check();
-  if (problem.empty()) problem = camera.Check();
-  if (problem.empty() && (gray0.type() != CV_8UC1 || gray1.type() != CV_8UC1)) {
-    problem = "images must be 8-bit single channel";
-  }
-  if (problem.empty() && (gray0.size() != gray1.size() ||
-                          gray0.size() != cv::Size(camera.width, camera.height))) {
-    problem = "the two images and the camera must have the same size";
-  }
-  if (problem.empty() && !(prior_T_cam0_cam1.matrix().allFinite())) problem = "the prior is not finite";
-  if (!problem.empty()) {
-    failed.diagnostics.failure = problem;
-    return failed;
-  }
-  auto start = std::chrono::steady_clock::now();
-  const cv::Mat image0 = HighPass(gray0, options.high_pass);
-  const cv::Mat image1 = HighPass(gray1, options.high_pass);
-  const double seconds_high_pass = SecondsSince(start);
-  start = std::chrono::steady_clock::now();
-  const std::vector<Feature> features = DetectForstner(image0, options.forstner);
-  const double seconds_features = SecondsSince(start);
-  start = std::chrono::steady_clock::now();
-  MatchingStats stats;
-  // The pyramids and image 1's affine target serve every round, and the dense refinement.
-  const MatchingImages matching_images = PrepareMatching(image0, image1, options.matching);
-  const std::vector<Match> matches =
-      MatchFeatures(matching_images, features, camera, prior_T_cam0_cam1, options.matching, &stats);
-  double seconds_matching = SecondsSince(start);
-  MotionResult result;
-  if (features.empty()) {
-    result.diagnostics.failure = "no features (textureless image?)";
-  } else {
-    result = RefineFromMatches(matches, camera, prior_T_cam0_cam1, options);
-  }
-  // Matched again around the refined motion: the first search was predicted by odometry.
-  start = std::chrono::steady_clock::now();
-  for (int iteration = 0; result.ok && iteration < options.rematch_iterations; ++iteration) {
-    MatchingStats again_stats;
-    const std::vector<Match> again = MatchFeatures(
-        matching_images, features, camera, result.T_cam0_cam1, options.matching, &again_stats);
-    const Eigen::Isometry3d start_from = result.T_cam0_cam1;
-    MotionResult next = RefineFromMatches(again, camera, prior_T_cam0_cam1, options, &start_from);
-    if (!next.ok) break;  // the first solution stands
-    const double change = RotationErrorDeg(next.T_cam0_cam1, result.T_cam0_cam1);
-    next.diagnostics.iterations += result.diagnostics.iterations;
-    result = next;
-    stats = again_stats;
-    if (change < options.dense_refinement.stop_rotation_change_deg) break;
-  }
-  seconds_matching += SecondsSince(start);  // the re-matching, with its bundles
-  if (result.ok && options.dense_refinement.enabled) {
-    result = RefineMotionDense(gray0, gray1, image0, image1, camera, prior_T_cam0_cam1, result,
-                               options, matching_images.target1);
-  }
-  result.diagnostics.matching = stats;
-  result.diagnostics.seconds_high_pass = seconds_high_pass;
-  result.diagnostics.seconds_features = seconds_features;
-  result.diagnostics.seconds_matching = seconds_matching;
-  return result;
-}
-
-double RotationErrorDeg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
-  return Eigen::AngleAxisd(a.rotation().transpose() * b.rotation()).angle() * 180.0 / M_PI;
-}
-
-Eigen::Vector3d RotationErrorAxesDeg(const Eigen::Isometry3d& estimate, const Eigen::Isometry3d& truth,
-                                     const Eigen::Matrix3d& frame_from_cam0) {
-  // The extra rotation of camera 1 in camera 0's frame, as a rotation vector on the frame's axes.
-  const Eigen::AngleAxisd error(estimate.rotation() * truth.rotation().transpose());
-  return frame_from_cam0 * (error.angle() * error.axis()) * 180.0 / M_PI;
-}
-
-double DirectionErrorDeg(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
-  const double cosine = a.translation().normalized().dot(b.translation().normalized());
-  return std::acos(std::clamp(cosine, -1.0, 1.0)) * 180.0 / M_PI;
-}
-
-double MeanEpipolarErrorPx(const std::vector<cv::Point2f>& x0, const std::vector<cv::Point2f>& x1,
-                           const PinholeCamera& camera, const Eigen::Isometry3d& T_cam0_cam1) {
-  const Eigen::Isometry3d cam1_from_cam0 = T_cam0_cam1.inverse();
-  const Eigen::Vector3d t = cam1_from_cam0.translation();
-  Eigen::Matrix3d t_cross;
-  t_cross << 0, -t.z(), t.y(), t.z(), 0, -t.x(), -t.y(), t.x(), 0;
-  const Eigen::Matrix3d K_inverse = camera.K().inverse();
-  // F = K^-T [t]x R K^-1 maps a pixel of image 0 to its epipolar line in image 1.
-  const Eigen::Matrix3d F = K_inverse.transpose() * t_cross * cam1_from_cam0.rotation() * K_inverse;
-  double sum = 0.0;
-  for (size_t i = 0; i < x0.size(); ++i) {
-    const Eigen::Vector3d line = F * Eigen::Vector3d(x0[i].x, x0[i].y, 1.0);
-    sum += std::abs(line.dot(Eigen::Vector3d(x1[i].x, x1[i].y, 1.0))) / line.head<2>().norm();
-  }
-  return x0.empty() ? 0.0 : sum / x0.size();
 }
 
 }  // namespace wide_baseline_stereo

@@ -63,6 +63,102 @@ struct DenseSide {
   std::vector<Match> fit;    // its correspondence, as a match of this side's left camera
 };
 
+// Pixels of the left camera spread over the whole image, the corners included, and the right
+// image's affine target: found once per choice of the left camera (they do not depend on the
+// motion).
+void PrepareDenseSide(const cv::Mat& left_image, const cv::Mat& right_image, const cv::Mat& ready_target,
+                      const MotionOptions& options, DenseSide* side) {
+  const DenseRefinementOptions& dense = options.dense_refinement;
+  ForstnerOptions forstner = options.forstner;
+  forstner.grid_columns = dense.grid_columns;
+  forstner.grid_rows = dense.grid_rows;
+  forstner.max_features = dense.max_correspondences;
+  forstner.min_strength = dense.min_strength;
+  forstner.min_roundness = dense.min_roundness;
+  forstner.border_px = std::max(forstner.border_px, options.matching.affine_radius_px + 2);
+  side->pixels = DetectForstner(left_image, forstner);
+  side->target = !ready_target.empty() ? ready_target : AffineMatchTarget(right_image);
+  side->fitted.assign(side->pixels.size(), 0);
+  side->fit.assign(side->pixels.size(), Match());
+  side->ready = true;
+}
+
+// Each of `side`'s pixels in x and y between the original images, from the seed's position and
+// shear: an affine fit where the last one does not still stand. The fits are kept in `side` for
+// the next iteration; what is precise enough is returned, with the counts per stage.
+std::vector<Match> FitDenseCorrespondences(const SeedMap& seeds, int left, const cv::Mat& left_image, int radius,
+                                           const DenseRefinementOptions& dense, DenseSide* side,
+                                           MatchingStats* stats) {
+  const std::vector<Feature>& pixels = side->pixels;
+  std::vector<Match> found(pixels.size());
+  // How far each pixel got: 1 seeded, 2 fitted, 3 precise enough (a match).
+  std::vector<char> stage(pixels.size(), 0);
+  cv::parallel_for_(cv::Range(0, static_cast<int>(pixels.size())), [&](const cv::Range& range) {
+    for (int i = range.start; i < range.end; ++i) {
+      const Eigen::Vector2d p(pixels[i].position.x, pixels[i].position.y);
+      Eigen::Vector2d centre, x_plus, x_minus, y_plus, y_minus;
+      if (!seeds.Map(p, &centre)) continue;
+      stage[i] = 1;
+      // A fit converges to the same point from anywhere in its basin: where the last one
+      // lies within the fit's 2 px of the new seed, it stands (and so does its precision).
+      if (side->fitted[i]) {
+        const Match& last = side->fit[i];
+        const cv::Point2f in_right = left == 0 ? last.position1 : last.position0;
+        if (std::hypot(in_right.x - centre.x(), in_right.y - centre.y()) <= 2.0) {
+          stage[i] = 2;
+          if (!(last.position_std <= dense.max_position_std_px)) continue;
+          found[i] = last;
+          stage[i] = 3;
+          continue;
+        }
+      }
+      // The local warp from the disparity 4 px either side; flat where a neighbour has none.
+      const double step = 4.0;
+      double affine[4] = {1, 0, 0, 1};
+      if (seeds.Map(p + Eigen::Vector2d(step, 0), &x_plus) &&
+          seeds.Map(p - Eigen::Vector2d(step, 0), &x_minus) &&
+          seeds.Map(p + Eigen::Vector2d(0, step), &y_plus) &&
+          seeds.Map(p - Eigen::Vector2d(0, step), &y_minus)) {
+        const Eigen::Vector2d along_x = (x_plus - x_minus) / (2 * step),
+                              along_y = (y_plus - y_minus) / (2 * step);
+        affine[0] = along_x.x();
+        affine[1] = along_y.x();
+        affine[2] = along_x.y();
+        affine[3] = along_y.y();
+      }
+      cv::Point2d t(centre.x(), centre.y());
+      double std_px = 0;
+      const cv::Point c0(cvRound(p.x()), cvRound(p.y()));
+      side->fitted[i] = 0;
+      if (!RefineAffineMatch(left_image, side->target, c0, radius, affine, &t, &std_px)) continue;
+      stage[i] = 2;
+      const cv::Point2f in_left(static_cast<float>(c0.x), static_cast<float>(c0.y));
+      const cv::Point2f in_right(static_cast<float>(t.x), static_cast<float>(t.y));
+      Match& fit = side->fit[i];
+      fit.position0 = left == 0 ? in_left : in_right;
+      fit.position1 = left == 0 ? in_right : in_left;
+      fit.position_std = static_cast<float>(std_px);
+      side->fitted[i] = 1;
+      if (!(std_px <= dense.max_position_std_px)) continue;
+      found[i] = fit;
+      stage[i] = 3;
+    }
+  });
+  std::vector<Match> matches;
+  *stats = MatchingStats();
+  stats->features = static_cast<int>(pixels.size());
+  for (size_t i = 0; i < found.size(); ++i) {
+    stats->searched += stage[i] >= 1;
+    stats->matched += stage[i] >= 2;
+    if (stage[i] == 3) matches.push_back(found[i]);
+  }
+  // No ambiguity or neighbour test here: the seed decides where to look.
+  stats->after_ambiguity = stats->matched;
+  stats->after_position_std = stats->after_neighbours =
+      static_cast<int>(matches.size());
+  return matches;
+}
+
 }  // namespace
 
 MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const cv::Mat& image0,
@@ -130,91 +226,13 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
     const cv::Mat& left_image = left == 0 ? image0 : image1;
     const cv::Mat& right_image = left == 0 ? image1 : image0;
     DenseSide& side = sides[left];
-    if (!side.ready) {
-      ForstnerOptions forstner = options.forstner;
-      forstner.grid_columns = dense.grid_columns;
-      forstner.grid_rows = dense.grid_rows;
-      forstner.max_features = dense.max_correspondences;
-      forstner.min_strength = dense.min_strength;
-      forstner.min_roundness = dense.min_roundness;
-      forstner.border_px = std::max(forstner.border_px, radius + 2);
-      side.pixels = DetectForstner(left_image, forstner);
-      side.target = left == 0 && !target1.empty() ? target1 : AffineMatchTarget(right_image);
-      side.fitted.assign(side.pixels.size(), 0);
-      side.fit.assign(side.pixels.size(), Match());
-      side.ready = true;
-    }
-    const std::vector<Feature>& pixels = side.pixels;
+    if (!side.ready) PrepareDenseSide(left_image, right_image, left == 0 ? target1 : cv::Mat(), options, &side);
     d.seconds_dense_features += SecondsSince(start);
 
     // Each pixel in x and y between the original images, from the seed's position and shear.
     start = std::chrono::steady_clock::now();
-    std::vector<Match> found(pixels.size());
-    // How far each pixel got: 1 seeded, 2 fitted, 3 precise enough (a match).
-    std::vector<char> stage(pixels.size(), 0);
-    cv::parallel_for_(cv::Range(0, static_cast<int>(pixels.size())), [&](const cv::Range& range) {
-      for (int i = range.start; i < range.end; ++i) {
-        const Eigen::Vector2d p(pixels[i].position.x, pixels[i].position.y);
-        Eigen::Vector2d centre, x_plus, x_minus, y_plus, y_minus;
-        if (!seeds.Map(p, &centre)) continue;
-        stage[i] = 1;
-        // A fit converges to the same point from anywhere in its basin: where the last one
-        // lies within the fit's 2 px of the new seed, it stands (and so does its precision).
-        if (side.fitted[i]) {
-          const Match& last = side.fit[i];
-          const cv::Point2f in_right = left == 0 ? last.position1 : last.position0;
-          if (std::hypot(in_right.x - centre.x(), in_right.y - centre.y()) <= 2.0) {
-            stage[i] = 2;
-            if (!(last.position_std <= dense.max_position_std_px)) continue;
-            found[i] = last;
-            stage[i] = 3;
-            continue;
-          }
-        }
-        // The local warp from the disparity 4 px either side; flat where a neighbour has none.
-        const double step = 4.0;
-        double affine[4] = {1, 0, 0, 1};
-        if (seeds.Map(p + Eigen::Vector2d(step, 0), &x_plus) &&
-            seeds.Map(p - Eigen::Vector2d(step, 0), &x_minus) &&
-            seeds.Map(p + Eigen::Vector2d(0, step), &y_plus) &&
-            seeds.Map(p - Eigen::Vector2d(0, step), &y_minus)) {
-          const Eigen::Vector2d along_x = (x_plus - x_minus) / (2 * step),
-                                along_y = (y_plus - y_minus) / (2 * step);
-          affine[0] = along_x.x();
-          affine[1] = along_y.x();
-          affine[2] = along_x.y();
-          affine[3] = along_y.y();
-        }
-        cv::Point2d t(centre.x(), centre.y());
-        double std_px = 0;
-        const cv::Point c0(cvRound(p.x()), cvRound(p.y()));
-        side.fitted[i] = 0;
-        if (!RefineAffineMatch(left_image, side.target, c0, radius, affine, &t, &std_px)) continue;
-        stage[i] = 2;
-        const cv::Point2f in_left(static_cast<float>(c0.x), static_cast<float>(c0.y));
-        const cv::Point2f in_right(static_cast<float>(t.x), static_cast<float>(t.y));
-        Match& fit = side.fit[i];
-        fit.position0 = left == 0 ? in_left : in_right;
-        fit.position1 = left == 0 ? in_right : in_left;
-        fit.position_std = static_cast<float>(std_px);
-        side.fitted[i] = 1;
-        if (!(std_px <= dense.max_position_std_px)) continue;
-        found[i] = fit;
-        stage[i] = 3;
-      }
-    });
-    std::vector<Match> matches;
-    d.dense_matching = MatchingStats();
-    d.dense_matching.features = static_cast<int>(pixels.size());
-    for (size_t i = 0; i < found.size(); ++i) {
-      d.dense_matching.searched += stage[i] >= 1;
-      d.dense_matching.matched += stage[i] >= 2;
-      if (stage[i] == 3) matches.push_back(found[i]);
-    }
-    // No ambiguity or neighbour test here: the seed decides where to look.
-    d.dense_matching.after_ambiguity = d.dense_matching.matched;
-    d.dense_matching.after_position_std = d.dense_matching.after_neighbours =
-        static_cast<int>(matches.size());
+    const std::vector<Match> matches =
+        FitDenseCorrespondences(seeds, left, left_image, radius, dense, &side, &d.dense_matching);
     d.seconds_dense_matching += SecondsSince(start);
     if (matches.size() <= first.matches.size()) {
       d.dense_failure = "only " + std::to_string(matches.size()) +

@@ -328,6 +328,158 @@ std::vector<Match> MatchFeatures(const cv::Mat& image0, const cv::Mat& image1,
                        prior_T_cam0_cam1, options, stats);
 }
 
+namespace {
+
+// What MatchOne found for one feature.
+enum class FeatureMatch { kNotSearched, kNoMatch, kMatched };
+
+// One feature of image 0 into image 1: SAD over the region the prior predicts for depths in
+// [min, max] at the coarsest level, each candidate refined level by level, the best one's
+// sub-pixel position and precision, then the affine fit.
+FeatureMatch MatchOne(const MatchingImages& images, const Feature& feature, const PinholeCamera& camera,
+                      const Eigen::Isometry3d& cam1_from_cam0, const MatchingOptions& options, Match* out) {
+  const std::vector<cv::Mat>&pyramid0 = images.pyramid0, &pyramid1 = images.pyramid1;
+  const cv::Mat& image0 = pyramid0[0];
+  const cv::Mat& target1 = images.target1;
+  const int top = static_cast<int>(pyramid0.size()) - 1;
+  const int r = options.template_radius_px;
+  const cv::Point2f& x0 = feature.position;
+  // The segment the prior predicts for depths in [min, max], plus a margin.
+  Eigen::Vector2d near_point, far_point;
+  const bool near_ok = ProjectAtDepth(camera, cam1_from_cam0, x0, options.min_depth_m, &near_point);
+  const bool far_ok = ProjectAtDepth(camera, cam1_from_cam0, x0, options.max_depth_m, &far_point);
+  if (!near_ok && !far_ok) return FeatureMatch::kNotSearched;
+  if (!near_ok) near_point = far_point;
+  if (!far_ok) far_point = near_point;
+  const double margin = options.prior_margin_px;
+  const double x_low = std::max(0.0, std::min(near_point.x(), far_point.x()) - margin);
+  const double x_high = std::min(camera.width - 1.0, std::max(near_point.x(), far_point.x()) + margin);
+  const double y_low = std::max(0.0, std::min(near_point.y(), far_point.y()) - margin);
+  const double y_high = std::min(camera.height - 1.0, std::max(near_point.y(), far_point.y()) + margin);
+  if (x_low > x_high || y_low > y_high) return FeatureMatch::kNotSearched;
+  // Coarsest level: SAD over the whole predicted region.
+  const double scale = 1 << top;
+  const cv::Point template_top(cvRound(x0.x / scale), cvRound(x0.y / scale));
+  const cv::Point origin(static_cast<int>(std::floor(x_low / scale)),
+                         static_cast<int>(std::floor(y_low / scale)));
+  const cv::Point end(static_cast<int>(std::ceil(x_high / scale)),
+                      static_cast<int>(std::ceil(y_high / scale)));
+  cv::Mat sad(end.y - origin.y + 1, end.x - origin.x + 1, CV_32F);
+  for (int y = 0; y < sad.rows; ++y) {
+    for (int x = 0; x < sad.cols; ++x) {
+      sad.at<float>(y, x) = Sad(pyramid0[top], template_top.x, template_top.y, pyramid1[top],
+                                origin.x + x, origin.y + y, r);
+    }
+  }
+  std::vector<Candidate> candidates = LocalMinima(sad, origin, options.candidates);
+  if (candidates.empty()) return FeatureMatch::kNoMatch;
+  // Refine every candidate level by level; keep the best two at full resolution.
+  float best = std::numeric_limits<float>::infinity(), second = best;
+  cv::Point best_position;
+  for (Candidate candidate : candidates) {
+    cv::Mat window;
+    for (int level = top - 1; level >= 0; --level) {
+      const double level_scale = 1 << level;
+      const cv::Point t(cvRound(x0.x / level_scale), cvRound(x0.y / level_scale));
+      const cv::Point centre = candidate.position * 2;
+      const int radius = options.refine_radius_px;
+      window.create(2 * radius + 1, 2 * radius + 1, CV_32F);
+      Candidate refined{centre, std::numeric_limits<float>::infinity()};
+      for (int dy = -radius; dy <= radius; ++dy) {
+        for (int dx = -radius; dx <= radius; ++dx) {
+          const float value = Sad(pyramid0[level], t.x, t.y, pyramid1[level], centre.x + dx,
+                                  centre.y + dy, r);
+          window.at<float>(dy + radius, dx + radius) = value;
+          if (value < refined.sad) refined = {centre + cv::Point(dx, dy), value};
+        }
+      }
+      candidate = refined;
+    }
+    if (candidate.sad < best) {
+      second = best;
+      best = candidate.sad;
+      best_position = candidate.position;
+    } else if (candidate.sad < second) {
+      second = candidate.sad;
+    }
+  }
+  if (!std::isfinite(best)) return FeatureMatch::kNoMatch;
+  // Subpixel: parabola through the neighbours; std from the curvature of the score.
+  auto score = [&](int dx, int dy) {
+    const float value = Sad(pyramid0[0], cvRound(x0.x), cvRound(x0.y), pyramid1[0],
+                            best_position.x + dx, best_position.y + dy, r);
+    return static_cast<double>(value);
+  };
+  const double s0 = best, sxm = score(-1, 0), sxp = score(1, 0), sym = score(0, -1),
+               syp = score(0, 1);
+  if (!std::isfinite(sxm + sxp + sym + syp)) return FeatureMatch::kNoMatch;
+  const double ax = 0.5 * (sxm + sxp - 2 * s0), ay = 0.5 * (sym + syp - 2 * s0);
+  if (ax <= 1e-6 || ay <= 1e-6) return FeatureMatch::kNoMatch;
+  const double offset_x = std::clamp((sxm - sxp) / (4 * ax), -0.5, 0.5);
+  const double offset_y = std::clamp((sym - syp) / (4 * ay), -0.5, 0.5);
+  Match match;
+  match.position0 = cv::Point2f(static_cast<float>(cvRound(x0.x)), static_cast<float>(cvRound(x0.y)));
+  match.position1 = cv::Point2f(static_cast<float>(best_position.x + offset_x),
+                                static_cast<float>(best_position.y + offset_y));
+  match.sad = best;
+  match.ambiguity = std::isfinite(second) && second > 0 ? best / second : 0.0f;
+  // Position std of a template of N pixels: residual level over the score's rise per px,
+  // averaged over the template (s0 / (a sqrt N)); large where the minimum is flat.
+  const double pixels = (2.0 * r + 1) * (2.0 * r + 1);
+  match.position_std =
+      static_cast<float>(std::max(s0, 0.5) / (std::min(ax, ay) * std::sqrt(pixels)));
+  if (options.affine_refinement) {
+    const cv::Point c0(cvRound(x0.x), cvRound(x0.y));
+    const int ar = options.affine_radius_px;
+    if (c0.x - ar < 0 || c0.y - ar < 0 || c0.x + ar >= image0.cols || c0.y + ar >= image0.rows) {
+      return FeatureMatch::kNoMatch;
+    }
+    cv::Point2d t(match.position1.x, match.position1.y);
+    double std_px = 0.0;
+    double affine[4] = {1, 0, 0, 1};
+    if (!RefineAffineMatch(image0, target1, c0, ar, affine, &t, &std_px)) return FeatureMatch::kNoMatch;
+    match.position1 = cv::Point2f(static_cast<float>(t.x), static_cast<float>(t.y));
+    match.position_std = static_cast<float>(std_px);
+  }
+  *out = match;
+  return FeatureMatch::kMatched;
+}
+
+// The matches whose disparity agrees with the median of their nearest matches'.
+std::vector<Match> CoherentWithNeighbours(const std::vector<Match>& matches, const MatchingOptions& options) {
+  std::vector<Match> kept;
+  for (size_t i = 0; i < matches.size(); ++i) {
+    std::vector<std::pair<float, size_t>> by_distance;
+    for (size_t j = 0; j < matches.size(); ++j) {
+      if (j == i) continue;
+      const cv::Point2f d = matches[j].position0 - matches[i].position0;
+      by_distance.emplace_back(d.dot(d), j);
+    }
+    std::partial_sort(by_distance.begin(), by_distance.begin() + options.neighbours,
+                      by_distance.end());
+    std::vector<float> dx, dy;
+    for (int k = 0; k < options.neighbours; ++k) {
+      const Match& other = matches[by_distance[k].second];
+      dx.push_back(other.position1.x - other.position0.x);
+      dy.push_back(other.position1.y - other.position0.y);
+    }
+    std::nth_element(dx.begin(), dx.begin() + dx.size() / 2, dx.end());
+    std::nth_element(dy.begin(), dy.begin() + dy.size() / 2, dy.end());
+    const float own_dx = matches[i].position1.x - matches[i].position0.x;
+    const float own_dy = matches[i].position1.y - matches[i].position0.y;
+    const float median_dx = dx[dx.size() / 2], median_dy = dy[dy.size() / 2];
+    // Wide baselines see neighbours at other depths: allow a fraction of the disparity.
+    const double allowed = options.max_neighbour_deviation_px +
+                           options.max_neighbour_deviation_ratio * std::hypot(median_dx, median_dy);
+    if (std::abs(own_dx - median_dx) <= allowed && std::abs(own_dy - median_dy) <= allowed) {
+      kept.push_back(matches[i]);
+    }
+  }
+  return kept;
+}
+
+}  // namespace
+
 std::vector<Match> MatchFeatures(const MatchingImages& images, const std::vector<Feature>& features,
                                  const PinholeCamera& camera,
                                  const Eigen::Isometry3d& prior_T_cam0_cam1,
@@ -339,11 +491,6 @@ std::vector<Match> MatchFeatures(const MatchingImages& images, const std::vector
   MatchingStats& s = stats != nullptr ? *stats : local;
   s = MatchingStats();
   s.features = static_cast<int>(features.size());
-  const std::vector<cv::Mat>&pyramid0 = images.pyramid0, &pyramid1 = images.pyramid1;
-  const cv::Mat& image0 = pyramid0[0];
-  const cv::Mat& target1 = images.target1;
-  const int top = static_cast<int>(pyramid0.size()) - 1;
-  const int r = options.template_radius_px;
   const Eigen::Isometry3d cam1_from_cam0 = prior_T_cam0_cam1.inverse();
 
   std::vector<Match> raw(features.size());
@@ -351,107 +498,9 @@ std::vector<Match> MatchFeatures(const MatchingImages& images, const std::vector
   std::vector<char> searched(features.size(), 0);
   cv::parallel_for_(cv::Range(0, static_cast<int>(features.size())), [&](const cv::Range& range) {
     for (int i = range.start; i < range.end; ++i) {
-      const cv::Point2f& x0 = features[i].position;
-      // The segment the prior predicts for depths in [min, max], plus a margin.
-      Eigen::Vector2d near_point, far_point;
-      const bool near_ok = ProjectAtDepth(camera, cam1_from_cam0, x0, options.min_depth_m, &near_point);
-      const bool far_ok = ProjectAtDepth(camera, cam1_from_cam0, x0, options.max_depth_m, &far_point);
-      if (!near_ok && !far_ok) continue;
-      if (!near_ok) near_point = far_point;
-      if (!far_ok) far_point = near_point;
-      const double margin = options.prior_margin_px;
-      const double x_low = std::max(0.0, std::min(near_point.x(), far_point.x()) - margin);
-      const double x_high = std::min(camera.width - 1.0, std::max(near_point.x(), far_point.x()) + margin);
-      const double y_low = std::max(0.0, std::min(near_point.y(), far_point.y()) - margin);
-      const double y_high = std::min(camera.height - 1.0, std::max(near_point.y(), far_point.y()) + margin);
-      if (x_low > x_high || y_low > y_high) continue;
-      searched[i] = 1;
-      // Coarsest level: SAD over the whole predicted region.
-      const double scale = 1 << top;
-      const cv::Point template_top(cvRound(x0.x / scale), cvRound(x0.y / scale));
-      const cv::Point origin(static_cast<int>(std::floor(x_low / scale)),
-                             static_cast<int>(std::floor(y_low / scale)));
-      const cv::Point end(static_cast<int>(std::ceil(x_high / scale)),
-                          static_cast<int>(std::ceil(y_high / scale)));
-      cv::Mat sad(end.y - origin.y + 1, end.x - origin.x + 1, CV_32F);
-      for (int y = 0; y < sad.rows; ++y) {
-        for (int x = 0; x < sad.cols; ++x) {
-          sad.at<float>(y, x) = Sad(pyramid0[top], template_top.x, template_top.y, pyramid1[top],
-                                    origin.x + x, origin.y + y, r);
-        }
-      }
-      std::vector<Candidate> candidates = LocalMinima(sad, origin, options.candidates);
-      if (candidates.empty()) continue;
-      // Refine every candidate level by level; keep the best two at full resolution.
-      float best = std::numeric_limits<float>::infinity(), second = best;
-      cv::Point best_position;
-      for (Candidate candidate : candidates) {
-        cv::Mat window;
-        for (int level = top - 1; level >= 0; --level) {
-          const double level_scale = 1 << level;
-          const cv::Point t(cvRound(x0.x / level_scale), cvRound(x0.y / level_scale));
-          const cv::Point centre = candidate.position * 2;
-          const int radius = options.refine_radius_px;
-          window.create(2 * radius + 1, 2 * radius + 1, CV_32F);
-          Candidate refined{centre, std::numeric_limits<float>::infinity()};
-          for (int dy = -radius; dy <= radius; ++dy) {
-            for (int dx = -radius; dx <= radius; ++dx) {
-              const float value = Sad(pyramid0[level], t.x, t.y, pyramid1[level], centre.x + dx,
-                                      centre.y + dy, r);
-              window.at<float>(dy + radius, dx + radius) = value;
-              if (value < refined.sad) refined = {centre + cv::Point(dx, dy), value};
-            }
-          }
-          candidate = refined;
-        }
-        if (candidate.sad < best) {
-          second = best;
-          best = candidate.sad;
-          best_position = candidate.position;
-        } else if (candidate.sad < second) {
-          second = candidate.sad;
-        }
-      }
-      if (!std::isfinite(best)) continue;
-      // Subpixel: parabola through the neighbours; std from the curvature of the score.
-      auto score = [&](int dx, int dy) {
-        const float value = Sad(pyramid0[0], cvRound(x0.x), cvRound(x0.y), pyramid1[0],
-                                best_position.x + dx, best_position.y + dy, r);
-        return static_cast<double>(value);
-      };
-      const double s0 = best, sxm = score(-1, 0), sxp = score(1, 0), sym = score(0, -1),
-                   syp = score(0, 1);
-      if (!std::isfinite(sxm + sxp + sym + syp)) continue;
-      const double ax = 0.5 * (sxm + sxp - 2 * s0), ay = 0.5 * (sym + syp - 2 * s0);
-      if (ax <= 1e-6 || ay <= 1e-6) continue;
-      const double offset_x = std::clamp((sxm - sxp) / (4 * ax), -0.5, 0.5);
-      const double offset_y = std::clamp((sym - syp) / (4 * ay), -0.5, 0.5);
-      Match match;
-      match.position0 = cv::Point2f(static_cast<float>(cvRound(x0.x)), static_cast<float>(cvRound(x0.y)));
-      match.position1 = cv::Point2f(static_cast<float>(best_position.x + offset_x),
-                                    static_cast<float>(best_position.y + offset_y));
-      match.sad = best;
-      match.ambiguity = std::isfinite(second) && second > 0 ? best / second : 0.0f;
-      // Position std of a template of N pixels: residual level over the score's rise per px,
-      // averaged over the template (s0 / (a sqrt N)); large where the minimum is flat.
-      const double pixels = (2.0 * r + 1) * (2.0 * r + 1);
-      match.position_std =
-          static_cast<float>(std::max(s0, 0.5) / (std::min(ax, ay) * std::sqrt(pixels)));
-      if (options.affine_refinement) {
-        const cv::Point c0(cvRound(x0.x), cvRound(x0.y));
-        const int ar = options.affine_radius_px;
-        if (c0.x - ar < 0 || c0.y - ar < 0 || c0.x + ar >= image0.cols || c0.y + ar >= image0.rows) {
-          continue;
-        }
-        cv::Point2d t(match.position1.x, match.position1.y);
-        double std_px = 0.0;
-        double affine[4] = {1, 0, 0, 1};
-        if (!RefineAffineMatch(image0, target1, c0, ar, affine, &t, &std_px)) continue;
-        match.position1 = cv::Point2f(static_cast<float>(t.x), static_cast<float>(t.y));
-        match.position_std = static_cast<float>(std_px);
-      }
-      raw[i] = match;
-      found[i] = 1;
+      const FeatureMatch outcome = MatchOne(images, features[i], camera, cam1_from_cam0, options, &raw[i]);
+      searched[i] = outcome != FeatureMatch::kNotSearched;
+      found[i] = outcome == FeatureMatch::kMatched;
     }
   });
 
@@ -468,35 +517,7 @@ std::vector<Match> MatchFeatures(const MatchingImages& images, const std::vector
   }
   // Neighbour check: a match's disparity must agree with the median of its nearest matches.
   if (options.neighbours > 0 && static_cast<int>(matches.size()) > options.neighbours) {
-    std::vector<Match> kept;
-    for (size_t i = 0; i < matches.size(); ++i) {
-      std::vector<std::pair<float, size_t>> by_distance;
-      for (size_t j = 0; j < matches.size(); ++j) {
-        if (j == i) continue;
-        const cv::Point2f d = matches[j].position0 - matches[i].position0;
-        by_distance.emplace_back(d.dot(d), j);
-      }
-      std::partial_sort(by_distance.begin(), by_distance.begin() + options.neighbours,
-                        by_distance.end());
-      std::vector<float> dx, dy;
-      for (int k = 0; k < options.neighbours; ++k) {
-        const Match& other = matches[by_distance[k].second];
-        dx.push_back(other.position1.x - other.position0.x);
-        dy.push_back(other.position1.y - other.position0.y);
-      }
-      std::nth_element(dx.begin(), dx.begin() + dx.size() / 2, dx.end());
-      std::nth_element(dy.begin(), dy.begin() + dy.size() / 2, dy.end());
-      const float own_dx = matches[i].position1.x - matches[i].position0.x;
-      const float own_dy = matches[i].position1.y - matches[i].position0.y;
-      const float median_dx = dx[dx.size() / 2], median_dy = dy[dy.size() / 2];
-      // Wide baselines see neighbours at other depths: allow a fraction of the disparity.
-      const double allowed = options.max_neighbour_deviation_px +
-                             options.max_neighbour_deviation_ratio * std::hypot(median_dx, median_dy);
-      if (std::abs(own_dx - median_dx) <= allowed && std::abs(own_dy - median_dy) <= allowed) {
-        kept.push_back(matches[i]);
-      }
-    }
-    matches.swap(kept);
+    matches = CoherentWithNeighbours(matches, options);
   }
   s.after_neighbours = static_cast<int>(matches.size());
   return matches;

@@ -1,0 +1,109 @@
+// The motion stage's option tables and their checks.
+#include "wide_baseline_stereo/stereo/motion/motion_refinement.h"
+
+#include <string>
+#include <vector>
+
+namespace wide_baseline_stereo {
+
+std::vector<OptionField> RansacOptions::Fields() {
+  return {{"enabled", &enabled}, {"threshold_px", &threshold_px}, {"confidence", &confidence}};
+}
+std::string RansacOptions::Check() const {
+  if (!(threshold_px > 0)) return "threshold_px must be > 0";
+  if (!(confidence > 0 && confidence < 1)) return "confidence must be in (0, 1)";
+  return "";
+}
+
+std::vector<OptionField> BundleOptions::Fields() {
+  return {{"loss", &loss},
+          {"loss_scale_px", &loss_scale_px},
+          {"max_iterations", &max_iterations},
+          {"inlier_threshold_px", &inlier_threshold_px},
+          {"prior_rotation_sigma_deg", &prior_rotation_sigma_deg},
+          {"prior_direction_sigma_deg", &prior_direction_sigma_deg},
+          {"prior_direction_sigma_deg_per_m", &prior_direction_sigma_deg_per_m},
+          {"match_sigma_px", &match_sigma_px},
+          {"covariance_scale", &covariance_scale},
+          {"weight_by_position_std", &weight_by_position_std},
+          {"min_position_std_px", &min_position_std_px},
+          {"max_negative_disparity_px", &max_negative_disparity_px},
+          {"require_convergence", &require_convergence}};
+}
+std::string BundleOptions::Check() const {
+  if (loss != "cauchy" && loss != "huber" && loss != "none") {
+    return "loss must be cauchy, huber or none, not '" + loss + "'";
+  }
+  if (!(loss_scale_px > 0)) return "loss_scale_px must be > 0";
+  if (max_iterations < 1) return "max_iterations must be >= 1";
+  if (!(inlier_threshold_px > 0)) return "inlier_threshold_px must be > 0";
+  if (!(prior_rotation_sigma_deg >= 0 && prior_direction_sigma_deg >= 0 && prior_direction_sigma_deg_per_m >= 0)) {
+    return "prior sigmas must be >= 0 (0 = off)";
+  }
+  if (!(match_sigma_px > 0)) return "match_sigma_px must be > 0";
+  if (!(covariance_scale > 0)) return "covariance_scale must be > 0";
+  if (!(min_position_std_px > 0)) return "min_position_std_px must be > 0";
+  if (!(max_negative_disparity_px >= 0)) return "max_negative_disparity_px must be >= 0";
+  return "";
+}
+
+std::vector<OptionField> DenseRefinementOptions::Fields() {
+  return {{"enabled", &enabled},
+          {"min_corner_leverage_px", &min_corner_leverage_px},
+          {"grid_columns", &grid_columns},
+          {"grid_rows", &grid_rows},
+          {"max_correspondences", &max_correspondences},
+          {"min_strength", &min_strength},
+          {"min_roundness", &min_roundness},
+          {"seed_pyramid_level", &seed_pyramid_level},
+          {"seed_min_depth_m", &seed_min_depth_m},
+          {"max_position_std_px", &max_position_std_px},
+          {"max_iterations", &max_iterations},
+          {"stop_rotation_change_deg", &stop_rotation_change_deg},
+          {"covariance_scale", &covariance_scale}};
+}
+std::string DenseRefinementOptions::Check() const {
+  if (!(min_corner_leverage_px >= 0)) return "min_corner_leverage_px must be >= 0 (0 = always)";
+  if (grid_columns < 1 || grid_rows < 1) return "grid_columns and grid_rows must be >= 1";
+  if (max_correspondences < 12) return "max_correspondences must be >= 12";
+  if (!(min_strength >= 0)) return "min_strength must be >= 0";
+  if (!(min_roundness >= 0 && min_roundness <= 1)) return "min_roundness must be in [0, 1]";
+  if (seed_pyramid_level < 0 || seed_pyramid_level > 3) return "seed_pyramid_level must be in 0..3";
+  if (!(seed_min_depth_m > 0)) return "seed_min_depth_m must be > 0";
+  if (!(max_position_std_px > 0)) return "max_position_std_px must be > 0";
+  if (max_iterations < 1) return "max_iterations must be >= 1";
+  if (!(stop_rotation_change_deg > 0)) return "stop_rotation_change_deg must be > 0";
+  if (!(covariance_scale > 0)) return "covariance_scale must be > 0";
+  return "";
+}
+
+std::vector<YamlSection> MotionOptions::Sections() {
+  return {{"high_pass", high_pass.Fields()}, {"forstner", forstner.Fields()},
+          {"matching", matching.Fields()},   {"ransac", ransac.Fields()},
+          {"bundle", bundle.Fields()},       {"dense_refinement", dense_refinement.Fields()},
+          {"motion", {{"min_matches", &min_matches}, {"rematch_iterations", &rematch_iterations}}}};
+}
+
+std::vector<OptionField> MotionOptions::Fields() {
+  std::vector<YamlSection> sections = Sections();
+  sections.pop_back();  // min_matches keeps its short name on the command line
+  std::vector<OptionField> all = FlattenSections(sections);
+  all.push_back({"min_matches", &min_matches});
+  all.push_back({"rematch_iterations", &rematch_iterations});
+  return all;
+}
+
+std::string MotionOptions::Check() const {
+  for (const auto& [name, problem] :
+       {std::make_pair("high_pass", high_pass.Check()), std::make_pair("forstner", forstner.Check()),
+        std::make_pair("matching", matching.Check()), std::make_pair("ransac", ransac.Check()),
+        std::make_pair("bundle", bundle.Check()),
+        std::make_pair("dense_refinement", dense_refinement.Check())}) {
+    if (!problem.empty()) return std::string(name) + "." + problem;
+  }
+  if (min_matches < 6) return "min_matches must be >= 6";
+  if (rematch_iterations < 0) return "rematch_iterations must be >= 0";
+  return "";
+}
+
+}  // namespace wide_baseline_stereo
