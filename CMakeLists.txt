@@ -20,11 +20,12 @@ endif()
 find_package(catkin REQUIRED COMPONENTS
   roscpp roslib rosbag std_msgs sensor_msgs stereo_msgs geometry_msgs nav_msgs tf2_msgs cv_bridge
   camera_calibration_parsers message_generation nodelet pluginlib image_transport tf2_ros tf2_eigen
-  diagnostic_updater dynamic_reconfigure)
+  diagnostic_updater dynamic_reconfigure std_srvs)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d)
 find_package(Eigen3 REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(PCL REQUIRED COMPONENTS common io)
+find_package(GDAL REQUIRED)  # the terrain map's GeoTIFF (Debian's libgdal-dev)
 
 add_message_files(FILES ScdqemPairScore.msg ScdqemDatasetScore.msg WideBaselineMotion.msg)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)
@@ -36,7 +37,7 @@ catkin_package(
     wide_baseline_stereo_simulation wide_baseline_stereo_nodelet
   CATKIN_DEPENDS roscpp roslib rosbag std_msgs sensor_msgs stereo_msgs geometry_msgs nav_msgs
     tf2_msgs cv_bridge camera_calibration_parsers message_runtime nodelet image_transport tf2_ros
-    diagnostic_updater dynamic_reconfigure
+    diagnostic_updater dynamic_reconfigure std_srvs
   DEPENDS OpenCV CERES PCL)
 
 # ---- ROS-free core: every algorithm lives here; it never links catkin libraries. ----
@@ -112,6 +113,12 @@ add_library(wide_baseline_stereo_simulation
 target_link_libraries(wide_baseline_stereo_simulation PUBLIC wide_baseline_stereo_common ${OpenCV_LIBS}
   Eigen3::Eigen)
 
+# The terrain map: every pair's cloud fused into one elevation grid (Eigen only).
+add_library(wide_baseline_stereo_mapping src/core/mapping/terrain_map.cpp src/core/mapping/dem_files.cpp)
+target_include_directories(wide_baseline_stereo_mapping SYSTEM PRIVATE ${GDAL_INCLUDE_DIRS})
+target_link_libraries(wide_baseline_stereo_mapping PUBLIC wide_baseline_stereo_common Eigen3::Eigen ${OpenCV_LIBS}
+  PRIVATE GDAL::GDAL)
+
 add_library(wide_baseline_stereo_evaluation
   src/core/evaluation/truth_comparison.cpp
   src/core/evaluation/surveyed_depth.cpp
@@ -121,9 +128,10 @@ target_link_libraries(wide_baseline_stereo_evaluation PUBLIC wide_baseline_stere
 # All three product families, for the adapters and the core's tests.
 add_library(wide_baseline_stereo_core INTERFACE)
 target_link_libraries(wide_baseline_stereo_core INTERFACE wide_baseline_stereo_scoring
-  wide_baseline_stereo_stereo wide_baseline_stereo_simulation)
+  wide_baseline_stereo_stereo wide_baseline_stereo_simulation wide_baseline_stereo_mapping)
 set(WBS_CORE_LIBRARIES wide_baseline_stereo_common wide_baseline_stereo_scoring
-  wide_baseline_stereo_stereo wide_baseline_stereo_simulation wide_baseline_stereo_evaluation)
+  wide_baseline_stereo_stereo wide_baseline_stereo_simulation wide_baseline_stereo_mapping
+  wide_baseline_stereo_evaluation)
 
 # ---- ROS adapters ----
 add_library(wide_baseline_stereo_ros
@@ -132,7 +140,8 @@ add_library(wide_baseline_stereo_ros
   src/ros/score_messages.cpp
   src/ros/dataset_bag_writer.cpp
   src/ros/rover_bag_writer.cpp
-  src/ros/ros_parameters.cpp)
+  src/ros/ros_parameters.cpp
+  src/ros/terrain_map_conversions.cpp)
 target_include_directories(wide_baseline_stereo_ros PUBLIC src/ros)
 target_include_directories(wide_baseline_stereo_ros SYSTEM PUBLIC ${catkin_INCLUDE_DIRS})
 target_link_libraries(wide_baseline_stereo_ros PUBLIC wide_baseline_stereo_core ${catkin_LIBRARIES})
@@ -146,7 +155,7 @@ target_link_libraries(wide_baseline_stereo_ros_evaluation PUBLIC wide_baseline_s
   wide_baseline_stereo_evaluation)
 
 # The nodelet (a plugin, nodelet_plugins.xml) and the same class as a standalone node.
-add_library(wide_baseline_stereo_nodelet src/ros/wide_baseline_stereo_nodelet.cpp)
+add_library(wide_baseline_stereo_nodelet src/ros/wide_baseline_stereo_nodelet.cpp src/ros/terrain_map_nodelet.cpp)
 target_link_libraries(wide_baseline_stereo_nodelet wide_baseline_stereo_ros)
 
 # Executables: ROS tools link the adapter library, the others only the core.
@@ -156,7 +165,8 @@ set(WBS_ROS_TOOLS scdqem_scorer:src/ros/scdqem_scorer_main.cpp
   sequence_to_bag:src/ros/sequence_to_bag_main.cpp
   wide_baseline_pair:src/ros/wide_baseline_pair_main.cpp
   wide_baseline_stereo_node:src/ros/wide_baseline_stereo_node.cpp
-  demo_summary:src/ros/demo_summary_main.cpp)
+  demo_summary:src/ros/demo_summary_main.cpp
+  cloud_to_dem:src/ros/cloud_to_dem_main.cpp)
 # name:source:the core families it links (scoring+stereo = the stereo tools that read datasets).
 set(WBS_CORE_TOOLS stereo_match:src/tools/stereo_match.cpp:scoring+stereo
   scdqem_benchmark:src/tools/scdqem_benchmark.cpp:scoring
@@ -219,6 +229,7 @@ if(CATKIN_ENABLE_TESTING)
     test/test_stamp_pairing.cpp test/test_options.cpp test/test_terrain_simulator.cpp
     test/test_motion_refinement.cpp test/test_dense_matching.cpp test/test_rectification.cpp
     test/test_triangulation.cpp test/test_pair_pipeline.cpp test/test_image_sequence.cpp
+    test/test_terrain_map.cpp
     test/gtest_main.cpp)
   target_link_libraries(test_core wide_baseline_stereo_core wide_baseline_stereo_evaluation)
   target_compile_definitions(test_core PRIVATE
@@ -272,10 +283,10 @@ if(CATKIN_ENABLE_TESTING)
   # Bags through the ROS adapter, no roscore: conversion, bad messages, real-data regression.
   catkin_add_gtest(test_bag_scoring test/test_bag_scoring.cpp test/test_ros_conversions.cpp test/gtest_main.cpp)
   target_link_libraries(test_bag_scoring wide_baseline_stereo_ros wide_baseline_stereo_evaluation)
-  add_dependencies(test_bag_scoring terrain_simulator wide_baseline_pair sequence_to_bag)
+  add_dependencies(test_bag_scoring terrain_simulator wide_baseline_pair sequence_to_bag cloud_to_dem)
   target_compile_definitions(test_bag_scoring PRIVATE
     WBS_SIMULATOR="$<TARGET_FILE:terrain_simulator>" WBS_PAIR_TOOL="$<TARGET_FILE:wide_baseline_pair>"
-    WBS_SEQUENCE_TOOL="$<TARGET_FILE:sequence_to_bag>"
+    WBS_SEQUENCE_TOOL="$<TARGET_FILE:sequence_to_bag>" WBS_CLOUD_TO_DEM="$<TARGET_FILE:cloud_to_dem>"
     WBS_FIXTURES="${WBS_FIXTURES}" WBS_SHARED_DATA="${WBS_SHARED_DATA}"
     WBS_TEST_OUT="${WBS_TEST_OUT}" WBS_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config")
 

@@ -6,4 +6,11 @@
       is wide enough, refines the motion, rectifies, matches densely and publishes the cloud.
     </description>
   </class>
+  <class name="wide_baseline_stereo/TerrainMapNodelet"
+         type="wide_baseline_stereo::TerrainMapNodelet" base_class_type="nodelet::Nodelet">
+    <description>
+      Fuses every pair's cloud (points2 and motion) into one elevation map with a sigma per cell:
+      terrain_map (PointCloud2), terrain_occupancy (OccupancyGrid), ~save to a GeoTIFF.
+    </description>
+  </class>
 </library>

@@ -31,11 +31,13 @@
   <depend>tf2_eigen</depend>
   <depend>diagnostic_updater</depend>
   <depend>dynamic_reconfigure</depend>
+  <depend>std_srvs</depend>
   <depend>libopencv-dev</depend>
   <depend>eigen</depend>
   <depend>libceres-dev</depend>
   <depend>libjsoncpp-dev</depend>
   <depend>libpcl-all-dev</depend>
+  <depend>libgdal-dev</depend>
 
   <test_depend>rostest</test_depend>
   <test_depend>roslaunch</test_depend>

@@ -19,6 +19,10 @@
   <arg name="far" default="false"
        doc="true: a second instance for far terrain (config/far_terrain.yaml: the accuracy policy's long baseline) in the same manager, its own buffer and outputs under /$(arg name)_far/"/>
   <arg name="far_params" default="$(find wide_baseline_stereo)/config/far_terrain.yaml" doc="the far instance's overlay"/>
+  <arg name="terrain_map" default="false"
+       doc="true: TerrainMapNodelet in the same manager fuses every pair into one elevation map: /$(arg name)_terrain_map/terrain_map, terrain_occupancy, ~save"/>
+  <arg name="terrain_map_params" default="$(find wide_baseline_stereo)/config/terrain_map.yaml" doc="the map's cell size and window"/>
+  <arg name="terrain_map_save" default="terrain_dem" doc="the map's file prefix (~save and shutdown)"/>
 
   <node if="$(arg start_manager)" pkg="nodelet" type="nodelet" name="$(arg manager)" args="manager"
         output="$(arg output)"/>
@@ -50,5 +54,14 @@
     <remap from="camera_info" to="$(arg camera_info)"/>
     <remap from="odom" to="$(arg odom)"/>
     <remap from="imu" to="$(arg imu)"/>
+  </node>
+  <node if="$(arg terrain_map)" pkg="nodelet" type="nodelet" name="$(arg name)_terrain_map"
+        args="load wide_baseline_stereo/TerrainMapNodelet $(arg manager)" output="$(arg output)">
+    <rosparam command="load" file="$(arg terrain_map_params)"/>
+    <param name="odom_frame" value="$(arg odom_frame)"/>
+    <param name="save_prefix" value="$(arg terrain_map_save)"/>
+    <param name="save_on_shutdown" value="true"/>
+    <remap from="points2" to="/$(arg name)/points2"/>
+    <remap from="motion" to="/$(arg name)/motion"/>
   </node>
 </launch>

@@ -15,7 +15,7 @@ WBS_APT_PACKAGES=(
   build-essential cmake ccache libgtest-dev valgrind
   ros-base-dev rosbash python3-rostest python3-sensor-msgs python3-stereo-msgs python3-nav-msgs
   libcv-bridge-dev libcamera-calibration-parsers-dev libopencv-dev libeigen3-dev libceres-dev
-  libjsoncpp-dev libpcl-dev libnodeletlib-dev libnodeletlib-tools libimage-transport-dev libtf2-ros-dev
+  libjsoncpp-dev libpcl-dev libgdal-dev libnodeletlib-dev libnodeletlib-tools libimage-transport-dev libtf2-ros-dev
   libtf2-eigen-dev libdiagnostic-updater-dev libdynamic-reconfigure-config-init-mutex-dev
   python3-dynamic-reconfigure python3-rosbag
 )

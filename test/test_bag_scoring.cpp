@@ -4,6 +4,7 @@
 #include "dataset_bag_writer.h"
 #include "image_conversions.h"
 #include "wide_baseline_stereo/evaluation/surveyed_depth.h"
+#include "wide_baseline_stereo/mapping/dem_files.h"
 #include "wide_baseline_stereo/options_io.h"
 #include "wide_baseline_stereo/process_memory.h"
 
@@ -22,6 +23,8 @@
 #include <rosbag/view.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/image_encodings.h>
+#include <sensor_msgs/point_cloud2_iterator.h>
+#include <wide_baseline_stereo/WideBaselineMotion.h>
 #include <tf2_eigen/tf2_eigen.h>
 #include <tf2_msgs/TFMessage.h>
 #include <opencv2/features2d.hpp>
@@ -751,4 +754,71 @@ TEST(RealDataUncertainty, HerzJesuRangeStdCoversTheSurveyedDepth) {
   std::cout << "Herz-Jesu: error / range_std RMS pooled over the 3 pairs " << pooled_z_rms << "\n";
   EXPECT_GT(pooled_z_rms, 0.7);
   EXPECT_LT(pooled_z_rms, 1.3);
+}
+
+// cloud_to_dem on a bag of the nodelet's outputs: two pairs' clouds of a plane at 1.5 m with their
+// motion messages, and a third cloud without one, which is named and skipped.
+TEST(CloudToDem, FusesARecordedBagsCloudsIntoAGeoTiff) {
+  const std::string bag_path = OutPath("cloud_to_dem.bag"), prefix = OutPath("cloud_to_dem_map");
+  {
+    rosbag::Bag bag(bag_path, rosbag::bagmode::Write);
+    for (int pair = 0; pair < 3; ++pair) {
+      const ros::Time stamp(100 + 10 * pair);
+      sensor_msgs::PointCloud2 cloud;
+      cloud.header.stamp = stamp;
+      cloud.header.frame_id = "odom";
+      sensor_msgs::PointCloud2Modifier modifier(cloud);
+      modifier.setPointCloud2Fields(5, "x", 1, sensor_msgs::PointField::FLOAT32, "y", 1,
+                                    sensor_msgs::PointField::FLOAT32, "z", 1, sensor_msgs::PointField::FLOAT32,
+                                    "range_std", 1, sensor_msgs::PointField::FLOAT32, "range_std_matching", 1,
+                                    sensor_msgs::PointField::FLOAT32);
+      modifier.resize(400);
+      sensor_msgs::PointCloud2Iterator<float> x(cloud, "x"), y(cloud, "y"), z(cloud, "z"), all(cloud, "range_std"),
+          matching(cloud, "range_std_matching");
+      for (int i = 0; i < 400; ++i, ++x, ++y, ++z, ++all, ++matching) {
+        *x = 10.0f + 0.25f * (i % 20);
+        *y = 0.25f * (i / 20);
+        *z = 1.5f;
+        *all = 0.3f;
+        *matching = 0.05f;
+      }
+      bag.write("/wide_baseline_stereo/points2", stamp, cloud);
+      if (pair == 2) continue;  // no motion message for the third
+      wide_baseline_stereo::WideBaselineMotion motion;
+      motion.header.stamp = stamp;
+      motion.ok = true;
+      motion.camera0_in_odom.position.x = 0;
+      motion.camera0_in_odom.position.z = 3;
+      motion.camera0_in_odom.orientation.w = 1;
+      motion.refined.orientation.w = 1;
+      motion.refined.position.x = 2;
+      bag.write("/wide_baseline_stereo/motion", stamp, motion);
+    }
+  }
+  const std::string log = OutPath("cloud_to_dem.log");
+  const std::string command = std::string(WBS_CLOUD_TO_DEM) + " " + bag_path + " " + prefix +
+                              " --cell-size-m 1 --cells 40 > " + log + " 2>&1";
+  ASSERT_EQ(std::system(command.c_str()), 0) << command;
+  std::ifstream file(log);
+  std::stringstream text;
+  text << file.rdbuf();
+  EXPECT_NE(text.str().find("cloud at 120 s has no successful motion message; skipped"), std::string::npos) << text.str();
+  EXPECT_NE(text.str().find("2 clouds, 800 points"), std::string::npos) << text.str();
+  cv::Mat height, height_std;
+  double geotransform[6];
+  std::string wkt;
+  ASSERT_EQ(wbs::ReadGeoTiff(prefix + ".tif", &height, &height_std, geotransform, &wkt), "");
+  int known = 0;
+  for (int row = 0; row < height.rows; ++row) {
+    for (int column = 0; column < height.cols; ++column) {
+      if (!std::isfinite(height.at<float>(row, column))) continue;
+      ++known;
+      EXPECT_NEAR(height.at<float>(row, column), 1.5f, 1e-4);
+    }
+  }
+  EXPECT_EQ(known, 25);  // 5 x 5 m of plane in 1 m cells
+  EXPECT_TRUE(fs::exists(prefix + ".png"));
+  EXPECT_TRUE(fs::exists(prefix + "_std.png"));
+  // A bag that is not there: named, exit 1.
+  EXPECT_NE(std::system((std::string(WBS_CLOUD_TO_DEM) + " /nonexistent.bag " + prefix + " > /dev/null 2>&1").c_str()), 0);
 }

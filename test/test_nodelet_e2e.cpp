@@ -7,6 +7,8 @@
 #include "wide_baseline_stereo/stereo/pipeline/frame_buffer.h"
 
 #include <gtest/gtest.h>
+#include <sensor_msgs/point_cloud2_iterator.h>
+#include <std_srvs/Trigger.h>
 #include <ros/ros.h>
 #include <rosbag/bag.h>
 
@@ -340,4 +342,37 @@ int main(int argc, char** argv) {
   testing::InitGoogleTest(&argc, argv);
   ros::init(argc, argv, "test_nodelet_e2e");
   return RUN_ALL_TESTS();
+}
+
+// rover.launch terrain_map:=true: the map nodelet in the same manager has fused the pairs, its
+// latched terrain_map cloud holds cells with a finite sigma, and ~save writes the GeoTIFF.
+TEST(TerrainMapNodelet, FusesEveryPairAndSaves) {
+  if (!ros::NodeHandle("~").param("check_terrain_map", false)) GTEST_SKIP() << "no terrain map in this launch";
+  const NodeletRun& run = CollectedRun();
+  ASSERT_FALSE(run.pairs.empty());
+  ros::NodeHandle node;
+  sensor_msgs::PointCloud2ConstPtr map;
+  ros::Subscriber subscriber = node.subscribe<sensor_msgs::PointCloud2>(
+      "/wide_baseline_stereo_terrain_map/terrain_map", 1,
+      [&map](const sensor_msgs::PointCloud2ConstPtr& message) { map = message; });
+  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(20);
+  while (!map && ros::WallTime::now() < deadline) {
+    ros::spinOnce();
+    ros::WallDuration(0.1).sleep();
+  }
+  ASSERT_TRUE(map) << "no latched terrain_map";
+  std::vector<std::string> fields;
+  for (const auto& field : map->fields) fields.push_back(field.name);
+  EXPECT_EQ(fields, (std::vector<std::string>{"x", "y", "z", "z_std", "count"}));
+  EXPECT_EQ(map->header.frame_id, "odom");
+  const size_t cells = static_cast<size_t>(map->width) * map->height;
+  size_t finite = 0;
+  sensor_msgs::PointCloud2ConstIterator<float> z_std(*map, "z_std");
+  for (; z_std != z_std.end(); ++z_std) finite += std::isfinite(*z_std) && *z_std > 0;
+  std::cout << "terrain map: " << cells << " cells\n";
+  EXPECT_GT(cells, 195u);  // measured 292 (two mars_yard pairs, 1 m cells)
+  EXPECT_EQ(finite, cells);
+  std_srvs::Trigger save;
+  ASSERT_TRUE(ros::service::call("/wide_baseline_stereo_terrain_map/save", save));
+  EXPECT_TRUE(save.response.success) << save.response.message;
 }

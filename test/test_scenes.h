@@ -7,6 +7,7 @@
 #include <Eigen/Geometry>
 
 #include <cmath>
+#include <memory>
 #include <cstdint>
 #include <string>
 
@@ -17,6 +18,8 @@ struct SimulatedPair {
   RenderedFrame frame0, frame1;
   PinholeCamera camera;
   Eigen::Isometry3d truth = Eigen::Isometry3d::Identity();  // T_cam0_cam1
+  Eigen::Isometry3d world_from_camera0 = Eigen::Isometry3d::Identity();
+  std::shared_ptr<const TerrainWorld> world;  // the exact terrain (MeshHeight)
 };
 
 /// Frames 0 and `second` of config/scenarios/mars_yard.yaml (0.2 m apart each) at 640x480,
@@ -31,7 +34,8 @@ inline SimulatedPair MarsYardPair(const std::string& config_dir, int second, uin
     scenario.camera.width = 640;
     scenario.camera.height = 480;
   }
-  const TerrainWorld world(scenario.terrain, PathPolyline(scenario.path, 0.5));
+  const auto shared_world = std::make_shared<const TerrainWorld>(scenario.terrain, PathPolyline(scenario.path, 0.5));
+  const TerrainWorld& world = *shared_world;
   const auto poses = FramePoses(scenario.path, world);
   const Eigen::Isometry3d base_from_camera = BaseFromCamera(scenario.camera);
   const Eigen::Isometry3d w0 = poses[0].world_from_base() * base_from_camera;
@@ -40,6 +44,8 @@ inline SimulatedPair MarsYardPair(const std::string& config_dir, int second, uin
   pair.frame0 = RenderFrame(world, scenario.camera, w0, 1);
   pair.frame1 = RenderFrame(world, scenario.camera, w1, 2);
   pair.truth = w0.inverse() * w1;
+  pair.world_from_camera0 = w0;
+  pair.world = shared_world;
   const Eigen::Matrix3d K = scenario.camera.K();
   pair.camera.fx = K(0, 0);
   pair.camera.fy = K(1, 1);

@@ -1,0 +1,10 @@
+# The terrain map (cloud_to_dem): every pair's cloud fused into one elevation grid in the odometry
+# frame, with a sigma per cell (docs/terrain_map.md). Any key can also be given on the command
+# line (--cell-size-m 10).
+terrain_map:
+  cell_size_m: 1.0             # m, the side of a cell (> 0); far terrain wants 5-10 m
+  cells: 400                   # cells per side of the square window around the cameras (3..20000)
+  max_height_std_m: 5.0        # m: points whose height sigma is larger are left out (> 0)
+  min_points_per_pair: 3       # a pair enters a cell with at least this many points (>= 1)
+  conflict_sigma: 4.0          # pairs disagreeing beyond this many sigma flag the cell and are not
+                               # averaged (> 0)

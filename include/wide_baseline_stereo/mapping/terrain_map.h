@@ -1,0 +1,87 @@
+#pragma once
+// A 2.5-D elevation map of a traverse, fused from every pair's cloud with an honest sigma per cell.
+//
+// Each point's range sigma lies along its ray from the left camera. Carried into height it is
+// sigma_r |u_z| for the error along the vertical, plus sigma_r |u_xy| |grad h| for the horizontal
+// shift on a slope (at grazing incidence most of a range error moves a point sideways). A pair's
+// sigma splits into the independent matching part (range_std_matching) and the part common to
+// the whole pair (motion and baseline: one draw per pair). Per cell, each pair's points are
+// averaged with the independent part alone, and the common part is added once to that pair's
+// estimate; pairs then fuse as independent estimates. So a million points of one pair never
+// shrink its common part.
+//
+// A pair's estimate that disagrees with what the cell holds by more than `conflict_sigma` is
+// not averaged in: the cell is flagged (conflict) and keeps the estimate with the smaller sigma.
+//
+// The grid is a square window of `cells` x `cells` around `centre_xy` in the odometry frame
+// (x east, y north, z up), one resolution; memory is fixed by the window.
+
+#include "wide_baseline_stereo/options_io.h"
+
+#include <Eigen/Core>
+
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace wide_baseline_stereo {
+
+struct TerrainMapOptions {
+  double cell_size_m = 1.0;          // m, the side of a cell
+  int cells = 400;                   // cells per side of the square window
+  double max_height_std_m = 5.0;     // m: points whose height sigma is larger are left out
+  int min_points_per_pair = 3;       // a pair enters a cell with at least this many points
+  double conflict_sigma = 4.0;       // pairs disagreeing beyond this many sigma flag the cell
+  std::vector<OptionField> Fields();
+  std::string Check() const;
+};
+
+/// One point of a pair's cloud in the odometry frame, with its range sigmas (m): all sources and
+/// the matching part alone (PointCloud2 fields range_std and range_std_matching).
+struct MapPoint {
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  double range_std = 0, range_std_matching = 0;
+};
+
+struct TerrainCell {
+  double height = std::numeric_limits<double>::quiet_NaN();  // m, at the cell centre
+  double height_std = std::numeric_limits<double>::quiet_NaN();
+  int points = 0;       // points fused in, over all pairs
+  int pairs = 0;        // pairs fused in
+  bool conflict = false;  // a pair disagreed beyond conflict_sigma and was not averaged in
+  bool known() const { return pairs > 0; }
+};
+
+class TerrainMap {
+ public:
+  TerrainMap(const TerrainMapOptions& options, const Eigen::Vector2d& centre_xy);
+
+  /// Fuses one pair's cloud seen from `camera_centre` (odometry frame, m). Returns how many
+  /// points entered the map.
+  int AddPair(const std::vector<MapPoint>& points, const Eigen::Vector3d& camera_centre);
+
+  int cells() const { return options_.cells; }
+  double cell_size_m() const { return options_.cell_size_m; }
+  /// The centre of cell (column, row): column along x, row along y.
+  Eigen::Vector2d CellCentre(int column, int row) const;
+  /// The cell holding (x, y), or false outside the window.
+  bool CellOf(double x, double y, int* column, int* row) const;
+  const TerrainCell& At(int column, int row) const { return cells_[row * options_.cells + column]; }
+  int pairs_added() const { return pairs_added_; }
+  int known_cells() const;
+  int conflict_cells() const;
+
+ private:
+  struct Fused {
+    double weighted_height = 0, weight = 0;  // sums of h / var and 1 / var over pairs
+  };
+  void Publish(int index);
+
+  TerrainMapOptions options_;
+  Eigen::Vector2d origin_;  // the window's corner (min x, min y)
+  std::vector<TerrainCell> cells_;
+  std::vector<Fused> fused_;
+  int pairs_added_ = 0;
+};
+
+}  // namespace wide_baseline_stereo

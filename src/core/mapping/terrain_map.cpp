@@ -1,0 +1,164 @@
+#include "wide_baseline_stereo/mapping/terrain_map.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace wide_baseline_stereo {
+
+std::vector<OptionField> TerrainMapOptions::Fields() {
+  return {{"cell_size_m", &cell_size_m},
+          {"cells", &cells},
+          {"max_height_std_m", &max_height_std_m},
+          {"min_points_per_pair", &min_points_per_pair},
+          {"conflict_sigma", &conflict_sigma}};
+}
+
+std::string TerrainMapOptions::Check() const {
+  if (!(cell_size_m > 0)) return "cell_size_m must be > 0";
+  if (cells < 3 || cells > 20000) return "cells must be in 3..20000";
+  if (!(max_height_std_m > 0)) return "max_height_std_m must be > 0";
+  if (min_points_per_pair < 1) return "min_points_per_pair must be >= 1";
+  if (!(conflict_sigma > 0)) return "conflict_sigma must be > 0";
+  return "";
+}
+
+TerrainMap::TerrainMap(const TerrainMapOptions& options, const Eigen::Vector2d& centre_xy)
+    : options_(options),
+      origin_(centre_xy - Eigen::Vector2d::Constant(0.5 * options.cells * options.cell_size_m)),
+      cells_(static_cast<size_t>(options.cells) * options.cells),
+      fused_(cells_.size()) {}
+
+Eigen::Vector2d TerrainMap::CellCentre(int column, int row) const {
+  return origin_ + options_.cell_size_m * Eigen::Vector2d(column + 0.5, row + 0.5);
+}
+
+bool TerrainMap::CellOf(double x, double y, int* column, int* row) const {
+  const double u = (x - origin_.x()) / options_.cell_size_m, v = (y - origin_.y()) / options_.cell_size_m;
+  if (!(u >= 0 && v >= 0 && u < options_.cells && v < options_.cells)) return false;
+  *column = static_cast<int>(u);
+  *row = static_cast<int>(v);
+  return true;
+}
+
+int TerrainMap::known_cells() const {
+  return static_cast<int>(std::count_if(cells_.begin(), cells_.end(), [](const TerrainCell& c) { return c.known(); }));
+}
+
+int TerrainMap::conflict_cells() const {
+  return static_cast<int>(std::count_if(cells_.begin(), cells_.end(), [](const TerrainCell& c) { return c.conflict; }));
+}
+
+void TerrainMap::Publish(int index) {
+  const Fused& f = fused_[index];
+  TerrainCell& cell = cells_[index];
+  cell.height = f.weighted_height / f.weight;
+  cell.height_std = 1.0 / std::sqrt(f.weight);
+}
+
+int TerrainMap::AddPair(const std::vector<MapPoint>& points, const Eigen::Vector3d& camera_centre) {
+  const int n = options_.cells;
+  // Pass 1: the pair's own mean height per cell, for the slope that a horizontal error meets.
+  std::vector<int> cell_of(points.size(), -1);
+  std::vector<double> height_sum(cells_.size(), 0.0);
+  std::vector<int> count(cells_.size(), 0);
+  for (size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3d& p = points[i].position;
+    int column, row;
+    if (!p.allFinite() || !CellOf(p.x(), p.y(), &column, &row)) continue;
+    cell_of[i] = row * n + column;
+    height_sum[cell_of[i]] += p.z();
+    ++count[cell_of[i]];
+  }
+  auto mean_height = [&](int column, int row, double* h) {
+    if (column < 0 || row < 0 || column >= n || row >= n) return false;
+    const int k = row * n + column;
+    if (count[k] == 0) return false;
+    *h = height_sum[k] / count[k];
+    return true;
+  };
+  // d h / d x along one axis: central where both neighbours are known, else one-sided, else 0.
+  auto slope = [&](int column, int row, int dc, int dr) {
+    double centre = 0, plus = 0, minus = 0;
+    mean_height(column, row, &centre);
+    const bool has_plus = mean_height(column + dc, row + dr, &plus);
+    const bool has_minus = mean_height(column - dc, row - dr, &minus);
+    if (has_plus && has_minus) return (plus - minus) / (2 * options_.cell_size_m);
+    if (has_plus) return (plus - centre) / options_.cell_size_m;
+    if (has_minus) return (centre - minus) / options_.cell_size_m;
+    return 0.0;
+  };
+
+  // Pass 2: each point's height carried to its cell centre along the slope, weighted by its
+  // independent sigma; the common sigma averaged, to be added once.
+  struct PairCell {
+    double weighted = 0, weight = 0, weighted_squares = 0, common_std_sum = 0;
+    int points = 0;
+  };
+  std::vector<PairCell> pair_cells(cells_.size());
+  std::vector<Eigen::Vector2d> gradient(cells_.size(), Eigen::Vector2d::Constant(NAN));
+  int used = 0;
+  for (size_t i = 0; i < points.size(); ++i) {
+    const int k = cell_of[i];
+    if (k < 0) continue;
+    const MapPoint& point = points[i];
+    if (!(std::isfinite(point.range_std) && std::isfinite(point.range_std_matching) && point.range_std > 0)) continue;
+    const int column = k % n, row = k / n;
+    if (!gradient[k].allFinite()) gradient[k] = Eigen::Vector2d(slope(column, row, 1, 0), slope(column, row, 0, 1));
+    const Eigen::Vector3d ray = (point.position - camera_centre).normalized();
+    const double along_slope = gradient[k].norm() * ray.head<2>().norm();
+    const double to_height = std::sqrt(ray.z() * ray.z() + along_slope * along_slope);
+    const double matching = std::max(1e-4, point.range_std_matching * to_height);
+    const double common =
+        std::sqrt(std::max(0.0, point.range_std * point.range_std - point.range_std_matching * point.range_std_matching)) *
+        to_height;
+    if (std::hypot(matching, common) > options_.max_height_std_m) continue;
+    const Eigen::Vector2d offset = point.position.head<2>() - CellCentre(column, row);
+    const double height = point.position.z() - gradient[k].dot(offset);
+    const double w = 1.0 / (matching * matching);
+    PairCell& c = pair_cells[k];
+    c.weighted += w * height;
+    c.weighted_squares += w * height * height;
+    c.weight += w;
+    c.common_std_sum += common;
+    ++c.points;
+    ++used;
+  }
+
+  // Each cell's estimate of this pair, fused with the others.
+  for (size_t k = 0; k < pair_cells.size(); ++k) {
+    const PairCell& c = pair_cells[k];
+    if (c.points < options_.min_points_per_pair) continue;
+    const double height = c.weighted / c.weight;
+    // The points' scatter beyond what their sigma says (rocks inside the cell, a slope that is
+    // not a plane) widens the estimate: the reduced chi-square, where it exceeds 1.
+    const double chi_square = std::max(0.0, c.weighted_squares - c.weight * height * height);
+    const double scatter = c.points > 1 ? std::max(1.0, chi_square / (c.points - 1)) : 1.0;
+    const double common = c.common_std_sum / c.points;
+    const double variance = scatter / c.weight + common * common;
+    Fused& f = fused_[k];
+    TerrainCell& cell = cells_[k];
+    if (cell.known()) {
+      const double disagreement = std::abs(height - cell.height) /
+                                  std::sqrt(variance + cell.height_std * cell.height_std);
+      if (disagreement > options_.conflict_sigma) {
+        cell.conflict = true;
+        if (variance < cell.height_std * cell.height_std) {
+          f = Fused{height / variance, 1.0 / variance};
+          cell.pairs = 1;
+          cell.points = c.points;
+          Publish(static_cast<int>(k));
+        }
+        continue;
+      }
+    }
+    f.weighted_height += height / variance;
+    f.weight += 1.0 / variance;
+    ++cell.pairs;
+    cell.points += c.points;
+    Publish(static_cast<int>(k));
+  }
+  ++pairs_added_;
+  return used;
+}
+
+}  // namespace wide_baseline_stereo

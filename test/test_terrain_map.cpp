@@ -1,0 +1,180 @@
+// The terrain map: one pair's common sigma is not averaged away, conflicting pairs are flagged,
+// and on a simulated pair each cell's height lies within its sigma of the exact terrain as
+// often as the sigma says.
+#include "test_scenes.h"
+#include "wide_baseline_stereo/mapping/dem_files.h"
+#include "wide_baseline_stereo/mapping/terrain_map.h"
+#include "wide_baseline_stereo/stereo/pipeline/pair_pipeline.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <iostream>
+#include <random>
+
+namespace wbs = wide_baseline_stereo;
+
+namespace {
+
+// A flat patch at height `height` seen from 20 m up and 60 m away, `count` points in one cell, each
+// with independent sigma `matching` and total `total` along its ray.
+std::vector<wbs::MapPoint> Patch(double height, int count, double matching, double total, uint64_t seed) {
+  std::mt19937_64 random(seed);
+  std::uniform_real_distribution<double> inside(-0.45, 0.45);
+  std::vector<wbs::MapPoint> points;
+  for (int i = 0; i < count; ++i) {
+    wbs::MapPoint point;
+    point.position = Eigen::Vector3d(0.5 + inside(random), 0.5 + inside(random), height);
+    point.range_std = total;
+    point.range_std_matching = matching;
+    points.push_back(point);
+  }
+  return points;
+}
+
+}  // namespace
+
+TEST(TerrainMap, APairsCommonSigmaIsCountedOnceHoweverManyPoints) {
+  wbs::TerrainMapOptions options;
+  options.cells = 10;
+  ASSERT_EQ(options.Check(), "");
+  const Eigen::Vector3d camera(-60, 0.5, 20);  // 18 m above the patch: |u_z| = 0.285
+  const double to_height = 18 / std::hypot(60.5, 18.0);
+  for (const int count : {10, 10000}) {
+    wbs::TerrainMap map(options, Eigen::Vector2d(0, 0));
+    EXPECT_EQ(map.AddPair(Patch(2.0, count, 0.1, 1.0, 5), camera), count);
+    int column, row;
+    ASSERT_TRUE(map.CellOf(0.5, 0.5, &column, &row));
+    const wbs::TerrainCell& cell = map.At(column, row);
+    ASSERT_TRUE(cell.known());
+    EXPECT_NEAR(cell.height, 2.0, 1e-9);
+    // The common part: sqrt(1 - 0.01) m along the ray, whatever the count.
+    const double common = std::sqrt(1.0 - 0.01) * to_height;
+    EXPECT_GT(cell.height_std, common * 0.99) << count << " points";
+    EXPECT_LT(cell.height_std, std::hypot(common, 0.1 * to_height / std::sqrt(count)) * 1.01) << count << " points";
+  }
+}
+
+TEST(TerrainMap, PairsFuseAndAConflictIsFlaggedNotAveraged) {
+  wbs::TerrainMapOptions options;
+  options.cells = 10;
+  const Eigen::Vector3d camera(-60, 0.5, 20);
+  wbs::TerrainMap map(options, Eigen::Vector2d(0, 0));
+  map.AddPair(Patch(2.00, 200, 0.05, 0.3, 1), camera);
+  int column, row;
+  ASSERT_TRUE(map.CellOf(0.5, 0.5, &column, &row));
+  const double alone = map.At(column, row).height_std;
+  map.AddPair(Patch(2.02, 200, 0.05, 0.3, 2), camera);  // agrees: fused, sigma / sqrt(2)
+  EXPECT_EQ(map.At(column, row).pairs, 2);
+  EXPECT_NEAR(map.At(column, row).height, 2.01, 1e-4);
+  EXPECT_NEAR(map.At(column, row).height_std, alone / std::sqrt(2.0), 1e-2 * alone);
+  EXPECT_FALSE(map.At(column, row).conflict);
+  map.AddPair(Patch(4.0, 200, 0.05, 0.3, 3), camera);  // 2 m off, about 20 sigma: flagged
+  EXPECT_TRUE(map.At(column, row).conflict);
+  EXPECT_EQ(map.At(column, row).pairs, 2);
+  EXPECT_NEAR(map.At(column, row).height, 2.01, 1e-4);
+  EXPECT_EQ(map.conflict_cells(), 1);
+  options.cells = 1;
+  EXPECT_NE(options.Check().find("cells"), std::string::npos);
+}
+
+// A mars_yard pair (1 m, 640x480) through ProcessPair, its cloud placed with the true camera pose
+// (no odometry drift: the fusion alone), against the exact mesh height at each cell centre. The
+// prior's length is the true one, and says so (sigma_B 1 mm): a stated 3 % that this pair does not
+// have would inflate every cell's sigma.
+TEST(TerrainMap, CellsOfASimulatedPairLieWithinTheirSigmaOfTheTruth) {
+  const auto scene = wbs::testing_scenes::MarsYardPair(WBS_CONFIG_DIR, 5);
+  const Eigen::Isometry3d prior = wbs::testing_scenes::WithHeadingError(scene.truth, 1.0);
+  const wbs::PairResult pair =
+      wbs::ProcessPair(scene.frame0.mono, scene.frame1.mono, scene.camera, {}, prior, wbs::PairPipelineOptions(),
+                       wbs::PairStages::kAll, 0.001);
+  ASSERT_TRUE(pair.ok) << pair.failed_stage << ": " << pair.failure;
+  const Eigen::Isometry3d world_from_left = scene.world_from_camera0 * pair.rectification.T_cam0_left_rectified;
+  std::vector<wbs::MapPoint> points;
+  for (const wbs::TriangulatedPoint& p : pair.points) {
+    wbs::MapPoint point;
+    point.position = world_from_left * Eigen::Vector3d(p.x, p.y, p.z);
+    point.range_std = p.range_sigma;
+    point.range_std_matching = p.range_sigma_matching;
+    points.push_back(point);
+  }
+  wbs::TerrainMapOptions options;
+  options.cell_size_m = 0.5;
+  options.cells = 160;
+  wbs::TerrainMap map(options, world_from_left.translation().head<2>());
+  EXPECT_GT(map.AddPair(points, world_from_left.translation()), static_cast<int>(0.9 * points.size()));
+  int compared = 0, within_1 = 0, within_3 = 0;
+  double squares = 0;
+  for (int row = 0; row < map.cells(); ++row) {
+    for (int column = 0; column < map.cells(); ++column) {
+      const wbs::TerrainCell& cell = map.At(column, row);
+      if (!cell.known() || cell.points < 10) continue;
+      const Eigen::Vector2d centre = map.CellCentre(column, row);
+      const double truth = scene.world->MeshHeight(centre.x(), centre.y());
+      if (!std::isfinite(truth)) continue;
+      const double z = (cell.height - truth) / cell.height_std;
+      ++compared;
+      within_1 += std::abs(z) <= 1;
+      within_3 += std::abs(z) <= 3;
+      if (std::abs(z) <= 5) squares += z * z;
+    }
+  }
+  ASSERT_GT(compared, 300);
+  const double f1 = static_cast<double>(within_1) / compared, f3 = static_cast<double>(within_3) / compared;
+  std::cout << "terrain map of one mars_yard pair: " << compared << " cells (" << map.known_cells()
+            << " known), within 1 sigma " << f1 << ", within 3 sigma " << f3 << "\n";
+  EXPECT_GT(f3, 0.9);
+  EXPECT_GT(f1, 0.5);
+  EXPECT_LT(f1, 0.9);
+}
+
+// The GeoTIFF holds height and sigma north-up, NaN where unknown, with the map's corner and cell
+// size as its geotransform and the local frame named; the PNGs are black where unknown.
+TEST(TerrainMap, GeoTiffAndPicturesHoldTheMapNorthUp) {
+  wbs::TerrainMapOptions options;
+  options.cells = 8;
+  options.cell_size_m = 2.0;
+  wbs::TerrainMap map(options, Eigen::Vector2d(100, 50));  // x 92..108, y 42..58
+  std::vector<wbs::MapPoint> points;
+  for (int i = 0; i < 40; ++i) {
+    for (int j = 0; j < 20; ++j) {  // a plane rising 0.1 m per m northward, on the southern half
+      wbs::MapPoint point;
+      point.position = Eigen::Vector3d(92.1 + 0.4 * i, 42.1 + 0.4 * j, 3 + 0.1 * (42.1 + 0.4 * j - 42));
+      point.range_std = 0.2;
+      point.range_std_matching = 0.05;
+      points.push_back(point);
+    }
+  }
+  map.AddPair(points, Eigen::Vector3d(100, 20, 10));
+  const std::string path = std::string(WBS_TEST_OUT) + "/terrain_map_test.tif";
+  ASSERT_EQ(wbs::WriteGeoTiff(path, map, "odom"), "");
+  cv::Mat height, height_std;
+  double geotransform[6];
+  std::string wkt;
+  ASSERT_EQ(wbs::ReadGeoTiff(path, &height, &height_std, geotransform, &wkt), "");
+  ASSERT_EQ(height.size(), cv::Size(8, 8));
+  EXPECT_DOUBLE_EQ(geotransform[0], 92.0);  // west edge
+  EXPECT_DOUBLE_EQ(geotransform[3], 58.0);  // north edge
+  EXPECT_DOUBLE_EQ(geotransform[1], 2.0);
+  EXPECT_DOUBLE_EQ(geotransform[5], -2.0);
+  EXPECT_NE(wkt.find("LOCAL_CS"), std::string::npos) << wkt;
+  EXPECT_NE(wkt.find("odom"), std::string::npos) << wkt;
+  // Row 7 is the southernmost (y 42..44, centre 43): 3 + 0.1 * 1 = 3.1 at the cell centre.
+  EXPECT_NEAR(height.at<float>(7, 0), 3.1f, 0.02);
+  EXPECT_NEAR(height.at<float>(4, 3), 3.7f, 0.02);  // y 48..50, centre 49
+  EXPECT_TRUE(std::isnan(height.at<float>(0, 0)));  // the north: unknown
+  EXPECT_TRUE(std::isnan(height_std.at<float>(0, 0)));
+  EXPECT_GT(height_std.at<float>(7, 0), 0.0f);
+  const cv::Mat shade = wbs::HillshadeImage(height, 2.0);
+  EXPECT_EQ(shade.at<cv::Vec3b>(0, 0), cv::Vec3b(0, 0, 0));
+  EXPECT_NE(shade.at<cv::Vec3b>(7, 0), cv::Vec3b(0, 0, 0));
+  EXPECT_EQ(wbs::StdImage(height_std, 1.0).at<cv::Vec3b>(0, 0), cv::Vec3b(0, 0, 0));
+}
+
+TEST(TerrainMap, ConfigYamlMirrorsTheStructDefaults) {
+  wbs::TerrainMapOptions from_yaml, defaults;
+  from_yaml.cells = 7;
+  ASSERT_EQ(wbs::LoadYamlSections(std::string(WBS_CONFIG_DIR) + "/terrain_map.yaml", {{"terrain_map", from_yaml.Fields()}}),
+            "");
+  EXPECT_EQ(wbs::OptionFieldValues(from_yaml.Fields()), wbs::OptionFieldValues(defaults.Fields()));
+}
