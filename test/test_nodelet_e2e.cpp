@@ -4,6 +4,7 @@
 #include "bag_scoring.h"
 #include "image_conversions.h"
 #include "stereo_output_evaluation.h"
+#include "wide_baseline_stereo/simulation/terrain_simulator.h"
 #include "wide_baseline_stereo/stereo/pipeline/frame_buffer.h"
 
 #include <gtest/gtest.h>
@@ -372,6 +373,30 @@ TEST(TerrainMapNodelet, FusesEveryPairAndSaves) {
   std::cout << "terrain map: " << cells << " cells\n";
   EXPECT_GT(cells, 195u);  // measured 292 (two mars_yard pairs, 1 m cells)
   EXPECT_EQ(finite, cells);
+  // Against the exact terrain, rebuilt from the scenario and seed the bag was simulated with: the
+  // map is in odom, which is the world at the first pose, so the odometry's drift is in it.
+  wbs::ScenarioOptions scenario;
+  ASSERT_EQ(scenario.LoadYaml(ros::NodeHandle("~").param<std::string>("terrain_scenario", "")), "");
+  scenario.terrain.seed = ros::NodeHandle("~").param("terrain_seed", 1);
+  const wbs::TerrainWorld world(scenario.terrain, wbs::PathPolyline(scenario.path, 0.5));
+  int compared = 0, within_1 = 0, within_3 = 0;
+  sensor_msgs::PointCloud2ConstIterator<float> x(*map, "x"), y(*map, "y"), z(*map, "z"), sigma(*map, "z_std"),
+      count(*map, "count");
+  for (; x != x.end(); ++x, ++y, ++z, ++sigma, ++count) {
+    const double truth = world.MeshHeight(*x, *y);
+    if (*count < 10 || !std::isfinite(truth)) continue;
+    const double normalised = std::abs(*z - truth) / *sigma;
+    ++compared;
+    within_1 += normalised <= 1;
+    within_3 += normalised <= 3;
+  }
+  ASSERT_GT(compared, 100);
+  const double f1 = static_cast<double>(within_1) / compared, f3 = static_cast<double>(within_3) / compared;
+  std::cout << "terrain map against the exact terrain, with the odometry's drift: " << compared
+            << " cells, within 1 sigma " << f1 << ", within 3 sigma " << f3 << "\n";
+  EXPECT_GT(f3, Param("terrain_map_min_within_3_sigma", 0.9));
+  EXPECT_GT(f1, Param("terrain_map_min_within_1_sigma", 0.5));
+  EXPECT_LT(f1, Param("terrain_map_max_within_1_sigma", 0.9));
   std_srvs::Trigger save;
   ASSERT_TRUE(ros::service::call("/wide_baseline_stereo_terrain_map/save", save));
   EXPECT_TRUE(save.response.success) << save.response.message;
