@@ -169,6 +169,9 @@ TEST(TerrainMap, GeoTiffAndPicturesHoldTheMapNorthUp) {
   EXPECT_EQ(shade.at<cv::Vec3b>(0, 0), cv::Vec3b(0, 0, 0));
   EXPECT_NE(shade.at<cv::Vec3b>(7, 0), cv::Vec3b(0, 0, 0));
   EXPECT_EQ(wbs::StdImage(height_std, 1.0).at<cv::Vec3b>(0, 0), cv::Vec3b(0, 0, 0));
+  // The known cells are the southern half (rows 4-7): the pictures are cropped to them.
+  EXPECT_EQ(wbs::KnownBounds(height, 0), cv::Rect(0, 4, 8, 4));
+  EXPECT_EQ(wbs::KnownBounds(height, 2), cv::Rect(0, 2, 8, 6));
 }
 
 TEST(TerrainMap, ConfigYamlMirrorsTheStructDefaults) {

@@ -132,8 +132,9 @@ int main(int argc, char** argv) {
     return 1;
   }
   const cv::Mat height = wbs::HeightImage(map), height_std = wbs::HeightStdImage(map);
-  if (!cv::imwrite(prefix + ".png", wbs::HillshadeImage(height, map.cell_size_m())) ||
-      !cv::imwrite(prefix + "_std.png", wbs::StdImage(height_std, 1.0))) {
+  const cv::Rect known = wbs::KnownBounds(height);
+  if (!cv::imwrite(prefix + ".png", wbs::HillshadeImage(height, map.cell_size_m())(known)) ||
+      !cv::imwrite(prefix + "_std.png", wbs::StdImage(height_std, 1.0)(known))) {
     std::cerr << "cloud_to_dem: cannot write " << prefix << ".png\n";
     return 1;
   }

@@ -135,8 +135,10 @@ std::string TerrainMapNodelet::SaveFiles() {
   if (!map_) return "no pair has been mapped yet";
   const std::string written = WriteGeoTiff(save_prefix_ + ".tif", *map_, odom_frame_);
   if (!written.empty()) return written;
-  if (!cv::imwrite(save_prefix_ + ".png", HillshadeImage(HeightImage(*map_), map_->cell_size_m())) ||
-      !cv::imwrite(save_prefix_ + "_std.png", StdImage(HeightStdImage(*map_), 1.0))) {
+  const cv::Mat height = HeightImage(*map_);
+  const cv::Rect known = KnownBounds(height);
+  if (!cv::imwrite(save_prefix_ + ".png", HillshadeImage(height, map_->cell_size_m())(known)) ||
+      !cv::imwrite(save_prefix_ + "_std.png", StdImage(HeightStdImage(*map_), 1.0)(known))) {
     return "cannot write " + save_prefix_ + ".png";
   }
   return "";

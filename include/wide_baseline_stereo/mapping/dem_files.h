@@ -20,6 +20,11 @@ cv::Mat HeightStdImage(const TerrainMap& map);
 cv::Mat HillshadeImage(const cv::Mat& height, double cell_size_m);
 cv::Mat StdImage(const cv::Mat& height_std, double max_std_m);
 
+/// The smallest rectangle holding every known (finite) cell of a north-up image, with `margin`
+/// cells around it where the image allows; the whole image where none is known. The PNGs are
+/// cropped to it, the GeoTIFF keeps the whole window.
+cv::Rect KnownBounds(const cv::Mat& height, int margin = 2);
+
 /// Writes `path` (.tif): 2 Float32 bands, the geotransform of the map's north-west corner and
 /// cell size, the local coordinate system `frame` (metres). "" or why not.
 std::string WriteGeoTiff(const std::string& path, const TerrainMap& map, const std::string& frame);

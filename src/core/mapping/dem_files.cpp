@@ -82,6 +82,22 @@ cv::Mat HillshadeImage(const cv::Mat& height, double cell_size_m) {
   return colour;
 }
 
+cv::Rect KnownBounds(const cv::Mat& height, int margin) {
+  int left = height.cols, top = height.rows, right = -1, bottom = -1;
+  for (int y = 0; y < height.rows; ++y) {
+    for (int x = 0; x < height.cols; ++x) {
+      if (!std::isfinite(height.at<float>(y, x))) continue;
+      left = std::min(left, x);
+      right = std::max(right, x);
+      top = std::min(top, y);
+      bottom = std::max(bottom, y);
+    }
+  }
+  if (right < 0) return cv::Rect(0, 0, height.cols, height.rows);
+  const cv::Rect known(left - margin, top - margin, right - left + 1 + 2 * margin, bottom - top + 1 + 2 * margin);
+  return known & cv::Rect(0, 0, height.cols, height.rows);
+}
+
 cv::Mat StdImage(const cv::Mat& height_std, double max_std_m) {
   cv::Mat scaled(height_std.size(), CV_8UC1, cv::Scalar(0));
   for (int y = 0; y < height_std.rows; ++y) {
