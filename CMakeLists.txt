@@ -141,7 +141,7 @@ add_library(wide_baseline_stereo_ros
   src/ros/dataset_bag_writer.cpp
   src/ros/rover_bag_writer.cpp
   src/ros/ros_parameters.cpp
-  src/ros/terrain_map_conversions.cpp)
+  src/ros/cloud_conversions.cpp)
 target_include_directories(wide_baseline_stereo_ros PUBLIC src/ros)
 target_include_directories(wide_baseline_stereo_ros SYSTEM PUBLIC ${catkin_INCLUDE_DIRS})
 target_link_libraries(wide_baseline_stereo_ros PUBLIC wide_baseline_stereo_core ${catkin_LIBRARIES})

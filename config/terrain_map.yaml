@@ -3,7 +3,8 @@
 # line (--cell-size-m 10).
 terrain_map:
   cell_size_m: 1.0             # m, the side of a cell (> 0); far terrain wants 5-10 m
-  cells: 400                   # cells per side of the square window around the cameras (3..20000)
+  cells: 400                   # cells per side of the square window around the cameras (3..2000;
+                               # the window takes cells^2 x 48 bytes)
   max_height_std_m: 5.0        # m: points whose height sigma is larger are left out (> 0)
   min_points_per_pair: 3       # a pair enters a cell with at least this many points (>= 1)
   conflict_sigma: 4.0          # pairs disagreeing beyond this many sigma flag the cell and are not

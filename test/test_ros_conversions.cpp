@@ -1,6 +1,7 @@
 // Message conversion and ROS parameter plumbing, without roscore: every image encoding the
 // nodelet and the scorer accept, compressed images, camera_info checks, the interface options
 // in config/wide_baseline_stereo.yaml, and the dynamic_reconfigure mapping.
+#include "cloud_conversions.h"
 #include "image_conversions.h"
 #include "ros_parameters.h"
 #include "wide_baseline_stereo/stereo/pipeline/frame_buffer.h"
@@ -10,7 +11,9 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sensor_msgs/image_encodings.h>
+#include <sensor_msgs/point_cloud2_iterator.h>
 
+#include <cmath>
 #include <cstring>
 
 namespace wbs = wide_baseline_stereo;
@@ -214,4 +217,44 @@ TEST(NodeParameters, ReconfigureNamesMapOntoTheOptionTables) {
   unknown.name = "no_such_thing";
   config.ints.push_back(unknown);
   EXPECT_NE(wbs::ApplyReconfigure(config, fields).find("unknown option"), std::string::npos);
+}
+
+// points2 read back (the evaluation, PLY files, the terrain map): a cloud without a field or with
+// less data than it claims is refused with the reason, not read out of bounds.
+TEST(CloudConversions, ACloudIsReadBackOrRefusedWithTheReason) {
+  sensor_msgs::PointCloud2 cloud;
+  sensor_msgs::PointCloud2Modifier modifier(cloud);
+  modifier.setPointCloud2Fields(6, "x", 1, sensor_msgs::PointField::FLOAT32, "y", 1, sensor_msgs::PointField::FLOAT32,
+                                "z", 1, sensor_msgs::PointField::FLOAT32, "intensity", 1,
+                                sensor_msgs::PointField::FLOAT32, "range_std", 1, sensor_msgs::PointField::FLOAT32,
+                                "range_std_matching", 1, sensor_msgs::PointField::FLOAT32);
+  modifier.resize(3);
+  sensor_msgs::PointCloud2Iterator<float> z(cloud, "z"), all(cloud, "range_std"), matching(cloud, "range_std_matching");
+  for (int i = 0; i < 3; ++i, ++z, ++all, ++matching) {
+    *z = 10.0f + i;
+    *all = 0.5f;
+    *matching = 0.1f;
+  }
+  std::vector<wbs::TriangulatedPoint> points;
+  std::string error;
+  ASSERT_TRUE(wbs::ReadCloudPoints(cloud, &points, &error)) << error;
+  ASSERT_EQ(points.size(), 3u);
+  EXPECT_FLOAT_EQ(points[2].z, 12.0f);
+  EXPECT_FLOAT_EQ(points[1].range_sigma_matching, 0.1f);
+  std::vector<wbs::MapPoint> map_points;
+  ASSERT_TRUE(wbs::MapPointsFromCloud(cloud, &map_points, &error)) << error;
+  EXPECT_EQ(map_points.size(), 3u);
+
+  sensor_msgs::PointCloud2 truncated = cloud;
+  truncated.data.resize(truncated.data.size() / 2);
+  EXPECT_FALSE(wbs::ReadCloudPoints(truncated, &points, &error));
+  EXPECT_NE(error.find("shorter"), std::string::npos) << error;
+  EXPECT_TRUE(wbs::CloudPoints(truncated).empty());
+
+  sensor_msgs::PointCloud2 without = cloud;
+  without.fields.pop_back();  // range_std_matching: an older recording
+  ASSERT_TRUE(wbs::ReadCloudPoints(without, &points, &error)) << error;
+  EXPECT_TRUE(std::isnan(points[0].range_sigma_matching));
+  EXPECT_FALSE(wbs::MapPointsFromCloud(without, &map_points, &error));
+  EXPECT_NE(error.find("range_std_matching"), std::string::npos) << error;
 }

@@ -7,11 +7,10 @@
 // cloud needs the motion message of its pair (same stamp) for the camera it was seen from; a
 // cloud without one, or a bad message, is named and skipped. Exit status: 0 when a map was
 // written, 1 when no cloud could be used, 2 on bad options.
-#include "terrain_map_conversions.h"
+#include "cloud_conversions.h"
 #include "wide_baseline_stereo/mapping/dem_files.h"
 #include "wide_baseline_stereo/options_io.h"
 
-#include <opencv2/imgcodecs.hpp>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 
@@ -126,16 +125,9 @@ int main(int argc, char** argv) {
     ++used_clouds;
   }
   if (used_clouds == 0) return 1;
-  const std::string written = wbs::WriteGeoTiff(prefix + ".tif", map, frame);
+  const std::string written = wbs::WriteDemFiles(prefix, map, frame);
   if (!written.empty()) {
     std::cerr << "cloud_to_dem: " << written << "\n";
-    return 1;
-  }
-  const cv::Mat height = wbs::HeightImage(map), height_std = wbs::HeightStdImage(map);
-  const cv::Rect known = wbs::KnownBounds(height);
-  if (!cv::imwrite(prefix + ".png", wbs::HillshadeImage(height, map.cell_size_m())(known)) ||
-      !cv::imwrite(prefix + "_std.png", wbs::StdImage(height_std, 1.0)(known))) {
-    std::cerr << "cloud_to_dem: cannot write " << prefix << ".png\n";
     return 1;
   }
   std::cout << "cloud_to_dem: " << used_clouds << " clouds, " << used_points << " points into " << map.known_cells()

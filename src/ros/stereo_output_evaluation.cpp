@@ -220,35 +220,6 @@ std::map<std::string, std::string> OutputCollector::LatestDiagnostics() const {
   return diagnostics_;
 }
 
-std::vector<TriangulatedPoint> CloudPoints(const sensor_msgs::PointCloud2& cloud) {
-  std::vector<TriangulatedPoint> points;
-  points.reserve(static_cast<size_t>(cloud.width) * cloud.height);
-  sensor_msgs::PointCloud2ConstIterator<float> x(cloud, "x"), y(cloud, "y"), z(cloud, "z"),
-      intensity(cloud, "intensity"), range_std(cloud, "range_std");
-  // Clouds recorded before range_std_matching existed lack it: NaN then.
-  const bool has_matching =
-      std::any_of(cloud.fields.begin(), cloud.fields.end(),
-                  [](const sensor_msgs::PointField& f) { return f.name == "range_std_matching"; });
-  for (; x != x.end(); ++x, ++y, ++z, ++intensity, ++range_std) {
-    TriangulatedPoint point;
-    point.x = *x;
-    point.y = *y;
-    point.z = *z;
-    point.intensity = *intensity;
-    point.range_sigma = *range_std;
-    point.range_sigma_matching = NAN;
-    points.push_back(point);
-  }
-  if (has_matching) {
-    sensor_msgs::PointCloud2ConstIterator<float> matching(cloud, "range_std_matching");
-    for (TriangulatedPoint& point : points) {
-      point.range_sigma_matching = *matching;
-      ++matching;
-    }
-  }
-  return points;
-}
-
 PairEvaluation EvaluatePair(const PairOutputs& outputs, const SimulatorTruth& truth, const ScdqemOptions& scdqem,
                             double min_truth_depth_m, double max_truth_depth_m) {
   PairEvaluation evaluation;

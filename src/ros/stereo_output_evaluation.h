@@ -6,6 +6,7 @@
 
 #include "wide_baseline_stereo/evaluation/truth_comparison.h"
 #include "wide_baseline_stereo/evaluation/surveyed_depth.h"
+#include "cloud_conversions.h"
 #include "wide_baseline_stereo/stereo/motion/motion_refinement.h"
 #include "wide_baseline_stereo/stereo/pipeline/pair_pipeline.h"
 #include "wide_baseline_stereo/scoring/scdqem.h"
@@ -122,8 +123,5 @@ PairEvaluation EvaluatePair(const PairOutputs& outputs, const SimulatorTruth& tr
 /// The demo's summary.json: per pair and over all pairs (medians, DCB/SDC, total points).
 std::string SummaryJson(const std::string& bag, const std::vector<PairEvaluation>& pairs,
                         const DatasetScore& scdqem, const std::map<std::string, std::string>& diagnostics);
-
-/// A cloud's points (x y z intensity range_std) as core points, for PLY output.
-std::vector<TriangulatedPoint> CloudPoints(const sensor_msgs::PointCloud2& cloud);
 
 }  // namespace wide_baseline_stereo

@@ -1,11 +1,10 @@
 #include "terrain_map_nodelet.h"
 
 #include "ros_parameters.h"
-#include "terrain_map_conversions.h"
+#include "cloud_conversions.h"
 #include "wide_baseline_stereo/mapping/dem_files.h"
 
 #include <nav_msgs/OccupancyGrid.h>
-#include <opencv2/imgcodecs.hpp>
 #include <pluginlib/class_list_macros.hpp>
 #include <sensor_msgs/point_cloud2_iterator.h>
 
@@ -133,15 +132,7 @@ void TerrainMapNodelet::PublishMap() {
 
 std::string TerrainMapNodelet::SaveFiles() {
   if (!map_) return "no pair has been mapped yet";
-  const std::string written = WriteGeoTiff(save_prefix_ + ".tif", *map_, odom_frame_);
-  if (!written.empty()) return written;
-  const cv::Mat height = HeightImage(*map_);
-  const cv::Rect known = KnownBounds(height);
-  if (!cv::imwrite(save_prefix_ + ".png", HillshadeImage(height, map_->cell_size_m())(known)) ||
-      !cv::imwrite(save_prefix_ + "_std.png", StdImage(HeightStdImage(*map_), 1.0)(known))) {
-    return "cannot write " + save_prefix_ + ".png";
-  }
-  return "";
+  return WriteDemFiles(save_prefix_, *map_, odom_frame_);
 }
 
 bool TerrainMapNodelet::OnSave(std_srvs::Trigger::Request& /*request*/, std_srvs::Trigger::Response& response) {

@@ -374,6 +374,12 @@ void WideBaselineStereoNodelet::OnGrayFrame(const std_msgs::Header& header, cv::
     Reject("bad_camera_info", at + error + ": frame dropped");
     return;
   }
+  if (camera.width != gray.cols || camera.height != gray.rows) {
+    Reject("size_mismatch", at + std::to_string(gray.cols) + "x" + std::to_string(gray.rows) +
+                                " but camera_info says " + std::to_string(camera.width) + "x" +
+                                std::to_string(camera.height) + ": frame dropped");
+    return;
+  }
   // Huge frames: refuse, or halve until they fit (the camera model with them; the distortion
   // coefficients do not depend on the scale).
   if (static_cast<double>(gray.cols) * gray.rows > interface_.max_image_pixels) {
@@ -383,19 +389,7 @@ void WideBaselineStereoNodelet::OnGrayFrame(const std_msgs::Header& header, cv::
                                     " (set scale_down_large_images): frame dropped");
       return;
     }
-    if (camera.width != gray.cols || camera.height != gray.rows) {
-      Reject("size_mismatch", at + std::to_string(gray.cols) + "x" + std::to_string(gray.rows) +
-                                  " but camera_info says " + std::to_string(camera.width) + "x" +
-                                  std::to_string(camera.height) + ": frame dropped");
-      return;
-    }
     HalveToFit(&gray, &camera, interface_.max_image_pixels);
-  }
-  if (camera.width != gray.cols || camera.height != gray.rows) {
-    Reject("size_mismatch", at + std::to_string(gray.cols) + "x" + std::to_string(gray.rows) +
-                                " but camera_info says " + std::to_string(camera.width) + "x" +
-                                std::to_string(camera.height) + ": frame dropped");
-    return;
   }
   const double stamp = header.stamp.toSec();
   if (stamp < last_image_stamp_s_) tf_buffer_->clear();  // a bag loop: old transforms are wrong now

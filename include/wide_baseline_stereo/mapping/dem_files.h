@@ -29,6 +29,10 @@ cv::Rect KnownBounds(const cv::Mat& height, int margin = 2);
 /// cell size, the local coordinate system `frame` (metres). "" or why not.
 std::string WriteGeoTiff(const std::string& path, const TerrainMap& map, const std::string& frame);
 
+/// All three files of the map: `prefix`.tif (WriteGeoTiff), `prefix`.png (the hillshade) and
+/// `prefix`_std.png (sigma over 0-1 m), the pictures cropped to KnownBounds. "" or why not.
+std::string WriteDemFiles(const std::string& prefix, const TerrainMap& map, const std::string& frame);
+
 /// Reads a GeoTIFF that WriteGeoTiff wrote: its two bands, the geotransform (6 numbers) and the
 /// coordinate system's WKT. "" or why not.
 std::string ReadGeoTiff(const std::string& path, cv::Mat* height, cv::Mat* height_std, double geotransform[6],

@@ -28,7 +28,7 @@ namespace wide_baseline_stereo {
 
 struct TerrainMapOptions {
   double cell_size_m = 1.0;          // m, the side of a cell
-  int cells = 400;                   // cells per side of the square window
+  int cells = 400;                   // cells per side of the square window (3..2000)
   double max_height_std_m = 5.0;     // m: points whose height sigma is larger are left out
   int min_points_per_pair = 3;       // a pair enters a cell with at least this many points
   double conflict_sigma = 4.0;       // pairs disagreeing beyond this many sigma flag the cell
@@ -75,7 +75,7 @@ class TerrainMap {
   struct Fused {
     double weighted_height = 0, weight = 0;  // sums of h / var and 1 / var over pairs
   };
-  void Publish(int index);
+  void UpdateCell(int index);  // the cell's height and sigma from its fused sums
 
   TerrainMapOptions options_;
   Eigen::Vector2d origin_;  // the window's corner (min x, min y)

@@ -2,6 +2,7 @@
 
 #include <gdal_priv.h>
 #include <ogr_spatialref.h>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -52,6 +53,9 @@ cv::Mat HillshadeImage(const cv::Mat& height, double cell_size_m) {
   double low, high;
   Span(height, &low, &high);
   cv::Mat colour(height.size(), CV_8UC3, cv::Scalar(0, 0, 0));
+  cv::Mat ramp(1, 256, CV_8UC1), turbo;  // the height tint, once
+  for (int i = 0; i < 256; ++i) ramp.at<uchar>(0, i) = static_cast<uchar>(i);
+  cv::applyColorMap(ramp, turbo, cv::COLORMAP_TURBO);
   const double azimuth = 315 * M_PI / 180, altitude = 45 * M_PI / 180;
   for (int y = 0; y < height.rows; ++y) {
     for (int x = 0; x < height.cols; ++x) {
@@ -71,9 +75,7 @@ cv::Mat HillshadeImage(const cv::Mat& height, double cell_size_m) {
       const double shade = std::max(0.0, std::cos(altitude) * std::sin(slope) * std::cos(azimuth - aspect) +
                                              std::sin(altitude) * std::cos(slope));
       const double t = high > low ? std::clamp((h - low) / (high - low), 0.0, 1.0) : 0.5;
-      cv::Mat one(1, 1, CV_8UC1, cv::Scalar(static_cast<int>(std::lround(255 * t)))), tinted;
-      cv::applyColorMap(one, tinted, cv::COLORMAP_TURBO);
-      const cv::Vec3b c = tinted.at<cv::Vec3b>(0, 0);
+      const cv::Vec3b c = turbo.at<cv::Vec3b>(0, static_cast<int>(std::lround(255 * t)));
       const double light = 0.25 + 0.75 * shade;
       colour.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uchar>(c[0] * light), cv::saturate_cast<uchar>(c[1] * light),
                                              cv::saturate_cast<uchar>(c[2] * light));
@@ -140,6 +142,18 @@ std::string WriteGeoTiff(const std::string& path, const TerrainMap& map, const s
     if (band->RasterIO(GF_Write, 0, 0, n, n, data.ptr<float>(), n, n, GDT_Float32, 0, 0) != CE_None) {
       return path + ": GDAL could not write band " + std::to_string(b + 1);
     }
+  }
+  return "";
+}
+
+std::string WriteDemFiles(const std::string& prefix, const TerrainMap& map, const std::string& frame) {
+  const std::string written = WriteGeoTiff(prefix + ".tif", map, frame);
+  if (!written.empty()) return written;
+  const cv::Mat height = HeightImage(map);
+  const cv::Rect known = KnownBounds(height);
+  if (!cv::imwrite(prefix + ".png", HillshadeImage(height, map.cell_size_m())(known)) ||
+      !cv::imwrite(prefix + "_std.png", StdImage(HeightStdImage(map), 1.0)(known))) {
+    return "cannot write " + prefix + ".png or " + prefix + "_std.png";
   }
   return "";
 }

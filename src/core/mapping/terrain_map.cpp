@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <unordered_map>
 
 namespace wide_baseline_stereo {
 
@@ -15,7 +16,8 @@ std::vector<OptionField> TerrainMapOptions::Fields() {
 
 std::string TerrainMapOptions::Check() const {
   if (!(cell_size_m > 0)) return "cell_size_m must be > 0";
-  if (cells < 3 || cells > 20000) return "cells must be in 3..20000";
+  // 48 bytes a cell: 2000 x 2000 is 192 MiB.
+  if (cells < 3 || cells > 2000) return "cells must be in 3..2000 (the window is cells^2 x 48 bytes)";
   if (!(max_height_std_m > 0)) return "max_height_std_m must be > 0";
   if (min_points_per_pair < 1) return "min_points_per_pair must be >= 1";
   if (!(conflict_sigma > 0)) return "conflict_sigma must be > 0";
@@ -48,7 +50,7 @@ int TerrainMap::conflict_cells() const {
   return static_cast<int>(std::count_if(cells_.begin(), cells_.end(), [](const TerrainCell& c) { return c.conflict; }));
 }
 
-void TerrainMap::Publish(int index) {
+void TerrainMap::UpdateCell(int index) {
   const Fused& f = fused_[index];
   TerrainCell& cell = cells_[index];
   cell.height = f.weighted_height / f.weight;
@@ -58,22 +60,30 @@ void TerrainMap::Publish(int index) {
 int TerrainMap::AddPair(const std::vector<MapPoint>& points, const Eigen::Vector3d& camera_centre) {
   const int n = options_.cells;
   // Pass 1: the pair's own mean height per cell, for the slope that a horizontal error meets.
+  // The pair touches few of the window's cells: its sums are kept for those alone.
+  struct PairCell {
+    double height_sum = 0;  // pass 1
+    int count = 0;
+    Eigen::Vector2d gradient = Eigen::Vector2d::Constant(NAN);
+    double weighted = 0, weight = 0, weighted_squares = 0, common_std_sum = 0;  // pass 2
+    int points = 0;
+  };
+  std::unordered_map<int, PairCell> pair_cells;
   std::vector<int> cell_of(points.size(), -1);
-  std::vector<double> height_sum(cells_.size(), 0.0);
-  std::vector<int> count(cells_.size(), 0);
   for (size_t i = 0; i < points.size(); ++i) {
     const Eigen::Vector3d& p = points[i].position;
     int column, row;
     if (!p.allFinite() || !CellOf(p.x(), p.y(), &column, &row)) continue;
     cell_of[i] = row * n + column;
-    height_sum[cell_of[i]] += p.z();
-    ++count[cell_of[i]];
+    PairCell& c = pair_cells[cell_of[i]];
+    c.height_sum += p.z();
+    ++c.count;
   }
   auto mean_height = [&](int column, int row, double* h) {
     if (column < 0 || row < 0 || column >= n || row >= n) return false;
-    const int k = row * n + column;
-    if (count[k] == 0) return false;
-    *h = height_sum[k] / count[k];
+    const auto found = pair_cells.find(row * n + column);
+    if (found == pair_cells.end()) return false;
+    *h = found->second.height_sum / found->second.count;
     return true;
   };
   // d h / d x along one axis: central where both neighbours are known, else one-sided, else 0.
@@ -90,12 +100,6 @@ int TerrainMap::AddPair(const std::vector<MapPoint>& points, const Eigen::Vector
 
   // Pass 2: each point's height carried to its cell centre along the slope, weighted by its
   // independent sigma; the common sigma averaged, to be added once.
-  struct PairCell {
-    double weighted = 0, weight = 0, weighted_squares = 0, common_std_sum = 0;
-    int points = 0;
-  };
-  std::vector<PairCell> pair_cells(cells_.size());
-  std::vector<Eigen::Vector2d> gradient(cells_.size(), Eigen::Vector2d::Constant(NAN));
   int used = 0;
   for (size_t i = 0; i < points.size(); ++i) {
     const int k = cell_of[i];
@@ -103,9 +107,10 @@ int TerrainMap::AddPair(const std::vector<MapPoint>& points, const Eigen::Vector
     const MapPoint& point = points[i];
     if (!(std::isfinite(point.range_std) && std::isfinite(point.range_std_matching) && point.range_std > 0)) continue;
     const int column = k % n, row = k / n;
-    if (!gradient[k].allFinite()) gradient[k] = Eigen::Vector2d(slope(column, row, 1, 0), slope(column, row, 0, 1));
+    PairCell& c = pair_cells.at(k);
+    if (!c.gradient.allFinite()) c.gradient = Eigen::Vector2d(slope(column, row, 1, 0), slope(column, row, 0, 1));
     const Eigen::Vector3d ray = (point.position - camera_centre).normalized();
-    const double along_slope = gradient[k].norm() * ray.head<2>().norm();
+    const double along_slope = c.gradient.norm() * ray.head<2>().norm();
     const double to_height = std::sqrt(ray.z() * ray.z() + along_slope * along_slope);
     const double matching = std::max(1e-4, point.range_std_matching * to_height);
     const double common =
@@ -113,9 +118,8 @@ int TerrainMap::AddPair(const std::vector<MapPoint>& points, const Eigen::Vector
         to_height;
     if (std::hypot(matching, common) > options_.max_height_std_m) continue;
     const Eigen::Vector2d offset = point.position.head<2>() - CellCentre(column, row);
-    const double height = point.position.z() - gradient[k].dot(offset);
+    const double height = point.position.z() - c.gradient.dot(offset);
     const double w = 1.0 / (matching * matching);
-    PairCell& c = pair_cells[k];
     c.weighted += w * height;
     c.weighted_squares += w * height * height;
     c.weight += w;
@@ -125,8 +129,7 @@ int TerrainMap::AddPair(const std::vector<MapPoint>& points, const Eigen::Vector
   }
 
   // Each cell's estimate of this pair, fused with the others.
-  for (size_t k = 0; k < pair_cells.size(); ++k) {
-    const PairCell& c = pair_cells[k];
+  for (const auto& [k, c] : pair_cells) {
     if (c.points < options_.min_points_per_pair) continue;
     const double height = c.weighted / c.weight;
     // The points' scatter beyond what their sigma says (rocks inside the cell, a slope that is
@@ -146,7 +149,7 @@ int TerrainMap::AddPair(const std::vector<MapPoint>& points, const Eigen::Vector
           f = Fused{height / variance, 1.0 / variance};
           cell.pairs = 1;
           cell.points = c.points;
-          Publish(static_cast<int>(k));
+          UpdateCell(k);
         }
         continue;
       }
@@ -155,7 +158,7 @@ int TerrainMap::AddPair(const std::vector<MapPoint>& points, const Eigen::Vector
     f.weight += 1.0 / variance;
     ++cell.pairs;
     cell.points += c.points;
-    Publish(static_cast<int>(k));
+    UpdateCell(k);
   }
   ++pairs_added_;
   return used;
