@@ -21,7 +21,7 @@ find_package(catkin REQUIRED COMPONENTS
   roscpp roslib rosbag std_msgs sensor_msgs stereo_msgs geometry_msgs nav_msgs tf2_msgs cv_bridge
   camera_calibration_parsers message_generation nodelet pluginlib image_transport tf2_ros tf2_eigen
   diagnostic_updater dynamic_reconfigure std_srvs)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d video)
 find_package(Eigen3 REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(PCL REQUIRED COMPONENTS common io)

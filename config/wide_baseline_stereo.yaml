@@ -105,7 +105,7 @@ bundle:
                                  # on the simulator: docs/uncertainty.md
 dense_refinement:                # second refinement on thousands of correspondences (yaw)
   enabled: true
-  min_corner_leverage_px: 100    # only where (W/2)(H/2)/f, px of vertical shift per rad of yaw, reaches this
+  min_corner_leverage_px: 100    # matcher auto: affine where (W/2)(H/2)/f, px of vertical shift per rad of yaw, reaches this
   grid_columns: 64               # one Forstner pixel per cell, corners included
   grid_rows: 48
   max_correspondences: 3072
@@ -117,6 +117,16 @@ dense_refinement:                # second refinement on thousands of corresponde
   max_iterations: 3
   stop_rotation_change_deg: 0.0005
   covariance_scale: 2            # bundle.covariance_scale for the dense correspondences (more correlated)
+  matcher: auto                  # auto | affine (seeded, position and shear) | lucas_kanade (from infinity, far terrain)
+  lk_max_corner_leverage_px: 80  # matcher auto: lucas_kanade below this leverage, sparse between it and min_corner_leverage_px
+  lk_window_px: 21               # Lucas-Kanade window side, px (odd; larger spans more depths: a bias)
+  lk_grid_columns: 96            # its pixels: one Forstner pixel per cell
+  lk_grid_rows: 72
+  lk_levels: 3                   # its pyramid levels above full resolution
+  lk_max_parallax_px: 64         # tracking starts at infinity + the sparse matches' median parallax; more: sparse stands
+  lk_high_pass_gain: 3           # the high-passed image x this + 128, as 8 bits
+  lk_covariance_scale: 2.5       # bundle.covariance_scale for the tracked correspondences (overlapping windows)
+  lk_max_round_trip_px: 0.05     # forward-backward disagreement allowed, px
 
 # ---- Rectification (RectifyOptions) ----
 rectify:

@@ -1,3 +1,4 @@
+#include "wide_baseline_stereo/evaluation/truth_comparison.h"
 #include "wide_baseline_stereo/stereo/motion/motion_cost.h"
 #include "wide_baseline_stereo/stereo/motion/motion_refinement.h"
 #include "wide_baseline_stereo/simulation/terrain_simulator.h"
@@ -563,4 +564,37 @@ TEST(MotionOptions, FailureReasonsAreEscapedInTheJson) {
   const std::string json = wbs::MotionJson(Eigen::Isometry3d::Identity(), result);
   EXPECT_NE(json.find(R"("failure": "solver said \"no\" \\ stop")"), std::string::npos) << json;
   EXPECT_NE(json.find("\"refined\": null"), std::string::npos);
+}
+
+// Issue 26: the correspondences that fix a narrow lens's yaw must carry no systematic error. A
+// noise-free desert_ridge pair (20 deg lens, 5 m, terrain seed 3) from a prior 1 deg off in
+// heading: the correspondences beyond 300 m that the final bundle used, against the simulator's
+// exact ones. Measured: the tracked 1229 give +0.0026 +- 0.0052 deg and 0.010 px (rotation error
+// 0.001 deg); 31 and 41 px windows gave -0.016 and -0.041 deg (a window spanning the ridge's
+// depths); the sparse stage alone, 66 corners, +0.038 +- 0.022 deg (printed, not asserted).
+TEST(RefineMotion, ANarrowLensFarCorrespondencesCarryNoSystematicYaw) {
+  const auto scene = wbs::testing_scenes::ScenarioPair(WBS_CONFIG_DIR, "desert_ridge", 0, 2, 3, false, true);
+  const Eigen::Isometry3d prior = wbs::testing_scenes::WithHeadingError(scene.truth, 1.0);
+  wbs::MotionOptions sparse_only;
+  sparse_only.dense_refinement.enabled = false;
+  const wbs::MotionResult sparse =
+      wbs::RefineMotion(scene.frame0.mono, scene.frame1.mono, scene.camera, prior, sparse_only);
+  const wbs::MotionResult tracked =
+      wbs::RefineMotion(scene.frame0.mono, scene.frame1.mono, scene.camera, prior, wbs::MotionOptions());
+  ASSERT_TRUE(sparse.ok) << sparse.diagnostics.failure;
+  ASSERT_TRUE(tracked.ok) << tracked.diagnostics.failure;
+  ASSERT_TRUE(tracked.diagnostics.dense_failure.empty()) << tracked.diagnostics.dense_failure;
+  const wbs::CorrespondenceErrors sparse_far =
+      wbs::MeasureCorrespondences(sparse.matches, scene.camera, scene.frame0.depth, scene.truth, 300);
+  const wbs::CorrespondenceErrors far =
+      wbs::MeasureCorrespondences(tracked.matches, scene.camera, scene.frame0.depth, scene.truth, 300);
+  std::cout << "desert_ridge 5 m, noise-free, beyond 300 m: sparse " << sparse_far.count << " matches, x y / f term "
+            << sparse_far.yaw_term_deg << " +- " << sparse_far.yaw_term_std_deg << " deg, vertical MAD "
+            << sparse_far.mad_vertical_px << " px, rotation error " << wbs::RotationErrorDeg(sparse.T_cam0_cam1, scene.truth)
+            << " deg; tracked " << far.count << ", " << far.yaw_term_deg << " +- " << far.yaw_term_std_deg
+            << " deg, " << far.mad_vertical_px << " px, rotation error "
+            << wbs::RotationErrorDeg(tracked.T_cam0_cam1, scene.truth) << " deg\n";
+  EXPECT_GE(far.count, 500);
+  EXPECT_LE(std::abs(far.yaw_term_deg), 0.004);
+  EXPECT_LE(far.mad_vertical_px, 0.015);
 }

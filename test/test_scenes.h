@@ -22,23 +22,27 @@ struct SimulatedPair {
   std::shared_ptr<const TerrainWorld> world;  // the exact terrain (MeshHeight)
 };
 
-/// Frames 0 and `second` of config/scenarios/mars_yard.yaml (0.2 m apart each) at 640x480,
-/// terrain seed 4 (or `terrain_seed`), from the scenario file in `config_dir`; `full_size`: the
-/// scenario's own 1024x768.
-inline SimulatedPair MarsYardPair(const std::string& config_dir, int second, uint64_t terrain_seed = 4,
-                                  bool full_size = false) {
+/// Frames `first` and `second` of config/scenarios/<name>.yaml, terrain seed `terrain_seed`, from
+/// the scenario file in `config_dir`, at the scenario's own size (or 640x480 with `small`);
+/// `noise_free` renders without sensor noise and exposure change.
+inline SimulatedPair ScenarioPair(const std::string& config_dir, const std::string& name, int first, int second,
+                                  uint64_t terrain_seed, bool small, bool noise_free = false) {
   ScenarioOptions scenario;
-  scenario.LoadYaml(config_dir + "/scenarios/mars_yard.yaml");
+  scenario.LoadYaml(config_dir + "/scenarios/" + name + ".yaml");
   scenario.terrain.seed = terrain_seed;
-  if (!full_size) {
+  if (small) {
     scenario.camera.width = 640;
     scenario.camera.height = 480;
+  }
+  if (noise_free) {
+    scenario.camera.noise_sigma_dn = 0;
+    scenario.camera.exposure_sigma = 0;
   }
   const auto shared_world = std::make_shared<const TerrainWorld>(scenario.terrain, PathPolyline(scenario.path, 0.5));
   const TerrainWorld& world = *shared_world;
   const auto poses = FramePoses(scenario.path, world);
   const Eigen::Isometry3d base_from_camera = BaseFromCamera(scenario.camera);
-  const Eigen::Isometry3d w0 = poses[0].world_from_base() * base_from_camera;
+  const Eigen::Isometry3d w0 = poses[first].world_from_base() * base_from_camera;
   const Eigen::Isometry3d w1 = poses[second].world_from_base() * base_from_camera;
   SimulatedPair pair;
   pair.frame0 = RenderFrame(world, scenario.camera, w0, 1);
@@ -54,6 +58,13 @@ inline SimulatedPair MarsYardPair(const std::string& config_dir, int second, uin
   pair.camera.width = scenario.camera.width;
   pair.camera.height = scenario.camera.height;
   return pair;
+}
+
+/// Frames 0 and `second` of config/scenarios/mars_yard.yaml (0.2 m apart each) at 640x480,
+/// terrain seed 4 (or `terrain_seed`); `full_size`: the scenario's own 1024x768.
+inline SimulatedPair MarsYardPair(const std::string& config_dir, int second, uint64_t terrain_seed = 4,
+                                  bool full_size = false) {
+  return ScenarioPair(config_dir, "mars_yard", 0, second, terrain_seed, !full_size);
 }
 
 /// `truth` with its rotation turned by `degrees` about the optical y axis (drifting heading).

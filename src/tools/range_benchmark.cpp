@@ -57,7 +57,7 @@ struct Scenario {
 };
 
 const std::vector<Scenario>& Scenarios() {
-  static const std::vector<Scenario> all = {{"desert_ridge_5m", "desert_ridge", 0, 2},
+  static const std::vector<Scenario> all = {{"desert_ridge_5m", "desert_ridge", 0, 0, "desert_ridge_5m.yaml", 3},
                                             {"desert_ridge_2.5m", "desert_ridge", 0, 1},
                                             {"crater", "crater", 0, 5},
                                             {"mars_yard_1m", "mars_yard", 0, 5},
@@ -352,58 +352,7 @@ std::string BandJson(const wbs::DepthBandFigures& band) {
   return out.str();
 }
 
-// The correspondences that fed the bundle against the simulator's exact ones: image 0's pixel,
-// its true depth, and where the true motion puts it in image 1. The vertical error is fitted
-// with the rotations' signatures (centred px x, y; f): pitch f + y^2/f, roll x, yaw x y / f,
-// and a vertical scale y; the yaw term is what a matching bias costs in yaw.
-struct CorrespondenceErrors {
-  int count = 0;
-  double mad_horizontal_px = NAN, mad_vertical_px = NAN, yaw_term_deg = NAN, yaw_term_std_deg = NAN;
-};
-CorrespondenceErrors MeasureCorrespondences(const std::vector<wbs::Match>& matches, const SimulatedPair& pair,
-                                            double min_depth_m) {
-  const wbs::PinholeCamera& camera = pair.camera;
-  std::vector<double> horizontal, vertical;
-  std::vector<Eigen::Vector4d> rows;
-  const Eigen::Isometry3d T_cam1_cam0 = pair.truth.inverse();
-  for (const wbs::Match& match : matches) {
-    const double depth = wbs::SampleTruthDepth(pair.frame0.depth, match.position0.x, match.position0.y);
-    if (!(depth >= min_depth_m)) continue;
-    const Eigen::Vector3d in0(depth * (match.position0.x - camera.cx) / camera.fx,
-                              depth * (match.position0.y - camera.cy) / camera.fy, depth);
-    const Eigen::Vector3d in1 = T_cam1_cam0 * in0;
-    if (!(in1.z() > 0)) continue;
-    const double u1 = camera.fx * in1.x() / in1.z() + camera.cx, v1 = camera.fy * in1.y() / in1.z() + camera.cy;
-    horizontal.push_back(match.position1.x - u1);
-    vertical.push_back(match.position1.y - v1);
-    const double x = u1 - camera.cx, y = v1 - camera.cy, f = camera.fy;
-    rows.emplace_back(f + y * y / f, x, x * y / f, y);
-  }
-  CorrespondenceErrors errors;
-  errors.count = static_cast<int>(vertical.size());
-  if (errors.count < 10) return errors;
-  auto mad = [](std::vector<double> values) {
-    const double centre = Median(values);
-    for (double& v : values) v = std::abs(v - centre);
-    return Median(values);
-  };
-  errors.mad_horizontal_px = mad(horizontal);
-  errors.mad_vertical_px = mad(vertical);
-  Eigen::MatrixXd A(errors.count, 4);
-  Eigen::VectorXd b(errors.count);
-  for (int i = 0; i < errors.count; ++i) {
-    A.row(i) = rows[i].transpose();
-    b(i) = vertical[i];
-  }
-  const Eigen::Matrix4d normal = A.transpose() * A;
-  const Eigen::Vector4d solution = normal.ldlt().solve(A.transpose() * b);
-  const double residual_variance = (A * solution - b).squaredNorm() / std::max(1, errors.count - 4);
-  errors.yaw_term_deg = solution(2) * 180 / M_PI;
-  errors.yaw_term_std_deg = std::sqrt(residual_variance * normal.inverse()(2, 2)) * 180 / M_PI;
-  return errors;
-}
-
-std::string CorrespondenceJson(const CorrespondenceErrors& errors) {
+std::string CorrespondenceJson(const wbs::CorrespondenceErrors& errors) {
   std::ostringstream out;
   out << "{\"count\": " << errors.count << ", \"mad_horizontal_px\": " << wbs::JsonNumber(errors.mad_horizontal_px)
       << ", \"mad_vertical_px\": " << wbs::JsonNumber(errors.mad_vertical_px)
@@ -477,7 +426,7 @@ std::string RecordPair(const std::string& scenario, int seed, const std::string&
       << ", \"sparse_features\": " << d.matching.features << ", \"bundle_inliers\": " << d.bundle_inliers
       << ", \"dense_correspondences\": " << d.dense_correspondences;
   if (!result.motion.matches.empty()) {
-    const CorrespondenceErrors far = MeasureCorrespondences(result.motion.matches, pair, kFarCorrespondenceM);
+    const wbs::CorrespondenceErrors far = wbs::MeasureCorrespondences(result.motion.matches, pair.camera, pair.frame0.depth, pair.truth, kFarCorrespondenceM);
     if (far.count >= 10) {
       record->correspondence_yaw_deg.push_back(far.yaw_term_deg);
       record->correspondence_mad_vertical_px.push_back(far.mad_vertical_px);

@@ -5,6 +5,7 @@
 
 #include "wide_baseline_stereo/stereo/geometry/pinhole_camera.h"
 #include "wide_baseline_stereo/stereo/geometry/triangulation.h"
+#include "wide_baseline_stereo/stereo/motion/motion_refinement.h"
 
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
@@ -92,5 +93,19 @@ DepthComparison CompareToTruthDepth(const std::vector<TriangulatedPoint>& points
 /// Depth of `depth` (CV_32F, NaN undefined) at the sub-pixel position (u, v): bilinear where the
 /// four neighbours are finite and agree within 5 %, else the nearest pixel; NaN outside.
 double SampleTruthDepth(const cv::Mat& depth, double u, double v);
+
+/// Correspondences (image 0 to image 1) against the exact ones: image 0's pixel, its true depth
+/// in `depth0`, and where the true motion `T_cam0_cam1` puts it in image 1; only those at
+/// `min_depth_m` or farther. The vertical error is fitted with the rotations' signatures
+/// (centred px x, y; f): pitch f + y^2/f, roll x, yaw x y / f and a vertical scale y; the yaw
+/// term is what a matching bias costs in yaw.
+struct CorrespondenceErrors {
+  int count = 0;
+  double mad_horizontal_px = NAN, mad_vertical_px = NAN;  // about the median
+  double yaw_term_deg = NAN, yaw_term_std_deg = NAN;      // the fitted x y / f term and its sigma
+};
+CorrespondenceErrors MeasureCorrespondences(const std::vector<Match>& matches, const PinholeCamera& camera,
+                                            const cv::Mat& depth0, const Eigen::Isometry3d& T_cam0_cam1,
+                                            double min_depth_m);
 
 }  // namespace wide_baseline_stereo

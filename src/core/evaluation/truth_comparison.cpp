@@ -1,6 +1,8 @@
 #include "wide_baseline_stereo/evaluation/truth_comparison.h"
 #include "wide_baseline_stereo/statistics.h"
 
+#include <Eigen/Cholesky>
+
 #include <algorithm>
 #include <cmath>
 
@@ -210,5 +212,49 @@ DepthComparison CompareToTruthDepth(const std::vector<TriangulatedPoint>& points
   comparison.outside = outside;
   return comparison;
 }
+
+CorrespondenceErrors MeasureCorrespondences(const std::vector<Match>& matches, const PinholeCamera& camera,
+                                            const cv::Mat& depth0, const Eigen::Isometry3d& T_cam0_cam1,
+                                            double min_depth_m) {
+  std::vector<double> horizontal, vertical;
+  std::vector<Eigen::Vector4d> rows;
+  const Eigen::Isometry3d T_cam1_cam0 = T_cam0_cam1.inverse();
+  for (const Match& match : matches) {
+    const double depth = SampleTruthDepth(depth0, match.position0.x, match.position0.y);
+    if (!(depth >= min_depth_m)) continue;
+    const Eigen::Vector3d in0(depth * (match.position0.x - camera.cx) / camera.fx,
+                              depth * (match.position0.y - camera.cy) / camera.fy, depth);
+    const Eigen::Vector3d in1 = T_cam1_cam0 * in0;
+    if (!(in1.z() > 0)) continue;
+    const double u1 = camera.fx * in1.x() / in1.z() + camera.cx, v1 = camera.fy * in1.y() / in1.z() + camera.cy;
+    horizontal.push_back(match.position1.x - u1);
+    vertical.push_back(match.position1.y - v1);
+    const double x = u1 - camera.cx, y = v1 - camera.cy, f = camera.fy;
+    rows.emplace_back(f + y * y / f, x, x * y / f, y);
+  }
+  CorrespondenceErrors errors;
+  errors.count = static_cast<int>(vertical.size());
+  if (errors.count < 10) return errors;
+  auto mad = [](std::vector<double> values) {
+    const double centre = Median(values);
+    for (double& v : values) v = std::abs(v - centre);
+    return Median(values);
+  };
+  errors.mad_horizontal_px = mad(horizontal);
+  errors.mad_vertical_px = mad(vertical);
+  Eigen::MatrixXd A(errors.count, 4);
+  Eigen::VectorXd b(errors.count);
+  for (int i = 0; i < errors.count; ++i) {
+    A.row(i) = rows[i].transpose();
+    b(i) = vertical[i];
+  }
+  const Eigen::Matrix4d normal = A.transpose() * A;
+  const Eigen::Vector4d solution = normal.ldlt().solve(A.transpose() * b);
+  const double residual_variance = (A * solution - b).squaredNorm() / std::max(1, errors.count - 4);
+  errors.yaw_term_deg = solution(2) * 180 / M_PI;
+  errors.yaw_term_std_deg = std::sqrt(residual_variance * normal.inverse()(2, 2)) * 180 / M_PI;
+  return errors;
+}
+
 
 }  // namespace wide_baseline_stereo

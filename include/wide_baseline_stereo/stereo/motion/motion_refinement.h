@@ -186,11 +186,11 @@ struct BundleOptions {
 /// correspondences and with their precision.
 struct DenseRefinementOptions {
   bool enabled = true;
-  // Run only where yaw has leverage: (width / 2) (height / 2) / f, the vertical shift in px per
-  // radian of yaw at the image corner. Matching biases of a fixed size in px cost yaw in
-  // proportion to 1 / leverage; measured, the dense matches gave a 2-5x better rotation at 159
-  // (mars_yard) and 221 (crater) but a 2-3x worse one at 68 (desert_ridge's 20 deg lens), where
-  // the sparse corners stay. 0 = always.
+  // The affine matcher only where yaw has leverage: (width / 2) (height / 2) / f, the vertical
+  // shift in px per radian of yaw at the image corner. Matching biases of a fixed size in px cost
+  // yaw in proportion to 1 / leverage; measured, the affine matches gave a 2-5x better rotation
+  // at 159 (mars_yard) and 221 (crater) but a 2-3x worse one at 68 (desert_ridge's 20 deg lens),
+  // where matcher auto tracks instead. 0 = always affine.
   double min_corner_leverage_px = 100.0;
   int grid_columns = 64;            // one pixel per cell, the Forstner-strongest
   int grid_rows = 48;
@@ -203,6 +203,31 @@ struct DenseRefinementOptions {
   int max_iterations = 3;
   double stop_rotation_change_deg = 0.0005;
   double covariance_scale = 2.0;  // bundle.covariance_scale for the dense correspondences
+  // How the pixels are matched: "affine" (seeded through a low-resolution disparity, then
+  // RefineAffineMatch on the high-passed images: position and shear, for near slanted ground),
+  // "lucas_kanade" (OpenCV's pyramidal Lucas-Kanade on the high-passed images, started at
+  // infinite depth through the first solution's rotation, translation only, a forward-backward
+  // check: far terrain) or "auto": affine where the yaw leverage reaches min_corner_leverage_px,
+  // lucas_kanade below lk_max_corner_leverage_px (where the scene is far: lk_max_parallax_px),
+  // and between the two the sparse solution stands (mars_yard at 640x480, 99 px/rad: tracking
+  // its 3-30 m ground from one parallax was worse than the sparse corners).
+  std::string matcher = "auto";
+  double lk_max_corner_leverage_px = 80.0;
+  // Lucas-Kanade window side (odd). Larger windows average more noise but span more depths:
+  // on a noise-free desert_ridge pair 21 px gave no x y / f term, 31 and 41 px -0.016 and -0.041 deg.
+  int lk_window_px = 21;
+  int lk_grid_columns = 96;           // its pixels: one per cell, the Forstner-strongest (a finer
+  int lk_grid_rows = 72;              // grid than the affine one's: tracking is cheaper per pixel)
+  int lk_levels = 3;                  // pyramid levels above full resolution
+  // Tracking starts every pixel at infinity plus the first solution's median parallax; where
+  // that exceeds this (near ground), the sparse solution stands.
+  double lk_max_parallax_px = 64.0;
+  double lk_high_pass_gain = 3.0;     // the high-passed image x this + 128, as 8 bits
+  // bundle.covariance_scale for the tracked correspondences: 21 px windows 8-11 px apart overlap,
+  // so their errors correlate (desert_ridge_5m, 20 pairs: yaw error / stated sigma RMS 0.73 at
+  // 3.1, rotation x 0.89, centre y 0.97).
+  double lk_covariance_scale = 2.5;
+  double lk_max_round_trip_px = 0.05; // |backward(forward(p)) - p| allowed
   std::vector<OptionField> Fields();
   std::string Check() const;
 };

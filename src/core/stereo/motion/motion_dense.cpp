@@ -4,6 +4,7 @@
 #include "wide_baseline_stereo/stereo/geometry/rectification.h"
 
 #include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
 
 #include <algorithm>
 #include <chrono>
@@ -67,17 +68,17 @@ struct DenseSide {
 // image's affine target: found once per choice of the left camera (they do not depend on the
 // motion).
 void PrepareDenseSide(const cv::Mat& left_image, const cv::Mat& right_image, const cv::Mat& ready_target,
-                      const MotionOptions& options, DenseSide* side) {
+                      const MotionOptions& options, DenseSide* side, bool tracking = false) {
   const DenseRefinementOptions& dense = options.dense_refinement;
   ForstnerOptions forstner = options.forstner;
-  forstner.grid_columns = dense.grid_columns;
-  forstner.grid_rows = dense.grid_rows;
-  forstner.max_features = dense.max_correspondences;
+  forstner.grid_columns = tracking ? dense.lk_grid_columns : dense.grid_columns;
+  forstner.grid_rows = tracking ? dense.lk_grid_rows : dense.grid_rows;
+  forstner.max_features = tracking ? dense.lk_grid_columns * dense.lk_grid_rows : dense.max_correspondences;
   forstner.min_strength = dense.min_strength;
   forstner.min_roundness = dense.min_roundness;
   forstner.border_px = std::max(forstner.border_px, options.matching.affine_radius_px + 2);
   side->pixels = DetectForstner(left_image, forstner);
-  side->target = !ready_target.empty() ? ready_target : AffineMatchTarget(right_image);
+  if (!tracking) side->target = !ready_target.empty() ? ready_target : AffineMatchTarget(right_image);
   side->fitted.assign(side->pixels.size(), 0);
   side->fit.assign(side->pixels.size(), Match());
   side->ready = true;
@@ -159,6 +160,153 @@ std::vector<Match> FitDenseCorrespondences(const SeedMap& seeds, int left, const
   return matches;
 }
 
+// Camera 0's pixels at infinite depth in camera 1: Lucas-Kanade's start on far terrain.
+Eigen::Matrix3d AtInfinity(const PinholeCamera& camera, const Eigen::Isometry3d& T_cam0_cam1) {
+  const Eigen::Matrix3d K = camera.K();
+  return K * T_cam0_cam1.rotation().transpose() * K.inverse();
+}
+
+// The high-passed image as 8 bits for OpenCV's tracker: gain removed with the slow illumination,
+// scaled so that the quantisation stays well below the sensor noise.
+cv::Mat TrackingImage(const cv::Mat& high_passed, double gain) {
+  cv::Mat out;
+  high_passed.convertTo(out, CV_8U, gain, 128);
+  return out;
+}
+
+// The median of the matches' parallax: where image 1 holds them against where `at_infinity`
+// puts them, per axis.
+Eigen::Vector2d MedianParallax(const std::vector<Match>& matches, const Eigen::Matrix3d& at_infinity) {
+  std::vector<double> x, y;
+  for (const Match& match : matches) {
+    const Eigen::Vector3d q = at_infinity * Eigen::Vector3d(match.position0.x, match.position0.y, 1.0);
+    if (!(q.z() > 0)) continue;
+    x.push_back(match.position1.x - q.x() / q.z());
+    y.push_back(match.position1.y - q.y() / q.z());
+  }
+  if (x.empty()) return Eigen::Vector2d(NAN, NAN);
+  auto median = [](std::vector<double>& v) {
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  return Eigen::Vector2d(median(x), median(y));
+}
+
+// `pixels` of image 0 tracked into image 1 by OpenCV's pyramidal Lucas-Kanade, started where
+// `at_infinity` puts them, shifted by the first solution's median `parallax`; kept where tracking back returns within lk_max_round_trip_px. Translation
+// in a symmetric window carries no systematic vertical error on far terrain (issue 26's probe),
+// where the affine fit's shear, seeded through a low-resolution disparity, does.
+std::vector<Match> TrackCorrespondences(const std::vector<Feature>& pixels, const cv::Mat& track0,
+                                        const cv::Mat& track1, const Eigen::Matrix3d& at_infinity,
+                                        const Eigen::Vector2d& parallax, const DenseRefinementOptions& dense,
+                                        MatchingStats* stats) {
+  std::vector<cv::Point2f> from, to;
+  for (const Feature& pixel : pixels) {
+    const Eigen::Vector3d q = at_infinity * Eigen::Vector3d(pixel.position.x, pixel.position.y, 1.0);
+    if (!(q.z() > 0)) continue;
+    from.push_back(pixel.position);
+    to.emplace_back(static_cast<float>(q.x() / q.z() + parallax.x()), static_cast<float>(q.y() / q.z() + parallax.y()));
+  }
+  *stats = MatchingStats();
+  stats->features = static_cast<int>(pixels.size());
+  stats->searched = static_cast<int>(from.size());
+  std::vector<Match> matches;
+  if (from.empty()) return matches;
+  const cv::Size window(dense.lk_window_px, dense.lk_window_px);
+  const cv::TermCriteria criteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 1e-4);
+  std::vector<unsigned char> forward_ok, backward_ok;
+  std::vector<float> forward_error, backward_error;
+  cv::calcOpticalFlowPyrLK(track0, track1, from, to, forward_ok, forward_error, window, dense.lk_levels,
+                           criteria, cv::OPTFLOW_USE_INITIAL_FLOW);
+  std::vector<cv::Point2f> back = from;
+  cv::calcOpticalFlowPyrLK(track1, track0, to, back, backward_ok, backward_error, window, dense.lk_levels,
+                           criteria, cv::OPTFLOW_USE_INITIAL_FLOW);
+  for (size_t i = 0; i < from.size(); ++i) {
+    if (!forward_ok[i] || !backward_ok[i]) continue;
+    ++stats->matched;
+    const double round_trip = std::hypot(back[i].x - from[i].x, back[i].y - from[i].y);
+    if (!(round_trip <= dense.lk_max_round_trip_px)) continue;
+    Match match;
+    match.position0 = from[i];
+    match.position1 = to[i];
+    match.sad = forward_error[i];
+    match.position_std = static_cast<float>(round_trip / 2);  // each way errs independently
+    matches.push_back(match);
+  }
+  stats->after_ambiguity = stats->matched;
+  stats->after_position_std = stats->after_neighbours = static_cast<int>(matches.size());
+  return matches;
+}
+
+// `next`, the bundle on `count` dense correspondences, becomes the solution; the sparse stage's
+// own diagnostics and both stages' timings stay.
+void AdoptDenseSolution(const MotionResult& next, int count, int iterations, double change, MotionResult* best) {
+  MotionDiagnostics merged = best->diagnostics;
+  merged.ransac_inliers = next.diagnostics.ransac_inliers;
+  merged.bundle_inliers = next.diagnostics.bundle_inliers;
+  merged.rms_residual_px = next.diagnostics.rms_residual_px;
+  merged.iterations += next.diagnostics.iterations;
+  merged.converged = next.diagnostics.converged;
+  merged.covariance_valid = next.diagnostics.covariance_valid;
+  merged.dense_iterations = iterations;
+  merged.dense_correspondences = count;
+  merged.dense_rotation_change_deg = change;
+  merged.dense_failure.clear();
+  best->T_cam0_cam1 = next.T_cam0_cam1;
+  best->covariance = next.covariance;
+  best->matches = next.matches;
+  best->diagnostics = merged;
+}
+
+// The narrow lens's refinement: camera 0's pixels tracked once into camera 1 (the tracker's
+// result does not depend on its start within its basin, so there is nothing to iterate), and
+// the bundle re-run on them from the first solution.
+MotionResult RefineMotionTracked(const cv::Mat& image0, const cv::Mat& image1, const PinholeCamera& camera,
+                                 const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionResult& first,
+                                 const MotionOptions& options) {
+  MotionResult best = first;
+  MotionOptions tracked_bundle_options = options;
+  tracked_bundle_options.bundle.covariance_scale = options.dense_refinement.lk_covariance_scale;
+  const DenseRefinementOptions& dense = options.dense_refinement;
+  MotionDiagnostics& d = best.diagnostics;
+  // Tracking starts from one parallax for every pixel: that suits a far scene (a ridge, a
+  // horizon), not near ground whose parallax spans hundreds of px.
+  const Eigen::Matrix3d at_infinity = AtInfinity(camera, first.T_cam0_cam1);
+  const Eigen::Vector2d parallax = MedianParallax(first.matches, at_infinity);
+  if (!(parallax.norm() <= dense.lk_max_parallax_px)) {
+    d.dense_failure = "a near scene for tracking: the matches' median parallax " + std::to_string(parallax.norm()) +
+                      " px exceeds lk_max_parallax_px " + std::to_string(dense.lk_max_parallax_px) +
+                      ", the sparse solution stands";
+    return best;
+  }
+  auto start = std::chrono::steady_clock::now();
+  DenseSide side;
+  PrepareDenseSide(image0, cv::Mat(), cv::Mat(), options, &side, /*tracking=*/true);
+  const cv::Mat track0 = TrackingImage(image0, dense.lk_high_pass_gain);
+  const cv::Mat track1 = TrackingImage(image1, dense.lk_high_pass_gain);
+  d.seconds_dense_features += SecondsSince(start);
+  start = std::chrono::steady_clock::now();
+  const std::vector<Match> matches =
+      TrackCorrespondences(side.pixels, track0, track1, at_infinity, parallax, dense, &d.dense_matching);
+  d.seconds_dense_matching += SecondsSince(start);
+  if (matches.size() <= first.matches.size()) {
+    d.dense_failure = "only " + std::to_string(matches.size()) + " tracked correspondences, no more than the " +
+                      std::to_string(first.matches.size()) + " sparse ones";
+    return best;
+  }
+  start = std::chrono::steady_clock::now();
+  const MotionResult next =
+      RefineFromMatches(matches, camera, prior_T_cam0_cam1, tracked_bundle_options, &first.T_cam0_cam1);
+  d.seconds_dense_bundle += SecondsSince(start);
+  if (!next.ok) {
+    d.dense_failure = "the tracked bundle failed: " + next.diagnostics.failure;
+    return best;
+  }
+  AdoptDenseSolution(next, static_cast<int>(matches.size()), 1,
+                     RotationErrorDeg(next.T_cam0_cam1, first.T_cam0_cam1), &best);
+  return best;
+}
+
 }  // namespace
 
 MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const cv::Mat& image0,
@@ -176,7 +324,10 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
   MotionDiagnostics& d = best.diagnostics;
   const int radius = options.matching.affine_radius_px;
   const double leverage = 0.25 * camera.width * camera.height / camera.fx;
-  if (leverage < dense.min_corner_leverage_px) {
+  if (dense.matcher == "lucas_kanade" || (dense.matcher == "auto" && leverage < dense.lk_max_corner_leverage_px)) {
+    return RefineMotionTracked(image0, image1, camera, prior_T_cam0_cam1, first, options);
+  }
+  if (dense.matcher == "auto" && leverage < dense.min_corner_leverage_px) {
     d.dense_failure = "a narrow field of view: yaw leverage " + std::to_string(leverage) + " < " +
                       std::to_string(dense.min_corner_leverage_px) +
                       " px/rad, the sparse solution stands";
@@ -251,22 +402,7 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
     }
     const double change = RotationErrorDeg(next.T_cam0_cam1, current);
     current = next.T_cam0_cam1;
-    // The dense solution, with the sparse stage's own diagnostics and both stages' timings.
-    MotionDiagnostics merged = d;
-    merged.ransac_inliers = next.diagnostics.ransac_inliers;
-    merged.bundle_inliers = next.diagnostics.bundle_inliers;
-    merged.rms_residual_px = next.diagnostics.rms_residual_px;
-    merged.iterations += next.diagnostics.iterations;
-    merged.converged = next.diagnostics.converged;
-    merged.covariance_valid = next.diagnostics.covariance_valid;
-    merged.dense_iterations = iteration + 1;
-    merged.dense_correspondences = static_cast<int>(matches.size());
-    merged.dense_rotation_change_deg = change;
-    merged.dense_failure.clear();
-    best.T_cam0_cam1 = next.T_cam0_cam1;
-    best.covariance = next.covariance;
-    best.matches = next.matches;
-    best.diagnostics = merged;
+    AdoptDenseSolution(next, static_cast<int>(matches.size()), iteration + 1, change, &best);
     if (change < dense.stop_rotation_change_deg) break;
   }
   return best;

@@ -60,7 +60,17 @@ std::vector<OptionField> DenseRefinementOptions::Fields() {
           {"max_position_std_px", &max_position_std_px},
           {"max_iterations", &max_iterations},
           {"stop_rotation_change_deg", &stop_rotation_change_deg},
-          {"covariance_scale", &covariance_scale}};
+          {"covariance_scale", &covariance_scale},
+          {"matcher", &matcher},
+          {"lk_window_px", &lk_window_px},
+          {"lk_grid_columns", &lk_grid_columns},
+          {"lk_grid_rows", &lk_grid_rows},
+          {"lk_max_corner_leverage_px", &lk_max_corner_leverage_px},
+          {"lk_levels", &lk_levels},
+          {"lk_max_parallax_px", &lk_max_parallax_px},
+          {"lk_high_pass_gain", &lk_high_pass_gain},
+          {"lk_covariance_scale", &lk_covariance_scale},
+          {"lk_max_round_trip_px", &lk_max_round_trip_px}};
 }
 std::string DenseRefinementOptions::Check() const {
   if (!(min_corner_leverage_px >= 0)) return "min_corner_leverage_px must be >= 0 (0 = always)";
@@ -74,6 +84,18 @@ std::string DenseRefinementOptions::Check() const {
   if (max_iterations < 1) return "max_iterations must be >= 1";
   if (!(stop_rotation_change_deg > 0)) return "stop_rotation_change_deg must be > 0";
   if (!(covariance_scale > 0)) return "covariance_scale must be > 0";
+  if (matcher != "auto" && matcher != "affine" && matcher != "lucas_kanade")
+    return "matcher must be auto, affine or lucas_kanade";
+  if (lk_window_px < 5 || lk_window_px > 51 || lk_window_px % 2 == 0)
+    return "lk_window_px must be odd, in 5..51";
+  if (lk_grid_columns < 4 || lk_grid_rows < 4 || lk_grid_columns * lk_grid_rows > 65536)
+    return "lk_grid_columns and lk_grid_rows must be >= 4, with at most 65536 cells";
+  if (lk_levels < 0 || lk_levels > 5) return "lk_levels must be in 0..5";
+  if (!(lk_max_round_trip_px > 0)) return "lk_max_round_trip_px must be > 0";
+  if (!(lk_max_corner_leverage_px >= 0)) return "lk_max_corner_leverage_px must be >= 0";
+  if (!(lk_max_parallax_px > 0)) return "lk_max_parallax_px must be > 0";
+  if (!(lk_covariance_scale > 0)) return "lk_covariance_scale must be > 0";
+  if (!(lk_high_pass_gain > 0 && lk_high_pass_gain <= 64)) return "lk_high_pass_gain must be in (0, 64]";
   return "";
 }
 
