@@ -174,7 +174,8 @@ set(WBS_CORE_TOOLS stereo_match:src/tools/stereo_match.cpp:scoring+stereo
   terrain_benchmark:src/tools/terrain_benchmark.cpp:simulation
   motion_benchmark:src/tools/motion_benchmark.cpp:evaluation+simulation
   dense_benchmark:src/tools/dense_benchmark.cpp:scoring+stereo
-  range_benchmark:src/tools/range_benchmark.cpp:evaluation+simulation)
+  range_benchmark:src/tools/range_benchmark.cpp:evaluation+simulation
+  terrain_map_benchmark:src/tools/terrain_map_benchmark.cpp:mapping+simulation+stereo)
 set(WBS_EXECUTABLES)
 foreach(entry IN LISTS WBS_ROS_TOOLS WBS_CORE_TOOLS)
   string(REPLACE ":" ";" parts ${entry})

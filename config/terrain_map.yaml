@@ -9,3 +9,7 @@ terrain_map:
   min_points_per_pair: 3       # a pair enters a cell with at least this many points (>= 1)
   conflict_sigma: 4.0          # pairs disagreeing beyond this many sigma flag the cell and are not
                                # averaged (> 0)
+  follow_margin_fraction: 0.25 # the nodelet recentres the window on the rover, by whole cells, once
+                               # it comes nearer an edge than this fraction of the side; what the
+                               # window leaves is dropped ([0, 0.5); 0 = fixed; cloud_to_dem keeps
+                               # its window around the bag's cameras)

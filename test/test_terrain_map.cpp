@@ -181,3 +181,45 @@ TEST(TerrainMap, ConfigYamlMirrorsTheStructDefaults) {
             "");
   EXPECT_EQ(wbs::OptionFieldValues(from_yaml.Fields()), wbs::OptionFieldValues(defaults.Fields()));
 }
+
+// The rolling window: recentred by whole cells once the rover nears an edge, the cells that stay
+// keep their estimates at the same place, the ones left behind are dropped and counted, and the
+// window's size (its memory) does not change.
+TEST(TerrainMap, TheWindowFollowsTheRoverAndKeepsWhatStaysInIt) {
+  wbs::TerrainMapOptions options;
+  options.cell_size_m = 1.0;
+  options.cells = 10;  // x and y in [-5, 5) around the start
+  options.follow_margin_fraction = 0.25;
+  wbs::TerrainMap map(options, Eigen::Vector2d::Zero());
+  auto patch = [](double x, double y, double z) {
+    std::vector<wbs::MapPoint> points;
+    for (int i = 0; i < 5; ++i) {
+      wbs::MapPoint p;
+      p.position = Eigen::Vector3d(x + 0.05 * i, y, z);
+      p.range_std = 0.02;
+      p.range_std_matching = 0.01;
+      points.push_back(p);
+    }
+    return points;
+  };
+  ASSERT_EQ(map.AddPair(patch(1.2, 0.3, 2.0), Eigen::Vector3d(0, 0, 10)), 5);
+  ASSERT_EQ(map.AddPair(patch(-4.5, 0.5, 1.0), Eigen::Vector3d(0, 0, 10)), 5);
+  ASSERT_EQ(map.known_cells(), 2);
+  EXPECT_FALSE(map.Follow(Eigen::Vector2d(0.5, 0.5)));  // 5.5 m from the edges, margin 2.5 m
+  EXPECT_TRUE(map.Follow(Eigen::Vector2d(3.9, 0.5)));   // 1.1 m from the east edge
+  int column = -1, row = -1;
+  ASSERT_TRUE(map.CellOf(1.2, 0.3, &column, &row));
+  EXPECT_NEAR(map.At(column, row).height, 2.0, 1e-9);
+  EXPECT_NEAR(map.CellCentre(column, row).x(), 1.5, 1e-9);  // the cell kept its bounds
+  EXPECT_FALSE(map.CellOf(-4.5, 0.5, &column, &row));      // left behind
+  EXPECT_EQ(map.dropped_cells(), 1);
+  EXPECT_EQ(map.known_cells(), 1);
+  EXPECT_TRUE(map.CellOf(7.9, 0.5, &column, &row));  // the window now reaches x = 8
+  EXPECT_EQ(map.cells(), 10);
+  // A fixed window (0) never moves.
+  options.follow_margin_fraction = 0;
+  wbs::TerrainMap fixed(options, Eigen::Vector2d::Zero());
+  EXPECT_FALSE(fixed.Follow(Eigen::Vector2d(4.9, 4.9)));
+  options.follow_margin_fraction = 0.5;
+  EXPECT_NE(options.Check(), "");
+}

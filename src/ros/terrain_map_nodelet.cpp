@@ -85,6 +85,11 @@ void TerrainMapNodelet::Fuse(const sensor_msgs::PointCloud2& cloud, const Eigen:
     return;
   }
   if (!map_) map_ = std::make_unique<TerrainMap>(options_, camera.head<2>());
+  const int dropped_before = map_->dropped_cells();
+  if (map_->Follow(camera.head<2>())) {
+    NODELET_INFO("terrain map: the window follows the rover to (%.1f, %.1f) m; %d known cells left behind",
+                 camera.x(), camera.y(), map_->dropped_cells() - dropped_before);
+  }
   const int used = map_->AddPair(points, camera);
   NODELET_DEBUG("terrain map: pair at %.3f s, %d of %zu points", cloud.header.stamp.toSec(), used, points.size());
   PublishMap();

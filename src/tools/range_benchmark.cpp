@@ -1,7 +1,7 @@
 // range_benchmark [--pairs 20] [--first-seed 1] [--config-dir config]
 //                 [--scenarios desert_ridge_5m,...] [--modes refined,opencv,truth]
 //                 [--imu none|mems|tactical|navigation] [--heading-sign 1] [--json OUT.json]
-//                 [--scale-std-percent S] [--sigma-model full|matching] [--motion-only]
+//                 [--scale-std-percent S] [--sigma-model full|matching] [--motion-only] [--noise-free]
 //                 [--<section>.<key> VALUE ...]   (any key of config/wide_baseline_stereo.yaml)
 // The product's chain, ProcessPair itself, on simulated pairs against the simulator's exact
 // depth. Each pair is what terrain_simulator writes into a bag for the nodelet: the scenario's
@@ -176,6 +176,7 @@ struct BenchmarkOptions {
   std::string sigma_model = "full";  // full | matching (sigma_Z from sigma_d alone)
   std::string imu = "none";          // none | a simulator gyro grade
   bool motion_only = false;
+  bool noise_free = false;  // renders without sensor noise and exposure change
   std::string config = "config";
   std::vector<std::string> modes, scenarios;
 };
@@ -236,6 +237,10 @@ std::string SimulatePair(const Scenario& entry, const BenchmarkOptions& options,
   }
   scenario.odometry.heading_drift_deg_per_m *= options.heading_sign;
   if (options.imu != "none") scenario.odometry.gyro_grade = options.imu;
+  if (options.noise_free) {
+    scenario.camera.noise_sigma_dn = 0;
+    scenario.camera.exposure_sigma = 0;
+  }
   error = scenario.Check();
   if (!error.empty()) return error;
   const uint64_t world_seed = static_cast<uint64_t>(scenario.terrain.seed);
@@ -667,6 +672,7 @@ std::string ParseOptions(const wbs::CommandLine& line, BenchmarkOptions* options
   }
   options->config = option("config_dir", "config");
   options->motion_only = option("motion_only", "false") == "true";
+  options->noise_free = option("noise_free", "false") == "true";
   for (auto [text, list] : {std::make_pair(option("modes", "refined,opencv,truth"), &options->modes),
                             std::make_pair(option("scenarios", "desert_ridge_5m,desert_ridge_2.5m,crater,mars_yard_1m"),
                                            &options->scenarios)}) {
@@ -691,14 +697,14 @@ std::string ParseOptions(const wbs::CommandLine& line, BenchmarkOptions* options
   // Any pipeline key overrides the YAML, e.g. --dense_refinement.enabled false.
   return wbs::ApplyCommandLine(line,
                                {"pairs", "first_seed", "config_dir", "heading_sign", "modes", "scenarios", "json",
-                                "motion_only", "scale_std_percent", "sigma_model", "imu"},
+                                "motion_only", "noise_free", "scale_std_percent", "sigma_model", "imu"},
                                pipeline->Fields());
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  const wbs::CommandLine line = wbs::ParseCommandLine(argc, argv, {"motion_only"});
+  const wbs::CommandLine line = wbs::ParseCommandLine(argc, argv, {"motion_only", "noise_free"});
   BenchmarkOptions options;
   wbs::PairPipelineOptions base_pipeline;
   const std::string problem = ParseOptions(line, &options, &base_pipeline);

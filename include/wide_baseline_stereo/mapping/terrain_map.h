@@ -14,7 +14,8 @@
 // not averaged in: the cell is flagged (conflict) and keeps the estimate with the smaller sigma.
 //
 // The grid is a square window of `cells` x `cells` around `centre_xy` in the odometry frame
-// (x east, y north, z up), one resolution; memory is fixed by the window.
+// (x east, y north, z up), one resolution; memory is fixed by the window. Follow() rolls the
+// window with the rover by whole cells: what it leaves behind is dropped.
 
 #include "wide_baseline_stereo/options_io.h"
 
@@ -32,6 +33,9 @@ struct TerrainMapOptions {
   double max_height_std_m = 5.0;     // m: points whose height sigma is larger are left out
   int min_points_per_pair = 3;       // a pair enters a cell with at least this many points
   double conflict_sigma = 4.0;       // pairs disagreeing beyond this many sigma flag the cell
+  // Follow(): the window is recentred on the rover once it comes nearer an edge than this
+  // fraction of the window's side; 0 keeps the window where it started.
+  double follow_margin_fraction = 0.25;
   std::vector<OptionField> Fields();
   std::string Check() const;
 };
@@ -60,6 +64,14 @@ class TerrainMap {
   /// points entered the map.
   int AddPair(const std::vector<MapPoint>& points, const Eigen::Vector3d& camera_centre);
 
+  /// Moves the window by whole cells (cells keep their bounds) so that `centre_xy` lies in its
+  /// middle cell; cells that leave the window are dropped. Returns the known cells dropped.
+  int Recentre(const Eigen::Vector2d& centre_xy);
+  /// Recentres on `rover_xy` when it is nearer an edge than follow_margin_fraction of the side.
+  /// Returns true when the window moved.
+  bool Follow(const Eigen::Vector2d& rover_xy);
+  int dropped_cells() const { return dropped_cells_; }  // known cells dropped by Recentre, in all
+
   int cells() const { return options_.cells; }
   double cell_size_m() const { return options_.cell_size_m; }
   /// The centre of cell (column, row): column along x, row along y.
@@ -82,6 +94,7 @@ class TerrainMap {
   std::vector<TerrainCell> cells_;
   std::vector<Fused> fused_;
   int pairs_added_ = 0;
+  int dropped_cells_ = 0;
 };
 
 }  // namespace wide_baseline_stereo

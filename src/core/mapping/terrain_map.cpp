@@ -11,7 +11,8 @@ std::vector<OptionField> TerrainMapOptions::Fields() {
           {"cells", &cells},
           {"max_height_std_m", &max_height_std_m},
           {"min_points_per_pair", &min_points_per_pair},
-          {"conflict_sigma", &conflict_sigma}};
+          {"conflict_sigma", &conflict_sigma},
+          {"follow_margin_fraction", &follow_margin_fraction}};
 }
 
 std::string TerrainMapOptions::Check() const {
@@ -21,6 +22,8 @@ std::string TerrainMapOptions::Check() const {
   if (!(max_height_std_m > 0)) return "max_height_std_m must be > 0";
   if (min_points_per_pair < 1) return "min_points_per_pair must be >= 1";
   if (!(conflict_sigma > 0)) return "conflict_sigma must be > 0";
+  if (!(follow_margin_fraction >= 0 && follow_margin_fraction < 0.5))
+    return "follow_margin_fraction must be in [0, 0.5) (0 = a fixed window)";
   return "";
 }
 
@@ -48,6 +51,48 @@ int TerrainMap::known_cells() const {
 
 int TerrainMap::conflict_cells() const {
   return static_cast<int>(std::count_if(cells_.begin(), cells_.end(), [](const TerrainCell& c) { return c.conflict; }));
+}
+
+int TerrainMap::Recentre(const Eigen::Vector2d& centre_xy) {
+  const int n = options_.cells;
+  int column, row;
+  // The shift in whole cells that brings centre_xy into the middle cell (n / 2).
+  const Eigen::Vector2d u = (centre_xy - origin_) / options_.cell_size_m;
+  if (!u.allFinite()) return 0;
+  const long shift_x = static_cast<long>(std::floor(u.x())) - n / 2;
+  const long shift_y = static_cast<long>(std::floor(u.y())) - n / 2;
+  if (shift_x == 0 && shift_y == 0) return 0;
+  std::vector<TerrainCell> cells(cells_.size());
+  std::vector<Fused> fused(fused_.size());
+  int dropped = 0;
+  for (row = 0; row < n; ++row) {
+    for (column = 0; column < n; ++column) {
+      const int k = row * n + column;
+      const long new_column = column - shift_x, new_row = row - shift_y;
+      if (new_column < 0 || new_row < 0 || new_column >= n || new_row >= n) {
+        dropped += cells_[k].known();
+        continue;
+      }
+      cells[new_row * n + new_column] = cells_[k];
+      fused[new_row * n + new_column] = fused_[k];
+    }
+  }
+  cells_.swap(cells);
+  fused_.swap(fused);
+  origin_ += options_.cell_size_m * Eigen::Vector2d(static_cast<double>(shift_x), static_cast<double>(shift_y));
+  dropped_cells_ += dropped;
+  return dropped;
+}
+
+bool TerrainMap::Follow(const Eigen::Vector2d& rover_xy) {
+  if (options_.follow_margin_fraction <= 0 || !rover_xy.allFinite()) return false;
+  const double side = options_.cells * options_.cell_size_m;
+  const Eigen::Vector2d from_corner = rover_xy - origin_;
+  const double margin = options_.follow_margin_fraction * side;
+  if (from_corner.minCoeff() >= margin && from_corner.maxCoeff() <= side - margin) return false;
+  const Eigen::Vector2d before = origin_;
+  Recentre(rover_xy);
+  return origin_ != before;
 }
 
 void TerrainMap::UpdateCell(int index) {
