@@ -175,7 +175,8 @@ set(WBS_CORE_TOOLS stereo_match:src/tools/stereo_match.cpp:scoring+stereo
   motion_benchmark:src/tools/motion_benchmark.cpp:evaluation+simulation
   dense_benchmark:src/tools/dense_benchmark.cpp:scoring+stereo
   range_benchmark:src/tools/range_benchmark.cpp:evaluation+simulation
-  terrain_map_benchmark:src/tools/terrain_map_benchmark.cpp:mapping+simulation+stereo)
+  terrain_map_benchmark:src/tools/terrain_map_benchmark.cpp:mapping+simulation+stereo
+  terrain_map_accuracy:src/tools/terrain_map_accuracy.cpp:evaluation+mapping+simulation)
 set(WBS_EXECUTABLES)
 foreach(entry IN LISTS WBS_ROS_TOOLS WBS_CORE_TOOLS)
   string(REPLACE ":" ";" parts ${entry})

@@ -4,7 +4,7 @@
 terrain_map:
   cell_size_m: 1.0             # m, the side of a cell (> 0); far terrain wants 5-10 m
   cells: 400                   # cells per side of the square window around the cameras (3..2000;
-                               # the window takes cells^2 x 48 bytes)
+                               # the window takes cells^2 x 56 bytes)
   max_height_std_m: 5.0        # m: points whose height sigma is larger are left out (> 0)
   min_points_per_pair: 3       # a pair enters a cell with at least this many points (>= 1)
   conflict_sigma: 4.0          # pairs disagreeing beyond this many sigma flag the cell and are not
@@ -13,3 +13,6 @@ terrain_map:
                                # it comes nearer an edge than this fraction of the side; what the
                                # window leaves is dropped ([0, 0.5); 0 = fixed; cloud_to_dem keeps
                                # its window around the bag's cameras)
+  shared_baseline_std_fraction: 0.03  # the odometry length's sigma / length, as the stereo nodelet's
+                               # triangulation.baseline_std_fraction: that share of a point's sigma is
+                               # one scale error for every pair, so fusion does not shrink it ([0, 1))

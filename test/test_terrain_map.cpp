@@ -3,12 +3,14 @@
 // often as the sigma says.
 #include "test_scenes.h"
 #include "wide_baseline_stereo/mapping/dem_files.h"
+#include "wide_baseline_stereo/mapping/pair_points.h"
 #include "wide_baseline_stereo/mapping/terrain_map.h"
 #include "wide_baseline_stereo/stereo/pipeline/pair_pipeline.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <iostream>
 #include <random>
 
@@ -58,6 +60,7 @@ TEST(TerrainMap, APairsCommonSigmaIsCountedOnceHoweverManyPoints) {
 TEST(TerrainMap, PairsFuseAndAConflictIsFlaggedNotAveraged) {
   wbs::TerrainMapOptions options;
   options.cells = 10;
+  options.shared_baseline_std_fraction = 0;  // the pairs' common parts independent
   const Eigen::Vector3d camera(-60, 0.5, 20);
   wbs::TerrainMap map(options, Eigen::Vector2d(0, 0));
   map.AddPair(Patch(2.00, 200, 0.05, 0.3, 1), camera);
@@ -78,6 +81,48 @@ TEST(TerrainMap, PairsFuseAndAConflictIsFlaggedNotAveraged) {
   EXPECT_NE(options.Check().find("cells"), std::string::npos);
 }
 
+// The odometry length's error is one scale error for the whole traverse: its share of each pair's
+// common sigma is added once to the fused cell, while the rest fuses as independent.
+TEST(TerrainMap, TheOdometrysLengthErrorIsOneDrawForEveryPair) {
+  const Eigen::Vector3d camera(-60, 0.5, 20);
+  const double range = std::hypot(60.0, 18.0), to_height = 18 / range;  // to the patch's centre
+  const double fraction = 0.002, matching = 0.05, total = 0.3;  // m along the ray
+  const double shared = range * fraction * to_height;
+  const double rest = std::sqrt(total * total - matching * matching - std::pow(range * fraction, 2)) * to_height;
+  double alone = 0, independent = 0, fused = 0;
+  for (const double shared_fraction : {fraction, 0.0}) {
+    wbs::TerrainMapOptions options;
+    options.cells = 10;
+    options.shared_baseline_std_fraction = shared_fraction;
+    ASSERT_EQ(options.Check(), "");
+    wbs::TerrainMap map(options, Eigen::Vector2d(0, 0));
+    map.AddPair(Patch(2.00, 200, matching, total, 1), camera);
+    int column, row;
+    ASSERT_TRUE(map.CellOf(0.5, 0.5, &column, &row));
+    const double one = map.At(column, row).height_std;
+    map.AddPair(Patch(2.02, 200, matching, total, 2), camera);
+    EXPECT_EQ(map.At(column, row).pairs, 2);
+    EXPECT_NEAR(map.At(column, row).height, 2.01, 1e-4);
+    if (shared_fraction > 0) {
+      alone = one;
+      fused = map.At(column, row).height_std;
+    } else {
+      independent = map.At(column, row).height_std;
+      EXPECT_NEAR(one, alone, 1e-5 * alone);  // one pair: the same sigma either way (to rounding)
+    }
+  }
+  // Two pairs: the independent rest (and the matching part) shrinks by sqrt(2), the shared part
+  // stays.
+  const double per_pair_rest_squared = alone * alone - shared * shared;
+  EXPECT_NEAR(fused, std::sqrt(per_pair_rest_squared / 2 + shared * shared), 0.01 * fused);
+  EXPECT_NEAR(independent, alone / std::sqrt(2.0), 0.01 * alone);
+  EXPECT_GT(fused, 1.05 * independent);
+  EXPECT_GT(per_pair_rest_squared, 0.95 * rest * rest);  // the rest is what it should be
+  wbs::TerrainMapOptions wrong;
+  wrong.shared_baseline_std_fraction = 1.5;
+  EXPECT_NE(wrong.Check().find("shared_baseline_std_fraction"), std::string::npos);
+}
+
 // A mars_yard pair (1 m, 640x480) through ProcessPair, its cloud placed with the true camera pose
 // (no odometry drift: the fusion alone), against the exact mesh height at each cell centre. The
 // prior's length is the true one, and says so (sigma_B 1 mm): a stated 3 % that this pair does not
@@ -90,14 +135,7 @@ TEST(TerrainMap, CellsOfASimulatedPairLieWithinTheirSigmaOfTheTruth) {
                        wbs::PairStages::kAll, 0.001);
   ASSERT_TRUE(pair.ok) << pair.failed_stage << ": " << pair.failure;
   const Eigen::Isometry3d world_from_left = scene.world_from_camera0 * pair.rectification.T_cam0_left_rectified;
-  std::vector<wbs::MapPoint> points;
-  for (const wbs::TriangulatedPoint& p : pair.points) {
-    wbs::MapPoint point;
-    point.position = world_from_left * Eigen::Vector3d(p.x, p.y, p.z);
-    point.range_std = p.range_sigma;
-    point.range_std_matching = p.range_sigma_matching;
-    points.push_back(point);
-  }
+  const std::vector<wbs::MapPoint> points = wbs::MapPointsOfPair(pair.points, world_from_left);
   wbs::TerrainMapOptions options;
   options.cell_size_m = 0.5;
   options.cells = 160;
@@ -163,6 +201,24 @@ TEST(TerrainMap, GeoTiffAndPicturesHoldTheMapNorthUp) {
   EXPECT_NEAR(height.at<float>(7, 0), 3.1f, 0.02);
   EXPECT_NEAR(height.at<float>(4, 3), 3.7f, 0.02);  // y 48..50, centre 49
   EXPECT_TRUE(std::isnan(height.at<float>(0, 0)));  // the north: unknown
+  // What gdalinfo prints: two Float32 bands, 8 x 8 cells, the corners of x 92..108, y 42..58.
+  const std::string info = wbs::GdalInfoText(path);
+  EXPECT_NE(info.find("Driver: GTiff"), std::string::npos) << info;
+  EXPECT_NE(info.find("Size is 8, 8"), std::string::npos) << info;
+  EXPECT_NE(info.find("Band 2 Block="), std::string::npos) << info;
+  EXPECT_EQ(info.find("Band 3"), std::string::npos) << info;
+  EXPECT_NE(info.find("Type=Float32"), std::string::npos) << info;
+  double west = 0, north = 0, east = 0, south = 0;
+  const size_t upper_left = info.find("Upper Left"), lower_right = info.find("Lower Right");
+  ASSERT_NE(upper_left, std::string::npos) << info;
+  ASSERT_NE(lower_right, std::string::npos) << info;
+  EXPECT_EQ(std::sscanf(info.c_str() + upper_left, "Upper Left ( %lf , %lf )", &west, &north), 2) << info;
+  EXPECT_EQ(std::sscanf(info.c_str() + lower_right, "Lower Right ( %lf , %lf )", &east, &south), 2) << info;
+  EXPECT_DOUBLE_EQ(west, 92.0);
+  EXPECT_DOUBLE_EQ(north, 58.0);
+  EXPECT_DOUBLE_EQ(east, 108.0);
+  EXPECT_DOUBLE_EQ(south, 42.0);
+  EXPECT_EQ(wbs::GdalInfoText(std::string(WBS_TEST_OUT) + "/no_such_map.tif"), "");
   EXPECT_TRUE(std::isnan(height_std.at<float>(0, 0)));
   EXPECT_GT(height_std.at<float>(7, 0), 0.0f);
   const cv::Mat shade = wbs::HillshadeImage(height, 2.0);

@@ -53,6 +53,11 @@ struct CommandLine {
   std::vector<std::string> positional;
   std::map<std::string, std::string> options;  // key with '-' turned into '_'; flags map to "true"
   std::string error;
+  /// The value of `key` (with '_'), or `fallback` where it was not given.
+  std::string Option(const std::string& key, const std::string& fallback) const {
+    const auto found = options.find(key);
+    return found == options.end() ? fallback : found->second;
+  }
 };
 /// `flags` lists the keys (with '_') that take no value.
 CommandLine ParseCommandLine(int argc, char** argv, const std::vector<std::string>& flags);

@@ -648,9 +648,7 @@ std::string SummariseMode(const std::string& mode, ModeRecord& record) {
 // "" or what is wrong with the command line; fills `options` and the pipeline's overrides.
 std::string ParseOptions(const wbs::CommandLine& line, BenchmarkOptions* options, wbs::PairPipelineOptions* pipeline) {
   if (!line.error.empty()) return line.error;
-  auto option = [&line](const std::string& key, const std::string& fallback) {
-    return line.options.count(key) ? line.options.at(key) : fallback;
-  };
+  auto option = [&line](const std::string& key, const std::string& fallback) { return line.Option(key, fallback); };
   for (const wbs::OptionField& field :
        {wbs::OptionField{"pairs", &options->pairs}, wbs::OptionField{"first_seed", &options->first_seed},
         wbs::OptionField{"heading_sign", &options->heading_sign},

@@ -1,11 +1,10 @@
 // terrain_benchmark SCENARIO.yaml... [--threads N] [--sheet-dir DIR] [--width W --height H]
 // Seconds per rendered frame (on N threads, default 1), peak memory, the depths in view and
 // the disparities that 2 m and 5 m baselines give; optionally a contact sheet per scenario.
+#include "wide_baseline_stereo/process_memory.h"
 #include "wide_baseline_stereo/simulation/terrain_simulator.h"
 
 #include <opencv2/imgcodecs.hpp>
-
-#include <sys/resource.h>
 
 #include <algorithm>
 #include <chrono>
@@ -16,12 +15,6 @@
 namespace wbs = wide_baseline_stereo;
 
 namespace {
-
-double PeakMemoryMiB() {
-  rusage usage{};
-  getrusage(RUSAGE_SELF, &usage);
-  return usage.ru_maxrss / 1024.0;  // Linux reports KiB
-}
 
 double Percentile(std::vector<float> values, double q) {
   if (values.empty()) return std::nan("");
@@ -98,6 +91,6 @@ int main(int argc, char** argv) {
     }
   }
   std::printf("depth: 1st-99th percentile over the rendered frames; %d thread(s); peak memory %.0f MiB\n",
-              threads, PeakMemoryMiB());
+              threads, wbs::PeakResidentMiB());
   return 0;
 }

@@ -8,11 +8,12 @@
 //     pair, the window following the rover (Follow, as the nodelet does), with the peak resident
 //     memory before and after and the window's own size.
 #include "wide_baseline_stereo/options_io.h"
+#include "wide_baseline_stereo/process_memory.h"
+#include "wide_baseline_stereo/mapping/pair_points.h"
 #include "wide_baseline_stereo/mapping/terrain_map.h"
 #include "wide_baseline_stereo/simulation/terrain_simulator.h"
 #include "wide_baseline_stereo/stereo/pipeline/pair_pipeline.h"
 
-#include <sys/resource.h>
 
 #include <algorithm>
 #include <chrono>
@@ -21,22 +22,9 @@
 
 namespace wbs = wide_baseline_stereo;
 
-namespace {
-
-double PeakMemoryMiB() {
-  rusage usage{};
-  getrusage(RUSAGE_SELF, &usage);
-  return usage.ru_maxrss / 1024.0;  // Linux reports KiB
-}
-
-}  // namespace
-
 int main(int argc, char** argv) {
   const wbs::CommandLine line = wbs::ParseCommandLine(argc, argv, {});
-  auto option = [&](const std::string& key, const std::string& fallback) {
-    const auto found = line.options.find(key);
-    return found == line.options.end() ? fallback : found->second;
-  };
+  auto option = [&line](const std::string& key, const std::string& fallback) { return line.Option(key, fallback); };
   if (!line.error.empty() || !line.positional.empty()) {
     std::cerr << "usage: terrain_map_benchmark [--config-dir config] [--repeat 5] [--pairs 41] [--spacing-m 2.5]"
                  " [--cell-size-m 0.25] [--cells 400]\n";
@@ -76,14 +64,7 @@ int main(int argc, char** argv) {
     return 1;
   }
   const Eigen::Isometry3d world_from_left = w0 * pair.rectification.T_cam0_left_rectified;
-  std::vector<wbs::MapPoint> cloud;
-  for (const wbs::TriangulatedPoint& p : pair.points) {
-    wbs::MapPoint point;
-    point.position = world_from_left * Eigen::Vector3d(p.x, p.y, p.z);
-    point.range_std = p.range_sigma;
-    point.range_std_matching = p.range_sigma_matching;
-    cloud.push_back(point);
-  }
+  const std::vector<wbs::MapPoint> cloud = wbs::MapPointsOfPair(pair.points, world_from_left);
   const Eigen::Vector3d centre = world_from_left.translation();
 
   double best = 1e9;
@@ -99,7 +80,7 @@ int main(int argc, char** argv) {
 
   // The traverse: the rover drives along the path's heading, the same cloud seen each time.
   const Eigen::Vector3d heading = (w1.translation() - w0.translation()).normalized();
-  const double before = PeakMemoryMiB();
+  const double before = wbs::PeakResidentMiB();
   wbs::TerrainMap map(map_options, centre.head<2>());
   int moves = 0;
   double seconds = 0;
@@ -119,6 +100,6 @@ int main(int argc, char** argv) {
               "traverse, %.0f MiB after\n",
               pairs, spacing, (pairs - 1) * spacing, map_options.cells, map_options.cells, map_options.cell_size_m,
               window_mib, moves, map.known_cells(), map.dropped_cells(), 1e3 * seconds / pairs, before,
-              PeakMemoryMiB());
+              wbs::PeakResidentMiB());
   return 0;
 }

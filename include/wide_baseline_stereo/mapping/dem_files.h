@@ -38,4 +38,8 @@ std::string WriteDemFiles(const std::string& prefix, const TerrainMap& map, cons
 std::string ReadGeoTiff(const std::string& path, cv::Mat* height, cv::Mat* height_std, double geotransform[6],
                         std::string* wkt);
 
+/// What `gdalinfo path` prints (GDAL's own GDALInfo, the library behind the command), or "" where
+/// GDAL cannot open the file.
+std::string GdalInfoText(const std::string& path);
+
 }  // namespace wide_baseline_stereo

@@ -8,7 +8,8 @@
 // the whole pair (motion and baseline: one draw per pair). Per cell, each pair's points are
 // averaged with the independent part alone, and the common part is added once to that pair's
 // estimate; pairs then fuse as independent estimates. So a million points of one pair never
-// shrink its common part.
+// shrink its common part. The odometry length's share of the common part is one draw for the
+// whole traverse: it is added once to the fused cell, as the pairs' weighted mean.
 //
 // A pair's estimate that disagrees with what the cell holds by more than `conflict_sigma` is
 // not averaged in: the cell is flagged (conflict) and keeps the estimate with the smaller sigma.
@@ -36,6 +37,11 @@ struct TerrainMapOptions {
   // Follow(): the window is recentred on the rover once it comes nearer an edge than this
   // fraction of the window's side; 0 keeps the window where it started.
   double follow_margin_fraction = 0.25;
+  // The odometry length's sigma / length (the stereo nodelet's triangulation.baseline_std_fraction):
+  // that share of each point's common sigma is the same relative error for every pair of the
+  // traverse (one scale error of the odometry), so fusing pairs does not shrink it. 0: every
+  // pair's common part is independent of the next pair's.
+  double shared_baseline_std_fraction = 0.03;
   std::vector<OptionField> Fields();
   std::string Check() const;
 };
@@ -85,7 +91,8 @@ class TerrainMap {
 
  private:
   struct Fused {
-    double weighted_height = 0, weight = 0;  // sums of h / var and 1 / var over pairs
+    // Sums over pairs of h / var, 1 / var and shared / var (var without the shared part).
+    double weighted_height = 0, weight = 0, weighted_shared = 0;
   };
   void UpdateCell(int index);  // the cell's height and sigma from its fused sums
 

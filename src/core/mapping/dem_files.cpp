@@ -1,6 +1,7 @@
 #include "wide_baseline_stereo/mapping/dem_files.h"
 
 #include <gdal_priv.h>
+#include <gdal_utils.h>
 #include <ogr_spatialref.h>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -177,6 +178,16 @@ std::string ReadGeoTiff(const std::string& path, cv::Mat* height, cv::Mat* heigh
   const char* projection = dataset->GetProjectionRef();
   *wkt = projection != nullptr ? projection : "";
   return "";
+}
+
+std::string GdalInfoText(const std::string& path) {
+  GDALAllRegister();
+  std::unique_ptr<GDALDataset, GdalDatasetCloser> dataset(static_cast<GDALDataset*>(GDALOpen(path.c_str(), GA_ReadOnly)));
+  if (!dataset) return "";
+  char* text = GDALInfo(GDALDataset::ToHandle(dataset.get()), nullptr);
+  const std::string info = text != nullptr ? text : "";
+  CPLFree(text);
+  return info;
 }
 
 }  // namespace wide_baseline_stereo

@@ -12,18 +12,21 @@ std::vector<OptionField> TerrainMapOptions::Fields() {
           {"max_height_std_m", &max_height_std_m},
           {"min_points_per_pair", &min_points_per_pair},
           {"conflict_sigma", &conflict_sigma},
-          {"follow_margin_fraction", &follow_margin_fraction}};
+          {"follow_margin_fraction", &follow_margin_fraction},
+          {"shared_baseline_std_fraction", &shared_baseline_std_fraction}};
 }
 
 std::string TerrainMapOptions::Check() const {
   if (!(cell_size_m > 0)) return "cell_size_m must be > 0";
-  // 48 bytes a cell: 2000 x 2000 is 192 MiB.
-  if (cells < 3 || cells > 2000) return "cells must be in 3..2000 (the window is cells^2 x 48 bytes)";
+  // 56 bytes a cell: 2000 x 2000 is 214 MiB.
+  if (cells < 3 || cells > 2000) return "cells must be in 3..2000 (the window is cells^2 x 56 bytes)";
   if (!(max_height_std_m > 0)) return "max_height_std_m must be > 0";
   if (min_points_per_pair < 1) return "min_points_per_pair must be >= 1";
   if (!(conflict_sigma > 0)) return "conflict_sigma must be > 0";
   if (!(follow_margin_fraction >= 0 && follow_margin_fraction < 0.5))
     return "follow_margin_fraction must be in [0, 0.5) (0 = a fixed window)";
+  if (!(shared_baseline_std_fraction >= 0 && shared_baseline_std_fraction < 1))
+    return "shared_baseline_std_fraction must be in [0, 1) (the odometry length's sigma / length; 0 = none shared)";
   return "";
 }
 
@@ -99,7 +102,9 @@ void TerrainMap::UpdateCell(int index) {
   const Fused& f = fused_[index];
   TerrainCell& cell = cells_[index];
   cell.height = f.weighted_height / f.weight;
-  cell.height_std = 1.0 / std::sqrt(f.weight);
+  // The shared part: one draw for every pair, so their weighted mean, not averaged down.
+  const double shared = f.weighted_shared / f.weight;
+  cell.height_std = std::sqrt(1.0 / f.weight + shared * shared);
 }
 
 int TerrainMap::AddPair(const std::vector<MapPoint>& points, const Eigen::Vector3d& camera_centre) {
@@ -110,7 +115,7 @@ int TerrainMap::AddPair(const std::vector<MapPoint>& points, const Eigen::Vector
     double height_sum = 0;  // pass 1
     int count = 0;
     Eigen::Vector2d gradient = Eigen::Vector2d::Constant(NAN);
-    double weighted = 0, weight = 0, weighted_squares = 0, common_std_sum = 0;  // pass 2
+    double weighted = 0, weight = 0, weighted_squares = 0, common_std_sum = 0, shared_std_sum = 0;  // pass 2
     int points = 0;
   };
   std::unordered_map<int, PairCell> pair_cells;
@@ -144,7 +149,9 @@ int TerrainMap::AddPair(const std::vector<MapPoint>& points, const Eigen::Vector
   };
 
   // Pass 2: each point's height carried to its cell centre along the slope, weighted by its
-  // independent sigma; the common sigma averaged, to be added once.
+  // independent sigma; the common sigma averaged, to be added once. Of the common part, the
+  // odometry length's share (range x shared_baseline_std_fraction, the same relative error for
+  // every pair of the traverse) is kept apart: pairs do not average it down.
   int used = 0;
   for (size_t i = 0; i < points.size(); ++i) {
     const int k = cell_of[i];
@@ -158,10 +165,13 @@ int TerrainMap::AddPair(const std::vector<MapPoint>& points, const Eigen::Vector
     const double along_slope = c.gradient.norm() * ray.head<2>().norm();
     const double to_height = std::sqrt(ray.z() * ray.z() + along_slope * along_slope);
     const double matching = std::max(1e-4, point.range_std_matching * to_height);
-    const double common =
+    const double common_all =
         std::sqrt(std::max(0.0, point.range_std * point.range_std - point.range_std_matching * point.range_std_matching)) *
         to_height;
-    if (std::hypot(matching, common) > options_.max_height_std_m) continue;
+    if (std::hypot(matching, common_all) > options_.max_height_std_m) continue;
+    const double range = (point.position - camera_centre).norm();
+    const double shared = std::min(common_all, range * options_.shared_baseline_std_fraction * to_height);
+    const double common = std::sqrt(std::max(0.0, common_all * common_all - shared * shared));
     const Eigen::Vector2d offset = point.position.head<2>() - CellCentre(column, row);
     const double height = point.position.z() - c.gradient.dot(offset);
     const double w = 1.0 / (matching * matching);
@@ -169,6 +179,7 @@ int TerrainMap::AddPair(const std::vector<MapPoint>& points, const Eigen::Vector
     c.weighted_squares += w * height * height;
     c.weight += w;
     c.common_std_sum += common;
+    c.shared_std_sum += shared;
     ++c.points;
     ++used;
   }
@@ -181,17 +192,18 @@ int TerrainMap::AddPair(const std::vector<MapPoint>& points, const Eigen::Vector
     // not a plane) widens the estimate: the reduced chi-square, where it exceeds 1.
     const double chi_square = std::max(0.0, c.weighted_squares - c.weight * height * height);
     const double scatter = c.points > 1 ? std::max(1.0, chi_square / (c.points - 1)) : 1.0;
-    const double common = c.common_std_sum / c.points;
-    const double variance = scatter / c.weight + common * common;
+    const double common = c.common_std_sum / c.points, shared = c.shared_std_sum / c.points;
+    const double variance = scatter / c.weight + common * common;  // the shared part apart
     Fused& f = fused_[k];
     TerrainCell& cell = cells_[k];
     if (cell.known()) {
-      const double disagreement = std::abs(height - cell.height) /
-                                  std::sqrt(variance + cell.height_std * cell.height_std);
+      // The shared part moves both alike: it does not make them disagree.
+      const double cell_variance = 1.0 / f.weight;
+      const double disagreement = std::abs(height - cell.height) / std::sqrt(variance + cell_variance);
       if (disagreement > options_.conflict_sigma) {
         cell.conflict = true;
-        if (variance < cell.height_std * cell.height_std) {
-          f = Fused{height / variance, 1.0 / variance};
+        if (variance + shared * shared < cell.height_std * cell.height_std) {
+          f = Fused{height / variance, 1.0 / variance, shared / variance};
           cell.pairs = 1;
           cell.points = c.points;
           UpdateCell(k);
@@ -201,6 +213,7 @@ int TerrainMap::AddPair(const std::vector<MapPoint>& points, const Eigen::Vector
     }
     f.weighted_height += height / variance;
     f.weight += 1.0 / variance;
+    f.weighted_shared += shared / variance;
     ++cell.pairs;
     cell.points += c.points;
     UpdateCell(k);
