@@ -45,21 +45,33 @@ inline S16 Iota16() {
 // table[index] for the 16-entry cost table: one byte shuffle where the instruction set has one.
 // `table` holds the 16 entries twice (both 128-bit halves of an AVX2 register). Without a
 // shuffle (SSE2), the table is its first entry plus each step table[j] - table[j - 1] where
-// index >= j, in wrapping bytes; `steps` lists the steps that are not zero.
+// index >= j, in wrapping bytes; `steps` lists the steps that are not zero. The index and the
+// thresholds lie in 0..15, so a signed byte compare (one instruction on SSE2, where the unsigned
+// one takes three) says the same.
 struct CostSteps {
   int count = 0;
-  U8 at_least[kCostLevels - 1], step[kCostLevels - 1];  // index > j - 1, and its step
+  cv::v_int8 at_least[kCostLevels - 1];  // index > j - 1
+  U8 step[kCostLevels - 1];              // and its step
 };
 inline CostSteps MakeCostSteps(const uint8_t* table) {
   CostSteps steps;
   for (int j = 1; j < kCostLevels; ++j) {
     if (table[j] == table[j - 1]) continue;
-    steps.at_least[steps.count] = cv::vx_setall_u8(static_cast<uint8_t>(j - 1));
+    steps.at_least[steps.count] = cv::vx_setall_s8(static_cast<int8_t>(j - 1));
     steps.step[steps.count] = cv::vx_setall_u8(static_cast<uint8_t>(table[j] - table[j - 1]));
     ++steps.count;
   }
   return steps;
 }
+// Whether this build looks the table up with a byte shuffle (else with CostSteps).
+#if (CV_SIMD256 && CV_AVX2) || CV_SSSE3 || (CV_NEON && defined(__aarch64__))
+constexpr bool kShuffleLookup = true;
+#else
+constexpr bool kShuffleLookup = false;
+#endif
+// kSteps: steps.count, known when the caller is compiled for it, so that the steps unroll
+// without a branch each (the SSE2 build's hot loop).
+template <int kSteps>
 inline U8 Lookup16(const uint8_t* table, const CostSteps& steps, const U8& index) {
 #if CV_SIMD256 && CV_AVX2
   (void)steps;
@@ -73,8 +85,9 @@ inline U8 Lookup16(const uint8_t* table, const CostSteps& steps, const U8& index
   return U8(vqtbl1q_u8(vld1q_u8(table), index.val));
 #else
   U8 value = cv::vx_setall_u8(table[0]);
-  for (int i = 0; i < steps.count; ++i)
-    value = cv::v_add_wrap(value, (index > steps.at_least[i]) & steps.step[i]);
+  const cv::v_int8 signed_index = cv::v_reinterpret_as_s8(index);
+  for (int i = 0; i < kSteps; ++i)
+    value = cv::v_add_wrap(value, cv::v_reinterpret_as_u8(signed_index > steps.at_least[i]) & steps.step[i]);
   return value;
 #endif
 }
@@ -96,8 +109,10 @@ inline void SlideColumn(const uint8_t* fresh, uint8_t* slot, uint16_t* vertical,
 
 // Pixel costs of image row y (clamped) for all x and all padded disparities, into `out`; with
 // `vertical`, `out` holds the row that leaves the window and the sums slide (SlideColumn).
-void PixelCostRow(const BandInput& in, const BandBuffers& buffers, int y, uint8_t* out,
-                  uint16_t* vertical = nullptr) {
+// kSteps is the cost table's CostSteps count (0 where the build shuffles).
+template <int kSteps>
+void PixelCostRowSteps(const BandInput& in, const BandBuffers& buffers, int y, uint8_t* out,
+                       uint16_t* vertical) {
   const int W = in.width, Dp = in.padded_disparities, d0 = in.min_disparity;
   y = ClampInt(y, 0, in.height - 1);
   const uint8_t* mirrored[3];
@@ -136,11 +151,29 @@ void PixelCostRow(const BandInput& in, const BandBuffers& buffers, int y, uint8_
                                        cv::v_absdiff(a, cv::vx_load(centre + k - 1))),
                              cv::v_min(cv::v_absdiff(a, cv::vx_load(above + k)),
                                        cv::v_absdiff(a, cv::vx_load(below + k))));
-      cv::v_store(o + k, Lookup16(table, steps, cv::v_min(cv::v_min(c, n + shift), top)));
+      cv::v_store(o + k, Lookup16<kSteps>(table, steps, cv::v_min(cv::v_min(c, n + shift), top)));
     }
     if (begin > 0) std::memset(o, floor_cost, begin);  // rare: a call costs more than a check
     if (end < Dp) std::memset(o + end, floor_cost, Dp - end);
     if (vertical != nullptr) SlideColumn(fresh, slot, vertical + static_cast<size_t>(x) * Dp, Dp);
+  }
+}
+
+// PixelCostRowSteps for this table's step count.
+template <int kSteps = 0>
+void PixelCostRowFor(int count, const BandInput& in, const BandBuffers& buffers, int y, uint8_t* out,
+                     uint16_t* vertical) {
+  if constexpr (kSteps + 1 < kCostLevels) {
+    if (count != kSteps) return PixelCostRowFor<kSteps + 1>(count, in, buffers, y, out, vertical);
+  }
+  PixelCostRowSteps<kSteps>(in, buffers, y, out, vertical);
+}
+void PixelCostRow(const BandInput& in, const BandBuffers& buffers, int y, uint8_t* out,
+                  uint16_t* vertical = nullptr) {
+  if constexpr (kShuffleLookup) {
+    PixelCostRowSteps<0>(in, buffers, y, out, vertical);
+  } else {
+    PixelCostRowFor(MakeCostSteps(in.cost_table).count, in, buffers, y, out, vertical);
   }
 }
 
@@ -360,7 +393,9 @@ void BackwardRow(const BandInput& in, const BandBuffers& buffers, const BandOutp
       low_right = cv::v_min(low_right, r);
       cv::v_store(total + k, t);
       const S16 lower = t < low_total;  // strict: each lane keeps its first k of the minimum
-      low_other = cv::v_select(lower, low_total, cv::v_min(low_other, t));
+      // The smallest of the lane's other sums: the larger of t and the old minimum is the one
+      // that is not the minimum now (a max and a min: no select, which SSE2 spends three on).
+      low_other = cv::v_min(low_other, cv::v_max(low_total, t));
       low_total = cv::v_min(low_total, t);
       low_index = cv::v_select(lower, index, low_index);
       index = index + step;
