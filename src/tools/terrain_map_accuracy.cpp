@@ -1,4 +1,5 @@
 // terrain_map_accuracy [--config-dir config] [--scenario mars_yard] [--seed 4] [--frames 15] [--step 5]
+//                      [--spacing-m M (the scenario's)]
 //                      [--drift scenario|zero] [--cell-size-m 0.25] [--cells 400] [--min-points 10]
 //                      [--truth carried|world|mesh] [--motion refined|truth] [--json FILE]
 // The fused terrain map against the simulator's exact terrain, on the product path: a traverse
@@ -123,6 +124,7 @@ int main(int argc, char** argv) {
   auto option = [&line](const std::string& key, const std::string& fallback) { return line.Option(key, fallback); };
   const std::string usage =
       "usage: terrain_map_accuracy [--config-dir config] [--scenario mars_yard] [--seed 4] [--frames 15] [--step 5]"
+      " [--spacing-m M]"
       " [--drift scenario|zero] [--cell-size-m 0.25] [--cells 400] [--min-points 10] [--truth carried|world|mesh] [--motion refined|truth] [--json FILE]\n";
   if (!line.error.empty() || !line.positional.empty()) {
     std::cerr << line.error << "\n" << usage;
@@ -132,11 +134,13 @@ int main(int argc, char** argv) {
   const std::string drift = option("drift", "scenario"), truth_at = option("truth", "carried");
   const std::string motion = option("motion", "refined");
   int seed = 4, frames = 15, step = 5, min_points = 10;
+  double spacing_m = 0;  // 0: the scenario's
   wbs::TerrainMapOptions map_options;
   map_options.cell_size_m = 0.25;
   const std::string problem = [&]() -> std::string {
     for (const wbs::OptionField& field :
          {wbs::OptionField{"seed", &seed}, wbs::OptionField{"frames", &frames}, wbs::OptionField{"step", &step},
+          wbs::OptionField{"spacing_m", &spacing_m},
           wbs::OptionField{"min_points", &min_points}, wbs::OptionField{"cell_size_m", &map_options.cell_size_m},
           wbs::OptionField{"cells", &map_options.cells}}) {
       if (!line.options.count(field.name)) continue;
@@ -161,6 +165,7 @@ int main(int argc, char** argv) {
   if (error.empty()) error = wbs::LoadYamlSections(config + "/wide_baseline_stereo.yaml", pipeline.Sections());
   scenario.terrain.seed = seed;
   scenario.path.frames = frames;
+  if (spacing_m > 0) scenario.path.spacing_m = spacing_m;
   if (drift == "zero") {
     scenario.odometry.drift_percent = 0;
     scenario.odometry.heading_drift_deg_per_m = 0;
