@@ -13,5 +13,13 @@ buffer:
   max_baseline_m: 40
   yaw_std_deg: 0.035
   overlap_depth_m: 500
+dense_refinement:
+  lk_max_parallax_px: 1000       # the policy's 30-40 m pairs put the ridge 100-200 px from infinity:
+                                 # tracked from there plus the sparse median parallax, not left to the
+                                 # sparse corners (20 seeds: rotation p90 0.137 -> 0.082 deg, max
+                                 # 0.256 -> 0.085 deg; docs/accuracy.md)
+  lk_covariance_scale: 2.0       # with 2.5 (the 5 m pairs' calibration) these pairs' yaw error / sigma
+                                 # was 0.68 RMS over 20 seeds, with 1.7 the yaw's was 1.01 but the other
+                                 # axes' 1.27-1.46; sigma scales linearly, 2.0 keeps all five in 0.7-1.3
 range:
   min_depth_m: 150               # the searched disparities stop at f B / 150 m (a 30 m pair: 580 px)
