@@ -231,6 +231,7 @@ TEST(TerrainMap, GeoTiffAndPicturesHoldTheMapNorthUp) {
 }
 
 TEST(TerrainMap, ConfigYamlMirrorsTheStructDefaults) {
+  EXPECT_EQ(wbs::TerrainMap::BytesPerCell(), 56u);  // what Check() and terrain_map.yaml say a cell takes
   wbs::TerrainMapOptions from_yaml, defaults;
   from_yaml.cells = 7;
   ASSERT_EQ(wbs::LoadYamlSections(std::string(WBS_CONFIG_DIR) + "/terrain_map.yaml", {{"terrain_map", from_yaml.Fields()}}),

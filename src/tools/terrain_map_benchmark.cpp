@@ -94,7 +94,7 @@ int main(int argc, char** argv) {
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }
   const double window_mib = static_cast<double>(map_options.cells) * map_options.cells *
-                            (sizeof(wbs::TerrainCell) + 2 * sizeof(double)) / (1024.0 * 1024.0);
+                            static_cast<double>(wbs::TerrainMap::BytesPerCell()) / (1024.0 * 1024.0);
   std::printf("traverse: %d pairs %.1f m apart, %.0f m; the window (%d x %d cells of %.2f m, %.1f MiB) moved %d "
               "times, %d known cells now, %d left behind; %.1f ms a pair with Follow; peak RSS %.0f MiB before the "
               "traverse, %.0f MiB after\n",

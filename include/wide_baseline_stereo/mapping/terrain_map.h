@@ -22,6 +22,7 @@
 
 #include <Eigen/Core>
 
+#include <cstddef>
 #include <limits>
 #include <string>
 #include <vector>
@@ -88,6 +89,8 @@ class TerrainMap {
   int pairs_added() const { return pairs_added_; }
   int known_cells() const;
   int conflict_cells() const;
+  /// Memory of one cell of the window (its estimate and its fused sums), bytes.
+  static size_t BytesPerCell() { return sizeof(TerrainCell) + sizeof(Fused); }
 
  private:
   struct Fused {
