@@ -136,6 +136,12 @@ TEST(ImageConversion, CompressedImagesDecodeOrSayWhyNot) {
   compressed.data.assign(dicom.begin(), dicom.end());
   EXPECT_FALSE(wbs::CompressedToGray8(compressed, &out, &error));
   EXPECT_NE(error.find("neither JPEG nor PNG"), std::string::npos);
+  // The fuzzer's second find: "\x89PNG" and then not the rest of the signature, with "DICM" at
+  // byte 128, reached the DICOM decoder, which aborted.
+  std::string half_png = "\x89PNG" + std::string(124, '\xff') + "DICM" + std::string(16, '\0');
+  compressed.data.assign(half_png.begin(), half_png.end());
+  EXPECT_FALSE(wbs::CompressedToGray8(compressed, &out, &error));
+  EXPECT_NE(error.find("neither JPEG nor PNG"), std::string::npos);
   compressed.data.clear();
   EXPECT_FALSE(wbs::CompressedToGray8(compressed, &out, &error));
 }

@@ -113,12 +113,14 @@ bool CompressedToGray8(const sensor_msgs::CompressedImage& image, cv::Mat* gray,
     *error = "compressed image is empty";
     return false;
   }
-  // Only JPEG and PNG (what compressed image transports send). Fuzzing found that OpenCV hands
-  // other bytes to further decoders, and Debian's GDCM (DICOM) one aborts the process on a
-  // malformed file.
+  // Only JPEG and PNG (what compressed image transports send), by the whole signature that
+  // OpenCV's own decoder checks. Fuzzing found that OpenCV hands other bytes to further decoders,
+  // and Debian's GDCM (DICOM) one aborts the process on a malformed file: "\x89PNG" with the
+  // rest of the PNG signature wrong got there too.
   const auto& d = image.data;
+  static const uint8_t kPngSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
   const bool jpeg = d.size() >= 3 && d[0] == 0xFF && d[1] == 0xD8 && d[2] == 0xFF;
-  const bool png = d.size() >= 8 && d[0] == 0x89 && d[1] == 'P' && d[2] == 'N' && d[3] == 'G';
+  const bool png = d.size() >= 8 && std::equal(kPngSignature, kPngSignature + 8, d.begin());
   if (!jpeg && !png) {
     *error = "compressed image (format '" + image.format + "', " + std::to_string(d.size()) +
              " bytes) is neither JPEG nor PNG";
