@@ -249,18 +249,10 @@ std::string SimulatePair(const Scenario& entry, const BenchmarkOptions& options,
   const auto frames = wbs::FramePoses(scenario.path, world);
   const auto dense = wbs::DensePoses(scenario.path, world, scenario.odometry.rate_hz);
   const auto odometry = wbs::SimulateOdometry(dense, scenario.odometry, world_seed);
-  auto odometry_at = [&](double time) -> const wbs::RoverPose* {
-    for (size_t i = 0; i < dense.size(); ++i)
-      if (std::abs(dense[i].time_s - time) < 1e-9) return &odometry[i];
-    return nullptr;
-  };
   const Eigen::Isometry3d base_from_camera = wbs::BaseFromCamera(scenario.camera);
   std::vector<Eigen::Isometry3d> T_odom_cameras;
-  for (const wbs::RoverPose& frame : frames) {
-    const wbs::RoverPose* at = odometry_at(frame.time_s);
-    if (!at) return "no odometry pose at a frame's time";
-    T_odom_cameras.push_back(at->world_from_base() * base_from_camera);
-  }
+  error = wbs::OdometryCameraPoses(frames, dense, odometry, base_from_camera, &T_odom_cameras);
+  if (!error.empty()) return error;
   const Eigen::Matrix3d K = scenario.camera.K();
   pair->camera = {K(0, 0), K(1, 1), K(0, 2), K(1, 2), scenario.camera.width, scenario.camera.height};
   pair->first = entry.first;

@@ -187,16 +187,14 @@ int main(int argc, char** argv) {
   const auto odometry = wbs::SimulateOdometry(dense, scenario.odometry, static_cast<uint64_t>(seed));
   const Eigen::Isometry3d base_from_camera = wbs::BaseFromCamera(scenario.camera);
   std::vector<Eigen::Isometry3d> T_odom_cameras, T_world_cameras;
+  error = wbs::OdometryCameraPoses(truth, dense, odometry, base_from_camera, &T_odom_cameras);
+  if (!error.empty()) {
+    std::cerr << "terrain_map_accuracy: " << error << "\n";
+    return 1;
+  }
   std::vector<Eigen::Vector2d> path;
   std::vector<wbs::RenderedFrame> rendered;
   for (size_t i = 0; i < truth.size(); ++i) {
-    const auto at = std::find_if(dense.begin(), dense.end(),
-                                 [&](const wbs::RoverPose& pose) { return std::abs(pose.time_s - truth[i].time_s) < 1e-9; });
-    if (at == dense.end()) {
-      std::cerr << "terrain_map_accuracy: no odometry pose at frame " << i << "'s time\n";
-      return 1;
-    }
-    T_odom_cameras.push_back(odometry[static_cast<size_t>(at - dense.begin())].world_from_base() * base_from_camera);
     const Eigen::Isometry3d world_from_camera = truth[i].world_from_base() * base_from_camera;
     T_world_cameras.push_back(world_from_camera);
     path.push_back(world_from_camera.translation().head<2>());
@@ -212,15 +210,17 @@ int main(int argc, char** argv) {
   const bool mesh_truth = truth_at == "mesh";
   for (int i = 0; i + step < frames; ++i) {
     const Eigen::Isometry3d prior = T_odom_cameras[i].inverse() * T_odom_cameras[i + step];
-    wbs::MotionResult exact;
-    exact.ok = true;
-    exact.T_cam0_cam1 = T_world_cameras[i].inverse() * T_world_cameras[i + step];
-    exact.T_cam0_cam1.translation() *= prior.translation().norm() / exact.T_cam0_cam1.translation().norm();
-    exact.covariance.setZero();
-    const wbs::PairResult pair =
-        motion == "truth"
-            ? wbs::ProcessPairWithMotion(rendered[i].mono, rendered[i + step].mono, camera, distortion, exact, pipeline)
-            : wbs::ProcessPair(rendered[i].mono, rendered[i + step].mono, camera, distortion, prior, pipeline);
+    wbs::PairResult pair;
+    if (motion == "truth") {  // the exact direction and rotation, the odometry's length
+      wbs::MotionResult exact;
+      exact.ok = true;
+      exact.T_cam0_cam1 = T_world_cameras[i].inverse() * T_world_cameras[i + step];
+      exact.T_cam0_cam1.translation() *= prior.translation().norm() / exact.T_cam0_cam1.translation().norm();
+      exact.covariance.setZero();
+      pair = wbs::ProcessPairWithMotion(rendered[i].mono, rendered[i + step].mono, camera, distortion, exact, pipeline);
+    } else {
+      pair = wbs::ProcessPair(rendered[i].mono, rendered[i + step].mono, camera, distortion, prior, pipeline);
+    }
     if (!pair.ok) {
       std::cerr << "pair " << i << "-" << i + step << " failed in " << pair.failed_stage << ": " << pair.failure << "\n";
       continue;

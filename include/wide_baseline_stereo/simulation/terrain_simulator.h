@@ -192,6 +192,13 @@ std::vector<RoverPose> DensePoses(const PathOptions& path, const TerrainWorld& w
 std::vector<RoverPose> SimulateOdometry(const std::vector<RoverPose>& truth,
                                         const OdometryOptions& options, uint64_t seed);
 
+/// The camera's odometry pose (odom from the optical frame) at each of `frames`' times, where
+/// `odometry` is SimulateOdometry of `dense` (DensePoses holds every frame's time). "" or which
+/// frame has no odometry pose.
+std::string OdometryCameraPoses(const std::vector<RoverPose>& frames, const std::vector<RoverPose>& dense,
+                                const std::vector<RoverPose>& odometry, const Eigen::Isometry3d& base_from_camera,
+                                std::vector<Eigen::Isometry3d>* T_odom_cameras);
+
 /// One reading of the simulator's gyro: base_link's angular velocity (rad/s, as measured) held
 /// from time_s to the next reading, and its white noise's sigma per reading (rad/s).
 struct GyroReading {

@@ -290,4 +290,18 @@ std::vector<GyroReading> SimulateGyro(const std::vector<RoverPose>& dense, const
   return readings;
 }
 
+std::string OdometryCameraPoses(const std::vector<RoverPose>& frames, const std::vector<RoverPose>& dense,
+                                const std::vector<RoverPose>& odometry, const Eigen::Isometry3d& base_from_camera,
+                                std::vector<Eigen::Isometry3d>* T_odom_cameras) {
+  T_odom_cameras->clear();
+  for (size_t i = 0; i < frames.size(); ++i) {
+    size_t k = 0;
+    while (k < dense.size() && k < odometry.size() && std::abs(dense[k].time_s - frames[i].time_s) >= 1e-9) ++k;
+    if (k == dense.size() || k == odometry.size())
+      return "no odometry pose at frame " + std::to_string(i) + "'s time";
+    T_odom_cameras->push_back(odometry[k].world_from_base() * base_from_camera);
+  }
+  return "";
+}
+
 }  // namespace wide_baseline_stereo

@@ -111,8 +111,8 @@ inline void SlideColumn(const uint8_t* fresh, uint8_t* slot, uint16_t* vertical,
 // `vertical`, `out` holds the row that leaves the window and the sums slide (SlideColumn).
 // kSteps is the cost table's CostSteps count (0 where the build shuffles).
 template <int kSteps>
-void PixelCostRowSteps(const BandInput& in, const BandBuffers& buffers, int y, uint8_t* out,
-                       uint16_t* vertical) {
+void PixelCostRowSteps(const BandInput& in, const BandBuffers& buffers, const CostSteps& steps, int y,
+                       uint8_t* out, uint16_t* vertical) {
   const int W = in.width, Dp = in.padded_disparities, d0 = in.min_disparity;
   y = ClampInt(y, 0, in.height - 1);
   const uint8_t* mirrored[3];
@@ -128,7 +128,6 @@ void PixelCostRowSteps(const BandInput& in, const BandBuffers& buffers, int y, u
   std::memcpy(table, in.cost_table, kCostLevels);
   std::memcpy(table + kCostLevels, in.cost_table, kCostLevels);
   const uint8_t floor_cost = in.cost_table[kCostLevels - 1];
-  const CostSteps steps = MakeCostSteps(in.cost_table);
   const U8 shift = cv::vx_setall_u8(in.neighbour_shift), top = cv::vx_setall_u8(kCostLevels - 1);
   alignas(64) uint8_t fresh[kMaxPaddedDisparities];
   for (int x = 0; x < W; ++x) {
@@ -161,19 +160,19 @@ void PixelCostRowSteps(const BandInput& in, const BandBuffers& buffers, int y, u
 
 // PixelCostRowSteps for this table's step count.
 template <int kSteps = 0>
-void PixelCostRowFor(int count, const BandInput& in, const BandBuffers& buffers, int y, uint8_t* out,
+void PixelCostRowFor(const BandInput& in, const BandBuffers& buffers, const CostSteps& steps, int y, uint8_t* out,
                      uint16_t* vertical) {
   if constexpr (kSteps + 1 < kCostLevels) {
-    if (count != kSteps) return PixelCostRowFor<kSteps + 1>(count, in, buffers, y, out, vertical);
+    if (steps.count != kSteps) return PixelCostRowFor<kSteps + 1>(in, buffers, steps, y, out, vertical);
   }
-  PixelCostRowSteps<kSteps>(in, buffers, y, out, vertical);
+  PixelCostRowSteps<kSteps>(in, buffers, steps, y, out, vertical);
 }
-void PixelCostRow(const BandInput& in, const BandBuffers& buffers, int y, uint8_t* out,
+void PixelCostRow(const BandInput& in, const BandBuffers& buffers, const CostSteps& steps, int y, uint8_t* out,
                   uint16_t* vertical = nullptr) {
   if constexpr (kShuffleLookup) {
-    PixelCostRowSteps<0>(in, buffers, y, out, vertical);
+    PixelCostRowSteps<0>(in, buffers, steps, y, out, vertical);
   } else {
-    PixelCostRowFor(MakeCostSteps(in.cost_table).count, in, buffers, y, out, vertical);
+    PixelCostRowFor(in, buffers, steps, y, out, vertical);
   }
 }
 
@@ -444,14 +443,15 @@ void WBS_SGM_ENTRY(const BandInput& in, const BandBuffers& buffers, const BandOu
   auto slot = [&](int i) {
     return buffers.pixel_cost_ring + static_cast<size_t>(i % window) * row_cells;
   };
+  const CostSteps steps = MakeCostSteps(in.cost_table);  // once per band (the SSE2 build's lookup)
   std::memset(buffers.vertical, 0, row_cells * sizeof(uint16_t));
   for (int dy = -r; dy <= r; ++dy) {
-    PixelCostRow(in, buffers, in.row0 + dy, slot(dy + r));
+    PixelCostRow(in, buffers, steps, in.row0 + dy, slot(dy + r));
     AddRow(buffers.vertical, slot(dy + r), row_cells);
   }
   for (int y = in.row0; y < in.row1; ++y) {
     if (y > in.row0) {  // slide the window: row y - r - 1 leaves, row y + r enters the same slot
-      PixelCostRow(in, buffers, y + r, slot(y - in.row0 + 2 * r), buffers.vertical);
+      PixelCostRow(in, buffers, steps, y + r, slot(y - in.row0 + 2 * r), buffers.vertical);
     }
     WindowCostRow(in, buffers);
     if (in.edge != nullptr) PathP2Row(in, y, buffers.path_p2);
