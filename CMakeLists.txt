@@ -260,7 +260,7 @@ if(CATKIN_ENABLE_TESTING)
     endforeach()
     # cvconfig.h sits in the host's multiarch folder; it holds no instruction-set settings.
     add_custom_command(OUTPUT ${WBS_KERNEL_CHECK_ARM64}
-      COMMAND ${WBS_AARCH64_CXX} -std=c++17 -O2 -static -Wall -Wextra ${WBS_KERNEL_CHECK_INCLUDES}
+      COMMAND ${WBS_AARCH64_CXX} -std=c++17 -O3 -DNDEBUG -static -Wall -Wextra ${WBS_KERNEL_CHECK_INCLUDES}
         -isystem /usr/include/${CMAKE_LIBRARY_ARCHITECTURE}/opencv4
         ${WBS_KERNEL_CHECK_SOURCES} -o ${WBS_KERNEL_CHECK_ARM64}
       DEPENDS ${WBS_KERNEL_CHECK_SOURCES} ${WBS_KERNEL_CHECK_HEADERS}

@@ -3,6 +3,7 @@
 // compiled, for ARM (NEON, run under qemu; scripts/check_kernel_cross_builds). The gtest
 // SemiGlobalMlKernelsAreBitIdentical covers the x86 builds through ComputeDisparity.
 //   sgm_kernel_cross_check        exit 0 when every configuration agrees
+//   sgm_kernel_cross_check --count WIDTH ROWS DISPARITIES RUNS   the kernel alone, for counting
 #include "../src/core/stereo/dense/sgm_band_buffers.h"
 #include "../src/core/stereo/dense/sgm_kernel.h"
 
@@ -11,6 +12,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -70,9 +72,11 @@ struct Configuration {
   int row0, row1;
 };
 
-// The first difference between the two builds' outputs, or "".
-std::string Compare(const Configuration& c, uint64_t seed) {
-  std::vector<uint8_t> left, right;
+// The kernel's input for configuration c on MakePair's images (kept in left and right).
+sgm::BandInput MakeInput(const Configuration& c, uint64_t seed, std::vector<uint8_t>* left_image,
+                         std::vector<uint8_t>* right_image) {
+  std::vector<uint8_t>& left = *left_image;
+  std::vector<uint8_t>& right = *right_image;
   MakePair(c.width, c.height, c.min_disparity, c.disparities, seed, &left, &right);
   sgm::BandInput in;
   sgm::SetImages(left.data(), c.width, right.data(), c.width, c.width, c.height, &in);
@@ -98,6 +102,13 @@ std::string Compare(const Configuration& c, uint64_t seed) {
     in.edge = left.data();
     in.edge_step = c.width;
   }
+  return in;
+}
+
+// The first difference between the two builds' outputs, or "".
+std::string Compare(const Configuration& c, uint64_t seed) {
+  std::vector<uint8_t> left, right;
+  const sgm::BandInput in = MakeInput(c, seed, &left, &right);
   sgm::BandStorage reference, simd;
   reference.Prepare(in);
   simd.Prepare(in);
@@ -130,7 +141,34 @@ std::string Compare(const Configuration& c, uint64_t seed) {
 
 }  // namespace
 
-int main() {
+// --count WIDTH ROWS DISPARITIES RUNS: the baseline build alone, RUNS times over one band, on the
+// DenseMatchOptions' defaults (radius 3, three paths, edge-aware P2), for scripts/kernel_instruction_count,
+// which counts what it executes under qemu.
+int CountRuns(int width, int rows, int disparities, int runs) {
+  const Configuration c{width, rows, 0, disparities, 3, 1, 6, 8, false, 0, rows};
+  std::vector<uint8_t> left, right;
+  const sgm::BandInput in = MakeInput(c, 1, &left, &right);
+  sgm::BandStorage simd;
+  simd.Prepare(in);
+  long checksum = 0;  // so that the runs are not optimised away
+  for (int run = 0; run < runs; ++run) {
+    sgm::AggregateBandBaseline(in, simd.view, simd.Output(0));
+    for (int16_t w : simd.winner) checksum += w;
+  }
+  std::printf("%dx%d, %d disparities, %d runs: winner sum %ld\n", width, rows, disparities, runs,
+              checksum);
+  return 0;
+}
+
+int main(int argc, char** argv) {
+  if (argc == 6 && std::string(argv[1]) == "--count") {
+    return CountRuns(std::atoi(argv[2]), std::atoi(argv[3]), std::atoi(argv[4]),
+                     std::atoi(argv[5]));
+  }
+  if (argc != 1) {
+    std::fprintf(stderr, "usage: sgm_kernel_cross_check [--count WIDTH ROWS DISPARITIES RUNS]\n");
+    return 2;
+  }
   // Odd widths, ranges that are and are not whole vectors, negative and positive minima, three
   // and five paths, a constant and an edge-aware P2, whole images and bands that start inside.
   const std::vector<Configuration> configurations = {

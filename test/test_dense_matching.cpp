@@ -667,3 +667,55 @@ TEST(DenseMatchOptions, AP2ThatWouldCollapseTheCostTableIsRefused) {
   options.algorithm = "sgbm";  // OpenCV's own P2 scale: not bounded here
   EXPECT_EQ(options.Check(), "");
 }
+
+// The throughput mode: two pairs at once, each matched in one thread, gives every pair what
+// ComputeDisparity gives it on one OpenCV thread, bit for bit and in the pairs' order; a bad pair
+// gets its own error and the others go on.
+TEST(DenseMatching, TwoPairsAtOnceMatchEachPairAsOneThreadDoes) {
+  std::vector<cv::Mat> lefts, rights;
+  for (int i = 0; i < 5; ++i) {
+    cv::Mat left, right;
+    ShiftedPair(6.5 + 2.25 * i, kSeed + i, &left, &right);
+    lefts.push_back(left);
+    rights.push_back(right);
+  }
+  lefts.push_back(lefts[0](cv::Rect(0, 0, 200, 100)).clone());  // sizes differ: an error
+  rights.push_back(rights[0]);
+  for (const char* algorithm : {"ml_sgm", "ml"}) {
+    wbs::DenseMatchOptions options;
+    options.algorithm = algorithm;
+    options.num_disparities = 32;
+    const std::vector<wbs::DisparityResult> batch =
+        wbs::ComputeDisparities(lefts, rights, options, 2);
+    ASSERT_EQ(batch.size(), lefts.size());
+    const int threads = cv::getNumThreads();
+    cv::setNumThreads(1);
+    for (size_t i = 0; i + 1 < lefts.size(); ++i) {
+      const wbs::DisparityResult alone = wbs::ComputeDisparity(lefts[i], rights[i], options);
+      ASSERT_EQ(batch[i].error, "") << algorithm << " pair " << i;
+      ASSERT_EQ(alone.error, "");
+      if (algorithm == std::string("ml_sgm")) {
+        EXPECT_GT(batch[i].valid, 0.8 * lefts[i].total()) << "pair " << i;
+      }
+      EXPECT_EQ(batch[i].valid, alone.valid) << algorithm << " pair " << i;
+      const cv::Mat both_nan =
+          ~(batch[i].disparity == batch[i].disparity) & ~(alone.disparity == alone.disparity);
+      const cv::Mat same = (batch[i].disparity == alone.disparity) | both_nan;
+      EXPECT_EQ(cv::countNonZero(same), static_cast<int>(lefts[i].total()))
+          << algorithm << " pair " << i;
+    }
+    cv::setNumThreads(threads);
+    EXPECT_EQ(batch.back().error, "left and right differ in size");
+  }
+  // The first pairs differ: the order is the pairs'.
+  wbs::DenseMatchOptions options;
+  options.algorithm = "ml_sgm";
+  options.num_disparities = 32;
+  const std::vector<wbs::DisparityResult> sequential =
+      wbs::ComputeDisparities(lefts, rights, options, 1);
+  const cv::Rect inner(40, 20, 240, 200);
+  for (int i = 0; i < 5; ++i) {
+    const cv::Mat d = sequential[i].disparity(inner);
+    EXPECT_NEAR(cv::mean(d, d == d)[0], 6.5 + 2.25 * i, 0.1) << "pair " << i;
+  }
+}

@@ -1,13 +1,15 @@
 // dense_benchmark DATA_DIR [--algorithms ml,ml_sgm,sgbm,bm] [--repeats 5] [--speed-only]
-//                 [--memory] [--per-pair] [--save-dir DIR] [--OPTION VALUE ...]   (any
-//                 DenseMatchOptions key, e.g. --sgm_cost intensity)
+//                 [--memory] [--throughput [--pairs 8]] [--per-pair] [--save-dir DIR]
+//                 [--OPTION VALUE ...]   (any DenseMatchOptions key, e.g. --sgm_cost intensity)
 // Accuracy and speed of the dense matchers on the real data in DATA_DIR (../shared/data), all
 // algorithms in one run, on non-occluded ground-truth pixels. An algorithm may name an ml_sgm
 // kernel (ml_sgm:baseline, ml_sgm:scalar) and options of its own (ml_sgm@sgm_p2_edge_dn=0). Speed:
 // seeded random texture at 1024x768 with 128, 256 and 512 disparities, the algorithms interleaved
 // in each of --repeats rounds, best and median, and each as a ratio to sgbm's (SGBM_3WAY) in the
-// same rounds. --memory instead runs ml_sgm once at 2048x1536 with 512 disparities and prints the
-// peak resident memory.
+// same rounds. --throughput instead times --pairs such pairs (seeds 1..N) one at a time (each on
+// both of OpenCV's threads) and two at once (ComputeDisparities: each pair on one thread), best
+// of the interleaved rounds, in pairs per second, sgbm always among them. --memory instead runs
+// ml_sgm once at 2048x1536 with 512 disparities and prints the peak resident memory.
 //   Middlebury 2014 trainingQ and Middlebury 2001/2003: bad-1 %, bad-2 % (on estimates),
 //   bad-2 with missing counted bad, mean |error|, density; KITTI 2012: > 3 px %, density. Then
 //   a held-out pair that chose no setting: KITTI 2015 000046 (the same figures).
@@ -23,6 +25,8 @@
 #include <sys/resource.h>
 
 #include <algorithm>
+#include <array>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -62,9 +66,9 @@ double Median(std::vector<double> values) {
   return n == 0 ? NAN : (n % 2 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]));
 }
 
-void RandomTexturePair(cv::Size size, int shift, cv::Mat* left, cv::Mat* right) {
+void RandomTexturePair(cv::Size size, int shift, cv::Mat* left, cv::Mat* right, uint64_t seed = 1) {
   cv::Mat small(size.height / 8, size.width / 8, CV_8U);
-  cv::RNG(1).fill(small, cv::RNG::UNIFORM, 0, 255);
+  cv::RNG(seed).fill(small, cv::RNG::UNIFORM, 0, 255);
   cv::resize(small, *left, size, 0, 0, cv::INTER_CUBIC);
   cv::warpAffine(*left, *right, cv::Mat(cv::Matx23d(1, 0, -shift, 0, 1, 0)), left->size());
 }
@@ -102,7 +106,7 @@ void PrintRow(const std::string& label, bool kitti, const Totals& t) {
 
 int main(int argc, char** argv) {
   const wbs::CommandLine line =
-      wbs::ParseCommandLine(argc, argv, {"speed_only", "memory", "per_pair"});
+      wbs::ParseCommandLine(argc, argv, {"speed_only", "memory", "per_pair", "throughput"});
   if (!line.error.empty() || line.positional.size() != 1) {
     if (!line.error.empty()) std::cerr << line.error << "\n";
     std::cerr << "usage: dense_benchmark DATA_DIR [--algorithms ml,ml_sgm,sgbm,bm] [--repeats 5] "
@@ -118,8 +122,8 @@ int main(int argc, char** argv) {
     std::string name;
     while (std::getline(list, name, ',')) algorithms.push_back(name);
   }
-  const std::vector<std::string> own = {"algorithms", "repeats",  "speed_only",
-                                        "memory",     "per_pair", "save_dir"};
+  const std::vector<std::string> own = {"algorithms", "repeats",  "speed_only", "memory",
+                                        "per_pair",   "save_dir", "throughput", "pairs"};
   const bool per_pair = line.options.count("per_pair") > 0;
   const std::string save_dir = line.options.count("save_dir") ? line.options.at("save_dir") : "";
   if (!save_dir.empty()) {
@@ -159,6 +163,53 @@ int main(int argc, char** argv) {
   }
   const int repeats =
       line.options.count("repeats") ? std::max(1, std::stoi(line.options.at("repeats"))) : 5;
+  if (line.options.count("throughput")) {
+    const int pairs =
+        line.options.count("pairs") ? std::max(2, std::stoi(line.options.at("pairs"))) : 8;
+    std::vector<cv::Mat> lefts(pairs), rights(pairs);
+    for (int i = 0; i < pairs; ++i) {
+      RandomTexturePair({1024, 768}, 40, &lefts[i], &rights[i], 1 + i);
+    }
+    std::printf("OpenCV threads %d\n\n== throughput, %d pairs of 1024x768 random texture, %d "
+                "interleaved rounds, best\n", cv::getNumThreads(), pairs, repeats);
+    std::printf("%-24s %6s %14s %14s %8s %16s\n", "algo", "disp", "1 at once p/s",
+                "2 at once p/s", "gain", "2 at once vs sgbm");
+    std::vector<std::string> timed = algorithms;
+    if (std::find(timed.begin(), timed.end(), "sgbm") == timed.end()) timed.push_back("sgbm");
+    for (int disparities : {128, 256, 512}) {
+      // best[a][m]: the fastest round of algorithm a, m + 1 pairs at once.
+      std::vector<std::array<double, 2>> best(timed.size(), {1e30, 1e30});
+      for (int round = 0; round < repeats; ++round) {
+        for (size_t a = 0; a < timed.size(); ++a) {
+          wbs::DenseMatchOptions options;
+          options_for(timed[a], &options);
+          options.num_disparities = disparities;
+          for (int at_once = 1; at_once <= 2; ++at_once) {
+            const auto start = std::chrono::steady_clock::now();
+            const std::vector<wbs::DisparityResult> results =
+                wbs::ComputeDisparities(lefts, rights, options, at_once);
+            const double seconds =
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+            for (const wbs::DisparityResult& result : results) {
+              if (!result.error.empty()) {
+                std::cerr << timed[a] << ": " << result.error << "\n";
+                return 1;
+              }
+            }
+            best[a][at_once - 1] = std::min(best[a][at_once - 1], seconds);
+          }
+        }
+      }
+      const size_t sgbm =
+          std::find(timed.begin(), timed.end(), "sgbm") - timed.begin();
+      for (size_t a = 0; a < timed.size(); ++a) {
+        const double one = pairs / best[a][0], two = pairs / best[a][1];
+        std::printf("%-24s %6d %14.2f %14.2f %7.2fx %15.2fx\n", timed[a].c_str(), disparities,
+                    one, two, two / one, two / (pairs / best[sgbm][1]));
+      }
+    }
+    return 0;
+  }
   const bool speed_only = line.options.count("speed_only") > 0;
   const std::filesystem::path data(line.positional[0]);
   const struct {

@@ -122,6 +122,17 @@ struct DisparityResult {
 DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
                                  const DenseMatchOptions& options);
 
+/// The throughput mode of dataset runs: every pair of `lefts` and `rights` with the same options,
+/// `pairs_at_once` at a time. With 1 it is ComputeDisparity in turn, each pair's bands spread over
+/// OpenCV's threads. With more, as many threads each match whole pairs, their bands in turn (ml,
+/// ml_sgm: one band each, as ComputeDisparity gives with one OpenCV thread), so that the stages
+/// of a pair that run on one core leave none idle. sgbm and bm keep OpenCV's own threading. The
+/// results come in the pairs' order; a pair of the wrong type or size gets its own error.
+std::vector<DisparityResult> ComputeDisparities(const std::vector<cv::Mat>& lefts,
+                                                const std::vector<cv::Mat>& rights,
+                                                const DenseMatchOptions& options,
+                                                int pairs_at_once);
+
 /// The kernel ml_sgm runs for sgm_kernel `requested` on this build and CPU (auto: avx2, else
 /// sse41, else baseline), or "" where it cannot run.
 std::string SemiGlobalKernelFor(const std::string& requested);

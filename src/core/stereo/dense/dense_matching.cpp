@@ -9,15 +9,30 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <thread>
 #include <vector>
 
 namespace wide_baseline_stereo {
 namespace {
 
 const float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+// ComputeDisparities' workers match their pairs' bands in turn: the threads the band split uses.
+thread_local bool bands_in_turn = false;
+int BandThreads() { return bands_in_turn ? 1 : cv::getNumThreads(); }
+// Runs body over [0, count) on OpenCV's threads, or in this thread for ComputeDisparities.
+template <typename Body>
+void ForEachBand(int count, const Body& body) {
+  if (bands_in_turn) {
+    body(cv::Range(0, count));
+  } else {
+    cv::parallel_for_(cv::Range(0, count), body, count);
+  }
+}
 
 // Lookup tables on the 8-bit absolute difference a, shared by ml and ml_sgm: the mixture's
 // log-likelihood ll(D) = log((1 - P) exp(-D^2 / 2 s^2) + P) for the centre (D = alpha a) and
@@ -226,8 +241,8 @@ DisparityResult MaximumLikelihood(const cv::Mat& left, const cv::Mat& right,
   cv::Mat mean(left.size(), CV_32F), margin(left.size(), CV_32F),
       cross_check_failed(left.size(), CV_8U);
   // Two bands of rows, one per core; each streams all disparities.
-  const int bands = std::max(1, std::min(cv::getNumThreads(), left.rows / 32));
-  cv::parallel_for_(cv::Range(0, bands), [&](const cv::Range& range) {
+  const int bands = std::max(1, std::min(BandThreads(), left.rows / 32));
+  ForEachBand(bands, [&](const cv::Range& range) {
     for (int b = range.start; b < range.end; ++b) {
       const int row0 = left.rows * b / bands, row1 = left.rows * (b + 1) / bands;
       MatchBand(left, right_padded, row0, row1, options, centre, neighbour, quadratic, floor_value,
@@ -614,7 +629,7 @@ std::vector<SearchBand> PlanSearchBands(int rows, const cv::Mat& guide,
             last = options.min_disparity + options.num_disparities - 1;
   std::vector<SearchBand> bands;
   if (guide.empty()) {
-    const int count = std::max(1, std::min(cv::getNumThreads(), rows / 64));
+    const int count = std::max(1, std::min(BandThreads(), rows / 64));
     for (int b = 0; b < count; ++b) {
       SearchBand band;
       band.row0 = band.warm0 = rows * b / count;
@@ -698,8 +713,8 @@ DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& 
   const std::vector<SearchBand> bands = PlanSearchBands(left.rows, guide, options);
   const int band_count = static_cast<int>(bands.size());
   std::vector<PruneCounts> pruned(band_count);
-  cv::parallel_for_(
-      cv::Range(0, band_count),
+  ForEachBand(
+      band_count,
       [&](const cv::Range& range) {
         for (int b = range.start; b < range.end; ++b) {
           const SearchBand& band = bands[b];
@@ -718,8 +733,7 @@ DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& 
                                quadratic_factor, left_moments, right_moments, &result.disparity,
                                &result.sigma, &pruned[b]);
         }
-      },
-      band_count);
+      });
   // The cells aggregated (warm-up rows included) against one pass over the whole range.
   double searched = 0, whole = 0;
   for (int x = 0; x < left.cols; ++x) whole += sgm::ActiveDisparities(plan.input, x);
@@ -925,6 +939,37 @@ cv::Mat GuideDisparity(const cv::Mat& left, const cv::Mat& right,
 }
 
 }  // namespace
+
+std::vector<DisparityResult> ComputeDisparities(const std::vector<cv::Mat>& lefts,
+                                                const std::vector<cv::Mat>& rights,
+                                                const DenseMatchOptions& options,
+                                                int pairs_at_once) {
+  std::vector<DisparityResult> results(lefts.size());
+  if (lefts.size() != rights.size()) {
+    for (DisparityResult& result : results) result.error = "fewer right images than left ones";
+    return results;
+  }
+  if (pairs_at_once <= 1) {
+    for (size_t i = 0; i < lefts.size(); ++i) {
+      results[i] = ComputeDisparity(lefts[i], rights[i], options);
+    }
+    return results;
+  }
+  std::atomic<size_t> next{0};
+  auto worker = [&] {
+    bands_in_turn = true;
+    for (size_t i = next++; i < lefts.size(); i = next++) {
+      results[i] = ComputeDisparity(lefts[i], rights[i], options);
+    }
+    bands_in_turn = false;
+  };
+  std::vector<std::thread> threads;
+  const size_t count = std::min(lefts.size(), static_cast<size_t>(pairs_at_once));
+  for (size_t t = 1; t < count; ++t) threads.emplace_back(worker);
+  worker();  // this thread is one of them
+  for (std::thread& thread : threads) thread.join();
+  return results;
+}
 
 std::string SemiGlobalKernelFor(const std::string& requested) {
   std::string chosen, problem;

@@ -93,23 +93,55 @@ inline U8 Lookup16(const uint8_t* table, const CostSteps& steps, const U8& index
 }
 
 // Folds one x's new pixel costs into the slot they replace and the window's column sums:
-// vertical += fresh - slot, slot = fresh (one pass instead of a subtract and an add pass).
-inline void SlideColumn(const uint8_t* fresh, uint8_t* slot, uint16_t* vertical, int count) {
+// vertical += fresh - slot, slot = fresh (one pass instead of a subtract and an add pass). With
+// `window`, the column these sums complete in the window's horizontal sums too, while they are
+// in registers: window = previous + vertical - drop (WindowCostRow's step, same arithmetic).
+inline void SlideColumn(const uint8_t* fresh, uint8_t* slot, uint16_t* vertical, int count,
+                        const uint16_t* drop = nullptr, const uint16_t* previous = nullptr,
+                        uint16_t* window = nullptr) {
   for (int k = 0; k < count; k += kLanes8) {
     const U8 now = cv::vx_load(fresh + k), before = cv::vx_load(slot + k);
     cv::v_store(slot + k, now);
     U16 now_low, now_high, before_low, before_high;
     cv::v_expand(now, now_low, now_high);
     cv::v_expand(before, before_low, before_high);
-    cv::v_store(vertical + k, cv::vx_load(vertical + k) + now_low - before_low);
-    cv::v_store(vertical + k + kLanes16,
-                cv::vx_load(vertical + k + kLanes16) + now_high - before_high);
+    const U16 low = cv::vx_load(vertical + k) + now_low - before_low,
+              high = cv::vx_load(vertical + k + kLanes16) + now_high - before_high;
+    cv::v_store(vertical + k, low);
+    cv::v_store(vertical + k + kLanes16, high);
+    if (window != nullptr) {
+      cv::v_store(window + k, cv::vx_load(previous + k) + low - cv::vx_load(drop + k));
+      cv::v_store(window + k + kLanes16, cv::vx_load(previous + k + kLanes16) + high -
+                                             cv::vx_load(drop + k + kLanes16));
+    }
+  }
+}
+
+// The window cost of column c from the column sums, replicated border, when the previous
+// column's is not at hand (c = 0) or the column right of the window lies beyond the image.
+inline void WindowColumn(const BandInput& in, const uint16_t* v, uint16_t* h, int c) {
+  const int W = in.width, Dp = in.padded_disparities, r = in.radius;
+  auto column = [&](int x) { return v + static_cast<size_t>(ClampInt(x, 0, W - 1)) * Dp; };
+  uint16_t* out = h + static_cast<size_t>(c) * Dp;
+  if (c == 0) {
+    for (int k = 0; k < Dp; k += kLanes16) {
+      U16 sum = cv::vx_load(column(0) + k);
+      for (int dx = 1; dx <= r; ++dx)
+        sum = sum + cv::vx_load(column(-dx) + k) + cv::vx_load(column(dx) + k);
+      cv::v_store(out + k, sum);
+    }
+    return;
+  }
+  const uint16_t *add = column(c + r), *drop = column(c - r - 1), *previous = out - Dp;
+  for (int k = 0; k < Dp; k += kLanes16) {
+    cv::v_store(out + k, cv::vx_load(previous + k) + cv::vx_load(add + k) - cv::vx_load(drop + k));
   }
 }
 
 // Pixel costs of image row y (clamped) for all x and all padded disparities, into `out`; with
-// `vertical`, `out` holds the row that leaves the window and the sums slide (SlideColumn).
-// kSteps is the cost table's CostSteps count (0 where the build shuffles).
+// `vertical`, `out` holds the row that leaves the window, the sums slide (SlideColumn) and the
+// window costs of the row follow them into buffers.window_cost (WindowCostRow's, in the same
+// pass). kSteps is the cost table's CostSteps count (0 where the build shuffles).
 template <int kSteps>
 void PixelCostRowSteps(const BandInput& in, const BandBuffers& buffers, const CostSteps& steps, int y,
                        uint8_t* out, uint16_t* vertical) {
@@ -130,6 +162,21 @@ void PixelCostRowSteps(const BandInput& in, const BandBuffers& buffers, const Co
   const uint8_t floor_cost = in.cost_table[kCostLevels - 1];
   const U8 shift = cv::vx_setall_u8(in.neighbour_shift), top = cv::vx_setall_u8(kCostLevels - 1);
   alignas(64) uint8_t fresh[kMaxPaddedDisparities];
+  const int r = in.radius;
+  uint16_t* window = reinterpret_cast<uint16_t*>(buffers.window_cost);
+  // Column x's new sums complete the window of column x - r: window(x - r) = window(x - r - 1)
+  // + vertical(x) - vertical(max(x - 2r - 1, 0)).
+  auto slide = [&](int x, uint8_t* slot) {
+    uint16_t* v = vertical + static_cast<size_t>(x) * Dp;
+    const int c = x - r;
+    if (c < 1) {
+      SlideColumn(fresh, slot, v, Dp);
+      if (c == 0) WindowColumn(in, vertical, window, 0);
+      return;
+    }
+    SlideColumn(fresh, slot, v, Dp, vertical + static_cast<size_t>(MaxInt(c - r - 1, 0)) * Dp,
+                window + static_cast<size_t>(c - 1) * Dp, window + static_cast<size_t>(c) * Dp);
+  };
   for (int x = 0; x < W; ++x) {
     uint8_t* slot = out + static_cast<size_t>(x) * Dp;
     uint8_t* o = vertical != nullptr ? fresh : slot;
@@ -137,7 +184,7 @@ void PixelCostRowSteps(const BandInput& in, const BandBuffers& buffers, const Co
     const int begin = MaxInt(0, x - d0 - W + 2), end = MinInt(Dp, x - d0);
     if (end <= begin) {
       std::memset(o, floor_cost, Dp);
-      if (vertical != nullptr) SlideColumn(fresh, slot, vertical + static_cast<size_t>(x) * Dp, Dp);
+      if (vertical != nullptr) slide(x, slot);
       continue;
     }
     const int base = W - x + d0;
@@ -154,7 +201,10 @@ void PixelCostRowSteps(const BandInput& in, const BandBuffers& buffers, const Co
     }
     if (begin > 0) std::memset(o, floor_cost, begin);  // rare: a call costs more than a check
     if (end < Dp) std::memset(o + end, floor_cost, Dp - end);
-    if (vertical != nullptr) SlideColumn(fresh, slot, vertical + static_cast<size_t>(x) * Dp, Dp);
+    if (vertical != nullptr) slide(x, slot);
+  }
+  if (vertical != nullptr) {  // the last r columns' windows reach past the image: clamped
+    for (int c = MaxInt(W - r, 0); c < W; ++c) WindowColumn(in, vertical, window, c);
   }
 }
 
@@ -185,26 +235,11 @@ void AddRow(uint16_t* sums, const uint8_t* row, size_t count) {
   }
 }
 
-// Horizontal box sums of the column sums, replicated border.
+// Horizontal box sums of the column sums, replicated border (the band's first row; the others
+// get theirs as PixelCostRow slides the sums).
 void WindowCostRow(const BandInput& in, const BandBuffers& buffers) {
-  const int W = in.width, Dp = in.padded_disparities, r = in.radius;
-  const uint16_t* v = buffers.vertical;
-  uint16_t* h = reinterpret_cast<uint16_t*>(buffers.window_cost);
-  auto column = [&](int x) { return v + static_cast<size_t>(ClampInt(x, 0, W - 1)) * Dp; };
-  for (int k = 0; k < Dp; k += kLanes16) {
-    U16 sum = cv::vx_load(column(0) + k);
-    for (int dx = 1; dx <= r; ++dx)
-      sum = sum + cv::vx_load(column(-dx) + k) + cv::vx_load(column(dx) + k);
-    cv::v_store(h + k, sum);
-  }
-  for (int x = 1; x < W; ++x) {
-    const uint16_t *add = column(x + r), *drop = column(x - r - 1),
-                   *previous = h + static_cast<size_t>(x - 1) * Dp;
-    uint16_t* out = h + static_cast<size_t>(x) * Dp;
-    for (int k = 0; k < Dp; k += kLanes16) {
-      cv::v_store(out + k,
-                  cv::vx_load(previous + k) + cv::vx_load(add + k) - cv::vx_load(drop + k));
-    }
+  for (int x = 0; x < in.width; ++x) {
+    WindowColumn(in, buffers.vertical, reinterpret_cast<uint16_t*>(buffers.window_cost), x);
   }
 }
 
@@ -354,7 +389,7 @@ void BackwardRow(const BandInput& in, const BandBuffers& buffers, const BandOutp
                  size_t row_offset) {
   const int W = in.width, Dp = in.padded_disparities, stride = buffers.path_stride;
   const S16 p1 = cv::vx_setall_s16(in.p1), no_cost = cv::vx_setall_s16(kNoCost);
-  const S16 iota = Iota16(), step = cv::vx_setall_s16(static_cast<int16_t>(kLanes16));
+  const S16 iota = Iota16();
   int16_t min_right = 0;
   for (int x = W - 1; x >= 0; --x) {
     const size_t c_offset = static_cast<size_t>(x) * Dp;
@@ -368,10 +403,11 @@ void BackwardRow(const BandInput& in, const BandBuffers& buffers, const BandOutp
     const S16 m_right = cv::vx_setall_s16(min_right),
               m_right_p2 = cv::vx_setall_s16(
                   static_cast<int16_t>(min_right + PathP2At(in, buffers, kFromRight, x)));
-    // Per lane (the disparities k = lane mod kLanes16): the smallest sum, its first k, and the
-    // smallest of the lane's other sums, so that the runner-up needs no second pass.
-    S16 low_right = no_cost, low_total = no_cost, low_index = no_cost, low_other = no_cost,
-        index = iota;
+    // Per lane (the disparities k = lane mod kLanes16): the smallest sum and the smallest of the
+    // lane's other sums, so that the runner-up needs no second pass; the winner's k comes from
+    // one scan of the row's sums afterwards, cheaper than a select per vector (three
+    // instructions on SSE2).
+    S16 low_right = no_cost, low_total = no_cost, low_other = no_cost;
     const int whole = ActiveDisparities(in, x) / kLanes16 * kLanes16;
     // Locals, not the buffers' members: the vector stores may alias those, and the compiler
     // would load them again after every store.
@@ -382,7 +418,7 @@ void BackwardRow(const BandInput& in, const BandBuffers& buffers, const BandOutp
     auto accumulate = [&](int k, const S16& computed, auto masked) {
       S16 r = computed, t;
       if constexpr (decltype(masked)::value) {
-        const S16 keep = index < active;
+        const S16 keep = iota + cv::vx_setall_s16(static_cast<int16_t>(k)) < active;
         r = cv::v_select(keep, r, no_cost);
         t = cv::v_select(keep, cv::vx_load(forward + k) + r, no_cost);
       } else {
@@ -391,13 +427,10 @@ void BackwardRow(const BandInput& in, const BandBuffers& buffers, const BandOutp
       cv::v_store(right_now + k, r);
       low_right = cv::v_min(low_right, r);
       cv::v_store(total + k, t);
-      const S16 lower = t < low_total;  // strict: each lane keeps its first k of the minimum
       // The smallest of the lane's other sums: the larger of t and the old minimum is the one
       // that is not the minimum now (a max and a min: no select, which SSE2 spends three on).
       low_other = cv::v_min(low_other, cv::v_max(low_total, t));
       low_total = cv::v_min(low_total, t);
-      low_index = cv::v_select(lower, index, low_index);
-      index = index + step;
     };
     if (start) {
       for (int k = 0; k < end; k += kLanes16) {
@@ -413,16 +446,30 @@ void BackwardRow(const BandInput& in, const BandBuffers& buffers, const BandOutp
     }
     min_right = cv::v_reduce_min(low_right);
     const int16_t smallest = cv::v_reduce_min(low_total);
-    const int16_t k_best = cv::v_reduce_min(
-        cv::v_select(low_total == cv::vx_setall_s16(smallest), low_index, no_cost));
+    // The first k of the smallest sum.
+    int k_best = 0;
+    const S16 target = cv::vx_setall_s16(smallest);
+    for (int k = 0; k < end; k += kLanes16) {
+      const S16 equal = cv::vx_load(total + k) == target;
+      if (cv::v_check_any(equal)) {
+        k_best = k + cv::v_scan_forward(equal);
+        break;
+      }
+    }
     // The smallest sum at |k - k_best| > 1: k_best - 1, k_best and k_best + 1 lie in three
-    // lanes; a lane whose smallest sum sits at one of them gives its other sums' smallest.
-    const S16 near = (low_index >= cv::vx_setall_s16(static_cast<int16_t>(k_best - 1))) &
-                     (low_index <= cv::vx_setall_s16(static_cast<int16_t>(k_best + 1)));
+    // lanes; a lane whose smallest sum is the one at its excluded k gives its other sums'
+    // smallest instead (equal sums elsewhere in the lane leave that the same).
+    alignas(64) int16_t lane_low[kLanes16], lane_other[kLanes16];
+    cv::v_store_aligned(lane_low, low_total);
+    cv::v_store_aligned(lane_other, low_other);
+    for (int e = MaxInt(k_best - 1, 0); e <= k_best + 1; ++e) {
+      const int lane = e % kLanes16;
+      if (total[e] == lane_low[lane]) lane_low[lane] = lane_other[lane];
+    }
     const size_t o = row_offset + x;
-    out.winner[o] = k_best;
+    out.winner[o] = static_cast<int16_t>(k_best);
     out.best[o] = smallest;
-    out.second[o] = cv::v_reduce_min(cv::v_select(near, low_other, low_total));
+    out.second[o] = cv::v_reduce_min(cv::vx_load_aligned(lane_low));
     out.below[o] = k_best > 0 ? total[k_best - 1] : kNoCost;
     out.above[o] = k_best + 1 < Dp ? total[k_best + 1] : kNoCost;
   }
@@ -452,8 +499,9 @@ void WBS_SGM_ENTRY(const BandInput& in, const BandBuffers& buffers, const BandOu
   for (int y = in.row0; y < in.row1; ++y) {
     if (y > in.row0) {  // slide the window: row y - r - 1 leaves, row y + r enters the same slot
       PixelCostRow(in, buffers, steps, y + r, slot(y - in.row0 + 2 * r), buffers.vertical);
+    } else {
+      WindowCostRow(in, buffers);
     }
-    WindowCostRow(in, buffers);
     if (in.edge != nullptr) PathP2Row(in, y, buffers.path_p2);
     const int parity = (y - in.row0) & 1;
     if (in.diagonal_paths) {
