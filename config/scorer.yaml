@@ -26,3 +26,4 @@ bag:
   pair_label_topic: /stereo/pair_label  # std_msgs/String at the pair's stamp: its name; "" = none
   stamp_tolerance_s: 0.005       # s, max stamp gap when pairing left, right, GT and mask
   occlusion_map_dir: ""          # "" = off; else writes <index>_occlusion.png there
+  pairs_at_once: 1               # pairs scored at once, one thread each (2: both hyperthreads)

@@ -190,6 +190,64 @@ TEST(BagScoring, BadMessagesAreNamedAndTheGoodPairIsScored) {
   EXPECT_DOUBLE_EQ(run.records[4].stamp_s, 0.5);
 }
 
+// The throughput mode: pairs scored two and three at once give every record that one at a time
+// gives, in the pairs' order, and the same issues.
+TEST(BagScoring, PairsScoredAtOnceGiveTheRecordsOfOneAtATime) {
+  ros::Time::init();
+  const std::string path = OutPath("pairs_at_once.bag");
+  const wbs::BagTopics topics;
+  const cv::Mat left = wbs::testing_images::TexturedImage(320, 240, kSeed + 3);
+  {
+    rosbag::Bag bag(path, rosbag::bagmode::Write);
+    for (int i = 0; i < 10; ++i) {
+      const double stamp = 1.0 + i;
+      // Each pair its own misalignment, so that every record differs.
+      const cv::Mat right =
+          wbs::testing_images::Warp(left, wbs::testing_images::Translation(-4 - i, 0.3 * i));
+      bag.write(topics.left, ros::Time(stamp), Image(left, stamp));
+      sensor_msgs::Image right_message = Image(right, stamp);
+      if (i == 4) right_message.encoding = "yuv422";
+      if (i == 7) right_message = Image(right(cv::Rect(0, 0, 300, 240)).clone(), stamp);
+      bag.write(topics.right, ros::Time(stamp), right_message);
+    }
+  }
+  auto score = [&](int at_once) {
+    wbs::BagScoringOptions options;
+    options.pairs_at_once = at_once;
+    wbs::BagScoringRun run;
+    int calls = 0;
+    EXPECT_TRUE(wbs::ScoreBag(path, options, wbs::ScdqemOptions(), &run,
+                              [&calls](const wbs::PairRecord&, int, int) { ++calls; }));
+    EXPECT_EQ(calls, 10) << at_once << " at once";
+    std::sort(run.issues.begin(), run.issues.end());
+    return run;
+  };
+  const wbs::BagScoringRun one = score(1);
+  ASSERT_EQ(one.records.size(), 10u);
+  EXPECT_NE(one.records[4].score.error, "");
+  EXPECT_NE(one.records[7].score.error, "");
+  EXPECT_EQ(one.records[0].score.error, "");
+  EXPECT_NE(one.records[0].score.calibration.avdisc, one.records[9].score.calibration.avdisc);
+  for (int at_once : {2, 3}) {
+    const wbs::BagScoringRun many = score(at_once);
+    ASSERT_EQ(many.records.size(), one.records.size());
+    for (size_t i = 0; i < one.records.size(); ++i) {
+      const wbs::PairRecord &a = one.records[i], &b = many.records[i];
+      EXPECT_EQ(a.label, b.label) << at_once << " at once, pair " << i;
+      EXPECT_EQ(a.stamp_s, b.stamp_s);
+      EXPECT_EQ(a.score.error, b.score.error);
+      EXPECT_EQ(a.score.calibration.matches_kept, b.score.calibration.matches_kept);
+      const double x = a.score.calibration.avdisc, y = b.score.calibration.avdisc;
+      EXPECT_TRUE(x == y || (std::isnan(x) && std::isnan(y))) << x << " against " << y;
+    }
+    EXPECT_EQ(many.issues, one.issues) << at_once << " at once";
+  }
+  wbs::BagScoringOptions bad;
+  bad.pairs_at_once = 0;
+  EXPECT_EQ(bad.Check(), "pairs_at_once must be 1 to 64");
+  std::filesystem::remove(path);
+}
+
 TEST(BagScoring, AThousandPairsAreAllReportedWithBoundedMemory) {
   ros::Time::init();
   const std::string path = OutPath("thousand_pairs.bag");

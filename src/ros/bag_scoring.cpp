@@ -13,9 +13,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <condition_variable>
+#include <deque>
 #include <iomanip>
 #include <memory>
+#include <mutex>
 #include <sstream>
+#include <thread>
 
 namespace wide_baseline_stereo {
 namespace {
@@ -33,6 +37,7 @@ std::string BagScoringOptions::Check() const {
   if (topics.left.empty() || topics.right.empty()) return "left and right topics must be set";
   if (topics.left == topics.right) return "left and right topics must differ";
   if (!(stamp_tolerance_s >= 0.0)) return "stamp_tolerance_s must be >= 0 s";
+  if (pairs_at_once < 1 || pairs_at_once > 64) return "pairs_at_once must be 1 to 64";
   return "";
 }
 
@@ -53,6 +58,14 @@ std::string SetBagOption(const std::string& key, const std::string& value,
     } catch (const std::exception&) {
       return key + ": '" + value + "' is not a number";
     }
+  } else if (key == "pairs_at_once") {
+    try {
+      size_t used = 0;
+      options->pairs_at_once = std::stoi(value, &used);
+      if (used != value.size()) throw std::invalid_argument(value);
+    } catch (const std::exception&) {
+      return key + ": '" + value + "' is not a whole number";
+    }
   } else {
     return "unknown option '" + key + "'";
   }
@@ -68,7 +81,8 @@ std::map<std::string, std::string> BagOptionValues(const BagScoringOptions& opti
           {"occlusion_mask_topic", options.topics.occlusion_mask},
           {"pair_label_topic", options.topics.pair_label},
           {"occlusion_map_dir", options.occlusion_map_dir},
-          {"stamp_tolerance_s", tolerance.str()}};
+          {"stamp_tolerance_s", tolerance.str()},
+          {"pairs_at_once", std::to_string(options.pairs_at_once)}};
 }
 
 namespace {
@@ -260,10 +274,16 @@ bool ScoreBag(const std::string& bag_path, const BagScoringOptions& options,
   }
 
   std::vector<PairRecord> records(pairs.size());
-  std::vector<bool> scored(pairs.size(), false);
+  std::vector<bool> submitted(pairs.size(), false);
   const int total = static_cast<int>(std::count(wanted_pair.begin(), wanted_pair.end(), true));
   if (total == 0) return bag_ok;  // nothing of this bag is wanted: no second read
   int done = 0;
+  // With pairs_at_once > 1 the scoring threads share run->issues, done and progress.
+  std::mutex report_mutex;
+  auto report = [&](const std::string& issue) {
+    std::lock_guard<std::mutex> lock(report_mutex);
+    run->issues.push_back(issue);
+  };
   auto score = [&](size_t p) {
     PairState& state = states[p];
     const MessageStamp& left = lefts[pairs[p].first];
@@ -289,15 +309,48 @@ bool ScoreBag(const std::string& bag_path, const BagScoringOptions& options,
                                scdqem, options.occlusion_map_dir.empty() ? nullptr : &occlusion_map);
     }
     if (!record.score.error.empty()) {
-      run->issues.push_back(where + ": pair not scored: " + record.score.error);
+      report(where + ": pair not scored: " + record.score.error);
     } else if (!occlusion_map.empty()) {
       const std::string path = options.occlusion_map_dir + "/" + std::to_string(p) + "_occlusion.png";
-      if (!cv::imwrite(path, occlusion_map)) run->issues.push_back(path + ": cannot write");
+      if (!cv::imwrite(path, occlusion_map)) report(path + ": cannot write");
     }
     state = PairState();  // free the images
-    scored[p] = true;
+    std::lock_guard<std::mutex> lock(report_mutex);
     ++done;
     if (progress) progress(record, done, total);
+  };
+  // Pairs whose parts have all arrived wait here for a scoring thread; the reader waits while
+  // pairs_at_once of them wait, so that the images held stay bounded.
+  std::deque<size_t> ready;
+  std::mutex ready_mutex;
+  std::condition_variable ready_changed;
+  bool reading = true;
+  std::vector<std::thread> scorers;
+  auto scorer = [&] {
+    for (;;) {
+      std::unique_lock<std::mutex> lock(ready_mutex);
+      ready_changed.wait(lock, [&] { return !ready.empty() || !reading; });
+      if (ready.empty()) return;
+      const size_t p = ready.front();
+      ready.pop_front();
+      lock.unlock();
+      ready_changed.notify_all();
+      score(p);
+    }
+  };
+  for (int t = 0; options.pairs_at_once > 1 && t < options.pairs_at_once; ++t) {
+    scorers.emplace_back(scorer);
+  }
+  auto submit = [&](size_t p) {
+    submitted[p] = true;
+    if (scorers.empty()) return score(p);
+    std::unique_lock<std::mutex> lock(ready_mutex);
+    ready_changed.wait(lock, [&] {
+      return ready.size() < static_cast<size_t>(options.pairs_at_once);
+    });
+    ready.push_back(p);
+    lock.unlock();
+    ready_changed.notify_all();
   };
   try {
     rosbag::View view(*bag, rosbag::TopicQuery(topics));
@@ -319,7 +372,7 @@ bool ScoreBag(const std::string& bag_path, const BagScoringOptions& options,
         const char* what = role == Role::kDisparity ? "; scored without ground truth"
                            : role == Role::kMask    ? "; scored without the mask"
                                                     : "";
-        run->issues.push_back(Where(bag_path, topic, index, stamp) + ": " + error + what);
+        report(Where(bag_path, topic, index, stamp) + ": " + error + what);
       }
       for (size_t p : wanted->second) {
         PairState& state = states[p];
@@ -327,17 +380,23 @@ bool ScoreBag(const std::string& bag_path, const BagScoringOptions& options,
         else if (role == Role::kRight) state.right = mat, state.right_error = error;
         else if (role == Role::kDisparity) state.disparity = mat;
         else state.mask = mat;
-        if (--state.parts_needed == 0) score(p);
+        if (--state.parts_needed == 0) submit(p);
       }
     }
   } catch (const std::exception& exception) {
-    run->issues.push_back(bag_path + ": second read stopped (" + std::string(exception.what()) + ")");
+    report(bag_path + ": second read stopped (" + std::string(exception.what()) + ")");
     bag_ok = false;
   }
   for (size_t p = 0; p < pairs.size(); ++p) {
-    if (wanted_pair[p] && !scored[p])
-      score(p);  // parts lost to a corrupt record: scored with what arrived
+    if (wanted_pair[p] && !submitted[p])
+      submit(p);  // parts lost to a corrupt record: scored with what arrived
   }
+  {
+    std::lock_guard<std::mutex> lock(ready_mutex);
+    reading = false;
+  }
+  ready_changed.notify_all();
+  for (std::thread& thread : scorers) thread.join();
   for (size_t p = 0; p < pairs.size(); ++p) {
     if (wanted_pair[p]) run->records.push_back(std::move(records[p]));
   }

@@ -28,6 +28,10 @@ struct BagScoringOptions {
   BagTopics topics;
   double stamp_tolerance_s = 0.005;   // max |t_left - t_other| for pairing, s
   std::string occlusion_map_dir;      // "" = off; else writes <dir>/<index>_occlusion.png
+  // Pairs scored at once, each on its own thread, while the bag is read on (the throughput
+  // mode: a pair's serial stages leave a core idle). The records and each pair's issues are the
+  // same as one at a time; issues of different pairs may come in another order.
+  int pairs_at_once = 1;
 
   std::string Check() const;
 };

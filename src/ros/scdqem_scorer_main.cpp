@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <iostream>
 #include <map>
@@ -25,6 +26,8 @@ Input:
   --disparity-topic T                       ground truth, DisparityImage or 32FC1 ("" = none)
   --occlusion-mask-topic T                  mono8 mask ("" = none)
   --stamp-tolerance-s S                     pairing tolerance (default 0.005 s)
+  --pairs-at-once N                         score N pairs at once, one thread each (default 1;
+                                            2 uses both hyperthreads where one pair cannot)
   --config FILE.yaml                        defaults to override (sections scdqem:, bag:)
 Metrics (defaults in config/scorer.yaml):
   --detector surf|sift|akaze|orb  --hessian-threshold 400  --H / --h-threshold-px 5
@@ -185,6 +188,7 @@ int main(int argc, char** argv) {
       global_index[std::get<1>(all[i])][std::get<0>(all[i])] = static_cast<int>(i);
   }
   wbs::BagScoringRun run;
+  const auto scoring_start = std::chrono::steady_clock::now();
   for (size_t b = 0; b < line.positional.size(); ++b) {
     const std::string& bag = line.positional[b];
     const std::map<double, int>& indices = global_index[b];
@@ -220,7 +224,13 @@ int main(int argc, char** argv) {
   std::vector<wbs::PairScore> scores;
   for (const wbs::PairRecord& record : run.records) scores.push_back(record.score);
   const wbs::DatasetScore dataset = wbs::AggregateScores(scores, scdqem);
-  if (!quiet) std::cout << wbs::FormatTable(run.records, dataset);
+  if (!quiet) {
+    std::cout << wbs::FormatTable(run.records, dataset);
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - scoring_start).count();
+    std::printf("%zu pairs in %.2f s (%.2f pairs/s, %d at once)\n", run.records.size(), seconds,
+                seconds > 0 ? run.records.size() / seconds : 0.0, bag_options.pairs_at_once);
+  }
 
   // An empty shard is a normal part of a sharded run: it still writes its (empty) outputs.
   int status = dataset.pairs > 0 || (sharded && run.records.empty()) ? 0 : 1;

@@ -69,6 +69,16 @@ constexpr bool kShuffleLookup = true;
 #else
 constexpr bool kShuffleLookup = false;
 #endif
+// Whether the right-to-left pass finds the winner's k by a scan of the row's sums after it, or
+// keeps each lane's first k of its minimum with a select per vector. Measured: on x86 the scan
+// was faster in every build (the select is three instructions on SSE2, and on the loop's
+// critical chain in all); NEON, whose bit select is one instruction, executes 6 % more
+// instructions with it (scripts/kernel_instruction_count).
+#if CV_NEON
+constexpr bool kWinnerByScan = false;
+#else
+constexpr bool kWinnerByScan = true;
+#endif
 // kSteps: steps.count, known when the caller is compiled for it, so that the steps unroll
 // without a branch each (the SSE2 build's hot loop).
 template <int kSteps>
@@ -389,7 +399,7 @@ void BackwardRow(const BandInput& in, const BandBuffers& buffers, const BandOutp
                  size_t row_offset) {
   const int W = in.width, Dp = in.padded_disparities, stride = buffers.path_stride;
   const S16 p1 = cv::vx_setall_s16(in.p1), no_cost = cv::vx_setall_s16(kNoCost);
-  const S16 iota = Iota16();
+  const S16 iota = Iota16(), lanes = cv::vx_setall_s16(static_cast<int16_t>(kLanes16));
   int16_t min_right = 0;
   for (int x = W - 1; x >= 0; --x) {
     const size_t c_offset = static_cast<size_t>(x) * Dp;
@@ -403,11 +413,11 @@ void BackwardRow(const BandInput& in, const BandBuffers& buffers, const BandOutp
     const S16 m_right = cv::vx_setall_s16(min_right),
               m_right_p2 = cv::vx_setall_s16(
                   static_cast<int16_t>(min_right + PathP2At(in, buffers, kFromRight, x)));
-    // Per lane (the disparities k = lane mod kLanes16): the smallest sum and the smallest of the
-    // lane's other sums, so that the runner-up needs no second pass; the winner's k comes from
-    // one scan of the row's sums afterwards, cheaper than a select per vector (three
-    // instructions on SSE2).
-    S16 low_right = no_cost, low_total = no_cost, low_other = no_cost;
+    // Per lane (the disparities k = lane mod kLanes16): the smallest sum, the smallest of the
+    // lane's other sums, so that the runner-up needs no second pass, and (kWinnerByScan false)
+    // the first k of the lane's smallest sum.
+    S16 low_right = no_cost, low_total = no_cost, low_other = no_cost, low_index = no_cost,
+        index = iota;
     const int whole = ActiveDisparities(in, x) / kLanes16 * kLanes16;
     // Locals, not the buffers' members: the vector stores may alias those, and the compiler
     // would load them again after every store.
@@ -429,6 +439,11 @@ void BackwardRow(const BandInput& in, const BandBuffers& buffers, const BandOutp
       cv::v_store(total + k, t);
       // The smallest of the lane's other sums: the larger of t and the old minimum is the one
       // that is not the minimum now (a max and a min: no select, which SSE2 spends three on).
+      if constexpr (!kWinnerByScan) {
+        const S16 lower = t < low_total;  // strict: each lane keeps its first k of the minimum
+        low_index = cv::v_select(lower, index, low_index);
+        index = index + lanes;
+      }
       low_other = cv::v_min(low_other, cv::v_max(low_total, t));
       low_total = cv::v_min(low_total, t);
     };
@@ -446,30 +461,42 @@ void BackwardRow(const BandInput& in, const BandBuffers& buffers, const BandOutp
     }
     min_right = cv::v_reduce_min(low_right);
     const int16_t smallest = cv::v_reduce_min(low_total);
-    // The first k of the smallest sum.
     int k_best = 0;
-    const S16 target = cv::vx_setall_s16(smallest);
-    for (int k = 0; k < end; k += kLanes16) {
-      const S16 equal = cv::vx_load(total + k) == target;
-      if (cv::v_check_any(equal)) {
-        k_best = k + cv::v_scan_forward(equal);
-        break;
+    int16_t second = kNoCost;
+    if constexpr (kWinnerByScan) {
+      // The first k of the smallest sum.
+      const S16 target = cv::vx_setall_s16(smallest);
+      for (int k = 0; k < end; k += kLanes16) {
+        const S16 equal = cv::vx_load(total + k) == target;
+        if (cv::v_check_any(equal)) {
+          k_best = k + cv::v_scan_forward(equal);
+          break;
+        }
       }
-    }
-    // The smallest sum at |k - k_best| > 1: k_best - 1, k_best and k_best + 1 lie in three
-    // lanes; a lane whose smallest sum is the one at its excluded k gives its other sums'
-    // smallest instead (equal sums elsewhere in the lane leave that the same).
-    alignas(64) int16_t lane_low[kLanes16], lane_other[kLanes16];
-    cv::v_store_aligned(lane_low, low_total);
-    cv::v_store_aligned(lane_other, low_other);
-    for (int e = MaxInt(k_best - 1, 0); e <= k_best + 1; ++e) {
-      const int lane = e % kLanes16;
-      if (total[e] == lane_low[lane]) lane_low[lane] = lane_other[lane];
+      // The smallest sum at |k - k_best| > 1: k_best - 1, k_best and k_best + 1 lie in three
+      // lanes; a lane whose smallest sum is the one at its excluded k gives its other sums'
+      // smallest instead (equal sums elsewhere in the lane leave that the same).
+      alignas(64) int16_t lane_low[kLanes16], lane_other[kLanes16];
+      cv::v_store_aligned(lane_low, low_total);
+      cv::v_store_aligned(lane_other, low_other);
+      for (int e = MaxInt(k_best - 1, 0); e <= k_best + 1; ++e) {
+        const int lane = e % kLanes16;
+        if (total[e] == lane_low[lane]) lane_low[lane] = lane_other[lane];
+      }
+      second = cv::v_reduce_min(cv::vx_load_aligned(lane_low));
+    } else {
+      k_best = cv::v_reduce_min(
+          cv::v_select(low_total == cv::vx_setall_s16(smallest), low_index, no_cost));
+      // The smallest sum at |k - k_best| > 1: a lane whose smallest sum sits at k_best - 1,
+      // k_best or k_best + 1 gives its other sums' smallest.
+      const S16 near = (low_index >= cv::vx_setall_s16(static_cast<int16_t>(k_best - 1))) &
+                       (low_index <= cv::vx_setall_s16(static_cast<int16_t>(k_best + 1)));
+      second = cv::v_reduce_min(cv::v_select(near, low_other, low_total));
     }
     const size_t o = row_offset + x;
     out.winner[o] = static_cast<int16_t>(k_best);
     out.best[o] = smallest;
-    out.second[o] = cv::v_reduce_min(cv::vx_load_aligned(lane_low));
+    out.second[o] = second;
     out.below[o] = k_best > 0 ? total[k_best - 1] : kNoCost;
     out.above[o] = k_best + 1 < Dp ? total[k_best + 1] : kNoCost;
   }
