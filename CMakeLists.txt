@@ -376,5 +376,8 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/nodelet_soak.test DEPENDENCIES test_nodelet_soak wide_baseline_stereo_nodelet)
   # Alone, so its latency and drop figures are not the other tests' load.
   set_tests_properties(_ctest_wide_baseline_stereo_rostest_test_nodelet_soak.test PROPERTIES RUN_SERIAL TRUE)
+  add_rostest(test/nodelet_soak_multithreaded.test DEPENDENCIES test_nodelet_soak wide_baseline_stereo_nodelet)
+  set_tests_properties(_ctest_wide_baseline_stereo_rostest_test_nodelet_soak_multithreaded.test
+                       PROPERTIES RUN_SERIAL TRUE)
   add_rostest(test/nodelet_reload.test DEPENDENCIES test_nodelet_reload wide_baseline_stereo_nodelet)
 endif()

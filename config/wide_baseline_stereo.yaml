@@ -24,6 +24,8 @@ diagnostics_period_s: 1.0        # diagnostic_updater period, s
 warn_throttle_s: 5.0             # same bad-input warning at most this often, s
 publish_rectified_tf: true       # broadcast odom_frame -> <camera>_rectified at each pair's stamp,
                                  # so that rviz can place left/image_rect, disparity and the cloud
+multithreaded_callbacks: false   # true: image, camera_info, odometry and imu callbacks on the
+                                 # manager's worker threads (images decode while odometry arrives)
 
 # ---- Frame buffer and baseline policy (FrameBufferOptions) ----
 buffer:

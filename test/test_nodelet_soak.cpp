@@ -1,8 +1,10 @@
-// rostest (test/nodelet_soak.test): 1024x768 images and odometry at 30 Hz for `duration_s`,
-// of a textured plane 20 m away seen by a camera moving sideways at 0.5 m/s. Asserts that no
-// queue grows, that resident memory stays bounded after warm-up, that latency stays bounded,
-// and that every frame is accounted for (received, paired or dropped and counted); and that the
-// matcher ran the best kernel this CPU has, with the guide narrowing every band of rows.
+// rostest (test/nodelet_soak.test, and nodelet_soak_multithreaded.test with the input callbacks
+// on the manager's worker threads and odometry at ten times the image rate): 1024x768 images
+// and odometry at 30 Hz for `duration_s`, of a textured plane 20 m away seen by a camera moving
+// sideways at 0.5 m/s. Asserts that no queue grows, that resident memory stays bounded after
+// warm-up, that latency stays bounded, that every frame is accounted for (received, paired or
+// dropped and counted), that no two callbacks ran on the nodelet's shared state at once, and
+// that the matcher ran the best kernel this CPU has, with the guide narrowing every band of rows.
 #include "image_conversions.h"
 #include "nodelet_test_support.h"
 #include "stereo_output_evaluation.h"
@@ -26,6 +28,9 @@ TEST(Soak, ThirtyHertzForAMinuteHoldsQueuesMemoryAndLatency) {
   ros::NodeHandle node, private_node("~");
   const double duration_s = private_node.param("duration_s", 60.0);
   const double rate_hz = private_node.param("rate_hz", 30.0);
+  // Odometry messages per image, the last at the image's stamp (more: more callbacks that race
+  // the images' on a multi-threaded queue).
+  const int odometry_per_frame = std::max(1, private_node.param("odometry_per_frame", 1));
   const double speed_mps = 0.5, depth_m = 20.0, focal_px = 800.0;
   const int width = 1024, height = 768;
   ros::Publisher image_publisher = node.advertise<sensor_msgs::Image>("/mast_camera/image_raw", 5);
@@ -63,13 +68,16 @@ TEST(Soak, ThirtyHertzForAMinuteHoldsQueuesMemoryAndLatency) {
     std_msgs::Header header;
     header.stamp = ros::Time::now();
     header.frame_id = "mast_camera_optical_frame";
-    nav_msgs::Odometry odometry;
-    odometry.header.stamp = header.stamp;
-    odometry.header.frame_id = "odom";
-    odometry.child_frame_id = "base_link";
-    odometry.pose.pose.position.x = x;
-    odometry.pose.pose.orientation.w = 1.0;
-    odom_publisher.publish(odometry);
+    for (int i = odometry_per_frame - 1; i >= 0; --i) {
+      const double before_s = i / (rate_hz * odometry_per_frame);
+      nav_msgs::Odometry odometry;
+      odometry.header.stamp = header.stamp - ros::Duration(before_s);
+      odometry.header.frame_id = "odom";
+      odometry.child_frame_id = "base_link";
+      odometry.pose.pose.position.x = x - speed_mps * before_s;
+      odometry.pose.pose.orientation.w = 1.0;
+      odom_publisher.publish(odometry);
+    }
     info.header.stamp = header.stamp;
     info_publisher.publish(info);
     const int offset = static_cast<int>(std::lround(focal_px * x / depth_m));
@@ -129,6 +137,10 @@ TEST(Soak, ThirtyHertzForAMinuteHoldsQueuesMemoryAndLatency) {
   EXPECT_GT(processed, 5);
   EXPECT_GT(succeeded, 0.8 * processed);
   EXPECT_EQ(processed + dropped, formed) << "every pair formed is processed or counted as dropped";
+  // The callback state is one callback's at a time (the nodelet counts any overlap).
+  const double overlaps = DiagnosticValue(diagnostics, "callbacks overlapping on shared state");
+  std::cout << "soak: callbacks overlapping on shared state " << overlaps << "\n";
+  EXPECT_EQ(overlaps, 0) << "two callbacks ran on the nodelet's shared state at once";
   EXPECT_LE(buffered_max, 60);  // max_frames
   EXPECT_LE(waiting_max, 3);
   ASSERT_GT(rss_after_warmup, 0);

@@ -31,7 +31,8 @@ std::vector<OptionField> NodeInterfaceOptions::Fields() {
           {"max_image_pixels", &max_image_pixels},
           {"scale_down_large_images", &scale_down_large_images},
           {"diagnostics_period_s", &diagnostics_period_s},
-          {"warn_throttle_s", &warn_throttle_s}};
+          {"warn_throttle_s", &warn_throttle_s},
+          {"multithreaded_callbacks", &multithreaded_callbacks}};
 }
 
 std::string NodeInterfaceOptions::Check() const {

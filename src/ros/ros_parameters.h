@@ -31,6 +31,9 @@ struct NodeInterfaceOptions {
   double diagnostics_period_s = 1.0;
   double warn_throttle_s = 5.0;
   bool publish_rectified_tf = true;  // broadcast odom_frame -> <camera>_rectified per pair
+  // The input callbacks (image, camera_info, odometry, imu) on the manager's multi-threaded
+  // queue: images decode while odometry arrives; the state they share is under one mutex.
+  bool multithreaded_callbacks = false;
 
   std::vector<OptionField> Fields();
   std::string Check() const;

@@ -58,6 +58,13 @@ WideBaselineStereoNodelet::~WideBaselineStereoNodelet() {
   if (worker_.joinable()) worker_.join();
 }
 
+WideBaselineStereoNodelet::CallbackSection::CallbackSection(WideBaselineStereoNodelet* nodelet)
+    : lock_(nodelet->callback_mutex_), nodelet_(nodelet) {
+  if (nodelet_->callbacks_inside_.fetch_add(1) != 0) ++nodelet_->callback_overlaps_;
+}
+
+WideBaselineStereoNodelet::CallbackSection::~CallbackSection() { --nodelet_->callbacks_inside_; }
+
 void WideBaselineStereoNodelet::onInit() {
   ros::NodeHandle& node = getNodeHandle();
   ros::NodeHandle& private_node = getPrivateNodeHandle();
@@ -99,7 +106,7 @@ void WideBaselineStereoNodelet::onInit() {
   // Wall time: with use_sim_time the clock stops when a bag ends, and diagnostics must not.
   diagnostics_timer_ = private_node.createWallTimer(ros::WallDuration(interface_.diagnostics_period_s),
                                                     [this](const ros::WallTimerEvent&) {
-                                                      std::lock_guard<std::mutex> lock(callback_mutex_);
+                                                      const CallbackSection section(this);
                                                       ExpireWaitingFrames();
                                                       diagnostics_->force_update();
                                                     });
@@ -119,18 +126,25 @@ void WideBaselineStereoNodelet::onInit() {
   worker_ = std::thread(&WideBaselineStereoNodelet::WorkerLoop, this);
 
   const int queue = interface_.queue_size;
-  if (interface_.compressed_input) {
-    compressed_subscriber_ = node.subscribe("image/compressed", queue, &WideBaselineStereoNodelet::OnCompressedImage, this);
-  } else {
-    image_subscriber_ = transport_->subscribe("image", queue, &WideBaselineStereoNodelet::OnImage, this,
-                                              image_transport::TransportHints(interface_.image_transport));
+  // The inputs' callbacks: the nodelet's single-threaded queue, or the manager's worker threads.
+  ros::NodeHandle& input = interface_.multithreaded_callbacks ? getMTNodeHandle() : node;
+  if (interface_.multithreaded_callbacks) {
+    input_transport_ = std::make_unique<image_transport::ImageTransport>(input);
   }
-  camera_info_subscriber_ = node.subscribe("camera_info", queue, &WideBaselineStereoNodelet::OnCameraInfo, this);
+  image_transport::ImageTransport& input_images =
+      interface_.multithreaded_callbacks ? *input_transport_ : *transport_;
+  if (interface_.compressed_input) {
+    compressed_subscriber_ = input.subscribe("image/compressed", queue, &WideBaselineStereoNodelet::OnCompressedImage, this);
+  } else {
+    image_subscriber_ = input_images.subscribe("image", queue, &WideBaselineStereoNodelet::OnImage, this,
+                                               image_transport::TransportHints(interface_.image_transport));
+  }
+  camera_info_subscriber_ = input.subscribe("camera_info", queue, &WideBaselineStereoNodelet::OnCameraInfo, this);
   if (interface_.odom_source == "topic") {
-    odometry_subscriber_ = node.subscribe("odom", 200, &WideBaselineStereoNodelet::OnOdometry, this);
+    odometry_subscriber_ = input.subscribe("odom", 200, &WideBaselineStereoNodelet::OnOdometry, this);
   }
   if (gyro_options_.enabled) {
-    imu_subscriber_ = node.subscribe("imu", 1000, &WideBaselineStereoNodelet::OnImu, this);
+    imu_subscriber_ = input.subscribe("imu", 1000, &WideBaselineStereoNodelet::OnImu, this);
   }
   NODELET_INFO("wide-baseline stereo on %s (%s), camera_info %s, odometry from %s; %s policy, "
                "baseline %.2f..%.2f m; %s matcher",
@@ -162,7 +176,7 @@ void WideBaselineStereoNodelet::Reject(const std::string& key, const std::string
 }
 
 void WideBaselineStereoNodelet::OnCameraInfo(const sensor_msgs::CameraInfoConstPtr& info) {
-  std::lock_guard<std::mutex> lock(callback_mutex_);
+  const CallbackSection section(this);
   camera_info_ = info;
   // Frames that came before the first camera_info (topics race at start-up) go on now.
   std::deque<RawFrame> waiting;
@@ -188,7 +202,7 @@ void WideBaselineStereoNodelet::ExpireWaitingFrames() {
 }
 
 void WideBaselineStereoNodelet::OnOdometry(const nav_msgs::OdometryConstPtr& odometry) {
-  std::lock_guard<std::mutex> callback_lock(callback_mutex_);
+  const CallbackSection section(this);
   {
     std::lock_guard<std::mutex> lock(stats_mutex_);
     ++odometry_received_;
@@ -337,7 +351,7 @@ void WideBaselineStereoNodelet::OnCompressedImage(const sensor_msgs::CompressedI
 
 void WideBaselineStereoNodelet::OnDecoded(const std_msgs::Header& header, bool decoded, const std::string& error,
                                           const cv::Mat& gray, ros::WallTime arrival) {
-  std::lock_guard<std::mutex> lock(callback_mutex_);  // decoding above runs outside it
+  const CallbackSection section(this);  // decoding above runs outside it
   if (decoded) {
     OnGrayFrame(header, gray, arrival);
     return;
@@ -500,7 +514,7 @@ void WideBaselineStereoNodelet::BufferFrame(WaitingFrame waiting, bool retried) 
 }
 
 void WideBaselineStereoNodelet::OnReconfigure(WideBaselineStereoConfig& config, uint32_t /*level*/) {
-  std::lock_guard<std::mutex> lock(callback_mutex_);
+  const CallbackSection section(this);
   PairPipelineOptions pipeline = pipeline_;
   FrameBufferOptions buffer = buffer_options_;
   dynamic_reconfigure::Config message;
@@ -774,6 +788,7 @@ void WideBaselineStereoNodelet::Diagnose(diagnostic_updater::DiagnosticStatusWra
   }
   status.add("frames received", frames_received_);
   status.add("odometry received", odometry_received_);
+  status.add("callbacks overlapping on shared state", callback_overlaps_.load());
   if (gyro_options_.enabled) {
     status.add("imu received", imu_received_);
     status.add("pairs with the gyro prior", pairs_with_gyro_);

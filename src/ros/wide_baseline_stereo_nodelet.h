@@ -6,9 +6,10 @@
 // this class only converts messages, keeps time and counts.
 //
 // Threads: the subscriptions, the diagnostics timer and dynamic_reconfigure run on the nodelet's
-// callback queue, the pair pipeline on worker_. The callback state (the buffer, the odometry, the
-// waiting queues, the options, camera_info) is under callback_mutex_, which every callback entry
-// takes, so it stays safe on a multi-threaded queue too; the worker sees only its PairJob copy.
+// callback queue, or with multithreaded_callbacks the input subscriptions on the manager's
+// worker threads; the pair pipeline runs on worker_. The callback state (the buffer, the
+// odometry, the waiting queues, the options, camera_info) is under callback_mutex_, which every
+// callback entry takes (rostest nodelet_soak_multithreaded); the worker sees only its PairJob copy.
 // The worker's results reach the callbacks and Diagnose through stats_mutex_; the gyro history
 // is under gyro_mutex_.
 
@@ -36,6 +37,7 @@
 
 #include <boost/thread/recursive_mutex.hpp>
 
+#include <atomic>
 #include <cmath>
 #include <condition_variable>
 #include <deque>
@@ -117,6 +119,23 @@ class WideBaselineStereoNodelet : public nodelet::Nodelet {
   // Held by every callback entry (OnDecoded, OnCameraInfo, OnOdometry, OnReconfigure, the
   // diagnostics timer, and so Diagnose): guards the members from pipeline_ to last_image_stamp_s_.
   std::mutex callback_mutex_;
+  // A callback's hold on that state: callback_mutex_, and a check that no other callback is
+  // inside at the same time. That count (diagnostics "callbacks overlapping on shared state")
+  // is 0 while every entry holds the mutex; the soak rostests, one with the input callbacks on
+  // the manager's worker threads, hold it at 0.
+  class CallbackSection {
+   public:
+    explicit CallbackSection(WideBaselineStereoNodelet* nodelet);
+    ~CallbackSection();
+    CallbackSection(const CallbackSection&) = delete;
+    CallbackSection& operator=(const CallbackSection&) = delete;
+
+   private:
+    std::lock_guard<std::mutex> lock_;
+    WideBaselineStereoNodelet* nodelet_;
+  };
+  std::atomic<int> callbacks_inside_{0};
+  std::atomic<long> callback_overlaps_{0};
   PairPipelineOptions pipeline_;
   FrameBufferOptions buffer_options_;
   std::unique_ptr<FrameBuffer> buffer_;
@@ -142,6 +161,7 @@ class WideBaselineStereoNodelet : public nodelet::Nodelet {
   std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
   std::unique_ptr<tf2_ros::TransformBroadcaster> tf_broadcaster_;  // <camera>_rectified per pair
   std::unique_ptr<image_transport::ImageTransport> transport_, private_transport_;
+  std::unique_ptr<image_transport::ImageTransport> input_transport_;  // multithreaded_callbacks
   image_transport::Subscriber image_subscriber_;
   ros::Subscriber compressed_subscriber_, camera_info_subscriber_, odometry_subscriber_, imu_subscriber_;
   image_transport::CameraPublisher left_publisher_, right_publisher_;
