@@ -41,48 +41,25 @@ std::string BagScoringOptions::Check() const {
   return "";
 }
 
+std::vector<OptionField> BagScoringOptions::Fields() {
+  return {{"left_topic", &topics.left},
+          {"right_topic", &topics.right},
+          {"disparity_topic", &topics.disparity},
+          {"occlusion_mask_topic", &topics.occlusion_mask},
+          {"pair_label_topic", &topics.pair_label},
+          {"occlusion_map_dir", &occlusion_map_dir},
+          {"stamp_tolerance_s", &stamp_tolerance_s},
+          {"pairs_at_once", &pairs_at_once}};
+}
+
 std::string SetBagOption(const std::string& key, const std::string& value,
                          BagScoringOptions* options) {
-  if (key == "left_topic") options->topics.left = value;
-  else if (key == "right_topic") options->topics.right = value;
-  else if (key == "disparity_topic") options->topics.disparity = value;
-  else if (key == "occlusion_mask_topic") options->topics.occlusion_mask = value;
-  else if (key == "pair_label_topic")
-    options->topics.pair_label = value;
-  else if (key == "occlusion_map_dir") options->occlusion_map_dir = value;
-  else if (key == "stamp_tolerance_s") {
-    try {
-      size_t used = 0;
-      options->stamp_tolerance_s = std::stod(value, &used);
-      if (used != value.size()) throw std::invalid_argument(value);
-    } catch (const std::exception&) {
-      return key + ": '" + value + "' is not a number";
-    }
-  } else if (key == "pairs_at_once") {
-    try {
-      size_t used = 0;
-      options->pairs_at_once = std::stoi(value, &used);
-      if (used != value.size()) throw std::invalid_argument(value);
-    } catch (const std::exception&) {
-      return key + ": '" + value + "' is not a whole number";
-    }
-  } else {
-    return "unknown option '" + key + "'";
-  }
-  return "";
+  return SetOptionField(options->Fields(), key, value);
 }
 
 std::map<std::string, std::string> BagOptionValues(const BagScoringOptions& options) {
-  std::ostringstream tolerance;
-  tolerance << std::setprecision(12) << options.stamp_tolerance_s;
-  return {{"left_topic", options.topics.left},
-          {"right_topic", options.topics.right},
-          {"disparity_topic", options.topics.disparity},
-          {"occlusion_mask_topic", options.topics.occlusion_mask},
-          {"pair_label_topic", options.topics.pair_label},
-          {"occlusion_map_dir", options.occlusion_map_dir},
-          {"stamp_tolerance_s", tolerance.str()},
-          {"pairs_at_once", std::to_string(options.pairs_at_once)}};
+  BagScoringOptions copy = options;
+  return OptionFieldValues(copy.Fields());
 }
 
 namespace {

@@ -3,6 +3,7 @@
 // them with the core's SCDQEM metrics. No roscore is needed. Bad messages and bags are reported
 // by name in `issues`, and scoring goes on with the rest.
 
+#include "wide_baseline_stereo/options_io.h"
 #include "wide_baseline_stereo/scoring/score_report.h"
 
 #include <functional>
@@ -33,6 +34,7 @@ struct BagScoringOptions {
   // same as one at a time; issues of different pairs may come in another order.
   int pairs_at_once = 1;
 
+  std::vector<OptionField> Fields();  // the keys of config/scorer.yaml's bag section
   std::string Check() const;
 };
 
