@@ -707,6 +707,19 @@ TEST(DenseMatching, TwoPairsAtOnceMatchEachPairAsOneThreadDoes) {
     cv::setNumThreads(threads);
     EXPECT_EQ(batch.back().error, "left and right differ in size");
   }
+  // Each pair its own options; too few options is every pair's error.
+  wbs::DenseMatchOptions narrow;
+  narrow.algorithm = "ml_sgm";
+  narrow.num_disparities = 16;
+  std::vector<wbs::DenseMatchOptions> per_pair(lefts.size(), narrow);
+  per_pair[4].num_disparities = 32;  // pair 4 lies at 15.5 px: beyond 16 disparities
+  const std::vector<wbs::DisparityResult> own = wbs::ComputeDisparities(lefts, rights, per_pair, 2);
+  const cv::Rect centre(40, 20, 240, 200);
+  const cv::Mat d4 = own[4].disparity(centre), d0 = own[0].disparity(centre);
+  EXPECT_NEAR(cv::mean(d4, d4 == d4)[0], 15.5, 0.1);
+  EXPECT_NEAR(cv::mean(d0, d0 == d0)[0], 6.5, 0.1);
+  per_pair.pop_back();
+  EXPECT_NE(wbs::ComputeDisparities(lefts, rights, per_pair, 2)[0].error, "");
   // The first pairs differ: the order is the pairs'.
   wbs::DenseMatchOptions options;
   options.algorithm = "ml_sgm";

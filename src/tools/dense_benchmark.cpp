@@ -1,6 +1,7 @@
 // dense_benchmark DATA_DIR [--algorithms ml,ml_sgm,sgbm,bm] [--repeats 5] [--speed-only]
 //                 [--memory] [--throughput [--pairs 8]] [--per-pair] [--save-dir DIR]
-//                 [--OPTION VALUE ...]   (any DenseMatchOptions key, e.g. --sgm_cost intensity)
+//                 [--pairs-at-once 1] [--OPTION VALUE ...]   (any DenseMatchOptions key, e.g.
+//                 --sgm_cost intensity)
 // Accuracy and speed of the dense matchers on the real data in DATA_DIR (../shared/data), all
 // algorithms in one run, on non-occluded ground-truth pixels. An algorithm may name an ml_sgm
 // kernel (ml_sgm:baseline, ml_sgm:scalar) and options of its own (ml_sgm@sgm_p2_edge_dn=0). Speed:
@@ -14,6 +15,8 @@
 //   bad-2 with missing counted bad, mean |error|, density; KITTI 2012: > 3 px %, density. Then
 //   a held-out pair that chose no setting: KITTI 2015 000046 (the same figures).
 // The disparity range is the dataset's own (calib.txt ndisp, info.txt), 128 for KITTI.
+// --pairs-at-once 2 matches a set's pairs two at once (ComputeDisparities), each on one thread:
+// ml_sgm then splits no pair into bands of rows, so its figures are a one-thread run's.
 // --per-pair adds a row per pair; --save-dir writes each disparity as DIR/SET_PAIR_ALGO.pfm
 // (NaN where undefined), for looking at where the errors lie.
 #include "wide_baseline_stereo/scoring/dataset_io.h"
@@ -32,6 +35,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
+#include <map>
 #include <sstream>
 
 namespace wbs = wide_baseline_stereo;
@@ -111,7 +115,8 @@ int main(int argc, char** argv) {
     if (!line.error.empty()) std::cerr << line.error << "\n";
     std::cerr << "usage: dense_benchmark DATA_DIR [--algorithms ml,ml_sgm,sgbm,bm] [--repeats 5] "
                  "[--speed-only]"
-                 " [--memory] [--per-pair] [--save-dir DIR] [--OPTION VALUE ...]"
+                 " [--memory] [--throughput [--pairs 8]] [--per-pair] [--save-dir DIR]"
+                 " [--pairs-at-once 1] [--OPTION VALUE ...]"
                  " (DenseMatchOptions keys)\n";
     return 2;
   }
@@ -122,8 +127,9 @@ int main(int argc, char** argv) {
     std::string name;
     while (std::getline(list, name, ',')) algorithms.push_back(name);
   }
-  const std::vector<std::string> own = {"algorithms", "repeats",  "speed_only", "memory",
-                                        "per_pair",   "save_dir", "throughput", "pairs"};
+  const std::vector<std::string> own = {"algorithms", "repeats",    "speed_only",
+                                        "memory",     "per_pair",   "save_dir",
+                                        "throughput", "pairs",      "pairs_at_once"};
   const bool per_pair = line.options.count("per_pair") > 0;
   const std::string save_dir = line.options.count("save_dir") ? line.options.at("save_dir") : "";
   if (!save_dir.empty()) {
@@ -163,6 +169,9 @@ int main(int argc, char** argv) {
   }
   const int repeats =
       line.options.count("repeats") ? std::max(1, std::stoi(line.options.at("repeats"))) : 5;
+  const int pairs_at_once = line.options.count("pairs_at_once")
+                                ? std::max(1, std::stoi(line.options.at("pairs_at_once")))
+                                : 1;
   if (line.options.count("throughput")) {
     const int pairs =
         line.options.count("pairs") ? std::max(2, std::stoi(line.options.at("pairs"))) : 8;
@@ -223,6 +232,9 @@ int main(int argc, char** argv) {
               // the missing-counted figure counts them too.
               {"kitti2015-stereo-sttr", wbs::DatasetFormat::kKitti, true}};
   std::printf("OpenCV threads %d\n", cv::getNumThreads());
+  // The wall time of each algorithm's matching over all sets (--pairs-at-once's throughput).
+  std::map<std::string, double> matching_seconds;
+  std::map<std::string, int> matched_pairs;
   for (const auto& set : sets) {
     if (speed_only) break;
     const wbs::DatasetLoad load = wbs::LoadDataset(set.format, (data / set.folder).string());
@@ -239,12 +251,24 @@ int main(int argc, char** argv) {
     }
     for (const std::string& algorithm : algorithms) {
       Totals t;
-      for (const wbs::StereoSample& sample : load.samples) {
-        wbs::DenseMatchOptions options;
-        options_for(algorithm, &options);
-        options.num_disparities = sample.disparity_range > 0 ? sample.disparity_range : 128;
-        const wbs::DisparityResult result =
-            wbs::ComputeDisparity(wbs::ToGray(sample.left), wbs::ToGray(sample.right), options);
+      std::vector<cv::Mat> lefts, rights;
+      std::vector<wbs::DenseMatchOptions> options(load.samples.size());
+      for (size_t i = 0; i < load.samples.size(); ++i) {
+        const wbs::StereoSample& sample = load.samples[i];
+        options_for(algorithm, &options[i]);
+        options[i].num_disparities = sample.disparity_range > 0 ? sample.disparity_range : 128;
+        lefts.push_back(wbs::ToGray(sample.left));
+        rights.push_back(wbs::ToGray(sample.right));
+      }
+      const auto matching_start = std::chrono::steady_clock::now();
+      const std::vector<wbs::DisparityResult> results =
+          wbs::ComputeDisparities(lefts, rights, options, pairs_at_once);
+      matching_seconds[algorithm] +=
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - matching_start).count();
+      matched_pairs[algorithm] += static_cast<int>(load.samples.size());
+      for (size_t i = 0; i < load.samples.size(); ++i) {
+        const wbs::StereoSample& sample = load.samples[i];
+        const wbs::DisparityResult& result = results[i];
         if (!result.error.empty()) {
           std::cerr << sample.name << ": " << result.error << "\n";
           continue;
@@ -282,6 +306,13 @@ int main(int argc, char** argv) {
         t.Add(pair);
       }
       PrintRow(algorithm, set.kitti, t);
+    }
+  }
+  if (!matched_pairs.empty()) {
+    std::printf("\n== matching wall time over the sets, %d pair(s) at once\n", pairs_at_once);
+    for (const auto& [algorithm, pairs] : matched_pairs) {
+      std::printf("%-24s %4d pairs %8.2f s %8.2f pairs/s\n", algorithm.c_str(), pairs,
+                  matching_seconds[algorithm], pairs / std::max(1e-9, matching_seconds[algorithm]));
     }
   }
   // Speed: the algorithms interleaved in every round, so that the machine's drift hits all alike.

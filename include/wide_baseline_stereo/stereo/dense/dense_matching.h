@@ -132,6 +132,12 @@ std::vector<DisparityResult> ComputeDisparities(const std::vector<cv::Mat>& left
                                                 const std::vector<cv::Mat>& rights,
                                                 const DenseMatchOptions& options,
                                                 int pairs_at_once);
+/// The same with each pair's own options (a dataset's disparity ranges differ by pair); fewer
+/// options than pairs is an error for every pair.
+std::vector<DisparityResult> ComputeDisparities(const std::vector<cv::Mat>& lefts,
+                                                const std::vector<cv::Mat>& rights,
+                                                const std::vector<DenseMatchOptions>& options,
+                                                int pairs_at_once);
 
 /// The kernel ml_sgm runs for sgm_kernel `requested` on this build and CPU (auto: avx2, else
 /// sse41, else baseline), or "" where it cannot run.

@@ -942,16 +942,18 @@ cv::Mat GuideDisparity(const cv::Mat& left, const cv::Mat& right,
 
 std::vector<DisparityResult> ComputeDisparities(const std::vector<cv::Mat>& lefts,
                                                 const std::vector<cv::Mat>& rights,
-                                                const DenseMatchOptions& options,
+                                                const std::vector<DenseMatchOptions>& options,
                                                 int pairs_at_once) {
   std::vector<DisparityResult> results(lefts.size());
-  if (lefts.size() != rights.size()) {
-    for (DisparityResult& result : results) result.error = "fewer right images than left ones";
+  if (lefts.size() != rights.size() || options.size() != lefts.size()) {
+    for (DisparityResult& result : results) {
+      result.error = "ComputeDisparities takes as many right images and options as left images";
+    }
     return results;
   }
   if (pairs_at_once <= 1) {
     for (size_t i = 0; i < lefts.size(); ++i) {
-      results[i] = ComputeDisparity(lefts[i], rights[i], options);
+      results[i] = ComputeDisparity(lefts[i], rights[i], options[i]);
     }
     return results;
   }
@@ -959,7 +961,7 @@ std::vector<DisparityResult> ComputeDisparities(const std::vector<cv::Mat>& left
   auto worker = [&] {
     bands_in_turn = true;
     for (size_t i = next++; i < lefts.size(); i = next++) {
-      results[i] = ComputeDisparity(lefts[i], rights[i], options);
+      results[i] = ComputeDisparity(lefts[i], rights[i], options[i]);
     }
     bands_in_turn = false;
   };
@@ -969,6 +971,14 @@ std::vector<DisparityResult> ComputeDisparities(const std::vector<cv::Mat>& left
   worker();  // this thread is one of them
   for (std::thread& thread : threads) thread.join();
   return results;
+}
+
+std::vector<DisparityResult> ComputeDisparities(const std::vector<cv::Mat>& lefts,
+                                                const std::vector<cv::Mat>& rights,
+                                                const DenseMatchOptions& options,
+                                                int pairs_at_once) {
+  return ComputeDisparities(lefts, rights, std::vector<DenseMatchOptions>(lefts.size(), options),
+                            pairs_at_once);
 }
 
 std::string SemiGlobalKernelFor(const std::string& requested) {
