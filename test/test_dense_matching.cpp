@@ -694,9 +694,9 @@ TEST(DenseMatching, TwoPairsAtOnceMatchEachPairAsOneThreadDoes) {
       const wbs::DisparityResult alone = wbs::ComputeDisparity(lefts[i], rights[i], options);
       ASSERT_EQ(batch[i].error, "") << algorithm << " pair " << i;
       ASSERT_EQ(alone.error, "");
-      if (algorithm == std::string("ml_sgm")) {
-        EXPECT_GT(batch[i].valid, 0.8 * lefts[i].total()) << "pair " << i;
-      }
+      // ml prunes most of this small pair; ml_sgm keeps most of it.
+      const double least = algorithm == std::string("ml_sgm") ? 0.8 * lefts[i].total() : 100;
+      EXPECT_GT(batch[i].valid, least) << algorithm << " pair " << i;
       EXPECT_EQ(batch[i].valid, alone.valid) << algorithm << " pair " << i;
       const cv::Mat both_nan =
           ~(batch[i].disparity == batch[i].disparity) & ~(alone.disparity == alone.disparity);
@@ -714,8 +714,8 @@ TEST(DenseMatching, TwoPairsAtOnceMatchEachPairAsOneThreadDoes) {
   std::vector<wbs::DenseMatchOptions> per_pair(lefts.size(), narrow);
   per_pair[4].num_disparities = 32;  // pair 4 lies at 15.5 px: beyond 16 disparities
   const std::vector<wbs::DisparityResult> own = wbs::ComputeDisparities(lefts, rights, per_pair, 2);
-  const cv::Rect centre(40, 20, 240, 200);
-  const cv::Mat d4 = own[4].disparity(centre), d0 = own[0].disparity(centre);
+  const cv::Rect inner(40, 20, 240, 200);
+  const cv::Mat d4 = own[4].disparity(inner), d0 = own[0].disparity(inner);
   EXPECT_NEAR(cv::mean(d4, d4 == d4)[0], 15.5, 0.1);
   EXPECT_NEAR(cv::mean(d0, d0 == d0)[0], 6.5, 0.1);
   per_pair.pop_back();
@@ -726,7 +726,6 @@ TEST(DenseMatching, TwoPairsAtOnceMatchEachPairAsOneThreadDoes) {
   options.num_disparities = 32;
   const std::vector<wbs::DisparityResult> sequential =
       wbs::ComputeDisparities(lefts, rights, options, 1);
-  const cv::Rect inner(40, 20, 240, 200);
   for (int i = 0; i < 5; ++i) {
     const cv::Mat d = sequential[i].disparity(inner);
     EXPECT_NEAR(cv::mean(d, d == d)[0], 6.5 + 2.25 * i, 0.1) << "pair " << i;

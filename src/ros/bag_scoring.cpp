@@ -282,8 +282,16 @@ bool ScoreBag(const std::string& bag_path, const BagScoringOptions& options,
       record.score.error = !state.left_error.empty() ? "left image: " + state.left_error
                                                      : "right image: " + state.right_error;
     } else {
-      record.score = ScorePair(state.left, state.right, state.disparity, state.disparity.empty() ? cv::Mat() : state.mask,
-                               scdqem, options.occlusion_map_dir.empty() ? nullptr : &occlusion_map);
+      // A throw is this pair's error, not the end of the run (nor, on a scoring thread, of the
+      // process).
+      try {
+        record.score = ScorePair(state.left, state.right, state.disparity,
+                                 state.disparity.empty() ? cv::Mat() : state.mask, scdqem,
+                                 options.occlusion_map_dir.empty() ? nullptr : &occlusion_map);
+      } catch (const std::exception& exception) {
+        record.score = PairScore();
+        record.score.error = std::string("scoring threw: ") + exception.what();
+      }
     }
     if (!record.score.error.empty()) {
       report(where + ": pair not scored: " + record.score.error);

@@ -64,6 +64,22 @@ std::string ApplyAlgorithm(const std::string& name, wbs::DenseMatchOptions* opti
   return "";
 }
 
+// A whole-number option of this tool, at least `minimum`; exits 2 naming it when it is not one.
+int IntOption(const wbs::CommandLine& line, const std::string& key, int fallback, int minimum) {
+  int value = fallback;
+  if (line.options.count(key)) {
+    const std::string problem = wbs::SetOptionField({{key, &value}}, key, line.options.at(key));
+    if (!problem.empty() || value < minimum) {
+      std::string flag = key;
+      std::replace(flag.begin(), flag.end(), '_', '-');
+      std::cerr << "--" << flag << ": '" << line.options.at(key) << "' is not a whole number >= "
+                << minimum << "\n";
+      std::exit(2);
+    }
+  }
+  return value;
+}
+
 double Median(std::vector<double> values) {
   std::sort(values.begin(), values.end());
   const size_t n = values.size();
@@ -167,14 +183,10 @@ int main(int argc, char** argv) {
         result.error.c_str());
     return result.error.empty() ? 0 : 1;
   }
-  const int repeats =
-      line.options.count("repeats") ? std::max(1, std::stoi(line.options.at("repeats"))) : 5;
-  const int pairs_at_once = line.options.count("pairs_at_once")
-                                ? std::max(1, std::stoi(line.options.at("pairs_at_once")))
-                                : 1;
+  const int repeats = IntOption(line, "repeats", 5, 1);
+  const int pairs_at_once = IntOption(line, "pairs_at_once", 1, 1);
   if (line.options.count("throughput")) {
-    const int pairs =
-        line.options.count("pairs") ? std::max(2, std::stoi(line.options.at("pairs"))) : 8;
+    const int pairs = IntOption(line, "pairs", 8, 2);
     std::vector<cv::Mat> lefts(pairs), rights(pairs);
     for (int i = 0; i < pairs; ++i) {
       RandomTexturePair({1024, 768}, 40, &lefts[i], &rights[i], 1 + i);

@@ -951,18 +951,24 @@ std::vector<DisparityResult> ComputeDisparities(const std::vector<cv::Mat>& left
     }
     return results;
   }
-  if (pairs_at_once <= 1) {
-    for (size_t i = 0; i < lefts.size(); ++i) {
+  // A pair that throws (out of memory, an OpenCV assertion) gets the reason as its error, in
+  // either mode: a worker thread must not end the process.
+  auto match = [&](size_t i) {
+    try {
       results[i] = ComputeDisparity(lefts[i], rights[i], options[i]);
+    } catch (const std::exception& exception) {
+      results[i] = DisparityResult();
+      results[i].error = std::string("matching threw: ") + exception.what();
     }
+  };
+  if (pairs_at_once <= 1) {
+    for (size_t i = 0; i < lefts.size(); ++i) match(i);
     return results;
   }
   std::atomic<size_t> next{0};
   auto worker = [&] {
     bands_in_turn = true;
-    for (size_t i = next++; i < lefts.size(); i = next++) {
-      results[i] = ComputeDisparity(lefts[i], rights[i], options[i]);
-    }
+    for (size_t i = next++; i < lefts.size(); i = next++) match(i);
     bands_in_turn = false;
   };
   std::vector<std::thread> threads;

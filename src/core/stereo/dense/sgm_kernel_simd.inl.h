@@ -437,13 +437,13 @@ void BackwardRow(const BandInput& in, const BandBuffers& buffers, const BandOutp
       cv::v_store(right_now + k, r);
       low_right = cv::v_min(low_right, r);
       cv::v_store(total + k, t);
-      // The smallest of the lane's other sums: the larger of t and the old minimum is the one
-      // that is not the minimum now (a max and a min: no select, which SSE2 spends three on).
       if constexpr (!kWinnerByScan) {
         const S16 lower = t < low_total;  // strict: each lane keeps its first k of the minimum
         low_index = cv::v_select(lower, index, low_index);
         index = index + lanes;
       }
+      // The smallest of the lane's other sums: the larger of t and the old minimum is the one
+      // that is not the minimum now (a max and a min: no select, which SSE2 spends three on).
       low_other = cv::v_min(low_other, cv::v_max(low_total, t));
       low_total = cv::v_min(low_total, t);
     };
