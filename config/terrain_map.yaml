@@ -16,3 +16,7 @@ terrain_map:
   shared_baseline_std_fraction: 0.03  # the odometry length's sigma / length, as the stereo nodelet's
                                # triangulation.baseline_std_fraction: that share of a point's sigma is
                                # one scale error for every pair, so fusion does not shrink it ([0, 1))
+  points_per_independent_error: 225  # neighbouring points of a pair share their matching window
+                               # (ml_sgm's 15 x 15 px sub-pixel fit): a pair's cell of N points
+                               # averages N / this many independent matching errors (>= 1; 1 = all
+                               # independent, which left one mars_yard pair's cells at z RMS 2.9)

@@ -57,6 +57,31 @@ TEST(TerrainMap, APairsCommonSigmaIsCountedOnceHoweverManyPoints) {
   }
 }
 
+TEST(TerrainMap, APairsMatchingErrorsCountOncePerMatchingWindow) {
+  // Neighbouring pixels share their matching window: N points of one pair in one cell carry
+  // N / k independent matching errors, not N (k = points_per_independent_error).
+  wbs::TerrainMapOptions options;
+  options.cells = 10;
+  options.shared_baseline_std_fraction = 0;
+  const Eigen::Vector3d camera(-60, 0.5, 20);
+  const double to_height = 18 / std::hypot(60.5, 18.0);
+  const double matching = 0.1 * to_height;  // one point's height sigma (no common part)
+  for (const double k : {1.0, 225.0}) {
+    options.points_per_independent_error = k;
+    ASSERT_EQ(options.Check(), "");
+    for (const int count : {100, 900}) {
+      wbs::TerrainMap map(options, Eigen::Vector2d(0, 0));
+      map.AddPair(Patch(2.0, count, 0.1, 0.1, 7), camera);
+      int column, row;
+      ASSERT_TRUE(map.CellOf(0.5, 0.5, &column, &row));
+      const double expected = matching * std::sqrt(std::min<double>(count, k) / count);
+      EXPECT_NEAR(map.At(column, row).height_std, expected, 0.01 * expected) << count << " points, k " << k;
+    }
+  }
+  options.points_per_independent_error = 0.5;
+  EXPECT_NE(options.Check().find("points_per_independent_error"), std::string::npos);
+}
+
 TEST(TerrainMap, PairsFuseAndAConflictIsFlaggedNotAveraged) {
   wbs::TerrainMapOptions options;
   options.cells = 10;

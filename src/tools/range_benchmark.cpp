@@ -64,7 +64,8 @@ const std::vector<Scenario>& Scenarios() {
                                             {"desert_ridge_10m", "desert_ridge", 0, 4},
                                             {"desert_ridge_20m", "desert_ridge", 0, 8},
                                             {"desert_ridge_30m", "desert_ridge", 0, 12},
-                                            {"desert_ridge_far", "desert_ridge", 0, 0, "far_terrain.yaml", 19}};
+                                            {"desert_ridge_far", "desert_ridge", 0, 0, "far_terrain.yaml", 19},
+                                            {"crater_10m", "crater", 0, 10}};
   return all;
 }
 
@@ -680,7 +681,7 @@ std::string ParseOptions(const wbs::CommandLine& line, BenchmarkOptions* options
     if (std::none_of(Scenarios().begin(), Scenarios().end(), [&](const Scenario& known) { return known.name == wanted; }))
       return "--scenarios: '" + wanted +
              "' is not one of desert_ridge_5m, desert_ridge_2.5m, crater, mars_yard_1m, desert_ridge_10m, "
-             "desert_ridge_20m, desert_ridge_30m, desert_ridge_far";
+             "desert_ridge_20m, desert_ridge_30m, desert_ridge_far, crater_10m";
   }
   const std::string loaded = wbs::LoadYamlSections(options->config + "/wide_baseline_stereo.yaml", pipeline->Sections());
   if (!loaded.empty()) return loaded;

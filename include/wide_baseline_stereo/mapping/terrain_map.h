@@ -43,6 +43,10 @@ struct TerrainMapOptions {
   // traverse (one scale error of the odometry), so fusing pairs does not shrink it. 0: every
   // pair's common part is independent of the next pair's.
   double shared_baseline_std_fraction = 0.03;
+  // Neighbouring points of one pair share their matching window (ml_sgm's sub-pixel fit: 15 x 15
+  // px), so their matching errors are not independent: a pair's cell averages at most
+  // points / this many independent errors. 1 = every point independent.
+  double points_per_independent_error = 225;
   std::vector<OptionField> Fields();
   std::string Check() const;
 };

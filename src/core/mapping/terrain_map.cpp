@@ -13,7 +13,8 @@ std::vector<OptionField> TerrainMapOptions::Fields() {
           {"min_points_per_pair", &min_points_per_pair},
           {"conflict_sigma", &conflict_sigma},
           {"follow_margin_fraction", &follow_margin_fraction},
-          {"shared_baseline_std_fraction", &shared_baseline_std_fraction}};
+          {"shared_baseline_std_fraction", &shared_baseline_std_fraction},
+          {"points_per_independent_error", &points_per_independent_error}};
 }
 
 std::string TerrainMapOptions::Check() const {
@@ -25,6 +26,8 @@ std::string TerrainMapOptions::Check() const {
   if (!(conflict_sigma > 0)) return "conflict_sigma must be > 0";
   if (!(follow_margin_fraction >= 0 && follow_margin_fraction < 0.5))
     return "follow_margin_fraction must be in [0, 0.5) (0 = a fixed window)";
+  if (!(points_per_independent_error >= 1))
+    return "points_per_independent_error must be >= 1 (1 = every point's matching error independent)";
   if (!(shared_baseline_std_fraction >= 0 && shared_baseline_std_fraction < 1))
     return "shared_baseline_std_fraction must be in [0, 1) (the odometry length's sigma / length; 0 = none shared)";
   return "";
@@ -193,7 +196,9 @@ int TerrainMap::AddPair(const std::vector<MapPoint>& points, const Eigen::Vector
     const double chi_square = std::max(0.0, c.weighted_squares - c.weight * height * height);
     const double scatter = c.points > 1 ? std::max(1.0, chi_square / (c.points - 1)) : 1.0;
     const double common = c.common_std_sum / c.points, shared = c.shared_std_sum / c.points;
-    const double variance = scatter / c.weight + common * common;  // the shared part apart
+    // Correlated matching errors: the weighted mean of N points holds N / k independent ones.
+    const double correlated = std::min(static_cast<double>(c.points), options_.points_per_independent_error);
+    const double variance = scatter * correlated / c.weight + common * common;  // the shared part apart
     Fused& f = fused_[k];
     TerrainCell& cell = cells_[k];
     if (cell.known()) {
