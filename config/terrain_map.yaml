@@ -20,3 +20,8 @@ terrain_map:
                                # (ml_sgm's 15 x 15 px sub-pixel fit): a pair's cell of N points
                                # averages N / this many independent matching errors (>= 1; 1 = all
                                # independent, which left one mars_yard pair's cells at z RMS 2.9)
+  shared_matching_fraction: 0.75  # of a pair's matching variance in a cell, the share that the other
+                               # pairs seeing the cell repeat (the error tied to the surface): added
+                               # once, not averaged down ([0, 1); 0 = independent pairs)
+  shared_motion_fraction: 0.5  # the same for the pair's motion part: nearby pairs refine their motion
+                               # on the same terrain ([0, 1))

@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <memory>
 #include <random>
 
 namespace wbs = wide_baseline_stereo;
@@ -82,9 +83,55 @@ TEST(TerrainMap, APairsMatchingErrorsCountOncePerMatchingWindow) {
   EXPECT_NE(options.Check().find("points_per_independent_error"), std::string::npos);
 }
 
+TEST(TerrainMap, PairsRepeatTheSharedPartOfTheirMatchingAndMotionErrors) {
+  // Two pairs of one cell: the shared fraction rho of the variance stays, the rest halves.
+  wbs::TerrainMapOptions options;
+  options.cells = 10;
+  options.shared_baseline_std_fraction = 0;
+  const Eigen::Vector3d camera(-60, 0.5, 20);
+  const double to_height = 18 / std::hypot(60.5, 18.0);
+  for (const double rho : {0.0, 0.75}) {
+    options.shared_matching_fraction = rho;
+    ASSERT_EQ(options.Check(), "");
+    wbs::TerrainMap map(options, Eigen::Vector2d(0, 0));
+    map.AddPair(Patch(2.0, 100, 0.1, 0.1, 8), camera);
+    int column, row;
+    ASSERT_TRUE(map.CellOf(0.5, 0.5, &column, &row));
+    const double one = 0.1 * to_height;  // 100 points within one matching window: one error
+    EXPECT_NEAR(map.At(column, row).height_std, one, 0.01 * one) << "rho " << rho;
+    map.AddPair(Patch(2.0, 100, 0.1, 0.1, 9), camera);
+    const double two = one * std::sqrt(rho + (1 - rho) / 2);
+    EXPECT_NEAR(map.At(column, row).height_std, two, 0.01 * two) << "rho " << rho;
+    EXPECT_FALSE(map.At(column, row).conflict);
+  }
+  // The motion part likewise: total 0.3 m along the ray, of which 0.05 matching.
+  options.shared_matching_fraction = 0;
+  for (const double rho : {0.0, 0.5}) {
+    options.shared_motion_fraction = rho;
+    ASSERT_EQ(options.Check(), "");
+    wbs::TerrainMap map(options, Eigen::Vector2d(0, 0));
+    map.AddPair(Patch(2.0, 100, 0.05, 0.3, 10), camera);
+    int column, row;
+    ASSERT_TRUE(map.CellOf(0.5, 0.5, &column, &row));
+    const double one = map.At(column, row).height_std;
+    map.AddPair(Patch(2.0, 100, 0.05, 0.3, 11), camera);
+    const double matching = 0.05 * to_height, motion = std::sqrt(0.3 * 0.3 - 0.05 * 0.05) * to_height;
+    EXPECT_NEAR(one, std::hypot(matching, motion), 0.01 * one);
+    const double two = std::sqrt(matching * matching / 2 + motion * motion * (rho + (1 - rho) / 2));
+    EXPECT_NEAR(map.At(column, row).height_std, two, 0.01 * two) << "motion share " << rho;
+  }
+  options.shared_motion_fraction = 1.0;
+  EXPECT_NE(options.Check().find("shared_motion_fraction"), std::string::npos);
+  options.shared_motion_fraction = 0;
+  options.shared_matching_fraction = 1.0;
+  EXPECT_NE(options.Check().find("shared_matching_fraction"), std::string::npos);
+}
+
 TEST(TerrainMap, PairsFuseAndAConflictIsFlaggedNotAveraged) {
   wbs::TerrainMapOptions options;
   options.cells = 10;
+  options.shared_matching_fraction = 0;  // the pairs' matching and motion independent
+  options.shared_motion_fraction = 0;
   options.shared_baseline_std_fraction = 0;  // the pairs' common parts independent
   const Eigen::Vector3d camera(-60, 0.5, 20);
   wbs::TerrainMap map(options, Eigen::Vector2d(0, 0));
@@ -118,6 +165,8 @@ TEST(TerrainMap, TheOdometrysLengthErrorIsOneDrawForEveryPair) {
   for (const double shared_fraction : {fraction, 0.0}) {
     wbs::TerrainMapOptions options;
     options.cells = 10;
+    options.shared_matching_fraction = 0;  // the pairs' matching and motion independent
+    options.shared_motion_fraction = 0;
     options.shared_baseline_std_fraction = shared_fraction;
     ASSERT_EQ(options.Check(), "");
     wbs::TerrainMap map(options, Eigen::Vector2d(0, 0));
@@ -152,6 +201,34 @@ TEST(TerrainMap, TheOdometrysLengthErrorIsOneDrawForEveryPair) {
 // (no odometry drift: the fusion alone), against the exact mesh height at each cell centre. The
 // prior's length is the true one, and says so (sigma_B 1 mm): a stated 3 % that this pair does not
 // have would inflate every cell's sigma.
+// The known cells with 10 or more points against the mesh height at their centres.
+struct MeshComparison {
+  int compared = 0;
+  double within_1 = 0, within_3 = 0;
+};
+MeshComparison CompareWithMesh(const wbs::TerrainMap& map, const wbs::TerrainWorld& world) {
+  MeshComparison result;
+  int within_1 = 0, within_3 = 0;
+  for (int row = 0; row < map.cells(); ++row) {
+    for (int column = 0; column < map.cells(); ++column) {
+      const wbs::TerrainCell& cell = map.At(column, row);
+      if (!cell.known() || cell.points < 10) continue;
+      const Eigen::Vector2d centre = map.CellCentre(column, row);
+      const double truth = world.MeshHeight(centre.x(), centre.y());
+      if (!std::isfinite(truth)) continue;
+      const double z = (cell.height - truth) / cell.height_std;
+      ++result.compared;
+      within_1 += std::abs(z) <= 1;
+      within_3 += std::abs(z) <= 3;
+    }
+  }
+  if (result.compared > 0) {
+    result.within_1 = static_cast<double>(within_1) / result.compared;
+    result.within_3 = static_cast<double>(within_3) / result.compared;
+  }
+  return result;
+}
+
 TEST(TerrainMap, CellsOfASimulatedPairLieWithinTheirSigmaOfTheTruth) {
   const auto scene = wbs::testing_scenes::MarsYardPair(WBS_CONFIG_DIR, 5);
   const Eigen::Isometry3d prior = wbs::testing_scenes::WithHeadingError(scene.truth, 1.0);
@@ -166,29 +243,48 @@ TEST(TerrainMap, CellsOfASimulatedPairLieWithinTheirSigmaOfTheTruth) {
   options.cells = 160;
   wbs::TerrainMap map(options, world_from_left.translation().head<2>());
   EXPECT_GT(map.AddPair(points, world_from_left.translation()), static_cast<int>(0.9 * points.size()));
-  int compared = 0, within_1 = 0, within_3 = 0;
-  double squares = 0;
-  for (int row = 0; row < map.cells(); ++row) {
-    for (int column = 0; column < map.cells(); ++column) {
-      const wbs::TerrainCell& cell = map.At(column, row);
-      if (!cell.known() || cell.points < 10) continue;
-      const Eigen::Vector2d centre = map.CellCentre(column, row);
-      const double truth = scene.world->MeshHeight(centre.x(), centre.y());
-      if (!std::isfinite(truth)) continue;
-      const double z = (cell.height - truth) / cell.height_std;
-      ++compared;
-      within_1 += std::abs(z) <= 1;
-      within_3 += std::abs(z) <= 3;
-      if (std::abs(z) <= 5) squares += z * z;
-    }
+  const MeshComparison comparison = CompareWithMesh(map, *scene.world);
+  ASSERT_GT(comparison.compared, 300);
+  std::cout << "terrain map of one mars_yard pair: " << comparison.compared << " cells (" << map.known_cells()
+            << " known), within 1 sigma " << comparison.within_1 << ", within 3 sigma " << comparison.within_3 << "\n";
+  EXPECT_GT(comparison.within_3, 0.9);
+  EXPECT_GT(comparison.within_1, 0.5);
+  EXPECT_LT(comparison.within_1, 0.9);
+}
+
+// Six overlapping 1 m pairs of one traverse at 1024x768, placed through their true poses with
+// the exact baseline length (so that only the matching and the motion remain in sigma): the pairs
+// share most of their matching error, and the fused cells must say so. Counting every point's
+// matching error as independent and every pair's as its own, the fused cells lay within 1 sigma
+// 0.20 and within 3 sigma 0.46 of the truth; now 0.61 and 0.97. (At 640x480 the same six pairs
+// give 0.44 and 0.95: a smaller image puts fewer pixels in a matching window's worth of ground.)
+TEST(TerrainMap, FusedCellsOfATraverseLieWithinTheirSigmaOfTheTruth) {
+  wbs::PairPipelineOptions pipeline;
+  pipeline.triangulation.baseline_std_fraction = 0;
+  wbs::TerrainMapOptions options;
+  options.cell_size_m = 0.5;
+  options.cells = 160;
+  options.shared_baseline_std_fraction = 0;
+  std::unique_ptr<wbs::TerrainMap> map;
+  std::shared_ptr<const wbs::TerrainWorld> world;
+  for (int first = 0; first < 6; ++first) {
+    const auto scene = wbs::testing_scenes::ScenarioPair(WBS_CONFIG_DIR, "mars_yard", first, first + 5, 4, false);
+    const Eigen::Isometry3d prior = wbs::testing_scenes::WithHeadingError(scene.truth, 1.0);
+    const wbs::PairResult pair =
+        wbs::ProcessPair(scene.frame0.mono, scene.frame1.mono, scene.camera, {}, prior, pipeline);
+    ASSERT_TRUE(pair.ok) << "pair " << first << ": " << pair.failed_stage << ": " << pair.failure;
+    const Eigen::Isometry3d world_from_left = scene.world_from_camera0 * pair.rectification.T_cam0_left_rectified;
+    if (!map) map = std::make_unique<wbs::TerrainMap>(options, world_from_left.translation().head<2>());
+    map->AddPair(wbs::MapPointsOfPair(pair.points, world_from_left), world_from_left.translation());
+    world = scene.world;
   }
-  ASSERT_GT(compared, 300);
-  const double f1 = static_cast<double>(within_1) / compared, f3 = static_cast<double>(within_3) / compared;
-  std::cout << "terrain map of one mars_yard pair: " << compared << " cells (" << map.known_cells()
-            << " known), within 1 sigma " << f1 << ", within 3 sigma " << f3 << "\n";
-  EXPECT_GT(f3, 0.9);
-  EXPECT_GT(f1, 0.5);
-  EXPECT_LT(f1, 0.9);
+  const MeshComparison comparison = CompareWithMesh(*map, *world);
+  ASSERT_GT(comparison.compared, 300);
+  std::cout << "terrain map of six mars_yard pairs: " << comparison.compared << " cells, within 1 sigma "
+            << comparison.within_1 << ", within 3 sigma " << comparison.within_3 << "\n";
+  EXPECT_GT(comparison.within_3, 0.9);
+  EXPECT_GT(comparison.within_1, 0.5);
+  EXPECT_LT(comparison.within_1, 0.9);
 }
 
 // The GeoTIFF holds height and sigma north-up, NaN where unknown, with the map's corner and cell

@@ -125,7 +125,7 @@ int main(int argc, char** argv) {
   const std::string usage =
       "usage: terrain_map_accuracy [--config-dir config] [--scenario mars_yard] [--seed 4] [--frames 15] [--step 5]"
       " [--spacing-m M]"
-      " [--drift scenario|zero] [--cell-size-m 0.25] [--cells 400] [--min-points 10] [--points-per-independent-error 225] [--truth carried|world|mesh] [--motion refined|truth] [--json FILE]\n";
+      " [--drift scenario|zero] [--cell-size-m 0.25] [--cells 400] [--min-points 10] [--points-per-independent-error 225] [--shared-matching-fraction F] [--shared-motion-fraction F] [--truth carried|world|mesh] [--motion refined|truth] [--json FILE]\n";
   if (!line.error.empty() || !line.positional.empty()) {
     std::cerr << line.error << "\n" << usage;
     return 2;
@@ -143,7 +143,9 @@ int main(int argc, char** argv) {
           wbs::OptionField{"spacing_m", &spacing_m},
           wbs::OptionField{"min_points", &min_points}, wbs::OptionField{"cell_size_m", &map_options.cell_size_m},
           wbs::OptionField{"cells", &map_options.cells},
-          wbs::OptionField{"points_per_independent_error", &map_options.points_per_independent_error}}) {
+          wbs::OptionField{"points_per_independent_error", &map_options.points_per_independent_error},
+          wbs::OptionField{"shared_matching_fraction", &map_options.shared_matching_fraction},
+          wbs::OptionField{"shared_motion_fraction", &map_options.shared_motion_fraction}}) {
       if (!line.options.count(field.name)) continue;
       const std::string wrong = wbs::SetOptionField({field}, field.name, line.options.at(field.name));
       if (!wrong.empty()) return "--" + wrong;

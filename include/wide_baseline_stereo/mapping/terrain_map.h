@@ -47,6 +47,17 @@ struct TerrainMapOptions {
   // px), so their matching errors are not independent: a pair's cell averages at most
   // points / this many independent errors. 1 = every point independent.
   double points_per_independent_error = 225;
+  // Of a pair's matching variance in a cell, the share that every pair seeing the cell has too:
+  // the error tied to the surface (its texture and slope under the window), which the next
+  // pair's view repeats. Fusing pairs does not shrink it. 0 = the pairs' matching independent.
+  // 0.75 from mars_yard's ten 1 m pairs (exact odometry: fused / one 0.76-0.82 is what 0.6-0.8
+  // of the variance shared gives); checked on other traverses in docs/terrain_map.md.
+  double shared_matching_fraction = 0.75;
+  // The same for the pair's motion part (range_std beyond the matching and the odometry length):
+  // nearby pairs of one traverse refine their motion on the same terrain, so their rotation
+  // errors are alike. 0 = each pair's motion error its own draw. 0.5: desert_ridge's far terrain,
+  // five traverses (docs/terrain_map.md).
+  double shared_motion_fraction = 0.5;
   std::vector<OptionField> Fields();
   std::string Check() const;
 };

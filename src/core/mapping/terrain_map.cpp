@@ -14,7 +14,9 @@ std::vector<OptionField> TerrainMapOptions::Fields() {
           {"conflict_sigma", &conflict_sigma},
           {"follow_margin_fraction", &follow_margin_fraction},
           {"shared_baseline_std_fraction", &shared_baseline_std_fraction},
-          {"points_per_independent_error", &points_per_independent_error}};
+          {"points_per_independent_error", &points_per_independent_error},
+          {"shared_matching_fraction", &shared_matching_fraction},
+          {"shared_motion_fraction", &shared_motion_fraction}};
 }
 
 std::string TerrainMapOptions::Check() const {
@@ -26,6 +28,10 @@ std::string TerrainMapOptions::Check() const {
   if (!(conflict_sigma > 0)) return "conflict_sigma must be > 0";
   if (!(follow_margin_fraction >= 0 && follow_margin_fraction < 0.5))
     return "follow_margin_fraction must be in [0, 0.5) (0 = a fixed window)";
+  if (!(shared_matching_fraction >= 0 && shared_matching_fraction < 1))
+    return "shared_matching_fraction must be in [0, 1) (the share of a pair's matching variance that other pairs repeat)";
+  if (!(shared_motion_fraction >= 0 && shared_motion_fraction < 1))
+    return "shared_motion_fraction must be in [0, 1) (the share of a pair's motion variance that other pairs repeat)";
   if (!(points_per_independent_error >= 1))
     return "points_per_independent_error must be >= 1 (1 = every point's matching error independent)";
   if (!(shared_baseline_std_fraction >= 0 && shared_baseline_std_fraction < 1))
@@ -195,10 +201,17 @@ int TerrainMap::AddPair(const std::vector<MapPoint>& points, const Eigen::Vector
     // not a plane) widens the estimate: the reduced chi-square, where it exceeds 1.
     const double chi_square = std::max(0.0, c.weighted_squares - c.weight * height * height);
     const double scatter = c.points > 1 ? std::max(1.0, chi_square / (c.points - 1)) : 1.0;
-    const double common = c.common_std_sum / c.points, shared = c.shared_std_sum / c.points;
+    const double common = c.common_std_sum / c.points;
     // Correlated matching errors: the weighted mean of N points holds N / k independent ones.
     const double correlated = std::min(static_cast<double>(c.points), options_.points_per_independent_error);
-    const double variance = scatter * correlated / c.weight + common * common;  // the shared part apart
+    const double matching = scatter * correlated / c.weight;
+    // Apart, added once to the fused cell: the odometry length's share and the matching's share
+    // that the other pairs repeat.
+    const double shared_baseline = c.shared_std_sum / c.points;
+    const double shared = std::sqrt(shared_baseline * shared_baseline + options_.shared_matching_fraction * matching +
+                                    options_.shared_motion_fraction * common * common);
+    const double variance = (1 - options_.shared_matching_fraction) * matching +
+                            (1 - options_.shared_motion_fraction) * common * common;
     Fused& f = fused_[k];
     TerrainCell& cell = cells_[k];
     if (cell.known()) {
