@@ -216,3 +216,8 @@ triangulation:
                                  # bundle.require_convergence false): omit_motion_term (range_std
                                  # without the motion term, said in motion/uncertainty_note and
                                  # diagnostics) | refuse (the pair fails in the motion stage)
+  terrain_order_ratio: 0.5       # terrain only comes nearer down an image column: a disparity below
+                                 # this fraction of the nearest terrain higher in its column (8x8 px
+                                 # block medians) is dropped (ground nearer than the searched range,
+                                 # matched to something else); where the rectified columns run
+                                 # within 30 deg of the camera's; 0 = off

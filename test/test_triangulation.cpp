@@ -54,3 +54,31 @@ TEST(Triangulation, PlyRoundTripThroughPcl) {
   EXPECT_FLOAT_EQ(cloud[2].range_sigma, 1.0f);
   EXPECT_FALSE(wbs::WritePly(path, {}));
 }
+
+// Down an image column terrain only comes nearer: what is farther than half the nearest terrain
+// above it goes, the rest stays, and one wrong block above does not decide for the column.
+TEST(Triangulation, DisparitiesFartherThanTheTerrainAboveAreDropped) {
+  cv::Mat disparity(160, 96, CV_32F), sigma(160, 96, CV_32F, cv::Scalar(0.1f));
+  for (int y = 0; y < disparity.rows; ++y)
+    for (int x = 0; x < disparity.cols; ++x) disparity.at<float>(y, x) = 20.0f + y;  // ground
+  disparity.rowRange(0, 16).setTo(NAN);                                             // sky
+  // The bottom rows: ground nearer than the searched range, matched 10x too far.
+  disparity(cv::Rect(0, 144, 48, 16)).setTo(17.0f);
+  // A lone block of too-large disparity higher up, in column block 9 only.
+  disparity(cv::Rect(72, 40, 8, 8)).setTo(400.0f);
+  cv::Mat before = disparity.clone();
+  const int dropped = wbs::DropFartherThanTerrainAbove(0.5, &disparity, &sigma);
+  EXPECT_EQ(dropped, 48 * 16);
+  for (int y = 0; y < disparity.rows; ++y) {
+    for (int x = 0; x < disparity.cols; ++x) {
+      const bool wrong = y >= 144 && x < 48;
+      EXPECT_EQ(std::isnan(disparity.at<float>(y, x)), wrong || y < 16) << x << ", " << y;
+      EXPECT_EQ(std::isnan(sigma.at<float>(y, x)), wrong) << x << ", " << y;
+    }
+  }
+  // Off, nothing moves.
+  EXPECT_EQ(wbs::DropFartherThanTerrainAbove(0.0, &before, nullptr), 0);
+  wbs::TriangulationOptions options;
+  options.terrain_order_ratio = 1.0;
+  EXPECT_NE(options.Check().find("terrain_order_ratio"), std::string::npos);
+}

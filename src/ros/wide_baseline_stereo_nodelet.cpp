@@ -760,6 +760,7 @@ void WideBaselineStereoNodelet::RecordPair(const PairJob& job, const PairResult&
       last_sigma_source_ = result.disparity.sigma_source;
       last_searched_fraction_ = result.disparity.searched_fraction;
       last_guided_bands_ = result.disparity.guided_bands;
+      last_terrain_order_dropped_ = result.terrain_order_dropped;
     }
   }
   if (!result.uncertainty_note.empty()) {
@@ -825,6 +826,7 @@ void WideBaselineStereoNodelet::Diagnose(diagnostic_updater::DiagnosticStatusWra
     status.add("disparity sigma source", last_sigma_source_);
     status.add("disparity searched fraction last", last_searched_fraction_);
     status.add("disparity guided bands last", last_guided_bands_);
+    status.add("disparities farther than the terrain above, dropped last", last_terrain_order_dropped_);
   }
 }
 

@@ -31,9 +31,21 @@ struct TriangulationOptions {
   // matching and baseline terms alone and says so (PairResult::uncertainty_note); refuse fails
   // the pair in the motion stage.
   std::string unknown_motion_covariance = "omit_motion_term";
+  // Terrain is a height field: down an image column it only comes nearer. A pixel whose
+  // disparity is below this fraction of the nearest terrain found higher in its column (8 x 8 px
+  // block medians, each the median of three side by side, at least one block row above) is
+  // dropped: ground nearer than the searched range, matched to something else (crater at 5 m:
+  // 93 % of its 3-10 m points beyond 5 sigma). Applied where the rectified columns run within 30
+  // deg of the camera's; 0 = off.
+  double terrain_order_ratio = 0.5;
   std::vector<OptionField> Fields();
   std::string Check() const;
 };
+
+/// The terrain-order test above on a CV_32F disparity map (NaN undefined): pixels whose
+/// disparity is below `ratio` x the running maximum of the block medians above them become NaN
+/// in `disparity` and in `sigma` (same size, may be empty). Returns how many.
+int DropFartherThanTerrainAbove(double ratio, cv::Mat* disparity, cv::Mat* sigma);
 
 struct TriangulatedPoint {
   float x = 0, y = 0, z = 0;  // m, left rectified optical frame (x right, y down, z forward)

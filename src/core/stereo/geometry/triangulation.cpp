@@ -4,6 +4,7 @@
 
 #include <pcl/io/ply_io.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -13,7 +14,8 @@ std::vector<OptionField> TriangulationOptions::Fields() {
   return {{"min_disparity_px", &min_disparity_px},
           {"max_range_m", &max_range_m},
           {"baseline_std_fraction", &baseline_std_fraction},
-          {"unknown_motion_covariance", &unknown_motion_covariance}};
+          {"unknown_motion_covariance", &unknown_motion_covariance},
+          {"terrain_order_ratio", &terrain_order_ratio}};
 }
 
 std::string TriangulationOptions::Check() const {
@@ -21,6 +23,8 @@ std::string TriangulationOptions::Check() const {
   if (!(max_range_m > 0)) return "max_range_m must be > 0";
   if (!(baseline_std_fraction >= 0 && baseline_std_fraction < 1))
     return "baseline_std_fraction must be in [0, 1)";
+  if (!(terrain_order_ratio >= 0 && terrain_order_ratio < 1))
+    return "terrain_order_ratio must be in [0, 1) (0 = off)";
   if (unknown_motion_covariance != "omit_motion_term" && unknown_motion_covariance != "refuse") {
     return "unknown_motion_covariance must be omit_motion_term or refuse, not '" +
            unknown_motion_covariance + "'";
@@ -134,6 +138,83 @@ bool WritePly(const std::string& path, const std::vector<TriangulatedPoint>& poi
   } catch (const std::exception&) {
     return false;
   }
+}
+
+int DropFartherThanTerrainAbove(double ratio, cv::Mat* disparity, cv::Mat* sigma) {
+  CV_Assert(disparity != nullptr && disparity->type() == CV_32FC1);
+  if (!(ratio > 0)) return 0;
+  constexpr int kBlock = 8;
+  const int block_rows = disparity->rows / kBlock, block_columns = disparity->cols / kBlock;
+  if (block_rows < 3 || block_columns < 1) return 0;
+  // Each block's median disparity where a quarter of it is defined.
+  cv::Mat medians(block_rows, block_columns, CV_32F, cv::Scalar(NAN));
+  std::vector<float> values;
+  for (int by = 0; by < block_rows; ++by) {
+    for (int bx = 0; bx < block_columns; ++bx) {
+      values.clear();
+      for (int y = by * kBlock; y < (by + 1) * kBlock; ++y) {
+        const float* row = disparity->ptr<float>(y);
+        for (int x = bx * kBlock; x < (bx + 1) * kBlock; ++x)
+          if (std::isfinite(row[x])) values.push_back(row[x]);
+      }
+      if (static_cast<int>(values.size()) < kBlock * kBlock / 4) continue;
+      std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+      medians.at<float>(by, bx) = values[values.size() / 2];
+    }
+  }
+  // Per block column, the median of three blocks side by side (a lone wrong block does not
+  // count), then the longest chain of them that comes nearer going down (within 10 %): the
+  // terrain. Blocks off the chain (a mismatched patch of sky above the ridge, the ground under
+  // the mast matched too far) do not set what lies above a pixel. The reference for a pixel is
+  // the largest chain disparity at least one block row above its own.
+  cv::Mat nearest_above(block_rows, block_columns, CV_32F, cv::Scalar(NAN));
+  std::vector<float> side_by_side(block_rows);
+  std::vector<int> chain_length(block_rows), previous(block_rows);
+  for (int bx = 0; bx < block_columns; ++bx) {
+    for (int by = 0; by < block_rows; ++by) {
+      values.clear();
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int x = bx + dx;
+        if (x >= 0 && x < block_columns && std::isfinite(medians.at<float>(by, x))) values.push_back(medians.at<float>(by, x));
+      }
+      std::sort(values.begin(), values.end());
+      side_by_side[by] = values.size() == 3 ? values[1] : values.size() == 2 ? values[0] : NAN;
+    }
+    int best_end = -1;
+    for (int by = 0; by < block_rows; ++by) {
+      chain_length[by] = 0;
+      previous[by] = -1;
+      if (!std::isfinite(side_by_side[by])) continue;
+      chain_length[by] = 1;
+      for (int above = 0; above < by; ++above) {
+        if (chain_length[above] + 1 > chain_length[by] && side_by_side[above] <= 1.1f * side_by_side[by]) {
+          chain_length[by] = chain_length[above] + 1;
+          previous[by] = above;
+        }
+      }
+      if (best_end < 0 || chain_length[by] > chain_length[best_end]) best_end = by;
+    }
+    std::vector<char> on_chain(block_rows, 0);
+    for (int by = best_end; by >= 0; by = previous[by]) on_chain[by] = 1;
+    float running = NAN;
+    for (int by = 2; by < block_rows; ++by) {
+      if (on_chain[by - 2]) running = std::isfinite(running) ? std::max(running, side_by_side[by - 2]) : side_by_side[by - 2];
+      nearest_above.at<float>(by, bx) = running;
+    }
+  }
+  int dropped = 0;
+  for (int y = 0; y < block_rows * kBlock; ++y) {
+    float* row = disparity->ptr<float>(y);
+    float* sigma_row = sigma != nullptr && !sigma->empty() ? sigma->ptr<float>(y) : nullptr;
+    for (int x = 0; x < block_columns * kBlock; ++x) {
+      const float above = nearest_above.at<float>(y / kBlock, x / kBlock);
+      if (!std::isfinite(row[x]) || !std::isfinite(above) || !(row[x] < ratio * above)) continue;
+      row[x] = NAN;
+      if (sigma_row != nullptr) sigma_row[x] = NAN;
+      ++dropped;
+    }
+  }
+  return dropped;
 }
 
 }  // namespace wide_baseline_stereo
