@@ -8,8 +8,11 @@
 // the whole pair (motion and baseline: one draw per pair). Per cell, each pair's points are
 // averaged with the independent part alone, and the common part is added once to that pair's
 // estimate; pairs then fuse as independent estimates. So a million points of one pair never
-// shrink its common part. The odometry length's share of the common part is one draw for the
-// whole traverse: it is added once to the fused cell, as the pairs' weighted mean.
+// shrink its common part. Neighbouring points share their matching window, so a pair's cell
+// counts one independent matching error per window's worth of points. What every pair of the
+// traverse repeats is added once to the fused cell, as the pairs' weighted mean: the odometry
+// length's share of the common part, and fixed shares of each pair's matching and motion
+// variance (nearby views of one surface err alike).
 //
 // A pair's estimate that disagrees with what the cell holds by more than `conflict_sigma` is
 // not averaged in: the cell is flagged (conflict) and keeps the estimate with the smaller sigma.

@@ -32,19 +32,21 @@ struct TriangulationOptions {
   // the pair in the motion stage.
   std::string unknown_motion_covariance = "omit_motion_term";
   // Terrain is a height field: down an image column it only comes nearer. A pixel whose
-  // disparity is below this fraction of the nearest terrain found higher in its column (8 x 8 px
-  // block medians, each the median of three side by side, at least one block row above) is
-  // dropped: ground nearer than the searched range, matched to something else (crater at 5 m:
-  // 93 % of its 3-10 m points beyond 5 sigma). Applied where the rectified columns run within 30
-  // deg of the camera's; 0 = off.
+  // disparity is below this fraction of the nearest terrain found higher in its column is
+  // dropped: ground nearer than the searched range, matched to something far (mars_yard 3-10 m:
+  // RMS 36 m -> 0.15 m over 20 pairs). Applied where the rectified columns run within 30 deg of
+  // the camera's; 0 = off.
   double terrain_order_ratio = 0.5;
   std::vector<OptionField> Fields();
   std::string Check() const;
 };
 
-/// The terrain-order test above on a CV_32F disparity map (NaN undefined): pixels whose
-/// disparity is below `ratio` x the running maximum of the block medians above them become NaN
-/// in `disparity` and in `sigma` (same size, may be empty). Returns how many.
+/// The terrain-order test above on a CV_32F disparity map (NaN undefined). The terrain higher in
+/// a column: 8 x 8 px block medians, each the median of three blocks side by side, and per block
+/// column the longest chain of them that comes nearer going down (10 % slack); a pixel's
+/// reference is the largest chain disparity at least one block row above its own. Pixels below
+/// `ratio` x their reference become NaN in `disparity` and in `sigma` (same size, may be empty).
+/// Returns how many.
 int DropFartherThanTerrainAbove(double ratio, cv::Mat* disparity, cv::Mat* sigma);
 
 struct TriangulatedPoint {
