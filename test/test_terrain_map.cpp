@@ -58,25 +58,40 @@ TEST(TerrainMap, APairsCommonSigmaIsCountedOnceHoweverManyPoints) {
   }
 }
 
-TEST(TerrainMap, APairsMatchingErrorsCountOncePerMatchingWindow) {
-  // Neighbouring pixels share their matching window: N points of one pair in one cell carry
-  // N / k independent matching errors, not N (k = points_per_independent_error).
+namespace {
+
+// Patch()'s camera, 18 m above the patch, and what carries a sigma along its ray into height.
+const Eigen::Vector3d kPatchCamera(-60, 0.5, 20);
+const double kPatchToHeight = 18 / std::hypot(60.5, 18.0);
+
+// A 10 x 10 map with no shared odometry length, and the sigma of Patch()'s cell in it.
+wbs::TerrainMapOptions PatchMapOptions() {
   wbs::TerrainMapOptions options;
   options.cells = 10;
   options.shared_baseline_std_fraction = 0;
-  const Eigen::Vector3d camera(-60, 0.5, 20);
-  const double to_height = 18 / std::hypot(60.5, 18.0);
-  const double matching = 0.1 * to_height;  // one point's height sigma (no common part)
+  return options;
+}
+double PatchCellStd(const wbs::TerrainMap& map) {
+  int column, row;
+  if (!map.CellOf(0.5, 0.5, &column, &row) || !map.At(column, row).known()) return NAN;
+  return map.At(column, row).height_std;
+}
+
+}  // namespace
+
+TEST(TerrainMap, APairsMatchingErrorsCountOncePerMatchingWindow) {
+  // Neighbouring pixels share their matching window: N points of one pair in one cell carry
+  // N / k independent matching errors, not N (k = points_per_independent_error).
+  wbs::TerrainMapOptions options = PatchMapOptions();
+  const double matching = 0.1 * kPatchToHeight;  // one point's height sigma (no common part)
   for (const double k : {1.0, 225.0}) {
     options.points_per_independent_error = k;
     ASSERT_EQ(options.Check(), "");
     for (const int count : {100, 900}) {
       wbs::TerrainMap map(options, Eigen::Vector2d(0, 0));
-      map.AddPair(Patch(2.0, count, 0.1, 0.1, 7), camera);
-      int column, row;
-      ASSERT_TRUE(map.CellOf(0.5, 0.5, &column, &row));
+      map.AddPair(Patch(2.0, count, 0.1, 0.1, 7), kPatchCamera);
       const double expected = matching * std::sqrt(std::min<double>(count, k) / count);
-      EXPECT_NEAR(map.At(column, row).height_std, expected, 0.01 * expected) << count << " points, k " << k;
+      EXPECT_NEAR(PatchCellStd(map), expected, 0.01 * expected) << count << " points, k " << k;
     }
   }
   options.points_per_independent_error = 0.5;
@@ -84,47 +99,34 @@ TEST(TerrainMap, APairsMatchingErrorsCountOncePerMatchingWindow) {
 }
 
 TEST(TerrainMap, PairsRepeatTheSharedPartOfTheirMatchingAndMotionErrors) {
-  // Two pairs of one cell: the shared fraction rho of the variance stays, the rest halves.
-  wbs::TerrainMapOptions options;
-  options.cells = 10;
-  options.shared_baseline_std_fraction = 0;
-  const Eigen::Vector3d camera(-60, 0.5, 20);
-  const double to_height = 18 / std::hypot(60.5, 18.0);
-  for (const double rho : {0.0, 0.75}) {
-    options.shared_matching_fraction = rho;
-    ASSERT_EQ(options.Check(), "");
-    wbs::TerrainMap map(options, Eigen::Vector2d(0, 0));
-    map.AddPair(Patch(2.0, 100, 0.1, 0.1, 8), camera);
-    int column, row;
-    ASSERT_TRUE(map.CellOf(0.5, 0.5, &column, &row));
-    const double one = 0.1 * to_height;  // 100 points within one matching window: one error
-    EXPECT_NEAR(map.At(column, row).height_std, one, 0.01 * one) << "rho " << rho;
-    map.AddPair(Patch(2.0, 100, 0.1, 0.1, 9), camera);
-    const double two = one * std::sqrt(rho + (1 - rho) / 2);
-    EXPECT_NEAR(map.At(column, row).height_std, two, 0.01 * two) << "rho " << rho;
-    EXPECT_FALSE(map.At(column, row).conflict);
+  // Two pairs of one cell: the shared fraction rho of the variance stays, the rest halves. First
+  // matching alone (100 points within one matching window: one error), then 0.3 m along the ray
+  // of which 0.05 matching, with the motion's share.
+  const double matching_only = 0.1 * kPatchToHeight;
+  const double matching = 0.05 * kPatchToHeight, motion = std::sqrt(0.3 * 0.3 - 0.05 * 0.05) * kPatchToHeight;
+  for (const bool motion_share : {false, true}) {
+    for (const double rho : {0.0, 0.6}) {
+      wbs::TerrainMapOptions options = PatchMapOptions();
+      options.shared_matching_fraction = motion_share ? 0.0 : rho;
+      options.shared_motion_fraction = motion_share ? rho : 0.0;
+      ASSERT_EQ(options.Check(), "");
+      wbs::TerrainMap map(options, Eigen::Vector2d(0, 0));
+      const double total = motion_share ? 0.3 : 0.1, along = motion_share ? 0.05 : 0.1;
+      map.AddPair(Patch(2.0, 100, along, total, 8), kPatchCamera);
+      const double one = motion_share ? std::hypot(matching, motion) : matching_only;
+      EXPECT_NEAR(PatchCellStd(map), one, 0.01 * one) << "motion share " << motion_share << ", rho " << rho;
+      map.AddPair(Patch(2.0, 100, along, total, 9), kPatchCamera);
+      const double two = motion_share ? std::sqrt(matching * matching / 2 + motion * motion * (rho + (1 - rho) / 2))
+                                      : matching_only * std::sqrt(rho + (1 - rho) / 2);
+      EXPECT_NEAR(PatchCellStd(map), two, 0.01 * two) << "motion share " << motion_share << ", rho " << rho;
+    }
   }
-  // The motion part likewise: total 0.3 m along the ray, of which 0.05 matching.
-  options.shared_matching_fraction = 0;
-  for (const double rho : {0.0, 0.5}) {
-    options.shared_motion_fraction = rho;
-    ASSERT_EQ(options.Check(), "");
-    wbs::TerrainMap map(options, Eigen::Vector2d(0, 0));
-    map.AddPair(Patch(2.0, 100, 0.05, 0.3, 10), camera);
-    int column, row;
-    ASSERT_TRUE(map.CellOf(0.5, 0.5, &column, &row));
-    const double one = map.At(column, row).height_std;
-    map.AddPair(Patch(2.0, 100, 0.05, 0.3, 11), camera);
-    const double matching = 0.05 * to_height, motion = std::sqrt(0.3 * 0.3 - 0.05 * 0.05) * to_height;
-    EXPECT_NEAR(one, std::hypot(matching, motion), 0.01 * one);
-    const double two = std::sqrt(matching * matching / 2 + motion * motion * (rho + (1 - rho) / 2));
-    EXPECT_NEAR(map.At(column, row).height_std, two, 0.01 * two) << "motion share " << rho;
-  }
-  options.shared_motion_fraction = 1.0;
-  EXPECT_NE(options.Check().find("shared_motion_fraction"), std::string::npos);
-  options.shared_motion_fraction = 0;
-  options.shared_matching_fraction = 1.0;
-  EXPECT_NE(options.Check().find("shared_matching_fraction"), std::string::npos);
+  wbs::TerrainMapOptions wrong = PatchMapOptions();
+  wrong.shared_motion_fraction = 1.0;
+  EXPECT_NE(wrong.Check().find("shared_motion_fraction"), std::string::npos);
+  wrong.shared_motion_fraction = 0;
+  wrong.shared_matching_fraction = 1.0;
+  EXPECT_NE(wrong.Check().find("shared_matching_fraction"), std::string::npos);
 }
 
 TEST(TerrainMap, PairsFuseAndAConflictIsFlaggedNotAveraged) {
