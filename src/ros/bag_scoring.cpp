@@ -297,7 +297,11 @@ bool ScoreBag(const std::string& bag_path, const BagScoringOptions& options,
       report(where + ": pair not scored: " + record.score.error);
     } else if (!occlusion_map.empty()) {
       const std::string path = options.occlusion_map_dir + "/" + std::to_string(p) + "_occlusion.png";
-      if (!cv::imwrite(path, occlusion_map)) report(path + ": cannot write");
+      try {
+        if (!cv::imwrite(path, occlusion_map)) report(path + ": cannot write");
+      } catch (const cv::Exception& exception) {  // on a scoring thread it would end the process
+        report(path + ": cannot write (" + exception.what() + ")");
+      }
     }
     state = PairState();  // free the images
     std::lock_guard<std::mutex> lock(report_mutex);

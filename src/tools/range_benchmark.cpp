@@ -679,10 +679,11 @@ std::string ParseOptions(const wbs::CommandLine& line, BenchmarkOptions* options
     }
   }
   for (const std::string& wanted : options->scenarios) {
-    if (std::none_of(Scenarios().begin(), Scenarios().end(), [&](const Scenario& known) { return known.name == wanted; }))
-      return "--scenarios: '" + wanted +
-             "' is not one of desert_ridge_5m, desert_ridge_2.5m, crater, mars_yard_1m, desert_ridge_10m, "
-             "desert_ridge_20m, desert_ridge_30m, desert_ridge_far, crater_10m";
+    if (std::none_of(Scenarios().begin(), Scenarios().end(), [&](const Scenario& known) { return known.name == wanted; })) {
+      std::string known;
+      for (const Scenario& scenario : Scenarios()) known += (known.empty() ? "" : ", ") + scenario.name;
+      return "--scenarios: '" + wanted + "' is not one of " + known;
+    }
   }
   const std::string loaded = wbs::LoadYamlSections(options->config + "/wide_baseline_stereo.yaml", pipeline->Sections());
   if (!loaded.empty()) return loaded;

@@ -2,6 +2,8 @@
 //                      [--spacing-m M (the scenario's)]
 //                      [--drift scenario|zero] [--cell-size-m 0.25] [--cells 400] [--min-points 10]
 //                      [--truth carried|world|mesh] [--motion refined|truth] [--json FILE]
+//                      [--TERRAIN_MAP_KEY V ...]   (over config/terrain_map.yaml's, e.g.
+//                      --shared-matching-fraction 0)
 // The fused terrain map against the simulator's exact terrain, on the product path: a traverse
 // of --frames frames is rendered, each pair (i, i + step) goes through ProcessPair with the
 // odometry's prior (the scenario's drifting odometry, or --drift zero for exact odometry, which
@@ -125,7 +127,7 @@ int main(int argc, char** argv) {
   const std::string usage =
       "usage: terrain_map_accuracy [--config-dir config] [--scenario mars_yard] [--seed 4] [--frames 15] [--step 5]"
       " [--spacing-m M]"
-      " [--drift scenario|zero] [--cell-size-m 0.25] [--cells 400] [--min-points 10] [--points-per-independent-error 225] [--shared-matching-fraction F] [--shared-motion-fraction F] [--truth carried|world|mesh] [--motion refined|truth] [--json FILE]\n";
+      " [--drift scenario|zero] [--cell-size-m 0.25] [--cells 400] [--min-points 10] [--TERRAIN_MAP_KEY V] [--truth carried|world|mesh] [--motion refined|truth] [--json FILE]\n";
   if (!line.error.empty() || !line.positional.empty()) {
     std::cerr << line.error << "\n" << usage;
     return 2;
@@ -135,21 +137,20 @@ int main(int argc, char** argv) {
   const std::string motion = option("motion", "refined");
   int seed = 4, frames = 15, step = 5, min_points = 10;
   double spacing_m = 0;  // 0: the scenario's
+  // The map as the nodelet and cloud_to_dem fuse it (config/terrain_map.yaml), with this tool's
+  // finer default cell; any TerrainMapOptions key on the command line over both.
   wbs::TerrainMapOptions map_options;
-  map_options.cell_size_m = 0.25;
   const std::string problem = [&]() -> std::string {
-    for (const wbs::OptionField& field :
-         {wbs::OptionField{"seed", &seed}, wbs::OptionField{"frames", &frames}, wbs::OptionField{"step", &step},
-          wbs::OptionField{"spacing_m", &spacing_m},
-          wbs::OptionField{"min_points", &min_points}, wbs::OptionField{"cell_size_m", &map_options.cell_size_m},
-          wbs::OptionField{"cells", &map_options.cells},
-          wbs::OptionField{"points_per_independent_error", &map_options.points_per_independent_error},
-          wbs::OptionField{"shared_matching_fraction", &map_options.shared_matching_fraction},
-          wbs::OptionField{"shared_motion_fraction", &map_options.shared_motion_fraction}}) {
-      if (!line.options.count(field.name)) continue;
-      const std::string wrong = wbs::SetOptionField({field}, field.name, line.options.at(field.name));
-      if (!wrong.empty()) return "--" + wrong;
-    }
+    const std::string loaded = wbs::LoadYamlSections(config + "/terrain_map.yaml", {{"terrain_map", map_options.Fields()}});
+    if (!loaded.empty()) return loaded;
+    map_options.cell_size_m = 0.25;
+    std::vector<wbs::OptionField> fields = {{"seed", &seed},           {"frames", &frames},
+                                            {"step", &step},           {"spacing_m", &spacing_m},
+                                            {"min_points", &min_points}};
+    for (const wbs::OptionField& field : map_options.Fields()) fields.push_back(field);
+    const std::string wrong =
+        wbs::ApplyCommandLine(line, {"config_dir", "scenario", "drift", "truth", "motion", "json"}, fields);
+    if (!wrong.empty()) return "--" + wrong;
     if (drift != "scenario" && drift != "zero") return "--drift: '" + drift + "' is not one of scenario, zero";
     if (motion != "refined" && motion != "truth") return "--motion: '" + motion + "' is not one of refined, truth";
     if (truth_at != "carried" && truth_at != "world" && truth_at != "mesh")

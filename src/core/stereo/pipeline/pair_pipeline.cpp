@@ -232,22 +232,24 @@ PairResult ProcessPairWithMotion(const cv::Mat& gray0, const cv::Mat& gray1, con
   dense.num_disparities = result.max_disparity - result.min_disparity + 1;  // at most 2048
   start = std::chrono::steady_clock::now();
   result.disparity = ComputeDisparity(result.left_rect, result.right_rect, dense);
+  const bool matched = result.disparity.error.empty();
+  // Part of the disparity stage, so that a published DisparityImage has it too. The test needs
+  // the rectified columns to run down the camera's own (a sideways-looking mast camera's pairs; a
+  // forward baseline turns them 90 deg).
+  const Eigen::Vector3d camera_down = result.rectification.rectified_from_camera[0] * Eigen::Vector3d::UnitY();
+  if (matched && options.triangulation.terrain_order_ratio > 0 && camera_down.y() >= std::cos(30.0 * M_PI / 180.0)) {
+    result.terrain_order_dropped = DropFartherThanTerrainAbove(
+        options.triangulation.terrain_order_ratio, &result.disparity.disparity, &result.disparity.sigma);
+    result.disparity.valid -= result.terrain_order_dropped;
+  }
   result.seconds_disparity = SecondsSince(start);
-  if (!result.disparity.error.empty()) return fail("disparity", result.disparity.error);
+  if (!matched) return fail("disparity", result.disparity.error);
   if (stages == PairStages::kDisparity) {
     result.ok = true;
     return result;
   }
 
   start = std::chrono::steady_clock::now();
-  // The terrain-order test needs the rectified columns to run down the camera's own (a sideways
-  // looking mast camera's pairs; a forward baseline turns them 90 deg).
-  const Eigen::Vector3d camera_down = result.rectification.rectified_from_camera[0] * Eigen::Vector3d::UnitY();
-  if (options.triangulation.terrain_order_ratio > 0 && camera_down.y() >= std::cos(30.0 * M_PI / 180.0)) {
-    result.terrain_order_dropped = DropFartherThanTerrainAbove(
-        options.triangulation.terrain_order_ratio, &result.disparity.disparity, &result.disparity.sigma);
-    result.disparity.valid -= result.terrain_order_dropped;
-  }
   result.points = Triangulate(result.disparity.disparity, result.disparity.sigma, result.left_rect,
                               result.rectification.K_rectified, result.rectification.baseline_m,
                               options.triangulation, result.uncertainty);
