@@ -159,6 +159,11 @@ dense:
                                  # range), from the same matching pass: docs/uncertainty.md
   left_right_tolerance_px: 2     # between whole-pixel winners; 1 cost mars_yard 1.8 points of density
   uniqueness_ratio: 10           # sgbm/bm, percent
+  view_border_margin_px: 7       # all: drop a disparity whose left or matched right pixel lies within
+                                 # this of a rectified view's fill (outside its source image): the
+                                 # fill's edge matches itself (crater 3-10 m: 8 285 -> 1 526 points,
+                                 # beyond 5 sigma 0.92 -> 0.56; 10-30 m 0.044 -> 0.027); the
+                                 # sub-pixel window's radius. 0 = off
   subpixel_iterations: 0         # ml, ml_sgm: Gauss-Newton steps on the resampled window (3 cuts the
                                  # sub-pixel bias to 0.018 px on clean texture but costs 2-7 points
                                  # of bad-1 on Middlebury: off)

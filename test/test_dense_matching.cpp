@@ -731,3 +731,40 @@ TEST(DenseMatching, TwoPairsAtOnceMatchEachPairAsOneThreadDoes) {
     EXPECT_NEAR(cv::mean(d, d == d)[0], 6.5 + 2.25 * i, 0.1) << "pair " << i;
   }
 }
+
+TEST(DenseMatching, DisparitiesWhoseWindowReachesAViewsFillAreDropped) {
+  // Every pixel has d = 20; the left view is filled left of x = 100 and the right view below
+  // y = 200 and right of x = 250.
+  wbs::DisparityResult result;
+  result.disparity = cv::Mat(240, 320, CV_32F, cv::Scalar(20));
+  result.sigma = cv::Mat(240, 320, CV_32F, cv::Scalar(0.1));
+  result.valid = 240 * 320;
+  cv::Mat left(240, 320, CV_8UC1, cv::Scalar(255)), right(240, 320, CV_8UC1, cv::Scalar(255));
+  left.colRange(0, 100).setTo(0);
+  right(cv::Rect(250, 200, 70, 40)).setTo(0);
+  const int margin = 7;
+  wbs::DropNearViewBorder(left, right, margin, &result);
+  int expected_dropped = 0;
+  for (int y = 0; y < 240; ++y) {
+    for (int x = 0; x < 320; ++x) {
+      const int x_right = x - 20;
+      const bool near_left_fill = x < 100 + margin;
+      const bool near_right_fill = x_right >= 250 - margin && y >= 200 - margin;
+      const bool dropped = near_left_fill || near_right_fill;
+      expected_dropped += dropped;
+      ASSERT_EQ(std::isnan(result.disparity.at<float>(y, x)), dropped) << x << ", " << y;
+      ASSERT_EQ(std::isnan(result.sigma.at<float>(y, x)), dropped) << x << ", " << y;
+    }
+  }
+  // The image frame is not a fill: the top, bottom and right rows and columns stay.
+  EXPECT_FALSE(std::isnan(result.disparity.at<float>(0, 200)));
+  EXPECT_FALSE(std::isnan(result.disparity.at<float>(239, 200)));
+  EXPECT_EQ(result.pruned_view_border, expected_dropped);
+  EXPECT_EQ(result.valid, 240 * 320 - expected_dropped);
+  // A margin of 0 leaves everything.
+  wbs::DisparityResult untouched;
+  untouched.disparity = cv::Mat(240, 320, CV_32F, cv::Scalar(20));
+  wbs::DropNearViewBorder(left, right, 0, &untouched);
+  EXPECT_EQ(untouched.pruned_view_border, 0);
+  EXPECT_EQ(cv::countNonZero(untouched.disparity == untouched.disparity), 240 * 320);
+}

@@ -814,3 +814,39 @@ TEST(RefineMotion, TheStatedRotationSigmaMatchesTheErrorFromBothSides) {
   EXPECT_GT(rms, 0.7);
   EXPECT_LT(rms, 1.3);
 }
+
+TEST(ProcessPair, ARotatedRectificationsFillEdgeIsNotMatched) {
+  // crater's 5 m pair on its 60 m arc turns the views 4.8 deg: the rectified views' fill edges
+  // slant across the near ground, and the two edges match each other 10x too far.
+  const auto scene = wbs::testing_scenes::ScenarioPair(WBS_CONFIG_DIR, "crater", 0, 5, 4, false);
+  const wbs::PairResult refined = wbs::ProcessPair(scene.frame0.mono, scene.frame1.mono, scene.camera, {},
+                                                   scene.truth, wbs::PairPipelineOptions(), wbs::PairStages::kMotionOnly);
+  ASSERT_TRUE(refined.ok) << refined.failed_stage << ": " << refined.failure;
+  struct Bands {
+    wbs::DepthBandFigures near, far;
+    int dropped = 0;
+  };
+  auto bands_with_margin = [&](int margin_px) {
+    wbs::PairPipelineOptions options;
+    options.dense.view_border_margin_px = margin_px;
+    const wbs::PairResult pair = wbs::ProcessPairWithMotion(scene.frame0.mono, scene.frame1.mono, scene.camera, {},
+                                                            refined.motion, options);
+    EXPECT_TRUE(pair.ok) << pair.failed_stage << ": " << pair.failure;
+    const std::vector<wbs::DepthError> errors = wbs::TruthDepthErrors(
+        pair.points, pair.rectification.T_cam0_left_rectified, scene.camera, scene.frame0.depth);
+    return Bands{wbs::SummariseDepthBand(errors, 3, 30), wbs::SummariseDepthBand(errors, 300, 1000),
+                 pair.disparity.pruned_view_border};
+  };
+  const Bands without = bands_with_margin(0), with = bands_with_margin(7);
+  std::cout << "crater 5 m, 3-30 m: without the fill test " << without.near.count << " points, "
+            << without.near.beyond_5_sigma << " beyond 5 sigma; with it " << with.near.count << ", "
+            << with.near.beyond_5_sigma << " (" << with.dropped << " dropped); 300-1000 m " << without.far.count
+            << " -> " << with.far.count << "\n";
+  EXPECT_EQ(without.dropped, 0);
+  // Measured: 3 454 points, 0.25 beyond 5 sigma; with it 2 596, none.
+  EXPECT_GT(without.near.beyond_5_sigma, 0.1);
+  EXPECT_LT(with.near.beyond_5_sigma, 0.02);
+  // What it drops near the rover is the mismatched part, and it costs the far rim little.
+  EXPECT_GT(with.near.count, (1 - without.near.beyond_5_sigma - 0.03) * without.near.count);
+  EXPECT_GT(with.far.count, 0.98 * without.far.count);
+}

@@ -154,6 +154,31 @@ TEST(Rectification, RemapTablesInvertTheHomographies) {
   EXPECT_EQ(wbs::RemapView(r, 1, image).size(), image.size());
 }
 
+TEST(Rectification, ViewCoverageIsWhereTheRemappedViewShowsItsImage) {
+  // A rotated pair: both views leave their source image along slanted edges.
+  const wbs::Rectification r =
+      wbs::Rectify(Camera(), {}, Pose({1.0, 6.0, 3.0}, {1.0, 0.05, 0.2}), wbs::RectifyOptions());
+  ASSERT_TRUE(r.ok) << r.refusal;
+  const cv::Mat white(768, 1024, CV_8UC1, cv::Scalar(255));
+  for (int i = 0; i < 2; ++i) {
+    const cv::Mat coverage = wbs::RectifiedViewCoverage(r, i, white.size());
+    const cv::Mat remapped = wbs::RemapView(r, i, white);
+    ASSERT_EQ(coverage.size(), remapped.size());
+    int covered = 0, filled = 0, disagree = 0;
+    for (int y = 0; y < coverage.rows; ++y) {
+      for (int x = 0; x < coverage.cols; ++x) {
+        const bool is_covered = coverage.at<uint8_t>(y, x) == 255;
+        (is_covered ? covered : filled)++;
+        // Inside, every bilinear tap is the image's; outside, at least one is the fill.
+        if (is_covered != (remapped.at<uint8_t>(y, x) >= 254)) ++disagree;
+      }
+    }
+    EXPECT_GT(filled, 10000) << "view " << i << ": the rotation leaves part of the view unfilled";
+    EXPECT_GT(covered, 500000);
+    EXPECT_LT(disagree, 0.002 * coverage.total()) << "view " << i;  // the edge's sub-pixel row
+  }
+}
+
 TEST(Rectification, RefusesDegenerateGeometryWithAReason) {
   const wbs::PinholeCamera camera = Camera();
   wbs::Rectification r = wbs::Rectify(camera, {}, Pose({0, 0, 0}, {0.1, 0, 1.0}), wbs::RectifyOptions());

@@ -761,6 +761,7 @@ void WideBaselineStereoNodelet::RecordPair(const PairJob& job, const PairResult&
       last_searched_fraction_ = result.disparity.searched_fraction;
       last_guided_bands_ = result.disparity.guided_bands;
       last_terrain_order_dropped_ = result.terrain_order_dropped;
+      last_view_border_dropped_ = result.disparity.pruned_view_border;
     }
   }
   if (!result.uncertainty_note.empty()) {
@@ -827,6 +828,7 @@ void WideBaselineStereoNodelet::Diagnose(diagnostic_updater::DiagnosticStatusWra
     status.add("disparity searched fraction last", last_searched_fraction_);
     status.add("disparity guided bands last", last_guided_bands_);
     status.add("disparities farther than the terrain above, dropped last", last_terrain_order_dropped_);
+    status.add("disparities at a rectified view's fill edge, dropped last", last_view_border_dropped_);
   }
 }
 

@@ -56,6 +56,10 @@ struct DenseMatchOptions {
   bool left_right_check = true;      // ml, ml_sgm: drop pixels whose right-view match disagrees
   double left_right_tolerance_px = 2.0;  // px, between whole-pixel winners
   int uniqueness_ratio = 10;         // sgbm/bm, OpenCV percent
+  int view_border_margin_px = 0;     // all, where the views' coverage is given (DropNearViewBorder):
+                                     // drop a disparity whose left pixel or matched right pixel
+                                     // lies within this of where a view leaves its source image;
+                                     // 0 = off
   int subpixel_iterations = 0;       // ml, ml_sgm: Gauss-Newton steps on the resampled window after
                                      // the parabola (0 = the parabola alone)
   int sgm_window_radius_px = 3;      // ml_sgm: the ML cost's window before aggregation
@@ -108,7 +112,7 @@ struct DisparityResult {
   int valid = 0;
   // Pixels removed, by reason; "likelihood" is ml's mean log-likelihood, ml_sgm's correlation.
   int pruned_likelihood = 0, pruned_ambiguous = 0, pruned_sigma = 0, pruned_speckle = 0,
-      pruned_left_right = 0;
+      pruned_left_right = 0, pruned_view_border = 0;
   double seconds = 0.0;
   std::string kernel;  // ml_sgm: the kernel that ran (avx2, sse41, baseline or scalar)
   // ml_sgm: the (x, d) cells aggregated, as a fraction of the whole range's (guided < 1), and
@@ -121,6 +125,15 @@ struct DisparityResult {
 /// `left`, `right`: CV_8UC1 of the same size, rectified.
 DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
                                  const DenseMatchOptions& options);
+
+/// Rectified views carry a fill (black) where they leave their source image, and the edge of
+/// that fill matches itself between the views, a rotated rectification's at a wrong disparity.
+/// `left_coverage`, `right_coverage`: CV_8UC1 of the disparity's size, non-zero where the view
+/// shows its source image (RectifiedViewCoverage). A disparity d at (x, y) is dropped where
+/// (x, y) in the left view or (x - d, y) in the right lies within `margin_px` of a pixel that
+/// is not covered (the image frame itself is not an edge). Counted in pruned_view_border.
+void DropNearViewBorder(const cv::Mat& left_coverage, const cv::Mat& right_coverage, int margin_px,
+                        DisparityResult* result);
 
 /// The throughput mode of dataset runs: every pair of `lefts` and `rights` with the same options,
 /// `pairs_at_once` at a time. With 1 it is ComputeDisparity in turn, each pair's bands spread over

@@ -65,4 +65,8 @@ Eigen::Matrix<double, 1, 5> DisparityMotionJacobian(const Eigen::Matrix3d& K_rec
 /// Applies the remap tables of view `index` (0 = left) to an image of the original camera.
 cv::Mat RemapView(const Rectification& rectification, int index, const cv::Mat& image);
 
+/// CV_8UC1 of the rectified size: 255 where view `index` samples inside its source image of
+/// `source_size` (RemapView's bilinear taps all inside), 0 where RemapView fills.
+cv::Mat RectifiedViewCoverage(const Rectification& rectification, int index, cv::Size source_size);
+
 }  // namespace wide_baseline_stereo

@@ -29,7 +29,9 @@ struct PairPipelineOptions {
   // holds a narrow span of disparities per band of rows (mars_yard: 36 % of the range's cells).
   // Its P2 is constant, with the smaller P1 and P2, on five paths: on the simulator's terrain the
   // image-edge P2 let gross errors into desert_ridge's 30-300 m and widened mars_yard's guided
-  // spans, and three paths let them into mars_yard's 3-10 m.
+  // spans, and three paths let them into mars_yard's 3-10 m. Disparities whose sub-pixel window
+  // reaches a rectified view's fill are dropped (a rotated rectification's fill edge matches
+  // itself: crater 3-10 m, 6 700 of 8 300 points 10x too far).
   DenseMatchOptions dense = [] {
     DenseMatchOptions rover;
     rover.algorithm = "ml_sgm";
@@ -40,6 +42,7 @@ struct PairPipelineOptions {
     rover.sgm_p2 = 1.6;
     rover.sgm_p2_edge_dn = 0;
     rover.sgm_paths = 5;
+    rover.view_border_margin_px = 7;
     return rover;
   }();
   TriangulationOptions triangulation;

@@ -1021,6 +1021,7 @@ std::vector<OptionField> DenseMatchOptions::Fields() {
           {"sgm_guide_min_coverage", &sgm_guide_min_coverage},
           {"sgm_guide_outlier_fraction", &sgm_guide_outlier_fraction},
           {"uniqueness_ratio", &uniqueness_ratio},
+          {"view_border_margin_px", &view_border_margin_px},
           {"subpixel_iterations", &subpixel_iterations},
           {"sgm_window_radius_px", &sgm_window_radius_px},
           {"sgm_subpixel_radius_px", &sgm_subpixel_radius_px},
@@ -1060,6 +1061,7 @@ std::string DenseMatchOptions::Check() const {
   if (!(sigma_slant_factor >= 0)) return "sigma_slant_factor must be >= 0 (0 = off)";
   if (speckle_window_px < 0 || !(speckle_range_px >= 0)) return "speckle settings must be >= 0";
   if (!(left_right_tolerance_px > 0)) return "left_right_tolerance_px must be > 0";
+  if (view_border_margin_px < 0 || view_border_margin_px > 64) return "view_border_margin_px must be in 0..64 (0 = off)";
   if (sgm_kernel != "auto" && sgm_kernel != "avx2" && sgm_kernel != "sse41" &&
       sgm_kernel != "baseline" && sgm_kernel != "scalar") {
     return "sgm_kernel must be auto, avx2, sse41, baseline or scalar, not '" + sgm_kernel + "'";
@@ -1096,6 +1098,38 @@ std::string DenseMatchOptions::Check() const {
   if (sgm_sobel_cap < 1 || sgm_sobel_cap > 127) return "sgm_sobel_cap must be in 1..127";
   if (uniqueness_ratio < 0 || uniqueness_ratio > 100) return "uniqueness_ratio must be in 0..100";
   return "";
+}
+
+void DropNearViewBorder(const cv::Mat& left_coverage, const cv::Mat& right_coverage, int margin_px,
+                        DisparityResult* result) {
+  cv::Mat& disparity = result->disparity;
+  CV_Assert(disparity.type() == CV_32FC1 && left_coverage.type() == CV_8UC1 && right_coverage.type() == CV_8UC1 &&
+            left_coverage.size() == disparity.size() && right_coverage.size() == disparity.size());
+  if (margin_px <= 0) return;
+  // Eroded by the margin; outside the frame counts as covered (erode's default border).
+  const cv::Mat square = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * margin_px + 1, 2 * margin_px + 1));
+  cv::Mat left_inside, right_inside;
+  cv::erode(left_coverage, left_inside, square);
+  cv::erode(right_coverage, right_inside, square);
+  const bool has_sigma = !result->sigma.empty();
+  int dropped = 0;
+  for (int y = 0; y < disparity.rows; ++y) {
+    float* d = disparity.ptr<float>(y);
+    float* sigma = has_sigma ? result->sigma.ptr<float>(y) : nullptr;
+    const uint8_t* left = left_inside.ptr<uint8_t>(y);
+    const uint8_t* right = right_inside.ptr<uint8_t>(y);
+    for (int x = 0; x < disparity.cols; ++x) {
+      if (!std::isfinite(d[x])) continue;
+      const int x_right = static_cast<int>(std::lround(x - d[x]));
+      const bool right_inside_frame = x_right >= 0 && x_right < disparity.cols;
+      if (left[x] && (!right_inside_frame || right[x_right])) continue;
+      d[x] = std::numeric_limits<float>::quiet_NaN();
+      if (sigma) sigma[x] = std::numeric_limits<float>::quiet_NaN();
+      ++dropped;
+    }
+  }
+  result->pruned_view_border += dropped;
+  result->valid -= dropped;
 }
 
 int RemoveSpeckles(cv::Mat* disparity, int max_size, double max_difference) {

@@ -142,6 +142,23 @@ cv::Mat RemapView(const Rectification& rectification, int index, const cv::Mat& 
   return out;
 }
 
+cv::Mat RectifiedViewCoverage(const Rectification& rectification, int index, cv::Size source_size) {
+  CV_Assert(rectification.ok && (index == 0 || index == 1));
+  const cv::Mat& map_x = rectification.map_x[index];
+  const cv::Mat& map_y = rectification.map_y[index];
+  cv::Mat coverage(map_x.size(), CV_8UC1);
+  const float max_x = static_cast<float>(source_size.width - 1), max_y = static_cast<float>(source_size.height - 1);
+  for (int y = 0; y < coverage.rows; ++y) {
+    const float* xs = map_x.ptr<float>(y);
+    const float* ys = map_y.ptr<float>(y);
+    uint8_t* out = coverage.ptr<uint8_t>(y);
+    for (int x = 0; x < coverage.cols; ++x) {
+      out[x] = (xs[x] >= 0 && xs[x] <= max_x && ys[x] >= 0 && ys[x] <= max_y) ? 255 : 0;
+    }
+  }
+  return coverage;
+}
+
 Eigen::Matrix<double, 5, 1> RectifiedMotionError(const Rectification& rectification,
                                                  const Eigen::Isometry3d& actual_T_cam0_cam1) {
   // The right view b in the left view a's frame; the rectifying rotations stay those made.

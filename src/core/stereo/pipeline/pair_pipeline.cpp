@@ -233,6 +233,12 @@ PairResult ProcessPairWithMotion(const cv::Mat& gray0, const cv::Mat& gray1, con
   start = std::chrono::steady_clock::now();
   result.disparity = ComputeDisparity(result.left_rect, result.right_rect, dense);
   const bool matched = result.disparity.error.empty();
+  if (matched && dense.view_border_margin_px > 0) {
+    const cv::Size source(camera.width, camera.height);
+    DropNearViewBorder(RectifiedViewCoverage(result.rectification, 0, source),
+                       RectifiedViewCoverage(result.rectification, 1, source), dense.view_border_margin_px,
+                       &result.disparity);
+  }
   // Part of the disparity stage, so that a published DisparityImage has it too. The test needs
   // the rectified columns to run down the camera's own (a sideways-looking mast camera's pairs; a
   // forward baseline turns them 90 deg).
