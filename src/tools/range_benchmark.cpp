@@ -488,6 +488,16 @@ std::string RecordPair(const std::string& scenario, int seed, const std::string&
     record->policy_measured_rms.push_back(measured);
     row << ", \"policy_measured_rms_relative\": " << wbs::JsonNumber(measured);
   }
+  // The five rectified motion terms (rotation x, y, z in deg; centre y, z over B): the actual
+  // error and its stated sigma, so that a covariance model can be judged pair by pair.
+  row << ", \"rectified_motion_error\": [";
+  for (int k = 0; k < 5; ++k) row << (k ? ", " : "") << wbs::JsonNumber(motion_error(k) * (k < 3 ? 180 / M_PI : 1.0));
+  row << "], \"rectified_motion_sigma\": [";
+  for (int k = 0; k < 5; ++k) {
+    const double variance = uncertainty.motion_covariance(k, k);
+    row << (k ? ", " : "") << wbs::JsonNumber(variance > 0 ? std::sqrt(variance) * (k < 3 ? 180 / M_PI : 1.0) : NAN);
+  }
+  row << "]";
   row << ", \"stated_yaw_sigma_deg\": " << wbs::JsonNumber(yaw_sigma_deg) << ", \"points\": " << points.size()
       << ", \"far_true_length\": " << BandJson(wbs::SummariseDepthBand(true_errors, kFarMin, kFarMax))
       << ", \"far_odometry_length\": " << BandJson(wbs::SummariseDepthBand(errors, kFarMin, kFarMax)) << ", \"bands\": [";
