@@ -2,6 +2,7 @@
 //                 [--scenarios desert_ridge_5m,...] [--modes refined,opencv,truth]
 //                 [--imu none|mems|tactical|navigation] [--heading-sign 1] [--json OUT.json]
 //                 [--scale-std-percent S] [--sigma-model full|matching] [--motion-only] [--noise-free]
+//                 [--dump-dir DIR]
 //                 [--<section>.<key> VALUE ...]   (any key of config/wide_baseline_stereo.yaml)
 // The product's chain, ProcessPair itself, on simulated pairs against the simulator's exact
 // depth. Each pair is what terrain_simulator writes into a bag for the nodelet: the scenario's
@@ -22,7 +23,11 @@
 // motion and baseline terms; and the same for 0.5-2 km. The rotation error is split on the
 // rectified frame's axes (y is the yaw that shifts every disparity), with its distribution over
 // the pairs and the yaw error against the yaw sigma the pair stated. The JSON holds these per
-// mode and one row per pair ("rows"), so that two runs compare pair by pair.
+// mode and one row per pair ("rows"), so that two runs compare pair by pair. --dump-dir writes,
+// per pair and mode, where its points lie against the truth: SCENARIO_SEED_MODE.png (the left
+// rectified view, points within 5 sigma green, beyond it red) and SCENARIO_SEED_MODE.csv (each
+// point beyond 5 sigma: rectified pixel, disparity, true and estimated depth, sigma, and its
+// distance to either view's fill, px), the probe that found the fill edge's mismatches.
 #include "wide_baseline_stereo/evaluation/truth_comparison.h"
 #include "wide_baseline_stereo/evaluation/motion_opencv.h"
 #include "wide_baseline_stereo/simulation/terrain_simulator.h"
@@ -30,6 +35,9 @@
 #include "wide_baseline_stereo/stereo/pipeline/frame_buffer.h"
 #include "wide_baseline_stereo/stereo/motion/gyro_prior.h"
 #include "wide_baseline_stereo/stereo/pipeline/pair_pipeline.h"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include <algorithm>
 #include <chrono>
@@ -178,6 +186,7 @@ struct BenchmarkOptions {
   std::string imu = "none";          // none | a simulator gyro grade
   bool motion_only = false;
   bool noise_free = false;  // renders without sensor noise and exposure change
+  std::string dump_dir;     // non-empty: each pair's points against the truth, as PNG and CSV
   std::string config = "config";
   std::vector<std::string> modes, scenarios;
 };
@@ -363,6 +372,45 @@ constexpr double kFarCorrespondenceM = 300;  // correspondences beyond this are 
 
 constexpr double kFarMin = wbs::kFarBandMinM, kFarMax = wbs::kFarBandMaxM;
 
+// --dump-dir: the pair's points on its left rectified view, green within 5 sigma of the truth and
+// red beyond, and a CSV of those beyond. Returns "" or why a file could not be written.
+std::string DumpPointsAgainstTruth(const std::string& dir, const std::string& name, const SimulatedPair& pair,
+                                   const wbs::PairResult& result, const cv::Size& source) {
+  const wbs::Rectification& rectification = result.rectification;
+  const Eigen::Matrix3d& K = rectification.K_rectified;
+  cv::Mat view, fill_distance[2];
+  cv::cvtColor(result.left_rect, view, cv::COLOR_GRAY2BGR);
+  for (int i = 0; i < 2; ++i)
+    cv::distanceTransform(wbs::RectifiedViewCoverage(rectification, i, source), fill_distance[i], cv::DIST_L2, 3);
+  std::ofstream csv(dir + "/" + name + ".csv");
+  if (!csv) return "cannot write " + dir + "/" + name + ".csv";
+  csv << "u,v,disparity_px,true_depth_m,depth_m,sigma_m,left_fill_distance_px,right_fill_distance_px\n";
+  const cv::Mat& truth_depth = pair.frame0.depth;  // T_cam0_left_rectified: camera 0's, swapped or not
+  for (const wbs::TriangulatedPoint& point : result.points) {
+    const Eigen::Vector3d p = rectification.T_cam0_left_rectified * Eigen::Vector3d(point.x, point.y, point.z);
+    if (!(p.z() > 0)) continue;
+    const double truth = wbs::SampleTruthDepth(truth_depth, pair.camera.fx * p.x() / p.z() + pair.camera.cx,
+                                               pair.camera.fy * p.y() / p.z() + pair.camera.cy);
+    const int u = static_cast<int>(std::lround(K(0, 0) * point.x / point.z + K(0, 2)));
+    const int v = static_cast<int>(std::lround(K(1, 1) * point.y / point.z + K(1, 2)));
+    if (!std::isfinite(truth) || u < 0 || v < 0 || u >= view.cols || v >= view.rows) continue;
+    const double sigma = point.range_sigma * p.z() / p.norm();  // along the ray, as TruthDepthErrors
+    const bool beyond = std::abs(p.z() - truth) > 5 * sigma;
+    view.at<cv::Vec3b>(v, u) = beyond ? cv::Vec3b(0, 0, 255) : cv::Vec3b(0, 200, 0);
+    if (!beyond) continue;
+    const double disparity = K(0, 0) * rectification.baseline_m / point.z;
+    const int u_right = std::clamp(static_cast<int>(std::lround(u - disparity)), 0, view.cols - 1);
+    csv << u << "," << v << "," << disparity << "," << truth << "," << p.z() << "," << sigma << ","
+        << fill_distance[0].at<float>(v, u) << "," << fill_distance[1].at<float>(v, u_right) << "\n";
+  }
+  try {
+    if (!cv::imwrite(dir + "/" + name + ".png", view)) return "cannot write " + dir + "/" + name + ".png";
+  } catch (const cv::Exception& e) {
+    return "cannot write " + dir + "/" + name + ".png: " + e.what();
+  }
+  return "";
+}
+
 // Scores one pair's result against the truth into `record`; returns its JSON row.
 std::string RecordPair(const std::string& scenario, int seed, const std::string& mode, const SimulatedPair& pair,
                        const wbs::PairResult& result, double seconds_motion, const BenchmarkOptions& options,
@@ -470,6 +518,11 @@ std::string RecordPair(const std::string& scenario, int seed, const std::string&
   const std::vector<wbs::DepthError> true_errors =
       wbs::TruthDepthErrors(triangulate(image_only), rectification.T_cam0_left_rectified, pair.camera,
                             pair.frame0.depth, pair.truth.translation().norm() / T.translation().norm());
+  if (!options.dump_dir.empty()) {
+    const std::string problem = DumpPointsAgainstTruth(options.dump_dir, scenario + "_" + std::to_string(seed) + "_" + mode,
+                                                       pair, result, cv::Size(pair.camera.width, pair.camera.height));
+    if (!problem.empty()) std::cerr << "--dump-dir: " << problem << "\n";
+  }
   stats.odometry.insert(stats.odometry.end(), errors.begin(), errors.end());
   stats.true_length.insert(stats.true_length.end(), true_errors.begin(), true_errors.end());
   AddTerms(points, rectification, uncertainty, &stats);
@@ -676,6 +729,7 @@ std::string ParseOptions(const wbs::CommandLine& line, BenchmarkOptions* options
   options->config = option("config_dir", "config");
   options->motion_only = option("motion_only", "false") == "true";
   options->noise_free = option("noise_free", "false") == "true";
+  options->dump_dir = option("dump_dir", "");
   for (auto [text, list] : {std::make_pair(option("modes", "refined,opencv,truth"), &options->modes),
                             std::make_pair(option("scenarios", "desert_ridge_5m,desert_ridge_2.5m,crater,mars_yard_1m"),
                                            &options->scenarios)}) {
@@ -701,7 +755,7 @@ std::string ParseOptions(const wbs::CommandLine& line, BenchmarkOptions* options
   // Any pipeline key overrides the YAML, e.g. --dense_refinement.enabled false.
   return wbs::ApplyCommandLine(line,
                                {"pairs", "first_seed", "config_dir", "heading_sign", "modes", "scenarios", "json",
-                                "motion_only", "noise_free", "scale_std_percent", "sigma_model", "imu"},
+                                "motion_only", "noise_free", "dump_dir", "scale_std_percent", "sigma_model", "imu"},
                                pipeline->Fields());
 }
 
