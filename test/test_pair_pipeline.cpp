@@ -363,6 +363,19 @@ TEST(CompareToTruthDepth, BilinearOnSmoothSurfacesNearestAtEdgesAndBands) {
   const wbs::DepthComparison rescaled =
       wbs::CompareToTruthDepth(points, Eigen::Isometry3d::Identity(), camera, depth, 0.0, 1e9, 1.0 / 0.95);
   EXPECT_NEAR(rescaled.bands[5].median_relative, 0.0, 1e-5);
+  // Each error names its point, also where points without a truth (outside the image) are left out.
+  wbs::TriangulatedPoint outside;
+  outside.x = 50;
+  outside.z = 10;
+  points.insert(points.begin() + 3, outside);
+  const std::vector<wbs::DepthError> errors =
+      wbs::TruthDepthErrors(points, Eigen::Isometry3d::Identity(), camera, depth);
+  ASSERT_EQ(errors.size(), points.size() - 1);
+  for (const wbs::DepthError& e : errors) {
+    ASSERT_LT(e.point, points.size());
+    EXPECT_NE(e.point, 3u);
+    EXPECT_NEAR(points[e.point].z, e.truth_m + e.error_m, 1e-3);
+  }
 }
 
 TEST(ProcessPair, SimulatedPairGivesRangeWithinItsPredictedSigma) {
@@ -826,9 +839,9 @@ TEST(ProcessPair, ARotatedRectificationsFillEdgeIsNotMatched) {
     wbs::DepthBandFigures near, far;
     int dropped = 0;
   };
-  auto bands_with_margin = [&](int margin_px) {
+  auto bands_with_margin = [&](int margin_px) {  // < 0: the product's default
     wbs::PairPipelineOptions options;
-    options.dense.view_border_margin_px = margin_px;
+    if (margin_px >= 0) options.dense.view_border_margin_px = margin_px;
     const wbs::PairResult pair = wbs::ProcessPairWithMotion(scene.frame0.mono, scene.frame1.mono, scene.camera, {},
                                                             refined.motion, options);
     EXPECT_TRUE(pair.ok) << pair.failed_stage << ": " << pair.failure;
@@ -837,7 +850,7 @@ TEST(ProcessPair, ARotatedRectificationsFillEdgeIsNotMatched) {
     return Bands{wbs::SummariseDepthBand(errors, 3, 30), wbs::SummariseDepthBand(errors, 300, 1000),
                  pair.disparity.pruned_view_border};
   };
-  const Bands without = bands_with_margin(0), with = bands_with_margin(7);
+  const Bands without = bands_with_margin(0), with = bands_with_margin(-1);
   std::cout << "crater 5 m, 3-30 m: without the fill test " << without.near.count << " points, "
             << without.near.beyond_5_sigma << " beyond 5 sigma; with it " << with.near.count << ", "
             << with.near.beyond_5_sigma << " (" << with.dropped << " dropped); 300-1000 m " << without.far.count

@@ -373,9 +373,11 @@ constexpr double kFarCorrespondenceM = 300;  // correspondences beyond this are 
 constexpr double kFarMin = wbs::kFarBandMinM, kFarMax = wbs::kFarBandMaxM;
 
 // --dump-dir: the pair's points on its left rectified view, green within 5 sigma of the truth and
-// red beyond, and a CSV of those beyond. Returns "" or why a file could not be written.
-std::string DumpPointsAgainstTruth(const std::string& dir, const std::string& name, const SimulatedPair& pair,
-                                   const wbs::PairResult& result, const cv::Size& source) {
+// red beyond (`errors`: TruthDepthErrors of `points`), and a CSV of those beyond. Returns "" or
+// why a file could not be written.
+std::string DumpPointsAgainstTruth(const std::string& dir, const std::string& name, const wbs::PairResult& result,
+                                   const std::vector<wbs::TriangulatedPoint>& points,
+                                   const std::vector<wbs::DepthError>& errors, const cv::Size& source) {
   const wbs::Rectification& rectification = result.rectification;
   const Eigen::Matrix3d& K = rectification.K_rectified;
   cv::Mat view, fill_distance[2];
@@ -385,23 +387,18 @@ std::string DumpPointsAgainstTruth(const std::string& dir, const std::string& na
   std::ofstream csv(dir + "/" + name + ".csv");
   if (!csv) return "cannot write " + dir + "/" + name + ".csv";
   csv << "u,v,disparity_px,true_depth_m,depth_m,sigma_m,left_fill_distance_px,right_fill_distance_px\n";
-  const cv::Mat& truth_depth = pair.frame0.depth;  // T_cam0_left_rectified: camera 0's, swapped or not
-  for (const wbs::TriangulatedPoint& point : result.points) {
-    const Eigen::Vector3d p = rectification.T_cam0_left_rectified * Eigen::Vector3d(point.x, point.y, point.z);
-    if (!(p.z() > 0)) continue;
-    const double truth = wbs::SampleTruthDepth(truth_depth, pair.camera.fx * p.x() / p.z() + pair.camera.cx,
-                                               pair.camera.fy * p.y() / p.z() + pair.camera.cy);
+  for (const wbs::DepthError& e : errors) {
+    const wbs::TriangulatedPoint& point = points[e.point];
     const int u = static_cast<int>(std::lround(K(0, 0) * point.x / point.z + K(0, 2)));
     const int v = static_cast<int>(std::lround(K(1, 1) * point.y / point.z + K(1, 2)));
-    if (!std::isfinite(truth) || u < 0 || v < 0 || u >= view.cols || v >= view.rows) continue;
-    const double sigma = point.range_sigma * p.z() / p.norm();  // along the ray, as TruthDepthErrors
-    const bool beyond = std::abs(p.z() - truth) > 5 * sigma;
+    if (u < 0 || v < 0 || u >= view.cols || v >= view.rows) continue;
+    const bool beyond = std::abs(e.error_m) > 5 * e.sigma_m;
     view.at<cv::Vec3b>(v, u) = beyond ? cv::Vec3b(0, 0, 255) : cv::Vec3b(0, 200, 0);
     if (!beyond) continue;
     const double disparity = K(0, 0) * rectification.baseline_m / point.z;
     const int u_right = std::clamp(static_cast<int>(std::lround(u - disparity)), 0, view.cols - 1);
-    csv << u << "," << v << "," << disparity << "," << truth << "," << p.z() << "," << sigma << ","
-        << fill_distance[0].at<float>(v, u) << "," << fill_distance[1].at<float>(v, u_right) << "\n";
+    csv << u << "," << v << "," << disparity << "," << e.truth_m << "," << e.truth_m + e.error_m << "," << e.sigma_m
+        << "," << fill_distance[0].at<float>(v, u) << "," << fill_distance[1].at<float>(v, u_right) << "\n";
   }
   try {
     if (!cv::imwrite(dir + "/" + name + ".png", view)) return "cannot write " + dir + "/" + name + ".png";
@@ -519,8 +516,9 @@ std::string RecordPair(const std::string& scenario, int seed, const std::string&
       wbs::TruthDepthErrors(triangulate(image_only), rectification.T_cam0_left_rectified, pair.camera,
                             pair.frame0.depth, pair.truth.translation().norm() / T.translation().norm());
   if (!options.dump_dir.empty()) {
-    const std::string problem = DumpPointsAgainstTruth(options.dump_dir, scenario + "_" + std::to_string(seed) + "_" + mode,
-                                                       pair, result, cv::Size(pair.camera.width, pair.camera.height));
+    const std::string problem =
+        DumpPointsAgainstTruth(options.dump_dir, scenario + "_" + std::to_string(seed) + "_" + mode, result, points,
+                               errors, cv::Size(pair.camera.width, pair.camera.height));
     if (!problem.empty()) std::cerr << "--dump-dir: " << problem << "\n";
   }
   stats.odometry.insert(stats.odometry.end(), errors.begin(), errors.end());

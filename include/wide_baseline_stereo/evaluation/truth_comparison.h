@@ -55,6 +55,7 @@ struct DepthComparison {
 /// alone) carried into the truth camera's z.
 struct DepthError {
   double truth_m = 0, error_m = 0, sigma_m = NAN, sigma_matching_m = NAN;
+  size_t point = 0;  // index of the point it is the error of
 };
 /// The points that project onto a finite truth depth (the others counted in `outside`), as
 /// CompareToTruthDepth compares them.

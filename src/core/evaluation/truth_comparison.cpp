@@ -96,7 +96,8 @@ std::vector<DepthError> TruthDepthErrors(const std::vector<TriangulatedPoint>& p
   CV_Assert(truth_depth.type() == CV_32FC1);
   std::vector<DepthError> errors;
   errors.reserve(points.size());
-  for (const TriangulatedPoint& point : points) {
+  for (size_t index = 0; index < points.size(); ++index) {
+    const TriangulatedPoint& point = points[index];
     const Eigen::Vector3d in_points(point.x, point.y, point.z);
     const Eigen::Vector3d p = baseline_scale * (T_truth_points * in_points);
     const double truth = p.z() > 0
@@ -111,7 +112,7 @@ std::vector<DepthError> TruthDepthErrors(const std::vector<TriangulatedPoint>& p
     // ray's origin) is range_sigma z / |p|.
     const double along = p.z() / p.norm();
     errors.push_back({truth, p.z() - truth, baseline_scale * point.range_sigma * along,
-                      baseline_scale * point.range_sigma_matching * along});
+                      baseline_scale * point.range_sigma_matching * along, index});
   }
   return errors;
 }
