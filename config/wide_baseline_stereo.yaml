@@ -178,11 +178,11 @@ dense:
                                  # (off here: it biases the near ground by +0.5 %, mars_yard 3-10 m)
   sgm_p1: 0.1                    # ml_sgm: 1 px step penalty (mean -log-likelihood units)
   sgm_p2: 1.6                    # ml_sgm: larger jump penalty
-  sgm_p2_edge_dn: 0              # ml_sgm: 0 = P2 everywhere; e = a jump where the left image
-                                 # changes by g > e DN costs max(P1, P2 e / g). Off here: on the
-                                 # simulator (with P1 0.3, P2 2.5) desert_ridge 30-100 m RMS went
-                                 # 1.6 -> 305 m and mars_yard's guide searched 49 % of the cells,
-                                 # not 36 %; dense_benchmark's real pairs gain (docs/dense_matching.md)
+  sgm_p2_edge_dn: 4              # ml_sgm: 0 = P2 everywhere; e = a jump where the left image
+                                 # changes by g > e DN costs max(P1, P2 e / g). The paths all come
+                                 # from above, so a constant P2 carries far terrain's disparity down
+                                 # into the weaker near ground under it (desert_ridge 5 m, 100-300 m:
+                                 # 1.3 % beyond 5 sigma at 0, 0.7 % at 4; docs/uncertainty.md)
   sgm_paths: 5                   # ml_sgm: 5 paths (left, right, up, up-left, up-right) | 3 (no
                                  # diagonals; dense_benchmark's default). 3 here took 25 % off the
                                  # disparity stage, but let gross errors into mars_yard 3-10 m

@@ -40,7 +40,7 @@ struct PairPipelineOptions {
     rover.sgm_guide_level = 2;
     rover.sgm_p1 = 0.1;
     rover.sgm_p2 = 1.6;
-    rover.sgm_p2_edge_dn = 0;
+    rover.sgm_p2_edge_dn = 4;
     rover.sgm_paths = 5;
     rover.view_border_margin_px = 7;
     return rover;
