@@ -164,9 +164,10 @@ dense:
                                  # fill's edge matches itself (crater 3-10 m: 8 285 -> 1 526 points,
                                  # beyond 5 sigma 0.92 -> 0.56; 10-30 m 0.044 -> 0.027); the
                                  # sub-pixel window's radius. 0 = off
-  subpixel_iterations: 0         # ml, ml_sgm: Gauss-Newton steps on the resampled window (3 cuts the
-                                 # sub-pixel bias to 0.018 px on clean texture but costs 2-7 points
-                                 # of bad-1 on Middlebury: off)
+  subpixel_iterations: 3         # ml, ml_sgm: Gauss-Newton steps on the resampled window after the
+                                 # parabola: they cut its sub-pixel bias, which every pair of a
+                                 # traverse repeats (mars_yard's fused map at 3-10 m: 3.3 -> 1.9 mm);
+                                 # +30-40 ms a pair. The library leaves it off (Middlebury's bad-1)
   sgm_window_radius_px: 3        # ml_sgm: window of the ML cost before aggregation
   sgm_cost: sobel                # ml_sgm: the aggregated cost compares the x derivative clipped at
                                  # +-sgm_sobel_cap (SGBM's prefilter) | intensity (the high-passed

@@ -107,6 +107,7 @@ TEST(TerrainMap, PairsRepeatTheSharedPartOfTheirMatchingAndMotionErrors) {
   for (const bool motion_share : {false, true}) {
     for (const double rho : {0.0, 0.6}) {
       wbs::TerrainMapOptions options = PatchMapOptions();
+      options.points_per_independent_error = 225;  // the 100 points share one matching error
       options.shared_matching_fraction = motion_share ? 0.0 : rho;
       options.shared_motion_fraction = motion_share ? rho : 0.0;
       ASSERT_EQ(options.Check(), "");
@@ -258,7 +259,7 @@ TEST(TerrainMap, CellsOfASimulatedPairLieWithinTheirSigmaOfTheTruth) {
 // the exact baseline length (so that only the matching and the motion remain in sigma): the pairs
 // share most of their matching error, and the fused cells must say so. Counting every point's
 // matching error as independent and every pair's as its own, the fused cells lay within 1 sigma
-// 0.20 and within 3 sigma 0.46 of the truth; now 0.61 and 0.97. (At 640x480 the same six pairs
+// 0.20 and within 3 sigma 0.46 of the truth; now 0.64 and 0.96. (At 640x480 the same six pairs
 // give 0.44 and 0.95: a smaller image puts fewer pixels in a matching window's worth of ground.)
 TEST(TerrainMap, FusedCellsOfATraverseLieWithinTheirSigmaOfTheTruth) {
   wbs::PairPipelineOptions pipeline;

@@ -43,6 +43,7 @@ struct PairPipelineOptions {
     rover.sgm_p2_edge_dn = 4;
     rover.sgm_paths = 5;
     rover.view_border_margin_px = 7;
+    rover.subpixel_iterations = 3;
     return rover;
   }();
   TriangulationOptions triangulation;

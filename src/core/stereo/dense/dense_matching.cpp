@@ -756,27 +756,46 @@ DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& 
 }
 
 // The right image resampled at x - d (where d is finite) and its x gradient there, for the
-// window sums of RefineSubpixel and WindowFitSigma.
+// window sums of RefineSubpixel and WindowFitSigma. Along the row alone (y is whole), with the
+// cubic of OpenCV's INTER_CUBIC (A = -0.75) at the exact position: cv::remap rounds positions to
+// 1/32 px, which leaves a sub-pixel bias of about that size; outside the row counts as 0.
 struct WarpedRight {
   cv::Mat error, gradient;  // e = L - R(x - d), g = dR/dx at x - d; CV_32F
 };
 WarpedRight WarpRight(const cv::Mat& left_f, const cv::Mat& right_f, const cv::Mat& right_gradient,
                       const cv::Mat& disparity) {
-  cv::Mat map_x(left_f.size(), CV_32F), map_y(left_f.size(), CV_32F);
+  WarpedRight out;
+  out.error.create(left_f.size(), CV_32F);
+  out.gradient.create(left_f.size(), CV_32F);
+  const int cols = left_f.cols;
+  constexpr float A = -0.75f;
   for (int y = 0; y < left_f.rows; ++y) {
     const float* d = disparity.ptr<float>(y);
-    float* mx = map_x.ptr<float>(y);
-    float* my = map_y.ptr<float>(y);
-    for (int x = 0; x < left_f.cols; ++x) {
-      mx[x] = std::isfinite(d[x]) ? x - d[x] : -1e6f;
-      my[x] = static_cast<float>(y);
+    const float* left = left_f.ptr<float>(y);
+    const float* right = right_f.ptr<float>(y);
+    const float* gradient = right_gradient.ptr<float>(y);
+    float* error = out.error.ptr<float>(y);
+    float* warped_gradient = out.gradient.ptr<float>(y);
+    for (int x = 0; x < cols; ++x) {
+      float value = 0, slope = 0;
+      const float at = x - d[x];
+      if (std::isfinite(at) && at > -2 && at < cols + 1) {
+        const int x0 = static_cast<int>(std::floor(at));
+        const float t = at - x0, u = 1 - t;
+        const float w[4] = {((A * (t + 1) - 5 * A) * (t + 1) + 8 * A) * (t + 1) - 4 * A,
+                            ((A + 2) * t - (A + 3)) * t * t + 1, ((A + 2) * u - (A + 3)) * u * u + 1, 0};
+        const float weights[4] = {w[0], w[1], w[2], 1 - w[0] - w[1] - w[2]};
+        for (int k = 0; k < 4; ++k) {
+          const int xi = x0 - 1 + k;
+          if (xi < 0 || xi >= cols) continue;
+          value += weights[k] * right[xi];
+          slope += weights[k] * gradient[xi];
+        }
+      }
+      error[x] = left[x] - value;
+      warped_gradient[x] = slope;
     }
   }
-  cv::Mat warped;
-  WarpedRight out;
-  cv::remap(right_f, warped, map_x, map_y, cv::INTER_CUBIC, cv::BORDER_CONSTANT, cv::Scalar(0));
-  cv::remap(right_gradient, out.gradient, map_x, map_y, cv::INTER_CUBIC, cv::BORDER_CONSTANT, cv::Scalar(0));
-  out.error = left_f - warped;
   return out;
 }
 
@@ -785,18 +804,34 @@ WarpedRight WarpRight(const cv::Mat& left_f, const cv::Mat& right_f, const cv::M
 // e = L - R(x - d)). The parabola through whole-pixel scores is biased towards whole pixels
 // wherever the texture is not linear between pixels; resampling at the estimate is not.
 void RefineSubpixel(const cv::Mat& left, const cv::Mat& right, int radius, int iterations, cv::Mat* disparity) {
-  cv::Mat left_f, right_f, gradient;
-  left.convertTo(left_f, CV_32F);
-  right.convertTo(right_f, CV_32F);
-  cv::Sobel(right_f, gradient, CV_32F, 1, 0, 3, 1.0 / 8.0);
+  // Only the rows that hold a disparity, and the window's reach around them: an undefined
+  // disparity adds nothing to the sums (its gradient is 0), so outside the band counts as 0.
+  int first = disparity->rows, last = -1;
+  for (int y = 0; y < disparity->rows; ++y) {
+    const float* d = disparity->ptr<float>(y);
+    if (std::any_of(d, d + disparity->cols, [](float v) { return std::isfinite(v); })) {
+      first = std::min(first, y);
+      last = y;
+    }
+  }
+  if (last < 0) return;
+  const cv::Range rows(std::max(0, first - radius), std::min(disparity->rows, last + radius + 1));
+  cv::Mat band = (*disparity)(rows, cv::Range::all());
+  cv::Mat left_f, right_f, right_whole, gradient_whole;
+  left(rows, cv::Range::all()).convertTo(left_f, CV_32F);
+  right.convertTo(right_whole, CV_32F);
+  cv::Sobel(right_whole, gradient_whole, CV_32F, 1, 0, 3, 1.0 / 8.0);  // it smooths across rows too
+  right_f = right_whole(rows, cv::Range::all());
+  const cv::Mat gradient = gradient_whole(rows, cv::Range::all());
   const cv::Size window(2 * radius + 1, 2 * radius + 1);
   for (int iteration = 0; iteration < iterations; ++iteration) {
-    const WarpedRight warped = WarpRight(left_f, right_f, gradient, *disparity);
+    const WarpedRight warped = WarpRight(left_f, right_f, gradient, band);
     cv::Mat numerator, denominator;
-    cv::boxFilter(warped.gradient.mul(warped.error), numerator, CV_32F, window, {-1, -1}, false);
-    cv::boxFilter(warped.gradient.mul(warped.gradient), denominator, CV_32F, window, {-1, -1}, false);
-    for (int y = 0; y < left.rows; ++y) {
-      float* d = disparity->ptr<float>(y);
+    cv::boxFilter(warped.gradient.mul(warped.error), numerator, CV_32F, window, {-1, -1}, false, cv::BORDER_CONSTANT);
+    cv::boxFilter(warped.gradient.mul(warped.gradient), denominator, CV_32F, window, {-1, -1}, false,
+                  cv::BORDER_CONSTANT);
+    for (int y = 0; y < band.rows; ++y) {
+      float* d = band.ptr<float>(y);
       const float* n = numerator.ptr<float>(y);
       const float* g2 = denominator.ptr<float>(y);
       for (int x = 0; x < left.cols; ++x) {
