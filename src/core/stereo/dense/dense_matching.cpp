@@ -757,8 +757,9 @@ DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& 
 
 // The right image resampled at x - d (where d is finite) and its x gradient there, for the
 // window sums of RefineSubpixel and WindowFitSigma. Along the row alone (y is whole), with the
-// cubic of OpenCV's INTER_CUBIC (A = -0.75) at the exact position: cv::remap rounds positions to
-// 1/32 px, which leaves a sub-pixel bias of about that size; outside the row counts as 0.
+// cubic of OpenCV's INTER_CUBIC (A = -0.75) at the exact position: the same kernel as the 4 x 4
+// cv::remap this replaces (which rounds positions to 1/32 px), at a quarter of the taps and with
+// both images' weights computed once; outside the row counts as 0.
 struct WarpedRight {
   cv::Mat error, gradient;  // e = L - R(x - d), g = dR/dx at x - d; CV_32F
 };
