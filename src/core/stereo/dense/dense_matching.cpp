@@ -783,9 +783,9 @@ WarpedRight WarpRight(const cv::Mat& left_f, const cv::Mat& right_f, const cv::M
       if (std::isfinite(at) && at > -2 && at < cols + 1) {
         const int x0 = static_cast<int>(std::floor(at));
         const float t = at - x0, u = 1 - t;
-        const float w[4] = {((A * (t + 1) - 5 * A) * (t + 1) + 8 * A) * (t + 1) - 4 * A,
-                            ((A + 2) * t - (A + 3)) * t * t + 1, ((A + 2) * u - (A + 3)) * u * u + 1, 0};
-        const float weights[4] = {w[0], w[1], w[2], 1 - w[0] - w[1] - w[2]};
+        const float w0 = ((A * (t + 1) - 5 * A) * (t + 1) + 8 * A) * (t + 1) - 4 * A;
+        const float w1 = ((A + 2) * t - (A + 3)) * t * t + 1, w2 = ((A + 2) * u - (A + 3)) * u * u + 1;
+        const float weights[4] = {w0, w1, w2, 1 - w0 - w1 - w2};
         for (int k = 0; k < 4; ++k) {
           const int xi = x0 - 1 + k;
           if (xi < 0 || xi >= cols) continue;
