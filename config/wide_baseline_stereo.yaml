@@ -101,6 +101,7 @@ bundle:
   match_sigma_px: 0.5
   weight_by_position_std: false  # true: each match weighted by (match_sigma_px / its std)^2
   min_position_std_px: 0.03      # floor of that std
+  weight_by_position_shape: false # true: and along its covariance's axes by (smaller std / that axis's)
   max_negative_disparity_px: 2   # inverse depths may go this far "beyond infinity" (noise)
   require_convergence: true      # no cloud from a bundle that did not converge or has no covariance
   covariance_scale: 1.4          # the covariance's sigmas times this (correlated matches), measured
@@ -119,6 +120,7 @@ dense_refinement:                # second refinement on thousands of corresponde
   max_iterations: 3
   stop_rotation_change_deg: 0.0005
   covariance_scale: 2            # bundle.covariance_scale for the dense correspondences (more correlated)
+  weight_by_fit_covariance: true # affine matcher: its bundle weighs each match by its fit's 2x2 covariance
   matcher: auto                  # auto | affine (seeded, position and shear) | lucas_kanade (from infinity, far terrain)
   lk_max_corner_leverage_px: 80  # matcher auto: lucas_kanade below this leverage, sparse between it and min_corner_leverage_px
   lk_window_px: 21               # Lucas-Kanade window side, px (odd; larger spans more depths: a bias)

@@ -12,6 +12,7 @@
 #include <ceres/gradient_checker.h>
 #include <ceres/sphere_manifold.h>
 #include <gtest/gtest.h>
+#include <Eigen/Eigenvalues>
 #include <opencv2/imgproc.hpp>
 
 #include <fstream>
@@ -597,4 +598,125 @@ TEST(RefineMotion, ANarrowLensFarCorrespondencesCarryNoSystematicYaw) {
   EXPECT_GE(far.count, 500);
   EXPECT_LE(std::abs(far.yaw_term_deg), 0.004);
   EXPECT_LE(far.mad_vertical_px, 0.015);
+}
+
+// Texture that varies across one direction only (the stretched texture of a steep far wall)
+// places a match across its streaks, not along them: the fit's covariance says so, and
+// std_px is its larger diagonal.
+TEST(RefineAffineMatch, CovarianceIsLongAlongStreaks) {
+  const int width = 320, height = 240;
+  const double streak_deg = 60;  // the streaks' direction, from the x axis
+  const Eigen::Vector2d across(-std::sin(streak_deg * M_PI / 180), std::cos(streak_deg * M_PI / 180));
+  cv::RNG rng(kSeed);
+  std::vector<float> profile(2 * (width + height));
+  for (float& value : profile) value = static_cast<float>(rng.uniform(40.0, 220.0));
+  cv::Mat image0(height, width, CV_8UC1);
+  const cv::Mat speckle = wbs::testing_images::TexturedImage(width, height, kSeed + 1);
+  for (int y = 0; y < height; ++y) {
+    for (int x = 0; x < width; ++x) {
+      // The profile along `across`, linearly interpolated at 1.5 px a sample, and 5 % of an
+      // isotropic texture so that the fit is not singular along the streaks.
+      const double t = (across.x() * x + across.y() * y) / 1.5 + width + height / 2.0;
+      const int i = static_cast<int>(std::floor(t));
+      const double f = t - i;
+      const double value = (1 - f) * profile[i] + f * profile[i + 1];
+      image0.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(0.95 * value + 0.05 * speckle.at<uint8_t>(y, x));
+    }
+  }
+  cv::GaussianBlur(image0, image0, cv::Size(0, 0), 0.8);
+  const cv::Matx23d shift(1, 0, -2.3, 0, 1, 1.6);
+  const cv::Mat image1 = wbs::testing_images::Warp(image0, cv::Mat(shift));
+  const cv::Mat h0 = wbs::HighPass(image0, wbs::HighPassOptions());
+  const cv::Mat target1 = wbs::AffineMatchTarget(wbs::HighPass(image1, wbs::HighPassOptions()));
+  std::vector<double> ratios, axis_errors_deg;
+  for (int y = 30; y <= 210; y += 30) {
+    for (int x = 30; x <= 290; x += 30) {
+      double affine[4] = {1, 0, 0, 1};
+      cv::Point2d t(std::round(x + shift(0, 2)), std::round(y + shift(1, 2)));
+      double std_px = 0;
+      Eigen::Matrix2d covariance;
+      if (!wbs::RefineAffineMatch(h0, target1, cv::Point(x, y), 7, affine, &t, &std_px, &covariance)) continue;
+      EXPECT_NEAR(std_px, std::sqrt(std::max(covariance(0, 0), covariance(1, 1))), 1e-9);
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> solver(covariance);
+      ratios.push_back(std::sqrt(solver.eigenvalues()[1] / solver.eigenvalues()[0]));
+      const Eigen::Vector2d longest = solver.eigenvectors().col(1);
+      axis_errors_deg.push_back(std::acos(std::min(1.0, std::abs(longest.dot(across)))) * 180 / M_PI);
+    }
+  }
+  ASSERT_GE(ratios.size(), 20u);  // of 63: along streaks a fit may slide beyond its 2 px
+  std::sort(ratios.begin(), ratios.end());
+  std::sort(axis_errors_deg.begin(), axis_errors_deg.end());
+  std::cout << "streaks: std ratio median " << ratios[ratios.size() / 2] << ", long axis from the streaks median "
+            << 90 - axis_errors_deg[axis_errors_deg.size() / 2] << " deg\n";
+  // The long axis lies along the streaks (90 deg from `across`), several times the short one.
+  EXPECT_GT(ratios[ratios.size() / 2], 3.0);
+  EXPECT_GT(axis_errors_deg[axis_errors_deg.size() / 2], 80.0);
+}
+
+// Matches whose errors lie along a direction their covariance calls imprecise: shape weighting
+// takes the motion from the precise direction (the streaks' across), where the plain weight
+// averages both.
+TEST(RefineFromMatches, ShapeWeightingTakesEachMatchAcrossItsStreaks) {
+  std::mt19937_64 random(kSeed + 11);
+  const wbs::PinholeCamera camera = Camera640();
+  const Eigen::Isometry3d truth = Pose({0.3, 5.0, -0.4}, {1.0, 0.05, 0.1});
+  std::vector<wbs::Match> matches = ExactMatches(camera, truth, 400, &random);
+  std::uniform_real_distribution<double> angle(0, M_PI);
+  std::normal_distribution<double> along(0.0, 0.4), across(0.0, 0.02);
+  for (wbs::Match& match : matches) {
+    const double a = angle(random);
+    const Eigen::Vector2d streak(std::cos(a), std::sin(a)), normal(-std::sin(a), std::cos(a));
+    const Eigen::Vector2d error = along(random) * streak + across(random) * normal;
+    match.position1 += cv::Point2f(static_cast<float>(error.x()), static_cast<float>(error.y()));
+    const Eigen::Matrix2d covariance =
+        0.4 * 0.4 * streak * streak.transpose() + 0.02 * 0.02 * normal * normal.transpose();
+    match.position_std = static_cast<float>(std::sqrt(std::max(covariance(0, 0), covariance(1, 1))));
+    match.covariance_xx = static_cast<float>(covariance(0, 0));
+    match.covariance_xy = static_cast<float>(covariance(0, 1));
+    match.covariance_yy = static_cast<float>(covariance(1, 1));
+  }
+  wbs::MotionOptions plain = WithoutPrior();
+  plain.bundle.weight_by_position_std = true;
+  plain.bundle.loss = "none";
+  plain.bundle.inlier_threshold_px = 10;
+  wbs::MotionOptions shaped = plain;
+  shaped.bundle.weight_by_position_shape = true;
+  const wbs::MotionResult a = wbs::RefineFromMatches(matches, camera, truth, plain);
+  const wbs::MotionResult b = wbs::RefineFromMatches(matches, camera, truth, shaped);
+  ASSERT_TRUE(a.ok) << a.diagnostics.failure;
+  ASSERT_TRUE(b.ok) << b.diagnostics.failure;
+  const double plain_error = wbs::RotationErrorDeg(a.T_cam0_cam1, truth);
+  const double shaped_error = wbs::RotationErrorDeg(b.T_cam0_cam1, truth);
+  std::cout << "errors along streaks: rotation error " << plain_error << " deg weighted by std, " << shaped_error
+            << " deg by shape\n";
+  // Information across each match is 400 times that along it: the shaped estimate is several
+  // times better, and its stated sigma reflects it.
+  EXPECT_LT(shaped_error, plain_error / 3);
+  const double shaped_variance = b.covariance.topLeftCorner(3, 3).trace(),
+               plain_variance = a.covariance.topLeftCorner(3, 3).trace();
+  EXPECT_LT(shaped_variance, plain_variance / 3);
+  // With no covariance in the matches, shape weighting changes nothing.
+  for (wbs::Match& match : matches) match.covariance_xx = match.covariance_xy = match.covariance_yy = 0;
+  const wbs::MotionResult c = wbs::RefineFromMatches(matches, camera, truth, plain);
+  const wbs::MotionResult d = wbs::RefineFromMatches(matches, camera, truth, shaped);
+  ASSERT_TRUE(c.ok && d.ok);
+  EXPECT_NEAR(wbs::RotationErrorDeg(c.T_cam0_cam1, d.T_cam0_cam1), 0.0, 1e-9);
+}
+
+// The affine refinement's seeds cover the whole image: OpenCV's SGBM leaves its leftmost
+// num_disparities columns undefined, half of mars_yard's 1024 px view at a 1 m baseline.
+TEST(RefineMotion, DenseCorrespondencesCoverTheWholeWidth) {
+  const auto scene = wbs::testing_scenes::MarsYardPair(WBS_CONFIG_DIR, 5, 4, true);
+  const Eigen::Isometry3d prior = wbs::testing_scenes::WithHeadingError(scene.truth, 0.5);
+  const wbs::MotionResult result =
+      wbs::RefineMotion(scene.frame0.mono, scene.frame1.mono, scene.camera, prior, wbs::MotionOptions());
+  ASSERT_TRUE(result.ok) << result.diagnostics.failure;
+  ASSERT_TRUE(result.diagnostics.dense_failure.empty()) << result.diagnostics.dense_failure;
+  ASSERT_GT(result.diagnostics.seconds_dense_seed, 0.0);  // the affine matcher ran
+  int left_third = 0;
+  for (const wbs::Match& match : result.matches) left_third += match.position0.x < scene.camera.width / 3.0;
+  std::cout << "mars_yard 1 m: " << result.matches.size() << " dense correspondences, " << left_third
+            << " in the left third, rotation error " << wbs::RotationErrorDeg(result.T_cam0_cam1, scene.truth)
+            << " deg\n";
+  EXPECT_GT(left_third, 0.15 * result.matches.size());
 }

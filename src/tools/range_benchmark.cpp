@@ -22,7 +22,10 @@
 // 3 sigma, beyond 5 sigma, the RMS of dZ / sigma), with how sigma_Z splits among its matching,
 // motion and baseline terms; and the same for 0.5-2 km. The rotation error is split on the
 // rectified frame's axes (y is the yaw that shifts every disparity), with its distribution over
-// the pairs and the yaw error against the yaw sigma the pair stated. The JSON holds these per
+// the pairs and the yaw error against the yaw sigma the pair stated; and where that error comes
+// from: the final bundle re-run on its own correspondences as they are, with those beyond 300 m
+// moved to the truth, and with the nearer ones moved (rerun_, exact_far_, exact_near_rotation_
+// error_deg). The JSON holds these per
 // mode and one row per pair ("rows"), so that two runs compare pair by pair. --dump-dir writes,
 // per pair and mode, where its points lie against the truth: SCENARIO_SEED_MODE.png (the left
 // rectified view, points within 5 sigma green, beyond it red) and SCENARIO_SEED_MODE.csv (each
@@ -170,6 +173,9 @@ struct ModeRecord {
   // The bundle's far correspondences against the truth, per pair: the fitted yaw term (deg)
   // and the vertical MAD (px).
   std::vector<double> correspondence_yaw_deg, correspondence_mad_vertical_px, correspondence_mad_horizontal_px;
+  // The final bundle re-run on its own correspondences: as they are, and with those beyond and
+  // within kFarCorrespondenceM moved to the truth (rotation error, deg, per pair).
+  std::vector<double> rerun_deg, exact_far_deg, exact_near_deg;
   // The baseline policy's pairs: the baseline it picked, the sigma_Z / Z it predicted at its
   // target distance, and the RMS of dZ / Z measured within 25 % of that distance (true length).
   std::vector<double> policy_baseline_m, policy_predicted, policy_measured_rms;
@@ -476,6 +482,28 @@ std::string RecordPair(const std::string& scenario, int seed, const std::string&
       record->correspondence_mad_horizontal_px.push_back(far.mad_horizontal_px);
     }
     row << ", \"far_correspondences\": " << CorrespondenceJson(far);
+    // Which correspondences the rotation's error comes from: the bundle that gave the motion
+    // (the affine refinement's where it seeded), re-run from the result.
+    wbs::MotionOptions bundle = d.dense_iterations > 0 && d.seconds_dense_seed > 0
+                                    ? wbs::AffineDenseBundleOptions(pipeline.motion)
+                                    : pipeline.motion;
+    if (std::isfinite(pair.gyro_sigma_deg)) bundle.bundle.prior_rotation_sigma_deg = pair.gyro_sigma_deg;
+    auto rerun = [&](double exact_from_m, double exact_to_m) {
+      const std::vector<wbs::Match> matches = wbs::WithExactCorrespondences(
+          result.motion.matches, pair.camera, pair.frame0.depth, pair.truth, exact_from_m, exact_to_m);
+      const wbs::MotionResult again = wbs::RefineFromMatches(matches, pair.camera, pair.prior, bundle, &T);
+      return again.ok ? wbs::RotationErrorDeg(again.T_cam0_cam1, pair.truth) : NAN;
+    };
+    const double as_is = rerun(0, 0), exact_far = rerun(kFarCorrespondenceM, INFINITY),
+                 exact_near = rerun(0, kFarCorrespondenceM);
+    if (std::isfinite(as_is + exact_far + exact_near)) {
+      record->rerun_deg.push_back(as_is);
+      record->exact_far_deg.push_back(exact_far);
+      record->exact_near_deg.push_back(exact_near);
+    }
+    row << ", \"rerun_rotation_error_deg\": " << wbs::JsonNumber(as_is)
+        << ", \"exact_far_rotation_error_deg\": " << wbs::JsonNumber(exact_far)
+        << ", \"exact_near_rotation_error_deg\": " << wbs::JsonNumber(exact_near);
   }
   if (options.motion_only) {
     row << "}";
@@ -606,6 +634,14 @@ std::string SummariseMode(const std::string& mode, ModeRecord& record) {
         Median(record.correspondence_yaw_deg), Median(record.correspondence_mad_vertical_px),
         Median(record.correspondence_mad_horizontal_px));
   }
+  if (!record.rerun_deg.empty()) {
+    std::printf(
+        "     the final bundle re-run on its correspondences, over %zu pairs: rotation error median %.4f deg "
+        "(p90 %.4f); with those beyond %.0f m exact %.4f (p90 %.4f); with those nearer exact %.4f (p90 %.4f)\n",
+        record.rerun_deg.size(), Median(record.rerun_deg), Percentile(record.rerun_deg, 0.9), kFarCorrespondenceM,
+        Median(record.exact_far_deg), Percentile(record.exact_far_deg, 0.9), Median(record.exact_near_deg),
+        Percentile(record.exact_near_deg, 0.9));
+  }
   if (!record.policy_predicted.empty()) {
     std::printf(
         "     baseline policy: baselines %.1f-%.1f m (median %.1f), predicted sigma_Z/Z at %.0f m median %.2f %%; "
@@ -626,7 +662,11 @@ std::string SummariseMode(const std::string& mode, ModeRecord& record) {
        << ", \"direction_error_deg\": " << wbs::JsonNumber(Median(s.direction_deg))
        << ", \"far_correspondence_yaw_term_deg_median\": " << wbs::JsonNumber(Median(record.correspondence_yaw_deg))
        << ", \"far_correspondence_mad_vertical_px_median\": "
-       << wbs::JsonNumber(Median(record.correspondence_mad_vertical_px)) << ", \"motion_z_rms\": [";
+       << wbs::JsonNumber(Median(record.correspondence_mad_vertical_px))
+       << ", \"rerun_rotation_error_deg_median\": " << wbs::JsonNumber(Median(record.rerun_deg))
+       << ", \"exact_far_rotation_error_deg_median\": " << wbs::JsonNumber(Median(record.exact_far_deg))
+       << ", \"exact_near_rotation_error_deg_median\": " << wbs::JsonNumber(Median(record.exact_near_deg))
+       << ", \"motion_z_rms\": [";
   for (int k = 0; k < 5; ++k) json << (k ? ", " : "") << wbs::JsonNumber(Rms(s.motion_z[k]));
   json << "]";
   if (!s.true_length.empty()) {

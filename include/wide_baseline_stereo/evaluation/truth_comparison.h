@@ -105,6 +105,14 @@ struct CorrespondenceErrors {
   double mad_horizontal_px = NAN, mad_vertical_px = NAN;  // about the median
   double yaw_term_deg = NAN, yaw_term_std_deg = NAN;      // the fitted x y / f term and its sigma
 };
+/// `matches` with position1 moved to where the truth puts it (camera 0's true depth in `depth0`,
+/// the true motion `T_cam0_cam1`) for those whose true depth lies in [min_depth_m, max_depth_m);
+/// the others unchanged. Re-running the bundle on them shows how much of its error comes from
+/// that depth range's correspondences.
+std::vector<Match> WithExactCorrespondences(const std::vector<Match>& matches, const PinholeCamera& camera,
+                                            const cv::Mat& depth0, const Eigen::Isometry3d& T_cam0_cam1,
+                                            double min_depth_m, double max_depth_m);
+
 CorrespondenceErrors MeasureCorrespondences(const std::vector<Match>& matches, const PinholeCamera& camera,
                                             const cv::Mat& depth0, const Eigen::Isometry3d& T_cam0_cam1,
                                             double min_depth_m);

@@ -214,6 +214,39 @@ DepthComparison CompareToTruthDepth(const std::vector<TriangulatedPoint>& points
   return comparison;
 }
 
+namespace {
+
+// Where the truth puts `match`'s image-0 pixel in image 1 (`u1`, `v1`), and its true depth;
+// false where the depth is undefined or the point lies behind camera 1.
+bool TrueCorrespondence(const Match& match, const PinholeCamera& camera, const cv::Mat& depth0,
+                        const Eigen::Isometry3d& T_cam1_cam0, double* depth, double* u1, double* v1) {
+  *depth = SampleTruthDepth(depth0, match.position0.x, match.position0.y);
+  if (!(*depth > 0)) return false;
+  const Eigen::Vector3d in0(*depth * (match.position0.x - camera.cx) / camera.fx,
+                            *depth * (match.position0.y - camera.cy) / camera.fy, *depth);
+  const Eigen::Vector3d in1 = T_cam1_cam0 * in0;
+  if (!(in1.z() > 0)) return false;
+  *u1 = camera.fx * in1.x() / in1.z() + camera.cx;
+  *v1 = camera.fy * in1.y() / in1.z() + camera.cy;
+  return true;
+}
+
+}  // namespace
+
+std::vector<Match> WithExactCorrespondences(const std::vector<Match>& matches, const PinholeCamera& camera,
+                                            const cv::Mat& depth0, const Eigen::Isometry3d& T_cam0_cam1,
+                                            double min_depth_m, double max_depth_m) {
+  std::vector<Match> exact = matches;
+  const Eigen::Isometry3d T_cam1_cam0 = T_cam0_cam1.inverse();
+  for (Match& match : exact) {
+    double depth, u1, v1;
+    if (!TrueCorrespondence(match, camera, depth0, T_cam1_cam0, &depth, &u1, &v1)) continue;
+    if (depth >= min_depth_m && depth < max_depth_m)
+      match.position1 = cv::Point2f(static_cast<float>(u1), static_cast<float>(v1));
+  }
+  return exact;
+}
+
 CorrespondenceErrors MeasureCorrespondences(const std::vector<Match>& matches, const PinholeCamera& camera,
                                             const cv::Mat& depth0, const Eigen::Isometry3d& T_cam0_cam1,
                                             double min_depth_m) {
@@ -221,13 +254,9 @@ CorrespondenceErrors MeasureCorrespondences(const std::vector<Match>& matches, c
   std::vector<Eigen::Vector4d> rows;
   const Eigen::Isometry3d T_cam1_cam0 = T_cam0_cam1.inverse();
   for (const Match& match : matches) {
-    const double depth = SampleTruthDepth(depth0, match.position0.x, match.position0.y);
+    double depth, u1, v1;
+    if (!TrueCorrespondence(match, camera, depth0, T_cam1_cam0, &depth, &u1, &v1)) continue;
     if (!(depth >= min_depth_m)) continue;
-    const Eigen::Vector3d in0(depth * (match.position0.x - camera.cx) / camera.fx,
-                              depth * (match.position0.y - camera.cy) / camera.fy, depth);
-    const Eigen::Vector3d in1 = T_cam1_cam0 * in0;
-    if (!(in1.z() > 0)) continue;
-    const double u1 = camera.fx * in1.x() / in1.z() + camera.cx, v1 = camera.fy * in1.y() / in1.z() + camera.cy;
     horizontal.push_back(match.position1.x - u1);
     vertical.push_back(match.position1.y - v1);
     const double x = u1 - camera.cx, y = v1 - camera.cy, f = camera.fy;

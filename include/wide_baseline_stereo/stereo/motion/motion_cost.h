@@ -31,8 +31,10 @@ struct ReprojectionCost {
       residual[1] = T(1e4);
       return true;
     }
-    residual[0] = T(fx) * p[0] / p[2] + T(cx) - T(observed.x());
-    residual[1] = T(fy) * p[1] / p[2] + T(cy) - T(observed.y());
+    const T error_x = T(fx) * p[0] / p[2] + T(cx) - T(observed.x());
+    const T error_y = T(fy) * p[1] / p[2] + T(cy) - T(observed.y());
+    residual[0] = T(whitening(0, 0)) * error_x + T(whitening(0, 1)) * error_y;
+    residual[1] = T(whitening(1, 0)) * error_x + T(whitening(1, 1)) * error_y;
     return true;
   }
 
@@ -47,6 +49,8 @@ struct ReprojectionCost {
   Eigen::Vector2d observed;
   double fx, fy, cx, cy;
   double baseline;
+  // The residual's 2x2 weighting (px to px): identity, or a match's anisotropic precision.
+  Eigen::Matrix2d whitening = Eigen::Matrix2d::Identity();
 };
 
 /// Soft prior on a parameter block: (value - prior) * weight, for blocks of size N.

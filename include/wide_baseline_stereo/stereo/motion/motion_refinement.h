@@ -75,6 +75,10 @@ struct Match {
   float sad = 0;           // per-pixel mean absolute difference at full resolution
   float ambiguity = 0;     // best / second-best SAD
   float position_std = 0;  // px
+  // position1's error as a 2x2 covariance (xx, xy, yy), px^2, where the fit gives one: texture
+  // that varies in one direction (streaks) pins a match across it, not along it. All 0: the
+  // error is position_std in every direction.
+  float covariance_xx = 0, covariance_xy = 0, covariance_yy = 0;
 };
 
 struct MatchingStats {
@@ -122,8 +126,11 @@ cv::Mat AffineMatchTarget(const cv::Mat& image);
 /// residual's noise alone. It leaves out what the residual cannot show (interpolation and
 /// quantisation of a warped image: error / std_px is about 2.8 on the test's synthetic warp), so
 /// it is a relative weight; the bundle scales its covariance by the residual it measures.
+/// `translation_covariance` (optional): the same covariance of t, px^2, whose larger diagonal
+/// std_px is.
 bool RefineAffineMatch(const cv::Mat& image0, const cv::Mat& target1, const cv::Point& c0,
-                       int radius, double* affine, cv::Point2d* t, double* std_px);
+                       int radius, double* affine, cv::Point2d* t, double* std_px,
+                       Eigen::Matrix2d* translation_covariance = nullptr);
 
 struct RansacOptions {
   bool enabled = true;
@@ -161,6 +168,10 @@ struct BundleOptions {
   bool weight_by_position_std = false;  // off: measured mixed (better on crater, worse on
                                         // mars_yard and desert_ridge), docs/motion_refinement.md
   double min_position_std_px = 0.03;
+  // Each match's residual weighted along the axes of its position's covariance (where the fit
+  // gives one) by its smaller std over that axis's: a match on streaks counts across them, not
+  // along them, where texture cannot place it. Its scale stays weight_by_position_std's.
+  bool weight_by_position_shape = false;
   // Inverse depths may go this far below zero (as a disparity, px): noise puts some distant
   // points "beyond infinity", and a bound at zero would bend the rotation to hold them.
   double max_negative_disparity_px = 2.0;
@@ -203,6 +214,10 @@ struct DenseRefinementOptions {
   int max_iterations = 3;
   double stop_rotation_change_deg = 0.0005;
   double covariance_scale = 2.0;  // bundle.covariance_scale for the dense correspondences
+  // The affine matcher's bundle weights each correspondence by its fit's covariance (bundle.
+  // weight_by_position_std and weight_by_position_shape for that bundle alone): on the far
+  // wall's streaks a fit is 2-4x less precise along them than across (docs/motion_refinement.md).
+  bool weight_by_fit_covariance = true;
   // How the pixels are matched: "affine" (seeded through a low-resolution disparity, then
   // RefineAffineMatch on the high-passed images: position and shear, for near slanted ground),
   // "lucas_kanade" (OpenCV's pyramidal Lucas-Kanade on the high-passed images, started at
@@ -293,6 +308,10 @@ MotionResult RefineFromMatches(const std::vector<Match>& matches, const PinholeC
                                const Eigen::Isometry3d& prior_T_cam0_cam1,
                                const MotionOptions& options,
                                const Eigen::Isometry3d* start_T_cam0_cam1 = nullptr);
+
+/// The options of the affine dense refinement's bundle: its covariance_scale, and with
+/// weight_by_fit_covariance each correspondence weighted by its fit's covariance.
+MotionOptions AffineDenseBundleOptions(const MotionOptions& options);
 
 /// The second refinement on dense correspondences, from `first`: `gray0`, `gray1` the CV_8UC1
 /// (undistorted) frames, `image0`, `image1` their high-passed CV_32F versions, `target1`

@@ -419,11 +419,39 @@ bool EssentialInliers(const std::vector<Match>& matches, const PinholeCamera& ca
   return true;
 }
 
-// (match_sigma / position std)^2, or 1 where matches are not weighted.
+// The match's position covariance, px^2, its stds floored at min_position_std_px; false where
+// the match has none or shape weighting is off.
+bool ShapeCovariance(const Match& match, const BundleOptions& bundle, Eigen::Vector2d* stds, Eigen::Matrix2d* axes) {
+  if (!bundle.weight_by_position_shape) return false;
+  Eigen::Matrix2d covariance;
+  covariance << match.covariance_xx, match.covariance_xy, match.covariance_xy, match.covariance_yy;
+  if (!(covariance(0, 0) > 0 && covariance(1, 1) > 0) || !covariance.allFinite()) return false;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> solver(covariance);
+  if (solver.info() != Eigen::Success) return false;
+  for (int k = 0; k < 2; ++k) (*stds)[k] = std::max(std::sqrt(std::max(solver.eigenvalues()[k], 0.0)), bundle.min_position_std_px);
+  *axes = solver.eigenvectors();
+  return true;
+}
+
+// (match_sigma / position std)^2, or 1 where matches are not weighted; with shape weighting the
+// std is the smaller one, the direction the residual keeps at full weight.
 double MatchWeight(const Match& match, const BundleOptions& bundle) {
   if (!bundle.weight_by_position_std || !(match.position_std > 0)) return 1.0;
-  const double ratio = bundle.match_sigma_px / std::max<double>(match.position_std, bundle.min_position_std_px);
+  Eigen::Vector2d stds;
+  Eigen::Matrix2d axes;
+  const double std_px = ShapeCovariance(match, bundle, &stds, &axes) ? stds[0] : match.position_std;
+  const double ratio = bundle.match_sigma_px / std::max<double>(std_px, bundle.min_position_std_px);
   return ratio * ratio;
+}
+
+// The residual's 2x2 weighting: identity, or with shape weighting the smaller std over each
+// axis's (1 along the well-placed axis, less along the other).
+Eigen::Matrix2d MatchWhitening(const Match& match, const BundleOptions& bundle) {
+  Eigen::Vector2d stds;
+  Eigen::Matrix2d axes;
+  if (!ShapeCovariance(match, bundle, &stds, &axes)) return Eigen::Matrix2d::Identity();
+  const Eigen::Vector2d gains(1.0, stds[0] / stds[1]);  // eigenvalues ascending
+  return axes * gains.asDiagonal() * axes.transpose();
 }
 
 // One pass's reprojection terms at the motion (rotation, direction): each match's cost and
@@ -444,6 +472,7 @@ void AddMatchTerms(const std::vector<Match>& matches, const PinholeCamera& camer
     (*inverse_depths)[i] = TriangulateInverseDepth(R, b, x0, x1, terms->lowest_inverse_depth);
     terms->costs.emplace_back(x0, Eigen::Vector2d(matches[i].position1.x, matches[i].position1.y), camera.fx,
                               camera.fy, camera.cx, camera.cy, baseline);
+    terms->costs.back().whitening = MatchWhitening(matches[i], bundle);
     terms->weights.push_back(MatchWeight(matches[i], bundle));
   }
 }

@@ -131,7 +131,8 @@ std::vector<Match> FitDenseCorrespondences(const SeedMap& seeds, int left, const
       double std_px = 0;
       const cv::Point c0(cvRound(p.x()), cvRound(p.y()));
       side->fitted[i] = 0;
-      if (!RefineAffineMatch(left_image, side->target, c0, radius, affine, &t, &std_px)) continue;
+      Eigen::Matrix2d covariance;
+      if (!RefineAffineMatch(left_image, side->target, c0, radius, affine, &t, &std_px, &covariance)) continue;
       stage[i] = 2;
       const cv::Point2f in_left(static_cast<float>(c0.x), static_cast<float>(c0.y));
       const cv::Point2f in_right(static_cast<float>(t.x), static_cast<float>(t.y));
@@ -139,6 +140,15 @@ std::vector<Match> FitDenseCorrespondences(const SeedMap& seeds, int left, const
       fit.position0 = left == 0 ? in_left : in_right;
       fit.position1 = left == 0 ? in_right : in_left;
       fit.position_std = static_cast<float>(std_px);
+      // The bundle's residual lies in camera 1: where the fit ran in camera 0 (camera 1 on the
+      // left), its error reaches camera 1 through the inverse of the fit's warp.
+      Eigen::Matrix2d warp;
+      warp << affine[0], affine[1], affine[2], affine[3];
+      const Eigen::Matrix2d in_camera1 =
+          left == 0 ? covariance : Eigen::Matrix2d(warp.inverse() * covariance * warp.inverse().transpose());
+      fit.covariance_xx = static_cast<float>(in_camera1(0, 0));
+      fit.covariance_xy = static_cast<float>(in_camera1(0, 1));
+      fit.covariance_yy = static_cast<float>(in_camera1(1, 1));
       side->fitted[i] = 1;
       if (!(std_px <= dense.max_position_std_px)) continue;
       found[i] = fit;
@@ -309,6 +319,18 @@ MotionResult RefineMotionTracked(const cv::Mat& image0, const cv::Mat& image1, c
 
 }  // namespace
 
+MotionOptions AffineDenseBundleOptions(const MotionOptions& options) {
+  // Neighbouring dense correspondences share texture: their errors are more correlated than
+  // the sparse corners', so the covariance has its own factor.
+  MotionOptions dense_bundle_options = options;
+  dense_bundle_options.bundle.covariance_scale = options.dense_refinement.covariance_scale;
+  if (options.dense_refinement.weight_by_fit_covariance) {
+    dense_bundle_options.bundle.weight_by_position_std = true;
+    dense_bundle_options.bundle.weight_by_position_shape = true;
+  }
+  return dense_bundle_options;
+}
+
 MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const cv::Mat& image0,
                                const cv::Mat& image1, const PinholeCamera& camera,
                                const Eigen::Isometry3d& prior_T_cam0_cam1,
@@ -317,10 +339,7 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
   MotionResult best = first;
   if (!first.ok) return best;
   const DenseRefinementOptions& dense = options.dense_refinement;
-  // Neighbouring dense correspondences share texture: their errors are more correlated than
-  // the sparse corners', so the covariance has its own factor.
-  MotionOptions dense_bundle_options = options;
-  dense_bundle_options.bundle.covariance_scale = dense.covariance_scale;
+  const MotionOptions dense_bundle_options = AffineDenseBundleOptions(options);
   MotionDiagnostics& d = best.diagnostics;
   const int radius = options.matching.affine_radius_px;
   const double leverage = 0.25 * camera.width * camera.height / camera.fx;
@@ -362,12 +381,19 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
     seed_options.min_disparity = 0;
     seed_options.num_disparities = std::max(
         16, std::min(left_rect.cols / 2, static_cast<int>(std::ceil(fB / dense.seed_min_depth_m))));
-    const DisparityResult seed = ComputeDisparity(left_rect, right_rect, seed_options);
+    // SGBM leaves its leftmost num_disparities columns undefined (half the view at the widest
+    // range): both views padded on the left by that much, so that the seeds cover the whole width.
+    const int pad = seed_options.num_disparities;
+    cv::Mat left_padded, right_padded;
+    cv::copyMakeBorder(left_rect, left_padded, 0, 0, pad, 0, cv::BORDER_CONSTANT, cv::Scalar(0));
+    cv::copyMakeBorder(right_rect, right_padded, 0, 0, pad, 0, cv::BORDER_CONSTANT, cv::Scalar(0));
+    const DisparityResult seed = ComputeDisparity(left_padded, right_padded, seed_options);
     if (!seed.error.empty()) {
       d.dense_failure = "seeding disparity: " + seed.error;
       break;
     }
-    SeedMap seeds{&rectification, rectification.homography[1].inverse(), seed.disparity,
+    const cv::Mat seed_disparity = seed.disparity(cv::Rect(pad, 0, left_rect.cols, left_rect.rows));
+    SeedMap seeds{&rectification, rectification.homography[1].inverse(), seed_disparity,
                   dense.seed_pyramid_level};
     d.seconds_dense_seed += SecondsSince(start);
 

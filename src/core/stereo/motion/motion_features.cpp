@@ -111,7 +111,8 @@ cv::Mat AffineMatchTarget(const cv::Mat& image) {
 }
 
 bool RefineAffineMatch(const cv::Mat& image0, const cv::Mat& target1, const cv::Point& c0,
-                       int radius, double* a, cv::Point2d* t, double* std_px) {
+                       int radius, double* a, cv::Point2d* t, double* std_px,
+                       Eigen::Matrix2d* translation_covariance) {
   CV_Assert(image0.type() == CV_32FC1 && target1.type() == CV_32FC3);
   const cv::Point2d start = *t;
   const int side = 2 * radius + 1;
@@ -186,6 +187,7 @@ bool RefineAffineMatch(const cv::Mat& image0, const cv::Mat& target1, const cv::
     if (std::hypot(step[4], step[5]) < 1e-3 || iteration == 14) {
       const Eigen::Matrix<double, 6, 6> covariance = H.inverse() * (squares / std::max(1, n - 6));
       *std_px = std::sqrt(std::max(covariance(4, 4), covariance(5, 5)));
+      if (translation_covariance) *translation_covariance = covariance.block<2, 2>(4, 4);
       return std::isfinite(*std_px);
     }
   }
@@ -437,9 +439,13 @@ FeatureMatch MatchOne(const MatchingImages& images, const Feature& feature, cons
     cv::Point2d t(match.position1.x, match.position1.y);
     double std_px = 0.0;
     double affine[4] = {1, 0, 0, 1};
-    if (!RefineAffineMatch(image0, target1, c0, ar, affine, &t, &std_px)) return FeatureMatch::kNoMatch;
+    Eigen::Matrix2d covariance;
+    if (!RefineAffineMatch(image0, target1, c0, ar, affine, &t, &std_px, &covariance)) return FeatureMatch::kNoMatch;
     match.position1 = cv::Point2f(static_cast<float>(t.x), static_cast<float>(t.y));
     match.position_std = static_cast<float>(std_px);
+    match.covariance_xx = static_cast<float>(covariance(0, 0));
+    match.covariance_xy = static_cast<float>(covariance(0, 1));
+    match.covariance_yy = static_cast<float>(covariance(1, 1));
   }
   *out = match;
   return FeatureMatch::kMatched;

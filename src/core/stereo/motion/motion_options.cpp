@@ -27,6 +27,7 @@ std::vector<OptionField> BundleOptions::Fields() {
           {"covariance_scale", &covariance_scale},
           {"weight_by_position_std", &weight_by_position_std},
           {"min_position_std_px", &min_position_std_px},
+          {"weight_by_position_shape", &weight_by_position_shape},
           {"max_negative_disparity_px", &max_negative_disparity_px},
           {"require_convergence", &require_convergence}};
 }
@@ -61,6 +62,7 @@ std::vector<OptionField> DenseRefinementOptions::Fields() {
           {"max_iterations", &max_iterations},
           {"stop_rotation_change_deg", &stop_rotation_change_deg},
           {"covariance_scale", &covariance_scale},
+          {"weight_by_fit_covariance", &weight_by_fit_covariance},
           {"matcher", &matcher},
           {"lk_window_px", &lk_window_px},
           {"lk_grid_columns", &lk_grid_columns},
