@@ -116,6 +116,7 @@ dense_refinement:                # second refinement on thousands of corresponde
   min_roundness: 0.1
   seed_pyramid_level: 1          # seeds from an sgbm disparity at 1/2^level resolution
   seed_min_depth_m: 3            # nearest terrain the seeding disparity searches
+  seed_whole_width: false        # true: seed the columns sgbm leaves undefined (up to half the view; biased crater's yaw)
   max_position_std_px: 0.2       # affine fit precision needed
   max_iterations: 3
   stop_rotation_change_deg: 0.0005

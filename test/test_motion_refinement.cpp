@@ -703,20 +703,26 @@ TEST(RefineFromMatches, ShapeWeightingTakesEachMatchAcrossItsStreaks) {
   EXPECT_NEAR(wbs::RotationErrorDeg(c.T_cam0_cam1, d.T_cam0_cam1), 0.0, 1e-9);
 }
 
-// The affine refinement's seeds cover the whole image: OpenCV's SGBM leaves its leftmost
-// num_disparities columns undefined, half of mars_yard's 1024 px view at a 1 m baseline.
-TEST(RefineMotion, DenseCorrespondencesCoverTheWholeWidth) {
+// The affine refinement's seeds: OpenCV's SGBM leaves its leftmost num_disparities columns
+// undefined, half of mars_yard's 1024 px view at a 1 m baseline, and seed_whole_width fills them.
+TEST(RefineMotion, SeedWholeWidthMatchesTheColumnsSgbmLeaves) {
   const auto scene = wbs::testing_scenes::MarsYardPair(WBS_CONFIG_DIR, 5, 4, true);
   const Eigen::Isometry3d prior = wbs::testing_scenes::WithHeadingError(scene.truth, 0.5);
-  const wbs::MotionResult result =
-      wbs::RefineMotion(scene.frame0.mono, scene.frame1.mono, scene.camera, prior, wbs::MotionOptions());
-  ASSERT_TRUE(result.ok) << result.diagnostics.failure;
-  ASSERT_TRUE(result.diagnostics.dense_failure.empty()) << result.diagnostics.dense_failure;
-  ASSERT_GT(result.diagnostics.seconds_dense_seed, 0.0);  // the affine matcher ran
-  int left_third = 0;
-  for (const wbs::Match& match : result.matches) left_third += match.position0.x < scene.camera.width / 3.0;
-  std::cout << "mars_yard 1 m: " << result.matches.size() << " dense correspondences, " << left_third
-            << " in the left third, rotation error " << wbs::RotationErrorDeg(result.T_cam0_cam1, scene.truth)
-            << " deg\n";
-  EXPECT_GT(left_third, 0.15 * result.matches.size());
+  int left_third[2] = {0, 0};
+  size_t matches[2] = {0, 0};
+  for (int whole = 0; whole < 2; ++whole) {
+    wbs::MotionOptions options;
+    options.dense_refinement.seed_whole_width = whole == 1;
+    const wbs::MotionResult result = wbs::RefineMotion(scene.frame0.mono, scene.frame1.mono, scene.camera, prior, options);
+    ASSERT_TRUE(result.ok) << result.diagnostics.failure;
+    ASSERT_TRUE(result.diagnostics.dense_failure.empty()) << result.diagnostics.dense_failure;
+    ASSERT_GT(result.diagnostics.seconds_dense_seed, 0.0);  // the affine matcher ran
+    for (const wbs::Match& match : result.matches) left_third[whole] += match.position0.x < scene.camera.width / 3.0;
+    matches[whole] = result.matches.size();
+    std::cout << "mars_yard 1 m, seed_whole_width " << whole << ": " << matches[whole] << " dense correspondences, "
+              << left_third[whole] << " in the left third, rotation error "
+              << wbs::RotationErrorDeg(result.T_cam0_cam1, scene.truth) << " deg\n";
+  }
+  EXPECT_EQ(left_third[0], 0);
+  EXPECT_GT(left_third[1], 0.15 * matches[1]);
 }

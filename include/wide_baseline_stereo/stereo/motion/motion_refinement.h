@@ -210,6 +210,12 @@ struct DenseRefinementOptions {
   double min_roundness = 0.1;       // the affine fit's own std decides what is precise enough
   int seed_pyramid_level = 1;       // the seeding disparity at 1/2^level resolution (sgbm)
   double seed_min_depth_m = 3.0;    // nearest terrain the seeding disparity searches
+  // The seeding disparity (OpenCV's SGBM) leaves its leftmost num_disparities columns undefined,
+  // up to half the view, and no pixel there is matched; true pads the views so that the whole
+  // width is seeded. Off: on crater the far walls it adds carried a common vertical bias (yaw
+  // signed median -0.027 deg, 0.5-2 km -6.3 %), though on mars_yard it helped (docs/
+  // motion_refinement.md).
+  bool seed_whole_width = false;
   double max_position_std_px = 0.2; // drop matches whose affine fit is less precise
   int max_iterations = 3;
   double stop_rotation_change_deg = 0.0005;

@@ -382,8 +382,8 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
     seed_options.num_disparities = std::max(
         16, std::min(left_rect.cols / 2, static_cast<int>(std::ceil(fB / dense.seed_min_depth_m))));
     // SGBM leaves its leftmost num_disparities columns undefined (half the view at the widest
-    // range): both views padded on the left by that much, so that the seeds cover the whole width.
-    const int pad = seed_options.num_disparities;
+    // range); seed_whole_width pads both views on the left by that much.
+    const int pad = dense.seed_whole_width ? seed_options.num_disparities : 0;
     cv::Mat left_padded, right_padded;
     cv::copyMakeBorder(left_rect, left_padded, 0, 0, pad, 0, cv::BORDER_CONSTANT, cv::Scalar(0));
     cv::copyMakeBorder(right_rect, right_padded, 0, 0, pad, 0, cv::BORDER_CONSTANT, cv::Scalar(0));

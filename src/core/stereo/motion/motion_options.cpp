@@ -58,6 +58,7 @@ std::vector<OptionField> DenseRefinementOptions::Fields() {
           {"min_roundness", &min_roundness},
           {"seed_pyramid_level", &seed_pyramid_level},
           {"seed_min_depth_m", &seed_min_depth_m},
+          {"seed_whole_width", &seed_whole_width},
           {"max_position_std_px", &max_position_std_px},
           {"max_iterations", &max_iterations},
           {"stop_rotation_change_deg", &stop_rotation_change_deg},
