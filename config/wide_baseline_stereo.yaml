@@ -121,7 +121,9 @@ dense_refinement:                # second refinement on thousands of corresponde
   max_iterations: 3
   stop_rotation_change_deg: 0.0005
   covariance_scale: 2            # bundle.covariance_scale for the dense correspondences (more correlated)
-  weight_by_fit_covariance: true # affine matcher: its bundle weighs each match by its fit's 2x2 covariance
+  weight_by_fit_covariance: false # true: the affine matcher's bundle weighs each match by its fit's 2x2
+                                 # covariance (a wide lens on far terrain: crater 300-1000 m 8.7 -> 5.4 %;
+                                 # near scenes lose a little: docs/motion_refinement.md)
   matcher: auto                  # auto | affine (seeded, position and shear) | lucas_kanade (from infinity, far terrain)
   lk_max_corner_leverage_px: 80  # matcher auto: lucas_kanade below this leverage, sparse between it and min_corner_leverage_px
   lk_window_px: 21               # Lucas-Kanade window side, px (odd; larger spans more depths: a bias)

@@ -221,9 +221,11 @@ struct DenseRefinementOptions {
   double stop_rotation_change_deg = 0.0005;
   double covariance_scale = 2.0;  // bundle.covariance_scale for the dense correspondences
   // The affine matcher's bundle weights each correspondence by its fit's covariance (bundle.
-  // weight_by_position_std and weight_by_position_shape for that bundle alone): on the far
-  // wall's streaks a fit is 2-4x less precise along them than across (docs/motion_refinement.md).
-  bool weight_by_fit_covariance = true;
+  // weight_by_position_std and weight_by_position_shape for that bundle alone): on a far wall's
+  // streaks a fit is 3x less precise along them than across. For a wide lens on far terrain
+  // (crater: rotation p90 0.104 -> 0.047 deg, 300-1000 m 8.7 -> 5.4 %); off, since near scenes
+  // lost a little (mars_yard 0.014 -> 0.017 deg, Herz-Jesu; docs/motion_refinement.md).
+  bool weight_by_fit_covariance = false;
   // How the pixels are matched: "affine" (seeded through a low-resolution disparity, then
   // RefineAffineMatch on the high-passed images: position and shear, for near slanted ground),
   // "lucas_kanade" (OpenCV's pyramidal Lucas-Kanade on the high-passed images, started at
