@@ -419,39 +419,37 @@ bool EssentialInliers(const std::vector<Match>& matches, const PinholeCamera& ca
   return true;
 }
 
-// The match's position covariance, px^2, its stds floored at min_position_std_px; false where
-// the match has none or shape weighting is off.
-bool ShapeCovariance(const Match& match, const BundleOptions& bundle, Eigen::Vector2d* stds, Eigen::Matrix2d* axes) {
-  if (!bundle.weight_by_position_shape) return false;
+// A match's weight in the bundle: its ScaledLoss factor, (match_sigma / position std)^2 or 1
+// where matches are not weighted, and its residual's 2x2 weighting, the identity unless shape
+// weighting is on and the match has a covariance: then the smaller std (floored at
+// min_position_std_px) over each axis's, 1 along the well-placed axis, and the std in the
+// factor is the smaller one.
+struct MatchWeighting {
+  double weight = 1.0;
+  Eigen::Matrix2d whitening = Eigen::Matrix2d::Identity();
+};
+
+MatchWeighting WeightingOf(const Match& match, const BundleOptions& bundle) {
+  MatchWeighting weighting;
+  double std_px = match.position_std;
   Eigen::Matrix2d covariance;
   covariance << match.covariance_xx, match.covariance_xy, match.covariance_xy, match.covariance_yy;
-  if (!(covariance(0, 0) > 0 && covariance(1, 1) > 0) || !covariance.allFinite()) return false;
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> solver(covariance);
-  if (solver.info() != Eigen::Success) return false;
-  for (int k = 0; k < 2; ++k) (*stds)[k] = std::max(std::sqrt(std::max(solver.eigenvalues()[k], 0.0)), bundle.min_position_std_px);
-  *axes = solver.eigenvectors();
-  return true;
-}
-
-// (match_sigma / position std)^2, or 1 where matches are not weighted; with shape weighting the
-// std is the smaller one, the direction the residual keeps at full weight.
-double MatchWeight(const Match& match, const BundleOptions& bundle) {
-  if (!bundle.weight_by_position_std || !(match.position_std > 0)) return 1.0;
-  Eigen::Vector2d stds;
-  Eigen::Matrix2d axes;
-  const double std_px = ShapeCovariance(match, bundle, &stds, &axes) ? stds[0] : match.position_std;
-  const double ratio = bundle.match_sigma_px / std::max<double>(std_px, bundle.min_position_std_px);
-  return ratio * ratio;
-}
-
-// The residual's 2x2 weighting: identity, or with shape weighting the smaller std over each
-// axis's (1 along the well-placed axis, less along the other).
-Eigen::Matrix2d MatchWhitening(const Match& match, const BundleOptions& bundle) {
-  Eigen::Vector2d stds;
-  Eigen::Matrix2d axes;
-  if (!ShapeCovariance(match, bundle, &stds, &axes)) return Eigen::Matrix2d::Identity();
-  const Eigen::Vector2d gains(1.0, stds[0] / stds[1]);  // eigenvalues ascending
-  return axes * gains.asDiagonal() * axes.transpose();
+  if (bundle.weight_by_position_shape && covariance(0, 0) > 0 && covariance(1, 1) > 0 && covariance.allFinite()) {
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> solver(covariance);
+    if (solver.info() == Eigen::Success) {
+      Eigen::Vector2d stds;  // eigenvalues ascending
+      for (int k = 0; k < 2; ++k)
+        stds[k] = std::max(std::sqrt(std::max(solver.eigenvalues()[k], 0.0)), bundle.min_position_std_px);
+      const Eigen::Vector2d gains(1.0, stds[0] / stds[1]);
+      weighting.whitening = solver.eigenvectors() * gains.asDiagonal() * solver.eigenvectors().transpose();
+      std_px = stds[0];
+    }
+  }
+  if (bundle.weight_by_position_std && match.position_std > 0) {
+    const double ratio = bundle.match_sigma_px / std::max<double>(std_px, bundle.min_position_std_px);
+    weighting.weight = ratio * ratio;
+  }
+  return weighting;
 }
 
 // One pass's reprojection terms at the motion (rotation, direction): each match's cost and
@@ -472,8 +470,9 @@ void AddMatchTerms(const std::vector<Match>& matches, const PinholeCamera& camer
     (*inverse_depths)[i] = TriangulateInverseDepth(R, b, x0, x1, terms->lowest_inverse_depth);
     terms->costs.emplace_back(x0, Eigen::Vector2d(matches[i].position1.x, matches[i].position1.y), camera.fx,
                               camera.fy, camera.cx, camera.cy, baseline);
-    terms->costs.back().whitening = MatchWhitening(matches[i], bundle);
-    terms->weights.push_back(MatchWeight(matches[i], bundle));
+    const MatchWeighting weighting = WeightingOf(matches[i], bundle);
+    terms->costs.back().whitening = weighting.whitening;
+    terms->weights.push_back(weighting.weight);
   }
 }
 
@@ -602,7 +601,7 @@ MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCam
       if (norms[i] <= threshold) {
         kept.push_back(matches[i]);
         squares += norms[i] * norms[i];
-        weighted_squares += MatchWeight(matches[i], options.bundle) * norms[i] * norms[i];
+        weighted_squares += terms.weights[i] * norms[i] * norms[i];
       }
     }
     d.bundle_inliers = static_cast<int>(kept.size());
