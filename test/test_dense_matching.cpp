@@ -86,6 +86,94 @@ TEST(DenseMatching, KnownConstantDisparityWithinTwoHundredthsOfAPixel) {
   EXPECT_LT(cv::mean(result.sigma(inner), valid)[0], 0.2);
 }
 
+// Ground seen from a mast: the disparity grows down the image, here by 0.25 px per row, so a
+// 15 px window spans 3.5 px of it. Both views are area-downsampled from one 4x image, the right
+// one sheared by the disparity first, and carry 1 DN of noise.
+void SlantedPair(double slope, uint64_t seed, cv::Mat* left, cv::Mat* right, double* first_disparity) {
+  const cv::Mat big = TexturedImage(4 * 320, 4 * 240, seed);
+  *first_disparity = 6.0;
+  cv::Mat map_x(big.size(), CV_32F), map_y(big.size(), CV_32F);
+  for (int y = 0; y < big.rows; ++y) {
+    const double row = (y + 0.5) / 4 - 0.5;  // the small image's row
+    for (int x = 0; x < big.cols; ++x) {
+      map_x.at<float>(y, x) = static_cast<float>(x + 4 * (*first_disparity + slope * row));  // right(x - d) = left(x)
+      map_y.at<float>(y, x) = static_cast<float>(y);
+    }
+  }
+  cv::Mat sheared;
+  cv::remap(big, sheared, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_REFLECT101);
+  cv::Mat small_left, small_right;
+  cv::resize(big, small_left, {320, 240}, 0, 0, cv::INTER_AREA);
+  cv::resize(sheared, small_right, {320, 240}, 0, 0, cv::INTER_AREA);
+  *left = Noisy(small_left, seed + 1);
+  *right = Noisy(small_right, seed + 2);
+}
+
+// The error of ml_sgm's disparity against a known one over the inner part of the view.
+struct DisparityErrors {
+  double bias = 0, rms = 0;
+  int count = 0;
+};
+DisparityErrors ErrorsAgainst(const cv::Mat& disparity, const std::function<double(int, int)>& truth) {
+  DisparityErrors out;
+  double sum = 0, squares = 0;
+  for (int y = 30; y < 210; ++y) {
+    for (int x = 80; x < 280; ++x) {
+      const float d = disparity.at<float>(y, x);
+      if (!std::isfinite(d)) continue;
+      const double e = d - truth(x, y);
+      sum += e;
+      squares += e * e;
+      ++out.count;
+    }
+  }
+  if (out.count > 0) {
+    out.bias = sum / out.count;
+    out.rms = std::sqrt(squares / out.count);
+  }
+  return out;
+}
+
+// The sub-pixel steps fit a plane to the window: on slanted ground they take away what a
+// constant window misses, and taking more of them does not fit the noise. Measured: slanted rms
+// 0.355 px (parabola) -> 0.011 px (three steps); flat 0.037 -> 0.019 -> 0.020 px after 0, 3, 10.
+// The steps before (each pixel's own error summed over a constant window) gave 0.277 px on the
+// slanted pair, and drifted towards a per-pixel fit of the noise: 0.036 -> 0.154 px after ten.
+TEST(DenseMatching, SubpixelStepsFitASlantedWindowAndDoNotFitTheNoise) {
+  auto errors = [](const cv::Mat& left, const cv::Mat& right, int disparities, int steps,
+                   const std::function<double(int, int)>& truth) {
+    wbs::DenseMatchOptions options;
+    options.algorithm = "ml_sgm";
+    options.num_disparities = disparities;
+    options.subpixel_iterations = steps;
+    const wbs::DisparityResult result = wbs::ComputeDisparity(left, right, options);
+    EXPECT_EQ(result.error, "");
+    return ErrorsAgainst(result.disparity, truth);
+  };
+  cv::Mat left, right;
+  double first = 0;
+  const double slope = 0.25;
+  SlantedPair(slope, kSeed, &left, &right, &first);
+  auto slanted = [&](int, int y) { return first + slope * y; };
+  const DisparityErrors parabola = errors(left, right, 80, 0, slanted), steps = errors(left, right, 80, 3, slanted);
+  std::cout << "slanted: parabola bias " << parabola.bias << " rms " << parabola.rms << " px (" << parabola.count
+            << "), three steps bias " << steps.bias << " rms " << steps.rms << " px (" << steps.count << ")\n";
+  ASSERT_GT(steps.count, 30000);
+  EXPECT_LT(steps.rms, 0.6 * parabola.rms);
+  EXPECT_LT(std::abs(steps.bias), 0.01);
+
+  cv::Mat flat_left, flat_right;
+  ShiftedPair(10.25, kSeed, &flat_left, &flat_right);
+  flat_left = Noisy(flat_left, 5);
+  flat_right = Noisy(flat_right, 6);
+  auto flat = [](int, int) { return 10.25; };
+  const DisparityErrors none = errors(flat_left, flat_right, 32, 0, flat), three = errors(flat_left, flat_right, 32, 3, flat),
+                        ten = errors(flat_left, flat_right, 32, 10, flat);
+  std::cout << "flat: rms after 0 / 3 / 10 steps " << none.rms << " / " << three.rms << " / " << ten.rms << " px\n";
+  EXPECT_LT(three.rms, 1.1 * none.rms);
+  EXPECT_LT(ten.rms, 1.1 * three.rms);
+}
+
 TEST(DenseMatching, SigmaPredictsTheObservedError) {
   cv::Mat left, right;
   ShiftedPair(8.75, kSeed, &left, &right);

@@ -800,10 +800,112 @@ WarpedRight WarpRight(const cv::Mat& left_f, const cv::Mat& right_f, const cv::M
   return out;
 }
 
-// Gauss-Newton refinement of the sub-pixel disparity on the window: the right image is
-// resampled at x - d, and d moves by -sum(g e) / sum(g^2) (g the right image's x gradient,
-// e = L - R(x - d)). The parabola through whole-pixel scores is biased towards whole pixels
-// wherever the texture is not linear between pixels; resampling at the estimate is not.
+// One step of RefineSubpixel: with w = g^2 and h = g (g d - e) of each pixel q (at its own
+// disparity d; e and g the error and gradient there) and (u, v) its offset from the window's
+// centre, the window's normal equations for the plane (d0, a, b) take the sums of w, w u, w v,
+// w u^2, w u v, w v^2, h, h u and h v over the (2r + 1)^2 window. They come from running sums
+// over absolute coordinates, in double: along each row as it enters the window (a ring of
+// 2r + 2 rows), then down the columns, so that the step costs O(1) per pixel and allocates no
+// image (page faults on fresh buffers cost more than the arithmetic here).
+void PlaneWindowStep(const cv::Mat& w, const cv::Mat& h, int radius, double ridge, cv::Mat* band) {
+  const int rows = w.rows, cols = w.cols;
+  const int ring = 2 * radius + 2;
+  // Per ring row: the row sums of w, w u, w u^2, h and h u over x - r .. x + r.
+  std::vector<double> row_sums(static_cast<size_t>(ring) * 5 * cols);
+  auto row_at = [&](int y, int k) { return row_sums.data() + (static_cast<size_t>(y % ring) * 5 + k) * cols; };
+  auto sum_row = [&](int y) {
+    const float* wy = w.ptr<float>(y);
+    const float* hy = h.ptr<float>(y);
+    double* rw = row_at(y, 0);
+    double* rwu = row_at(y, 1);
+    double* rwuu = row_at(y, 2);
+    double* rh = row_at(y, 3);
+    double* rhu = row_at(y, 4);
+    double s0 = 0, s1 = 0, s2 = 0, t0 = 0, t1 = 0;  // sums of w, w X, w X^2, h, h X
+    auto add = [&](int x, double sign) {
+      const double X = x, a = sign * wy[x], b = sign * hy[x];
+      s0 += a;
+      s1 += a * X;
+      s2 += a * X * X;
+      t0 += b;
+      t1 += b * X;
+    };
+    for (int x = 0; x < std::min(radius, cols); ++x) add(x, 1);
+    for (int x = 0; x < cols; ++x) {
+      if (x + radius < cols) add(x + radius, 1);
+      if (x - radius - 1 >= 0) add(x - radius - 1, -1);
+      const double X = x;
+      rw[x] = s0;
+      rwu[x] = s1 - X * s0;
+      rwuu[x] = s2 - 2 * X * s1 + X * X * s0;
+      rh[x] = t0;
+      rhu[x] = t1 - X * t0;
+    }
+  };
+  // Down the columns: sums of the row sums, and of those of w, w u and h times Y (and w's
+  // times Y^2), over y - r .. y + r.
+  std::vector<double> a0(cols, 0), a0y(cols, 0), a0yy(cols, 0), a1(cols, 0), a1y(cols, 0), a2(cols, 0), b0(cols, 0),
+      b0y(cols, 0), b1(cols, 0);
+  auto add_row = [&](int y, double sign) {
+    const double Y = y;
+    const double* rw = row_at(y, 0);
+    const double* rwu = row_at(y, 1);
+    const double* rwuu = row_at(y, 2);
+    const double* rh = row_at(y, 3);
+    const double* rhu = row_at(y, 4);
+    for (int x = 0; x < cols; ++x) {
+      const double c0 = sign * rw[x], c1 = sign * rwu[x], c3 = sign * rh[x];
+      a0[x] += c0;
+      a0y[x] += c0 * Y;
+      a0yy[x] += c0 * Y * Y;
+      a1[x] += c1;
+      a1y[x] += c1 * Y;
+      a2[x] += sign * rwuu[x];
+      b0[x] += c3;
+      b0y[x] += c3 * Y;
+      b1[x] += sign * rhu[x];
+    }
+  };
+  for (int y = 0; y < std::min(radius, rows); ++y) {
+    sum_row(y);
+    add_row(y, 1);
+  }
+  for (int y = 0; y < rows; ++y) {
+    if (y + radius < rows) {
+      sum_row(y + radius);
+      add_row(y + radius, 1);
+    }
+    if (y - radius - 1 >= 0) add_row(y - radius - 1, -1);
+    const double Y = y;
+    float* d = band->ptr<float>(y);
+    for (int x = 0; x < cols; ++x) {
+      const double s = a0[x];
+      if (!std::isfinite(d[x]) || !(s > 1e-3)) continue;
+      const double lambda = ridge * s;
+      const double a01 = a1[x], a02 = a0y[x] - Y * a0[x];
+      const double a11 = a2[x] + lambda, a12 = a1y[x] - Y * a1[x];
+      const double a22 = a0yy[x] - 2 * Y * a0y[x] + Y * Y * a0[x] + lambda;
+      const double r0 = b0[x], r1 = b1[x], r2 = b0y[x] - Y * b0[x];
+      const double minor = a11 * a22 - a12 * a12;
+      const double det = s * minor - a01 * (a01 * a22 - a12 * a02) + a02 * (a01 * a12 - a11 * a02);
+      if (!(std::abs(det) > 0)) continue;
+      const double centre = (r0 * minor - a01 * (r1 * a22 - a12 * r2) + a02 * (r1 * a12 - a11 * r2)) / det;
+      if (!std::isfinite(centre)) continue;
+      d[x] += std::max(-0.5f, std::min(0.5f, static_cast<float>(centre) - d[x]));
+    }
+  }
+}
+
+// Gauss-Newton refinement of the sub-pixel disparity on a window that may be slanted: the
+// window's disparity is a plane d0 + a u + b v (u, v the offset from its centre), and each
+// pixel's error is linearised about its own current disparity, e(q) + g(q) (d0 + a u + b v -
+// d(q)), with e = L - R(x - d) and g the right image's x gradient there. The least squares gives
+// the centre's d0; a small ridge holds a and b where the texture runs one way. The parabola
+// through whole-pixel scores is biased towards whole pixels wherever the texture is not linear
+// between pixels, and a window on slanted ground (or a wall) spans a range of disparities that
+// one constant disparity does not fit; the plane fits both. (A constant-disparity step that sums
+// each pixel's own error over the window instead drifts with every step towards a per-pixel fit
+// of the noise: on far terrain three such steps doubled the matching error.)
 void RefineSubpixel(const cv::Mat& left, const cv::Mat& right, int radius, int iterations, cv::Mat* disparity) {
   // Only the rows that hold a disparity, and the window's reach around them: an undefined
   // disparity adds nothing to the sums (its gradient is 0), so outside the band counts as 0.
@@ -824,22 +926,24 @@ void RefineSubpixel(const cv::Mat& left, const cv::Mat& right, int radius, int i
   cv::Sobel(right_whole, gradient_whole, CV_32F, 1, 0, 3, 1.0 / 8.0);  // it smooths across rows too
   right_f = right_whole(rows, cv::Range::all());
   const cv::Mat gradient = gradient_whole(rows, cv::Range::all());
-  const cv::Size window(2 * radius + 1, 2 * radius + 1);
+  // The slopes' ridge, relative to the window's weight and its spread r^2.
+  const double ridge = 1e-3 * radius * radius;
+  cv::Mat w(band.size(), CV_32F), h(band.size(), CV_32F);
   for (int iteration = 0; iteration < iterations; ++iteration) {
     const WarpedRight warped = WarpRight(left_f, right_f, gradient, band);
-    cv::Mat numerator, denominator;
-    cv::boxFilter(warped.gradient.mul(warped.error), numerator, CV_32F, window, {-1, -1}, false, cv::BORDER_CONSTANT);
-    cv::boxFilter(warped.gradient.mul(warped.gradient), denominator, CV_32F, window, {-1, -1}, false,
-                  cv::BORDER_CONSTANT);
     for (int y = 0; y < band.rows; ++y) {
-      float* d = band.ptr<float>(y);
-      const float* n = numerator.ptr<float>(y);
-      const float* g2 = denominator.ptr<float>(y);
-      for (int x = 0; x < left.cols; ++x) {
-        if (!std::isfinite(d[x]) || !(g2[x] > 1e-3f)) continue;
-        d[x] -= std::max(-0.5f, std::min(0.5f, n[x] / g2[x]));
+      const float* d = band.ptr<float>(y);
+      const float* g = warped.gradient.ptr<float>(y);
+      const float* e = warped.error.ptr<float>(y);
+      float* wy = w.ptr<float>(y);
+      float* hy = h.ptr<float>(y);
+      for (int x = 0; x < band.cols; ++x) {
+        const bool known = std::isfinite(d[x]);
+        wy[x] = known ? g[x] * g[x] : 0.0f;
+        hy[x] = known ? g[x] * (g[x] * d[x] - e[x]) : 0.0f;
       }
     }
+    PlaneWindowStep(w, h, radius, ridge, &band);
   }
 }
 
