@@ -169,10 +169,14 @@ dense:
                                  # fill's edge matches itself (crater 3-10 m: 8 285 -> 1 526 points,
                                  # beyond 5 sigma 0.92 -> 0.56; 10-30 m 0.044 -> 0.027); the
                                  # sub-pixel window's radius. 0 = off
-  subpixel_iterations: 3         # ml, ml_sgm: Gauss-Newton steps on the resampled window after the
-                                 # parabola: they cut its sub-pixel bias, which every pair of a
-                                 # traverse repeats (mars_yard's fused map at 3-10 m: 3.3 -> 1.9 mm);
-                                 # +30-40 ms a pair. The library leaves it off (Middlebury's bad-1)
+  subpixel_iterations: 3         # ml, ml_sgm: Gauss-Newton steps after the parabola, each a plane
+                                 # fit of the window: they cut its bias towards whole pixels and fit
+                                 # slanted ground (mars_yard 3-10 m, true motion: 0.31 -> 0.13 %);
+                                 # +40 ms a pair. The library leaves it off
+  subpixel_max_shift_px: 0       # ml, ml_sgm: the steps move a disparity at most this far from the
+                                 # parabola's, px; 0 = no limit (the rover's ground needs more than
+                                 # 0.5 px: mars_yard 3-10 m 0.15 -> 0.23 % at 0.5). 0.5 suits scenes
+                                 # with occlusion edges (Middlebury 2014 bad-1 22.7 -> 14.1 %)
   sgm_window_radius_px: 3        # ml_sgm: window of the ML cost before aggregation
   sgm_cost: sobel                # ml_sgm: the aggregated cost compares the x derivative clipped at
                                  # +-sgm_sobel_cap (SGBM's prefilter) | intensity (the high-passed

@@ -174,6 +174,46 @@ TEST(DenseMatching, SubpixelStepsFitASlantedWindowAndDoNotFitTheNoise) {
   EXPECT_LT(ten.rms, 1.1 * three.rms);
 }
 
+// subpixel_max_shift_px bounds how far the steps take a disparity from the parabola's (an
+// occlusion edge's window blends two surfaces): on the slanted pair, where the parabola is off
+// by 0.36 px RMS, no disparity moves further than 0.1 px, and without the bound many do.
+TEST(DenseMatching, SubpixelStepsStayWithinTheirMaximumShift) {
+  cv::Mat left, right;
+  double first = 0;
+  SlantedPair(0.25, kSeed, &left, &right, &first);
+  auto disparity = [&](int steps, double max_shift) {
+    wbs::DenseMatchOptions options;
+    options.algorithm = "ml_sgm";
+    options.num_disparities = 80;
+    options.subpixel_iterations = steps;
+    options.subpixel_max_shift_px = max_shift;
+    options.speckle_window_px = 0;  // the same pixels with and without the steps
+    const wbs::DisparityResult result = wbs::ComputeDisparity(left, right, options);
+    EXPECT_EQ(result.error, "");
+    return result.disparity;
+  };
+  const cv::Mat parabola = disparity(0, 0), bounded = disparity(3, 0.1), free = disparity(3, 0);
+  double worst_bounded = 0;
+  int compared = 0, moved_free = 0;
+  for (int y = 0; y < parabola.rows; ++y) {
+    for (int x = 0; x < parabola.cols; ++x) {
+      const float p = parabola.at<float>(y, x), b = bounded.at<float>(y, x), f = free.at<float>(y, x);
+      if (!std::isfinite(p) || !std::isfinite(b) || !std::isfinite(f)) continue;
+      ++compared;
+      worst_bounded = std::max(worst_bounded, static_cast<double>(std::abs(b - p)));
+      moved_free += std::abs(f - p) > 0.1f;
+    }
+  }
+  std::cout << compared << " pixels: bounded moved at most " << worst_bounded << " px; unbounded moved " << moved_free
+            << " more than 0.1 px\n";
+  ASSERT_GT(compared, 30000);
+  EXPECT_LE(worst_bounded, 0.1 + 1e-5);
+  EXPECT_GT(moved_free, compared / 4);
+  wbs::DenseMatchOptions wrong;
+  wrong.subpixel_max_shift_px = -1;
+  EXPECT_NE(wrong.Check().find("subpixel_max_shift_px"), std::string::npos);
+}
+
 TEST(DenseMatching, SigmaPredictsTheObservedError) {
   cv::Mat left, right;
   ShiftedPair(8.75, kSeed, &left, &right);

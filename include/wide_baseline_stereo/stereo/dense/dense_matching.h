@@ -61,7 +61,9 @@ struct DenseMatchOptions {
                                      // lies within this of where a view leaves its source image;
                                      // 0 = off
   int subpixel_iterations = 0;       // ml, ml_sgm: Gauss-Newton steps on the resampled window after
-                                     // the parabola (0 = the parabola alone)
+                                     // the parabola, each a plane fit of it (0 = the parabola alone)
+  double subpixel_max_shift_px = 0;  // ml, ml_sgm: the steps move no disparity further than this
+                                     // from the parabola's, px (occlusion edges); 0 = no limit
   int sgm_window_radius_px = 3;      // ml_sgm: the ML cost's window before aggregation
   int sgm_subpixel_radius_px = 7;  // ml_sgm: the window of the sub-pixel fit and sigma_d (as ml's:
                                    // a wider window, a finer disparity at range)

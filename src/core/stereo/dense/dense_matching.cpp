@@ -905,8 +905,11 @@ void PlaneWindowStep(const cv::Mat& w, const cv::Mat& h, int radius, double ridg
 // between pixels, and a window on slanted ground (or a wall) spans a range of disparities that
 // one constant disparity does not fit; the plane fits both. (A constant-disparity step that sums
 // each pixel's own error over the window instead drifts with every step towards a per-pixel fit
-// of the noise: on far terrain three such steps doubled the matching error.)
-void RefineSubpixel(const cv::Mat& left, const cv::Mat& right, int radius, int iterations, cv::Mat* disparity) {
+// of the noise: on far terrain three such steps doubled the matching error.) `max_shift_px` > 0
+// bounds how far the steps may take a disparity from the parabola's: at occlusion edges the
+// window's plane blends two surfaces.
+void RefineSubpixel(const cv::Mat& left, const cv::Mat& right, int radius, int iterations, double max_shift_px,
+                    cv::Mat* disparity) {
   // Only the rows that hold a disparity, and the window's reach around them: an undefined
   // disparity adds nothing to the sums (its gradient is 0), so outside the band counts as 0.
   int first = disparity->rows, last = -1;
@@ -929,6 +932,8 @@ void RefineSubpixel(const cv::Mat& left, const cv::Mat& right, int radius, int i
   // The slopes' ridge, relative to the window's weight and its spread r^2.
   const double ridge = 1e-3 * radius * radius;
   cv::Mat w(band.size(), CV_32F), h(band.size(), CV_32F);
+  const cv::Mat start = max_shift_px > 0 ? band.clone() : cv::Mat();
+  const float reach = static_cast<float>(max_shift_px);
   for (int iteration = 0; iteration < iterations; ++iteration) {
     const WarpedRight warped = WarpRight(left_f, right_f, gradient, band);
     for (int y = 0; y < band.rows; ++y) {
@@ -944,6 +949,14 @@ void RefineSubpixel(const cv::Mat& left, const cv::Mat& right, int radius, int i
       }
     }
     PlaneWindowStep(w, h, radius, ridge, &band);
+    if (start.empty()) continue;
+    for (int y = 0; y < band.rows; ++y) {
+      float* d = band.ptr<float>(y);
+      const float* d0 = start.ptr<float>(y);
+      for (int x = 0; x < band.cols; ++x) {
+        if (std::isfinite(d[x])) d[x] = std::max(d0[x] - reach, std::min(d0[x] + reach, d[x]));
+      }
+    }
   }
 }
 
@@ -1163,6 +1176,7 @@ std::vector<OptionField> DenseMatchOptions::Fields() {
           {"uniqueness_ratio", &uniqueness_ratio},
           {"view_border_margin_px", &view_border_margin_px},
           {"subpixel_iterations", &subpixel_iterations},
+          {"subpixel_max_shift_px", &subpixel_max_shift_px},
           {"sgm_window_radius_px", &sgm_window_radius_px},
           {"sgm_subpixel_radius_px", &sgm_subpixel_radius_px},
           {"sgm_p1", &sgm_p1},
@@ -1179,6 +1193,7 @@ std::string DenseMatchOptions::Check() const {
     return "algorithm must be ml, ml_sgm, sgbm or bm, not '" + algorithm + "'";
   }
   if (subpixel_iterations < 0 || subpixel_iterations > 10) return "subpixel_iterations must be in 0..10";
+  if (!(subpixel_max_shift_px >= 0)) return "subpixel_max_shift_px must be >= 0 px (0 = no limit)";
   if (sgm_window_radius_px < 0 || sgm_window_radius_px > 7) return "sgm_window_radius_px must be in 0..7";
   if (sgm_subpixel_radius_px < 1 || sgm_subpixel_radius_px > 15)
     return "sgm_subpixel_radius_px must be in 1..15";
@@ -1365,7 +1380,7 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
         options.algorithm == "ml" ? options.window_radius_px : options.sgm_subpixel_radius_px;
     if (options.subpixel_iterations > 0) {
       RefineSubpixel(left_filtered, right_filtered, fit_radius, options.subpixel_iterations,
-                     &result.disparity);
+                     options.subpixel_max_shift_px, &result.disparity);
     }
     result.pruned_speckle =
         RemoveSpeckles(&result.disparity, options.speckle_window_px, options.speckle_range_px);
