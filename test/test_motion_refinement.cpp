@@ -717,6 +717,7 @@ TEST(RefineMotion, SeedWholeWidthMatchesTheColumnsSgbmLeaves) {
     ASSERT_TRUE(result.ok) << result.diagnostics.failure;
     ASSERT_TRUE(result.diagnostics.dense_failure.empty()) << result.diagnostics.dense_failure;
     ASSERT_GT(result.diagnostics.seconds_dense_seed, 0.0);  // the affine matcher ran
+    ASSERT_EQ(result.diagnostics.dense_matcher, "affine");
     for (const wbs::Match& match : result.matches) left_third[whole] += match.position0.x < scene.camera.width / 3.0;
     matches[whole] = result.matches.size();
     std::cout << "mars_yard 1 m, seed_whole_width " << whole << ": " << matches[whole] << " dense correspondences, "
@@ -725,4 +726,33 @@ TEST(RefineMotion, SeedWholeWidthMatchesTheColumnsSgbmLeaves) {
   }
   EXPECT_EQ(left_third[0], 0);
   EXPECT_GT(left_third[1], 0.15 * matches[1]);
+}
+
+// A narrow lens takes the tracker (its yaw leverage is below lk_max_corner_leverage_px), a wide
+// one the affine matcher; the diagnostics say whose bundle gave the motion, and DenseBundleOptions
+// gives that bundle's options (range_benchmark re-runs it from them).
+TEST(RefineMotion, DiagnosticsNameTheDenseMatcherWhoseBundleGaveTheMotion) {
+  const auto scene = wbs::testing_scenes::ScenarioPair(WBS_CONFIG_DIR, "desert_ridge", 0, 2, 1, false);
+  const Eigen::Isometry3d prior = wbs::testing_scenes::WithHeadingError(scene.truth, 0.5);
+  wbs::MotionOptions options;
+  const wbs::MotionResult result = wbs::RefineMotion(scene.frame0.mono, scene.frame1.mono, scene.camera, prior, options);
+  ASSERT_TRUE(result.ok) << result.diagnostics.failure;
+  EXPECT_EQ(result.diagnostics.dense_failure, "");
+  EXPECT_EQ(result.diagnostics.dense_matcher, "lucas_kanade");
+  EXPECT_EQ(result.diagnostics.seconds_dense_seed, 0.0);
+  EXPECT_GT(result.diagnostics.dense_correspondences, 500);
+  std::cout << "desert_ridge 5 m: " << result.diagnostics.dense_correspondences << " tracked correspondences, rotation error "
+            << wbs::RotationErrorDeg(result.T_cam0_cam1, scene.truth) << " deg\n";
+  EXPECT_LT(wbs::RotationErrorDeg(result.T_cam0_cam1, scene.truth), 0.1);
+
+  options.dense_refinement.weight_by_fit_covariance = true;
+  const wbs::MotionOptions tracked = wbs::DenseBundleOptions(options, "lucas_kanade");
+  EXPECT_EQ(tracked.bundle.covariance_scale, options.dense_refinement.lk_covariance_scale);
+  EXPECT_FALSE(tracked.bundle.weight_by_position_shape);
+  const wbs::MotionOptions affine = wbs::DenseBundleOptions(options, "affine");
+  EXPECT_EQ(affine.bundle.covariance_scale, options.dense_refinement.covariance_scale);
+  EXPECT_TRUE(affine.bundle.weight_by_position_std && affine.bundle.weight_by_position_shape);
+  const wbs::MotionOptions sparse = wbs::DenseBundleOptions(options, "");
+  EXPECT_EQ(sparse.bundle.covariance_scale, options.bundle.covariance_scale);
+  EXPECT_FALSE(sparse.bundle.weight_by_position_shape);
 }

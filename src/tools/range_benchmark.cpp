@@ -482,11 +482,9 @@ std::string RecordPair(const std::string& scenario, int seed, const std::string&
       record->correspondence_mad_horizontal_px.push_back(far.mad_horizontal_px);
     }
     row << ", \"far_correspondences\": " << CorrespondenceJson(far);
-    // Which correspondences the rotation's error comes from: the bundle that gave the motion
-    // (the affine refinement's where it seeded), re-run from the result.
-    wbs::MotionOptions bundle = d.dense_iterations > 0 && d.seconds_dense_seed > 0
-                                    ? wbs::AffineDenseBundleOptions(pipeline.motion)
-                                    : pipeline.motion;
+    // Which correspondences the rotation's error comes from: the bundle that gave the motion,
+    // re-run from the result.
+    wbs::MotionOptions bundle = wbs::DenseBundleOptions(pipeline.motion, d.dense_matcher);
     if (std::isfinite(pair.gyro_sigma_deg)) bundle.bundle.prior_rotation_sigma_deg = pair.gyro_sigma_deg;
     auto rerun = [&](double exact_from_m, double exact_to_m) {
       const std::vector<wbs::Match> matches = wbs::WithExactCorrespondences(

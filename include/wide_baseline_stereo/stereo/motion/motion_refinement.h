@@ -294,6 +294,8 @@ struct MotionDiagnostics {
   MatchingStats dense_matching;       // of the last iteration
   double dense_rotation_change_deg = 0;  // in the last iteration
   std::string dense_failure;          // why the dense refinement was not used (first kept)
+  std::string dense_matcher;          // whose bundle gave the motion: "affine", "lucas_kanade";
+                                      // empty where the sparse solution stands
   double seconds_dense_features = 0, seconds_dense_seed = 0, seconds_dense_matching = 0,
          seconds_dense_bundle = 0;
 };
@@ -317,9 +319,11 @@ MotionResult RefineFromMatches(const std::vector<Match>& matches, const PinholeC
                                const MotionOptions& options,
                                const Eigen::Isometry3d* start_T_cam0_cam1 = nullptr);
 
-/// The options of the affine dense refinement's bundle: its covariance_scale, and with
-/// weight_by_fit_covariance each correspondence weighted by its fit's covariance.
-MotionOptions AffineDenseBundleOptions(const MotionOptions& options);
+/// The options of a dense refinement's bundle, `matcher` "affine" or "lucas_kanade" (a
+/// diagnostics' dense_matcher; empty: `options` as they are): the affine one's covariance_scale,
+/// with weight_by_fit_covariance each correspondence weighted by its fit's covariance; the
+/// tracker's lk_covariance_scale.
+MotionOptions DenseBundleOptions(const MotionOptions& options, const std::string& matcher);
 
 /// The second refinement on dense correspondences, from `first`: `gray0`, `gray1` the CV_8UC1
 /// (undistorted) frames, `image0`, `image1` their high-passed CV_32F versions, `target1`

@@ -275,8 +275,7 @@ MotionResult RefineMotionTracked(const cv::Mat& image0, const cv::Mat& image1, c
                                  const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionResult& first,
                                  const MotionOptions& options) {
   MotionResult best = first;
-  MotionOptions tracked_bundle_options = options;
-  tracked_bundle_options.bundle.covariance_scale = options.dense_refinement.lk_covariance_scale;
+  const MotionOptions tracked_bundle_options = DenseBundleOptions(options, "lucas_kanade");
   const DenseRefinementOptions& dense = options.dense_refinement;
   MotionDiagnostics& d = best.diagnostics;
   // Tracking starts from one parallax for every pixel: that suits a far scene (a ridge, a
@@ -314,19 +313,24 @@ MotionResult RefineMotionTracked(const cv::Mat& image0, const cv::Mat& image1, c
   }
   AdoptDenseSolution(next, static_cast<int>(matches.size()), 1,
                      RotationErrorDeg(next.T_cam0_cam1, first.T_cam0_cam1), &best);
+  best.diagnostics.dense_matcher = "lucas_kanade";
   return best;
 }
 
 }  // namespace
 
-MotionOptions AffineDenseBundleOptions(const MotionOptions& options) {
+MotionOptions DenseBundleOptions(const MotionOptions& options, const std::string& matcher) {
   // Neighbouring dense correspondences share texture: their errors are more correlated than
   // the sparse corners', so the covariance has its own factor.
   MotionOptions dense_bundle_options = options;
-  dense_bundle_options.bundle.covariance_scale = options.dense_refinement.covariance_scale;
-  if (options.dense_refinement.weight_by_fit_covariance) {
-    dense_bundle_options.bundle.weight_by_position_std = true;
-    dense_bundle_options.bundle.weight_by_position_shape = true;
+  if (matcher == "affine") {
+    dense_bundle_options.bundle.covariance_scale = options.dense_refinement.covariance_scale;
+    if (options.dense_refinement.weight_by_fit_covariance) {
+      dense_bundle_options.bundle.weight_by_position_std = true;
+      dense_bundle_options.bundle.weight_by_position_shape = true;
+    }
+  } else if (matcher == "lucas_kanade") {
+    dense_bundle_options.bundle.covariance_scale = options.dense_refinement.lk_covariance_scale;
   }
   return dense_bundle_options;
 }
@@ -339,7 +343,7 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
   MotionResult best = first;
   if (!first.ok) return best;
   const DenseRefinementOptions& dense = options.dense_refinement;
-  const MotionOptions dense_bundle_options = AffineDenseBundleOptions(options);
+  const MotionOptions dense_bundle_options = DenseBundleOptions(options, "affine");
   MotionDiagnostics& d = best.diagnostics;
   const int radius = options.matching.affine_radius_px;
   const double leverage = 0.25 * camera.width * camera.height / camera.fx;
@@ -429,6 +433,7 @@ MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const
     const double change = RotationErrorDeg(next.T_cam0_cam1, current);
     current = next.T_cam0_cam1;
     AdoptDenseSolution(next, static_cast<int>(matches.size()), iteration + 1, change, &best);
+    best.diagnostics.dense_matcher = "affine";
     if (change < dense.stop_rotation_change_deg) break;
   }
   return best;

@@ -90,6 +90,7 @@ std::string MotionJson(const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionR
       << ", \"dense_iterations\": " << d.dense_iterations
       << ", \"dense_rotation_change_deg\": " << JsonNumber(d.dense_rotation_change_deg)
       << ", \"dense_failure\": " << JsonString(d.dense_failure)
+      << ", \"dense_matcher\": " << JsonString(d.dense_matcher)
       << ", \"seconds\": {\"high_pass\": " << JsonNumber(d.seconds_high_pass)
       << ", \"features\": " << JsonNumber(d.seconds_features)
       << ", \"matching\": " << JsonNumber(d.seconds_matching)
