@@ -169,6 +169,18 @@ dense:
                                  # fill's edge matches itself (crater 3-10 m: 8 285 -> 1 526 points,
                                  # beyond 5 sigma 0.92 -> 0.56; 10-30 m 0.044 -> 0.027); the
                                  # sub-pixel window's radius. 0 = off
+  min_centre_correlation: 0.7    # ml, ml_sgm: drop a disparity whose 5x5 neighbourhood correlates
+                                 # less at the final disparities, 1 - sum e^2 / (scatter L + R):
+                                 # the wide fit window carries a depth edge's disparity across it
+                                 # into ground it does not fit (crater 3-10 m: 1 323 points, median
+                                 # error 51 %, -> 632, 0.39 %; mars_yard 10-30 m RMS 2.4 -> 0.5 m;
+                                 # per-pair bands over 2 % beyond 5 sigma 22 -> 11 of all
+                                 # scenarios; docs/uncertainty.md); -1 = off
+  centre_radius_px: 2            #   that neighbourhood's radius, px
+  centre_min_residual_ratio: 8   #   and only where its mean e^2 exceeds this x the pair's median
+                                 #   (weak texture stays: without it, 0.7 cost desert_ridge 2.5 m
+                                 #   10-30 m 46 % of its points; 4 removed more, but 57 % of the
+                                 #   100-300 m band of the desert_ridge_5m rostest's pair)
   subpixel_iterations: 3         # ml, ml_sgm: Gauss-Newton steps after the parabola, each a plane
                                  # fit of the window: they cut its bias towards whole pixels and fit
                                  # slanted ground (mars_yard 3-10 m, true motion: 0.31 -> 0.13 %);

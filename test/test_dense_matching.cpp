@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstring>
 #include <functional>
+#include <limits>
 
 namespace wbs = wide_baseline_stereo;
 using wbs::testing_images::TexturedImage;
@@ -46,6 +47,20 @@ cv::Mat SemiGlobalDisparity(const cv::Mat& left, const cv::Mat& right, int dispa
   const wbs::DisparityResult result = wbs::ComputeDisparity(left, right, options);
   EXPECT_EQ(result.error, "");
   return result.disparity;
+}
+
+// Rows above `near_row` at `far_disparity` px and the rows from it on at `near_disparity` px,
+// both area-downsampled from one 4x texture (exact disparities, whole px).
+void RowBandPair(uint64_t seed, int far_disparity, int near_disparity, int near_row, cv::Mat* left, cv::Mat* right) {
+  const cv::Mat big = TexturedImage(4 * 320 + 400, 4 * 240, seed);
+  cv::Mat far_right, near_right;
+  cv::resize(big(cv::Rect(0, 0, 4 * 320, 4 * 240)), *left, {320, 240}, 0, 0, cv::INTER_AREA);
+  cv::resize(big(cv::Rect(4 * far_disparity, 0, 4 * 320, 4 * 240)), far_right, {320, 240}, 0, 0, cv::INTER_AREA);
+  cv::resize(big(cv::Rect(4 * near_disparity, 0, 4 * 320, 4 * 240)), near_right, {320, 240}, 0, 0,
+             cv::INTER_AREA);
+  *right = far_right.clone();
+  const cv::Rect below(0, near_row, 320, 240 - near_row);
+  near_right(below).copyTo((*right)(below));
 }
 
 }  // namespace
@@ -593,16 +608,8 @@ TEST(DenseMatching, RunnerUpSurvivesAPeakThatDriftsAcrossAdjacentDisparities) {
 // from ml_sgm's aggregation; the correlation test (sgm_min_correlation) removes it and keeps
 // the terrain inside the range.
 TEST(DenseMatching, CorrelationTestRemovesTerrainBeyondTheSearchedRange) {
-  const cv::Mat big = TexturedImage(4 * 320 + 400, 4 * 240, kSeed + 5);
-  cv::Mat left, right, far_right, near_right;
-  cv::resize(big(cv::Rect(0, 0, 4 * 320, 4 * 240)), left, {320, 240}, 0, 0, cv::INTER_AREA);
-  cv::resize(big(cv::Rect(40, 0, 4 * 320, 4 * 240)), far_right, {320, 240}, 0, 0,
-             cv::INTER_AREA);  // 10 px
-  cv::resize(big(cv::Rect(240, 0, 4 * 320, 4 * 240)), near_right, {320, 240}, 0, 0,
-             cv::INTER_AREA);  // 60 px
-  right = far_right.clone();
-  near_right(cv::Rect(0, 160, 320, 80))
-      .copyTo(right(cv::Rect(0, 160, 320, 80)));  // rows >= 160 at 60 px
+  cv::Mat left, right;
+  RowBandPair(kSeed + 5, 10, 60, 160, &left, &right);  // rows >= 160 at 60 px
   wbs::DenseMatchOptions options;
   options.algorithm = "ml_sgm";
   options.num_disparities = 32;  // 0..31: the bottom band lies beyond it
@@ -630,6 +637,78 @@ TEST(DenseMatching, CorrelationTestRemovesTerrainBeyondTheSearchedRange) {
   EXPECT_GT(near_off, 1000);  // the aggregation's wrong, consistent disparity
   EXPECT_LT(near_on, near_off / 10);
   EXPECT_GT(far_on, 0.95 * far_off);  // the terrain inside the range stays
+}
+
+// The same scene with the rover's correlation test on: its 15 px window still lets the far
+// band's disparity reach down across the edge into the rows whose own surface lies beyond the
+// range (edge fattening), where the window's upper part matches. The centre test, a 5 x 5
+// neighbourhood at the final disparities, removes them and keeps the far band.
+TEST(DenseMatching, CentreTestRemovesTheDisparitiesAWideWindowCarriesAcrossAnEdge) {
+  cv::Mat left, right;
+  RowBandPair(kSeed + 5, 10, 60, 160, &left, &right);  // rows >= 160 at 60 px
+  left = Noisy(left, kSeed + 1);
+  right = Noisy(right, kSeed + 2);
+  wbs::DenseMatchOptions options;
+  options.algorithm = "ml_sgm";
+  options.num_disparities = 32;
+  options.sgm_min_correlation = 0.5;
+  options.subpixel_iterations = 3;
+  // fattened[0]: estimates in the first two rows below the edge, [1]: further down.
+  auto count = [&](double min_centre_correlation, int* far_right_count, int fattened[2]) {
+    options.min_centre_correlation = min_centre_correlation;
+    options.centre_min_residual_ratio = 4;
+    const wbs::DisparityResult result = wbs::ComputeDisparity(left, right, options);
+    EXPECT_EQ(result.error, "");
+    *far_right_count = fattened[0] = fattened[1] = 0;
+    for (int y = 20; y < 220; ++y) {
+      for (int x = 80; x < 300; ++x) {
+        const float d = result.disparity.at<float>(y, x);
+        if (!std::isfinite(d)) continue;
+        if (y < 160)
+          *far_right_count += std::abs(d - 10.0f) < 1.0f;
+        else
+          ++fattened[y >= 162];  // every estimate there is wrong
+      }
+    }
+    return result.pruned_centre;
+  };
+  int far_off = 0, far_on = 0, off[2], on[2];
+  EXPECT_EQ(count(-1, &far_off, off), 0);
+  const int dropped = count(0.7, &far_on, on);
+  std::cout << "below the edge, rows 160-161 / beyond: " << off[0] << " / " << off[1]
+            << " estimates without the centre test, " << on[0] << " / " << on[1] << " with it (" << dropped
+            << " dropped); above: " << far_off << " and " << far_on << " right\n";
+  // Measured: 209 / 41 without, 82 / 8 with it; the far band keeps 99.8 % of its right ones.
+  EXPECT_GT(off[0] + off[1], 150);
+  EXPECT_LT(on[0] + on[1], (off[0] + off[1]) / 2);
+  EXPECT_LT(on[1], off[1] / 3);
+  EXPECT_GT(far_on, 0.99 * far_off);
+}
+
+TEST(DenseMatching, CentreCorrelationIsOneAtTheTrueDisparityAndNearZeroAway) {
+  cv::Mat left, right;
+  ShiftedPair(6.0, kSeed, &left, &right);
+  cv::Mat truth(left.size(), CV_32F, cv::Scalar(6.0)), wrong(left.size(), CV_32F, cv::Scalar(17.0));
+  const cv::Mat at_truth = wbs::CentreCorrelation(left, right, truth, 2);
+  const cv::Mat away = wbs::CentreCorrelation(left, right, wrong, 2);
+  const cv::Rect inside(40, 20, 240, 200);
+  const double mean_truth = cv::mean(at_truth(inside))[0], mean_away = cv::mean(away(inside))[0];
+  std::cout << "centre correlation: " << mean_truth << " at the truth, " << mean_away << " 11 px away\n";
+  // Measured: 1.00 and -0.54.
+  EXPECT_GT(mean_truth, 0.95);
+  EXPECT_LT(mean_away, 0.2);  // the raw views' means differ too: negative
+  // A flat window has nothing to test: it passes.
+  const cv::Mat flat(left.size(), CV_8U, cv::Scalar(128));
+  const cv::Mat at_flat = wbs::CentreCorrelation(flat, flat, wrong, 2);
+  EXPECT_FLOAT_EQ(at_flat.at<float>(100, 100), 1.0f);
+  cv::Mat none(left.size(), CV_32F, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  EXPECT_TRUE(std::isnan(wbs::CentreCorrelation(left, right, none, 2).at<float>(100, 100)));
+  wbs::DenseMatchOptions bad;
+  bad.min_centre_correlation = 2;
+  EXPECT_NE(bad.Check().find("min_centre_correlation"), std::string::npos);
+  bad = wbs::DenseMatchOptions();
+  bad.centre_radius_px = 0;
+  EXPECT_NE(bad.Check().find("centre_radius_px"), std::string::npos);
 }
 
 // Rows 0-127 are flat, rows 128-191 lie at 10 px and rows 192-255 at 40 px, searched over 0..95.

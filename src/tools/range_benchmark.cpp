@@ -513,6 +513,7 @@ std::string RecordPair(const std::string& scenario, int seed, const std::string&
   stats.seconds["disparity_searched_fraction"].push_back(result.disparity.searched_fraction);
   stats.seconds["terrain_order_dropped"].push_back(result.terrain_order_dropped);
   stats.seconds["view_border_dropped"].push_back(result.disparity.pruned_view_border);
+  stats.seconds["centre_dropped"].push_back(result.disparity.pruned_centre);
   wbs::PairUncertainty uncertainty = result.uncertainty;
   std::vector<wbs::TriangulatedPoint> points = result.points;
   const wbs::Rectification& rectification = result.rectification;

@@ -82,6 +82,16 @@ struct DenseMatchOptions {
                                     // the match, 1 - SSD / (scatter L + scatter R), is lower:
                                     // terrain outside the searched range (the rover's config
                                     // sets 0.5); -1 = off, as for pairs whose range covers all
+  double min_centre_correlation = -1;  // ml, ml_sgm: drop a disparity whose small window around
+                                       // the pixel (centre_radius_px) correlates less at the final
+                                       // disparities, 1 - sum e^2 / (scatter L + scatter R) over
+                                       // its estimated pixels: a pixel beside a depth edge takes
+                                       // the edge's disparity from the wide fit window (edge
+                                       // fattening); its own neighbourhood does not match there.
+                                       // Flat windows pass; -1 = off
+  int centre_radius_px = 2;            //   that window (2r+1)^2
+  double centre_min_residual_ratio = 0;  //   and only where its mean e^2 exceeds this times the
+                                         //   pair's median (the noise): weak texture stays
   std::string sgm_cost = "sobel";   // ml_sgm: what the aggregated cost compares: sobel (the x
                                     // derivative clipped at +-sgm_sobel_cap, as SGBM's prefilter)
                                     // | intensity (the high-passed image the sub-pixel fit uses)
@@ -114,7 +124,7 @@ struct DisparityResult {
   int valid = 0;
   // Pixels removed, by reason; "likelihood" is ml's mean log-likelihood, ml_sgm's correlation.
   int pruned_likelihood = 0, pruned_ambiguous = 0, pruned_sigma = 0, pruned_speckle = 0,
-      pruned_left_right = 0, pruned_view_border = 0;
+      pruned_left_right = 0, pruned_view_border = 0, pruned_centre = 0;
   double seconds = 0.0;
   std::string kernel;  // ml_sgm: the kernel that ran (avx2, sse41, baseline or scalar)
   // ml_sgm: the (x, d) cells aggregated, as a fraction of the whole range's (guided < 1), and
@@ -136,6 +146,13 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
 /// is not covered (the image frame itself is not an edge). Counted in pruned_view_border.
 void DropNearViewBorder(const cv::Mat& left_coverage, const cv::Mat& right_coverage, int margin_px,
                         DisparityResult* result);
+
+/// The correlation of each disparity's (2 radius + 1)^2 neighbourhood at its pixels' own final
+/// disparities, 1 - sum e^2 / (scatter L + scatter R) over the estimated pixels (e = L - R(x - d),
+/// R resampled cubically); NaN where the disparity is, +1 where the window's scatter is below
+/// 1 DN^2 a pixel (flat: nothing to test). `left`, `right`: CV_8UC1, as matched.
+cv::Mat CentreCorrelation(const cv::Mat& left, const cv::Mat& right, const cv::Mat& disparity, int radius,
+                          cv::Mat* mean_squared_error = nullptr);
 
 /// The throughput mode of dataset runs: every pair of `lefts` and `rights` with the same options,
 /// `pairs_at_once` at a time. With 1 it is ComputeDisparity in turn, each pair's bands spread over

@@ -31,7 +31,10 @@ struct PairPipelineOptions {
   // image-edge P2 let gross errors into desert_ridge's 30-300 m and widened mars_yard's guided
   // spans, and three paths let them into mars_yard's 3-10 m. Disparities whose sub-pixel window
   // reaches a rectified view's fill are dropped (a rotated rectification's fill edge matches
-  // itself: crater 3-10 m, 6 700 of 8 300 points 10x too far).
+  // itself: crater 3-10 m, 6 700 of 8 300 points 10x too far), and so are those whose 5 x 5
+  // neighbourhood does not match at its disparities where its residual is well above the pair's
+  // (a depth edge's disparity carried across it by the wide window: crater 3-10 m, 691 of 1 323
+  // points, median error 51 %).
   DenseMatchOptions dense = [] {
     DenseMatchOptions rover;
     rover.algorithm = "ml_sgm";
@@ -44,6 +47,8 @@ struct PairPipelineOptions {
     rover.sgm_paths = 5;
     rover.view_border_margin_px = 7;
     rover.subpixel_iterations = 3;
+    rover.min_centre_correlation = 0.7;
+    rover.centre_min_residual_ratio = 8;
     return rover;
   }();
   TriangulationOptions triangulation;

@@ -760,6 +760,15 @@ DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& 
 // cubic of OpenCV's INTER_CUBIC (A = -0.75) at the exact position: the same kernel as the 4 x 4
 // cv::remap this replaces (which rounds positions to 1/32 px), at a quarter of the taps and with
 // both images' weights computed once; outside the row counts as 0.
+// The four taps of OpenCV's INTER_CUBIC (A = -0.75) at x0 - 1 .. x0 + 2 for a position x0 + t.
+inline void CubicWeights(float t, float weights[4]) {
+  constexpr float A = -0.75f;
+  const float u = 1 - t;
+  weights[0] = ((A * (t + 1) - 5 * A) * (t + 1) + 8 * A) * (t + 1) - 4 * A;
+  weights[1] = ((A + 2) * t - (A + 3)) * t * t + 1;
+  weights[2] = ((A + 2) * u - (A + 3)) * u * u + 1;
+  weights[3] = 1 - weights[0] - weights[1] - weights[2];
+}
 struct WarpedRight {
   cv::Mat error, gradient;  // e = L - R(x - d), g = dR/dx at x - d; CV_32F
 };
@@ -769,7 +778,6 @@ WarpedRight WarpRight(const cv::Mat& left_f, const cv::Mat& right_f, const cv::M
   out.error.create(left_f.size(), CV_32F);
   out.gradient.create(left_f.size(), CV_32F);
   const int cols = left_f.cols;
-  constexpr float A = -0.75f;
   for (int y = 0; y < left_f.rows; ++y) {
     const float* d = disparity.ptr<float>(y);
     const float* left = left_f.ptr<float>(y);
@@ -782,10 +790,8 @@ WarpedRight WarpRight(const cv::Mat& left_f, const cv::Mat& right_f, const cv::M
       const float at = x - d[x];
       if (std::isfinite(at) && at > -2 && at < cols + 1) {
         const int x0 = static_cast<int>(std::floor(at));
-        const float t = at - x0, u = 1 - t;
-        const float w0 = ((A * (t + 1) - 5 * A) * (t + 1) + 8 * A) * (t + 1) - 4 * A;
-        const float w1 = ((A + 2) * t - (A + 3)) * t * t + 1, w2 = ((A + 2) * u - (A + 3)) * u * u + 1;
-        const float weights[4] = {w0, w1, w2, 1 - w0 - w1 - w2};
+        float weights[4];
+        CubicWeights(at - x0, weights);
         for (int k = 0; k < 4; ++k) {
           const int xi = x0 - 1 + k;
           if (xi < 0 || xi >= cols) continue;
@@ -958,6 +964,144 @@ void RefineSubpixel(const cv::Mat& left, const cv::Mat& right, int radius, int i
       }
     }
   }
+}
+
+// CentreCorrelation into `correlation` and `mean_squared_error` (created, or reused where they
+// already have the size and type: the rover's pairs all do). One streamed pass: per row, each
+// estimated pixel's 1, e^2, L, L^2, R and R^2 (R = L - e, the right view resampled with
+// WarpRight's cubic, the images about 0) enter a ring of 2r + 1 rows; the centre row's window
+// sums add the ring's rows, then 2r + 1 neighbours along the row (float sums of at most 31^2
+// terms: exact enough, and the loops vectorise). No image-sized buffer besides the outputs
+// (fresh pages cost more than this arithmetic on these machines).
+void CentreCorrelationInto(const cv::Mat& left, const cv::Mat& right, const cv::Mat& disparity, int radius,
+                           cv::Mat* correlation_out, cv::Mat* mean_squared_error) {
+  CV_Assert(left.type() == CV_8UC1 && right.type() == CV_8UC1 && disparity.type() == CV_32FC1 &&
+            left.size() == right.size() && left.size() == disparity.size() && radius >= 0);
+  const int rows = left.rows, cols = left.cols, ring = 2 * radius + 1;
+  constexpr int kTerms = 6;
+  cv::Mat& correlation = *correlation_out;
+  correlation.create(left.size(), CV_32F);
+  if (mean_squared_error) mean_squared_error->create(left.size(), CV_32F);
+  // Rows padded by the radius on either side, so that the sums along a row need no bounds.
+  const int stride = cols + 2 * radius;
+  thread_local std::vector<float> ring_rows, column_sums, window;
+  ring_rows.assign(static_cast<size_t>(ring) * kTerms * stride, 0.0f);
+  column_sums.assign(static_cast<size_t>(kTerms) * stride, 0.0f);
+  window.resize(static_cast<size_t>(kTerms) * cols);
+  auto ring_row = [&](int y) { return ring_rows.data() + static_cast<size_t>(y % ring) * kTerms * stride + radius; };
+  auto enter = [&](int y) {
+    float* terms = ring_row(y);
+    for (int k = 0; k < kTerms; ++k) std::fill(terms + k * stride, terms + k * stride + cols, 0.0f);
+    const float* d = disparity.ptr<float>(y);
+    const uint8_t* l = left.ptr<uint8_t>(y);
+    const uint8_t* r = right.ptr<uint8_t>(y);
+    for (int x = 0; x < cols; ++x) {
+      const float at = x - d[x];
+      if (!(at > -2 && at < cols + 1)) continue;  // NaN too
+      const int x0 = static_cast<int>(std::floor(at));
+      float weights[4];
+      CubicWeights(at - x0, weights);
+      float value = 0;
+      if (x0 >= 1 && x0 + 2 < cols) {
+        for (int k = 0; k < 4; ++k) value += weights[k] * static_cast<float>(r[x0 - 1 + k]);
+        value -= 128.0f;  // the weights sum to 1
+      } else {
+        for (int k = 0; k < 4; ++k) {
+          const int xi = x0 - 1 + k;
+          if (xi >= 0 && xi < cols) value += weights[k] * (static_cast<float>(r[xi]) - 128.0f);
+        }
+      }
+      const float lv = static_cast<float>(l[x]) - 128.0f, e = lv - value;
+      terms[x] = 1.0f;
+      terms[stride + x] = e * e;
+      terms[2 * stride + x] = lv;
+      terms[3 * stride + x] = lv * lv;
+      terms[4 * stride + x] = value;
+      terms[5 * stride + x] = value * value;
+    }
+  };
+  for (int y = 0; y < std::min(radius, rows); ++y) enter(y);
+  for (int y = 0; y < rows; ++y) {
+    if (y + radius < rows) enter(y + radius);
+    // Column sums over rows y - r .. y + r (those inside the image), then along the row.
+    std::fill(column_sums.begin(), column_sums.end(), 0.0f);
+    for (int i = std::max(0, y - radius); i <= std::min(rows - 1, y + radius); ++i) {
+      const float* terms = ring_row(i) - radius;
+      float* sums = column_sums.data();
+      for (int k = 0; k < kTerms * stride; ++k) sums[k] += terms[k];
+    }
+    for (int k = 0; k < kTerms; ++k) {
+      const float* sums = column_sums.data() + static_cast<size_t>(k) * stride + radius;
+      float* out = window.data() + static_cast<size_t>(k) * cols;
+      for (int x = 0; x < cols; ++x) out[x] = sums[x];
+      for (int j = 1; j <= radius; ++j)
+        for (int x = 0; x < cols; ++x) out[x] += sums[x - j] + sums[x + j];
+    }
+    const float* d = disparity.ptr<float>(y);
+    float* c = correlation.ptr<float>(y);
+    float* m = mean_squared_error ? mean_squared_error->ptr<float>(y) : nullptr;
+    const float* n = window.data();
+    const float* e2 = n + cols;
+    const float* l1 = n + 2 * cols;
+    const float* l2 = n + 3 * cols;
+    const float* r1 = n + 4 * cols;
+    const float* r2 = n + 5 * cols;
+    for (int x = 0; x < cols; ++x) {
+      if (!std::isfinite(d[x]) || !(n[x] > 0.5f)) {
+        c[x] = kNaN;
+        if (m) m[x] = kNaN;
+        continue;
+      }
+      const float scatter = (l2[x] - l1[x] * l1[x] / n[x]) + (r2[x] - r1[x] * r1[x] / n[x]);
+      c[x] = scatter > n[x] ? 1.0f - e2[x] / scatter : 1.0f;
+      if (m) m[x] = e2[x] / n[x];
+    }
+  }
+}
+
+}  // namespace
+
+cv::Mat CentreCorrelation(const cv::Mat& left, const cv::Mat& right, const cv::Mat& disparity, int radius,
+                          cv::Mat* mean_squared_error) {
+  cv::Mat correlation;
+  CentreCorrelationInto(left, right, disparity, radius, &correlation, mean_squared_error);
+  return correlation;
+}
+
+namespace {
+
+// Drops the disparities whose neighbourhood correlates less than `min_correlation` (with their
+// sigma); returns how many.
+int DropCentreMismatches(const cv::Mat& left, const cv::Mat& right, int radius, double min_correlation,
+                         double min_residual_ratio, cv::Mat* disparity) {
+  thread_local cv::Mat correlation, residual;  // reused: a pair's fresh pages cost more than the pass
+  CentreCorrelationInto(left, right, *disparity, radius, &correlation, &residual);
+  // The pair's typical residual (most disparities are right): noise and resampling.
+  std::vector<float> values;
+  for (int y = 0; y < residual.rows; y += 2) {
+    const float* r = residual.ptr<float>(y);
+    for (int x = 0; x < residual.cols; x += 2)
+      if (std::isfinite(r[x])) values.push_back(r[x]);
+  }
+  float typical = 0;
+  if (!values.empty()) {
+    std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+    typical = values[values.size() / 2];
+  }
+  const float residual_floor = static_cast<float>(min_residual_ratio) * typical;
+  int dropped = 0;
+  for (int y = 0; y < disparity->rows; ++y) {
+    float* d = disparity->ptr<float>(y);
+    const float* c = correlation.ptr<float>(y);
+    const float* r = residual.ptr<float>(y);
+    for (int x = 0; x < disparity->cols; ++x) {
+      if (std::isfinite(d[x]) && c[x] < min_correlation && r[x] > residual_floor) {
+        d[x] = kNaN;
+        ++dropped;
+      }
+    }
+  }
+  return dropped;
 }
 
 // sigma_d of a disparity map that came without one (OpenCV's matchers), from the window's SSD
@@ -1175,6 +1319,9 @@ std::vector<OptionField> DenseMatchOptions::Fields() {
           {"sgm_guide_outlier_fraction", &sgm_guide_outlier_fraction},
           {"uniqueness_ratio", &uniqueness_ratio},
           {"view_border_margin_px", &view_border_margin_px},
+          {"min_centre_correlation", &min_centre_correlation},
+          {"centre_radius_px", &centre_radius_px},
+          {"centre_min_residual_ratio", &centre_min_residual_ratio},
           {"subpixel_iterations", &subpixel_iterations},
           {"subpixel_max_shift_px", &subpixel_max_shift_px},
           {"sgm_window_radius_px", &sgm_window_radius_px},
@@ -1217,6 +1364,9 @@ std::string DenseMatchOptions::Check() const {
   if (speckle_window_px < 0 || !(speckle_range_px >= 0)) return "speckle settings must be >= 0";
   if (!(left_right_tolerance_px > 0)) return "left_right_tolerance_px must be > 0";
   if (view_border_margin_px < 0 || view_border_margin_px > 64) return "view_border_margin_px must be in 0..64 (0 = off)";
+  if (!(min_centre_correlation >= -1 && min_centre_correlation <= 1))
+    return "min_centre_correlation must be in [-1, 1] (-1 = off)";
+  if (centre_radius_px < 1 || centre_radius_px > 15) return "centre_radius_px must be in 1..15";
   if (sgm_kernel != "auto" && sgm_kernel != "avx2" && sgm_kernel != "sse41" &&
       sgm_kernel != "baseline" && sgm_kernel != "scalar") {
     return "sgm_kernel must be auto, avx2, sse41, baseline or scalar, not '" + sgm_kernel + "'";
@@ -1381,6 +1531,11 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
     if (options.subpixel_iterations > 0) {
       RefineSubpixel(left_filtered, right_filtered, fit_radius, options.subpixel_iterations,
                      options.subpixel_max_shift_px, &result.disparity);
+    }
+    if (options.min_centre_correlation > -1) {
+      result.pruned_centre = DropCentreMismatches(left_filtered, right_filtered, options.centre_radius_px,
+                                                  options.min_centre_correlation,
+                                                  options.centre_min_residual_ratio, &result.disparity);
     }
     result.pruned_speckle =
         RemoveSpeckles(&result.disparity, options.speckle_window_px, options.speckle_range_px);
