@@ -709,6 +709,9 @@ TEST(DenseMatching, CentreCorrelationIsOneAtTheTrueDisparityAndNearZeroAway) {
   bad = wbs::DenseMatchOptions();
   bad.centre_radius_px = 0;
   EXPECT_NE(bad.Check().find("centre_radius_px"), std::string::npos);
+  bad = wbs::DenseMatchOptions();
+  bad.centre_min_residual_ratio = -1;
+  EXPECT_NE(bad.Check().find("centre_min_residual_ratio"), std::string::npos);
 }
 
 // Rows 0-127 are flat, rows 128-191 lie at 10 px and rows 192-255 at 40 px, searched over 0..95.

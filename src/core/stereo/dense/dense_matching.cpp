@@ -755,11 +755,6 @@ DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& 
   return result;
 }
 
-// The right image resampled at x - d (where d is finite) and its x gradient there, for the
-// window sums of RefineSubpixel and WindowFitSigma. Along the row alone (y is whole), with the
-// cubic of OpenCV's INTER_CUBIC (A = -0.75) at the exact position: the same kernel as the 4 x 4
-// cv::remap this replaces (which rounds positions to 1/32 px), at a quarter of the taps and with
-// both images' weights computed once; outside the row counts as 0.
 // The four taps of OpenCV's INTER_CUBIC (A = -0.75) at x0 - 1 .. x0 + 2 for a position x0 + t.
 inline void CubicWeights(float t, float weights[4]) {
   constexpr float A = -0.75f;
@@ -769,6 +764,12 @@ inline void CubicWeights(float t, float weights[4]) {
   weights[2] = ((A + 2) * u - (A + 3)) * u * u + 1;
   weights[3] = 1 - weights[0] - weights[1] - weights[2];
 }
+
+// The right image resampled at x - d (where d is finite) and its x gradient there, for the
+// window sums of RefineSubpixel and WindowFitSigma. Along the row alone (y is whole), with the
+// cubic of OpenCV's INTER_CUBIC (A = -0.75) at the exact position: the same kernel as the 4 x 4
+// cv::remap this replaces (which rounds positions to 1/32 px), at a quarter of the taps and with
+// both images' weights computed once; outside the row counts as 0.
 struct WarpedRight {
   cv::Mat error, gradient;  // e = L - R(x - d), g = dR/dx at x - d; CV_32F
 };
@@ -1070,8 +1071,9 @@ cv::Mat CentreCorrelation(const cv::Mat& left, const cv::Mat& right, const cv::M
 
 namespace {
 
-// Drops the disparities whose neighbourhood correlates less than `min_correlation` (with their
-// sigma); returns how many.
+// Drops the disparities whose neighbourhood correlates less than `min_correlation` where its
+// mean e^2 exceeds `min_residual_ratio` times the pair's median (ComputeDisparity then clears
+// their sigma); returns how many.
 int DropCentreMismatches(const cv::Mat& left, const cv::Mat& right, int radius, double min_correlation,
                          double min_residual_ratio, cv::Mat* disparity) {
   thread_local cv::Mat correlation, residual;  // reused: a pair's fresh pages cost more than the pass
@@ -1230,6 +1232,7 @@ cv::Mat GuideDisparity(const cv::Mat& left, const cv::Mat& right,
   coarse.sgm_subpixel_radius_px = std::max(2, options.sgm_subpixel_radius_px / scale);
   coarse.speckle_window_px = options.speckle_window_px / (scale * scale);
   coarse.sigma_slant_factor = 0;
+  coarse.min_centre_correlation = -1;  // the guide only sets each band's span
   if (small_left.cols <= coarse.min_disparity + 2) return cv::Mat();
   const DisparityResult coarse_result = ComputeDisparity(small_left, small_right, coarse);
   return coarse_result.error.empty() ? coarse_result.disparity : cv::Mat();
@@ -1367,6 +1370,7 @@ std::string DenseMatchOptions::Check() const {
   if (!(min_centre_correlation >= -1 && min_centre_correlation <= 1))
     return "min_centre_correlation must be in [-1, 1] (-1 = off)";
   if (centre_radius_px < 1 || centre_radius_px > 15) return "centre_radius_px must be in 1..15";
+  if (!(centre_min_residual_ratio >= 0)) return "centre_min_residual_ratio must be >= 0 (0 = the correlation alone)";
   if (sgm_kernel != "auto" && sgm_kernel != "avx2" && sgm_kernel != "sse41" &&
       sgm_kernel != "baseline" && sgm_kernel != "scalar") {
     return "sgm_kernel must be auto, avx2, sse41, baseline or scalar, not '" + sgm_kernel + "'";
