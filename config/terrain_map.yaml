@@ -16,12 +16,14 @@ terrain_map:
   shared_baseline_std_fraction: 0.03  # the odometry length's sigma / length, as the stereo nodelet's
                                # triangulation.baseline_std_fraction: that share of a point's sigma is
                                # one scale error for every pair, so fusion does not shrink it ([0, 1))
-  points_per_independent_error: 50  # neighbouring points of a pair share their matching errors
+  points_per_independent_error: 20  # neighbouring points of a pair share their matching errors
                                # (ml_sgm's 15 x 15 px sub-pixel fit): a pair's cell of N points
                                # averages N / this many independent matching errors (>= 1; 1 = all
                                # independent, which left one mars_yard pair's cells at z RMS 2.9;
                                # 225, one per window, fitted the sub-pixel bias that the rover's
-                               # Gauss-Newton steps now remove: 0.95 within 1 sigma at 3-10 m)
+                               # Gauss-Newton steps now remove: 0.95 within 1 sigma at 3-10 m;
+                               # 50 before the stereo nodelet's support term widened sigma_d where
+                               # windows are fragmented: 0.95 within 1 sigma on the 11-pair traverse)
   shared_matching_fraction: 0.75  # of a pair's matching variance in a cell, the share that the other
                                # pairs seeing the cell repeat (the error tied to the surface): added
                                # once, not averaged down ([0, 1); 0 = independent pairs)

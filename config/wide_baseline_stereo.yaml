@@ -157,6 +157,9 @@ dense:
   min_sigma_px: 0.02             # all: floor of sigma_d (sgbm, bm: from the window fit at their
                                  # disparity over sgm_subpixel_radius_px)
   sigma_slant_factor: 0.3        # all: sigma_d also holds this x r |grad d| (slanted terrain)
+  sigma_support_power: 0.5       # all: sigma_d / f^this, f the fit window's fraction of pixels that
+                                 # kept a disparity (survivors among dropped neighbours err more than
+                                 # the fit says: docs/uncertainty.md); 0 = off
   min_likelihood_margin: 0.005   # ml: prune where the next peak is this close
   speckle_window_px: 100         # regions smaller than this are removed
   speckle_range_px: 2

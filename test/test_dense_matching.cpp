@@ -408,6 +408,54 @@ TEST(DenseMatching, TexturelessAndOccludedPixelsGetNoEstimate) {
             1000);
 }
 
+// Beside a textureless square the fit window holds fewer estimated pixels; sigma_d there is
+// divided by f^power, f that window's fraction of estimated pixels, and nothing else moves.
+TEST(DenseMatching, SigmaGrowsWhereTheFitWindowLostItsNeighbours) {
+  cv::Mat left = TexturedImage(320, 240, kSeed);
+  left(cv::Rect(100, 60, 80, 80)).setTo(120);
+  const cv::Mat right = Warp(left, wbs::testing_images::Translation(-10, 0));
+  wbs::DenseMatchOptions options;
+  options.algorithm = "ml_sgm";
+  options.num_disparities = 32;
+  const cv::Mat noisy_left = Noisy(left, 5), noisy_right = Noisy(right, 6);
+  const wbs::DisparityResult plain = wbs::ComputeDisparity(noisy_left, noisy_right, options);
+  options.sigma_support_power = 0.5;
+  const wbs::DisparityResult supported = wbs::ComputeDisparity(noisy_left, noisy_right, options);
+  ASSERT_EQ(plain.error, "");
+  ASSERT_EQ(supported.error, "");
+  const int r = options.sgm_subpixel_radius_px;
+  int full = 0, partial = 0;
+  double largest_ratio = 1;
+  for (int y = 0; y < left.rows; ++y) {
+    for (int x = 0; x < left.cols; ++x) {
+      const float d = plain.disparity.at<float>(y, x);
+      ASSERT_EQ(d == d, supported.disparity.at<float>(y, x) == supported.disparity.at<float>(y, x));
+      if (!(d == d)) continue;
+      ASSERT_EQ(d, supported.disparity.at<float>(y, x));
+      int estimated = 0;
+      for (int dy = -r; dy <= r; ++dy) {
+        for (int dx = -r; dx <= r; ++dx) {
+          const int yy = y + dy, xx = x + dx;
+          if (yy < 0 || xx < 0 || yy >= left.rows || xx >= left.cols) continue;
+          const float n = plain.disparity.at<float>(yy, xx);
+          estimated += n == n;
+        }
+      }
+      const double fraction = estimated / static_cast<double>((2 * r + 1) * (2 * r + 1));
+      const double ratio = supported.sigma.at<float>(y, x) / plain.sigma.at<float>(y, x);
+      ASSERT_NEAR(ratio, fraction >= 0.999 ? 1.0 : 1 / std::sqrt(std::max(fraction, 1.0 / 16)), 1e-3)
+          << "at (" << x << ", " << y << "), fraction " << fraction;
+      ++(fraction >= 0.999 ? full : partial);
+      largest_ratio = std::max(largest_ratio, ratio);
+    }
+  }
+  std::cout << full << " disparities with a full window, " << partial
+            << " beside the square or the border; largest sigma_d ratio " << largest_ratio << "\n";
+  EXPECT_GT(full, 10000);
+  EXPECT_GT(partial, 2000);
+  EXPECT_GT(largest_ratio, 1.3);  // f < 0.6 next to the square's corner
+}
+
 TEST(DenseMatching, LeftRightCheckAndOpenCvBaselinesBehindTheSameInterface) {
   const cv::Mat left = TexturedImage(320, 240, kSeed);
   const cv::Mat right = Warp(left, wbs::testing_images::Translation(-20, 0));

@@ -130,12 +130,14 @@ void AddTerms(const std::vector<wbs::TriangulatedPoint>& points,
   }
 }
 
-// Disparity against the true disparity at each rectified left pixel (smooth surfaces only).
+// Disparity against the true disparity at each rectified left pixel (smooth surfaces only);
+// baseline_scale is the true baseline's length over the rectification's.
 void AddDisparityQuality(const wbs::Rectification& rectification,
                          const wbs::DisparityResult& disparity, const wbs::PinholeCamera& camera,
-                         const cv::Mat& left_depth, ModeStats* stats) {
+                         const cv::Mat& left_depth, double baseline_scale, ModeStats* stats) {
   const Eigen::Matrix3d K_inverse = camera.K().inverse();
-  const double fB = rectification.K_rectified(0, 0) * rectification.baseline_m;
+  // The images' disparity is the true baseline's, not the odometry's length.
+  const double fB = rectification.K_rectified(0, 0) * rectification.baseline_m * baseline_scale;
   for (int v = 0; v < disparity.disparity.rows; v += 2) {
     for (int u = 0; u < disparity.disparity.cols; u += 2) {
       const float d = disparity.disparity.at<float>(v, u);
@@ -552,7 +554,8 @@ std::string RecordPair(const std::string& scenario, int seed, const std::string&
   stats.true_length.insert(stats.true_length.end(), true_errors.begin(), true_errors.end());
   AddTerms(points, rectification, uncertainty, &stats);
   AddDisparityQuality(rectification, result.disparity, pair.camera,
-                      rectification.swapped ? pair.frame1.depth : pair.frame0.depth, &stats);
+                      rectification.swapped ? pair.frame1.depth : pair.frame0.depth,
+                      pair.truth.translation().norm() / T.translation().norm(), &stats);
   if (std::isfinite(pair.target_distance_m)) {
     record->target_distance_m = pair.target_distance_m;
     double squares = 0;

@@ -48,9 +48,10 @@ struct TerrainMapOptions {
   double shared_baseline_std_fraction = 0.03;
   // Neighbouring points of one pair share their matching window (ml_sgm's sub-pixel fit: 15 x 15
   // px), so their matching errors are not independent: a pair's cell averages at most
-  // points / this many independent errors. 1 = every point independent. 50 from mars_yard's
-  // ten 1 m pairs with the rover's sub-pixel steps (one pair's 3-10 m cells: z RMS 1.08).
-  double points_per_independent_error = 50;
+  // points / this many independent errors. 1 = every point independent. 20 from mars_yard's
+  // ten 1 m pairs (seeds 4, 7) and eleven over 11 m, with the rover's sub-pixel steps and
+  // support term (one pair's 3-10 m cells: z RMS 0.70-1.14).
+  double points_per_independent_error = 20;
   // Of a pair's matching variance in a cell, the share that every pair seeing the cell has too:
   // the error tied to the surface (its texture and slope under the window), which the next
   // pair's view repeats. Fusing pairs does not shrink it. 0 = the pairs' matching independent.

@@ -49,6 +49,10 @@ struct DenseMatchOptions {
   double min_sigma_px = 0.02;       // all: floor of sigma_d (quantisation, resampling)
   double sigma_slant_factor = 0.3;  // all: sigma_d also holds this times r |grad d|, the
                                     // spread a flat window meets on slanted terrain; 0 = off
+  double sigma_support_power = 0;   // all: sigma_d is divided by f^this, f the fraction of the
+                                    // fit window's pixels that kept a disparity: survivors among
+                                    // dropped neighbours (weak texture, slant, occlusion) err
+                                    // more than the fit says; 0 = off
   double min_likelihood_margin = 0.005; // ml: prune where the best disparity's mean
                                         // log-likelihood beats the next non-adjacent peak by less
   int speckle_window_px = 100;       // all: regions smaller than this (px) are removed

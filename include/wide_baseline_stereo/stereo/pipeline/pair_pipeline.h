@@ -34,7 +34,8 @@ struct PairPipelineOptions {
   // itself: crater 3-10 m, 6 700 of 8 300 points 10x too far), and so are those whose 5 x 5
   // neighbourhood does not match at its disparities where its residual is well above the pair's
   // (a depth edge's disparity carried across it by the wide window: crater 3-10 m, 691 of 1 323
-  // points, median error 51 %).
+  // points, median error 51 %). sigma_d widens where the fit window lost its neighbours (near
+  // ground at 10-100 m: within 1 sigma 0.46-0.54 -> 0.57-0.63).
   DenseMatchOptions dense = [] {
     DenseMatchOptions rover;
     rover.algorithm = "ml_sgm";
@@ -49,6 +50,7 @@ struct PairPipelineOptions {
     rover.subpixel_iterations = 3;
     rover.min_centre_correlation = 0.7;
     rover.centre_min_residual_ratio = 8;
+    rover.sigma_support_power = 0.5;
     return rover;
   }();
   TriangulationOptions triangulation;

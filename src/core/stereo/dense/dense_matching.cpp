@@ -1211,6 +1211,42 @@ void AddSlantUncertainty(const cv::Mat& disparity, int radius, double factor, cv
   }
 }
 
+// A disparity whose fit window lost most of its neighbours (dropped as mismatches, outside the
+// searched range, weak texture) errs more than the window fit says: the fit assumes every pixel
+// of the window lies on its surface. Measured on the simulator with the true motion (range_benchmark
+// --modes truth), the error's RMS grows about as 1 / f, f the window's fraction of estimated
+// pixels; sigma_d is divided by f^power (f floored at 1/16). Running column counts: no image-sized
+// buffer (fresh pages cost more than the pass).
+void AddSupportUncertainty(const cv::Mat& disparity, int radius, double power, cv::Mat* sigma) {
+  if (!(power > 0)) return;
+  const int rows = disparity.rows, cols = disparity.cols;
+  const int window = (2 * radius + 1) * (2 * radius + 1);
+  // f is a count over the window's pixels (outside the image counts as missing): one factor per count.
+  std::vector<float> factor(static_cast<size_t>(window) + 1);
+  for (int count = 0; count <= window; ++count) {
+    factor[count] = static_cast<float>(std::pow(std::max(count / static_cast<double>(window), 1.0 / 16), -power));
+  }
+  std::vector<int> column(cols, 0);  // estimated pixels of rows y - r .. y + r, per column
+  auto add_row = [&](int y, int sign) {
+    const float* d = disparity.ptr<float>(y);
+    for (int x = 0; x < cols; ++x) column[x] += sign * (d[x] == d[x]);
+  };
+  for (int y = 0; y <= std::min(radius, rows - 1); ++y) add_row(y, 1);
+  for (int y = 0; y < rows; ++y) {
+    const float* d = disparity.ptr<float>(y);
+    float* s = sigma->ptr<float>(y);
+    int count = 0;
+    for (int x = 0; x <= std::min(radius, cols - 1); ++x) count += column[x];
+    for (int x = 0; x < cols; ++x) {
+      if (d[x] == d[x]) s[x] *= factor[count];
+      if (x + radius + 1 < cols) count += column[x + radius + 1];
+      if (x - radius >= 0) count -= column[x - radius];
+    }
+    if (y + radius + 1 < rows) add_row(y + radius + 1, 1);
+    if (y - radius >= 0) add_row(y - radius, -1);
+  }
+}
+
 // ml_sgm's guide (sgm_guide_level > 0): the same matcher on both images at 1/2^level, its range,
 // windows and prefilter scaled; empty where off, or where the small images hold no range.
 cv::Mat GuideDisparity(const cv::Mat& left, const cv::Mat& right,
@@ -1232,6 +1268,7 @@ cv::Mat GuideDisparity(const cv::Mat& left, const cv::Mat& right,
   coarse.sgm_subpixel_radius_px = std::max(2, options.sgm_subpixel_radius_px / scale);
   coarse.speckle_window_px = options.speckle_window_px / (scale * scale);
   coarse.sigma_slant_factor = 0;
+  coarse.sigma_support_power = 0;
   coarse.min_centre_correlation = -1;  // the guide only sets each band's span
   if (small_left.cols <= coarse.min_disparity + 2) return cv::Mat();
   const DisparityResult coarse_result = ComputeDisparity(small_left, small_right, coarse);
@@ -1306,6 +1343,7 @@ std::vector<OptionField> DenseMatchOptions::Fields() {
           {"sigma_calibration", &sigma_calibration},
           {"min_sigma_px", &min_sigma_px},
           {"sigma_slant_factor", &sigma_slant_factor},
+          {"sigma_support_power", &sigma_support_power},
           {"min_likelihood_margin", &min_likelihood_margin},
           {"speckle_window_px", &speckle_window_px},
           {"speckle_range_px", &speckle_range_px},
@@ -1364,6 +1402,8 @@ std::string DenseMatchOptions::Check() const {
   if (!(sigma_calibration > 0)) return "sigma_calibration must be > 0";
   if (!(min_sigma_px >= 0)) return "min_sigma_px must be >= 0";
   if (!(sigma_slant_factor >= 0)) return "sigma_slant_factor must be >= 0 (0 = off)";
+  if (!(sigma_support_power >= 0 && sigma_support_power <= 4))
+    return "sigma_support_power must be in [0, 4] (0 = off)";
   if (speckle_window_px < 0 || !(speckle_range_px >= 0)) return "speckle settings must be >= 0";
   if (!(left_right_tolerance_px > 0)) return "left_right_tolerance_px must be > 0";
   if (view_border_margin_px < 0 || view_border_margin_px > 64) return "view_border_margin_px must be in 0..64 (0 = off)";
@@ -1544,6 +1584,7 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
     result.pruned_speckle =
         RemoveSpeckles(&result.disparity, options.speckle_window_px, options.speckle_range_px);
     AddSlantUncertainty(result.disparity, fit_radius, options.sigma_slant_factor, &result.sigma);
+    AddSupportUncertainty(result.disparity, fit_radius, options.sigma_support_power, &result.sigma);
     result.sigma.setTo(kNaN, ~(result.disparity == result.disparity));
     result.sigma_source = "cost_fit";
   } else {
@@ -1554,6 +1595,7 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
     result.sigma = WindowFitSigma(prefilter(left), prefilter(right), result.disparity, fit_radius,
                                   options.sigma_calibration, options.min_sigma_px, options.max_sigma_px);
     AddSlantUncertainty(result.disparity, fit_radius, options.sigma_slant_factor, &result.sigma);
+    AddSupportUncertainty(result.disparity, fit_radius, options.sigma_support_power, &result.sigma);
     result.sigma_source = "window_fit";
   }
   result.valid = cv::countNonZero(result.disparity == result.disparity);
