@@ -179,6 +179,11 @@ dense:
                                  # error 51 %, -> 632, 0.39 %; mars_yard 10-30 m RMS 2.4 -> 0.5 m;
                                  # per-pair bands over 2 % beyond 5 sigma 22 -> 11 of all
                                  # scenarios; docs/uncertainty.md); -1 = off
+  min_surrounding_fraction: 0.015  # ml, ml_sgm: drop the disparities of a block whose 3 x 3 blocks
+                                 # hold fewer estimated pixels than this fraction: a lone island (crater's
+                                 # ground under the mast matched at a third of its disparity; per-pair
+                                 # bands over 2 % beyond 5 sigma 9 -> 8; docs/uncertainty.md); 0 = off
+  surrounding_block_px: 32       #   the blocks' side, px
   centre_radius_px: 2            #   that neighbourhood's radius, px
   centre_min_residual_ratio: 8   #   and only where its mean e^2 exceeds this x the pair's median
                                  #   (weak texture stays: without it, 0.7 cost desert_ridge 2.5 m

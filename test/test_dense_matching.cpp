@@ -1,4 +1,5 @@
 #include "wide_baseline_stereo/stereo/dense/dense_matching.h"
+#include "wide_baseline_stereo/stereo/pipeline/pair_pipeline.h"
 #include "wide_baseline_stereo/stereo/dense/runner_up.h"
 
 #include "test_images.h"
@@ -454,6 +455,43 @@ TEST(DenseMatching, SigmaGrowsWhereTheFitWindowLostItsNeighbours) {
   EXPECT_GT(full, 10000);
   EXPECT_GT(partial, 2000);
   EXPECT_GT(largest_ratio, 1.3);  // f < 0.6 next to the square's corner
+}
+
+// A 12 x 10 px island 200 px from any other estimate is dropped; a fragment of the same size
+// beside a dense region, and the region, keep theirs. Then through the rover's matcher.
+TEST(DenseMatching, ALoneIslandFarFromAnyOtherEstimateIsDropped) {
+  cv::Mat disparity(240, 480, CV_32F, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  const cv::Rect dense(0, 0, 160, 240), fragment(176, 100, 12, 10), island(400, 100, 12, 10);
+  for (const cv::Rect& part : {dense, fragment, island}) disparity(part).setTo(10.0f);
+  auto estimated = [](const cv::Mat& map, const cv::Rect& where) {
+    const cv::Mat part = map(where);
+    return cv::countNonZero(part == part);
+  };
+  cv::Mat kept = disparity.clone();
+  // The island's 3 x 3 blocks of 32 px: 120 of 9216 pixels, 1.3 %.
+  EXPECT_EQ(wbs::DropIsolatedRegions(32, 0.015, &kept), island.area());
+  EXPECT_EQ(estimated(kept, island), 0);
+  EXPECT_EQ(estimated(kept, fragment), fragment.area());
+  EXPECT_EQ(estimated(kept, dense), dense.area());
+  cv::Mat untouched = disparity.clone();
+  EXPECT_EQ(wbs::DropIsolatedRegions(32, 0.0, &untouched), 0);
+  EXPECT_EQ(wbs::DropIsolatedRegions(32, 0.012, &untouched), 0);  // 1.3 % is not below 1.2 %
+
+  // ComputeDisparity counts what it dropped, and drops nothing with the test off.
+  const cv::Mat left = TexturedImage(480, 240, kSeed);
+  const cv::Mat right = Warp(left, wbs::testing_images::Translation(-10, 0));
+  wbs::DenseMatchOptions options = wbs::PairPipelineOptions().dense;
+  options.min_disparity = 0;
+  options.num_disparities = 32;
+  const wbs::DisparityResult whole = wbs::ComputeDisparity(Noisy(left, 5), Noisy(right, 6), options);
+  EXPECT_EQ(whole.pruned_isolated, 0);  // textured throughout: nothing is alone
+  EXPECT_GT(whole.valid, left.total() / 2);
+  wbs::DenseMatchOptions bad;
+  bad.min_surrounding_fraction = 1;
+  EXPECT_NE(bad.Check().find("min_surrounding_fraction"), std::string::npos);
+  bad = wbs::DenseMatchOptions();
+  bad.surrounding_block_px = 2;
+  EXPECT_NE(bad.Check().find("surrounding_block_px"), std::string::npos);
 }
 
 TEST(DenseMatching, LeftRightCheckAndOpenCvBaselinesBehindTheSameInterface) {

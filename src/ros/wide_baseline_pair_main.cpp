@@ -150,7 +150,8 @@ int main(int argc, char** argv) {
             << ".." << pair.max_disparity << " px: " << disparity.valid << " pixels in "
             << disparity.seconds << " s (" << disparity.pruned_view_border
             << " dropped at a view's fill edge, " << disparity.pruned_centre
-            << " whose neighbourhood does not match, " << pair.terrain_order_dropped
+            << " whose neighbourhood does not match, " << disparity.pruned_isolated
+            << " in lone islands, " << pair.terrain_order_dropped
             << " as farther than the terrain above); " << pair.points.size() << " points\n";
   return 0;
 }

@@ -763,6 +763,7 @@ void WideBaselineStereoNodelet::RecordPair(const PairJob& job, const PairResult&
       last_terrain_order_dropped_ = result.terrain_order_dropped;
       last_view_border_dropped_ = result.disparity.pruned_view_border;
       last_centre_dropped_ = result.disparity.pruned_centre;
+      last_isolated_dropped_ = result.disparity.pruned_isolated;
     }
   }
   if (!result.uncertainty_note.empty()) {
@@ -831,6 +832,7 @@ void WideBaselineStereoNodelet::Diagnose(diagnostic_updater::DiagnosticStatusWra
     status.add("disparities farther than the terrain above, dropped last", last_terrain_order_dropped_);
     status.add("disparities at a rectified view's fill edge, dropped last", last_view_border_dropped_);
     status.add("disparities whose neighbourhood does not match, dropped last", last_centre_dropped_);
+    status.add("disparities in lone islands, dropped last", last_isolated_dropped_);
   }
 }
 

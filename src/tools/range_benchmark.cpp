@@ -516,6 +516,7 @@ std::string RecordPair(const std::string& scenario, int seed, const std::string&
   stats.seconds["terrain_order_dropped"].push_back(result.terrain_order_dropped);
   stats.seconds["view_border_dropped"].push_back(result.disparity.pruned_view_border);
   stats.seconds["centre_dropped"].push_back(result.disparity.pruned_centre);
+  stats.seconds["isolated_dropped"].push_back(result.disparity.pruned_isolated);
   wbs::PairUncertainty uncertainty = result.uncertainty;
   std::vector<wbs::TriangulatedPoint> points = result.points;
   const wbs::Rectification& rectification = result.rectification;

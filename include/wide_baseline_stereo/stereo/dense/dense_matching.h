@@ -93,6 +93,12 @@ struct DenseMatchOptions {
                                        // the edge's disparity from the wide fit window (edge
                                        // fattening); its own neighbourhood does not match there.
                                        // Flat windows pass; -1 = off
+  double min_surrounding_fraction = 0;  // ml, ml_sgm: drop the disparities of a block whose 3 x 3
+                                        // blocks (surrounding_block_px) hold a smaller fraction of
+                                        // estimated pixels: a lone island far from any other
+                                        // estimate (ground nearer than the searched reach matched
+                                        // to a wrong shift); 0 = off
+  int surrounding_block_px = 32;        //   the blocks' side, px
   int centre_radius_px = 2;            //   that window (2r+1)^2
   double centre_min_residual_ratio = 0;  //   and only where its mean e^2 exceeds this times the
                                          //   pair's median (the noise): weak texture stays
@@ -128,7 +134,7 @@ struct DisparityResult {
   int valid = 0;
   // Pixels removed, by reason; "likelihood" is ml's mean log-likelihood, ml_sgm's correlation.
   int pruned_likelihood = 0, pruned_ambiguous = 0, pruned_sigma = 0, pruned_speckle = 0,
-      pruned_left_right = 0, pruned_view_border = 0, pruned_centre = 0;
+      pruned_left_right = 0, pruned_view_border = 0, pruned_centre = 0, pruned_isolated = 0;
   double seconds = 0.0;
   std::string kernel;  // ml_sgm: the kernel that ran (avx2, sse41, baseline or scalar)
   // ml_sgm: the (x, d) cells aggregated, as a fraction of the whole range's (guided < 1), and
@@ -150,6 +156,11 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
 /// is not covered (the image frame itself is not an edge). Counted in pruned_view_border.
 void DropNearViewBorder(const cv::Mat& left_coverage, const cv::Mat& right_coverage, int margin_px,
                         DisparityResult* result);
+
+/// Drops the disparities (CV_32FC1, NaN where none) of every `block_px` block whose 3 x 3 blocks,
+/// within the image, hold fewer estimated pixels than `min_fraction` of their area: a lone
+/// island far from any other estimate. Returns how many (ComputeDisparity's pruned_isolated).
+int DropIsolatedRegions(int block_px, double min_fraction, cv::Mat* disparity);
 
 /// The correlation of each disparity's (2 radius + 1)^2 neighbourhood at its pixels' own final
 /// disparities, 1 - sum e^2 / (scatter L + scatter R) over the estimated pixels (e = L - R(x - d),

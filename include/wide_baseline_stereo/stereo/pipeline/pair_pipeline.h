@@ -35,7 +35,9 @@ struct PairPipelineOptions {
   // neighbourhood does not match at its disparities where its residual is well above the pair's
   // (a depth edge's disparity carried across it by the wide window: crater 3-10 m, 691 of 1 323
   // points, median error 51 %). sigma_d widens where the fit window lost its neighbours (near
-  // ground at 10-100 m: within 1 sigma 0.46-0.54 -> 0.57-0.63).
+  // ground at 10-100 m: within 1 sigma 0.46-0.54 -> 0.57-0.63), and a lone island of
+  // disparities far from any other is dropped (crater's ground under the mast matched at a third
+  // of its disparity).
   DenseMatchOptions dense = [] {
     DenseMatchOptions rover;
     rover.algorithm = "ml_sgm";
@@ -51,6 +53,7 @@ struct PairPipelineOptions {
     rover.min_centre_correlation = 0.7;
     rover.centre_min_residual_ratio = 8;
     rover.sigma_support_power = 0.5;
+    rover.min_surrounding_fraction = 0.015;
     return rover;
   }();
   TriangulationOptions triangulation;

@@ -1062,6 +1062,49 @@ void CentreCorrelationInto(const cv::Mat& left, const cv::Mat& right, const cv::
 
 }  // namespace
 
+// A lone island of disparities, far from any other estimate, is most often ground nearer than
+// the searched reach matched to a wrong shift (crater's ground under the mast: 100-200 px islands
+// at a third of the true disparity, with nothing within 200 px). Counted per block of `block`
+// px; a block whose 3 x 3 blocks (within the image) hold less than `min_fraction` estimated
+// pixels loses its disparities. Returns how many.
+int DropIsolatedRegions(int block, double min_fraction, cv::Mat* disparity) {
+  if (!(min_fraction > 0)) return 0;
+  const int rows = disparity->rows, cols = disparity->cols;
+  const int block_rows = (rows + block - 1) / block, block_cols = (cols + block - 1) / block;
+  std::vector<int> count(static_cast<size_t>(block_rows) * block_cols, 0);
+  for (int y = 0; y < rows; ++y) {
+    const float* d = disparity->ptr<float>(y);
+    int* row_counts = &count[static_cast<size_t>(y / block) * block_cols];
+    for (int x = 0; x < cols; ++x) row_counts[x / block] += d[x] == d[x];
+  }
+  std::vector<char> isolated(count.size(), 0);
+  for (int by = 0; by < block_rows; ++by) {
+    for (int bx = 0; bx < block_cols; ++bx) {
+      if (count[static_cast<size_t>(by) * block_cols + bx] == 0) continue;
+      long estimated = 0, area = 0;
+      for (int ny = std::max(0, by - 1); ny <= std::min(block_rows - 1, by + 1); ++ny) {
+        for (int nx = std::max(0, bx - 1); nx <= std::min(block_cols - 1, bx + 1); ++nx) {
+          estimated += count[static_cast<size_t>(ny) * block_cols + nx];
+          area += static_cast<long>(std::min(block, rows - ny * block)) * std::min(block, cols - nx * block);
+        }
+      }
+      isolated[static_cast<size_t>(by) * block_cols + bx] = estimated < min_fraction * area;
+    }
+  }
+  int dropped = 0;
+  for (int y = 0; y < rows; ++y) {
+    float* d = disparity->ptr<float>(y);
+    const char* row_isolated = &isolated[static_cast<size_t>(y / block) * block_cols];
+    for (int x = 0; x < cols; ++x) {
+      if (row_isolated[x / block] && d[x] == d[x]) {
+        d[x] = kNaN;
+        ++dropped;
+      }
+    }
+  }
+  return dropped;
+}
+
 cv::Mat CentreCorrelation(const cv::Mat& left, const cv::Mat& right, const cv::Mat& disparity, int radius,
                           cv::Mat* mean_squared_error) {
   cv::Mat correlation;
@@ -1269,6 +1312,7 @@ cv::Mat GuideDisparity(const cv::Mat& left, const cv::Mat& right,
   coarse.speckle_window_px = options.speckle_window_px / (scale * scale);
   coarse.sigma_slant_factor = 0;
   coarse.sigma_support_power = 0;
+  coarse.min_surrounding_fraction = 0;
   coarse.min_centre_correlation = -1;  // the guide only sets each band's span
   if (small_left.cols <= coarse.min_disparity + 2) return cv::Mat();
   const DisparityResult coarse_result = ComputeDisparity(small_left, small_right, coarse);
@@ -1344,6 +1388,7 @@ std::vector<OptionField> DenseMatchOptions::Fields() {
           {"min_sigma_px", &min_sigma_px},
           {"sigma_slant_factor", &sigma_slant_factor},
           {"sigma_support_power", &sigma_support_power},
+          {"min_surrounding_fraction", &min_surrounding_fraction},
           {"min_likelihood_margin", &min_likelihood_margin},
           {"speckle_window_px", &speckle_window_px},
           {"speckle_range_px", &speckle_range_px},
@@ -1362,6 +1407,7 @@ std::vector<OptionField> DenseMatchOptions::Fields() {
           {"view_border_margin_px", &view_border_margin_px},
           {"min_centre_correlation", &min_centre_correlation},
           {"centre_radius_px", &centre_radius_px},
+          {"surrounding_block_px", &surrounding_block_px},
           {"centre_min_residual_ratio", &centre_min_residual_ratio},
           {"subpixel_iterations", &subpixel_iterations},
           {"subpixel_max_shift_px", &subpixel_max_shift_px},
@@ -1404,6 +1450,9 @@ std::string DenseMatchOptions::Check() const {
   if (!(sigma_slant_factor >= 0)) return "sigma_slant_factor must be >= 0 (0 = off)";
   if (!(sigma_support_power >= 0 && sigma_support_power <= 4))
     return "sigma_support_power must be in [0, 4] (0 = off)";
+  if (!(min_surrounding_fraction >= 0 && min_surrounding_fraction < 1))
+    return "min_surrounding_fraction must be in [0, 1) (0 = off)";
+  if (surrounding_block_px < 4) return "surrounding_block_px must be >= 4";
   if (speckle_window_px < 0 || !(speckle_range_px >= 0)) return "speckle settings must be >= 0";
   if (!(left_right_tolerance_px > 0)) return "left_right_tolerance_px must be > 0";
   if (view_border_margin_px < 0 || view_border_margin_px > 64) return "view_border_margin_px must be in 0..64 (0 = off)";
@@ -1583,6 +1632,8 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
     }
     result.pruned_speckle =
         RemoveSpeckles(&result.disparity, options.speckle_window_px, options.speckle_range_px);
+    result.pruned_isolated =
+        DropIsolatedRegions(options.surrounding_block_px, options.min_surrounding_fraction, &result.disparity);
     AddSlantUncertainty(result.disparity, fit_radius, options.sigma_slant_factor, &result.sigma);
     AddSupportUncertainty(result.disparity, fit_radius, options.sigma_support_power, &result.sigma);
     result.sigma.setTo(kNaN, ~(result.disparity == result.disparity));
