@@ -1,4 +1,5 @@
 // terrain_map_accuracy [--config-dir config] [--scenario mars_yard] [--seed 4] [--frames 15] [--step 5]
+//                      [--steps 3,5,7 (pair i takes the (i mod 3)-th: baselines that differ)]
 //                      [--spacing-m M (the scenario's)]
 //                      [--drift scenario|zero] [--cell-size-m 0.25] [--cells 400] [--min-points 10]
 //                      [--truth carried|world|mesh] [--motion refined|truth] [--json FILE]
@@ -126,7 +127,7 @@ int main(int argc, char** argv) {
   auto option = [&line](const std::string& key, const std::string& fallback) { return line.Option(key, fallback); };
   const std::string usage =
       "usage: terrain_map_accuracy [--config-dir config] [--scenario mars_yard] [--seed 4] [--frames 15] [--step 5]"
-      " [--spacing-m M]"
+      " [--steps 3,5,7] [--spacing-m M]"
       " [--drift scenario|zero] [--cell-size-m 0.25] [--cells 400] [--min-points 10] [--TERRAIN_MAP_KEY V] [--truth carried|world|mesh] [--motion refined|truth] [--json FILE]\n";
   if (!line.error.empty() || !line.positional.empty()) {
     std::cerr << line.error << "\n" << usage;
@@ -134,8 +135,9 @@ int main(int argc, char** argv) {
   }
   const std::string config = option("config_dir", "config"), name = option("scenario", "mars_yard");
   const std::string drift = option("drift", "scenario"), truth_at = option("truth", "carried");
-  const std::string motion = option("motion", "refined");
+  const std::string motion = option("motion", "refined"), steps_text = option("steps", "");
   int seed = 4, frames = 15, step = 5, min_points = 10;
+  std::vector<int> steps;  // --steps, else {--step}
   double spacing_m = 0;  // 0: the scenario's
   // The map as the nodelet and cloud_to_dem fuse it (config/terrain_map.yaml), with this tool's
   // finer default cell; any TerrainMapOptions key on the command line over both.
@@ -149,13 +151,22 @@ int main(int argc, char** argv) {
                                             {"min_points", &min_points}};
     for (const wbs::OptionField& field : map_options.Fields()) fields.push_back(field);
     const std::string wrong =
-        wbs::ApplyCommandLine(line, {"config_dir", "scenario", "drift", "truth", "motion", "json"}, fields);
+        wbs::ApplyCommandLine(line, {"config_dir", "scenario", "drift", "truth", "motion", "json", "steps"}, fields);
     if (!wrong.empty()) return "--" + wrong;
     if (drift != "scenario" && drift != "zero") return "--drift: '" + drift + "' is not one of scenario, zero";
     if (motion != "refined" && motion != "truth") return "--motion: '" + motion + "' is not one of refined, truth";
     if (truth_at != "carried" && truth_at != "world" && truth_at != "mesh")
       return "--truth: '" + truth_at + "' is not one of carried, world, mesh";
     if (step < 1 || frames < step + 1) return "--frames must exceed --step, and --step be >= 1";
+    std::stringstream list(steps_text);
+    for (std::string item; std::getline(list, item, ',');) {
+      char* end = nullptr;
+      const long value = std::strtol(item.c_str(), &end, 10);
+      if (item.empty() || *end != '\0' || value < 1 || value >= frames)
+        return "--steps: '" + item + "' is not a whole number of frames in [1, --frames)";
+      steps.push_back(static_cast<int>(value));
+    }
+    if (steps.empty()) steps.push_back(step);
     return map_options.Check();
   }();
   if (!problem.empty()) {
@@ -212,21 +223,25 @@ int main(int argc, char** argv) {
   wbs::TerrainMap fused(map_options, middle), fused_truth(map_options, middle);
   std::vector<wbs::TerrainMap> singles, single_truths;
   const bool mesh_truth = truth_at == "mesh";
-  for (int i = 0; i + step < frames; ++i) {
-    const Eigen::Isometry3d prior = T_odom_cameras[i].inverse() * T_odom_cameras[i + step];
+  int attempted = 0;
+  for (int i = 0; i + 1 < frames; ++i) {
+    const int pair_step = steps[static_cast<size_t>(i) % steps.size()];
+    if (i + pair_step >= frames) continue;
+    ++attempted;
+    const Eigen::Isometry3d prior = T_odom_cameras[i].inverse() * T_odom_cameras[i + pair_step];
     wbs::PairResult pair;
     if (motion == "truth") {  // the exact direction and rotation, the odometry's length
       wbs::MotionResult exact;
       exact.ok = true;
-      exact.T_cam0_cam1 = T_world_cameras[i].inverse() * T_world_cameras[i + step];
+      exact.T_cam0_cam1 = T_world_cameras[i].inverse() * T_world_cameras[i + pair_step];
       exact.T_cam0_cam1.translation() *= prior.translation().norm() / exact.T_cam0_cam1.translation().norm();
       exact.covariance.setZero();
-      pair = wbs::ProcessPairWithMotion(rendered[i].mono, rendered[i + step].mono, camera, distortion, exact, pipeline);
+      pair = wbs::ProcessPairWithMotion(rendered[i].mono, rendered[i + pair_step].mono, camera, distortion, exact, pipeline);
     } else {
-      pair = wbs::ProcessPair(rendered[i].mono, rendered[i + step].mono, camera, distortion, prior, pipeline);
+      pair = wbs::ProcessPair(rendered[i].mono, rendered[i + pair_step].mono, camera, distortion, prior, pipeline);
     }
     if (!pair.ok) {
-      std::cerr << "pair " << i << "-" << i + step << " failed in " << pair.failed_stage << ": " << pair.failure << "\n";
+      std::cerr << "pair " << i << "-" << i + pair_step << " failed in " << pair.failed_stage << ": " << pair.failure << "\n";
       continue;
     }
     const Eigen::Isometry3d odom_from_left = wbs::CloudFrameInOdom(T_odom_cameras[i], pair.rectification);
@@ -252,7 +267,7 @@ int main(int argc, char** argv) {
     single_truths.emplace_back(map_options, middle);
     single_truths.back().AddPair(true_points, truth_from_cam0.translation());
     fused_truth.AddPair(true_points, truth_from_cam0.translation());
-    std::fprintf(stderr, "pair %d-%d: %zu points\n", i, i + step, pair.points.size());
+    std::fprintf(stderr, "pair %d-%d: %zu points\n", i, i + pair_step, pair.points.size());
   }
   if (singles.empty()) {
     std::cerr << "terrain_map_accuracy: every pair failed\n";
@@ -288,15 +303,17 @@ int main(int argc, char** argv) {
     return values.empty() ? NAN : wbs::Median(values);
   };
 
-  std::printf("%s, seed %d: %d frames %.2f m apart, pairs of frames %d apart (%zu of %d fused), odometry drift %s; "
+  std::string steps_used;
+  for (int s : steps) steps_used += (steps_used.empty() ? "" : ",") + std::to_string(s);
+  std::printf("%s, seed %d: %d frames %.2f m apart, pairs of frames %s apart (%zu of %d fused), odometry drift %s; "
               "cells of %.2f m with >= %d points; truth: %s; motion: %s\n",
-              name.c_str(), seed, frames, scenario.path.spacing_m, step, singles.size(), frames - step, drift.c_str(),
+              name.c_str(), seed, frames, scenario.path.spacing_m, steps_used.c_str(), singles.size(), attempted, drift.c_str(),
               map_options.cell_size_m, min_points, truth_at.c_str(), motion.c_str());
   std::printf("  band m    | one pair (median over pairs): cells  med|dh| m   1s    3s  zRMS | fused: cells  med|dh| m  "
               " med sigma   1s    3s  zRMS | fused / one, same cells\n");
   std::ostringstream json;
   json << "{\"scenario\": " << wbs::JsonString(name) << ", \"seed\": " << seed << ", \"frames\": " << frames
-       << ", \"step\": " << step << ", \"pairs\": " << singles.size() << ", \"drift\": " << wbs::JsonString(drift) << ", \"truth\": " << wbs::JsonString(truth_at) << ", \"motion\": " << wbs::JsonString(motion)
+       << ", \"step\": " << step << ", \"steps\": " << wbs::JsonString(steps_used) << ", \"pairs\": " << singles.size() << ", \"drift\": " << wbs::JsonString(drift) << ", \"truth\": " << wbs::JsonString(truth_at) << ", \"motion\": " << wbs::JsonString(motion)
        << ", \"cell_size_m\": " << map_options.cell_size_m << ", \"bands\": {";
   for (size_t b = 0; b < bands; ++b) {
     BandStats one;
