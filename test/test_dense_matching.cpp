@@ -458,7 +458,7 @@ TEST(DenseMatching, SigmaGrowsWhereTheFitWindowLostItsNeighbours) {
 }
 
 // A 12 x 10 px island 200 px from any other estimate is dropped; a fragment of the same size
-// beside a dense region, and the region, keep theirs. Then through the rover's matcher.
+// beside a dense region, and the region, keep theirs. Then the same through the rover's matcher.
 TEST(DenseMatching, ALoneIslandFarFromAnyOtherEstimateIsDropped) {
   cv::Mat disparity(240, 480, CV_32F, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
   const cv::Rect dense(0, 0, 160, 240), fragment(176, 100, 12, 10), island(400, 100, 12, 10);
@@ -477,15 +477,36 @@ TEST(DenseMatching, ALoneIslandFarFromAnyOtherEstimateIsDropped) {
   EXPECT_EQ(wbs::DropIsolatedRegions(32, 0.0, &untouched), 0);
   EXPECT_EQ(wbs::DropIsolatedRegions(32, 0.012, &untouched), 0);  // 1.3 % is not below 1.2 %
 
-  // ComputeDisparity counts what it dropped, and drops nothing with the test off.
-  const cv::Mat left = TexturedImage(480, 240, kSeed);
-  const cv::Mat right = Warp(left, wbs::testing_images::Translation(-10, 0));
+  // Through the rover's matcher: the view lies at 60 px, beyond the searched 0..31 (the
+  // correlation test leaves it without estimates), but for a 22 x 18 px patch at 10 px; blocks
+  // of 64 px, so that the patch and what its window carries around it (about 280 estimates)
+  // are under 1.5 % of their 192 x 192 px.
+  const cv::Mat big = TexturedImage(4 * 480 + 400, 4 * 240, kSeed + 9);
+  cv::Mat left, right, patch_right;
+  cv::resize(big(cv::Rect(0, 0, 4 * 480, 4 * 240)), left, {480, 240}, 0, 0, cv::INTER_AREA);
+  cv::resize(big(cv::Rect(4 * 60, 0, 4 * 480, 4 * 240)), right, {480, 240}, 0, 0, cv::INTER_AREA);
+  cv::resize(big(cv::Rect(4 * 10, 0, 4 * 480, 4 * 240)), patch_right, {480, 240}, 0, 0, cv::INTER_AREA);
+  const cv::Rect patch(388, 100, 22, 18);
+  patch_right(patch).copyTo(right(patch));
   wbs::DenseMatchOptions options = wbs::PairPipelineOptions().dense;
   options.min_disparity = 0;
   options.num_disparities = 32;
-  const wbs::DisparityResult whole = wbs::ComputeDisparity(Noisy(left, 5), Noisy(right, 6), options);
-  EXPECT_EQ(whole.pruned_isolated, 0);  // textured throughout: nothing is alone
-  EXPECT_GT(whole.valid, left.total() / 2);
+  options.surrounding_block_px = 64;
+  auto match = [&](double min_fraction) {
+    options.min_surrounding_fraction = min_fraction;
+    const wbs::DisparityResult result = wbs::ComputeDisparity(Noisy(left, 5), Noisy(right, 6), options);
+    EXPECT_EQ(result.error, "");
+    return result;
+  };
+  const wbs::DisparityResult off = match(0), on = match(0.015);
+  std::cout << "patch at 10 px: " << estimated(off.disparity, patch) << " estimates without the test, "
+            << estimated(on.disparity, patch) << " with it (" << on.pruned_isolated << " dropped in the view of "
+            << off.valid << ")\n";
+  EXPECT_EQ(off.pruned_isolated, 0);
+  EXPECT_GT(estimated(off.disparity, patch), 100);  // it survives every other test
+  EXPECT_EQ(estimated(on.disparity, patch), 0);
+  EXPECT_EQ(on.pruned_isolated, off.valid - on.valid);
+  EXPECT_GT(on.pruned_isolated, 100);
   wbs::DenseMatchOptions bad;
   bad.min_surrounding_fraction = 1;
   EXPECT_NE(bad.Check().find("min_surrounding_fraction"), std::string::npos);

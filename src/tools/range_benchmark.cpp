@@ -542,9 +542,10 @@ std::string RecordPair(const std::string& scenario, int seed, const std::string&
   image_only.baseline_std_m = 0;
   const std::vector<wbs::DepthError> errors =
       wbs::TruthDepthErrors(points, rectification.T_cam0_left_rectified, pair.camera, pair.frame0.depth);
+  const double true_length_scale = pair.truth.translation().norm() / T.translation().norm();
   const std::vector<wbs::DepthError> true_errors =
       wbs::TruthDepthErrors(triangulate(image_only), rectification.T_cam0_left_rectified, pair.camera,
-                            pair.frame0.depth, pair.truth.translation().norm() / T.translation().norm());
+                            pair.frame0.depth, true_length_scale);
   if (!options.dump_dir.empty()) {
     const std::string problem =
         DumpPointsAgainstTruth(options.dump_dir, scenario + "_" + std::to_string(seed) + "_" + mode, result, points,
@@ -556,7 +557,7 @@ std::string RecordPair(const std::string& scenario, int seed, const std::string&
   AddTerms(points, rectification, uncertainty, &stats);
   AddDisparityQuality(rectification, result.disparity, pair.camera,
                       rectification.swapped ? pair.frame1.depth : pair.frame0.depth,
-                      pair.truth.translation().norm() / T.translation().norm(), &stats);
+                      true_length_scale, &stats);
   if (std::isfinite(pair.target_distance_m)) {
     record->target_distance_m = pair.target_distance_m;
     double squares = 0;
