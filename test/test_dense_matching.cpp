@@ -507,6 +507,15 @@ TEST(DenseMatching, ALoneIslandFarFromAnyOtherEstimateIsDropped) {
   EXPECT_EQ(estimated(on.disparity, patch), 0);
   EXPECT_EQ(on.pruned_isolated, off.valid - on.valid);
   EXPECT_GT(on.pruned_isolated, 100);
+  // A view textured throughout at 10 px: nothing is alone, nothing is dropped.
+  const cv::Mat textured_left = TexturedImage(480, 240, kSeed);
+  const cv::Mat textured_right = Warp(textured_left, wbs::testing_images::Translation(-10, 0));
+  options.surrounding_block_px = 32;
+  options.min_surrounding_fraction = 0.015;
+  const wbs::DisparityResult whole =
+      wbs::ComputeDisparity(Noisy(textured_left, 5), Noisy(textured_right, 6), options);
+  EXPECT_EQ(whole.pruned_isolated, 0);
+  EXPECT_GT(whole.valid, textured_left.total() / 2);
   wbs::DenseMatchOptions bad;
   bad.min_surrounding_fraction = 1;
   EXPECT_NE(bad.Check().find("min_surrounding_fraction"), std::string::npos);
