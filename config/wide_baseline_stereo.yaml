@@ -184,6 +184,17 @@ dense:
                                  # ground under the mast matched at a third of its disparity; per-pair
                                  # bands over 2 % beyond 5 sigma 9 -> 8; docs/uncertainty.md); 0 = off
   surrounding_block_px: 32       #   the blocks' side, px
+  occlusion_edge_rows: 2         # ml, ml_sgm: drop this many rows at the foot of a run of estimates
+                                 # down a column, 12 rows tall or more, with a nearer estimate below
+                                 # it or none within 32 rows: every path comes from above, so a
+                                 # ridge's disparity runs on over the top rows of the foreground
+                                 # under it, where the views agree along the row (per-pair bands
+                                 # over 2 % beyond 5 sigma 8 -> 5, for 0.1-2.4 % of the points at
+                                 # 30-1000 m; docs/uncertainty.md); 0 = off
+  occlusion_edge_min_run_rows: 12  #   shorter runs (near ground's islands) stay
+  occlusion_edge_search_rows: 32   #   rows below a foot searched for the next estimate
+  occlusion_edge_ratio: 1.5      #   nearer: a disparity above this x the foot's,
+  occlusion_edge_min_jump_px: 4  #   and by more than this, px
   centre_radius_px: 2            #   that neighbourhood's radius, px
   centre_min_residual_ratio: 8   #   and only where its mean e^2 exceeds this x the pair's median
                                  #   (weak texture stays: without it, 0.7 cost desert_ridge 2.5 m

@@ -492,6 +492,7 @@ TEST(DenseMatching, ALoneIslandFarFromAnyOtherEstimateIsDropped) {
   options.min_disparity = 0;
   options.num_disparities = 32;
   options.surrounding_block_px = 64;
+  options.occlusion_edge_rows = 0;  // the patch's feet would go to it first
   auto match = [&](double min_fraction) {
     options.min_surrounding_fraction = min_fraction;
     const wbs::DisparityResult result = wbs::ComputeDisparity(Noisy(left, 5), Noisy(right, 6), options);
@@ -522,6 +523,98 @@ TEST(DenseMatching, ALoneIslandFarFromAnyOtherEstimateIsDropped) {
   bad = wbs::DenseMatchOptions();
   bad.surrounding_block_px = 2;
   EXPECT_NE(bad.Check().find("surrounding_block_px"), std::string::npos);
+}
+
+// The foot of a tall run above a nearer surface, or above nothing, loses its lowest rows; ground
+// that goes on across a gap, a short island and a run cut by the image keep theirs. Then the
+// same through the rover's matcher, on a far view over a near one.
+TEST(DenseMatching, TheFootOfAFartherSurfaceOverANearerOneIsDropped) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  cv::Mat disparity(120, 6, CV_32F, cv::Scalar(nan));
+  enum Column { kGapThenNearer, kNearerAdjacent, kNothingBelow, kGroundAcrossAGap, kShortIsland, kToTheBottom };
+  for (int y = 0; y < 120; ++y) {
+    float* d = disparity.ptr<float>(y);
+    if (y < 50) d[kGapThenNearer] = 10; else if (y >= 60) d[kGapThenNearer] = 40;
+    d[kNearerAdjacent] = y < 50 ? 10 : 40;
+    if (y < 50) d[kNothingBelow] = 10;
+    if (y < 50 || y >= 60) d[kGroundAcrossAGap] = 20 + 0.1f * y;  // 24.9 -> 26.0 across the gap
+    if (y >= 20 && y < 28) d[kShortIsland] = 10;
+    d[kToTheBottom] = 10;
+  }
+  wbs::DenseMatchOptions options;
+  EXPECT_EQ(options.occlusion_edge_rows, 0);  // off in the library
+  cv::Mat untouched = disparity.clone();
+  EXPECT_EQ(wbs::DropAboveOcclusionEdges(options, &untouched), 0);
+  options.occlusion_edge_rows = 2;
+  cv::Mat trimmed = disparity.clone();
+  EXPECT_EQ(wbs::DropAboveOcclusionEdges(options, &trimmed), 6);
+  auto has = [&](int y, int x) { return trimmed.at<float>(y, x) == trimmed.at<float>(y, x); };
+  for (int x : {kGapThenNearer, kNearerAdjacent, kNothingBelow}) {
+    EXPECT_TRUE(has(47, x)) << x;
+    EXPECT_FALSE(has(48, x)) << x;
+    EXPECT_FALSE(has(49, x)) << x;
+  }
+  EXPECT_TRUE(has(50, kNearerAdjacent));  // the nearer surface keeps its top row
+  EXPECT_TRUE(has(49, kGroundAcrossAGap));
+  EXPECT_TRUE(has(27, kShortIsland));
+  EXPECT_TRUE(has(119, kToTheBottom));
+  options.occlusion_edge_min_run_rows = 60;  // every run here is shorter but the last column's
+  cv::Mat tall_only = disparity.clone();
+  EXPECT_EQ(wbs::DropAboveOcclusionEdges(options, &tall_only), 0);
+
+  // Through the rover's matcher: rows 0-99 at 8 px (far) over rows 100-199 at 24 px (near,
+  // with a quarter of the contrast). Without the test the far disparity runs on below row 100.
+  const int width = 320, height = 200, boundary = 100;
+  const cv::Mat texture = TexturedImage(width + 64, height, kSeed + 11);
+  cv::Mat left(height, width, CV_8U), right(height, width, CV_8U);
+  auto fill = [&](int y0, int y1, int shift, double contrast, cv::Mat* view, int offset) {
+    for (int y = y0; y < y1; ++y) {
+      for (int x = 0; x < width; ++x) {
+        const double value = 128 + contrast * (texture.at<uint8_t>(y, x + offset + shift) - 128.0);
+        view->at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(value);
+      }
+    }
+  };
+  // left(x) = right(x - d): the right view reads the texture d further on.
+  fill(0, boundary, 0, 1.0, &left, 0);
+  fill(0, boundary, 8, 1.0, &right, 0);
+  fill(boundary, height, 0, 0.25, &left, 0);
+  fill(boundary, height, 24, 0.25, &right, 0);
+  wbs::DenseMatchOptions rover = wbs::PairPipelineOptions().dense;
+  rover.min_disparity = 0;
+  rover.num_disparities = 48;
+  auto match = [&](int rows) {
+    rover.occlusion_edge_rows = rows;
+    const wbs::DisparityResult result = wbs::ComputeDisparity(Noisy(left, 5), Noisy(right, 6), rover);
+    EXPECT_EQ(result.error, "");
+    return result;
+  };
+  // Far disparities on the near surface's rows (the truth there is 24 px).
+  auto carried = [&](const wbs::DisparityResult& result) {
+    int count = 0;
+    for (int y = boundary; y < height; ++y) {
+      for (int x = 0; x < width; ++x) {
+        const float d = result.disparity.at<float>(y, x);
+        count += d == d && std::abs(d - 24) > 4;
+      }
+    }
+    return count;
+  };
+  const wbs::DisparityResult off = match(0), on = match(2);
+  std::cout << "far disparities on the near rows: " << carried(off) << " without the test, " << carried(on)
+            << " with it (" << on.pruned_occlusion_edge << " dropped of " << off.valid << ")\n";
+  EXPECT_EQ(off.pruned_occlusion_edge, 0);
+  EXPECT_GT(carried(off), 50);            // 112 measured
+  EXPECT_LT(carried(on), carried(off) / 4);  // 12
+  EXPECT_EQ(on.pruned_occlusion_edge, off.valid - on.valid);
+  EXPECT_LT(on.pruned_occlusion_edge, off.valid / 50);  // the feet alone: 636 of 55 585
+
+  wbs::DenseMatchOptions bad;
+  bad.occlusion_edge_rows = -1;
+  EXPECT_NE(bad.Check().find("occlusion_edge_rows"), std::string::npos);
+  bad = wbs::DenseMatchOptions();
+  bad.occlusion_edge_ratio = 0.5;
+  EXPECT_NE(bad.Check().find("occlusion_edge_ratio"), std::string::npos);
 }
 
 TEST(DenseMatching, LeftRightCheckAndOpenCvBaselinesBehindTheSameInterface) {

@@ -151,7 +151,8 @@ int main(int argc, char** argv) {
             << disparity.seconds << " s (" << disparity.pruned_view_border
             << " dropped at a view's fill edge, " << disparity.pruned_centre
             << " whose neighbourhood does not match, " << disparity.pruned_isolated
-            << " in lone islands, " << pair.terrain_order_dropped
+            << " in lone islands, " << disparity.pruned_occlusion_edge
+            << " above occlusion edges, " << pair.terrain_order_dropped
             << " as farther than the terrain above); " << pair.points.size() << " points\n";
   return 0;
 }

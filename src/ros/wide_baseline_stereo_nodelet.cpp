@@ -764,6 +764,7 @@ void WideBaselineStereoNodelet::RecordPair(const PairJob& job, const PairResult&
       last_view_border_dropped_ = result.disparity.pruned_view_border;
       last_centre_dropped_ = result.disparity.pruned_centre;
       last_isolated_dropped_ = result.disparity.pruned_isolated;
+      last_occlusion_edge_dropped_ = result.disparity.pruned_occlusion_edge;
     }
   }
   if (!result.uncertainty_note.empty()) {
@@ -833,6 +834,7 @@ void WideBaselineStereoNodelet::Diagnose(diagnostic_updater::DiagnosticStatusWra
     status.add("disparities at a rectified view's fill edge, dropped last", last_view_border_dropped_);
     status.add("disparities whose neighbourhood does not match, dropped last", last_centre_dropped_);
     status.add("disparities in lone islands, dropped last", last_isolated_dropped_);
+    status.add("disparities above occlusion edges, dropped last", last_occlusion_edge_dropped_);
   }
 }
 

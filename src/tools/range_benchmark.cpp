@@ -517,6 +517,7 @@ std::string RecordPair(const std::string& scenario, int seed, const std::string&
   stats.seconds["view_border_dropped"].push_back(result.disparity.pruned_view_border);
   stats.seconds["centre_dropped"].push_back(result.disparity.pruned_centre);
   stats.seconds["isolated_dropped"].push_back(result.disparity.pruned_isolated);
+  stats.seconds["occlusion_edge_dropped"].push_back(result.disparity.pruned_occlusion_edge);
   wbs::PairUncertainty uncertainty = result.uncertainty;
   std::vector<wbs::TriangulatedPoint> points = result.points;
   const wbs::Rectification& rectification = result.rectification;

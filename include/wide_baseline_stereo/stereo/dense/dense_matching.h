@@ -99,6 +99,16 @@ struct DenseMatchOptions {
                                         // estimate (ground nearer than the searched reach matched
                                         // to a wrong shift); 0 = off
   int surrounding_block_px = 32;        //   the blocks' side, px
+  int occlusion_edge_rows = 0;          // ml, ml_sgm: drop this many rows at the foot of a run of
+                                        // estimates down a column (occlusion_edge_min_run_rows tall
+                                        // or more) with a nearer estimate below it or none within
+                                        // occlusion_edge_search_rows: every path comes from above,
+                                        // so a farther surface's disparity runs on over the top rows
+                                        // of the nearer one under it; 0 = off
+  int occlusion_edge_min_run_rows = 12;  //   shorter runs (near ground's islands) stay
+  int occlusion_edge_search_rows = 32;  //   rows below the foot looked at for the next estimate
+  double occlusion_edge_ratio = 1.5;    //   nearer: a disparity above this x the foot's, and
+  double occlusion_edge_min_jump_px = 4;  //   by more than this, px
   int centre_radius_px = 2;            //   that window (2r+1)^2
   double centre_min_residual_ratio = 0;  //   and only where its mean e^2 exceeds this times the
                                          //   pair's median (the noise): weak texture stays
@@ -134,7 +144,8 @@ struct DisparityResult {
   int valid = 0;
   // Pixels removed, by reason; "likelihood" is ml's mean log-likelihood, ml_sgm's correlation.
   int pruned_likelihood = 0, pruned_ambiguous = 0, pruned_sigma = 0, pruned_speckle = 0,
-      pruned_left_right = 0, pruned_view_border = 0, pruned_centre = 0, pruned_isolated = 0;
+      pruned_left_right = 0, pruned_view_border = 0, pruned_centre = 0, pruned_isolated = 0,
+      pruned_occlusion_edge = 0;
   double seconds = 0.0;
   std::string kernel;  // ml_sgm: the kernel that ran (avx2, sse41, baseline or scalar)
   // ml_sgm: the (x, d) cells aggregated, as a fraction of the whole range's (guided < 1), and
@@ -161,6 +172,13 @@ void DropNearViewBorder(const cv::Mat& left_coverage, const cv::Mat& right_cover
 /// within the image, hold fewer estimated pixels than `min_fraction` of their area: a lone
 /// island far from any other estimate. Returns how many (ComputeDisparity's pruned_isolated).
 int DropIsolatedRegions(int block_px, double min_fraction, cv::Mat* disparity);
+
+/// Drops the occlusion_edge_rows lowest disparities (CV_32FC1, NaN where none) of each run down a
+/// column that is occlusion_edge_min_run_rows tall or more and ends above a nearer surface: the
+/// next row's disparity, or the next estimate's within occlusion_edge_search_rows, is larger
+/// than occlusion_edge_ratio x the foot's and by occlusion_edge_min_jump_px, or there is none
+/// there. A run cut by the image's last row stays. Returns how many (pruned_occlusion_edge).
+int DropAboveOcclusionEdges(const DenseMatchOptions& options, cv::Mat* disparity);
 
 /// The correlation of each disparity's (2 radius + 1)^2 neighbourhood at its pixels' own final
 /// disparities, 1 - sum e^2 / (scatter L + scatter R) over the estimated pixels (e = L - R(x - d),

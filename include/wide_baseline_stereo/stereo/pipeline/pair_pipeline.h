@@ -37,7 +37,8 @@ struct PairPipelineOptions {
   // points, median error 51 %). sigma_d widens where the fit window lost its neighbours (near
   // ground at 10-100 m: within 1 sigma 0.46-0.54 -> 0.57-0.63), and a lone island of
   // disparities far from any other is dropped (crater's ground under the mast matched at a third
-  // of its disparity).
+  // of its disparity), and so are the two lowest rows of a tall run above nearer ground or none
+  // (every path comes from above: a ridge's disparity runs on over the foreground's top rows).
   DenseMatchOptions dense = [] {
     DenseMatchOptions rover;
     rover.algorithm = "ml_sgm";
@@ -54,6 +55,7 @@ struct PairPipelineOptions {
     rover.centre_min_residual_ratio = 8;
     rover.sigma_support_power = 0.5;
     rover.min_surrounding_fraction = 0.015;
+    rover.occlusion_edge_rows = 2;
     return rover;
   }();
   TriangulationOptions triangulation;

@@ -1105,6 +1105,54 @@ int DropIsolatedRegions(int block, double min_fraction, cv::Mat* disparity) {
   return dropped;
 }
 
+// Every semi-global path comes from above, so where a farther surface stands over a nearer one
+// (a ridge over the foreground's top edge) the farther disparity runs on over the nearer
+// surface's top rows, and the left-right check cannot see it: the views agree along the row.
+// The foot of a tall run of estimates down a column, with a nearer estimate or none below it, is
+// such an edge; its lowest rows are dropped. Columns are independent and a foot's rows lie above
+// everything the scan looks at next, so the drops are written in place.
+int DropAboveOcclusionEdges(const DenseMatchOptions& options, cv::Mat* disparity) {
+  const int trim = options.occlusion_edge_rows;
+  if (trim <= 0) return 0;
+  const int height = disparity->rows, width = disparity->cols;
+  const size_t step = disparity->step1();
+  float* const base = disparity->ptr<float>(0);
+  auto nearer = [&](float below, float foot) {
+    return below > options.occlusion_edge_ratio * foot && below - foot > options.occlusion_edge_min_jump_px;
+  };
+  int dropped = 0;
+  for (int x = 0; x < width; ++x) {
+    float* column = base + x;
+    auto at = [&](int y) -> float& { return column[static_cast<size_t>(y) * step]; };
+    int y = 0;
+    while (y < height) {
+      if (!(at(y) == at(y))) {
+        ++y;
+        continue;
+      }
+      // A run: estimates down the column, none of them a jump to a nearer surface.
+      const int top = y;
+      while (y + 1 < height && at(y + 1) == at(y + 1) && !nearer(at(y + 1), at(y))) ++y;
+      const int foot = y;
+      ++y;
+      if (foot + 1 >= height || foot - top + 1 < options.occlusion_edge_min_run_rows) continue;
+      bool edge = at(foot + 1) == at(foot + 1);  // the run ended at a jump
+      if (!edge) {
+        const int last = std::min(height - 1, foot + options.occlusion_edge_search_rows);
+        int below = foot + 1;
+        while (below <= last && !(at(below) == at(below))) ++below;
+edge = below > last || nearer(at(below), at(foot));
+      }
+      if (!edge) continue;
+      for (int k = 0; k < trim && foot - k >= top; ++k) {
+        at(foot - k) = kNaN;
+        ++dropped;
+      }
+    }
+  }
+  return dropped;
+}
+
 cv::Mat CentreCorrelation(const cv::Mat& left, const cv::Mat& right, const cv::Mat& disparity, int radius,
                           cv::Mat* mean_squared_error) {
   cv::Mat correlation;
@@ -1408,6 +1456,11 @@ std::vector<OptionField> DenseMatchOptions::Fields() {
           {"min_centre_correlation", &min_centre_correlation},
           {"centre_radius_px", &centre_radius_px},
           {"surrounding_block_px", &surrounding_block_px},
+          {"occlusion_edge_rows", &occlusion_edge_rows},
+          {"occlusion_edge_ratio", &occlusion_edge_ratio},
+          {"occlusion_edge_min_jump_px", &occlusion_edge_min_jump_px},
+          {"occlusion_edge_search_rows", &occlusion_edge_search_rows},
+          {"occlusion_edge_min_run_rows", &occlusion_edge_min_run_rows},
           {"centre_min_residual_ratio", &centre_min_residual_ratio},
           {"subpixel_iterations", &subpixel_iterations},
           {"subpixel_max_shift_px", &subpixel_max_shift_px},
@@ -1452,6 +1505,11 @@ std::string DenseMatchOptions::Check() const {
     return "sigma_support_power must be in [0, 4] (0 = off)";
   if (!(min_surrounding_fraction >= 0 && min_surrounding_fraction < 1))
     return "min_surrounding_fraction must be in [0, 1) (0 = off)";
+  if (occlusion_edge_rows < 0 || occlusion_edge_rows > 64) return "occlusion_edge_rows must be in 0..64 (0 = off)";
+  if (occlusion_edge_min_run_rows < 1) return "occlusion_edge_min_run_rows must be >= 1";
+  if (occlusion_edge_search_rows < 1) return "occlusion_edge_search_rows must be >= 1";
+  if (!(occlusion_edge_ratio >= 1)) return "occlusion_edge_ratio must be >= 1";
+  if (!(occlusion_edge_min_jump_px >= 0)) return "occlusion_edge_min_jump_px must be >= 0 px";
   if (surrounding_block_px < 4) return "surrounding_block_px must be >= 4";
   if (speckle_window_px < 0 || !(speckle_range_px >= 0)) return "speckle settings must be >= 0";
   if (!(left_right_tolerance_px > 0)) return "left_right_tolerance_px must be > 0";
@@ -1634,6 +1692,7 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
         RemoveSpeckles(&result.disparity, options.speckle_window_px, options.speckle_range_px);
     result.pruned_isolated =
         DropIsolatedRegions(options.surrounding_block_px, options.min_surrounding_fraction, &result.disparity);
+    result.pruned_occlusion_edge = DropAboveOcclusionEdges(options, &result.disparity);
     AddSlantUncertainty(result.disparity, fit_radius, options.sigma_slant_factor, &result.sigma);
     AddSupportUncertainty(result.disparity, fit_radius, options.sigma_support_power, &result.sigma);
     result.sigma.setTo(kNaN, ~(result.disparity == result.disparity));
