@@ -1141,7 +1141,7 @@ int DropAboveOcclusionEdges(const DenseMatchOptions& options, cv::Mat* disparity
         const int last = std::min(height - 1, foot + options.occlusion_edge_search_rows);
         int below = foot + 1;
         while (below <= last && !(at(below) == at(below))) ++below;
-edge = below > last || nearer(at(below), at(foot));
+        edge = below > last || nearer(at(below), at(foot));
       }
       if (!edge) continue;
       for (int k = 0; k < trim && foot - k >= top; ++k) {
