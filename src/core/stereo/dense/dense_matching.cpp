@@ -1068,6 +1068,7 @@ void CentreCorrelationInto(const cv::Mat& left, const cv::Mat& right, const cv::
 // px; a block whose 3 x 3 blocks (within the image) hold less than `min_fraction` estimated
 // pixels loses its disparities. Returns how many.
 int DropIsolatedRegions(int block, double min_fraction, cv::Mat* disparity) {
+  CV_Assert(disparity != nullptr && disparity->type() == CV_32FC1 && block >= 1);
   if (!(min_fraction > 0)) return 0;
   const int rows = disparity->rows, cols = disparity->cols;
   const int block_rows = (rows + block - 1) / block, block_cols = (cols + block - 1) / block;
@@ -1112,6 +1113,7 @@ int DropIsolatedRegions(int block, double min_fraction, cv::Mat* disparity) {
 // such an edge; its lowest rows are dropped. Columns are independent and a foot's rows lie above
 // everything the scan looks at next, so the drops are written in place.
 int DropAboveOcclusionEdges(const DenseMatchOptions& options, cv::Mat* disparity) {
+  CV_Assert(disparity != nullptr && disparity->type() == CV_32FC1);
   const int trim = options.occlusion_edge_rows;
   if (trim <= 0) return 0;
   const int height = disparity->rows, width = disparity->cols;
@@ -1361,6 +1363,7 @@ cv::Mat GuideDisparity(const cv::Mat& left, const cv::Mat& right,
   coarse.sigma_slant_factor = 0;
   coarse.sigma_support_power = 0;
   coarse.min_surrounding_fraction = 0;
+  coarse.occlusion_edge_rows = 0;
   coarse.min_centre_correlation = -1;  // the guide only sets each band's span
   if (small_left.cols <= coarse.min_disparity + 2) return cv::Mat();
   const DisparityResult coarse_result = ComputeDisparity(small_left, small_right, coarse);
