@@ -580,8 +580,13 @@ TEST(RefineMotion, ANarrowLensFarCorrespondencesCarryNoSystematicYaw) {
   sparse_only.dense_refinement.enabled = false;
   const wbs::MotionResult sparse =
       wbs::RefineMotion(scene.frame0.mono, scene.frame1.mono, scene.camera, prior, sparse_only);
+  // The correspondences as the tracker gives them, cut by the least-squares bundle: with the
+  // bundle's Cauchy scale (lk_loss_scale_px 0.02) the kept set here loses one correspondence and
+  // the term reads 0.0042 +- 0.0052 deg, a measure of that cut, not of the correspondences.
+  wbs::MotionOptions tracked_options;
+  tracked_options.dense_refinement.lk_loss_scale_px = 0;
   const wbs::MotionResult tracked =
-      wbs::RefineMotion(scene.frame0.mono, scene.frame1.mono, scene.camera, prior, wbs::MotionOptions());
+      wbs::RefineMotion(scene.frame0.mono, scene.frame1.mono, scene.camera, prior, tracked_options);
   ASSERT_TRUE(sparse.ok) << sparse.diagnostics.failure;
   ASSERT_TRUE(tracked.ok) << tracked.diagnostics.failure;
   ASSERT_TRUE(tracked.diagnostics.dense_failure.empty()) << tracked.diagnostics.dense_failure;
@@ -703,6 +708,42 @@ TEST(RefineFromMatches, ShapeWeightingTakesEachMatchAcrossItsStreaks) {
   EXPECT_NEAR(wbs::RotationErrorDeg(c.T_cam0_cam1, d.T_cam0_cam1), 0.0, 1e-9);
 }
 
+// Tracked correspondences are precise to about 0.01 px, with a tail a few times wider that the
+// 6 x median cut keeps. A Cauchy scale near the residuals (dense_refinement.lk_loss_scale_px)
+// takes the motion from the core; the bundle's 4 px scale is least squares there, and a tail
+// that shares a direction moves the rotation.
+TEST(RefineFromMatches, ACauchyScaleNearTheResidualsDiscountsTheirTail) {
+  std::mt19937_64 random(kSeed + 12);
+  const wbs::PinholeCamera camera = Camera640();
+  const Eigen::Isometry3d truth = Pose({0.3, 5.0, -0.4}, {1.0, 0.05, 0.1});
+  std::vector<wbs::Match> matches = ExactMatches(camera, truth, 600, &random);
+  std::normal_distribution<double> core(0.0, 0.01);
+  std::bernoulli_distribution in_tail(0.35);
+  int tail = 0;
+  for (wbs::Match& match : matches) {
+    match.position1 += cv::Point2f(static_cast<float>(core(random)), static_cast<float>(core(random)));
+    // A third of the upper right quarter's matches 0.08 px low: a yaw-like x y pattern.
+    if (match.position0.x > camera.cx && match.position0.y < camera.cy && in_tail(random)) {
+      match.position1.y += 0.08f;
+      ++tail;
+    }
+  }
+  ASSERT_GT(tail, 30);
+  wbs::MotionOptions least_squares = WithoutPrior();
+  wbs::MotionOptions robust = least_squares;
+  robust.bundle.loss_scale_px = 0.02;
+  const wbs::MotionResult a = wbs::RefineFromMatches(matches, camera, truth, least_squares);
+  const wbs::MotionResult b = wbs::RefineFromMatches(matches, camera, truth, robust);
+  ASSERT_TRUE(a.ok) << a.diagnostics.failure;
+  ASSERT_TRUE(b.ok) << b.diagnostics.failure;
+  const double least_squares_error = wbs::RotationErrorDeg(a.T_cam0_cam1, truth);
+  const double robust_error = wbs::RotationErrorDeg(b.T_cam0_cam1, truth);
+  std::cout << tail << " of " << matches.size() << " matches 0.08 px off: rotation error " << least_squares_error
+            << " deg at 4 px, " << robust_error << " deg at 0.02 px\n";
+  EXPECT_GT(a.diagnostics.bundle_inliers, static_cast<int>(matches.size()) * 9 / 10);  // the cut kept the tail
+  EXPECT_LT(robust_error, least_squares_error / 3);
+}
+
 // The affine refinement's seeds: OpenCV's SGBM leaves its leftmost num_disparities columns
 // undefined, half of mars_yard's 1024 px view at a 1 m baseline, and seed_whole_width fills them.
 TEST(RefineMotion, SeedWholeWidthMatchesTheColumnsSgbmLeaves) {
@@ -748,11 +789,18 @@ TEST(RefineMotion, DiagnosticsNameTheDenseMatcherWhoseBundleGaveTheMotion) {
   options.dense_refinement.weight_by_fit_covariance = true;
   const wbs::MotionOptions tracked = wbs::DenseBundleOptions(options, "lucas_kanade");
   EXPECT_EQ(tracked.bundle.covariance_scale, options.dense_refinement.lk_covariance_scale);
+  EXPECT_EQ(tracked.bundle.loss_scale_px, options.dense_refinement.lk_loss_scale_px);
   EXPECT_FALSE(tracked.bundle.weight_by_position_shape);
   const wbs::MotionOptions affine = wbs::DenseBundleOptions(options, "affine");
   EXPECT_EQ(affine.bundle.covariance_scale, options.dense_refinement.covariance_scale);
   EXPECT_TRUE(affine.bundle.weight_by_position_std && affine.bundle.weight_by_position_shape);
+  EXPECT_EQ(affine.bundle.loss_scale_px, options.bundle.loss_scale_px);  // dense_refinement.loss_scale_px 0: the bundle's
+  options.dense_refinement.loss_scale_px = 0.1;
+  EXPECT_EQ(wbs::DenseBundleOptions(options, "affine").bundle.loss_scale_px, 0.1);
+  options.dense_refinement.lk_loss_scale_px = 0;
+  EXPECT_EQ(wbs::DenseBundleOptions(options, "lucas_kanade").bundle.loss_scale_px, options.bundle.loss_scale_px);
   const wbs::MotionOptions sparse = wbs::DenseBundleOptions(options, "");
   EXPECT_EQ(sparse.bundle.covariance_scale, options.bundle.covariance_scale);
+  EXPECT_EQ(sparse.bundle.loss_scale_px, options.bundle.loss_scale_px);
   EXPECT_FALSE(sparse.bundle.weight_by_position_shape);
 }

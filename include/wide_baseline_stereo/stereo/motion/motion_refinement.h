@@ -220,6 +220,7 @@ struct DenseRefinementOptions {
   int max_iterations = 3;
   double stop_rotation_change_deg = 0.0005;
   double covariance_scale = 2.0;  // bundle.covariance_scale for the dense correspondences
+  double loss_scale_px = 0.0;     // bundle.loss_scale_px for them; 0 keeps the bundle's own
   // The affine matcher's bundle weights each correspondence by its fit's covariance (bundle.
   // weight_by_position_std and weight_by_position_shape for that bundle alone): on a far wall's
   // streaks a fit is 3x less precise along them than across. For a wide lens on far terrain
@@ -247,9 +248,15 @@ struct DenseRefinementOptions {
   double lk_max_parallax_px = 64.0;
   double lk_high_pass_gain = 3.0;     // the high-passed image x this + 128, as 8 bits
   // bundle.covariance_scale for the tracked correspondences: 21 px windows 8-11 px apart overlap,
-  // so their errors correlate (desert_ridge_5m, 20 pairs: yaw error / stated sigma RMS 0.73 at
-  // 3.1, rotation x 0.89, centre y 0.97).
-  double lk_covariance_scale = 2.5;
+  // so their errors correlate. With lk_loss_scale_px 0.02, 20 pairs of desert_ridge 5 m and
+  // 2.5 m: 2.0 keeps every band's within 1 sigma in 0.5-0.9 and within 3 sigma >= 0.9 (1.75:
+  // 5 m 30-100 m 0.42 within 1 sigma; 2.5: 0.5-2 km 0.99 within 1 sigma).
+  double lk_covariance_scale = 2.0;
+  // bundle.loss_scale_px (Cauchy) for the tracked bundle; 0 keeps the bundle's own (4 px: least
+  // squares at these correspondences' 0.01-0.03 px). Their errors have a heavy tail that the
+  // 6 x median cut leaves in: desert_ridge_5m, 20 seeds, rotation median / p90 0.0127 / 0.029
+  // deg at 4 px, 0.0080 / 0.018 at 0.02 (0.0115 -> 0.0063 deg without sensor noise).
+  double lk_loss_scale_px = 0.02;
   double lk_max_round_trip_px = 0.05; // |backward(forward(p)) - p| allowed
   std::vector<OptionField> Fields();
   std::string Check() const;

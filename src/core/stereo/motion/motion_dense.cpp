@@ -304,8 +304,19 @@ MotionResult RefineMotionTracked(const cv::Mat& image0, const cv::Mat& image1, c
     return best;
   }
   start = std::chrono::steady_clock::now();
-  const MotionResult next =
-      RefineFromMatches(matches, camera, prior_T_cam0_cam1, tracked_bundle_options, &first.T_cam0_cam1);
+  // A Cauchy scale near the residuals (lk_loss_scale_px) leaves the cost far from quadratic at
+  // the sparse solution (2 of 60 pairs did not converge in 50 iterations from there): least
+  // squares first, then the robust bundle from its solution, which stands if that one fails.
+  MotionOptions least_squares_options = tracked_bundle_options;
+  least_squares_options.bundle.loss_scale_px = options.bundle.loss_scale_px;
+  MotionResult next =
+      RefineFromMatches(matches, camera, prior_T_cam0_cam1, least_squares_options, &first.T_cam0_cam1);
+  if (next.ok && tracked_bundle_options.bundle.loss_scale_px != least_squares_options.bundle.loss_scale_px) {
+    const Eigen::Isometry3d least_squares_T = next.T_cam0_cam1;
+    MotionResult robust =
+        RefineFromMatches(matches, camera, prior_T_cam0_cam1, tracked_bundle_options, &least_squares_T);
+    if (robust.ok) next = std::move(robust);
+  }
   d.seconds_dense_bundle += SecondsSince(start);
   if (!next.ok) {
     d.dense_failure = "the tracked bundle failed: " + next.diagnostics.failure;
@@ -325,12 +336,16 @@ MotionOptions DenseBundleOptions(const MotionOptions& options, const std::string
   MotionOptions dense_bundle_options = options;
   if (matcher == "affine") {
     dense_bundle_options.bundle.covariance_scale = options.dense_refinement.covariance_scale;
+    if (options.dense_refinement.loss_scale_px > 0)
+      dense_bundle_options.bundle.loss_scale_px = options.dense_refinement.loss_scale_px;
     if (options.dense_refinement.weight_by_fit_covariance) {
       dense_bundle_options.bundle.weight_by_position_std = true;
       dense_bundle_options.bundle.weight_by_position_shape = true;
     }
   } else if (matcher == "lucas_kanade") {
     dense_bundle_options.bundle.covariance_scale = options.dense_refinement.lk_covariance_scale;
+    if (options.dense_refinement.lk_loss_scale_px > 0)
+      dense_bundle_options.bundle.loss_scale_px = options.dense_refinement.lk_loss_scale_px;
   }
   return dense_bundle_options;
 }

@@ -63,6 +63,7 @@ std::vector<OptionField> DenseRefinementOptions::Fields() {
           {"max_iterations", &max_iterations},
           {"stop_rotation_change_deg", &stop_rotation_change_deg},
           {"covariance_scale", &covariance_scale},
+          {"loss_scale_px", &loss_scale_px},
           {"weight_by_fit_covariance", &weight_by_fit_covariance},
           {"matcher", &matcher},
           {"lk_window_px", &lk_window_px},
@@ -73,6 +74,7 @@ std::vector<OptionField> DenseRefinementOptions::Fields() {
           {"lk_max_parallax_px", &lk_max_parallax_px},
           {"lk_high_pass_gain", &lk_high_pass_gain},
           {"lk_covariance_scale", &lk_covariance_scale},
+          {"lk_loss_scale_px", &lk_loss_scale_px},
           {"lk_max_round_trip_px", &lk_max_round_trip_px}};
 }
 std::string DenseRefinementOptions::Check() const {
@@ -87,6 +89,7 @@ std::string DenseRefinementOptions::Check() const {
   if (max_iterations < 1) return "max_iterations must be >= 1";
   if (!(stop_rotation_change_deg > 0)) return "stop_rotation_change_deg must be > 0";
   if (!(covariance_scale > 0)) return "covariance_scale must be > 0";
+  if (!(loss_scale_px >= 0)) return "loss_scale_px must be >= 0 (0 = bundle.loss_scale_px)";
   if (matcher != "auto" && matcher != "affine" && matcher != "lucas_kanade")
     return "matcher must be auto, affine or lucas_kanade";
   if (lk_window_px < 5 || lk_window_px > 51 || lk_window_px % 2 == 0)
@@ -98,6 +101,7 @@ std::string DenseRefinementOptions::Check() const {
   if (!(lk_max_corner_leverage_px >= 0)) return "lk_max_corner_leverage_px must be >= 0";
   if (!(lk_max_parallax_px > 0)) return "lk_max_parallax_px must be > 0";
   if (!(lk_covariance_scale > 0)) return "lk_covariance_scale must be > 0";
+  if (!(lk_loss_scale_px >= 0)) return "lk_loss_scale_px must be >= 0 (0 = bundle.loss_scale_px)";
   if (!(lk_high_pass_gain > 0 && lk_high_pass_gain <= 64)) return "lk_high_pass_gain must be in (0, 64]";
   return "";
 }
