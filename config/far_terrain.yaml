@@ -18,10 +18,12 @@ dense_refinement:
                                  # tracked from there plus the sparse median parallax, not left to the
                                  # sparse corners (20 seeds: rotation p90 0.137 -> 0.082 deg, max
                                  # 0.256 -> 0.085 deg; docs/accuracy.md)
-  lk_loss_scale_px: 0.05         # the tracked bundle's Cauchy scale: these pairs' residuals are larger
-                                 # than the 5 m pairs' (0.02 there); 20 seeds, 0.5-2 km 1.80 -> 1.11 %
-                                 # (0.02: 1.43 %, 0.1: 1.43 %)
-  lk_covariance_scale: 1.75      # with that loss: the five axes' error / sigma RMS 0.76-0.93 over 20
-                                 # seeds, 0.5-2 km within 1 sigma 0.80 (2.0: 0.89, and 0.92 at 0.3-1 km)
+  lk_covariance_scale: 2.0       # with 2.5 (the 5 m pairs' calibration) these pairs' yaw error / sigma
+                                 # was 0.68 RMS over 20 seeds, with 1.7 the yaw's was 1.01 but the other
+                                 # axes' 1.27-1.46; sigma scales linearly, 2.0 keeps all five in 0.7-1.3
+  lk_loss_scale_ratio: 0         # least squares here: the Cauchy scale (0.75, lk_covariance_scale 4.0)
+                                 # took 20 seeds' 0.5-2 km from 1.80 to 1.13 % (within 1 sigma 0.73), but
+                                 # the rostest's first 33 m pair then lay 0.09-0.15 z RMS (sigma 7-12x
+                                 # its error), not yet understood
 range:
   min_depth_m: 150               # the searched disparities stop at f B / 150 m (a 30 m pair: 580 px)

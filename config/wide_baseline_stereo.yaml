@@ -132,8 +132,10 @@ dense_refinement:                # second refinement on thousands of corresponde
   lk_levels: 3                   # its pyramid levels above full resolution
   lk_max_parallax_px: 64         # tracking starts at infinity + the sparse matches' median parallax; more: sparse stands
   lk_high_pass_gain: 3           # the high-passed image x this + 128, as 8 bits
-  lk_covariance_scale: 2.0       # bundle.covariance_scale for the tracked correspondences (overlapping windows)
-  lk_loss_scale_px: 0.02         # the tracked bundle's Cauchy scale, px (their errors' heavy tail); 0 = bundle.loss_scale_px
+  lk_covariance_scale: 3.5       # bundle.covariance_scale for the tracked correspondences (overlapping windows)
+  lk_loss_scale_ratio: 0.75      # the tracked bundle's Cauchy scale: this x a least-squares solve's RMS residual
+                                 # (their errors' heavy tail); 0 = bundle.loss_scale_px
+  lk_loss_min_correspondences: 500  # fewer tracked correspondences keep least squares (near ground, not a tail)
   lk_max_round_trip_px: 0.05     # forward-backward disagreement allowed, px
 
 # ---- Rectification (RectifyOptions) ----

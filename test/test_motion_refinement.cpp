@@ -330,8 +330,12 @@ TEST(RefineFromMatches, SolutionAndCovarianceAgreeWithCeres) {
   for (int i = 0; i < 2; ++i) {
     for (int j = 0; j < 2; ++j) reference(3 + i, 3 + j) = dd[2 * i + j];
   }
-  // RefineFromMatches scales by the residuals' variance times covariance_scale squared.
-  double squares = 0;
+  // RefineFromMatches scales by the residuals' sandwich variance, sum(w^2 r^2) / sum(w) with w
+  // the Cauchy loss's weight rho'(r^2) (the plain variance where the loss is flat), times
+  // covariance_scale squared.
+  ASSERT_EQ(options.bundle.loss, "cauchy");
+  const double loss_scale_squared = options.bundle.loss_scale_px * options.bundle.loss_scale_px;
+  double weighted_squares = 0, loss_weights = 0;
   for (size_t i = 0; i < ours.matches.size(); ++i) {
     const wbs::Match& m = ours.matches[i];
     const wbs::ReprojectionCost cost(
@@ -339,9 +343,12 @@ TEST(RefineFromMatches, SolutionAndCovarianceAgreeWithCeres) {
         {m.position1.x, m.position1.y}, camera.fx, camera.fy, camera.cx, camera.cy, baseline);
     double residual[2];
     cost(rotation, direction, &inverse_depths[i], residual);
-    squares += residual[0] * residual[0] + residual[1] * residual[1];
+    const double squared_norm = residual[0] * residual[0] + residual[1] * residual[1];
+    const double w = 1.0 / (1.0 + squared_norm / loss_scale_squared);
+    weighted_squares += w * w * squared_norm;
+    loss_weights += w;
   }
-  reference *= squares / ours.matches.size() * options.bundle.covariance_scale *
+  reference *= weighted_squares / loss_weights * options.bundle.covariance_scale *
                options.bundle.covariance_scale;
 
   Eigen::Isometry3d ceres_cam1_from_cam0 = Eigen::Isometry3d::Identity();
@@ -581,10 +588,10 @@ TEST(RefineMotion, ANarrowLensFarCorrespondencesCarryNoSystematicYaw) {
   const wbs::MotionResult sparse =
       wbs::RefineMotion(scene.frame0.mono, scene.frame1.mono, scene.camera, prior, sparse_only);
   // The correspondences as the tracker gives them, cut by the least-squares bundle: with the
-  // bundle's Cauchy scale (lk_loss_scale_px 0.02) the kept set here loses one correspondence and
+  // bundle's Cauchy scale (lk_loss_scale_ratio) the kept set here loses one correspondence and
   // the term reads 0.0042 +- 0.0052 deg, a measure of that cut, not of the correspondences.
   wbs::MotionOptions tracked_options;
-  tracked_options.dense_refinement.lk_loss_scale_px = 0;
+  tracked_options.dense_refinement.lk_loss_scale_ratio = 0;
   const wbs::MotionResult tracked =
       wbs::RefineMotion(scene.frame0.mono, scene.frame1.mono, scene.camera, prior, tracked_options);
   ASSERT_TRUE(sparse.ok) << sparse.diagnostics.failure;
@@ -709,7 +716,7 @@ TEST(RefineFromMatches, ShapeWeightingTakesEachMatchAcrossItsStreaks) {
 }
 
 // Tracked correspondences are precise to about 0.01 px, with a tail a few times wider that the
-// 6 x median cut keeps. A Cauchy scale near the residuals (dense_refinement.lk_loss_scale_px)
+// 6 x median cut keeps. A Cauchy scale near the residuals (dense_refinement.lk_loss_scale_ratio)
 // takes the motion from the core; the bundle's 4 px scale is least squares there, and a tail
 // that shares a direction moves the rotation.
 TEST(RefineFromMatches, ACauchyScaleNearTheResidualsDiscountsTheirTail) {
@@ -789,7 +796,6 @@ TEST(RefineMotion, DiagnosticsNameTheDenseMatcherWhoseBundleGaveTheMotion) {
   options.dense_refinement.weight_by_fit_covariance = true;
   const wbs::MotionOptions tracked = wbs::DenseBundleOptions(options, "lucas_kanade");
   EXPECT_EQ(tracked.bundle.covariance_scale, options.dense_refinement.lk_covariance_scale);
-  EXPECT_EQ(tracked.bundle.loss_scale_px, options.dense_refinement.lk_loss_scale_px);
   EXPECT_FALSE(tracked.bundle.weight_by_position_shape);
   const wbs::MotionOptions affine = wbs::DenseBundleOptions(options, "affine");
   EXPECT_EQ(affine.bundle.covariance_scale, options.dense_refinement.covariance_scale);
@@ -797,7 +803,6 @@ TEST(RefineMotion, DiagnosticsNameTheDenseMatcherWhoseBundleGaveTheMotion) {
   EXPECT_EQ(affine.bundle.loss_scale_px, options.bundle.loss_scale_px);  // dense_refinement.loss_scale_px 0: the bundle's
   options.dense_refinement.loss_scale_px = 0.1;
   EXPECT_EQ(wbs::DenseBundleOptions(options, "affine").bundle.loss_scale_px, 0.1);
-  options.dense_refinement.lk_loss_scale_px = 0;
   EXPECT_EQ(wbs::DenseBundleOptions(options, "lucas_kanade").bundle.loss_scale_px, options.bundle.loss_scale_px);
   const wbs::MotionOptions sparse = wbs::DenseBundleOptions(options, "");
   EXPECT_EQ(sparse.bundle.covariance_scale, options.bundle.covariance_scale);

@@ -474,7 +474,7 @@ std::string RecordPair(const std::string& scenario, int seed, const std::string&
       << ", \"gyro_sigma_deg\": " << wbs::JsonNumber(pair.gyro_sigma_deg)
       << ", \"direction_error_deg\": " << wbs::JsonNumber(stats.direction_deg.back())
       << ", \"baseline_scale_error\": " << wbs::JsonNumber(stats.baseline_scale_error.back())
-      << ", \"sparse_features\": " << d.matching.features << ", \"bundle_inliers\": " << d.bundle_inliers
+      << ", \"sparse_features\": " << d.matching.features << ", \"bundle_inliers\": " << d.bundle_inliers << ", \"bundle_rms_residual_px\": " << wbs::JsonNumber(d.rms_residual_px)
       << ", \"dense_correspondences\": " << d.dense_correspondences;
   if (!result.motion.matches.empty()) {
     const wbs::CorrespondenceErrors far = wbs::MeasureCorrespondences(result.motion.matches, pair.camera, pair.frame0.depth, pair.truth, kFarCorrespondenceM);
@@ -486,12 +486,16 @@ std::string RecordPair(const std::string& scenario, int seed, const std::string&
     row << ", \"far_correspondences\": " << CorrespondenceJson(far);
     // Which correspondences the rotation's error comes from: the bundle that gave the motion,
     // re-run from the result.
-    wbs::MotionOptions bundle = wbs::DenseBundleOptions(pipeline.motion, d.dense_matcher);
-    if (std::isfinite(pair.gyro_sigma_deg)) bundle.bundle.prior_rotation_sigma_deg = pair.gyro_sigma_deg;
+    wbs::MotionOptions motion = pipeline.motion;
+    if (std::isfinite(pair.gyro_sigma_deg)) motion.bundle.prior_rotation_sigma_deg = pair.gyro_sigma_deg;
+    const wbs::MotionOptions bundle = wbs::DenseBundleOptions(motion, d.dense_matcher);
     auto rerun = [&](double exact_from_m, double exact_to_m) {
       const std::vector<wbs::Match> matches = wbs::WithExactCorrespondences(
           result.motion.matches, pair.camera, pair.frame0.depth, pair.truth, exact_from_m, exact_to_m);
-      const wbs::MotionResult again = wbs::RefineFromMatches(matches, pair.camera, pair.prior, bundle, &T);
+      const wbs::MotionResult again =
+          d.dense_matcher == "lucas_kanade"
+              ? wbs::RefineFromTrackedMatches(matches, pair.camera, pair.prior, motion, T)
+              : wbs::RefineFromMatches(matches, pair.camera, pair.prior, bundle, &T);
       return again.ok ? wbs::RotationErrorDeg(again.T_cam0_cam1, pair.truth) : NAN;
     };
     const double as_is = rerun(0, 0), exact_far = rerun(kFarCorrespondenceM, INFINITY),

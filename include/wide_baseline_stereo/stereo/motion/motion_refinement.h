@@ -248,15 +248,22 @@ struct DenseRefinementOptions {
   double lk_max_parallax_px = 64.0;
   double lk_high_pass_gain = 3.0;     // the high-passed image x this + 128, as 8 bits
   // bundle.covariance_scale for the tracked correspondences: 21 px windows 8-11 px apart overlap,
-  // so their errors correlate. With lk_loss_scale_px 0.02, 20 pairs of desert_ridge 5 m and
-  // 2.5 m: 2.0 keeps every band's within 1 sigma in 0.5-0.9 and within 3 sigma >= 0.9 (1.75:
-  // 5 m 30-100 m 0.42 within 1 sigma; 2.5: 0.5-2 km 0.99 within 1 sigma).
-  double lk_covariance_scale = 2.0;
-  // bundle.loss_scale_px (Cauchy) for the tracked bundle; 0 keeps the bundle's own (4 px: least
-  // squares at these correspondences' 0.01-0.03 px). Their errors have a heavy tail that the
-  // 6 x median cut leaves in: desert_ridge_5m, 20 seeds, rotation median / p90 0.0127 / 0.029
-  // deg at 4 px, 0.0080 / 0.018 at 0.02 (0.0115 -> 0.0063 deg without sensor noise).
-  double lk_loss_scale_px = 0.02;
+  // so their errors correlate. With the Cauchy scale (lk_loss_scale_ratio) and the bundle's
+  // sandwich unit, 20 pairs of desert_ridge 5 m and 2.5 m: yaw error / stated sigma RMS 0.93 and
+  // 1.03 at 3.5, 0.5-2 km within 1 sigma 0.68 and 0.64 (3.0: 0.64, 0.58; 4.0: 0.74, 0.75).
+  double lk_covariance_scale = 3.5;
+  // The tracked bundle's Cauchy scale, as this x the RMS residual of a least-squares solve that
+  // comes first; 0 keeps bundle.loss_scale_px (4 px: least squares at these correspondences'
+  // 0.02-0.07 px). Their errors have a heavy tail that the 6 x median cut leaves in:
+  // desert_ridge_5m, 20 seeds, rotation median / p90 0.0127 / 0.029 deg least squares, 0.0080 /
+  // 0.018 at 0.02 px (0.77 of its 0.026 px RMS; 0.0115 -> 0.0063 deg without sensor noise); the
+  // far overlay's 32.5 m pairs were best at 0.05 px (0.74 of 0.067 px). A fixed 0.02 px took a
+  // halved 320x240 mars_yard pair from 0.02 to 0.19 deg.
+  double lk_loss_scale_ratio = 0.75;
+  // Fewer tracked correspondences than this keep the least-squares solution (desert_ridge's
+  // pairs give 970-1400; a halved 320x240 mars_yard pair 173, whose larger residuals are its
+  // near ground, not a tail).
+  int lk_loss_min_correspondences = 500;
   double lk_max_round_trip_px = 0.05; // |backward(forward(p)) - p| allowed
   std::vector<OptionField> Fields();
   std::string Check() const;
@@ -331,6 +338,13 @@ MotionResult RefineFromMatches(const std::vector<Match>& matches, const PinholeC
 /// with weight_by_fit_covariance each correspondence weighted by its fit's covariance; the
 /// tracker's lk_covariance_scale.
 MotionOptions DenseBundleOptions(const MotionOptions& options, const std::string& matcher);
+
+/// The tracked correspondences' bundle: least squares (DenseBundleOptions "lucas_kanade") from
+/// `start_T_cam0_cam1`, then, with lk_loss_min_correspondences or more, a Cauchy scale of
+/// lk_loss_scale_ratio x its RMS residual from its solution (which stands if that one fails).
+MotionResult RefineFromTrackedMatches(const std::vector<Match>& matches, const PinholeCamera& camera,
+                                      const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionOptions& options,
+                                      const Eigen::Isometry3d& start_T_cam0_cam1);
 
 /// The second refinement on dense correspondences, from `first`: `gray0`, `gray1` the CV_8UC1
 /// (undistorted) frames, `image0`, `image1` their high-passed CV_32F versions, `target1`

@@ -275,7 +275,6 @@ MotionResult RefineMotionTracked(const cv::Mat& image0, const cv::Mat& image1, c
                                  const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionResult& first,
                                  const MotionOptions& options) {
   MotionResult best = first;
-  const MotionOptions tracked_bundle_options = DenseBundleOptions(options, "lucas_kanade");
   const DenseRefinementOptions& dense = options.dense_refinement;
   MotionDiagnostics& d = best.diagnostics;
   // Tracking starts from one parallax for every pixel: that suits a far scene (a ridge, a
@@ -304,19 +303,8 @@ MotionResult RefineMotionTracked(const cv::Mat& image0, const cv::Mat& image1, c
     return best;
   }
   start = std::chrono::steady_clock::now();
-  // A Cauchy scale near the residuals (lk_loss_scale_px) leaves the cost far from quadratic at
-  // the sparse solution (2 of 60 pairs did not converge in 50 iterations from there): least
-  // squares first, then the robust bundle from its solution, which stands if that one fails.
-  MotionOptions least_squares_options = tracked_bundle_options;
-  least_squares_options.bundle.loss_scale_px = options.bundle.loss_scale_px;
-  MotionResult next =
-      RefineFromMatches(matches, camera, prior_T_cam0_cam1, least_squares_options, &first.T_cam0_cam1);
-  if (next.ok && tracked_bundle_options.bundle.loss_scale_px != least_squares_options.bundle.loss_scale_px) {
-    const Eigen::Isometry3d least_squares_T = next.T_cam0_cam1;
-    MotionResult robust =
-        RefineFromMatches(matches, camera, prior_T_cam0_cam1, tracked_bundle_options, &least_squares_T);
-    if (robust.ok) next = std::move(robust);
-  }
+  const MotionResult next =
+      RefineFromTrackedMatches(matches, camera, prior_T_cam0_cam1, options, first.T_cam0_cam1);
   d.seconds_dense_bundle += SecondsSince(start);
   if (!next.ok) {
     d.dense_failure = "the tracked bundle failed: " + next.diagnostics.failure;
@@ -344,10 +332,33 @@ MotionOptions DenseBundleOptions(const MotionOptions& options, const std::string
     }
   } else if (matcher == "lucas_kanade") {
     dense_bundle_options.bundle.covariance_scale = options.dense_refinement.lk_covariance_scale;
-    if (options.dense_refinement.lk_loss_scale_px > 0)
-      dense_bundle_options.bundle.loss_scale_px = options.dense_refinement.lk_loss_scale_px;
   }
   return dense_bundle_options;
+}
+
+MotionResult RefineFromTrackedMatches(const std::vector<Match>& matches, const PinholeCamera& camera,
+                                     const Eigen::Isometry3d& prior_T_cam0_cam1, const MotionOptions& options,
+                                     const Eigen::Isometry3d& start_T_cam0_cam1) {
+  const MotionOptions bundle_options = DenseBundleOptions(options, "lucas_kanade");
+  // Least squares first; then a Cauchy scale near its residuals (lk_loss_scale_ratio), from its
+  // solution: started at the sparse solution, where the residuals are larger, 2 of 60 pairs did
+  // not converge in 50 iterations. The least-squares solution stands if the robust one fails, and
+  // below lk_loss_min_correspondences: a tail is a tail among many; among few the larger
+  // residuals are the near ground that places the motion (a 320x240 mars_yard pair's 173: 0.02
+  // -> 0.16 deg; the robust shift, 1.8 of the least-squares sigma, is no test: desert_ridge's
+  // pairs shift by 0.03-2.2 of theirs).
+  MotionResult next =
+      RefineFromMatches(matches, camera, prior_T_cam0_cam1, bundle_options, &start_T_cam0_cam1);
+  if (next.ok && options.dense_refinement.lk_loss_scale_ratio > 0 && next.diagnostics.rms_residual_px > 0 &&
+      static_cast<int>(matches.size()) >= options.dense_refinement.lk_loss_min_correspondences) {
+    MotionOptions robust_options = bundle_options;
+    robust_options.bundle.loss_scale_px = options.dense_refinement.lk_loss_scale_ratio * next.diagnostics.rms_residual_px;
+    const Eigen::Isometry3d least_squares_T = next.T_cam0_cam1;
+    MotionResult robust =
+        RefineFromMatches(matches, camera, prior_T_cam0_cam1, robust_options, &least_squares_T);
+    if (robust.ok) next = std::move(robust);
+  }
+  return next;
 }
 
 MotionResult RefineMotionDense(const cv::Mat& gray0, const cv::Mat& gray1, const cv::Mat& image0,

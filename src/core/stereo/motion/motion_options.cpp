@@ -74,7 +74,8 @@ std::vector<OptionField> DenseRefinementOptions::Fields() {
           {"lk_max_parallax_px", &lk_max_parallax_px},
           {"lk_high_pass_gain", &lk_high_pass_gain},
           {"lk_covariance_scale", &lk_covariance_scale},
-          {"lk_loss_scale_px", &lk_loss_scale_px},
+          {"lk_loss_scale_ratio", &lk_loss_scale_ratio},
+          {"lk_loss_min_correspondences", &lk_loss_min_correspondences},
           {"lk_max_round_trip_px", &lk_max_round_trip_px}};
 }
 std::string DenseRefinementOptions::Check() const {
@@ -101,7 +102,8 @@ std::string DenseRefinementOptions::Check() const {
   if (!(lk_max_corner_leverage_px >= 0)) return "lk_max_corner_leverage_px must be >= 0";
   if (!(lk_max_parallax_px > 0)) return "lk_max_parallax_px must be > 0";
   if (!(lk_covariance_scale > 0)) return "lk_covariance_scale must be > 0";
-  if (!(lk_loss_scale_px >= 0)) return "lk_loss_scale_px must be >= 0 (0 = bundle.loss_scale_px)";
+  if (!(lk_loss_scale_ratio >= 0)) return "lk_loss_scale_ratio must be >= 0 (0 = bundle.loss_scale_px)";
+  if (lk_loss_min_correspondences < 0) return "lk_loss_min_correspondences must be >= 0";
   if (!(lk_high_pass_gain > 0 && lk_high_pass_gain <= 64)) return "lk_high_pass_gain must be in (0, 64]";
   return "";
 }
