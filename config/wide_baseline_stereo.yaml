@@ -93,6 +93,8 @@ ransac:
 bundle:
   loss: cauchy                   # cauchy | huber | none
   loss_scale_px: 4               # deliberately large
+  sandwich_unit_residual: false  # the unit residual as sum(w^2 r^2) / sum(w), w the loss's weight (the tracked
+                                 # bundle's robust solve sets it; the others are calibrated on the plain form)
   max_iterations: 50
   inlier_threshold_px: 2
   prior_rotation_sigma_deg: 0    # soft odometry prior; 0 = off (it biased rotation on far scenes)

@@ -330,10 +330,10 @@ TEST(RefineFromMatches, SolutionAndCovarianceAgreeWithCeres) {
   for (int i = 0; i < 2; ++i) {
     for (int j = 0; j < 2; ++j) reference(3 + i, 3 + j) = dd[2 * i + j];
   }
-  // RefineFromMatches scales by the residuals' sandwich variance, sum(w^2 r^2) / sum(w) with w
-  // the Cauchy loss's weight rho'(r^2) (the plain variance where the loss is flat), times
-  // covariance_scale squared.
+  // RefineFromMatches scales by the residuals' variance (sandwich_unit_residual: sum(w^2 r^2) /
+  // sum(w) with w the Cauchy loss's weight rho'(r^2); else w = 1) times covariance_scale squared.
   ASSERT_EQ(options.bundle.loss, "cauchy");
+  ASSERT_FALSE(options.bundle.sandwich_unit_residual);
   const double loss_scale_squared = options.bundle.loss_scale_px * options.bundle.loss_scale_px;
   double weighted_squares = 0, loss_weights = 0;
   for (size_t i = 0; i < ours.matches.size(); ++i) {
@@ -344,7 +344,7 @@ TEST(RefineFromMatches, SolutionAndCovarianceAgreeWithCeres) {
     double residual[2];
     cost(rotation, direction, &inverse_depths[i], residual);
     const double squared_norm = residual[0] * residual[0] + residual[1] * residual[1];
-    const double w = 1.0 / (1.0 + squared_norm / loss_scale_squared);
+    const double w = options.bundle.sandwich_unit_residual ? 1.0 / (1.0 + squared_norm / loss_scale_squared) : 1.0;
     weighted_squares += w * w * squared_norm;
     loss_weights += w;
   }

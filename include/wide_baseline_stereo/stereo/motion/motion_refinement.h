@@ -143,6 +143,11 @@ struct RansacOptions {
 struct BundleOptions {
   std::string loss = "cauchy";  // cauchy | huber | none
   double loss_scale_px = 4.0;   // deliberately large (paper 000, section 3)
+  // The residual of unit weight (the priors' weight, the covariance's scale) in the sandwich form
+  // sum(weight w^2 r^2) / sum(w), w = rho'(r^2), instead of sum(weight r^2) / n: right where the
+  // loss acts (the tracked bundle's Cauchy scale sets it); the other bundles' covariance_scale
+  // and priors were calibrated on the plain form (on for all: mars_yard 0.014 -> 0.018 deg).
+  bool sandwich_unit_residual = false;
   int max_iterations = 50;
   double inlier_threshold_px = 2.0;  // residual for counting inliers after the solve
   // The odometry prior as soft constraints (0 = off): weak geometry (short baselines, distant

@@ -595,12 +595,11 @@ MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCam
       std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
       threshold = std::min(threshold, std::max(1e-4, 6.0 * sorted[sorted.size() / 2]));
     }
-    // The residual of unit weight as the robust loss leaves it: with w the loss's weight
-    // rho'(r^2), sum(weight w^2 r^2) / sum(w), the sandwich covariance's scale of (J^T W J)^-1.
-    // Where the loss is flat (least squares, or the 4 px Cauchy on sub-pixel residuals) it is
-    // sum(weight r^2) / n. The priors are weighed in this unit: with the plain one a loss that
-    // acts shrinks the matches' information and not the priors' (a MEMS gyro's pairs 0.009 ->
-    // 0.015 deg under the tracked bundle's Cauchy scale).
+    // The residual of unit weight. With sandwich_unit_residual, as the robust loss leaves it:
+    // with w the loss's weight rho'(r^2), sum(weight w^2 r^2) / sum(w), the sandwich covariance's
+    // scale of (J^T W J)^-1; else (w = 1) sum(weight r^2) / n. The priors are weighed in this
+    // unit: with the plain one a loss that acts shrinks the matches' information and not the
+    // priors' (a MEMS gyro's pairs 0.009 -> 0.015 deg under the tracked bundle's Cauchy scale).
     std::vector<Match> kept;
     double squares = 0.0, weighted_squares = 0.0, loss_weights = 0.0;
     for (size_t i = 0; i < matches.size(); ++i) {
@@ -608,7 +607,7 @@ MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCam
         kept.push_back(matches[i]);
         const double squared_norm = norms[i] * norms[i];
         double rho[3] = {squared_norm, 1.0, 0.0};
-        if (terms.loss != nullptr) terms.loss->Evaluate(squared_norm, rho);
+        if (terms.loss != nullptr && options.bundle.sandwich_unit_residual) terms.loss->Evaluate(squared_norm, rho);
         squares += squared_norm;
         weighted_squares += terms.weights[i] * rho[1] * rho[1] * squared_norm;
         loss_weights += rho[1];

@@ -353,6 +353,8 @@ MotionResult RefineFromTrackedMatches(const std::vector<Match>& matches, const P
       static_cast<int>(matches.size()) >= options.dense_refinement.lk_loss_min_correspondences) {
     MotionOptions robust_options = bundle_options;
     robust_options.bundle.loss_scale_px = options.dense_refinement.lk_loss_scale_ratio * next.diagnostics.rms_residual_px;
+    robust_options.bundle.loss = "cauchy";
+    robust_options.bundle.sandwich_unit_residual = true;
     const Eigen::Isometry3d least_squares_T = next.T_cam0_cam1;
     MotionResult robust =
         RefineFromMatches(matches, camera, prior_T_cam0_cam1, robust_options, &least_squares_T);

@@ -18,6 +18,7 @@ std::string RansacOptions::Check() const {
 std::vector<OptionField> BundleOptions::Fields() {
   return {{"loss", &loss},
           {"loss_scale_px", &loss_scale_px},
+          {"sandwich_unit_residual", &sandwich_unit_residual},
           {"max_iterations", &max_iterations},
           {"inlier_threshold_px", &inlier_threshold_px},
           {"prior_rotation_sigma_deg", &prior_rotation_sigma_deg},
