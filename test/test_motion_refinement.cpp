@@ -330,12 +330,10 @@ TEST(RefineFromMatches, SolutionAndCovarianceAgreeWithCeres) {
   for (int i = 0; i < 2; ++i) {
     for (int j = 0; j < 2; ++j) reference(3 + i, 3 + j) = dd[2 * i + j];
   }
-  // RefineFromMatches scales by the residuals' variance (sandwich_unit_residual: sum(w^2 r^2) /
-  // sum(w) with w the Cauchy loss's weight rho'(r^2); else w = 1) times covariance_scale squared.
-  ASSERT_EQ(options.bundle.loss, "cauchy");
+  // RefineFromMatches scales by the residuals' variance times covariance_scale squared (the plain
+  // unit: sandwich_unit_residual is the tracked bundle's robust solve's alone).
   ASSERT_FALSE(options.bundle.sandwich_unit_residual);
-  const double loss_scale_squared = options.bundle.loss_scale_px * options.bundle.loss_scale_px;
-  double weighted_squares = 0, loss_weights = 0;
+  double squares = 0;
   for (size_t i = 0; i < ours.matches.size(); ++i) {
     const wbs::Match& m = ours.matches[i];
     const wbs::ReprojectionCost cost(
@@ -343,12 +341,9 @@ TEST(RefineFromMatches, SolutionAndCovarianceAgreeWithCeres) {
         {m.position1.x, m.position1.y}, camera.fx, camera.fy, camera.cx, camera.cy, baseline);
     double residual[2];
     cost(rotation, direction, &inverse_depths[i], residual);
-    const double squared_norm = residual[0] * residual[0] + residual[1] * residual[1];
-    const double w = options.bundle.sandwich_unit_residual ? 1.0 / (1.0 + squared_norm / loss_scale_squared) : 1.0;
-    weighted_squares += w * w * squared_norm;
-    loss_weights += w;
+    squares += residual[0] * residual[0] + residual[1] * residual[1];
   }
-  reference *= weighted_squares / loss_weights * options.bundle.covariance_scale *
+  reference *= squares / ours.matches.size() * options.bundle.covariance_scale *
                options.bundle.covariance_scale;
 
   Eigen::Isometry3d ceres_cam1_from_cam0 = Eigen::Isometry3d::Identity();
@@ -749,6 +744,22 @@ TEST(RefineFromMatches, ACauchyScaleNearTheResidualsDiscountsTheirTail) {
             << " deg at 4 px, " << robust_error << " deg at 0.02 px\n";
   EXPECT_GT(a.diagnostics.bundle_inliers, static_cast<int>(matches.size()) * 9 / 10);  // the cut kept the tail
   EXPECT_LT(robust_error, least_squares_error / 3);
+
+  // The product's tracked bundle: least squares, then the Cauchy scale at lk_loss_scale_ratio x
+  // its RMS residual; below lk_loss_min_correspondences the least-squares solution stands.
+  wbs::MotionOptions tracked = WithoutPrior();
+  const wbs::MotionResult product = wbs::RefineFromTrackedMatches(matches, camera, truth, tracked, truth);
+  ASSERT_TRUE(product.ok) << product.diagnostics.failure;
+  const double product_error = wbs::RotationErrorDeg(product.T_cam0_cam1, truth);
+  tracked.dense_refinement.lk_loss_min_correspondences = static_cast<int>(matches.size()) + 1;
+  const wbs::MotionResult too_few = wbs::RefineFromTrackedMatches(matches, camera, truth, tracked, truth);
+  const wbs::MotionResult plain =
+      wbs::RefineFromMatches(matches, camera, truth, wbs::DenseBundleOptions(tracked, "lucas_kanade"), &truth);
+  ASSERT_TRUE(too_few.ok && plain.ok);
+  std::cout << "RefineFromTrackedMatches: " << product_error << " deg; under its minimum count "
+            << wbs::RotationErrorDeg(too_few.T_cam0_cam1, truth) << " deg\n";
+  EXPECT_LT(product_error, least_squares_error / 3);
+  EXPECT_NEAR(wbs::RotationErrorDeg(too_few.T_cam0_cam1, plain.T_cam0_cam1), 0.0, 1e-12);
 }
 
 // The affine refinement's seeds: OpenCV's SGBM leaves its leftmost num_disparities columns
