@@ -27,3 +27,9 @@ dense_refinement:
                                  # its error), not yet understood
 range:
   min_depth_m: 150               # the searched disparities stop at f B / 150 m (a 30 m pair: 580 px)
+dense:
+  sgm_min_correlation: 0.7       # the ground under the mast lies far beyond the searched range here
+                                 # (nearer than 150 m); at 0.5 a rock's crest 10-14 m away kept two
+                                 # islands matched at 1.5 km (range_benchmark desert_ridge_far, 20
+                                 # pairs: 10-30 m 179 points, all beyond 5 sigma; none at 0.7, which
+                                 # costs 0.2 % of the 300-1000 m points and 0.3 % at 1-3 km)

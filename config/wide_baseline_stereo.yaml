@@ -196,6 +196,14 @@ dense:
                                  # under it, where the views agree along the row (per-pair bands
                                  # over 2 % beyond 5 sigma 8 -> 5, for 0.1-2.4 % of the points at
                                  # 30-1000 m; docs/uncertainty.md); 0 = off
+  occlusion_crest_rows: 2        # ml, ml_sgm: the same at the head of a run up a column, below a
+                                 # farther estimate or none: the windows carry a rock's or hill's
+                                 # disparity over the background just above its crest (range_benchmark,
+                                 # 20 pairs of five scenarios: per-pair bands over 2 % beyond 5 sigma
+                                 # 7 -> 5, for at most 1.4 % of a band's points but crater 100-300 m 2.6 %,
+                                 # mars_yard 30-100 m 7.5 %; docs/uncertainty.md); 0 = off
+  occlusion_crest_ratio: 1.2     #   farther above: the head's disparity above this x that estimate's
+                                 #   (a rock 15 m away before ground at 18.5 m: 1.23)
   occlusion_edge_min_run_rows: 12  #   shorter runs (near ground's islands) stay
   occlusion_edge_search_rows: 32   #   rows below a foot searched for the next estimate
   occlusion_edge_ratio: 1.5      #   nearer: a disparity above this x the foot's,

@@ -493,6 +493,7 @@ TEST(DenseMatching, ALoneIslandFarFromAnyOtherEstimateIsDropped) {
   options.num_disparities = 32;
   options.surrounding_block_px = 64;
   options.occlusion_edge_rows = 0;  // the patch's feet would go to it first
+  options.occlusion_crest_rows = 0;  // and its crests
   auto match = [&](double min_fraction) {
     options.min_surrounding_fraction = min_fraction;
     const wbs::DisparityResult result = wbs::ComputeDisparity(Noisy(left, 5), Noisy(right, 6), options);
@@ -615,6 +616,107 @@ TEST(DenseMatching, TheFootOfAFartherSurfaceOverANearerOneIsDropped) {
   bad = wbs::DenseMatchOptions();
   bad.occlusion_edge_ratio = 0.5;
   EXPECT_NE(bad.Check().find("occlusion_edge_ratio"), std::string::npos);
+}
+
+// The head of a tall run below a farther surface, or below nothing, loses its highest rows; a
+// slope that comes nearer gently, a short island and a run cut by the image's first row keep
+// theirs, and the foot's trim leaves them alone.
+TEST(DenseMatching, TheCrestOfANearerSurfaceBelowAFartherOneIsDropped) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  cv::Mat disparity(120, 6, CV_32F, cv::Scalar(nan));
+  enum Column { kFartherAdjacent, kGapThenFarther, kNothingAbove, kGentleSlope, kShortIsland, kFromTheTop };
+  for (int y = 0; y < 120; ++y) {
+    float* d = disparity.ptr<float>(y);
+    // A rock at 150 px whose crest (rows 60-61) the windows carried over ground at 120 px.
+    d[kFartherAdjacent] = y < 60 ? 120 : 150;
+    if (y < 50) d[kGapThenFarther] = 120; else if (y >= 60) d[kGapThenFarther] = 150;
+    if (y >= 60) d[kNothingAbove] = 150;
+    d[kGentleSlope] = 100 + 0.5f * y;  // 1.005 x the row above at most
+    if (y >= 90 && y < 98) d[kShortIsland] = 150;
+    d[kFromTheTop] = 150;
+  }
+  wbs::DenseMatchOptions options;
+  EXPECT_EQ(options.occlusion_crest_rows, 0);  // off in the library
+  cv::Mat untouched = disparity.clone();
+  EXPECT_EQ(wbs::DropBelowOcclusionCrests(options, &untouched), 0);
+  options.occlusion_crest_rows = 2;
+  options.occlusion_crest_ratio = 1.2;
+  cv::Mat trimmed = disparity.clone();
+  EXPECT_EQ(wbs::DropBelowOcclusionCrests(options, &trimmed), 6);
+  auto has = [&](const cv::Mat& m, int y, int x) { return m.at<float>(y, x) == m.at<float>(y, x); };
+  for (int x : {kFartherAdjacent, kGapThenFarther, kNothingAbove}) {
+    EXPECT_FALSE(has(trimmed, 60, x)) << x;
+    EXPECT_FALSE(has(trimmed, 61, x)) << x;
+    EXPECT_TRUE(has(trimmed, 62, x)) << x;
+  }
+  EXPECT_TRUE(has(trimmed, 59, kFartherAdjacent));  // the farther ground keeps its foot
+  for (int y = 0; y < 120; ++y) EXPECT_TRUE(has(trimmed, y, kGentleSlope)) << y;
+  EXPECT_TRUE(has(trimmed, 90, kShortIsland));
+  EXPECT_TRUE(has(trimmed, 0, kFromTheTop));
+  // A jump below the ratio is no crest: 150 over 130 is 1.15.
+  cv::Mat mild = disparity.clone();
+  for (int y = 0; y < 60; ++y) mild.at<float>(y, kFartherAdjacent) = 130;
+  EXPECT_EQ(wbs::DropBelowOcclusionCrests(options, &mild), 4);
+  EXPECT_TRUE(has(mild, 60, kFartherAdjacent));
+  // Down the columns no tall run ends above a surface 1.5 x nearer or above nothing (the runs
+  // reach the last row): the foot's trim, the other direction, drops none of these.
+  options.occlusion_edge_rows = 2;
+  cv::Mat feet = disparity.clone();
+  EXPECT_EQ(wbs::DropAboveOcclusionEdges(options, &feet), 0);
+
+  // Through the rover's matcher: rows 0-99 at 8 px (far, with a quarter of the contrast) over
+  // rows 100-199 at 24 px (near). The windows carry the near disparity up over row 100.
+  const int width = 320, height = 200, boundary = 100;
+  const cv::Mat texture = TexturedImage(width + 64, height, kSeed + 12);
+  cv::Mat left(height, width, CV_8U), right(height, width, CV_8U);
+  auto fill = [&](int y0, int y1, int shift, double contrast, cv::Mat* view) {
+    for (int y = y0; y < y1; ++y) {
+      for (int x = 0; x < width; ++x) {
+        const double value = 128 + contrast * (texture.at<uint8_t>(y, x + shift) - 128.0);
+        view->at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(value);
+      }
+    }
+  };
+  fill(0, boundary, 0, 0.25, &left);
+  fill(0, boundary, 8, 0.25, &right);
+  fill(boundary, height, 0, 1.0, &left);
+  fill(boundary, height, 24, 1.0, &right);
+  wbs::DenseMatchOptions rover = wbs::PairPipelineOptions().dense;
+  EXPECT_EQ(rover.occlusion_crest_rows, 2);  // on for the rover
+  rover.min_disparity = 0;
+  rover.num_disparities = 48;
+  auto match = [&](int rows) {
+    rover.occlusion_crest_rows = rows;
+    const wbs::DisparityResult result = wbs::ComputeDisparity(Noisy(left, 7), Noisy(right, 8), rover);
+    EXPECT_EQ(result.error, "");
+    return result;
+  };
+  // Near disparities on the far surface's rows (the truth there is 8 px).
+  auto carried = [&](const wbs::DisparityResult& result) {
+    int count = 0;
+    for (int y = 0; y < boundary; ++y) {
+      for (int x = 0; x < width; ++x) {
+        const float d = result.disparity.at<float>(y, x);
+        count += d == d && std::abs(d - 8) > 4;
+      }
+    }
+    return count;
+  };
+  const wbs::DisparityResult off = match(0), on = match(2);
+  std::cout << "near disparities on the far rows: " << carried(off) << " without the trim, " << carried(on)
+            << " with it (" << on.pruned_occlusion_crest << " dropped of " << off.valid << ")\n";
+  EXPECT_EQ(off.pruned_occlusion_crest, 0);
+  EXPECT_GT(carried(off), 20);               // 29 measured
+  EXPECT_LT(carried(on), carried(off) / 4);  // 3
+  EXPECT_EQ(on.pruned_occlusion_crest, off.valid - on.valid);
+  EXPECT_LT(on.pruned_occlusion_crest, off.valid / 50);  // the crests alone: 652 of 55 072
+
+  wbs::DenseMatchOptions bad;
+  bad.occlusion_crest_rows = 65;
+  EXPECT_NE(bad.Check().find("occlusion_crest_rows"), std::string::npos);
+  bad = wbs::DenseMatchOptions();
+  bad.occlusion_crest_ratio = 0.9;
+  EXPECT_NE(bad.Check().find("occlusion_crest_ratio"), std::string::npos);
 }
 
 TEST(DenseMatching, LeftRightCheckAndOpenCvBaselinesBehindTheSameInterface) {

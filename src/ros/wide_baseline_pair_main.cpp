@@ -152,7 +152,8 @@ int main(int argc, char** argv) {
             << " dropped at a view's fill edge, " << disparity.pruned_centre
             << " whose neighbourhood does not match, " << disparity.pruned_isolated
             << " in lone islands, " << disparity.pruned_occlusion_edge
-            << " above occlusion edges, " << pair.terrain_order_dropped
+            << " above occlusion edges, " << disparity.pruned_occlusion_crest
+            << " below occlusion crests, " << pair.terrain_order_dropped
             << " as farther than the terrain above); " << pair.points.size() << " points\n";
   return 0;
 }

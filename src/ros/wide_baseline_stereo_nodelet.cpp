@@ -765,6 +765,7 @@ void WideBaselineStereoNodelet::RecordPair(const PairJob& job, const PairResult&
       last_centre_dropped_ = result.disparity.pruned_centre;
       last_isolated_dropped_ = result.disparity.pruned_isolated;
       last_occlusion_edge_dropped_ = result.disparity.pruned_occlusion_edge;
+      last_occlusion_crest_dropped_ = result.disparity.pruned_occlusion_crest;
     }
   }
   if (!result.uncertainty_note.empty()) {
@@ -835,6 +836,7 @@ void WideBaselineStereoNodelet::Diagnose(diagnostic_updater::DiagnosticStatusWra
     status.add("disparities whose neighbourhood does not match, dropped last", last_centre_dropped_);
     status.add("disparities in lone islands, dropped last", last_isolated_dropped_);
     status.add("disparities above occlusion edges, dropped last", last_occlusion_edge_dropped_);
+    status.add("disparities below occlusion crests, dropped last", last_occlusion_crest_dropped_);
   }
 }
 

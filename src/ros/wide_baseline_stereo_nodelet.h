@@ -206,6 +206,7 @@ class WideBaselineStereoNodelet : public nodelet::Nodelet {
   int last_centre_dropped_ = 0;       // by the centre test (dense.min_centre_correlation)
   int last_isolated_dropped_ = 0;     // by the isolation test (dense.min_surrounding_fraction)
   int last_occlusion_edge_dropped_ = 0;  // at the feet of runs above nearer ground (dense.occlusion_edge_rows)
+  int last_occlusion_crest_dropped_ = 0;  // at the heads of runs below farther ground (dense.occlusion_crest_rows)
   int last_guided_bands_ = 0;
 };
 

@@ -522,6 +522,7 @@ std::string RecordPair(const std::string& scenario, int seed, const std::string&
   stats.seconds["centre_dropped"].push_back(result.disparity.pruned_centre);
   stats.seconds["isolated_dropped"].push_back(result.disparity.pruned_isolated);
   stats.seconds["occlusion_edge_dropped"].push_back(result.disparity.pruned_occlusion_edge);
+  stats.seconds["occlusion_crest_dropped"].push_back(result.disparity.pruned_occlusion_crest);
   wbs::PairUncertainty uncertainty = result.uncertainty;
   std::vector<wbs::TriangulatedPoint> points = result.points;
   const wbs::Rectification& rectification = result.rectification;
@@ -584,6 +585,14 @@ std::string RecordPair(const std::string& scenario, int seed, const std::string&
   for (int k = 0; k < 5; ++k) {
     const double variance = uncertainty.motion_covariance(k, k);
     row << (k ? ", " : "") << wbs::JsonNumber(variance > 0 ? std::sqrt(variance) * (k < 3 ? 180 / M_PI : 1.0) : NAN);
+  }
+  // Their correlations, row by row: a yaw tied to the roll or the centre says which view
+  // geometry leaves it weak (far points in a narrow strip: the x y / f pattern looks like roll).
+  row << "], \"rectified_motion_correlation\": [";
+  for (int k = 0; k < 25; ++k) {
+    const int i = k / 5, j = k % 5;
+    const double scale = std::sqrt(uncertainty.motion_covariance(i, i) * uncertainty.motion_covariance(j, j));
+    row << (k ? ", " : "") << wbs::JsonNumber(scale > 0 ? uncertainty.motion_covariance(i, j) / scale : NAN);
   }
   row << "]";
   row << ", \"stated_yaw_sigma_deg\": " << wbs::JsonNumber(yaw_sigma_deg) << ", \"points\": " << points.size()

@@ -105,6 +105,12 @@ struct DenseMatchOptions {
                                         // occlusion_edge_search_rows: every path comes from above,
                                         // so a farther surface's disparity runs on over the top rows
                                         // of the nearer one under it; 0 = off
+  int occlusion_crest_rows = 0;         // ml, ml_sgm: the same at the head of a run up a column
+                                        // (a rock's or hill's crest) with a farther estimate above
+                                        // it or none: the windows carry the nearer surface's
+                                        // disparity over the background just above; 0 = off
+  double occlusion_crest_ratio = 1.5;   //   farther above: the head's disparity above this x
+                                        //   that estimate's (and by occlusion_edge_min_jump_px)
   int occlusion_edge_min_run_rows = 12;  //   shorter runs (near ground's islands) stay
   int occlusion_edge_search_rows = 32;  //   rows below the foot looked at for the next estimate
   double occlusion_edge_ratio = 1.5;    //   nearer: a disparity above this x the foot's, and
@@ -145,7 +151,7 @@ struct DisparityResult {
   // Pixels removed, by reason; "likelihood" is ml's mean log-likelihood, ml_sgm's correlation.
   int pruned_likelihood = 0, pruned_ambiguous = 0, pruned_sigma = 0, pruned_speckle = 0,
       pruned_left_right = 0, pruned_view_border = 0, pruned_centre = 0, pruned_isolated = 0,
-      pruned_occlusion_edge = 0;
+      pruned_occlusion_edge = 0, pruned_occlusion_crest = 0;
   double seconds = 0.0;
   std::string kernel;  // ml_sgm: the kernel that ran (avx2, sse41, baseline or scalar)
   // ml_sgm: the (x, d) cells aggregated, as a fraction of the whole range's (guided < 1), and
@@ -179,6 +185,12 @@ int DropIsolatedRegions(int block_px, double min_fraction, cv::Mat* disparity);
 /// than occlusion_edge_ratio x the foot's and by occlusion_edge_min_jump_px, or there is none
 /// there. A run cut by the image's last row stays. Returns how many (pruned_occlusion_edge).
 int DropAboveOcclusionEdges(const DenseMatchOptions& options, cv::Mat* disparity);
+
+/// The same up each column: drops the occlusion_crest_rows highest disparities of each run that
+/// is occlusion_edge_min_run_rows tall or more and has, above its head, a farther estimate (the
+/// jump as above, the other way) or none within occlusion_edge_search_rows. A run cut by the
+/// image's first row stays. Returns how many (pruned_occlusion_crest).
+int DropBelowOcclusionCrests(const DenseMatchOptions& options, cv::Mat* disparity);
 
 /// The correlation of each disparity's (2 radius + 1)^2 neighbourhood at its pixels' own final
 /// disparities, 1 - sum e^2 / (scatter L + scatter R) over the estimated pixels (e = L - R(x - d),

@@ -38,7 +38,9 @@ struct PairPipelineOptions {
   // ground at 10-100 m: within 1 sigma 0.46-0.54 -> 0.57-0.63), and a lone island of
   // disparities far from any other is dropped (crater's ground under the mast matched at a third
   // of its disparity), and so are the two lowest rows of a tall run above nearer ground or none
-  // (every path comes from above: a ridge's disparity runs on over the foreground's top rows).
+  // (every path comes from above: a ridge's disparity runs on over the foreground's top rows),
+  // and the two highest of a tall run below farther ground or none (the windows carry a rock's
+  // or hill's disparity over the background just above its crest).
   DenseMatchOptions dense = [] {
     DenseMatchOptions rover;
     rover.algorithm = "ml_sgm";
@@ -56,6 +58,8 @@ struct PairPipelineOptions {
     rover.sigma_support_power = 0.5;
     rover.min_surrounding_fraction = 0.015;
     rover.occlusion_edge_rows = 2;
+    rover.occlusion_crest_rows = 2;
+    rover.occlusion_crest_ratio = 1.2;
     return rover;
   }();
   TriangulationOptions triangulation;

@@ -1112,47 +1112,69 @@ int DropIsolatedRegions(int block, double min_fraction, cv::Mat* disparity) {
 // The foot of a tall run of estimates down a column, with a nearer estimate or none below it, is
 // such an edge; its lowest rows are dropped. Columns are independent and a foot's rows lie above
 // everything the scan looks at next, so the drops are written in place.
-int DropAboveOcclusionEdges(const DenseMatchOptions& options, cv::Mat* disparity) {
-  CV_Assert(disparity != nullptr && disparity->type() == CV_32FC1);
-  const int trim = options.occlusion_edge_rows;
-  if (trim <= 0) return 0;
+namespace {
+
+// Trims `rows` estimates off one end of each run down (`downward`) or up a column, where the run
+// is occlusion_edge_min_run_rows long or more and the column beyond its end holds, within
+// occlusion_edge_search_rows, no estimate or one across a jump: nearer going down (a farther
+// surface's disparity carried over the top of a nearer one by the paths from above), farther
+// going up (a nearer surface's carried over the background above its crest by the windows).
+int TrimRunsAtJumps(const DenseMatchOptions& options, int rows, double ratio, bool downward, cv::Mat* disparity) {
+  if (rows <= 0) return 0;
   const int height = disparity->rows, width = disparity->cols;
   const size_t step = disparity->step1();
   float* const base = disparity->ptr<float>(0);
-  auto nearer = [&](float below, float foot) {
-    return below > options.occlusion_edge_ratio * foot && below - foot > options.occlusion_edge_min_jump_px;
+  // Whether `next`, beyond the run's `end`, lies across a jump in the walking direction.
+  auto jump = [&](float next, float end) {
+    const float nearer = downward ? next : end, farther = downward ? end : next;
+    return nearer > ratio * farther && nearer - farther > options.occlusion_edge_min_jump_px;
   };
   int dropped = 0;
   for (int x = 0; x < width; ++x) {
     float* column = base + x;
-    auto at = [&](int y) -> float& { return column[static_cast<size_t>(y) * step]; };
-    int y = 0;
-    while (y < height) {
-      if (!(at(y) == at(y))) {
-        ++y;
+    // i counts rows in the walking direction.
+    auto at = [&](int i) -> float& {
+      return column[static_cast<size_t>(downward ? i : height - 1 - i) * step];
+    };
+    int i = 0;
+    while (i < height) {
+      if (!(at(i) == at(i))) {
+        ++i;
         continue;
       }
-      // A run: estimates down the column, none of them a jump to a nearer surface.
-      const int top = y;
-      while (y + 1 < height && at(y + 1) == at(y + 1) && !nearer(at(y + 1), at(y))) ++y;
-      const int foot = y;
-      ++y;
-      if (foot + 1 >= height || foot - top + 1 < options.occlusion_edge_min_run_rows) continue;
-      bool edge = at(foot + 1) == at(foot + 1);  // the run ended at a jump
+      const int start = i;
+      while (i + 1 < height && at(i + 1) == at(i + 1) && !jump(at(i + 1), at(i))) ++i;
+      const int end = i;
+      ++i;
+      if (end + 1 >= height || end - start + 1 < options.occlusion_edge_min_run_rows) continue;
+      bool edge = at(end + 1) == at(end + 1);  // the run ended at a jump
       if (!edge) {
-        const int last = std::min(height - 1, foot + options.occlusion_edge_search_rows);
-        int below = foot + 1;
-        while (below <= last && !(at(below) == at(below))) ++below;
-        edge = below > last || nearer(at(below), at(foot));
+        const int last = std::min(height - 1, end + options.occlusion_edge_search_rows);
+        int beyond = end + 1;
+        while (beyond <= last && !(at(beyond) == at(beyond))) ++beyond;
+        edge = beyond > last || jump(at(beyond), at(end));
       }
       if (!edge) continue;
-      for (int k = 0; k < trim && foot - k >= top; ++k) {
-        at(foot - k) = kNaN;
+      for (int k = 0; k < rows && end - k >= start; ++k) {
+        at(end - k) = kNaN;
         ++dropped;
       }
     }
   }
   return dropped;
+}
+
+}  // namespace
+
+int DropAboveOcclusionEdges(const DenseMatchOptions& options, cv::Mat* disparity) {
+  CV_Assert(disparity != nullptr && disparity->type() == CV_32FC1);
+  return TrimRunsAtJumps(options, options.occlusion_edge_rows, options.occlusion_edge_ratio, /*downward=*/true, disparity);
+}
+
+int DropBelowOcclusionCrests(const DenseMatchOptions& options, cv::Mat* disparity) {
+  CV_Assert(disparity != nullptr && disparity->type() == CV_32FC1);
+  return TrimRunsAtJumps(options, options.occlusion_crest_rows, options.occlusion_crest_ratio, /*downward=*/false,
+                         disparity);
 }
 
 cv::Mat CentreCorrelation(const cv::Mat& left, const cv::Mat& right, const cv::Mat& disparity, int radius,
@@ -1364,6 +1386,7 @@ cv::Mat GuideDisparity(const cv::Mat& left, const cv::Mat& right,
   coarse.sigma_support_power = 0;
   coarse.min_surrounding_fraction = 0;
   coarse.occlusion_edge_rows = 0;
+  coarse.occlusion_crest_rows = 0;
   coarse.min_centre_correlation = -1;  // the guide only sets each band's span
   if (small_left.cols <= coarse.min_disparity + 2) return cv::Mat();
   const DisparityResult coarse_result = ComputeDisparity(small_left, small_right, coarse);
@@ -1460,6 +1483,8 @@ std::vector<OptionField> DenseMatchOptions::Fields() {
           {"centre_radius_px", &centre_radius_px},
           {"surrounding_block_px", &surrounding_block_px},
           {"occlusion_edge_rows", &occlusion_edge_rows},
+          {"occlusion_crest_rows", &occlusion_crest_rows},
+          {"occlusion_crest_ratio", &occlusion_crest_ratio},
           {"occlusion_edge_ratio", &occlusion_edge_ratio},
           {"occlusion_edge_min_jump_px", &occlusion_edge_min_jump_px},
           {"occlusion_edge_search_rows", &occlusion_edge_search_rows},
@@ -1509,6 +1534,8 @@ std::string DenseMatchOptions::Check() const {
   if (!(min_surrounding_fraction >= 0 && min_surrounding_fraction < 1))
     return "min_surrounding_fraction must be in [0, 1) (0 = off)";
   if (occlusion_edge_rows < 0 || occlusion_edge_rows > 64) return "occlusion_edge_rows must be in 0..64 (0 = off)";
+  if (occlusion_crest_rows < 0 || occlusion_crest_rows > 64) return "occlusion_crest_rows must be in 0..64 (0 = off)";
+  if (!(occlusion_crest_ratio >= 1)) return "occlusion_crest_ratio must be >= 1";
   if (occlusion_edge_min_run_rows < 1) return "occlusion_edge_min_run_rows must be >= 1";
   if (occlusion_edge_search_rows < 1) return "occlusion_edge_search_rows must be >= 1";
   if (!(occlusion_edge_ratio >= 1)) return "occlusion_edge_ratio must be >= 1";
@@ -1696,6 +1723,7 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
     result.pruned_isolated =
         DropIsolatedRegions(options.surrounding_block_px, options.min_surrounding_fraction, &result.disparity);
     result.pruned_occlusion_edge = DropAboveOcclusionEdges(options, &result.disparity);
+    result.pruned_occlusion_crest = DropBelowOcclusionCrests(options, &result.disparity);
     AddSlantUncertainty(result.disparity, fit_radius, options.sigma_slant_factor, &result.sigma);
     AddSupportUncertainty(result.disparity, fit_radius, options.sigma_support_power, &result.sigma);
     result.sigma.setTo(kNaN, ~(result.disparity == result.disparity));
