@@ -22,9 +22,10 @@ dense_refinement:
                                  # was 0.68 RMS over 20 seeds, with 1.7 the yaw's was 1.01 but the other
                                  # axes' 1.27-1.46; sigma scales linearly, 2.0 keeps all five in 0.7-1.3
   lk_loss_scale_ratio: 0         # least squares here: the Cauchy scale (0.75, lk_covariance_scale 4.0)
-                                 # took 20 seeds' 0.5-2 km from 1.80 to 1.13 % (within 1 sigma 0.73), but
-                                 # the rostest's first 33 m pair then lay 0.09-0.15 z RMS (sigma 7-12x
-                                 # its error), not yet understood
+                                 # took seeds 1-20 at 0.5-2 km from 1.80 to 1.13 % but held-out seeds
+                                 # 21-40 from 1.90 to 2.15 % (rotation median 0.035 -> 0.049 deg), and
+                                 # the demo's four pairs from 0.029-0.122 to 0.045-0.161 deg
+                                 # (docs/motion_refinement.md)
 range:
   min_depth_m: 150               # the searched disparities stop at f B / 150 m (a 30 m pair: 580 px)
 dense:
