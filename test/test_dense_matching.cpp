@@ -526,6 +526,53 @@ TEST(DenseMatching, ALoneIslandFarFromAnyOtherEstimateIsDropped) {
   EXPECT_NE(bad.Check().find("surrounding_block_px"), std::string::npos);
 }
 
+// A far surface at 8 px (rows 0-99) over a near one at 24 px (rows 100-199), each with its own
+// contrast, for the occlusion tests: left(x) = right(x - d).
+struct TwoSurfaces {
+  static constexpr int kWidth = 320, kHeight = 200, kBoundary = 100;
+  cv::Mat left, right;
+  // The rover's matcher over 0..47 px, with noise seeded by `noise_seed` and the next seed.
+  wbs::DisparityResult Match(wbs::DenseMatchOptions options, int noise_seed) const {
+    options.min_disparity = 0;
+    options.num_disparities = 48;
+    const wbs::DisparityResult result = wbs::ComputeDisparity(Noisy(left, noise_seed), Noisy(right, noise_seed + 1), options);
+    EXPECT_EQ(result.error, "");
+    return result;
+  }
+  // Disparities in rows y0..y1 - 1 more than 4 px from `truth`.
+  int OffTruth(const wbs::DisparityResult& result, int y0, int y1, float truth) const {
+    int count = 0;
+    for (int y = y0; y < y1; ++y) {
+      for (int x = 0; x < kWidth; ++x) {
+        const float d = result.disparity.at<float>(y, x);
+        count += d == d && std::abs(d - truth) > 4;
+      }
+    }
+    return count;
+  }
+};
+
+TwoSurfaces FarOverNear(double far_contrast, double near_contrast, uint64_t seed) {
+  TwoSurfaces scene;
+  const cv::Mat texture = TexturedImage(TwoSurfaces::kWidth + 64, TwoSurfaces::kHeight, seed);
+  scene.left.create(TwoSurfaces::kHeight, TwoSurfaces::kWidth, CV_8U);
+  scene.right.create(TwoSurfaces::kHeight, TwoSurfaces::kWidth, CV_8U);
+  auto fill = [&](int y0, int y1, int shift, double contrast, cv::Mat* view) {
+    for (int y = y0; y < y1; ++y) {
+      for (int x = 0; x < TwoSurfaces::kWidth; ++x) {
+        const double value = 128 + contrast * (texture.at<uint8_t>(y, x + shift) - 128.0);
+        view->at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(value);
+      }
+    }
+  };
+  // The right view reads the texture d further on.
+  fill(0, TwoSurfaces::kBoundary, 0, far_contrast, &scene.left);
+  fill(0, TwoSurfaces::kBoundary, 8, far_contrast, &scene.right);
+  fill(TwoSurfaces::kBoundary, TwoSurfaces::kHeight, 0, near_contrast, &scene.left);
+  fill(TwoSurfaces::kBoundary, TwoSurfaces::kHeight, 24, near_contrast, &scene.right);
+  return scene;
+}
+
 // The foot of a tall run above a nearer surface, or above nothing, loses its lowest rows; ground
 // that goes on across a gap, a short island and a run cut by the image keep theirs. Then the
 // same through the rover's matcher, on a far view over a near one.
@@ -565,50 +612,24 @@ TEST(DenseMatching, TheFootOfAFartherSurfaceOverANearerOneIsDropped) {
 
   // Through the rover's matcher: rows 0-99 at 8 px (far) over rows 100-199 at 24 px (near,
   // with a quarter of the contrast). Without the test the far disparity runs on below row 100.
-  const int width = 320, height = 200, boundary = 100;
-  const cv::Mat texture = TexturedImage(width + 64, height, kSeed + 11);
-  cv::Mat left(height, width, CV_8U), right(height, width, CV_8U);
-  auto fill = [&](int y0, int y1, int shift, double contrast, cv::Mat* view, int offset) {
-    for (int y = y0; y < y1; ++y) {
-      for (int x = 0; x < width; ++x) {
-        const double value = 128 + contrast * (texture.at<uint8_t>(y, x + offset + shift) - 128.0);
-        view->at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(value);
-      }
-    }
-  };
-  // left(x) = right(x - d): the right view reads the texture d further on.
-  fill(0, boundary, 0, 1.0, &left, 0);
-  fill(0, boundary, 8, 1.0, &right, 0);
-  fill(boundary, height, 0, 0.25, &left, 0);
-  fill(boundary, height, 24, 0.25, &right, 0);
+  const TwoSurfaces scene = FarOverNear(1.0, 0.25, kSeed + 11);
   wbs::DenseMatchOptions rover = wbs::PairPipelineOptions().dense;
-  rover.min_disparity = 0;
-  rover.num_disparities = 48;
   auto match = [&](int rows) {
     rover.occlusion_edge_rows = rows;
-    const wbs::DisparityResult result = wbs::ComputeDisparity(Noisy(left, 5), Noisy(right, 6), rover);
-    EXPECT_EQ(result.error, "");
-    return result;
-  };
-  // Far disparities on the near surface's rows (the truth there is 24 px).
-  auto carried = [&](const wbs::DisparityResult& result) {
-    int count = 0;
-    for (int y = boundary; y < height; ++y) {
-      for (int x = 0; x < width; ++x) {
-        const float d = result.disparity.at<float>(y, x);
-        count += d == d && std::abs(d - 24) > 4;
-      }
-    }
-    return count;
+    return scene.Match(rover, 5);
   };
   const wbs::DisparityResult off = match(0), on = match(2);
+  // Far disparities on the near surface's rows (the truth there is 24 px).
+  auto carried = [&](const wbs::DisparityResult& result) {
+    return scene.OffTruth(result, TwoSurfaces::kBoundary, TwoSurfaces::kHeight, 24);
+  };
   std::cout << "far disparities on the near rows: " << carried(off) << " without the test, " << carried(on)
             << " with it (" << on.pruned_occlusion_edge << " dropped of " << off.valid << ")\n";
   EXPECT_EQ(off.pruned_occlusion_edge, 0);
   EXPECT_GT(carried(off), 50);            // 112 measured
   EXPECT_LT(carried(on), carried(off) / 4);  // 12
   EXPECT_EQ(on.pruned_occlusion_edge, off.valid - on.valid);
-  EXPECT_LT(on.pruned_occlusion_edge, off.valid / 50);  // the feet alone: 636 of 55 585
+  EXPECT_LT(on.pruned_occlusion_edge, off.valid / 50);  // the feet alone: 636 of 55 003
 
   wbs::DenseMatchOptions bad;
   bad.occlusion_edge_rows = -1;
@@ -666,43 +687,16 @@ TEST(DenseMatching, TheCrestOfANearerSurfaceBelowAFartherOneIsDropped) {
 
   // Through the rover's matcher: rows 0-99 at 8 px (far, with a quarter of the contrast) over
   // rows 100-199 at 24 px (near). The windows carry the near disparity up over row 100.
-  const int width = 320, height = 200, boundary = 100;
-  const cv::Mat texture = TexturedImage(width + 64, height, kSeed + 12);
-  cv::Mat left(height, width, CV_8U), right(height, width, CV_8U);
-  auto fill = [&](int y0, int y1, int shift, double contrast, cv::Mat* view) {
-    for (int y = y0; y < y1; ++y) {
-      for (int x = 0; x < width; ++x) {
-        const double value = 128 + contrast * (texture.at<uint8_t>(y, x + shift) - 128.0);
-        view->at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(value);
-      }
-    }
-  };
-  fill(0, boundary, 0, 0.25, &left);
-  fill(0, boundary, 8, 0.25, &right);
-  fill(boundary, height, 0, 1.0, &left);
-  fill(boundary, height, 24, 1.0, &right);
+  const TwoSurfaces scene = FarOverNear(0.25, 1.0, kSeed + 12);
   wbs::DenseMatchOptions rover = wbs::PairPipelineOptions().dense;
   EXPECT_EQ(rover.occlusion_crest_rows, 2);  // on for the rover
-  rover.min_disparity = 0;
-  rover.num_disparities = 48;
   auto match = [&](int rows) {
     rover.occlusion_crest_rows = rows;
-    const wbs::DisparityResult result = wbs::ComputeDisparity(Noisy(left, 7), Noisy(right, 8), rover);
-    EXPECT_EQ(result.error, "");
-    return result;
-  };
-  // Near disparities on the far surface's rows (the truth there is 8 px).
-  auto carried = [&](const wbs::DisparityResult& result) {
-    int count = 0;
-    for (int y = 0; y < boundary; ++y) {
-      for (int x = 0; x < width; ++x) {
-        const float d = result.disparity.at<float>(y, x);
-        count += d == d && std::abs(d - 8) > 4;
-      }
-    }
-    return count;
+    return scene.Match(rover, 7);
   };
   const wbs::DisparityResult off = match(0), on = match(2);
+  // Near disparities on the far surface's rows (the truth there is 8 px).
+  auto carried = [&](const wbs::DisparityResult& result) { return scene.OffTruth(result, 0, TwoSurfaces::kBoundary, 8); };
   std::cout << "near disparities on the far rows: " << carried(off) << " without the trim, " << carried(on)
             << " with it (" << on.pruned_occlusion_crest << " dropped of " << off.valid << ")\n";
   EXPECT_EQ(off.pruned_occlusion_crest, 0);
