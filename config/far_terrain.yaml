@@ -18,14 +18,14 @@ dense_refinement:
                                  # tracked from there plus the sparse median parallax, not left to the
                                  # sparse corners (20 seeds: rotation p90 0.137 -> 0.082 deg, max
                                  # 0.256 -> 0.085 deg; docs/accuracy.md)
-  lk_covariance_scale: 2.0       # with 2.5 (the 5 m pairs' calibration) these pairs' yaw error / sigma
-                                 # was 0.68 RMS over 20 seeds, with 1.7 the yaw's was 1.01 but the other
-                                 # axes' 1.27-1.46; sigma scales linearly, 2.0 keeps all five in 0.7-1.3
-  lk_loss_scale_ratio: 0         # least squares here: the Cauchy scale (0.75, lk_covariance_scale 4.0)
-                                 # took seeds 1-20 at 0.5-2 km from 1.80 to 1.13 % but held-out seeds
-                                 # 21-40 from 1.90 to 2.15 % (rotation median 0.035 -> 0.049 deg), and
-                                 # the demo's four pairs from 0.029-0.122 to 0.045-0.161 deg
-                                 # (docs/motion_refinement.md)
+  lk_affine_radius_px: 10        # each tracked correspondence re-fitted with an affine warp: 30-40 m of
+                                 # baseline shear the 21 px window (the bundle's RMS residual 0.067 ->
+                                 # 0.028 px). 20 seeds, motion only, rotation median / p90: 0.037 / 0.081
+                                 # -> 0.023 / 0.043 deg (held-out seeds 21-40: 0.035 / 0.081 -> 0.018 /
+                                 # 0.043); radius 7 and 15 gained less (docs/motion_refinement.md)
+  lk_covariance_scale: 4.0       # with the refit and the rover's Cauchy scale (lk_loss_scale_ratio 0.75):
+                                 # motion error / stated sigma RMS over 20 seeds 0.94-1.29 on the five
+                                 # axes (yaw 1.05; held-out 0.90-1.70, yaw 1.01); 3.0 left yaw at 1.40
 range:
   min_depth_m: 150               # the searched disparities stop at f B / 150 m (a 30 m pair: 580 px)
 dense:

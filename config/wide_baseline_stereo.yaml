@@ -139,6 +139,8 @@ dense_refinement:                # second refinement on thousands of corresponde
                                  # (their errors' heavy tail); 0 = bundle.loss_scale_px
   lk_loss_min_correspondences: 500  # fewer tracked correspondences keep least squares (near ground, not a tail)
   lk_max_round_trip_px: 0.05     # forward-backward disagreement allowed, px
+  lk_affine_radius_px: 0         # > 0: each tracked correspondence re-fitted with an affine warp of this radius; 0 = off
+  lk_affine_max_shift_px: 0.5    # kept where that fit moves it no further, px
 
 # ---- Rectification (RectifyOptions) ----
 rectify:

@@ -203,6 +203,53 @@ TEST(RefineAffineMatch, RecoversAKnownAffineWarpAndRefusesAStartTooFarOff) {
       wbs::RefineAffineMatch(h0, target1, cv::Point(40, 120), 7, affine, &at_border, &std_px));
 }
 
+// Tracked correspondences under a long baseline's shear: each re-fitted at the whole pixel of
+// camera 0 nearest it lands on the warp, from 0.39 px off; one started further off than
+// lk_affine_max_shift_px allows is dropped, not moved.
+TEST(RefitTrackedCorrespondences, LandOnTheWarpFromATranslationWindowsError) {
+  const cv::Mat image0 = wbs::testing_images::TexturedImage(320, 240, kSeed);
+  const cv::Matx23d warp(1.04, 0.03, -7.3, -0.02, 0.98, 2.6);  // as the affine fit's test
+  const cv::Mat image1 = wbs::testing_images::Warp(image0, cv::Mat(warp));
+  const cv::Mat h0 = wbs::HighPass(image0, wbs::HighPassOptions());
+  const cv::Mat h1 = wbs::HighPass(image1, wbs::HighPassOptions());
+  auto warped = [&](double x, double y) {
+    return cv::Point2f(static_cast<float>(warp(0, 0) * x + warp(0, 1) * y + warp(0, 2)),
+                       static_cast<float>(warp(1, 0) * x + warp(1, 1) * y + warp(1, 2)));
+  };
+  std::vector<wbs::Match> near_the_truth, far_off;
+  for (int y = 30; y <= 210; y += 20) {
+    for (int x = 30; x <= 290; x += 20) {
+      wbs::Match match;
+      match.position0 = cv::Point2f(x + 0.3f, y - 0.2f);  // a Forstner pixel's sub-pixel place
+      const cv::Point2f truth = warped(match.position0.x, match.position0.y);
+      match.position1 = truth + cv::Point2f(0.3f, -0.25f);
+      near_the_truth.push_back(match);
+      match.position1 = truth + cv::Point2f(1.2f, 0.0f);
+      far_off.push_back(match);
+    }
+  }
+  wbs::DenseRefinementOptions dense;
+  EXPECT_EQ(dense.lk_affine_radius_px, 0);  // off in the library
+  dense.lk_affine_radius_px = 10;
+  const std::vector<wbs::Match> refitted = wbs::RefitTrackedCorrespondences(h0, h1, dense, near_the_truth);
+  ASSERT_GE(refitted.size(), 0.9 * near_the_truth.size());
+  std::vector<double> errors;
+  for (const wbs::Match& match : refitted) {
+    EXPECT_EQ(match.position0.x, std::round(match.position0.x));
+    EXPECT_EQ(match.position0.y, std::round(match.position0.y));
+    const cv::Point2f truth = warped(match.position0.x, match.position0.y);
+    errors.push_back(std::hypot(match.position1.x - truth.x, match.position1.y - truth.y));
+  }
+  std::sort(errors.begin(), errors.end());
+  std::cout << "refitted: error median " << errors[errors.size() / 2] << " px, 90th percentile "
+            << errors[errors.size() * 9 / 10] << " px, from 0.39 px\n";
+  EXPECT_LT(errors[errors.size() / 2], 0.1);
+  EXPECT_LT(errors[errors.size() * 9 / 10], 0.2);
+  EXPECT_TRUE(wbs::RefitTrackedCorrespondences(h0, h1, dense, far_off).empty());
+  dense.lk_affine_radius_px = 26;
+  EXPECT_NE(dense.Check().find("lk_affine_radius_px"), std::string::npos);
+}
+
 TEST(ReprojectionCost, HandWorkedResidual) {
   // R = I, t = (1, 0, 0), B = 2, rho = 0.5, x0 = (0.1, 0.2): p ~ (1.1, 0.2, 1).
   const wbs::ReprojectionCost cost({0.1, 0.2}, {860.0, 345.0}, 500, 500, 320, 240, 2.0);

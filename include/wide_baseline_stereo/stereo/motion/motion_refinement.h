@@ -270,6 +270,13 @@ struct DenseRefinementOptions {
   // near ground, not a tail).
   int lk_loss_min_correspondences = 500;
   double lk_max_round_trip_px = 0.05; // |backward(forward(p)) - p| allowed
+  // > 0: each tracked correspondence re-fitted with an affine warp (RefineAffineMatch) of this
+  // radius on the high-passed images, kept where the fit moves it by no more than
+  // lk_affine_max_shift_px: a long baseline's view change shears the translation window
+  // (config/far_terrain.yaml's 32.5 m pairs: the bundle's RMS residual 0.067 -> 0.028 px,
+  // rotation median 0.037 -> 0.016 deg; at 5 m no gain, 0.0081 -> 0.0090 deg); 0 = off.
+  int lk_affine_radius_px = 0;
+  double lk_affine_max_shift_px = 0.5;
   std::vector<OptionField> Fields();
   std::string Check() const;
 };
@@ -343,6 +350,15 @@ MotionResult RefineFromMatches(const std::vector<Match>& matches, const PinholeC
 /// with weight_by_fit_covariance each correspondence weighted by its fit's covariance; the
 /// tracker's lk_covariance_scale.
 MotionOptions DenseBundleOptions(const MotionOptions& options, const std::string& matcher);
+
+/// Tracked correspondences re-fitted one by one with an affine warp of
+/// `dense.lk_affine_radius_px` (RefineAffineMatch, from the identity at the tracked position),
+/// each at the whole pixel of camera 0 nearest its position0; dropped where the fit fails or
+/// moves it more than lk_affine_max_shift_px. `image0`, `image1`: CV_32FC1 high-passed, as
+/// tracked.
+std::vector<Match> RefitTrackedCorrespondences(const cv::Mat& image0, const cv::Mat& image1,
+                                               const DenseRefinementOptions& dense,
+                                               const std::vector<Match>& tracked);
 
 /// The tracked correspondences' bundle: least squares (DenseBundleOptions "lucas_kanade") from
 /// `start_T_cam0_cam1`, then, with lk_loss_min_correspondences or more, a Cauchy scale of

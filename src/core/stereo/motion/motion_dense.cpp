@@ -248,6 +248,34 @@ std::vector<Match> TrackCorrespondences(const std::vector<Feature>& pixels, cons
   return matches;
 }
 
+}  // namespace
+
+std::vector<Match> RefitTrackedCorrespondences(const cv::Mat& image0, const cv::Mat& image1,
+                                               const DenseRefinementOptions& dense, const std::vector<Match>& tracked) {
+  CV_Assert(image0.type() == CV_32FC1 && image1.type() == CV_32FC1 && dense.lk_affine_radius_px > 0);
+  const int radius = dense.lk_affine_radius_px;
+  const cv::Mat target1 = AffineMatchTarget(image1);
+  std::vector<Match> refitted;
+  refitted.reserve(tracked.size());
+  for (const Match& match : tracked) {
+    const cv::Point c0(cvRound(match.position0.x), cvRound(match.position0.y));
+    if (c0.x < radius || c0.y < radius || c0.x >= image0.cols - radius || c0.y >= image0.rows - radius) continue;
+    double affine[4] = {1, 0, 0, 1};
+    const cv::Point2d start(match.position1.x + (c0.x - match.position0.x), match.position1.y + (c0.y - match.position0.y));
+    cv::Point2d t = start;
+    double std_px = 0;
+    if (!RefineAffineMatch(image0, target1, c0, radius, affine, &t, &std_px)) continue;
+    if (!(std::hypot(t.x - start.x, t.y - start.y) <= dense.lk_affine_max_shift_px)) continue;
+    Match fit = match;
+    fit.position0 = cv::Point2f(static_cast<float>(c0.x), static_cast<float>(c0.y));
+    fit.position1 = cv::Point2f(static_cast<float>(t.x), static_cast<float>(t.y));
+    refitted.push_back(fit);
+  }
+  return refitted;
+}
+
+namespace {
+
 // `next`, the bundle on `count` dense correspondences, becomes the solution; the sparse stage's
 // own diagnostics and both stages' timings stay.
 void AdoptDenseSolution(const MotionResult& next, int count, int iterations, double change, MotionResult* best) {
@@ -294,8 +322,9 @@ MotionResult RefineMotionTracked(const cv::Mat& image0, const cv::Mat& image1, c
   const cv::Mat track1 = TrackingImage(image1, dense.lk_high_pass_gain);
   d.seconds_dense_features += SecondsSince(start);
   start = std::chrono::steady_clock::now();
-  const std::vector<Match> matches =
+  std::vector<Match> matches =
       TrackCorrespondences(side.pixels, track0, track1, at_infinity, parallax, dense, &d.dense_matching);
+  if (dense.lk_affine_radius_px > 0) matches = RefitTrackedCorrespondences(image0, image1, dense, matches);
   d.seconds_dense_matching += SecondsSince(start);
   if (matches.size() <= first.matches.size()) {
     d.dense_failure = "only " + std::to_string(matches.size()) + " tracked correspondences, no more than the " +

@@ -77,7 +77,9 @@ std::vector<OptionField> DenseRefinementOptions::Fields() {
           {"lk_covariance_scale", &lk_covariance_scale},
           {"lk_loss_scale_ratio", &lk_loss_scale_ratio},
           {"lk_loss_min_correspondences", &lk_loss_min_correspondences},
-          {"lk_max_round_trip_px", &lk_max_round_trip_px}};
+          {"lk_max_round_trip_px", &lk_max_round_trip_px},
+          {"lk_affine_radius_px", &lk_affine_radius_px},
+          {"lk_affine_max_shift_px", &lk_affine_max_shift_px}};
 }
 std::string DenseRefinementOptions::Check() const {
   if (!(min_corner_leverage_px >= 0)) return "min_corner_leverage_px must be >= 0 (0 = always)";
@@ -100,6 +102,8 @@ std::string DenseRefinementOptions::Check() const {
     return "lk_grid_columns and lk_grid_rows must be >= 4, with at most 65536 cells";
   if (lk_levels < 0 || lk_levels > 5) return "lk_levels must be in 0..5";
   if (!(lk_max_round_trip_px > 0)) return "lk_max_round_trip_px must be > 0";
+  if (lk_affine_radius_px < 0 || lk_affine_radius_px > 25) return "lk_affine_radius_px must be in 0..25 (0 = off)";
+  if (!(lk_affine_max_shift_px > 0)) return "lk_affine_max_shift_px must be > 0 px";
   if (!(lk_max_corner_leverage_px >= 0)) return "lk_max_corner_leverage_px must be >= 0";
   if (!(lk_max_parallax_px > 0)) return "lk_max_parallax_px must be > 0";
   if (!(lk_covariance_scale > 0)) return "lk_covariance_scale must be > 0";
