@@ -539,6 +539,21 @@ struct TwoSurfaces {
     EXPECT_EQ(result.error, "");
     return result;
   }
+  // A trim's effect: `off` and `on` matched without and with it, `pruned` its count, the wrong
+  // disparities in rows y0..y1 - 1 (truth `truth`) at least `min_carried` without it and under
+  // a quarter of that with it, and the trim taking what it counts and under 2 % of the view.
+  void ExpectTrimmed(const wbs::DisparityResult& off, const wbs::DisparityResult& on,
+                     int wbs::DisparityResult::*pruned, int y0, int y1, float truth, int min_carried,
+                     const char* what) const {
+    const int before = OffTruth(off, y0, y1, truth), after = OffTruth(on, y0, y1, truth);
+    std::cout << what << ": " << before << " without the trim, " << after << " with it (" << on.*pruned
+              << " dropped of " << off.valid << ")\n";
+    EXPECT_EQ(off.*pruned, 0);
+    EXPECT_GT(before, min_carried);
+    EXPECT_LT(after, before / 4);
+    EXPECT_EQ(on.*pruned, off.valid - on.valid);
+    EXPECT_LT(on.*pruned, off.valid / 50);
+  }
   // Disparities in rows y0..y1 - 1 more than 4 px from `truth`.
   int OffTruth(const wbs::DisparityResult& result, int y0, int y1, float truth) const {
     int count = 0;
@@ -618,18 +633,10 @@ TEST(DenseMatching, TheFootOfAFartherSurfaceOverANearerOneIsDropped) {
     rover.occlusion_edge_rows = rows;
     return scene.Match(rover, 5);
   };
-  const wbs::DisparityResult off = match(0), on = match(2);
-  // Far disparities on the near surface's rows (the truth there is 24 px).
-  auto carried = [&](const wbs::DisparityResult& result) {
-    return scene.OffTruth(result, TwoSurfaces::kBoundary, TwoSurfaces::kHeight, 24);
-  };
-  std::cout << "far disparities on the near rows: " << carried(off) << " without the test, " << carried(on)
-            << " with it (" << on.pruned_occlusion_edge << " dropped of " << off.valid << ")\n";
-  EXPECT_EQ(off.pruned_occlusion_edge, 0);
-  EXPECT_GT(carried(off), 50);            // 112 measured
-  EXPECT_LT(carried(on), carried(off) / 4);  // 12
-  EXPECT_EQ(on.pruned_occlusion_edge, off.valid - on.valid);
-  EXPECT_LT(on.pruned_occlusion_edge, off.valid / 50);  // the feet alone: 636 of 55 003
+  // Far disparities on the near surface's rows (the truth there is 24 px): 112 measured without
+  // the trim, 12 with it; the feet alone dropped, 636 of 55 003.
+  scene.ExpectTrimmed(match(0), match(2), &wbs::DisparityResult::pruned_occlusion_edge, TwoSurfaces::kBoundary,
+                      TwoSurfaces::kHeight, 24, 50, "far disparities on the near rows");
 
   wbs::DenseMatchOptions bad;
   bad.occlusion_edge_rows = -1;
@@ -694,16 +701,10 @@ TEST(DenseMatching, TheCrestOfANearerSurfaceBelowAFartherOneIsDropped) {
     rover.occlusion_crest_rows = rows;
     return scene.Match(rover, 7);
   };
-  const wbs::DisparityResult off = match(0), on = match(2);
-  // Near disparities on the far surface's rows (the truth there is 8 px).
-  auto carried = [&](const wbs::DisparityResult& result) { return scene.OffTruth(result, 0, TwoSurfaces::kBoundary, 8); };
-  std::cout << "near disparities on the far rows: " << carried(off) << " without the trim, " << carried(on)
-            << " with it (" << on.pruned_occlusion_crest << " dropped of " << off.valid << ")\n";
-  EXPECT_EQ(off.pruned_occlusion_crest, 0);
-  EXPECT_GT(carried(off), 20);               // 29 measured
-  EXPECT_LT(carried(on), carried(off) / 4);  // 3
-  EXPECT_EQ(on.pruned_occlusion_crest, off.valid - on.valid);
-  EXPECT_LT(on.pruned_occlusion_crest, off.valid / 50);  // the crests alone: 652 of 55 072
+  // Near disparities on the far surface's rows (the truth there is 8 px): 29 measured without the
+  // trim, 3 with it; the crests alone dropped, 652 of 55 072.
+  scene.ExpectTrimmed(match(0), match(2), &wbs::DisparityResult::pruned_occlusion_crest, 0, TwoSurfaces::kBoundary,
+                      8, 20, "near disparities on the far rows");
 
   wbs::DenseMatchOptions bad;
   bad.occlusion_crest_rows = 65;
