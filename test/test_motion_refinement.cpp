@@ -237,6 +237,9 @@ TEST(RefitTrackedCorrespondences, LandOnTheWarpFromATranslationWindowsError) {
   for (const wbs::Match& match : refitted) {
     EXPECT_EQ(match.position0.x, std::round(match.position0.x));
     EXPECT_EQ(match.position0.y, std::round(match.position0.y));
+    EXPECT_GT(match.position_std, 0);  // the fit's, not the tracker's
+    EXPECT_GT(match.covariance_xx, 0);
+    EXPECT_GT(match.covariance_yy, 0);
     const cv::Point2f truth = warped(match.position0.x, match.position0.y);
     errors.push_back(std::hypot(match.position1.x - truth.x, match.position1.y - truth.y));
   }

@@ -354,8 +354,9 @@ MotionOptions DenseBundleOptions(const MotionOptions& options, const std::string
 /// Tracked correspondences re-fitted one by one with an affine warp of
 /// `dense.lk_affine_radius_px` (RefineAffineMatch, from the identity at the tracked position),
 /// each at the whole pixel of camera 0 nearest its position0; dropped where the fit fails or
-/// moves it more than lk_affine_max_shift_px. `image0`, `image1`: CV_32FC1 high-passed, as
-/// tracked.
+/// moves it more than lk_affine_max_shift_px. Each keeps the fit's position_std and 2x2
+/// covariance in place of the tracker's round trip. `image0`, `image1`: CV_32FC1 high-passed,
+/// as tracked.
 std::vector<Match> RefitTrackedCorrespondences(const cv::Mat& image0, const cv::Mat& image1,
                                                const DenseRefinementOptions& dense,
                                                const std::vector<Match>& tracked);

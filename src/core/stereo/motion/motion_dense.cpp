@@ -203,9 +203,10 @@ Eigen::Vector2d MedianParallax(const std::vector<Match>& matches, const Eigen::M
 }
 
 // `pixels` of image 0 tracked into image 1 by OpenCV's pyramidal Lucas-Kanade, started where
-// `at_infinity` puts them, shifted by the first solution's median `parallax`; kept where tracking back returns within lk_max_round_trip_px. Translation
-// in a symmetric window carries no systematic vertical error on far terrain (issue 26's probe),
-// where the affine fit's shear, seeded through a low-resolution disparity, does.
+// `at_infinity` puts them, shifted by the first solution's median `parallax`; kept where
+// tracking back returns within lk_max_round_trip_px. Translation in a symmetric window carries
+// no systematic vertical error on far terrain (a probe against the simulator's depth), where the
+// affine fit's shear, seeded through a low-resolution disparity, does.
 std::vector<Match> TrackCorrespondences(const std::vector<Feature>& pixels, const cv::Mat& track0,
                                         const cv::Mat& track1, const Eigen::Matrix3d& at_infinity,
                                         const Eigen::Vector2d& parallax, const DenseRefinementOptions& dense,
@@ -264,11 +265,19 @@ std::vector<Match> RefitTrackedCorrespondences(const cv::Mat& image0, const cv::
     const cv::Point2d start(match.position1.x + (c0.x - match.position0.x), match.position1.y + (c0.y - match.position0.y));
     cv::Point2d t = start;
     double std_px = 0;
-    if (!RefineAffineMatch(image0, target1, c0, radius, affine, &t, &std_px)) continue;
+    Eigen::Matrix2d covariance;
+    if (!RefineAffineMatch(image0, target1, c0, radius, affine, &t, &std_px, &covariance)) continue;
     if (!(std::hypot(t.x - start.x, t.y - start.y) <= dense.lk_affine_max_shift_px)) continue;
     Match fit = match;
     fit.position0 = cv::Point2f(static_cast<float>(c0.x), static_cast<float>(c0.y));
     fit.position1 = cv::Point2f(static_cast<float>(t.x), static_cast<float>(t.y));
+    // The fit's own precision replaces the tracker's round trip (the bundle's weights read it
+    // where bundle.weight_by_position_std is set); the fit ran in camera 0, so its covariance of
+    // t is camera 1's.
+    fit.position_std = static_cast<float>(std_px);
+    fit.covariance_xx = static_cast<float>(covariance(0, 0));
+    fit.covariance_xy = static_cast<float>(covariance(0, 1));
+    fit.covariance_yy = static_cast<float>(covariance(1, 1));
     refitted.push_back(fit);
   }
   return refitted;
