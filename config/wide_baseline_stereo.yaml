@@ -95,6 +95,8 @@ bundle:
   loss_scale_px: 4               # deliberately large
   sandwich_unit_residual: false  # the unit residual as sum(w^2 r^2) / sum(w), w the loss's weight (the tracked
                                  # bundle's robust solve sets it; the others are calibrated on the plain form)
+  common_vertical_std_px: 0      # a vertical offset every match shares, px, in the covariance (the tracked
+                                 # bundle's comes from dense_refinement.lk_common_vertical_std_px)
   max_iterations: 50
   inlier_threshold_px: 2
   prior_rotation_sigma_deg: 0    # soft odometry prior; 0 = off (it biased rotation on far scenes)
@@ -135,6 +137,10 @@ dense_refinement:                # second refinement on thousands of corresponde
   lk_max_parallax_px: 64         # tracking starts at infinity + the sparse matches' median parallax; more: sparse stands
   lk_high_pass_gain: 3           # the high-passed image x this + 128, as 8 bits
   lk_covariance_scale: 3.5       # bundle.covariance_scale for the tracked correspondences (overlapping windows)
+  lk_common_vertical_std_px: 0.028  # a vertical offset all tracked correspondences share (far terrain moves by
+                                 # one sub-pixel phase between the views), added to the motion's covariance
+                                 # through the bundle's response: 20 seeds, pitch error / sigma RMS 3.73 -> 0.80
+                                 # at 2.5 m, 1.46 -> 1.02 at 5 m (docs/motion_refinement.md); 0 = off
   lk_loss_scale_ratio: 0.75      # the tracked bundle's Cauchy scale: this x a least-squares solve's RMS residual
                                  # (their errors' heavy tail); 0 = bundle.loss_scale_px
   lk_loss_min_correspondences: 500  # fewer tracked correspondences keep least squares (near ground, not a tail)

@@ -203,6 +203,23 @@ TEST(FrameBuffer, AccuracyPolicySaysWhenTheTargetIsOutOfReach) {
   EXPECT_NEAR(decision.baseline_m, 9.5, 1e-9);
   EXPECT_TRUE(decision.target_unreachable);
   EXPECT_NE(decision.policy_note.find("max_baseline_m"), std::string::npos) << decision.policy_note;
+
+  // 15 m would meet it and max_baseline_m is 16, but frames 2.4 m apart step from 14.4 m over
+  // the window to 16.8 m: once past max_baseline_m the widest eligible pair is formed, where the
+  // policy used to wait for ever (a far instance stopped after one pair with a large yaw sigma).
+  options.max_baseline_m = 16;
+  wbs::FrameBuffer stepped(options, TestCamera(), 0.0);
+  stepped.Add(FrameAt(0, 0));
+  for (int i = 1; i <= 6; ++i) decision = stepped.Add(FrameAt(i, i * 2.4));
+  ASSERT_FALSE(decision.formed);
+  EXPECT_EQ(decision.reason_key, "baseline_short");
+  EXPECT_NE(decision.reason.find("the widest eligible, 14.40 m"), std::string::npos) << decision.reason;
+  decision = stepped.Add(FrameAt(7, 7 * 2.4));
+  ASSERT_TRUE(decision.formed) << decision.reason;
+  EXPECT_NEAR(decision.baseline_m, 14.4, 1e-9);
+  EXPECT_TRUE(decision.target_unreachable);
+  EXPECT_NEAR(decision.predicted_range_std_fraction, 0.3 / 14.4, 1e-9);
+  EXPECT_NE(decision.policy_note.find("the widest, 14.40 m"), std::string::npos) << decision.policy_note;
 }
 
 TEST(FrameBuffer, SkipsTurnsAndPoorOverlapWithTheReason) {

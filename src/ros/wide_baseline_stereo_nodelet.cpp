@@ -28,25 +28,6 @@ std::vector<OptionField> ReconfigurableFields(PairPipelineOptions* pipeline, Fra
   return fields;
 }
 
-// The refined yaw's sigma (rectified y axis), deg; NaN without a valid covariance.
-double AchievedYawStdDeg(const PairResult& result) {
-  return std::sqrt(result.uncertainty.motion_covariance(1, 1)) * 180.0 / M_PI;
-}
-
-// Median of the finite sigma_d, px; NaN where there are none (OpenCV's matchers).
-double MedianDisparityStdPx(const cv::Mat& sigma) {
-  std::vector<float> values;
-  if (sigma.type() != CV_32F) return NAN;
-  for (int row = 0; row < sigma.rows; row += 4) {
-    const float* line = sigma.ptr<float>(row);
-    for (int column = 0; column < sigma.cols; column += 4)
-      if (std::isfinite(line[column])) values.push_back(line[column]);
-  }
-  if (values.empty()) return NAN;
-  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
-  return values[values.size() / 2];
-}
-
 }  // namespace
 
 WideBaselineStereoNodelet::~WideBaselineStereoNodelet() {
@@ -463,8 +444,8 @@ void WideBaselineStereoNodelet::BufferFrame(WaitingFrame waiting, bool retried) 
   }
   {
     std::lock_guard<std::mutex> lock(stats_mutex_);
-    for (const auto& [yaw_std_deg, disparity_std_px] : achieved_accuracy_)
-      buffer_->RecordPairAccuracy(yaw_std_deg, disparity_std_px);
+    for (const PairAccuracy& accuracy : achieved_accuracy_)
+      buffer_->RecordPairAccuracy(accuracy.yaw_std_deg, accuracy.disparity_std_px);
     achieved_accuracy_.clear();
   }
   const PairDecision decision = buffer_->Add(frame);
@@ -753,7 +734,7 @@ void WideBaselineStereoNodelet::RecordPair(const PairJob& job, const PairResult&
     if (std::isfinite(job.gyro_sigma_deg)) ++pairs_with_gyro_;
     latencies_s_.push_back(latency_s);
     if (latencies_s_.size() > 200) latencies_s_.pop_front();
-    if (result.ok) achieved_accuracy_.emplace_back(AchievedYawStdDeg(result), MedianDisparityStdPx(result.disparity.sigma));
+    if (result.ok) achieved_accuracy_.push_back(AchievedAccuracy(result));
     while (achieved_accuracy_.size() > 20) achieved_accuracy_.pop_front();
     if (rectified && result.failed_stage != "disparity") {
       last_kernel_ = result.disparity.kernel;

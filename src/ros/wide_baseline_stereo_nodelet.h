@@ -192,7 +192,7 @@ class WideBaselineStereoNodelet : public nodelet::Nodelet {
   std::deque<double> latencies_s_;                // the last 200 pairs
   // What processed pairs achieved (yaw sigma deg, median sigma_d px), from the worker to the
   // buffer's accuracy policy on the callback thread; and that policy's last figures.
-  std::deque<std::pair<double, double>> achieved_accuracy_;
+  std::deque<PairAccuracy> achieved_accuracy_;
   double policy_required_baseline_m_ = NAN, policy_yaw_std_deg_ = NAN, policy_disparity_std_px_ = NAN,
          policy_predicted_fraction_ = NAN;
   std::string policy_note_;

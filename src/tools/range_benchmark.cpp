@@ -2,7 +2,7 @@
 //                 [--scenarios desert_ridge_5m,...] [--modes refined,opencv,truth]
 //                 [--imu none|mems|tactical|navigation] [--heading-sign 1] [--json OUT.json]
 //                 [--scale-std-percent S] [--sigma-model full|matching] [--motion-only] [--noise-free]
-//                 [--dump-dir DIR]
+//                 [--dump-dir DIR] [--policy-pair N]
 //                 [--<section>.<key> VALUE ...]   (any key of config/wide_baseline_stereo.yaml)
 // The product's chain, ProcessPair itself, on simulated pairs against the simulator's exact
 // depth. Each pair is what terrain_simulator writes into a bag for the nodelet: the scenario's
@@ -26,7 +26,10 @@
 // from: the final bundle re-run on its own correspondences as they are, with those beyond 300 m
 // moved to the truth, and with the nearer ones moved (rerun_, exact_far_, exact_near_rotation_
 // error_deg). The JSON holds these per
-// mode and one row per pair ("rows"), so that two runs compare pair by pair. --dump-dir writes,
+// mode and one row per pair ("rows"), so that two runs compare pair by pair. With a policy overlay
+// (desert_ridge_far) --policy-pair N scores the policy's pair N instead of its first: the earlier
+// pairs run through ProcessPair with every stage, and what each achieved (its yaw sigma, its
+// median sigma_d) goes back to the policy, as the nodelet feeds it, before it forms the next. --dump-dir writes,
 // per pair and mode, where its points lie against the truth: SCENARIO_SEED_MODE.png (the left
 // rectified view, points within 5 sigma green, beyond it red) and SCENARIO_SEED_MODE.csv (each
 // point beyond 5 sigma: rectified pixel, disparity, true and estimated depth, sigma, and its
@@ -48,8 +51,10 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <map>
+#include <memory>
 #include <random>
 #include <sstream>
 
@@ -186,6 +191,7 @@ struct ModeRecord {
 
 struct BenchmarkOptions {
   int pairs = 20, first_seed = 1;
+  int policy_pair = 0;  // with a policy overlay: which of the pairs it forms in turn is scored
   double heading_sign = 1.0;
   // > 0: the odometry's scale error drawn per pair from N(0, this %), what a stated sigma_B
   // (triangulation.baseline_std_fraction) promises; 0: the scenario's drift_percent.
@@ -211,12 +217,21 @@ struct SimulatedPair {
   // With a policy overlay: the sigma_Z / Z at the target distance it predicted for the pair.
   double predicted_range_std_fraction = NAN, target_distance_m = NAN;
   std::string policy_note;
+  double policy_yaw_std_deg = NAN;           // the yaw sigma the policy used for this pair
+  std::vector<double> earlier_yaw_std_deg;   // what the earlier pairs stated, fed back to it
 };
 
-// The frames the overlay's baseline policy pairs first, fed as the nodelet feeds its FrameBuffer.
+wbs::PairResult RunMode(const std::string& mode, const SimulatedPair& pair, wbs::PairPipelineOptions pipeline,
+                        wbs::PairStages stages, double* seconds_motion);
+
+// The frames the overlay's baseline policy pairs in turn, fed as the nodelet feeds its
+// FrameBuffer: the pair `options.policy_pair` (0 = the first), each earlier pair run through
+// `process` and what it achieved taken back by the policy, as the nodelet does before the next
+// frame.
 std::string PolicyPair(const Scenario& entry, const BenchmarkOptions& options, const wbs::PinholeCamera& camera,
                        const std::vector<wbs::RoverPose>& frames, const std::vector<Eigen::Isometry3d>& T_odom_cameras,
-                       double baseline_std_fraction, SimulatedPair* pair) {
+                       double baseline_std_fraction,
+                       const std::function<wbs::PairAccuracy(int first, int second)>& process, SimulatedPair* pair) {
   wbs::FrameBufferOptions buffer;
   for (const std::string& file : {options.config + "/wide_baseline_stereo.yaml", options.config + "/" + entry.overlay}) {
     const std::string error = wbs::LoadYamlSections(file, {{"buffer", buffer.Fields()}});
@@ -224,31 +239,45 @@ std::string PolicyPair(const Scenario& entry, const BenchmarkOptions& options, c
   }
   if (!buffer.Check().empty()) return entry.overlay + ": buffer." + buffer.Check();
   wbs::FrameBuffer frame_buffer(buffer, camera, baseline_std_fraction);
+  int formed = 0;
+  std::string last_reason;
   for (size_t i = 0; i < frames.size(); ++i) {
     wbs::BufferedFrame frame;
     frame.stamp_s = frames[i].time_s;
     frame.T_odom_camera = T_odom_cameras[i];
     const wbs::PairDecision decision = frame_buffer.Add(frame);
+    last_reason = decision.reason;
     if (!decision.formed) continue;
+    int first = 0;
     for (size_t k = 0; k < frames.size(); ++k)
-      if (frames[k].time_s == decision.earlier.stamp_s) pair->first = static_cast<int>(k);
+      if (frames[k].time_s == decision.earlier.stamp_s) first = static_cast<int>(k);
+    if (formed++ < options.policy_pair) {
+      const wbs::PairAccuracy achieved = process(first, static_cast<int>(i));
+      frame_buffer.RecordPairAccuracy(achieved.yaw_std_deg, achieved.disparity_std_px);
+      pair->earlier_yaw_std_deg.push_back(achieved.yaw_std_deg);
+      continue;
+    }
+    pair->first = first;
     pair->second = static_cast<int>(i);
+    pair->policy_yaw_std_deg = frame_buffer.YawStdDeg();
     pair->predicted_range_std_fraction = decision.predicted_range_std_fraction;
     pair->target_distance_m = buffer.target_distance_m;
     pair->policy_note = decision.policy_note;
     return "";
   }
-  return "the policy formed no pair in " + std::to_string(frames.size()) + " frames";
+  return "the policy formed " + std::to_string(formed) + " pairs in " + std::to_string(frames.size()) +
+         " frames, not the " + std::to_string(options.policy_pair + 1) + " asked for; at the last: " + last_reason;
 }
 
 std::string SimulatePair(const Scenario& entry, const BenchmarkOptions& options, int seed,
-                         double baseline_std_fraction, SimulatedPair* pair) {
+                         const wbs::PairPipelineOptions& pipeline, SimulatedPair* pair) {
   wbs::ScenarioOptions scenario;
   std::string error = scenario.LoadYaml(options.config + "/scenarios/" + entry.file + ".yaml");
   if (!error.empty()) return error;
   scenario.terrain.seed = seed;
   if (scenario.path.frames <= entry.second) scenario.path.frames = entry.second + 1;
-  if (entry.frames > 0) scenario.path.frames = entry.frames;
+  // A later policy pair needs a longer traverse: each pair is at most `frames` frames long.
+  if (entry.frames > 0) scenario.path.frames = entry.frames * (options.policy_pair + 1);
   if (options.scale_std_percent > 0) {
     std::mt19937_64 random(4000 + seed);
     scenario.odometry.drift_percent = options.scale_std_percent * std::normal_distribution<double>(0.0, 1.0)(random);
@@ -271,23 +300,7 @@ std::string SimulatePair(const Scenario& entry, const BenchmarkOptions& options,
   std::vector<Eigen::Isometry3d> T_odom_cameras;
   error = wbs::OdometryCameraPoses(frames, dense, odometry, base_from_camera, &T_odom_cameras);
   if (!error.empty()) return error;
-  const Eigen::Matrix3d K = scenario.camera.K();
-  pair->camera = {K(0, 0), K(1, 1), K(0, 2), K(1, 2), scenario.camera.width, scenario.camera.height};
-  pair->first = entry.first;
-  pair->second = entry.second;
-  if (!entry.overlay.empty()) {
-    error = PolicyPair(entry, options, pair->camera, frames, T_odom_cameras, baseline_std_fraction, pair);
-    if (!error.empty()) return error;
-  }
-  const int first = pair->first, second = pair->second;
-  const Eigen::Isometry3d w0 = frames[first].world_from_base() * base_from_camera;
-  const Eigen::Isometry3d w1 = frames[second].world_from_base() * base_from_camera;
-  const Eigen::Isometry3d& T_odom_cam0 = T_odom_cameras[first];
-  pair->truth = w0.inverse() * w1;
-  pair->prior = T_odom_cam0.inverse() * T_odom_cameras[second];
-  pair->frame0 = wbs::RenderFrame(world, scenario.camera, w0, world_seed * 100003u + first);
-  pair->frame1 = wbs::RenderFrame(world, scenario.camera, w1, world_seed * 100003u + second);
-  pair->distortion = {scenario.camera.k1, scenario.camera.k2, 0.0, 0.0, 0.0};
+  std::unique_ptr<wbs::GyroHistory> history;
   if (options.imu != "none") {
     // The nodelet's gyro options for this grade, at the scenario's latitude; the IMU is base_link.
     wbs::GyroOptions gyro;
@@ -297,17 +310,50 @@ std::string SimulatePair(const Scenario& entry, const BenchmarkOptions& options,
     gyro.planet_rate_deg_per_h = scenario.odometry.planet_rate_deg_per_h;
     gyro.latitude_deg = scenario.odometry.latitude_deg;
     gyro.history_s = 1e6;
-    wbs::GyroHistory history(gyro);
+    history = std::make_unique<wbs::GyroHistory>(gyro);
     for (const wbs::GyroReading& reading : wbs::SimulateGyro(dense, scenario.odometry, world_seed)) {
       wbs::GyroSample sample;
       sample.stamp_s = reading.time_s;
       sample.angular_velocity = reading.angular_velocity;
-      history.Add(sample);
+      history->Add(sample);
     }
-    pair->gyro_problem = history.PairPrior(frames[first].time_s, frames[second].time_s,
-                                           T_odom_cam0.linear(), base_from_camera.linear().transpose(),
-                                           &pair->prior, &pair->gyro_sigma_deg);
   }
+  const Eigen::Matrix3d K = scenario.camera.K();
+  const wbs::PinholeCamera camera{K(0, 0), K(1, 1), K(0, 2), K(1, 2), scenario.camera.width, scenario.camera.height};
+  // Frames `first` and `second` as the bag holds them, with their truth and prior.
+  auto fill = [&](int first, int second, SimulatedPair* out) {
+    out->camera = camera;
+    out->first = first;
+    out->second = second;
+    const Eigen::Isometry3d w0 = frames[first].world_from_base() * base_from_camera;
+    const Eigen::Isometry3d w1 = frames[second].world_from_base() * base_from_camera;
+    const Eigen::Isometry3d& T_odom_cam0 = T_odom_cameras[first];
+    out->truth = w0.inverse() * w1;
+    out->prior = T_odom_cam0.inverse() * T_odom_cameras[second];
+    out->frame0 = wbs::RenderFrame(world, scenario.camera, w0, world_seed * 100003u + first);
+    out->frame1 = wbs::RenderFrame(world, scenario.camera, w1, world_seed * 100003u + second);
+    out->distortion = {scenario.camera.k1, scenario.camera.k2, 0.0, 0.0, 0.0};
+    if (history) {
+      out->gyro_problem = history->PairPrior(frames[first].time_s, frames[second].time_s, T_odom_cam0.linear(),
+                                             base_from_camera.linear().transpose(), &out->prior, &out->gyro_sigma_deg);
+    }
+  };
+  int first = entry.first, second = entry.second;
+  if (!entry.overlay.empty()) {
+    // Each earlier pair as the nodelet runs it: the product's refinement and every stage.
+    auto process = [&](int a, int b) {
+      SimulatedPair earlier;
+      fill(a, b, &earlier);
+      double seconds_motion = NAN;
+      return wbs::AchievedAccuracy(RunMode("refined", earlier, pipeline, wbs::PairStages::kAll, &seconds_motion));
+    };
+    error = PolicyPair(entry, options, camera, frames, T_odom_cameras,
+                       pipeline.triangulation.baseline_std_fraction, process, pair);
+    if (!error.empty()) return error;
+    first = pair->first;
+    second = pair->second;
+  }
+  fill(first, second, pair);
   return "";
 }
 
@@ -372,7 +418,8 @@ std::string CorrespondenceJson(const wbs::CorrespondenceErrors& errors) {
   out << "{\"count\": " << errors.count << ", \"mad_horizontal_px\": " << wbs::JsonNumber(errors.mad_horizontal_px)
       << ", \"mad_vertical_px\": " << wbs::JsonNumber(errors.mad_vertical_px)
       << ", \"yaw_term_deg\": " << wbs::JsonNumber(errors.yaw_term_deg)
-      << ", \"yaw_term_std_deg\": " << wbs::JsonNumber(errors.yaw_term_std_deg) << "}";
+      << ", \"yaw_term_std_deg\": " << wbs::JsonNumber(errors.yaw_term_std_deg)
+      << ", \"pitch_term_deg\": " << wbs::JsonNumber(errors.pitch_term_deg) << "}";
   return out.str();
 }
 
@@ -432,7 +479,11 @@ std::string RecordPair(const std::string& scenario, int seed, const std::string&
     record->policy_predicted.push_back(pair.predicted_range_std_fraction);
     record->policy_baseline_m.push_back(pair.truth.translation().norm());
     row << ", \"policy_predicted_range_std_fraction\": " << wbs::JsonNumber(pair.predicted_range_std_fraction)
-        << ", \"policy_note\": " << wbs::JsonString(pair.policy_note);
+        << ", \"policy_note\": " << wbs::JsonString(pair.policy_note) << ", \"policy_pair\": " << options.policy_pair
+        << ", \"policy_yaw_std_deg\": " << wbs::JsonNumber(pair.policy_yaw_std_deg) << ", \"earlier_yaw_std_deg\": [";
+    for (size_t i = 0; i < pair.earlier_yaw_std_deg.size(); ++i)
+      row << (i ? ", " : "") << wbs::JsonNumber(pair.earlier_yaw_std_deg[i]);
+    row << "]";
   }
   if (!result.ok) {
     std::cerr << scenario << " seed " << seed << " " << mode << ": " << result.failed_stage << ": " << result.failure
@@ -489,17 +540,29 @@ std::string RecordPair(const std::string& scenario, int seed, const std::string&
     wbs::MotionOptions motion = pipeline.motion;
     if (std::isfinite(pair.gyro_sigma_deg)) motion.bundle.prior_rotation_sigma_deg = pair.gyro_sigma_deg;
     const wbs::MotionOptions bundle = wbs::DenseBundleOptions(motion, d.dense_matcher);
-    auto rerun = [&](double exact_from_m, double exact_to_m) {
+    // Each re-run's error on RectifiedMotionError's five terms too (as rectified_motion_error:
+    // deg, then over B), in the frame rectified with the result: E(truth) - E(re-run) to first
+    // order, as E(result) = 0.
+    const wbs::Rectification rectified_with_result = wbs::Rectify(pair.camera, {}, T, wbs::RectifyOptions());
+    Eigen::Matrix<double, 5, 1> rerun_errors[3];
+    auto rerun = [&](double exact_from_m, double exact_to_m, Eigen::Matrix<double, 5, 1>* axes_error) {
+      axes_error->setConstant(NAN);
       const std::vector<wbs::Match> matches = wbs::WithExactCorrespondences(
           result.motion.matches, pair.camera, pair.frame0.depth, pair.truth, exact_from_m, exact_to_m);
       const wbs::MotionResult again =
           d.dense_matcher == "lucas_kanade"
               ? wbs::RefineFromTrackedMatches(matches, pair.camera, pair.prior, motion, T)
               : wbs::RefineFromMatches(matches, pair.camera, pair.prior, bundle, &T);
-      return again.ok ? wbs::RotationErrorDeg(again.T_cam0_cam1, pair.truth) : NAN;
+      if (!again.ok) return static_cast<double>(NAN);
+      if (rectified_with_result.ok) {
+        *axes_error = wbs::RectifiedMotionError(rectified_with_result, pair.truth) -
+                      wbs::RectifiedMotionError(rectified_with_result, again.T_cam0_cam1);
+      }
+      return wbs::RotationErrorDeg(again.T_cam0_cam1, pair.truth);
     };
-    const double as_is = rerun(0, 0), exact_far = rerun(kFarCorrespondenceM, INFINITY),
-                 exact_near = rerun(0, kFarCorrespondenceM);
+    const double as_is = rerun(0, 0, &rerun_errors[0]),
+                 exact_far = rerun(kFarCorrespondenceM, INFINITY, &rerun_errors[1]),
+                 exact_near = rerun(0, kFarCorrespondenceM, &rerun_errors[2]);
     if (std::isfinite(as_is + exact_far + exact_near)) {
       record->rerun_deg.push_back(as_is);
       record->exact_far_deg.push_back(exact_far);
@@ -508,6 +571,12 @@ std::string RecordPair(const std::string& scenario, int seed, const std::string&
     row << ", \"rerun_rotation_error_deg\": " << wbs::JsonNumber(as_is)
         << ", \"exact_far_rotation_error_deg\": " << wbs::JsonNumber(exact_far)
         << ", \"exact_near_rotation_error_deg\": " << wbs::JsonNumber(exact_near);
+    const char* names[3] = {"rerun", "exact_far", "exact_near"};
+    for (int k = 0; k < 3; ++k) {
+      row << ", \"" << names[k] << "_motion_error\": [";
+      for (int i = 0; i < 5; ++i) row << (i ? ", " : "") << wbs::JsonNumber(rerun_errors[k](i) * (i < 3 ? 180 / M_PI : 1.0));
+      row << "]";
+    }
   }
   if (options.motion_only) {
     row << "}";
@@ -765,13 +834,14 @@ std::string ParseOptions(const wbs::CommandLine& line, BenchmarkOptions* options
   auto option = [&line](const std::string& key, const std::string& fallback) { return line.Option(key, fallback); };
   for (const wbs::OptionField& field :
        {wbs::OptionField{"pairs", &options->pairs}, wbs::OptionField{"first_seed", &options->first_seed},
-        wbs::OptionField{"heading_sign", &options->heading_sign},
+        wbs::OptionField{"heading_sign", &options->heading_sign}, wbs::OptionField{"policy_pair", &options->policy_pair},
         wbs::OptionField{"scale_std_percent", &options->scale_std_percent}}) {
     if (!line.options.count(field.name)) continue;
     const std::string problem = wbs::SetOptionField({field}, field.name, line.options.at(field.name));
     if (!problem.empty()) return "--" + problem;
   }
   if (options->pairs < 1) return "--pairs must be >= 1";
+  if (options->policy_pair < 0 || options->policy_pair > 20) return "--policy_pair must be in 0..20";
   options->sigma_model = option("sigma_model", "full");
   if (options->sigma_model != "full" && options->sigma_model != "matching")
     return "--sigma-model: '" + options->sigma_model + "' is not one of full, matching";
@@ -810,7 +880,7 @@ std::string ParseOptions(const wbs::CommandLine& line, BenchmarkOptions* options
   if (!loaded.empty()) return loaded;
   // Any pipeline key overrides the YAML, e.g. --dense_refinement.enabled false.
   return wbs::ApplyCommandLine(line,
-                               {"pairs", "first_seed", "config_dir", "heading_sign", "modes", "scenarios", "json",
+                               {"pairs", "first_seed", "policy_pair", "config_dir", "heading_sign", "modes", "scenarios", "json",
                                 "motion_only", "noise_free", "dump_dir", "scale_std_percent", "sigma_model", "imu"},
                                pipeline->Fields());
 }
@@ -848,7 +918,7 @@ int main(int argc, char** argv) {
     for (int seed = options.first_seed; seed < options.first_seed + options.pairs; ++seed) {
       SimulatedPair pair;
       const std::string error =
-          SimulatePair(entry, options, seed, pipeline.triangulation.baseline_std_fraction, &pair);
+          SimulatePair(entry, options, seed, pipeline, &pair);
       if (!error.empty()) {
         std::cerr << entry.name << " seed " << seed << ": " << error << "\n";
         return 2;
@@ -871,7 +941,10 @@ int main(int argc, char** argv) {
                 options.first_seed + options.pairs - 1,
                 options.scale_std_percent > 0 ? (", scale N(0, " + std::to_string(options.scale_std_percent) + " %)").c_str() : "",
                 options.imu.c_str(), 100 * pipeline.triangulation.baseline_std_fraction);
-    if (!entry.overlay.empty()) std::printf("   pairs formed by config/%s's baseline policy\n", entry.overlay.c_str());
+    if (!entry.overlay.empty()) {
+      std::printf("   pairs formed by config/%s's baseline policy: its pair %d (0 = the first), after the earlier ones"
+                  " ran and their yaw sigma went back to it\n", entry.overlay.c_str(), options.policy_pair);
+    }
     json << (first_scenario ? "" : ",") << "\n \"" << entry.name << "\": {\"baseline_m\": " << wbs::JsonNumber(baseline)
          << ", \"modes\": {";
     first_scenario = false;

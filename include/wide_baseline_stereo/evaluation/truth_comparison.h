@@ -104,6 +104,7 @@ struct CorrespondenceErrors {
   int count = 0;
   double mad_horizontal_px = NAN, mad_vertical_px = NAN;  // about the median
   double yaw_term_deg = NAN, yaw_term_std_deg = NAN;      // the fitted x y / f term and its sigma
+  double pitch_term_deg = NAN;  // the fitted f + y^2 / f term: what a common vertical offset costs in pitch
 };
 /// `matches` with position1 moved to where the truth puts it (camera 0's true depth in `depth0`,
 /// the true motion `T_cam0_cam1`) for those whose true depth lies in [min_depth_m, max_depth_m);

@@ -282,6 +282,7 @@ CorrespondenceErrors MeasureCorrespondences(const std::vector<Match>& matches, c
   const Eigen::Vector4d solution = normal.ldlt().solve(A.transpose() * b);
   const double residual_variance = (A * solution - b).squaredNorm() / std::max(1, errors.count - 4);
   errors.yaw_term_deg = solution(2) * 180 / M_PI;
+  errors.pitch_term_deg = solution(0) * 180 / M_PI;
   errors.yaw_term_std_deg = std::sqrt(residual_variance * normal.inverse()(2, 2)) * 180 / M_PI;
   return errors;
 }

@@ -148,6 +148,10 @@ struct BundleOptions {
   // loss acts (the tracked bundle's Cauchy scale sets it); the other bundles' covariance_scale
   // and priors were calibrated on the plain form (on for all: mars_yard 0.014 -> 0.018 deg).
   bool sandwich_unit_residual = false;
+  // A vertical offset that every match in camera 1 shares, px (0 = none): the residuals cannot
+  // show it, since the pitch and the centre's height absorb it, so its share of the motion's
+  // error is added to the covariance through the bundle's response to it.
+  double common_vertical_std_px = 0.0;
   int max_iterations = 50;
   double inlier_threshold_px = 2.0;  // residual for counting inliers after the solve
   // The odometry prior as soft constraints (0 = off): weak geometry (short baselines, distant
@@ -257,6 +261,12 @@ struct DenseRefinementOptions {
   // sandwich unit, 20 pairs of desert_ridge 5 m and 2.5 m: yaw error / stated sigma RMS 0.93 and
   // 1.03 at 3.5, 0.5-2 km within 1 sigma 0.68 and 0.64 (3.0: 0.64, 0.58; 4.0: 0.74, 0.75).
   double lk_covariance_scale = 3.5;
+  // bundle.common_vertical_std_px for the tracked correspondences: far terrain moves by about
+  // one vertical sub-pixel phase between the views, so the interpolation's phase error is one
+  // offset for all of them (against the simulator's truth, 20 seeds each of desert_ridge 2.5 m,
+  // 5 m and far: 0.022-0.030 px RMS, about as large at every pair, as a phase error's sine is;
+  // 0.012 px with both images blurred by 1.2 px first, which made the yaw worse).
+  double lk_common_vertical_std_px = 0.028;
   // The tracked bundle's Cauchy scale, as this x the RMS residual of a least-squares solve that
   // comes first; 0 keeps bundle.loss_scale_px (4 px: least squares at these correspondences'
   // 0.02-0.07 px). Their errors have a heavy tail that the 6 x median cut leaves in:

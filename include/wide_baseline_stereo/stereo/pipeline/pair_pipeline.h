@@ -150,6 +150,16 @@ PairUncertainty PairUncertaintyOf(const Rectification& rectification,
                                   const Eigen::Matrix<double, 5, 5>& motion_covariance,
                                   double baseline_std_m, double baseline_std_fraction);
 
+/// What a processed pair achieved, as the accuracy policy takes it back
+/// (FrameBuffer::RecordPairAccuracy): the refined yaw's sigma (deg, rectified y axis; NaN without
+/// a valid covariance) and the median sigma_d over every 4th pixel of every 4th row (px; NaN
+/// where there is none, as with OpenCV's matchers).
+struct PairAccuracy {
+  double yaw_std_deg = std::numeric_limits<double>::quiet_NaN();
+  double disparity_std_px = std::numeric_limits<double>::quiet_NaN();
+};
+PairAccuracy AchievedAccuracy(const PairResult& result);
+
 /// Disparity colour map for people: TURBO over [0, max_disparity], black where undefined.
 cv::Mat ColourDisparity(const cv::Mat& disparity, double max_disparity);
 

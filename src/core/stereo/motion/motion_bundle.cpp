@@ -266,6 +266,37 @@ bool MotionCovariance(const BundleLinearisation& l, Eigen::Matrix<double, 5, 5>*
   return covariance->allFinite();
 }
 
+// How the motion's five parameters move per px of a vertical offset that every match in camera
+// 1 shares: the Gauss-Newton step that offset asks for at the solution, the depths eliminated
+// (S^-1 sum J_i^T d_i - C_i j_i^T d_i / D_i, d_i the corrected residual's response to it).
+// `inverse_complement` is MotionCovariance's S^-1 at the same linearisation.
+Eigen::Matrix<double, 5, 1> CommonVerticalSensitivity(const BundleTerms& terms, const BundleState& state,
+                                                      const BundleLinearisation& l,
+                                                      const Eigen::Matrix<double, 5, 5>& inverse_complement) {
+  Eigen::Matrix<double, 5, 1> reduced = Eigen::Matrix<double, 5, 1>::Zero();
+  for (size_t i = 0; i < terms.costs.size(); ++i) {
+    double raw[2];
+    terms.costs[i](state.rotation.data(), state.direction.data(), &state.inverse_depths[i], raw);
+    const Eigen::Vector2d r(raw[0], raw[1]);
+    // The residual W (projection - observed) moves by -W e_y; Ceres' corrector, as Linearise.
+    Eigen::Vector2d response = -terms.costs[i].whitening.col(1);
+    const double squared_norm = r.squaredNorm();
+    double rho[3];
+    EvaluateLoss(terms, i, squared_norm, rho);
+    const double sqrt_rho1 = std::sqrt(rho[1]);
+    if (squared_norm > 0 && rho[2] > 0) {
+      const double alpha = 1.0 - std::sqrt(1.0 + 2.0 * squared_norm * rho[2] / rho[1]);
+      response = sqrt_rho1 * (response - alpha / squared_norm * r * r.dot(response));
+    } else {
+      response *= sqrt_rho1;
+    }
+    reduced.noalias() += l.motion_jacobians[i].transpose() * response;
+    if (l.depth_blocks[i] > 0)
+      reduced.noalias() -= l.cross_blocks[i] * (l.depth_jacobians[i].dot(response) / l.depth_blocks[i]);
+  }
+  return inverse_complement * reduced;
+}
+
 BundleSolveSummary SolveBundle(const BundleTerms& terms, int max_iterations, BundleState* state,
                                BundleLinearisation* final_linearisation) {
   // Ceres' defaults for Levenberg-Marquardt, and the tolerances this bundle used with it.
@@ -631,6 +662,12 @@ MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCam
       if (result.diagnostics.covariance_valid) {
         // The variance of a residual of unit weight (all of them, unweighted).
         result.covariance = motion_covariance * unit_residual_px * unit_residual_px;
+        if (options.bundle.common_vertical_std_px > 0) {
+          const Eigen::Matrix<double, 5, 1> per_px =
+              CommonVerticalSensitivity(terms, state, at_solution, motion_covariance);
+          const double variance = options.bundle.common_vertical_std_px * options.bundle.common_vertical_std_px;
+          result.covariance.noalias() += variance * per_px * per_px.transpose();
+        }
       }
       matches.swap(kept);
       break;

@@ -370,6 +370,7 @@ MotionOptions DenseBundleOptions(const MotionOptions& options, const std::string
     }
   } else if (matcher == "lucas_kanade") {
     dense_bundle_options.bundle.covariance_scale = options.dense_refinement.lk_covariance_scale;
+    dense_bundle_options.bundle.common_vertical_std_px = options.dense_refinement.lk_common_vertical_std_px;
   }
   return dense_bundle_options;
 }

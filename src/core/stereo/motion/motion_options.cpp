@@ -19,6 +19,7 @@ std::vector<OptionField> BundleOptions::Fields() {
   return {{"loss", &loss},
           {"loss_scale_px", &loss_scale_px},
           {"sandwich_unit_residual", &sandwich_unit_residual},
+          {"common_vertical_std_px", &common_vertical_std_px},
           {"max_iterations", &max_iterations},
           {"inlier_threshold_px", &inlier_threshold_px},
           {"prior_rotation_sigma_deg", &prior_rotation_sigma_deg},
@@ -44,6 +45,7 @@ std::string BundleOptions::Check() const {
   }
   if (!(match_sigma_px > 0)) return "match_sigma_px must be > 0";
   if (!(covariance_scale > 0)) return "covariance_scale must be > 0";
+  if (!(common_vertical_std_px >= 0 && common_vertical_std_px <= 10)) return "common_vertical_std_px must be in [0, 10] px";
   if (!(min_position_std_px > 0)) return "min_position_std_px must be > 0";
   if (!(max_negative_disparity_px >= 0)) return "max_negative_disparity_px must be >= 0";
   return "";
@@ -75,6 +77,7 @@ std::vector<OptionField> DenseRefinementOptions::Fields() {
           {"lk_max_parallax_px", &lk_max_parallax_px},
           {"lk_high_pass_gain", &lk_high_pass_gain},
           {"lk_covariance_scale", &lk_covariance_scale},
+          {"lk_common_vertical_std_px", &lk_common_vertical_std_px},
           {"lk_loss_scale_ratio", &lk_loss_scale_ratio},
           {"lk_loss_min_correspondences", &lk_loss_min_correspondences},
           {"lk_max_round_trip_px", &lk_max_round_trip_px},
@@ -107,6 +110,8 @@ std::string DenseRefinementOptions::Check() const {
   if (!(lk_max_corner_leverage_px >= 0)) return "lk_max_corner_leverage_px must be >= 0";
   if (!(lk_max_parallax_px > 0)) return "lk_max_parallax_px must be > 0";
   if (!(lk_covariance_scale > 0)) return "lk_covariance_scale must be > 0";
+  if (!(lk_common_vertical_std_px >= 0 && lk_common_vertical_std_px <= 10))
+    return "lk_common_vertical_std_px must be in [0, 10] px";
   if (!(lk_loss_scale_ratio >= 0)) return "lk_loss_scale_ratio must be >= 0 (0 = bundle.loss_scale_px)";
   if (lk_loss_min_correspondences < 0) return "lk_loss_min_correspondences must be >= 0";
   if (!(lk_high_pass_gain > 0 && lk_high_pass_gain <= 64)) return "lk_high_pass_gain must be in (0, 64]";

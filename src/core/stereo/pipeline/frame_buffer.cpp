@@ -245,22 +245,27 @@ PairDecision FrameBuffer::Add(const BufferedFrame& frame) {
       if (widest_eligible.frame == nullptr || baseline > widest_eligible.baseline) widest_eligible = entry;
       if (!meets) {
         refusal_key = "baseline_short";
-        refusal = "no pair meets sigma_Z " + Format(options_.target_range_std_m, 1) + " m at " +
-                  Format(options_.target_distance_m, 0) + " m yet: the " + Format(baseline) + " m one predicts " +
-                  Format(entry.total * options_.target_distance_m, 1) + " m (needs about " + Format(required) +
-                  " m)";
+        refusal.clear();  // worded after the loop, from the widest eligible pair
         continue;
       }
     }
     if (best.frame == nullptr || baseline < best.baseline) best = entry;
   }
-  // No baseline up to max_baseline_m can meet the target: the widest eligible pair is the best
-  // there is, once the rover has driven that far.
+  // Once the rover has driven max_baseline_m past a buffered frame and nothing meets the target,
+  // waiting may never help: no baseline up to max_baseline_m meets it, or the frames' spacing
+  // steps over the narrow window between the baseline required and max_baseline_m, or those in
+  // it are refused. The widest eligible pair is the best there is.
   bool unreachable_here = false;
-  if (accuracy && best.frame == nullptr && required > options_.max_baseline_m && widest_eligible.frame != nullptr &&
-      widest >= options_.max_baseline_m) {
+  if (accuracy && best.frame == nullptr && widest_eligible.frame != nullptr && widest >= options_.max_baseline_m) {
     best = widest_eligible;
     unreachable_here = true;
+  }
+  if (accuracy && best.frame == nullptr && widest_eligible.frame != nullptr && refusal_key == "baseline_short") {
+    refusal = "no pair meets sigma_Z " + Format(options_.target_range_std_m, 1) + " m at " +
+              Format(options_.target_distance_m, 0) + " m yet: the widest eligible, " +
+              Format(widest_eligible.baseline) + " m, predicts " +
+              Format(widest_eligible.total * options_.target_distance_m, 1) + " m (needs about " + Format(required) +
+              " m)";
   }
   if (best.frame != nullptr) {
     decision.formed = true;
@@ -273,9 +278,9 @@ PairDecision FrameBuffer::Add(const BufferedFrame& frame) {
     decision.predicted_image_range_std_fraction = best.image;
     if (unreachable_here) {
       decision.target_unreachable = true;
-      decision.policy_note = "no baseline up to max_baseline_m " + Format(options_.max_baseline_m) +
-                             " m meets the target (needs about " + Format(required) +
-                             " m): the widest eligible pair predicts " + Format(100 * best.total, 1) + " %";
+      decision.policy_note = "no eligible pair up to max_baseline_m " + Format(options_.max_baseline_m) +
+                             " m meets the target (needs about " + Format(required) + " m): the widest, " +
+                             Format(best.baseline) + " m, predicts " + Format(100 * best.total, 1) + " %";
     } else if (best.odometry_alone_exceeds) {
       decision.target_unreachable = true;
       decision.policy_note = "the odometry's baseline sigma alone exceeds the target of " +

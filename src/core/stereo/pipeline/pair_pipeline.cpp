@@ -264,6 +264,23 @@ PairResult ProcessPairWithMotion(const cv::Mat& gray0, const cv::Mat& gray1, con
   return result;
 }
 
+PairAccuracy AchievedAccuracy(const PairResult& result) {
+  PairAccuracy accuracy;
+  accuracy.yaw_std_deg = std::sqrt(result.uncertainty.motion_covariance(1, 1)) * 180.0 / M_PI;
+  const cv::Mat& sigma = result.disparity.sigma;
+  if (sigma.type() != CV_32F) return accuracy;
+  std::vector<float> values;
+  for (int row = 0; row < sigma.rows; row += 4) {
+    const float* line = sigma.ptr<float>(row);
+    for (int column = 0; column < sigma.cols; column += 4)
+      if (std::isfinite(line[column])) values.push_back(line[column]);
+  }
+  if (values.empty()) return accuracy;
+  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+  accuracy.disparity_std_px = values[values.size() / 2];
+  return accuracy;
+}
+
 cv::Mat ColourDisparity(const cv::Mat& disparity, double max_disparity) {
   CV_Assert(disparity.type() == CV_32FC1);
   cv::Mat scaled, colour;
