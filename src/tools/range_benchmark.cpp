@@ -473,6 +473,9 @@ std::string RecordPair(const std::string& scenario, int seed, const std::string&
   row << "{\"scenario\": " << wbs::JsonString(scenario) << ", \"seed\": " << seed << ", \"mode\": "
       << wbs::JsonString(mode) << ", \"ok\": " << (result.ok ? "true" : "false") << ", \"frames\": [" << pair.first
       << ", " << pair.second << "], \"true_baseline_m\": " << wbs::JsonNumber(pair.truth.translation().norm());
+  const Eigen::Vector3d true_direction = pair.truth.translation().normalized();
+  row << ", \"true_direction_cam0\": [" << wbs::JsonNumber(true_direction.x()) << ", "
+      << wbs::JsonNumber(true_direction.y()) << ", " << wbs::JsonNumber(true_direction.z()) << "]";
   if (std::isfinite(pair.predicted_range_std_fraction)) {
     // What the policy promised at its target distance, beside what the pair measured there
     // (+-25 %, true length).
@@ -870,10 +873,14 @@ std::string ParseOptions(const wbs::CommandLine& line, BenchmarkOptions* options
     }
   }
   for (const std::string& wanted : options->scenarios) {
-    if (std::none_of(Scenarios().begin(), Scenarios().end(), [&](const Scenario& known) { return known.name == wanted; })) {
-      std::string known;
-      for (const Scenario& scenario : Scenarios()) known += (known.empty() ? "" : ", ") + scenario.name;
-      return "--scenarios: '" + wanted + "' is not one of " + known;
+    const auto known = std::find_if(Scenarios().begin(), Scenarios().end(),
+                                    [&](const Scenario& scenario) { return scenario.name == wanted; });
+    if (known != Scenarios().end() && known->overlay.empty() && options->policy_pair > 0)
+      return "--policy_pair: '" + wanted + "' pairs fixed frames, not a baseline policy's";
+    if (known == Scenarios().end()) {
+      std::string names;
+      for (const Scenario& scenario : Scenarios()) names += (names.empty() ? "" : ", ") + scenario.name;
+      return "--scenarios: '" + wanted + "' is not one of " + names;
     }
   }
   const std::string loaded = wbs::LoadYamlSections(options->config + "/wide_baseline_stereo.yaml", pipeline->Sections());
