@@ -870,3 +870,50 @@ TEST(RefineMotion, DiagnosticsNameTheDenseMatcherWhoseBundleGaveTheMotion) {
   EXPECT_EQ(sparse.bundle.loss_scale_px, options.bundle.loss_scale_px);
   EXPECT_FALSE(sparse.bundle.weight_by_position_shape);
 }
+
+// A vertical offset that every match in camera 1 shares moves the motion by the bundle's
+// response to it, which the residuals cannot show (the pitch absorbs it): with
+// bundle.common_vertical_std_px = s the covariance grows by s^2 times that response's outer
+// product. The response is checked against re-solving with every match shifted, and it is the
+// rotation of eps / f about camera x that such a shift is.
+TEST(RefineFromMatches, ACommonVerticalOffsetEntersTheCovarianceAsTheBundlesResponseToIt) {
+  std::mt19937_64 random(kSeed + 21);
+  const wbs::PinholeCamera camera = Camera640();
+  const Eigen::Isometry3d truth = Pose({0.2, 3.0, -0.3}, {1.0, 0.02, 0.05});
+  std::vector<wbs::Match> matches = ExactMatches(camera, truth, 400, &random);
+  std::normal_distribution<double> noise(0.0, 0.02);
+  for (wbs::Match& match : matches)
+    match.position1 += cv::Point2f(static_cast<float>(noise(random)), static_cast<float>(noise(random)));
+  const wbs::MotionOptions plain = WithoutPrior();
+  wbs::MotionOptions with_offset = plain;
+  const double offset_std_px = 0.05;
+  with_offset.bundle.common_vertical_std_px = offset_std_px;
+  const wbs::MotionResult a = wbs::RefineFromMatches(matches, camera, truth, plain);
+  const wbs::MotionResult b = wbs::RefineFromMatches(matches, camera, truth, with_offset);
+  ASSERT_TRUE(a.ok && b.ok) << a.diagnostics.failure << b.diagnostics.failure;
+  ASSERT_TRUE(a.diagnostics.covariance_valid && b.diagnostics.covariance_valid);
+  EXPECT_NEAR(wbs::RotationErrorDeg(a.T_cam0_cam1, b.T_cam0_cam1), 0.0, 1e-12);  // the estimate stays
+
+  const float eps_px = 0.01f;
+  std::vector<wbs::Match> shifted = matches;
+  for (wbs::Match& match : shifted) match.position1.y += eps_px;
+  const wbs::MotionResult c = wbs::RefineFromMatches(shifted, camera, truth, plain, &a.T_cam0_cam1);
+  ASSERT_TRUE(c.ok) << c.diagnostics.failure;
+  ASSERT_EQ(c.matches.size(), a.matches.size());
+  // The bundle's rotation parameters: the angle-axis of cam1_from_cam0.
+  auto rotation = [](const Eigen::Isometry3d& T_cam0_cam1) {
+    const Eigen::AngleAxisd angle_axis(T_cam0_cam1.inverse().rotation());
+    return Eigen::Vector3d(angle_axis.angle() * angle_axis.axis());
+  };
+  const Eigen::Vector3d per_px = (rotation(c.T_cam0_cam1) - rotation(a.T_cam0_cam1)) / eps_px;
+  const Eigen::Matrix3d added = b.covariance.topLeftCorner<3, 3>() - a.covariance.topLeftCorner<3, 3>();
+  const Eigen::Matrix3d expected = offset_std_px * offset_std_px * per_px * per_px.transpose();
+  std::cout << "per px of common vertical offset: rotation " << per_px.transpose() << " rad (1 / f = "
+            << 1.0 / camera.fy << "); pitch sigma " << std::sqrt(a.covariance(0, 0)) << " -> "
+            << std::sqrt(b.covariance(0, 0)) << " rad\n";
+  EXPECT_NEAR(std::abs(per_px.x()), 1.0 / camera.fy, 0.1 / camera.fy);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(added(i, i), expected(i, i), 0.03 * expected.diagonal().maxCoeff()) << i;
+  }
+  EXPECT_GT(std::sqrt(b.covariance(0, 0)), 3 * std::sqrt(a.covariance(0, 0)));
+}
