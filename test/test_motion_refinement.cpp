@@ -65,6 +65,13 @@ std::vector<wbs::Match> ExactMatches(const wbs::PinholeCamera& camera,
   return matches;
 }
 
+// Gaussian noise of `sigma_px` on each match's camera-1 position, x then y.
+void AddNoise(double sigma_px, std::mt19937_64* random, std::vector<wbs::Match>* matches) {
+  std::normal_distribution<double> noise(0.0, sigma_px);
+  for (wbs::Match& match : *matches)
+    match.position1 += cv::Point2f(static_cast<float>(noise(*random)), static_cast<float>(noise(*random)));
+}
+
 }  // namespace
 
 TEST(HighPass, RemovesSlowIllumination) {
@@ -311,11 +318,7 @@ TEST(RefineFromMatches, SolutionAndCovarianceAgreeWithCeres) {
   const wbs::PinholeCamera camera = Camera640();
   const Eigen::Isometry3d truth = Pose({0.4, 8.0, -0.6}, {1.5, 0.05, 0.2});
   std::vector<wbs::Match> matches = ExactMatches(camera, truth, 300, &random);
-  std::normal_distribution<double> noise(0.0, 0.4);
-  for (wbs::Match& match : matches) {
-    match.position1 +=
-        cv::Point2f(static_cast<float>(noise(random)), static_cast<float>(noise(random)));
-  }
+  AddNoise(0.4, &random, &matches);
   Eigen::Isometry3d prior = Pose({1.0, 9.0, 0.0}, {1.5, 0.0, 0.25});
   prior.translation() = prior.translation().normalized() * truth.translation().norm();
   const wbs::MotionOptions options;  // Cauchy loss, the direction's soft prior, RANSAC
@@ -881,9 +884,7 @@ TEST(RefineFromMatches, ACommonVerticalOffsetEntersTheCovarianceAsTheBundlesResp
   const wbs::PinholeCamera camera = Camera640();
   const Eigen::Isometry3d truth = Pose({0.2, 3.0, -0.3}, {1.0, 0.02, 0.05});
   std::vector<wbs::Match> matches = ExactMatches(camera, truth, 400, &random);
-  std::normal_distribution<double> noise(0.0, 0.02);
-  for (wbs::Match& match : matches)
-    match.position1 += cv::Point2f(static_cast<float>(noise(random)), static_cast<float>(noise(random)));
+  AddNoise(0.02, &random, &matches);
   const wbs::MotionOptions plain = WithoutPrior();
   wbs::MotionOptions with_offset = plain;
   const double offset_std_px = 0.05;
