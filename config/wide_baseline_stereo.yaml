@@ -288,3 +288,9 @@ triangulation:
                                  # block medians) is dropped (ground nearer than the searched range,
                                  # matched far: mars_yard 3-10 m RMS 36 -> 0.15 m); where the
                                  # rectified columns run within 30 deg of the camera's; 0 = off
+  max_disparity_std_fraction: 0.2  # drop a disparity whose sigma from matching and motion exceeds this x d:
+                                 # its range is then far from Gaussian (-17 % / +25 % at 1 sigma), so no
+                                 # range_sigma is a promise (held-out crater seed 30, 0.31 deg of yaw sigma:
+                                 # 44 458 points at 300-1000 m, 43 % beyond 5 sigma -> 24); 20 pairs of five
+                                 # scenarios lose 9 % of crater's 300-1000 m points, 0.2 % elsewhere
+                                 # (docs/uncertainty.md); 0.3 missed that pair; 0 = off

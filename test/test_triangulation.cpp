@@ -82,3 +82,34 @@ TEST(Triangulation, DisparitiesFartherThanTheTerrainAboveAreDropped) {
   options.terrain_order_ratio = 1.0;
   EXPECT_NE(options.Check().find("terrain_order_ratio"), std::string::npos);
 }
+
+// A disparity whose sigma from the matching and the motion exceeds the fraction of it goes: the
+// yaw's share at the principal point is f sigma_yaw (d = x_l - x_r, the right view turning by
+// sigma_yaw moves x_r by f (1 + u_r^2) of it).
+TEST(Triangulation, DisparitiesTooUncertainForAGaussianRangeAreDropped) {
+  Eigen::Matrix3d K;
+  K << 500, 0, 14.5, 0, 500, 9.5, 0, 0, 1;
+  cv::Mat disparity(20, 30, CV_32F, cv::Scalar(10.0f));
+  cv::Mat sigma(20, 30, CV_32F, cv::Scalar(0.1f));
+  for (int v = 0; v < 20; ++v) disparity.at<float>(v, 29) = 4.0f;  // a far column
+  disparity.at<float>(5, 5) = std::nanf("");
+  wbs::PairUncertainty uncertainty;
+  uncertainty.motion_covariance.setZero();
+  const double yaw_std_rad = 1.0 / 500;  // 1 px of disparity
+  uncertainty.motion_covariance(1, 1) = yaw_std_rad * yaw_std_rad;
+  // sqrt(0.1^2 + 1^2 (1 + u_r^2)^2) against 0.2 d: the far column's 1.0 px > 0.8 px goes, the
+  // 10 px ones' 1.0 px < 2 px stay.
+  cv::Mat kept_disparity = disparity.clone(), kept_sigma = sigma.clone();
+  EXPECT_EQ(wbs::DropUncertainDisparities(0.2, K, uncertainty, &kept_disparity, &kept_sigma), 20);
+  for (int v = 0; v < 20; ++v) {
+    EXPECT_TRUE(std::isnan(kept_disparity.at<float>(v, 29)) && std::isnan(kept_sigma.at<float>(v, 29)));
+    EXPECT_FLOAT_EQ(kept_disparity.at<float>(v, 28), 10.0f);
+  }
+  // Off at 0; and the matching's sigma alone counts too.
+  cv::Mat untouched = disparity.clone();
+  EXPECT_EQ(wbs::DropUncertainDisparities(0.0, K, uncertainty, &untouched, &kept_sigma), 0);
+  uncertainty.motion_covariance.setZero();
+  cv::Mat noisy_sigma(20, 30, CV_32F, cv::Scalar(2.5f));
+  cv::Mat noisy = disparity.clone();
+  EXPECT_EQ(wbs::DropUncertainDisparities(0.2, K, uncertainty, &noisy, &noisy_sigma), 20 * 30 - 1);
+}

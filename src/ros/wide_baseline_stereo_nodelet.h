@@ -202,6 +202,7 @@ class WideBaselineStereoNodelet : public nodelet::Nodelet {
   std::string last_sigma_source_;  // cost_fit (ml, ml_sgm) or window_fit (sgbm, bm)
   double last_searched_fraction_ = NAN;
   int last_terrain_order_dropped_ = 0;
+  int last_uncertain_dropped_ = 0;
   int last_view_border_dropped_ = 0;  // within dense.view_border_margin_px of a view's fill
   int last_centre_dropped_ = 0;       // by the centre test (dense.min_centre_correlation)
   int last_isolated_dropped_ = 0;     // by the isolation test (dense.min_surrounding_fraction)

@@ -37,6 +37,11 @@ struct TriangulationOptions {
   // RMS 36 m -> 0.15 m over 20 pairs). Applied where the rectified columns run within 30 deg of
   // the camera's; 0 = off.
   double terrain_order_ratio = 0.5;
+  // A disparity whose sigma from the matching and the motion exceeds this fraction of it is
+  // dropped: its range Z = f B / d is then far from Gaussian (at 0.3 one sigma either way is
+  // -23 % and +43 %), so no range_sigma would be a promise (a crater pair with 0.31 deg of yaw
+  // sigma put 44 % of its 300-1000 m points beyond 5 sigma); 0 = off.
+  double max_disparity_std_fraction = 0.0;
   std::vector<OptionField> Fields();
   std::string Check() const;
 };
@@ -48,6 +53,7 @@ struct TriangulationOptions {
 /// `ratio` x their reference become NaN in `disparity` and in `sigma` (same size, may be empty).
 /// Returns how many.
 int DropFartherThanTerrainAbove(double ratio, cv::Mat* disparity, cv::Mat* sigma);
+
 
 struct TriangulatedPoint {
   float x = 0, y = 0, z = 0;  // m, left rectified optical frame (x right, y down, z forward)
@@ -77,6 +83,12 @@ std::vector<TriangulatedPoint> Triangulate(const cv::Mat& disparity, const cv::M
 struct DepthStd {
   double matching = 0, total = 0;
 };
+/// The max_disparity_std_fraction test above: pixels of `disparity` (CV_32F, NaN undefined; the
+/// left rectified view) whose sqrt(sigma_d^2 + the motion's share) exceeds `fraction` x d become
+/// NaN there and in `sigma` (same size). Returns how many.
+int DropUncertainDisparities(double fraction, const Eigen::Matrix3d& K_rectified,
+                             const PairUncertainty& uncertainty, cv::Mat* disparity, cv::Mat* sigma);
+
 /// At left rectified pixel (x, y) with disparity d and its sigma_d (px): of the depth Z.
 DepthStd DepthStandardDeviation(const Eigen::Matrix3d& K_rectified, double baseline_m, double x,
                                 double y, double d, double sigma_d,

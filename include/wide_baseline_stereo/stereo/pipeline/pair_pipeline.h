@@ -107,6 +107,7 @@ struct PairResult {
   cv::Mat left_rect, right_rect;    // CV_8UC1 rectified views (left may be frame 1: see swapped)
   int min_disparity = 0, max_disparity = 0;  // px, the searched range
   int terrain_order_dropped = 0;  // disparities dropped as farther than the terrain above them
+  int uncertain_dropped = 0;      // disparities dropped as too uncertain (max_disparity_std_fraction)
   bool disparity_range_from_matches = false;  // narrowed by the sparse matches
   DisparityResult disparity;
   PairUncertainty uncertainty;  // the motion's and the baseline's, behind every range_sigma

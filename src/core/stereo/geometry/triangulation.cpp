@@ -15,7 +15,8 @@ std::vector<OptionField> TriangulationOptions::Fields() {
           {"max_range_m", &max_range_m},
           {"baseline_std_fraction", &baseline_std_fraction},
           {"unknown_motion_covariance", &unknown_motion_covariance},
-          {"terrain_order_ratio", &terrain_order_ratio}};
+          {"terrain_order_ratio", &terrain_order_ratio},
+          {"max_disparity_std_fraction", &max_disparity_std_fraction}};
 }
 
 std::string TriangulationOptions::Check() const {
@@ -25,6 +26,7 @@ std::string TriangulationOptions::Check() const {
     return "baseline_std_fraction must be in [0, 1)";
   if (!(terrain_order_ratio >= 0 && terrain_order_ratio < 1))
     return "terrain_order_ratio must be in [0, 1) (0 = off)";
+  if (!(max_disparity_std_fraction >= 0)) return "max_disparity_std_fraction must be >= 0 (0 = off)";
   if (unknown_motion_covariance != "omit_motion_term" && unknown_motion_covariance != "refuse") {
     return "unknown_motion_covariance must be omit_motion_term or refuse, not '" +
            unknown_motion_covariance + "'";
@@ -138,6 +140,29 @@ bool WritePly(const std::string& path, const std::vector<TriangulatedPoint>& poi
   } catch (const std::exception&) {
     return false;
   }
+}
+
+int DropUncertainDisparities(double fraction, const Eigen::Matrix3d& K_rectified,
+                             const PairUncertainty& uncertainty, cv::Mat* disparity, cv::Mat* sigma) {
+  CV_Assert(disparity != nullptr && disparity->type() == CV_32FC1 && sigma != nullptr &&
+            sigma->type() == CV_32FC1 && sigma->size() == disparity->size());
+  if (!(fraction > 0)) return 0;
+  int dropped = 0;
+  for (int v = 0; v < disparity->rows; ++v) {
+    float* d = disparity->ptr<float>(v);
+    float* s = sigma->ptr<float>(v);
+    for (int u = 0; u < disparity->cols; ++u) {
+      if (!std::isfinite(d[u]) || !(d[u] > 0)) continue;
+      const Eigen::Matrix<double, 1, 5> J = DisparityMotionJacobian(K_rectified, u, v, d[u]);
+      const double motion_variance = (J * uncertainty.motion_covariance * J.transpose())(0, 0);
+      const double matching = std::isfinite(s[u]) ? s[u] : 0.0;
+      if (matching * matching + motion_variance > fraction * fraction * d[u] * d[u]) {
+        d[u] = s[u] = std::numeric_limits<float>::quiet_NaN();
+        ++dropped;
+      }
+    }
+  }
+  return dropped;
 }
 
 int DropFartherThanTerrainAbove(double ratio, cv::Mat* disparity, cv::Mat* sigma) {

@@ -248,6 +248,12 @@ PairResult ProcessPairWithMotion(const cv::Mat& gray0, const cv::Mat& gray1, con
         options.triangulation.terrain_order_ratio, &result.disparity.disparity, &result.disparity.sigma);
     result.disparity.valid -= result.terrain_order_dropped;
   }
+  if (matched && options.triangulation.max_disparity_std_fraction > 0 && result.disparity.sigma.type() == CV_32FC1) {
+    result.uncertain_dropped =
+        DropUncertainDisparities(options.triangulation.max_disparity_std_fraction, result.rectification.K_rectified,
+                                 result.uncertainty, &result.disparity.disparity, &result.disparity.sigma);
+    result.disparity.valid -= result.uncertain_dropped;
+  }
   result.seconds_disparity = SecondsSince(start);
   if (!matched) return fail("disparity", result.disparity.error);
   if (stages == PairStages::kDisparity) {
