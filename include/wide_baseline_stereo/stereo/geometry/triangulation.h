@@ -89,6 +89,10 @@ struct DepthStd {
 int DropUncertainDisparities(double fraction, const Eigen::Matrix3d& K_rectified,
                              const PairUncertainty& uncertainty, cv::Mat* disparity, cv::Mat* sigma);
 
+/// The motion's share of the variance of the disparity d at left rectified pixel (x, y), px^2.
+double MotionDisparityVariance(const Eigen::Matrix3d& K_rectified, double x, double y, double d,
+                               const PairUncertainty& uncertainty);
+
 /// At left rectified pixel (x, y) with disparity d and its sigma_d (px): of the depth Z.
 DepthStd DepthStandardDeviation(const Eigen::Matrix3d& K_rectified, double baseline_m, double x,
                                 double y, double d, double sigma_d,

@@ -34,14 +34,19 @@ std::string TriangulationOptions::Check() const {
   return "";
 }
 
+double MotionDisparityVariance(const Eigen::Matrix3d& K_rectified, double x, double y, double d,
+                               const PairUncertainty& uncertainty) {
+  const Eigen::Matrix<double, 1, 5> J = DisparityMotionJacobian(K_rectified, x, y, d);
+  return (J * uncertainty.motion_covariance * J.transpose())(0, 0);
+}
+
 DepthStd DepthStandardDeviation(const Eigen::Matrix3d& K_rectified, double baseline_m, double x,
                                 double y, double d, double sigma_d,
                                 const PairUncertainty& uncertainty) {
   const double fB = K_rectified(0, 0) * baseline_m, z = fB / d;
   // First order: dZ = -Z^2 / (f B) dd, and dZ = Z dB / B.
   const double per_px = z * z / fB;
-  const Eigen::Matrix<double, 1, 5> J = DisparityMotionJacobian(K_rectified, x, y, d);
-  const double motion_variance = (J * uncertainty.motion_covariance * J.transpose())(0, 0);
+  const double motion_variance = MotionDisparityVariance(K_rectified, x, y, d, uncertainty);
   const double baseline_term = z * uncertainty.baseline_std_m / baseline_m;
   DepthStd std_m;
   std_m.matching = per_px * sigma_d;
@@ -153,8 +158,7 @@ int DropUncertainDisparities(double fraction, const Eigen::Matrix3d& K_rectified
     float* s = sigma->ptr<float>(v);
     for (int u = 0; u < disparity->cols; ++u) {
       if (!std::isfinite(d[u]) || !(d[u] > 0)) continue;
-      const Eigen::Matrix<double, 1, 5> J = DisparityMotionJacobian(K_rectified, u, v, d[u]);
-      const double motion_variance = (J * uncertainty.motion_covariance * J.transpose())(0, 0);
+      const double motion_variance = MotionDisparityVariance(K_rectified, u, v, d[u], uncertainty);
       const double matching = std::isfinite(s[u]) ? s[u] : 0.0;
       if (matching * matching + motion_variance > fraction * fraction * d[u] * d[u]) {
         d[u] = s[u] = std::numeric_limits<float>::quiet_NaN();
