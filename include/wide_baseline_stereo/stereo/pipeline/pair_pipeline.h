@@ -62,7 +62,12 @@ struct PairPipelineOptions {
     rover.occlusion_crest_ratio = 1.2;
     return rover;
   }();
-  TriangulationOptions triangulation;
+  // The rover's triangulation: disparities too uncertain for a Gaussian range are dropped.
+  TriangulationOptions triangulation = [] {
+    TriangulationOptions rover;
+    rover.max_disparity_std_fraction = 0.2;
+    return rover;
+  }();
   double min_depth_m = 3.0;         // nearest terrain searched densely: the largest disparity
   double max_depth_m = 5000.0;      // farthest: the smallest disparity
   double max_disparity_fraction = 0.5;  // never search more than this fraction of the width
