@@ -38,9 +38,9 @@ struct TriangulationOptions {
   // the camera's; 0 = off.
   double terrain_order_ratio = 0.5;
   // A disparity whose sigma from the matching and the motion exceeds this fraction of it is
-  // dropped: its range Z = f B / d is then far from Gaussian (at 0.3 one sigma either way is
-  // -23 % and +43 %), so no range_sigma would be a promise (a crater pair with 0.31 deg of yaw
-  // sigma put 44 % of its 300-1000 m points beyond 5 sigma); 0 = off.
+  // dropped: its range Z = f B / d is then far from Gaussian (at 0.2 one sigma either way is
+  // -17 % and +25 %), so no range_sigma would be a promise (a crater pair with 0.31 deg of yaw
+  // sigma put 43 % of its 300-1000 m points beyond 5 sigma); 0 = off (the rover's is 0.2).
   double max_disparity_std_fraction = 0.0;
   std::vector<OptionField> Fields();
   std::string Check() const;
@@ -53,7 +53,6 @@ struct TriangulationOptions {
 /// `ratio` x their reference become NaN in `disparity` and in `sigma` (same size, may be empty).
 /// Returns how many.
 int DropFartherThanTerrainAbove(double ratio, cv::Mat* disparity, cv::Mat* sigma);
-
 
 struct TriangulatedPoint {
   float x = 0, y = 0, z = 0;  // m, left rectified optical frame (x right, y down, z forward)

@@ -125,6 +125,34 @@ double BundleCost(const BundleTerms& terms, const BundleState& state) {
   return cost;
 }
 
+// Ceres' corrector for match i at its raw residual r: a Jacobian J becomes
+// sqrt(rho') (J - alpha / |r|^2 r r^T J) where rho'' > 0, else sqrt(rho') J (Cauchy, Huber, none).
+struct Corrector {
+  Corrector(const BundleTerms& terms, size_t i, const Eigen::Vector2d& residual) : r(residual) {
+    squared_norm = r.squaredNorm();
+    double rho[3];
+    EvaluateLoss(terms, i, squared_norm, rho);
+    rho0 = rho[0];
+    sqrt_rho1 = std::sqrt(rho[1]);
+    full = squared_norm > 0 && rho[2] > 0;
+    if (full) {
+      const double D = 1.0 + 2.0 * squared_norm * rho[2] / rho[1];
+      alpha = 1.0 - std::sqrt(D);
+      alpha_sq_norm = alpha / squared_norm;
+    }
+  }
+  template <typename Derived>
+  Eigen::Matrix<double, 2, Derived::ColsAtCompileTime> Jacobian(const Eigen::MatrixBase<Derived>& J) const {
+    if (!full) return sqrt_rho1 * J;
+    return sqrt_rho1 * (J - alpha_sq_norm * r * (r.transpose() * J));
+  }
+  Eigen::Vector2d Residual() const { return full ? Eigen::Vector2d(r * (sqrt_rho1 / (1.0 - alpha))) : Eigen::Vector2d(r * sqrt_rho1); }
+
+  Eigen::Vector2d r;
+  double squared_norm = 0, rho0 = 0, sqrt_rho1 = 1, alpha = 0, alpha_sq_norm = 0;
+  bool full = false;
+};
+
 BundleLinearisation Linearise(const BundleTerms& terms, const BundleState& state) {
   using Jet = ceres::Jet<double, 7>;
   const size_t n = terms.costs.size();
@@ -155,25 +183,11 @@ BundleLinearisation Linearise(const BundleTerms& terms, const BundleState& state
       motion.block<1, 2>(row, 3) = v.segment<3>(3).transpose() * tangent;
       along_depth[row] = v[6];
     }
-    // Ceres' corrector: sqrt(rho') scales both where rho'' <= 0 (Cauchy, Huber, none).
-    const double squared_norm = r.squaredNorm();
-    double rho[3];
-    EvaluateLoss(terms, i, squared_norm, rho);
-    l.cost += 0.5 * rho[0];
-    const double sqrt_rho1 = std::sqrt(rho[1]);
-    if (squared_norm > 0 && rho[2] > 0) {
-      const double D = 1.0 + 2.0 * squared_norm * rho[2] / rho[1];
-      const double alpha = 1.0 - std::sqrt(D);
-      const double alpha_sq_norm = alpha / squared_norm;
-      const Eigen::RowVector2d rt = r.transpose();
-      motion = sqrt_rho1 * (motion - alpha_sq_norm * r * (rt * motion));
-      along_depth = sqrt_rho1 * (along_depth - alpha_sq_norm * r * (rt * along_depth));
-      r *= sqrt_rho1 / (1.0 - alpha);
-    } else {
-      motion *= sqrt_rho1;
-      along_depth *= sqrt_rho1;
-      r *= sqrt_rho1;
-    }
+    const Corrector corrector(terms, i, r);
+    l.cost += 0.5 * corrector.rho0;
+    motion = corrector.Jacobian(motion);
+    along_depth = corrector.Jacobian(along_depth);
+    r = corrector.Residual();
     l.residuals[i] = r;
     l.motion_jacobians[i] = motion;
     l.depth_jacobians[i] = along_depth;
@@ -277,19 +291,9 @@ Eigen::Matrix<double, 5, 1> CommonVerticalSensitivity(const BundleTerms& terms, 
   for (size_t i = 0; i < terms.costs.size(); ++i) {
     double raw[2];
     terms.costs[i](state.rotation.data(), state.direction.data(), &state.inverse_depths[i], raw);
-    const Eigen::Vector2d r(raw[0], raw[1]);
-    // The residual W (projection - observed) moves by -W e_y; Ceres' corrector, as Linearise.
-    Eigen::Vector2d response = -terms.costs[i].whitening.col(1);
-    const double squared_norm = r.squaredNorm();
-    double rho[3];
-    EvaluateLoss(terms, i, squared_norm, rho);
-    const double sqrt_rho1 = std::sqrt(rho[1]);
-    if (squared_norm > 0 && rho[2] > 0) {
-      const double alpha = 1.0 - std::sqrt(1.0 + 2.0 * squared_norm * rho[2] / rho[1]);
-      response = sqrt_rho1 * (response - alpha / squared_norm * r * r.dot(response));
-    } else {
-      response *= sqrt_rho1;
-    }
+    // The residual W (projection - observed) moves by -W e_y, corrected as Linearise corrects.
+    const Eigen::Vector2d response =
+        Corrector(terms, i, Eigen::Vector2d(raw[0], raw[1])).Jacobian(Eigen::Vector2d(-terms.costs[i].whitening.col(1)));
     reduced.noalias() += l.motion_jacobians[i].transpose() * response;
     if (l.depth_blocks[i] > 0)
       reduced.noalias() -= l.cross_blocks[i] * (l.depth_jacobians[i].dot(response) / l.depth_blocks[i]);
