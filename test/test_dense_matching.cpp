@@ -87,8 +87,9 @@ TEST(DenseMatching, KnownConstantDisparityWithinTwoHundredthsOfAPixel) {
   }
   std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
   std::cout << "median " << values[values.size() / 2] << " mean " << cv::mean(d, valid)[0] << "\n";
-  // The target, 0.02 px. Measured: median 12.2327, mean 12.2322 with three
-  // Gauss-Newton steps; the parabola alone gives 12.219 (a 0.031 px pull to the whole pixel).
+  // The target, 0.02 px. Measured: median 12.2489, mean 12.2491 with three Gauss-Newton steps
+  // (12.2327 when they resampled the right view alone, with INTER_CUBIC's kernel); the parabola
+  // alone gives 12.219 (a 0.031 px pull to the whole pixel).
   EXPECT_NEAR(values[values.size() / 2], disparity, 0.02);
   EXPECT_NEAR(cv::mean(d, valid)[0], disparity, 0.02);
   double worst = 0;
@@ -152,7 +153,7 @@ DisparityErrors ErrorsAgainst(const cv::Mat& disparity, const std::function<doub
 
 // The sub-pixel steps fit a plane to the window: on slanted ground they take away what a
 // constant window misses, and taking more of them does not fit the noise. Measured: slanted rms
-// 0.355 px (parabola) -> 0.011 px (three steps); flat 0.037 -> 0.019 -> 0.020 px after 0, 3, 10.
+// 0.355 px (parabola) -> 0.010 px (three steps); flat 0.037 -> 0.008 -> 0.008 px after 0, 3, 10.
 // The steps before (each pixel's own error summed over a constant window) gave 0.277 px on the
 // slanted pair, and drifted towards a per-pixel fit of the noise: 0.036 -> 0.154 px after ten.
 TEST(DenseMatching, SubpixelStepsFitASlantedWindowAndDoNotFitTheNoise) {
@@ -188,6 +189,40 @@ TEST(DenseMatching, SubpixelStepsFitASlantedWindowAndDoNotFitTheNoise) {
   std::cout << "flat: rms after 0 / 3 / 10 steps " << none.rms << " / " << three.rms << " / " << ten.rms << " px\n";
   EXPECT_LT(three.rms, 1.1 * none.rms);
   EXPECT_LT(ten.rms, 1.1 * three.rms);
+}
+
+// The sub-pixel steps resample both views at mirrored phases (WarpAtMirroredPhases), so that the
+// interpolator's position error cancels whatever the texture's spectrum. Resampling the right
+// view alone pulled them towards whole pixels or pushed them away, by an amount that depends on
+// the texture and the kernel, an error every pair of a traverse repeats at the same disparity.
+// Measured, median error at 10.25 / 10.5 / 10.75 px: -0.0014, -0.0004, +0.0008 px; the right view
+// alone gave -0.018, -0.000, +0.018 px with INTER_CUBIC's kernel (A = -0.75) and +0.029, +0.000,
+// -0.029 px with Keys' (A = -0.5).
+TEST(DenseMatching, SubpixelStepsAreNotPulledTowardsWholePixels) {
+  for (const double disparity : {10.25, 10.5, 10.75}) {
+    cv::Mat left, right;
+    ShiftedPair(disparity, kSeed, &left, &right);
+    wbs::DenseMatchOptions options;
+    options.algorithm = "ml_sgm";
+    options.num_disparities = 32;
+    options.subpixel_iterations = 3;
+    const wbs::DisparityResult result =
+        wbs::ComputeDisparity(Noisy(left, 5), Noisy(right, 6), options);
+    ASSERT_EQ(result.error, "");
+    const DisparityErrors e = ErrorsAgainst(result.disparity, [&](int, int) { return disparity; });
+    std::vector<float> values;
+    for (int y = 20; y < 220; ++y) {
+      for (int x = 40; x < 280; ++x) {
+        const float d = result.disparity.at<float>(y, x);
+        if (std::isfinite(d)) values.push_back(d);
+      }
+    }
+    ASSERT_GT(values.size(), 30000u);
+    std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+    const double median_error = values[values.size() / 2] - disparity;
+    std::cout << disparity << " px: median error " << median_error << ", bias " << e.bias << ", rms " << e.rms << "\n";
+    EXPECT_LT(std::abs(median_error), 0.005) << disparity;
+  }
 }
 
 // subpixel_max_shift_px bounds how far the steps take a disparity from the parabola's (an

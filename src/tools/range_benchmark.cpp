@@ -108,6 +108,9 @@ struct ModeStats {
   long disparity_count = 0, normalised_inside = 0,
        normalised_beyond = 0;  // |e / sigma_d| <= 5, > 5
   std::vector<long> fractions = std::vector<long>(10, 0);
+  // The errors by the true disparity's sub-pixel phase (tenths): a matcher biased towards
+  // whole pixels shows an odd curve of their medians about 0.5.
+  std::vector<std::vector<double>> phase_errors = std::vector<std::vector<double>>(10);
 };
 
 // How sigma_Z splits, by estimated depth band (every 4th point).
@@ -169,6 +172,8 @@ void AddDisparityQuality(const wbs::Rectification& rectification,
       }
       ++stats->disparity_count;
       ++stats->fractions[std::min(9, static_cast<int>((d - std::floor(d)) * 10))];
+      const int phase = std::min(9, static_cast<int>((d_true - std::floor(d_true)) * 10));
+      stats->phase_errors[phase].push_back(d - d_true);
     }
   }
 }
@@ -819,7 +824,10 @@ std::string SummariseMode(const std::string& mode, ModeRecord& record) {
     json << (first_stage ? "" : ", ") << wbs::JsonString(stage) << ": " << wbs::JsonNumber(Median(values));
     first_stage = false;
   }
-  json << "}}";
+  json << "}, \"disparity_error_by_true_phase_px\": [";
+  for (int k = 0; k < 10; ++k)
+    json << (k ? ", " : "") << wbs::JsonNumber(Median(s.phase_errors[k]));
+  json << "]}";
   const long n = std::max(1L, s.disparity_count);
   std::printf(
       "\n     disparity vs truth (|e| < 3 px): RMS %.3f px over %ld px, RMS(e / sigma_d) %.2f, over "
@@ -828,6 +836,8 @@ std::string SummariseMode(const std::string& mode, ModeRecord& record) {
       std::sqrt(s.normalised_inside_squares / std::max(1L, s.normalised_inside)),
       100.0 * s.normalised_beyond / std::max(1L, s.normalised_inside + s.normalised_beyond));
   for (long f : s.fractions) std::printf(" %.3f", static_cast<double>(f) / n);
+  std::printf("\n     median error (px) by the true disparity's phase, 0.0-0.1 ... 0.9-1.0:");
+  for (int k = 0; k < 10; ++k) std::printf(" %+.4f", Median(s.phase_errors[k]));
   std::printf("\n");
   return json.str();
 }

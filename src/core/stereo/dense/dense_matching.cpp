@@ -755,9 +755,12 @@ DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& 
   return result;
 }
 
-// The four taps of OpenCV's INTER_CUBIC (A = -0.75) at x0 - 1 .. x0 + 2 for a position x0 + t.
+// The four taps of Keys' cubic convolution (A = -0.5) at x0 - 1 .. x0 + 2 for a position x0 + t:
+// it reproduces a quadratic exactly. OpenCV's INTER_CUBIC (A = -0.75) overshoots between pixels,
+// and the sub-pixel steps on it were pulled towards whole pixels by up to 0.03 px on the
+// simulator's renders (range_benchmark's "by the true disparity's phase").
 inline void CubicWeights(float t, float weights[4]) {
-  constexpr float A = -0.75f;
+  constexpr float A = -0.5f;
   const float u = 1 - t;
   weights[0] = ((A * (t + 1) - 5 * A) * (t + 1) + 8 * A) * (t + 1) - 4 * A;
   weights[1] = ((A + 2) * t - (A + 3)) * t * t + 1;
@@ -766,10 +769,10 @@ inline void CubicWeights(float t, float weights[4]) {
 }
 
 // The right image resampled at x - d (where d is finite) and its x gradient there, for the
-// window sums of RefineSubpixel and WindowFitSigma. Along the row alone (y is whole), with the
-// cubic of OpenCV's INTER_CUBIC (A = -0.75) at the exact position: the same kernel as the 4 x 4
-// cv::remap this replaces (which rounds positions to 1/32 px), at a quarter of the taps and with
-// both images' weights computed once; outside the row counts as 0.
+// window sums of WindowFitSigma and CentreCorrelation. Along the row alone (y is whole), with
+// CubicWeights at the exact position (cv::remap rounds positions to 1/32 px), at a quarter of a
+// 4 x 4 remap's taps and with the image's and its gradient's weights computed once; outside the
+// row counts as 0.
 struct WarpedRight {
   cv::Mat error, gradient;  // e = L - R(x - d), g = dR/dx at x - d; CV_32F
 };
@@ -807,14 +810,79 @@ WarpedRight WarpRight(const cv::Mat& left_f, const cv::Mat& right_f, const cv::M
   return out;
 }
 
+// The four taps at x0 - 1 .. x0 + 2; outside the row counts as 0.
+inline float SampleRow(const float* row, int cols, const float weights[4], int x0) {
+  if (x0 >= 1 && x0 + 2 < cols)
+    return weights[0] * row[x0 - 1] + weights[1] * row[x0] + weights[2] * row[x0 + 1] + weights[3] * row[x0 + 2];
+  float value = 0;
+  for (int k = 0; k < 4; ++k) {
+    const int xi = x0 - 1 + k;
+    if (xi >= 0 && xi < cols) value += weights[k] * row[xi];
+  }
+  return value;
+}
+
+// Both views resampled for RefineSubpixel, at mirrored sub-pixel phases: each pixel x with
+// disparity d = n + f (n whole) compares L(x + s) with R(x + s - d) for s = 1/4 + f/2, whose phases
+// are 1/4 + f/2 and 1/4 - f/2. An interpolator's position error is odd about whole and half
+// pixels, about c sin(2 pi phase) for any kernel and texture, and is the same at these two
+// phases, so it cancels: resampling the right view alone leaves -c sin(2 pi f) in the disparity,
+// a pull towards whole pixels whose size depends on the texture's spectrum (INTER_CUBIC: -0.018
+// px at f = 1/4 on a synthetic texture, -0.03 px on the simulator's renders; Keys' cubic
+// +0.029 px and -0.01 px). `offset` is s, where the comparison lies.
+struct MirroredWarp {
+  cv::Mat error, gradient, offset;  // e = L(x + s) - R(x + s - d), g = dR/dx there; CV_32F
+};
+// Into `out`, whose buffers are reused where they have the size already.
+void WarpAtMirroredPhases(const cv::Mat& left_f, const cv::Mat& right_f, const cv::Mat& right_gradient,
+                          const cv::Mat& disparity, MirroredWarp* out) {
+  out->error.create(left_f.size(), CV_32F);
+  out->gradient.create(left_f.size(), CV_32F);
+  out->offset.create(left_f.size(), CV_32F);
+  const int cols = left_f.cols;
+  for (int y = 0; y < left_f.rows; ++y) {
+    const float* d = disparity.ptr<float>(y);
+    const float* left = left_f.ptr<float>(y);
+    const float* right = right_f.ptr<float>(y);
+    const float* gradient = right_gradient.ptr<float>(y);
+    float* error = out->error.ptr<float>(y);
+    float* warped_gradient = out->gradient.ptr<float>(y);
+    float* offset = out->offset.ptr<float>(y);
+    for (int x = 0; x < cols; ++x) {
+      error[x] = warped_gradient[x] = offset[x] = 0.0f;
+      if (!std::isfinite(d[x])) continue;
+      int whole = static_cast<int>(d[x]);
+      whole -= whole > d[x];  // the floor, for negative disparities too
+      const float f = d[x] - whole;
+      // The left view at x + s (phase s, in [1/4, 3/4)); the right one at x + s - d, which is
+      // base + phase with the phase 1/4 - f/2 brought into [0, 1).
+      const float s = 0.25f + 0.5f * f;
+      float phase = 0.25f - 0.5f * f;
+      int base = x - whole;
+      if (phase < 0) {
+        phase += 1;
+        --base;
+      }
+      if (!(base + phase > -2 && base + phase < cols + 1)) continue;
+      float left_weights[4], right_weights[4];
+      CubicWeights(s, left_weights);
+      CubicWeights(phase, right_weights);
+      error[x] = SampleRow(left, cols, left_weights, x) - SampleRow(right, cols, right_weights, base);
+      warped_gradient[x] = SampleRow(gradient, cols, right_weights, base);
+      offset[x] = s;
+    }
+  }
+}
+
 // One step of RefineSubpixel: with w = g^2 and h = g (g d - e) of each pixel q (at its own
 // disparity d; e and g the error and gradient there) and (u, v) its offset from the window's
-// centre, the window's normal equations for the plane (d0, a, b) take the sums of w, w u, w v,
+// centre (u from where its comparison lies, x + `offset`), the window's normal equations for the plane (d0, a, b) take the sums of w, w u, w v,
 // w u^2, w u v, w v^2, h, h u and h v over the (2r + 1)^2 window. They come from running sums
 // over absolute coordinates, in double: along each row as it enters the window (a ring of
 // 2r + 2 rows), then down the columns, so that the step costs O(1) per pixel and allocates no
 // image (page faults on fresh buffers cost more than the arithmetic here).
-void PlaneWindowStep(const cv::Mat& w, const cv::Mat& h, int radius, double ridge, cv::Mat* band) {
+void PlaneWindowStep(const cv::Mat& w, const cv::Mat& h, const cv::Mat& offset, int radius, double ridge,
+                     cv::Mat* band) {
   const int rows = w.rows, cols = w.cols;
   const int ring = 2 * radius + 2;
   // Per ring row: the row sums of w, w u, w u^2, h and h u over x - r .. x + r.
@@ -823,6 +891,7 @@ void PlaneWindowStep(const cv::Mat& w, const cv::Mat& h, int radius, double ridg
   auto sum_row = [&](int y) {
     const float* wy = w.ptr<float>(y);
     const float* hy = h.ptr<float>(y);
+    const float* oy = offset.ptr<float>(y);
     double* rw = row_at(y, 0);
     double* rwu = row_at(y, 1);
     double* rwuu = row_at(y, 2);
@@ -830,7 +899,7 @@ void PlaneWindowStep(const cv::Mat& w, const cv::Mat& h, int radius, double ridg
     double* rhu = row_at(y, 4);
     double s0 = 0, s1 = 0, s2 = 0, t0 = 0, t1 = 0;  // sums of w, w X, w X^2, h, h X
     auto add = [&](int x, double sign) {
-      const double X = x, a = sign * wy[x], b = sign * hy[x];
+      const double X = x + oy[x], a = sign * wy[x], b = sign * hy[x];
       s0 += a;
       s1 += a * X;
       s2 += a * X * X;
@@ -906,7 +975,8 @@ void PlaneWindowStep(const cv::Mat& w, const cv::Mat& h, int radius, double ridg
 // Gauss-Newton refinement of the sub-pixel disparity on a window that may be slanted: the
 // window's disparity is a plane d0 + a u + b v (u, v the offset from its centre), and each
 // pixel's error is linearised about its own current disparity, e(q) + g(q) (d0 + a u + b v -
-// d(q)), with e = L - R(x - d) and g the right image's x gradient there. The least squares gives
+// d(q)), with e = L(x + s) - R(x + s - d) at mirrored phases (WarpAtMirroredPhases) and g the
+// right image's x gradient there. The least squares gives
 // the centre's d0; a small ridge holds a and b where the texture runs one way. The parabola
 // through whole-pixel scores is biased towards whole pixels wherever the texture is not linear
 // between pixels, and a window on slanted ground (or a wall) spans a range of disparities that
@@ -941,8 +1011,9 @@ void RefineSubpixel(const cv::Mat& left, const cv::Mat& right, int radius, int i
   cv::Mat w(band.size(), CV_32F), h(band.size(), CV_32F);
   const cv::Mat start = max_shift_px > 0 ? band.clone() : cv::Mat();
   const float reach = static_cast<float>(max_shift_px);
+  MirroredWarp warped;
   for (int iteration = 0; iteration < iterations; ++iteration) {
-    const WarpedRight warped = WarpRight(left_f, right_f, gradient, band);
+    WarpAtMirroredPhases(left_f, right_f, gradient, band, &warped);
     for (int y = 0; y < band.rows; ++y) {
       const float* d = band.ptr<float>(y);
       const float* g = warped.gradient.ptr<float>(y);
@@ -955,7 +1026,7 @@ void RefineSubpixel(const cv::Mat& left, const cv::Mat& right, int radius, int i
         hy[x] = known ? g[x] * (g[x] * d[x] - e[x]) : 0.0f;
       }
     }
-    PlaneWindowStep(w, h, radius, ridge, &band);
+    PlaneWindowStep(w, h, warped.offset, radius, ridge, &band);
     if (start.empty()) continue;
     for (int y = 0; y < band.rows; ++y) {
       float* d = band.ptr<float>(y);
