@@ -833,14 +833,11 @@ inline float SampleRow(const float* row, int cols, const float weights[4], int x
 struct MirroredWarp {
   cv::Mat error, gradient, offset;  // e = L(x + s) - R(x + s - d), g = dR/dx there; CV_32F
 };
-// Into `out`, whose buffers are reused where they have the size already.
+// Rows [rows.start, rows.end) into `out`, whose buffers have the images' size.
 void WarpAtMirroredPhases(const cv::Mat& left_f, const cv::Mat& right_f, const cv::Mat& right_gradient,
-                          const cv::Mat& disparity, MirroredWarp* out) {
-  out->error.create(left_f.size(), CV_32F);
-  out->gradient.create(left_f.size(), CV_32F);
-  out->offset.create(left_f.size(), CV_32F);
+                          const cv::Mat& disparity, const cv::Range& rows, MirroredWarp* out) {
   const int cols = left_f.cols;
-  for (int y = 0; y < left_f.rows; ++y) {
+  for (int y = rows.start; y < rows.end; ++y) {
     const float* d = disparity.ptr<float>(y);
     const float* left = left_f.ptr<float>(y);
     const float* right = right_f.ptr<float>(y);
@@ -881,8 +878,15 @@ void WarpAtMirroredPhases(const cv::Mat& left_f, const cv::Mat& right_f, const c
 // over absolute coordinates, in double: along each row as it enters the window (a ring of
 // 2r + 2 rows), then down the columns, so that the step costs O(1) per pixel and allocates no
 // image (page faults on fresh buffers cost more than the arithmetic here).
-void PlaneWindowStep(const cv::Mat& w, const cv::Mat& h, const cv::Mat& offset, int radius, double ridge,
-                     cv::Mat* band) {
+// Only the rows [output.start, output.end) of `band` change; the sums start `radius` rows above
+// them, so that strips of rows can take their steps at once.
+void PlaneWindowStep(const cv::Mat& w_all, const cv::Mat& h_all, const cv::Mat& offset_all, int radius, double ridge,
+                     const cv::Range& output, cv::Mat* band_all) {
+  const cv::Range reach(std::max(0, output.start - radius), std::min(w_all.rows, output.end + radius));
+  const cv::Mat w = w_all.rowRange(reach), h = h_all.rowRange(reach), offset = offset_all.rowRange(reach);
+  cv::Mat band_rows = band_all->rowRange(reach);
+  cv::Mat* band = &band_rows;
+  const int first_output = output.start - reach.start, end_output = output.end - reach.start;
   const int rows = w.rows, cols = w.cols;
   const int ring = 2 * radius + 2;
   // Per ring row: the row sums of w, w u, w u^2, h and h u over x - r .. x + r.
@@ -952,6 +956,7 @@ void PlaneWindowStep(const cv::Mat& w, const cv::Mat& h, const cv::Mat& offset, 
       add_row(y + radius, 1);
     }
     if (y - radius - 1 >= 0) add_row(y - radius - 1, -1);
+    if (y < first_output || y >= end_output) continue;
     const double Y = y;
     float* d = band->ptr<float>(y);
     for (int x = 0; x < cols; ++x) {
@@ -985,6 +990,7 @@ void PlaneWindowStep(const cv::Mat& w, const cv::Mat& h, const cv::Mat& offset, 
 // of the noise: on far terrain three such steps doubled the matching error.) `max_shift_px` > 0
 // bounds how far the steps may take a disparity from the parabola's: at occlusion edges the
 // window's plane blends two surfaces.
+constexpr int kSubpixelStrips = 4;
 void RefineSubpixel(const cv::Mat& left, const cv::Mat& right, int radius, int iterations, double max_shift_px,
                     cv::Mat* disparity) {
   // Only the rows that hold a disparity, and the window's reach around them: an undefined
@@ -1012,29 +1018,47 @@ void RefineSubpixel(const cv::Mat& left, const cv::Mat& right, int radius, int i
   const cv::Mat start = max_shift_px > 0 ? band.clone() : cv::Mat();
   const float reach = static_cast<float>(max_shift_px);
   MirroredWarp warped;
+  warped.error.create(band.size(), CV_32F);
+  warped.gradient.create(band.size(), CV_32F);
+  warped.offset.create(band.size(), CV_32F);
+  // Strips of rows on OpenCV's threads: a fixed split (not the thread count's), so that the
+  // sums, and the result, are the same however many threads run them.
+  const int strip_rows = std::max(64, (band.rows + kSubpixelStrips - 1) / kSubpixelStrips);
+  const int strips = (band.rows + strip_rows - 1) / strip_rows;
+  auto strip = [&](int i) { return cv::Range(i * strip_rows, std::min(band.rows, (i + 1) * strip_rows)); };
   for (int iteration = 0; iteration < iterations; ++iteration) {
-    WarpAtMirroredPhases(left_f, right_f, gradient, band, &warped);
-    for (int y = 0; y < band.rows; ++y) {
-      const float* d = band.ptr<float>(y);
-      const float* g = warped.gradient.ptr<float>(y);
-      const float* e = warped.error.ptr<float>(y);
-      float* wy = w.ptr<float>(y);
-      float* hy = h.ptr<float>(y);
-      for (int x = 0; x < band.cols; ++x) {
-        const bool known = std::isfinite(d[x]);
-        wy[x] = known ? g[x] * g[x] : 0.0f;
-        hy[x] = known ? g[x] * (g[x] * d[x] - e[x]) : 0.0f;
+    ForEachBand(strips, [&](const cv::Range& range) {
+      for (int i = range.start; i < range.end; ++i) {
+        const cv::Range rows_i = strip(i);
+        WarpAtMirroredPhases(left_f, right_f, gradient, band, rows_i, &warped);
+        for (int y = rows_i.start; y < rows_i.end; ++y) {
+          const float* d = band.ptr<float>(y);
+          const float* g = warped.gradient.ptr<float>(y);
+          const float* e = warped.error.ptr<float>(y);
+          float* wy = w.ptr<float>(y);
+          float* hy = h.ptr<float>(y);
+          for (int x = 0; x < band.cols; ++x) {
+            const bool known = std::isfinite(d[x]);
+            wy[x] = known ? g[x] * g[x] : 0.0f;
+            hy[x] = known ? g[x] * (g[x] * d[x] - e[x]) : 0.0f;
+          }
+        }
       }
-    }
-    PlaneWindowStep(w, h, warped.offset, radius, ridge, &band);
-    if (start.empty()) continue;
-    for (int y = 0; y < band.rows; ++y) {
-      float* d = band.ptr<float>(y);
-      const float* d0 = start.ptr<float>(y);
-      for (int x = 0; x < band.cols; ++x) {
-        if (std::isfinite(d[x])) d[x] = std::max(d0[x] - reach, std::min(d0[x] + reach, d[x]));
+    });
+    ForEachBand(strips, [&](const cv::Range& range) {
+      for (int i = range.start; i < range.end; ++i) {
+        const cv::Range rows_i = strip(i);
+        PlaneWindowStep(w, h, warped.offset, radius, ridge, rows_i, &band);
+        if (start.empty()) continue;
+        for (int y = rows_i.start; y < rows_i.end; ++y) {
+          float* d = band.ptr<float>(y);
+          const float* d0 = start.ptr<float>(y);
+          for (int x = 0; x < band.cols; ++x) {
+            if (std::isfinite(d[x])) d[x] = std::max(d0[x] - reach, std::min(d0[x] + reach, d[x]));
+          }
+        }
       }
-    }
+    });
   }
 }
 
