@@ -1222,6 +1222,33 @@ TEST(DenseMatchOptions, AP2ThatWouldCollapseTheCostTableIsRefused) {
 // The throughput mode: two pairs at once, each matched in one thread, gives every pair what
 // ComputeDisparity gives it on one OpenCV thread, bit for bit and in the pairs' order; a bad pair
 // gets its own error and the others go on.
+// The sub-pixel steps run in strips of rows on OpenCV's threads, split the same way whatever
+// their number: one thread and two give the same disparities, bit for bit. On ml, whose
+// whole-pixel stage does not depend on the threads (ml_sgm's bands of rows follow their number:
+// 2 of this pair's 76 800 disparities differ before the steps, which then spread it).
+TEST(DenseMatching, SubpixelStripsGiveTheSameDisparitiesOnOneThreadOrTwo) {
+  cv::Mat left, right;
+  ShiftedPair(10.25, kSeed, &left, &right);
+  left = Noisy(left, 5);
+  right = Noisy(right, 6);
+  wbs::DenseMatchOptions options;
+  options.algorithm = "ml";
+  options.num_disparities = 32;
+  options.subpixel_iterations = 3;
+  const int threads = cv::getNumThreads();
+  cv::setNumThreads(2);
+  const wbs::DisparityResult two = wbs::ComputeDisparity(left, right, options);
+  cv::setNumThreads(1);
+  const wbs::DisparityResult one = wbs::ComputeDisparity(left, right, options);
+  cv::setNumThreads(threads);
+  ASSERT_EQ(two.error, "");
+  ASSERT_EQ(one.error, "");
+  ASSERT_GT(one.valid, 0.8 * left.total());
+  const cv::Mat both_nan = ~(two.disparity == two.disparity) & ~(one.disparity == one.disparity);
+  const cv::Mat same = (two.disparity == one.disparity) | both_nan;
+  EXPECT_EQ(cv::countNonZero(same), static_cast<int>(left.total()));
+}
+
 TEST(DenseMatching, TwoPairsAtOnceMatchEachPairAsOneThreadDoes) {
   std::vector<cv::Mat> lefts, rights;
   for (int i = 0; i < 5; ++i) {
