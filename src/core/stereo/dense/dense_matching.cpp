@@ -873,8 +873,9 @@ void WarpAtMirroredPhases(const cv::Mat& left_f, const cv::Mat& right_f, const c
 
 // One step of RefineSubpixel: with w = g^2 and h = g (g d - e) of each pixel q (at its own
 // disparity d; e and g the error and gradient there) and (u, v) its offset from the window's
-// centre (u from where its comparison lies, x + `offset`), the window's normal equations for the plane (d0, a, b) take the sums of w, w u, w v,
-// w u^2, w u v, w v^2, h, h u and h v over the (2r + 1)^2 window. They come from running sums
+// centre (u from where its comparison lies, x + `offset`), the window's normal equations for
+// the plane (d0, a, b) take the sums of w, w u, w v, w u^2, w u v, w v^2, h, h u and h v over
+// the (2r + 1)^2 window. They come from running sums
 // over absolute coordinates, in double: along each row as it enters the window (a ring of
 // 2r + 2 rows), then down the columns, so that the step costs O(1) per pixel and allocates no
 // image (page faults on fresh buffers cost more than the arithmetic here).
