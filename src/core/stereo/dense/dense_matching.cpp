@@ -768,11 +768,24 @@ inline void CubicWeights(float t, float weights[4]) {
   weights[3] = 1 - weights[0] - weights[1] - weights[2];
 }
 
+// The four taps at x0 - 1 .. x0 + 2; outside the row counts as 0.
+inline float SampleRow(const float* row, int cols, const float weights[4], int x0) {
+  if (x0 >= 1 && x0 + 2 < cols) {
+    return weights[0] * row[x0 - 1] + weights[1] * row[x0] + weights[2] * row[x0 + 1] +
+           weights[3] * row[x0 + 2];
+  }
+  float value = 0;
+  for (int k = 0; k < 4; ++k) {
+    const int xi = x0 - 1 + k;
+    if (xi >= 0 && xi < cols) value += weights[k] * row[xi];
+  }
+  return value;
+}
+
 // The right image resampled at x - d (where d is finite) and its x gradient there, for the
-// window sums of WindowFitSigma and CentreCorrelation. Along the row alone (y is whole), with
-// CubicWeights at the exact position (cv::remap rounds positions to 1/32 px), at a quarter of a
-// 4 x 4 remap's taps and with the image's and its gradient's weights computed once; outside the
-// row counts as 0.
+// window sums of WindowFitSigma. Along the row alone (y is whole), with CubicWeights at the exact
+// position (cv::remap rounds positions to 1/32 px), at a quarter of a 4 x 4 remap's taps and with
+// the image's and its gradient's weights computed once; outside the row counts as 0.
 struct WarpedRight {
   cv::Mat error, gradient;  // e = L - R(x - d), g = dR/dx at x - d; CV_32F
 };
@@ -796,30 +809,14 @@ WarpedRight WarpRight(const cv::Mat& left_f, const cv::Mat& right_f, const cv::M
         const int x0 = static_cast<int>(std::floor(at));
         float weights[4];
         CubicWeights(at - x0, weights);
-        for (int k = 0; k < 4; ++k) {
-          const int xi = x0 - 1 + k;
-          if (xi < 0 || xi >= cols) continue;
-          value += weights[k] * right[xi];
-          slope += weights[k] * gradient[xi];
-        }
+        value = SampleRow(right, cols, weights, x0);
+        slope = SampleRow(gradient, cols, weights, x0);
       }
       error[x] = left[x] - value;
       warped_gradient[x] = slope;
     }
   }
   return out;
-}
-
-// The four taps at x0 - 1 .. x0 + 2; outside the row counts as 0.
-inline float SampleRow(const float* row, int cols, const float weights[4], int x0) {
-  if (x0 >= 1 && x0 + 2 < cols)
-    return weights[0] * row[x0 - 1] + weights[1] * row[x0] + weights[2] * row[x0 + 1] + weights[3] * row[x0 + 2];
-  float value = 0;
-  for (int k = 0; k < 4; ++k) {
-    const int xi = x0 - 1 + k;
-    if (xi >= 0 && xi < cols) value += weights[k] * row[xi];
-  }
-  return value;
 }
 
 // Both views resampled for RefineSubpixel, at mirrored sub-pixel phases: each pixel x with

@@ -146,7 +146,9 @@ struct Corrector {
     if (!full) return sqrt_rho1 * J;
     return sqrt_rho1 * (J - alpha_sq_norm * r * (r.transpose() * J));
   }
-  Eigen::Vector2d Residual() const { return full ? Eigen::Vector2d(r * (sqrt_rho1 / (1.0 - alpha))) : Eigen::Vector2d(r * sqrt_rho1); }
+  Eigen::Vector2d Residual() const {
+    return full ? Eigen::Vector2d(r * (sqrt_rho1 / (1.0 - alpha))) : Eigen::Vector2d(r * sqrt_rho1);
+  }
 
   Eigen::Vector2d r;
   double squared_norm = 0, rho0 = 0, sqrt_rho1 = 1, alpha = 0, alpha_sq_norm = 0;
@@ -292,8 +294,8 @@ Eigen::Matrix<double, 5, 1> CommonVerticalSensitivity(const BundleTerms& terms, 
     double raw[2];
     terms.costs[i](state.rotation.data(), state.direction.data(), &state.inverse_depths[i], raw);
     // The residual W (projection - observed) moves by -W e_y, corrected as Linearise corrects.
-    const Eigen::Vector2d response =
-        Corrector(terms, i, Eigen::Vector2d(raw[0], raw[1])).Jacobian(Eigen::Vector2d(-terms.costs[i].whitening.col(1)));
+    const Corrector corrector(terms, i, Eigen::Vector2d(raw[0], raw[1]));
+    const Eigen::Vector2d response = corrector.Jacobian(Eigen::Vector2d(-terms.costs[i].whitening.col(1)));
     reduced.noalias() += l.motion_jacobians[i].transpose() * response;
     if (l.depth_blocks[i] > 0)
       reduced.noalias() -= l.cross_blocks[i] * (l.depth_jacobians[i].dot(response) / l.depth_blocks[i]);
