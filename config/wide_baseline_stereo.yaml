@@ -26,6 +26,9 @@ publish_rectified_tf: true       # broadcast odom_frame -> <camera>_rectified at
                                  # so that rviz can place left/image_rect, disparity and the cloud
 multithreaded_callbacks: false   # true: image, camera_info, odometry and imu callbacks on the
                                  # manager's worker threads (images decode while odometry arrives)
+retained_heap_mib: 512           # freed memory glibc keeps for the next pair instead of returning
+                                 # it to the kernel (each pair re-faulted ~40 ms of pages on
+                                 # desert_ridge), MiB; 0 = glibc's default. Process-wide
 
 # ---- Frame buffer and baseline policy (FrameBufferOptions) ----
 buffer:

@@ -186,6 +186,8 @@ TEST(NodeParameters, ConfigYamlMirrorsTheInterfaceDefaults) {
   EXPECT_EQ(defaults.Check(), "");
   from_yaml.odom_source = "gps";
   EXPECT_NE(from_yaml.Check().find("odom_source"), std::string::npos);
+  defaults.retained_heap_mib = 4096;  // mallopt takes an int of bytes
+  EXPECT_NE(defaults.Check().find("retained_heap_mib"), std::string::npos);
 }
 
 TEST(NodeParameters, ReconfigureNamesMapOntoTheOptionTables) {

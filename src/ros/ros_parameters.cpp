@@ -32,7 +32,8 @@ std::vector<OptionField> NodeInterfaceOptions::Fields() {
           {"scale_down_large_images", &scale_down_large_images},
           {"diagnostics_period_s", &diagnostics_period_s},
           {"warn_throttle_s", &warn_throttle_s},
-          {"multithreaded_callbacks", &multithreaded_callbacks}};
+          {"multithreaded_callbacks", &multithreaded_callbacks},
+          {"retained_heap_mib", &retained_heap_mib}};
 }
 
 std::string NodeInterfaceOptions::Check() const {
@@ -46,6 +47,7 @@ std::string NodeInterfaceOptions::Check() const {
   }
   if (!(max_odom_speed_mps > 0)) return "max_odom_speed_mps must be > 0";
   if (max_image_pixels < 64) return "max_image_pixels must be >= 64";
+  if (retained_heap_mib < 0 || retained_heap_mib > 2047) return "retained_heap_mib must be in [0, 2047]";
   if (!(diagnostics_period_s > 0 && warn_throttle_s >= 0)) {
     return "diagnostics_period_s must be > 0 and warn_throttle_s >= 0";
   }

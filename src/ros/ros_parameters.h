@@ -34,6 +34,10 @@ struct NodeInterfaceOptions {
   // The input callbacks (image, camera_info, odometry, imu) on the manager's multi-threaded
   // queue: images decode while odometry arrives; the state they share is under one mutex.
   bool multithreaded_callbacks = false;
+  // glibc gives a freed block above its mmap threshold straight back to the kernel, so every
+  // pair faults its buffers in again. 0 keeps glibc's default; N > 0 allocates blocks up to
+  // 32 MiB from the heap and keeps up to N MiB freed there (process-wide: the whole manager).
+  int retained_heap_mib = 512;
 
   std::vector<OptionField> Fields();
   std::string Check() const;

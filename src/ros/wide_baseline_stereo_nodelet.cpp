@@ -13,6 +13,9 @@
 
 #include <algorithm>
 #include <cmath>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 namespace wide_baseline_stereo {
 namespace {
@@ -26,6 +29,20 @@ std::vector<OptionField> ReconfigurableFields(PairPipelineOptions* pipeline, Fra
   std::vector<OptionField> fields = pipeline->Fields();
   for (const OptionField& field : FlattenSections(BufferSections(buffer))) fields.push_back(field);
   return fields;
+}
+
+// Keeps the pair's large buffers in the heap between pairs (retained_heap_mib). glibc caps
+// M_MMAP_THRESHOLD at 32 MiB on 64-bit; larger blocks are still mapped per allocation.
+// "" or why the setting was not applied.
+std::string RetainFreedHeap(int retained_mib) {
+  if (retained_mib <= 0) return "";
+#if defined(__GLIBC__)
+  if (mallopt(M_MMAP_THRESHOLD, 32 << 20) != 1) return "mallopt(M_MMAP_THRESHOLD) refused";
+  if (mallopt(M_TRIM_THRESHOLD, retained_mib << 20) != 1) return "mallopt(M_TRIM_THRESHOLD) refused";
+  return "";
+#else
+  return "not glibc";
+#endif
 }
 
 }  // namespace
@@ -63,6 +80,8 @@ void WideBaselineStereoNodelet::onInit() {
     NODELET_FATAL("bad parameter: %s; the nodelet does not start", problem.c_str());
     throw std::runtime_error("wide_baseline_stereo: bad parameter: " + problem);
   }
+  const std::string heap_problem = RetainFreedHeap(interface_.retained_heap_mib);
+  if (!heap_problem.empty()) NODELET_WARN("retained_heap_mib not applied: %s", heap_problem.c_str());
   odometry_ = PoseHistory(interface_.odom_history_s, 100000, interface_.max_odom_speed_mps);
   gyro_ = GyroHistory(gyro_options_);
 

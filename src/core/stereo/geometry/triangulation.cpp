@@ -94,6 +94,7 @@ std::vector<TriangulatedPoint> Triangulate(const cv::Mat& disparity, const cv::M
   CV_Assert(disparity.type() == CV_32FC1 && image.type() == CV_8UC1 && image.size() == disparity.size());
   CV_Assert(sigma.empty() || (sigma.type() == CV_32FC1 && sigma.size() == disparity.size()));
   std::vector<TriangulatedPoint> points;
+  points.reserve(disparity.total());  // pages are touched only as points are written
   const double fx = K_rectified(0, 0), cx = K_rectified(0, 2), cy = K_rectified(1, 2);
   const double fB = fx * baseline_m;
   for (int v = 0; v < disparity.rows; ++v) {
