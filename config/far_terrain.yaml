@@ -26,6 +26,8 @@ dense_refinement:
   lk_covariance_scale: 4.0       # with the refit and the rover's Cauchy scale (lk_loss_scale_ratio 0.75):
                                  # motion error / stated sigma RMS over 20 seeds 0.94-1.29 on the five
                                  # axes (yaw 1.05; held-out 0.90-1.70, yaw 1.01); 3.0 left yaw at 1.40
+  lk_direction_covariance_scale: 1.2  # 20 seeds, centre y / z error / sigma RMS 1.05 / 1.29 -> 0.87 / 1.07
+                                 # (the near instance's 1.6 would give about 0.66 / 0.81)
 range:
   min_depth_m: 150               # the searched disparities stop at f B / 150 m (a 30 m pair: 580 px)
 dense:

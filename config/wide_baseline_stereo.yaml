@@ -144,6 +144,9 @@ dense_refinement:                # second refinement on thousands of corresponde
                                  # one sub-pixel phase between the views), added to the motion's covariance
                                  # through the bundle's response: 20 seeds, pitch error / sigma RMS 3.73 -> 0.80
                                  # at 2.5 m, 1.46 -> 1.02 at 5 m (docs/motion_refinement.md); 0 = off
+  lk_direction_covariance_scale: 1.6  # the tracked bundle's direction sigmas times this: 20 seeds, centre y / z
+                                 # error / sigma RMS 1.59 / 1.24 -> 0.99 / 0.78 at 5 m, 1.90 / 2.08 -> 1.19 /
+                                 # 1.31 at 2.5 m (docs/uncertainty.md)
   lk_loss_scale_ratio: 0.75      # the tracked bundle's Cauchy scale: this x a least-squares solve's RMS residual
                                  # (their errors' heavy tail); 0 = bundle.loss_scale_px
   lk_loss_min_correspondences: 500  # fewer tracked correspondences keep least squares (near ground, not a tail)

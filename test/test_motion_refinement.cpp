@@ -815,6 +815,39 @@ TEST(RefineFromMatches, ACauchyScaleNearTheResidualsDiscountsTheirTail) {
   EXPECT_NEAR(wbs::RotationErrorDeg(too_few.T_cam0_cam1, plain.T_cam0_cam1), 0.0, 1e-12);
 }
 
+// The tracked bundle's direction sigmas are widened by lk_direction_covariance_scale (its far
+// correspondences' shared errors move the direction more than their covariance says); the
+// solution, the rotation's sigmas and the correlations stay.
+TEST(RefineFromTrackedMatches, TheDirectionScaleWidensTheDirectionAlone) {
+  std::mt19937_64 random(kSeed + 13);
+  const wbs::PinholeCamera camera = Camera640();
+  const Eigen::Isometry3d truth = Pose({0.3, 5.0, -0.4}, {1.0, 0.05, 0.1});
+  std::vector<wbs::Match> matches = ExactMatches(camera, truth, 600, &random);
+  std::normal_distribution<double> noise(0.0, 0.02);
+  for (wbs::Match& match : matches) {
+    match.position1 += cv::Point2f(static_cast<float>(noise(random)), static_cast<float>(noise(random)));
+  }
+  wbs::MotionOptions plain = WithoutPrior();
+  plain.dense_refinement.lk_direction_covariance_scale = 1.0;
+  wbs::MotionOptions widened = plain;
+  widened.dense_refinement.lk_direction_covariance_scale = 1.6;
+  const wbs::MotionResult a = wbs::RefineFromTrackedMatches(matches, camera, truth, plain, truth);
+  const wbs::MotionResult b = wbs::RefineFromTrackedMatches(matches, camera, truth, widened, truth);
+  ASSERT_TRUE(a.ok && b.ok);
+  ASSERT_TRUE(a.diagnostics.covariance_valid && b.diagnostics.covariance_valid);
+  EXPECT_NEAR(wbs::RotationErrorDeg(a.T_cam0_cam1, b.T_cam0_cam1), 0.0, 1e-12);
+  const Eigen::Matrix<double, 5, 5> ratio = b.covariance.cwiseQuotient(a.covariance);
+  for (int i = 0; i < 5; ++i) {
+    for (int j = 0; j < 5; ++j) {
+      const double expected = (i >= 3 ? 1.6 : 1.0) * (j >= 3 ? 1.6 : 1.0);
+      EXPECT_NEAR(ratio(i, j), expected, 1e-9) << "covariance entry " << i << ", " << j;
+    }
+  }
+  wbs::MotionOptions zero = plain;
+  zero.dense_refinement.lk_direction_covariance_scale = 0;
+  EXPECT_NE(zero.dense_refinement.Check().find("lk_direction_covariance_scale"), std::string::npos);
+}
+
 // The affine refinement's seeds: OpenCV's SGBM leaves its leftmost num_disparities columns
 // undefined, half of mars_yard's 1024 px view at a 1 m baseline, and seed_whole_width fills them.
 TEST(RefineMotion, SeedWholeWidthMatchesTheColumnsSgbmLeaves) {

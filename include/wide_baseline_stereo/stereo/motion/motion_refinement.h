@@ -267,6 +267,13 @@ struct DenseRefinementOptions {
   // 5 m and far: 0.022-0.030 px RMS, about as large at every pair, as a phase error's sine is;
   // 0.012 px with both images blurred by 1.2 px first, which made the yaw worse).
   double lk_common_vertical_std_px = 0.028;
+  // The tracked bundle's baseline-direction sigmas times this (its rotation ones stay): the far
+  // correspondences set the direction too (re-run with them exact, its error goes 12 -> 0.2
+  // mrad), through errors that the independent-error covariance does not hold. 20 seeds,
+  // centre y / z error / sigma RMS at 1.0 -> 1.6: desert_ridge 5 m 1.59 / 1.24 -> 0.99 / 0.78,
+  // 2.5 m 1.90 / 2.08 -> 1.19 / 1.31 (held-out seeds 21-40: 1.94 / 1.29 -> 1.22 / 0.81 and
+  // 2.68 / 2.08 -> 1.68 / 1.30); the range bands' coverage moves by at most 0.01 but at 10-30 m.
+  double lk_direction_covariance_scale = 1.6;
   // The tracked bundle's Cauchy scale, as this x the RMS residual of a least-squares solve that
   // comes first; 0 keeps bundle.loss_scale_px (4 px: least squares at these correspondences'
   // 0.02-0.07 px). Their errors have a heavy tail that the 6 x median cut leaves in:

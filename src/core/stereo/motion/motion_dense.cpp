@@ -399,6 +399,13 @@ MotionResult RefineFromTrackedMatches(const std::vector<Match>& matches, const P
         RefineFromMatches(matches, camera, prior_T_cam0_cam1, robust_options, &least_squares_T);
     if (robust.ok) next = std::move(robust);
   }
+  const double k = options.dense_refinement.lk_direction_covariance_scale;
+  if (next.ok && k != 1.0) {
+    // Rows and columns 3-4 (the direction's tangent space) times k: its sigmas times k, the
+    // correlations kept.
+    next.covariance.middleRows<2>(3) *= k;
+    next.covariance.middleCols<2>(3) *= k;
+  }
   return next;
 }
 
