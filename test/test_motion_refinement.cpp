@@ -823,10 +823,7 @@ TEST(RefineFromTrackedMatches, TheDirectionScaleWidensTheDirectionAlone) {
   const wbs::PinholeCamera camera = Camera640();
   const Eigen::Isometry3d truth = Pose({0.3, 5.0, -0.4}, {1.0, 0.05, 0.1});
   std::vector<wbs::Match> matches = ExactMatches(camera, truth, 600, &random);
-  std::normal_distribution<double> noise(0.0, 0.02);
-  for (wbs::Match& match : matches) {
-    match.position1 += cv::Point2f(static_cast<float>(noise(random)), static_cast<float>(noise(random)));
-  }
+  AddNoise(0.02, &random, &matches);
   wbs::MotionOptions plain = WithoutPrior();
   plain.dense_refinement.lk_direction_covariance_scale = 1.0;
   wbs::MotionOptions widened = plain;
