@@ -138,6 +138,9 @@ dense_refinement:                # second refinement on thousands of corresponde
   lk_grid_rows: 72
   lk_levels: 3                   # its pyramid levels above full resolution
   lk_max_parallax_px: 64         # tracking starts at infinity + the sparse matches' median parallax; more: sparse stands
+  lk_backward_levels: 3          # pyramid levels of the forward-backward check's way back (it starts at the
+                                 # answer); 1: 61 -> 32 ms on desert_ridge, rotation unchanged over 80 pairs,
+                                 # but two rostests' pairs move past their bounds (docs/motion_refinement.md)
   lk_high_pass_gain: 3           # the high-passed image x this + 128, as 8 bits
   lk_covariance_scale: 3.5       # bundle.covariance_scale for the tracked correspondences (overlapping windows)
   lk_common_vertical_std_px: 0.028  # a vertical offset all tracked correspondences share (far terrain moves by

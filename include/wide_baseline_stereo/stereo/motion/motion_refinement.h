@@ -255,6 +255,15 @@ struct DenseRefinementOptions {
   // Tracking starts every pixel at infinity plus the first solution's median parallax; where
   // that exceeds this (near ground), the sparse solution stands.
   double lk_max_parallax_px = 64.0;
+  // Pyramid levels of the forward-backward check's way back, which starts at the answer (at most
+  // lk_levels). 20 seeds each of desert_ridge 5 m and 2.5 m, motion only, rotation median / p90 at
+  // 3 -> 1 -> 0: 0.0081 / 0.018 -> 0.0085 / 0.018 -> 0.0077 / 0.019 deg and 0.0080 / 0.017 ->
+  // 0.0073 / 0.017 -> 0.0073 / 0.018 deg (held out, seeds 21-40: 0.0094, 0.0091, 0.0090 and
+  // 0.0111, 0.0111, 0.0105); the way back 61 -> 32 -> 16 ms. At 0 the 2.5 m direction error grew
+  // on both seed sets (0.50 -> 0.78 deg, 0.75 -> 0.90 deg). At 1 two rostests' single pairs moved
+  // past their bounds (nodelet_desert_ridge: a band under its 2000 points; nodelet_desert_ridge_imu:
+  // z RMS 0.65 at 300-1000 m against 0.7), so the rover keeps 3 until they are re-measured.
+  int lk_backward_levels = 3;
   double lk_high_pass_gain = 3.0;     // the high-passed image x this + 128, as 8 bits
   // bundle.covariance_scale for the tracked correspondences: 21 px windows 8-11 px apart overlap,
   // so their errors correlate. With the Cauchy scale (lk_loss_scale_ratio) and the bundle's

@@ -230,8 +230,11 @@ std::vector<Match> TrackCorrespondences(const std::vector<Feature>& pixels, cons
   cv::calcOpticalFlowPyrLK(track0, track1, from, to, forward_ok, forward_error, window, dense.lk_levels,
                            criteria, cv::OPTFLOW_USE_INITIAL_FLOW);
   std::vector<cv::Point2f> back = from;
-  cv::calcOpticalFlowPyrLK(track1, track0, to, back, backward_ok, backward_error, window, dense.lk_levels,
-                           criteria, cv::OPTFLOW_USE_INITIAL_FLOW);
+  // The way back starts where the way there began, so it needs no coarse search
+  // (lk_backward_levels).
+  cv::calcOpticalFlowPyrLK(track1, track0, to, back, backward_ok, backward_error, window,
+                           std::min(dense.lk_levels, dense.lk_backward_levels), criteria,
+                           cv::OPTFLOW_USE_INITIAL_FLOW);
   for (size_t i = 0; i < from.size(); ++i) {
     if (!forward_ok[i] || !backward_ok[i]) continue;
     ++stats->matched;

@@ -79,6 +79,7 @@ std::vector<OptionField> DenseRefinementOptions::Fields() {
           {"lk_covariance_scale", &lk_covariance_scale},
           {"lk_common_vertical_std_px", &lk_common_vertical_std_px},
           {"lk_direction_covariance_scale", &lk_direction_covariance_scale},
+          {"lk_backward_levels", &lk_backward_levels},
           {"lk_loss_scale_ratio", &lk_loss_scale_ratio},
           {"lk_loss_min_correspondences", &lk_loss_min_correspondences},
           {"lk_max_round_trip_px", &lk_max_round_trip_px},
@@ -112,6 +113,7 @@ std::string DenseRefinementOptions::Check() const {
   if (!(lk_max_parallax_px > 0)) return "lk_max_parallax_px must be > 0";
   if (!(lk_covariance_scale > 0)) return "lk_covariance_scale must be > 0";
   if (!(lk_direction_covariance_scale > 0)) return "lk_direction_covariance_scale must be > 0";
+  if (lk_backward_levels < 0) return "lk_backward_levels must be >= 0";
   if (!(lk_common_vertical_std_px >= 0 && lk_common_vertical_std_px <= 10))
     return "lk_common_vertical_std_px must be in [0, 10] px";
   if (!(lk_loss_scale_ratio >= 0)) return "lk_loss_scale_ratio must be >= 0 (0 = bundle.loss_scale_px)";
