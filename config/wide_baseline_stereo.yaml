@@ -100,6 +100,8 @@ bundle:
                                  # bundle's robust solve sets it; the others are calibrated on the plain form)
   common_vertical_std_px: 0      # a vertical offset every match shares, px, in the covariance (the tracked
                                  # bundle's comes from dense_refinement.lk_common_vertical_std_px)
+  direction_covariance_scale: 1  # the covariance's direction sigmas times this (the tracked bundle's comes
+                                 # from dense_refinement.lk_direction_covariance_scale)
   max_iterations: 50
   inlier_threshold_px: 2
   prior_rotation_sigma_deg: 0    # soft odometry prior; 0 = off (it biased rotation on far scenes)

@@ -843,6 +843,8 @@ TEST(RefineFromTrackedMatches, TheDirectionScaleWidensTheDirectionAlone) {
   wbs::MotionOptions zero = plain;
   zero.dense_refinement.lk_direction_covariance_scale = 0;
   EXPECT_NE(zero.dense_refinement.Check().find("lk_direction_covariance_scale"), std::string::npos);
+  zero.bundle.direction_covariance_scale = 0;
+  EXPECT_NE(zero.bundle.Check().find("direction_covariance_scale"), std::string::npos);
 }
 
 // The affine refinement's seeds: OpenCV's SGBM leaves its leftmost num_disparities columns

@@ -152,6 +152,10 @@ struct BundleOptions {
   // show it, since the pitch and the centre's height absorb it, so its share of the motion's
   // error is added to the covariance through the bundle's response to it.
   double common_vertical_std_px = 0.0;
+  // The covariance's baseline-direction rows and columns times this (its sigmas times this, the
+  // correlations kept; 1 = as solved). The tracked bundle's comes from
+  // dense_refinement.lk_direction_covariance_scale.
+  double direction_covariance_scale = 1.0;
   int max_iterations = 50;
   double inlier_threshold_px = 2.0;  // residual for counting inliers after the solve
   // The odometry prior as soft constraints (0 = off): weak geometry (short baselines, distant

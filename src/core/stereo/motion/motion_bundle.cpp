@@ -674,6 +674,9 @@ MotionResult RefineFromMatches(const std::vector<Match>& input, const PinholeCam
           const double variance = options.bundle.common_vertical_std_px * options.bundle.common_vertical_std_px;
           result.covariance.noalias() += variance * per_px * per_px.transpose();
         }
+        // Rows and columns 3-4 are the direction's tangent space.
+        result.covariance.middleRows<2>(3) *= options.bundle.direction_covariance_scale;
+        result.covariance.middleCols<2>(3) *= options.bundle.direction_covariance_scale;
       }
       matches.swap(kept);
       break;

@@ -374,6 +374,7 @@ MotionOptions DenseBundleOptions(const MotionOptions& options, const std::string
   } else if (matcher == "lucas_kanade") {
     dense_bundle_options.bundle.covariance_scale = options.dense_refinement.lk_covariance_scale;
     dense_bundle_options.bundle.common_vertical_std_px = options.dense_refinement.lk_common_vertical_std_px;
+    dense_bundle_options.bundle.direction_covariance_scale = options.dense_refinement.lk_direction_covariance_scale;
   }
   return dense_bundle_options;
 }
@@ -401,13 +402,6 @@ MotionResult RefineFromTrackedMatches(const std::vector<Match>& matches, const P
     MotionResult robust =
         RefineFromMatches(matches, camera, prior_T_cam0_cam1, robust_options, &least_squares_T);
     if (robust.ok) next = std::move(robust);
-  }
-  const double k = options.dense_refinement.lk_direction_covariance_scale;
-  if (next.ok && k != 1.0) {
-    // Rows and columns 3-4 (the direction's tangent space) times k: its sigmas times k, the
-    // correlations kept.
-    next.covariance.middleRows<2>(3) *= k;
-    next.covariance.middleCols<2>(3) *= k;
   }
   return next;
 }

@@ -20,6 +20,7 @@ std::vector<OptionField> BundleOptions::Fields() {
           {"loss_scale_px", &loss_scale_px},
           {"sandwich_unit_residual", &sandwich_unit_residual},
           {"common_vertical_std_px", &common_vertical_std_px},
+          {"direction_covariance_scale", &direction_covariance_scale},
           {"max_iterations", &max_iterations},
           {"inlier_threshold_px", &inlier_threshold_px},
           {"prior_rotation_sigma_deg", &prior_rotation_sigma_deg},
@@ -46,6 +47,7 @@ std::string BundleOptions::Check() const {
   if (!(match_sigma_px > 0)) return "match_sigma_px must be > 0";
   if (!(covariance_scale > 0)) return "covariance_scale must be > 0";
   if (!(common_vertical_std_px >= 0 && common_vertical_std_px <= 10)) return "common_vertical_std_px must be in [0, 10] px";
+  if (!(direction_covariance_scale > 0)) return "direction_covariance_scale must be > 0";
   if (!(min_position_std_px > 0)) return "min_position_std_px must be > 0";
   if (!(max_negative_disparity_px >= 0)) return "max_negative_disparity_px must be >= 0";
   return "";
