@@ -274,6 +274,9 @@ dense:
   sgm_guide_warmup_rows: 16      #   rows above a band its vertical paths settle on (discarded)
   sgm_guide_margin_px: 16        #   px added either side of the span
   sgm_guide_min_coverage: 0.05   #   bands whose guide rows hold fewer estimates: the whole range
+  sgm_guide_skip_coverage: 0.01  #   bands whose guide rows hold fewer: not searched (NaN); the
+                                 #   guide searched their whole range and found nothing there
+                                 #   (desert_ridge 5 m: ground nearer than the range, 5 bands)
   sgm_guide_outlier_fraction: 0.01  # the guide's estimates left out of the span, half each end
 
 # ---- Search range and triangulation ----

@@ -1103,6 +1103,42 @@ TEST(DenseMatching, GuideNarrowsEachBandOfRowsToTheDisparitiesItHolds) {
   EXPECT_GT(agree, 0.97 * both);
   EXPECT_GT(right_count, 0.97 * guided_count);
 
+  // With sgm_guide_skip_coverage the flat band, where the guide found nothing, is not searched:
+  // it stays NaN, and the textured bands come out as before.
+  options.sgm_guide_skip_coverage = 0.01;
+  const wbs::DisparityResult skipping = wbs::ComputeDisparity(left, right, options);
+  ASSERT_EQ(skipping.error, "");
+  EXPECT_EQ(skipping.skipped_bands, 1);
+  EXPECT_EQ(skipping.guided_bands, 3);
+  EXPECT_EQ(guided.skipped_bands, 0);
+  EXPECT_NEAR(skipping.searched_fraction, guided.searched_fraction - 0.25, 0.02);
+  const cv::Mat flat_rows = skipping.disparity.rowRange(0, 64);
+  EXPECT_EQ(cv::countNonZero(flat_rows == flat_rows), 0);
+  int kept = 0, kept_before = 0, kept_same = 0;
+  double largest = 0;
+  for (int y = 64; y < 256; ++y) {
+    for (int x = 0; x < 320; ++x) {
+      const float a = guided.disparity.at<float>(y, x), b = skipping.disparity.at<float>(y, x);
+      kept_before += std::isfinite(a);
+      kept += std::isfinite(b);
+      if (std::isfinite(a) && std::isfinite(b)) {
+        ++kept_same;
+        largest = std::max(largest, static_cast<double>(std::abs(a - b)));
+      }
+    }
+  }
+  std::cout << "skipping the flat band: " << kept << " estimates below it (" << kept_before
+            << " before), " << kept_same << " in both, largest difference " << largest << " px\n";
+  // Measured: 37 981 of 37 981, identical: each band's paths run on its own rows.
+  EXPECT_GT(kept, 30000);
+  EXPECT_EQ(kept, kept_before);
+  EXPECT_EQ(kept_same, kept);
+  EXPECT_EQ(largest, 0.0);
+  options.sgm_guide_skip_coverage = 0.5;  // above sgm_guide_min_coverage
+  EXPECT_NE(wbs::ComputeDisparity(left, right, options).error.find("sgm_guide_skip_coverage"),
+            std::string::npos);
+  options.sgm_guide_skip_coverage = 0;
+
   options.sgm_guide_band_rows = 4;
   EXPECT_NE(wbs::ComputeDisparity(left, right, options).error.find("sgm_guide_band_rows"),
             std::string::npos);

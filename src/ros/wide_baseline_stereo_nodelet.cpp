@@ -760,6 +760,7 @@ void WideBaselineStereoNodelet::RecordPair(const PairJob& job, const PairResult&
       last_sigma_source_ = result.disparity.sigma_source;
       last_searched_fraction_ = result.disparity.searched_fraction;
       last_guided_bands_ = result.disparity.guided_bands;
+      last_skipped_bands_ = result.disparity.skipped_bands;
       last_terrain_order_dropped_ = result.terrain_order_dropped;
       last_uncertain_dropped_ = result.uncertain_dropped;
       last_view_border_dropped_ = result.disparity.pruned_view_border;
@@ -832,6 +833,7 @@ void WideBaselineStereoNodelet::Diagnose(diagnostic_updater::DiagnosticStatusWra
     status.add("disparity sigma source", last_sigma_source_);
     status.add("disparity searched fraction last", last_searched_fraction_);
     status.add("disparity guided bands last", last_guided_bands_);
+    status.add("disparity bands skipped (guide found nothing) last", last_skipped_bands_);
     status.add("disparities farther than the terrain above, dropped last", last_terrain_order_dropped_);
     status.add("disparities too uncertain for a Gaussian range, dropped last", last_uncertain_dropped_);
     status.add("disparities at a rectified view's fill edge, dropped last", last_view_border_dropped_);

@@ -209,6 +209,7 @@ class WideBaselineStereoNodelet : public nodelet::Nodelet {
   int last_occlusion_edge_dropped_ = 0;  // at the feet of runs above nearer ground (dense.occlusion_edge_rows)
   int last_occlusion_crest_dropped_ = 0;  // at the heads of runs below farther ground (dense.occlusion_crest_rows)
   int last_guided_bands_ = 0;
+  int last_skipped_bands_ = 0;
 };
 
 }  // namespace wide_baseline_stereo

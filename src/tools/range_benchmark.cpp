@@ -594,6 +594,7 @@ std::string RecordPair(const std::string& scenario, int seed, const std::string&
   stats.seconds["disparity"].push_back(result.seconds_disparity);
   stats.seconds["triangulate"].push_back(result.seconds_triangulate);
   stats.seconds["disparity_searched_fraction"].push_back(result.disparity.searched_fraction);
+  stats.seconds["disparity_skipped_bands"].push_back(result.disparity.skipped_bands);
   stats.seconds["terrain_order_dropped"].push_back(result.terrain_order_dropped);
   stats.seconds["uncertain_dropped"].push_back(result.uncertain_dropped);
   stats.seconds["view_border_dropped"].push_back(result.disparity.pruned_view_border);

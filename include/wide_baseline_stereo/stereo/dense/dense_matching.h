@@ -135,6 +135,9 @@ struct DenseMatchOptions {
                                     // span
   double sgm_guide_min_coverage = 0.05;  // ml_sgm guided: a band whose coarse rows have fewer
                                          // estimates than this fraction searches the whole range
+  double sgm_guide_skip_coverage = 0;  // ml_sgm guided: a band whose coarse rows have fewer
+                                       // estimates than this fraction is not searched (NaN): the
+                                       // guide searched its whole range and found nothing there
   double sgm_guide_outlier_fraction = 0.01;  // ml_sgm guided: the guide's estimates left out of a
                                              // band's span, half at either end (its mismatches)
 
@@ -158,6 +161,7 @@ struct DisparityResult {
   // how many bands of rows the guide narrowed.
   double searched_fraction = 1.0;
   int guided_bands = 0;
+  int skipped_bands = 0;  // ml_sgm guided: bands left unsearched (sgm_guide_skip_coverage)
   std::string error;  // non-empty: nothing was computed, and why
 };
 

@@ -47,6 +47,7 @@ struct PairPipelineOptions {
     rover.sgm_min_correlation = 0.5;
     rover.sgm_aggregated_subpixel = false;
     rover.sgm_guide_level = 2;
+    rover.sgm_guide_skip_coverage = 0.01;
     rover.sgm_p1 = 0.1;
     rover.sgm_p2 = 1.6;
     rover.sgm_p2_edge_dn = 4;

@@ -616,6 +616,7 @@ struct SearchBand {
   int warm0 = 0, row0 = 0, row1 = 0;
   int min_disparity = 0, disparities = 0;
   bool guided = false;
+  bool skipped = false;  // the guide found (almost) nothing in its rows: left NaN
 };
 
 // Without a guide: one band per core over the whole range. With one (`guide`, the disparity at
@@ -663,6 +664,7 @@ std::vector<SearchBand> PlanSearchBands(int rows, const cv::Mat& guide,
     }
     const size_t estimates = values.size();
     const double coverage = g1 > g0 ? estimates / (static_cast<double>(g1 - g0) * guide.cols) : 0;
+    band.skipped = coverage < options.sgm_guide_skip_coverage;
     if (estimates > 0 && coverage >= options.sgm_guide_min_coverage) {
       // The span without the guide's own stray estimates (its tails' outlier fraction).
       const size_t tail = static_cast<size_t>(0.5 * options.sgm_guide_outlier_fraction * estimates);
@@ -718,6 +720,11 @@ DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& 
       [&](const cv::Range& range) {
         for (int b = range.start; b < range.end; ++b) {
           const SearchBand& band = bands[b];
+          if (band.skipped) {
+            result.disparity.rowRange(band.row0, band.row1).setTo(kNaN);
+            result.sigma.rowRange(band.row0, band.row1).setTo(kNaN);
+            continue;
+          }
           SemiGlobalPlan band_plan = plan;
           sgm::BandInput& in = band_plan.input;
           in.row0 = band.warm0;
@@ -739,6 +746,8 @@ DisparityResult SemiGlobalMaximumLikelihood(const cv::Mat& left, const cv::Mat& 
   for (int x = 0; x < left.cols; ++x) whole += sgm::ActiveDisparities(plan.input, x);
   whole *= left.rows;
   for (const SearchBand& band : bands) {
+    result.skipped_bands += band.skipped;
+    if (band.skipped) continue;
     sgm::BandInput in = plan.input;
     sgm::SetDisparities(band.min_disparity, band.disparities, &in);
     for (int x = 0; x < left.cols; ++x)
@@ -1569,6 +1578,7 @@ std::vector<OptionField> DenseMatchOptions::Fields() {
           {"sgm_guide_warmup_rows", &sgm_guide_warmup_rows},
           {"sgm_guide_margin_px", &sgm_guide_margin_px},
           {"sgm_guide_min_coverage", &sgm_guide_min_coverage},
+          {"sgm_guide_skip_coverage", &sgm_guide_skip_coverage},
           {"sgm_guide_outlier_fraction", &sgm_guide_outlier_fraction},
           {"uniqueness_ratio", &uniqueness_ratio},
           {"view_border_margin_px", &view_border_margin_px},
@@ -1670,6 +1680,8 @@ std::string DenseMatchOptions::Check() const {
   if (sgm_guide_margin_px < 1) return "sgm_guide_margin_px must be >= 1";
   if (!(sgm_guide_min_coverage >= 0 && sgm_guide_min_coverage <= 1))
     return "sgm_guide_min_coverage must be in [0, 1]";
+  if (!(sgm_guide_skip_coverage >= 0 && sgm_guide_skip_coverage <= sgm_guide_min_coverage))
+    return "sgm_guide_skip_coverage must be in [0, sgm_guide_min_coverage]";
   if (!(sgm_guide_outlier_fraction >= 0 && sgm_guide_outlier_fraction < 0.5))
     return "sgm_guide_outlier_fraction must be in [0, 0.5)";
   if (sgm_cost != "sobel" && sgm_cost != "intensity")
