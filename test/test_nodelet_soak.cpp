@@ -131,6 +131,9 @@ TEST(Soak, ThirtyHertzForAMinuteHoldsQueuesMemoryAndLatency) {
   // 768 rows in bands of sgm_guide_band_rows 64: all 12 narrowed. The fraction measured 0.163;
   // the bounds are it /1.5 and x1.5.
   EXPECT_EQ(guided_bands, (height + 63) / 64);
+  // ... so none is left unsearched (sgm_guide_skip_coverage), and the key is published.
+  ASSERT_EQ(diagnostics.count("disparity bands skipped (guide found nothing) last"), 1u);
+  EXPECT_EQ(DiagnosticValue(diagnostics, "disparity bands skipped (guide found nothing) last"), 0);
   EXPECT_GT(searched, 0.163 / 1.5);
   EXPECT_LT(searched, 0.163 * 1.5);
   EXPECT_GE(received, 0.95 * frames_sent) << "frames lost before the nodelet";
