@@ -1259,9 +1259,8 @@ TEST(DenseMatchOptions, AP2ThatWouldCollapseTheCostTableIsRefused) {
 // ComputeDisparity gives it on one OpenCV thread, bit for bit and in the pairs' order; a bad pair
 // gets its own error and the others go on.
 // The sub-pixel steps run in strips of rows on OpenCV's threads, split the same way whatever
-// their number: one thread and two give the same disparities, bit for bit. On ml, whose
-// whole-pixel stage does not depend on the threads (ml_sgm's bands of rows follow their number:
-// 2 of this pair's 76 800 disparities differ before the steps, which then spread it).
+// their number: one thread and two give the same disparities, bit for bit (ml, whose whole-pixel
+// stage does not depend on the threads; ml_sgm below).
 TEST(DenseMatching, SubpixelStripsGiveTheSameDisparitiesOnOneThreadOrTwo) {
   cv::Mat left, right;
   ShiftedPair(10.25, kSeed, &left, &right);
@@ -1283,6 +1282,38 @@ TEST(DenseMatching, SubpixelStripsGiveTheSameDisparitiesOnOneThreadOrTwo) {
   const cv::Mat both_nan = ~(two.disparity == two.disparity) & ~(one.disparity == one.disparity);
   const cv::Mat same = (two.disparity == one.disparity) | both_nan;
   EXPECT_EQ(cv::countNonZero(same), static_cast<int>(left.total()));
+}
+
+// ml_sgm's bands of rows do not follow the thread count either, guided or not: 1, 2, 3, 4 and 8
+// threads give the same disparities, bit for bit. (When the unguided split followed the threads,
+// 3, 4 and 8 changed 1.3-5 % of a desert_ridge pair's disparities against 2.)
+TEST(DenseMatching, SemiGlobalBandsGiveTheSameDisparitiesOnAnyThreadCount) {
+  cv::Mat left, right;
+  ShiftedPair(10.25, kSeed, &left, &right);
+  left = Noisy(left, 5);
+  right = Noisy(right, 6);
+  const int threads = cv::getNumThreads();
+  for (int guide_level : {0, 2}) {
+    wbs::DenseMatchOptions options;
+    options.algorithm = "ml_sgm";
+    options.num_disparities = 32;
+    options.subpixel_iterations = 3;
+    options.sgm_guide_level = guide_level;
+    cv::setNumThreads(2);
+    const wbs::DisparityResult two = wbs::ComputeDisparity(left, right, options);
+    ASSERT_EQ(two.error, "");
+    ASSERT_GT(two.valid, 0.8 * left.total());
+    for (int count : {1, 3, 4, 8}) {
+      cv::setNumThreads(count);
+      const wbs::DisparityResult other = wbs::ComputeDisparity(left, right, options);
+      ASSERT_EQ(other.error, "");
+      const cv::Mat both_nan = ~(two.disparity == two.disparity) & ~(other.disparity == other.disparity);
+      const cv::Mat same = (two.disparity == other.disparity) | both_nan;
+      EXPECT_EQ(cv::countNonZero(same), static_cast<int>(left.total()))
+          << count << " threads, guide level " << guide_level;
+    }
+  }
+  cv::setNumThreads(threads);
 }
 
 TEST(DenseMatching, TwoPairsAtOnceMatchEachPairAsOneThreadDoes) {

@@ -15,8 +15,8 @@
 //   bad-2 with missing counted bad, mean |error|, density; KITTI 2012: > 3 px %, density. Then
 //   a held-out pair that chose no setting: KITTI 2015 000046 (the same figures).
 // The disparity range is the dataset's own (calib.txt ndisp, info.txt), 128 for KITTI.
-// --pairs-at-once 2 matches a set's pairs two at once (ComputeDisparities), each on one thread:
-// ml_sgm then splits no pair into bands of rows, so its figures are a one-thread run's.
+// --pairs-at-once 2 matches a set's pairs two at once (ComputeDisparities), each on one thread,
+// with the figures of one at a time (ml_sgm's bands of rows do not follow the thread count).
 // --per-pair adds a row per pair; --save-dir writes each disparity as DIR/SET_PAIR_ALGO.pfm
 // (NaN where undefined), for looking at where the errors lie.
 #include "wide_baseline_stereo/scoring/dataset_io.h"

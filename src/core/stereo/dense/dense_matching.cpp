@@ -269,7 +269,7 @@ DisparityResult MaximumLikelihood(const cv::Mat& left, const cv::Mat& right,
 // ml_sgm: the per-pixel ML cost (the mixture's negative log-likelihood, as in ml) over a small
 // window, aggregated semi-globally along five paths (left, right, up, up-left, up-right) in one
 // streamed top-to-bottom pass of integer arithmetic (sgm_kernel.h; O(W D) memory). Rows split
-// into one band per core; each band starts its vertical paths afresh.
+// into bands (PlanSearchBands) on OpenCV's threads; each band starts its vertical paths afresh.
 //
 // The integer form: costs in units of 1 / scale of -log-likelihood, so that the window cost,
 // P1 and P2 are window sums of the float model's per-pixel values, and all five paths fit int16.
@@ -611,6 +611,10 @@ void FinishSemiGlobalBand(const cv::Mat& left, const cv::Mat& right_padded, int 
   }
 }
 
+// The unguided search's bands of rows: two, as this package's two-thread machines split it when
+// the split followed the threads (the figures in docs/ are theirs).
+constexpr int kUnguidedBands = 2;
+
 // A band of rows [row0, row1) and the disparities it searches; its paths start at `warm0`.
 struct SearchBand {
   int warm0 = 0, row0 = 0, row1 = 0;
@@ -619,7 +623,9 @@ struct SearchBand {
   bool skipped = false;  // the guide found (almost) nothing in its rows: left NaN
 };
 
-// Without a guide: one band per core over the whole range. With one (`guide`, the disparity at
+// Without a guide: kUnguidedBands bands over the whole range, a split that does not follow the
+// thread count, so that a pair's disparities are the same on any machine (each band's paths start
+// at its first row). With one (`guide`, the disparity at
 // 1/2^level resolution, NaN undefined): bands of sgm_guide_band_rows, each over the span of the
 // guide's estimates in its rows (and the fit window's), widened by the margin, within the range.
 // The span is the band's across all columns, so terrain a band shares with nearer or farther
@@ -630,7 +636,7 @@ std::vector<SearchBand> PlanSearchBands(int rows, const cv::Mat& guide,
             last = options.min_disparity + options.num_disparities - 1;
   std::vector<SearchBand> bands;
   if (guide.empty()) {
-    const int count = std::max(1, std::min(BandThreads(), rows / 64));
+    const int count = std::max(1, std::min(kUnguidedBands, rows / 64));
     for (int b = 0; b < count; ++b) {
       SearchBand band;
       band.row0 = band.warm0 = rows * b / count;
