@@ -429,6 +429,25 @@ TEST(ProcessPair, SimulatedPairGivesRangeWithinItsPredictedSigma) {
                                                        wbs::PairPipelineOptions(), wbs::PairStages::kMotionOnly);
   EXPECT_TRUE(motion_only.ok);
   EXPECT_TRUE(motion_only.left_rect.empty());
+
+  // On 1 and on 4 OpenCV threads the pair gives the same motion and the same points, bit for
+  // bit: a rover's computer may have more cores than the two the figures here come from.
+  const int threads = cv::getNumThreads();
+  for (int count : {1, 4}) {
+    cv::setNumThreads(count);
+    const wbs::PairResult again =
+        wbs::ProcessPair(frame0.mono, frame1.mono, camera, {}, prior, wbs::PairPipelineOptions());
+    cv::setNumThreads(threads);
+    ASSERT_TRUE(again.ok) << count << " threads";
+    EXPECT_TRUE(again.motion.T_cam0_cam1.matrix() == pair.motion.T_cam0_cam1.matrix()) << count << " threads";
+    ASSERT_EQ(again.points.size(), pair.points.size()) << count << " threads";
+    size_t differ = 0;
+    for (size_t i = 0; i < pair.points.size(); ++i) {
+      const wbs::TriangulatedPoint &a = pair.points[i], &b = again.points[i];
+      differ += a.x != b.x || a.y != b.y || a.z != b.z || a.range_sigma != b.range_sigma;
+    }
+    EXPECT_EQ(differ, 0u) << count << " threads";
+  }
 }
 
 TEST(ProcessPair, BadInputIsNamedByStage) {
