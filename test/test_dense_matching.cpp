@@ -1111,6 +1111,15 @@ TEST(DenseMatching, GuideNarrowsEachBandOfRowsToTheDisparitiesItHolds) {
   EXPECT_EQ(skipping.skipped_bands, 1);
   EXPECT_EQ(skipping.guided_bands, 3);
   EXPECT_EQ(guided.skipped_bands, 0);
+  // The stages' seconds: each stage ran, within the matcher's whole time (no timing bound here).
+  const wbs::DisparityResult::StageSeconds& stage = guided.stage_seconds;
+  const double stages_total = stage.guide + stage.matching + stage.subpixel_steps + stage.centre_test +
+                              stage.filters + stage.sigma;
+  EXPECT_GT(stage.guide, 0.0);
+  EXPECT_GT(stage.matching, 0.0);
+  EXPECT_GT(stage.filters, 0.0);
+  EXPECT_GT(stage.sigma, 0.0);
+  EXPECT_LE(stages_total, guided.seconds);
   EXPECT_NEAR(skipping.searched_fraction, guided.searched_fraction - 0.25, 0.02);
   const cv::Mat flat_rows = skipping.disparity.rowRange(0, 64);
   EXPECT_EQ(cv::countNonZero(flat_rows == flat_rows), 0);

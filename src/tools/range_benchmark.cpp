@@ -595,6 +595,13 @@ std::string RecordPair(const std::string& scenario, int seed, const std::string&
   stats.seconds["triangulate"].push_back(result.seconds_triangulate);
   stats.seconds["disparity_searched_fraction"].push_back(result.disparity.searched_fraction);
   stats.seconds["disparity_skipped_bands"].push_back(result.disparity.skipped_bands);
+  const wbs::DisparityResult::StageSeconds& stage = result.disparity.stage_seconds;
+  stats.seconds["disparity_guide"].push_back(stage.guide);
+  stats.seconds["disparity_matching"].push_back(stage.matching);
+  stats.seconds["disparity_subpixel_steps"].push_back(stage.subpixel_steps);
+  stats.seconds["disparity_centre_test"].push_back(stage.centre_test);
+  stats.seconds["disparity_filters"].push_back(stage.filters);
+  stats.seconds["disparity_sigma"].push_back(stage.sigma);
   stats.seconds["terrain_order_dropped"].push_back(result.terrain_order_dropped);
   stats.seconds["uncertain_dropped"].push_back(result.uncertain_dropped);
   stats.seconds["view_border_dropped"].push_back(result.disparity.pruned_view_border);

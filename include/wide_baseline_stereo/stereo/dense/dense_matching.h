@@ -156,6 +156,12 @@ struct DisparityResult {
       pruned_left_right = 0, pruned_view_border = 0, pruned_centre = 0, pruned_isolated = 0,
       pruned_occlusion_edge = 0, pruned_occlusion_crest = 0;
   double seconds = 0.0;
+  // ml and ml_sgm: the stages' share of `seconds` (the prefilter and the guide pass, the matching
+  // itself, the sub-pixel steps, the centre test, the speckle, isolation and occlusion filters,
+  // sigma_d's terms).
+  struct StageSeconds {
+    double guide = 0, matching = 0, subpixel_steps = 0, centre_test = 0, filters = 0, sigma = 0;
+  } stage_seconds;
   std::string kernel;  // ml_sgm: the kernel that ran (avx2, sse41, baseline or scalar)
   // ml_sgm: the (x, d) cells aggregated, as a fraction of the whole range's (guided < 1), and
   // how many bands of rows the guide narrowed.

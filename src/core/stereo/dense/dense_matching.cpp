@@ -1793,9 +1793,18 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
     return out;
   };
   if (options.algorithm == "ml" || options.algorithm == "ml_sgm") {
+    // Each stage's seconds since the last mark.
+    DisparityResult::StageSeconds stages;
+    auto mark = start;
+    auto lap = [&mark](double* seconds) {
+      const auto now = std::chrono::steady_clock::now();
+      *seconds = std::chrono::duration<double>(now - mark).count();
+      mark = now;
+    };
     const cv::Mat left_filtered = prefilter(left), right_filtered = prefilter(right);
     const cv::Mat guide =
         options.algorithm == "ml_sgm" ? GuideDisparity(left, right, options) : cv::Mat();
+    lap(&stages.guide);
     if (options.algorithm == "ml") {
       result = MaximumLikelihood(left_filtered, right_filtered, options);
     } else if (options.sgm_cost == "sobel") {
@@ -1817,6 +1826,7 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
                                            right_filtered, left, guide, options);
     }
     if (!result.error.empty()) return result;
+    lap(&stages.matching);
     // The window the sub-pixel fit and sigma_d come from.
     const int fit_radius =
         options.algorithm == "ml" ? options.window_radius_px : options.sgm_subpixel_radius_px;
@@ -1824,21 +1834,26 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
       RefineSubpixel(left_filtered, right_filtered, fit_radius, options.subpixel_iterations,
                      options.subpixel_max_shift_px, &result.disparity);
     }
+    lap(&stages.subpixel_steps);
     if (options.min_centre_correlation > -1) {
       result.pruned_centre = DropCentreMismatches(left_filtered, right_filtered, options.centre_radius_px,
                                                   options.min_centre_correlation,
                                                   options.centre_min_residual_ratio, &result.disparity);
     }
+    lap(&stages.centre_test);
     result.pruned_speckle =
         RemoveSpeckles(&result.disparity, options.speckle_window_px, options.speckle_range_px);
     result.pruned_isolated =
         DropIsolatedRegions(options.surrounding_block_px, options.min_surrounding_fraction, &result.disparity);
     result.pruned_occlusion_edge = DropAboveOcclusionEdges(options, &result.disparity);
     result.pruned_occlusion_crest = DropBelowOcclusionCrests(options, &result.disparity);
+    lap(&stages.filters);
     AddSlantUncertainty(result.disparity, fit_radius, options.sigma_slant_factor, &result.sigma);
     AddSupportUncertainty(result.disparity, fit_radius, options.sigma_support_power, &result.sigma);
     result.sigma.setTo(kNaN, ~(result.disparity == result.disparity));
     result.sigma_source = "cost_fit";
+    lap(&stages.sigma);
+    result.stage_seconds = stages;
   } else {
     result = OpenCvMatcher(left, right, options);
     // OpenCV gives no sigma_d: the window fit at its disparity, on the high-passed images, with
