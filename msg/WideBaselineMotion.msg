@@ -43,5 +43,14 @@ int32 points
 float64 seconds_motion
 float64 seconds_rectify
 float64 seconds_disparity
+# Of seconds_disparity, ml_sgm's parts (0 for the other matchers): the prefilter and the
+# quarter-resolution guide, the matching (cost, aggregation, winner), the sub-pixel steps, the
+# centre test, the speckle, isolation and occlusion filters, and sigma_d.
+float64 seconds_disparity_guide
+float64 seconds_disparity_matching
+float64 seconds_disparity_subpixel_steps
+float64 seconds_disparity_centre_test
+float64 seconds_disparity_filters
+float64 seconds_disparity_sigma
 float64 seconds_triangulate
 float64 latency_s               # arrival of the later image to the publication of the outputs

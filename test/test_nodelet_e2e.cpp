@@ -256,6 +256,31 @@ TEST(EndToEnd, BaselineStdComesFromTheFractionWhereTheOdometryCovarianceDoesNotG
   }
 }
 
+// The motion message splits the disparity stage (ml_sgm, the rover's matcher): every part ran,
+// and the parts fit within the stage's own time. No bound on any time: these machines are noisy.
+TEST(EndToEnd, MotionMessageSplitsTheDisparityStage) {
+  const NodeletRun& run = CollectedRun();
+  int checked = 0;
+  for (const auto& [stamp, pair] : run.outputs) {
+    if (!pair.motion.ok) continue;
+    SCOPED_TRACE("pair at " + std::to_string(stamp));
+    const auto& m = pair.motion;
+    const double parts[] = {m.seconds_disparity_guide,         m.seconds_disparity_matching,
+                            m.seconds_disparity_subpixel_steps, m.seconds_disparity_centre_test,
+                            m.seconds_disparity_filters,        m.seconds_disparity_sigma};
+    double sum = 0;
+    for (double part : parts) {
+      EXPECT_GT(part, 0.0);
+      sum += part;
+    }
+    EXPECT_LE(sum, m.seconds_disparity);
+    if (m.dense_correspondences > 0) EXPECT_GT(m.seconds_motion_dense, 0.0);
+    EXPECT_LE(m.seconds_motion_dense, m.seconds_motion);
+    ++checked;
+  }
+  EXPECT_GT(checked, 0);
+}
+
 TEST(EndToEnd, PublishedRectifiedPairsScoreThroughTheOfflineScorer) {
   const NodeletRun& run = CollectedRun();
   // Record the rectified pairs as a rover bag would hold them, then score that bag.

@@ -232,6 +232,15 @@ PairEvaluation EvaluatePair(const PairOutputs& outputs, const SimulatorTruth& tr
   evaluation.seconds_rectify = motion.seconds_rectify;
   evaluation.seconds_disparity = motion.seconds_disparity;
   evaluation.seconds_triangulate = motion.seconds_triangulate;
+  evaluation.seconds_motion_dense = motion.seconds_motion_dense;
+  evaluation.min_disparity_px = motion.min_disparity_px;
+  evaluation.max_disparity_px = motion.max_disparity_px;
+  evaluation.seconds_disparity_guide = motion.seconds_disparity_guide;
+  evaluation.seconds_disparity_matching = motion.seconds_disparity_matching;
+  evaluation.seconds_disparity_subpixel_steps = motion.seconds_disparity_subpixel_steps;
+  evaluation.seconds_disparity_centre_test = motion.seconds_disparity_centre_test;
+  evaluation.seconds_disparity_filters = motion.seconds_disparity_filters;
+  evaluation.seconds_disparity_sigma = motion.seconds_disparity_sigma;
   evaluation.ok = motion.ok;
   evaluation.failure = motion.failure;
   Eigen::Isometry3d world_cam0, world_cam1;
@@ -389,7 +398,15 @@ std::string SummaryJson(const std::string& bag, const std::vector<PairEvaluation
          << ",\n     \"seconds_motion\": " << JsonNumber(p.seconds_motion)
          << ", \"seconds_rectify\": " << JsonNumber(p.seconds_rectify)
          << ", \"seconds_disparity\": " << JsonNumber(p.seconds_disparity)
-         << ", \"seconds_triangulate\": " << JsonNumber(p.seconds_triangulate) << "}";
+         << ", \"seconds_triangulate\": " << JsonNumber(p.seconds_triangulate)
+         << ", \"seconds_motion_dense\": " << JsonNumber(p.seconds_motion_dense)
+         << ", \"min_disparity_px\": " << p.min_disparity_px << ", \"max_disparity_px\": " << p.max_disparity_px
+         << ",\n     \"seconds_disparity_guide\": " << JsonNumber(p.seconds_disparity_guide)
+         << ", \"seconds_disparity_matching\": " << JsonNumber(p.seconds_disparity_matching)
+         << ", \"seconds_disparity_subpixel_steps\": " << JsonNumber(p.seconds_disparity_subpixel_steps)
+         << ", \"seconds_disparity_centre_test\": " << JsonNumber(p.seconds_disparity_centre_test)
+         << ", \"seconds_disparity_filters\": " << JsonNumber(p.seconds_disparity_filters)
+         << ", \"seconds_disparity_sigma\": " << JsonNumber(p.seconds_disparity_sigma) << "}";
     if (p.ok) ++ok;
     rotation.push_back(p.rotation_error_deg);
     direction.push_back(p.direction_error_deg);

@@ -739,6 +739,13 @@ WideBaselineMotion WideBaselineStereoNodelet::MotionMessage(const PairJob& job, 
   motion.seconds_motion = result.seconds_motion;
   motion.seconds_rectify = result.seconds_rectify;
   motion.seconds_disparity = result.seconds_disparity;
+  const DisparityResult::StageSeconds& parts = result.disparity.stage_seconds;
+  motion.seconds_disparity_guide = parts.guide;
+  motion.seconds_disparity_matching = parts.matching;
+  motion.seconds_disparity_subpixel_steps = parts.subpixel_steps;
+  motion.seconds_disparity_centre_test = parts.centre_test;
+  motion.seconds_disparity_filters = parts.filters;
+  motion.seconds_disparity_sigma = parts.sigma;
   motion.seconds_triangulate = result.seconds_triangulate;
   motion.latency_s = (ros::WallTime::now() - job.arrival).toSec();
   return motion;
