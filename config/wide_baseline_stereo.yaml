@@ -256,10 +256,12 @@ dense:
                                  # from above, so a constant P2 carries far terrain's disparity down
                                  # into the weaker near ground under it (desert_ridge 5 m, 100-300 m:
                                  # 1.3 % beyond 5 sigma at 0, 0.7 % at 4; docs/uncertainty.md)
-  sgm_paths: 5                   # ml_sgm: 5 paths (left, right, up, up-left, up-right) | 3 (no
-                                 # diagonals; dense_benchmark's default). 3 here took 25 % off the
-                                 # disparity stage, but let gross errors into mars_yard 3-10 m
-                                 # (RMS 0.05 -> 13.8 m, range_benchmark --pairs 4)
+  sgm_paths: 3                   # ml_sgm: 3 (left, right, up, as SGBM_3WAY) | 5 (also up-left and
+                                 # up-right). With the centre, isolation, occlusion and uncertainty
+                                 # tests, 3 gave every near band more points, a lower RMS and a better
+                                 # sigma coverage (range_benchmark --pairs 20, seeds 1-20 and 21-40:
+                                 # crater 3-10 m RMS 14.1 -> 5.7 m, desert_ridge 5 m 30-100 m within
+                                 # 1 sigma 0.46 -> 0.53), the far bands the same (docs/dense_matching.md)
   sgm_min_margin: 0.02           # ml_sgm: prune where the next non-adjacent minimum is this close
   sgm_min_correlation: 0.5       # ml_sgm: prune where the fit window's correlation 1 - SSD / (scatter
                                  # L + R) is lower: the ground under the mast lies beyond the

@@ -51,7 +51,7 @@ struct PairPipelineOptions {
     rover.sgm_p1 = 0.1;
     rover.sgm_p2 = 1.6;
     rover.sgm_p2_edge_dn = 4;
-    rover.sgm_paths = 5;
+    rover.sgm_paths = 3;  // config/: with the later filters, 3 beat 5 in every near band
     rover.view_border_margin_px = 7;
     rover.subpixel_iterations = 3;
     rover.min_centre_correlation = 0.7;
