@@ -274,7 +274,9 @@ TEST(EndToEnd, MotionMessageSplitsTheDisparityStage) {
       sum += part;
     }
     EXPECT_LE(sum, m.seconds_disparity);
-    if (m.dense_correspondences > 0) EXPECT_GT(m.seconds_motion_dense, 0.0);
+    if (m.dense_correspondences > 0) {
+      EXPECT_GT(m.seconds_motion_dense, 0.0);
+    }
     EXPECT_LE(m.seconds_motion_dense, m.seconds_motion);
     ++checked;
   }

@@ -883,6 +883,62 @@ void WarpAtMirroredPhases(const cv::Mat& left_f, const cv::Mat& right_f, const c
   }
 }
 
+// RefineSubpixel's weights of one row: w = g^2 and h = g (g d - e) where d is defined, else 0.
+// Branch-free, with restrict pointers, so that the compiler vectorises it (it may not evaluate
+// the products only where d is defined). g and e are finite everywhere (0 where d is not), so
+// the mask gives exactly the values a branch would; + 0 turns a -0 into the branch's +0.
+void StepWeights(int cols, const float* __restrict d, const float* __restrict g, const float* __restrict e,
+                 float* __restrict w, float* __restrict h) {
+  for (int x = 0; x < cols; ++x) {
+    const bool defined = std::abs(d[x]) <= std::numeric_limits<float>::max();  // false for NaN and inf
+    const float mask = defined ? 1.0f : 0.0f, dx = defined ? d[x] : 0.0f;
+    w[x] = mask * (g[x] * g[x]);
+    h[x] = mask * (g[x] * (g[x] * dx - e[x])) + 0.0f;
+  }
+}
+
+// PlaneWindowStep's column sums of w, w Y, w Y^2, w u, w u Y, w u^2, h, h Y and h u as the window
+// moves down a row: the row sums (5 runs of `cols`: w, w u, w u^2, h, h u) of row y_in enter and
+// those of row y_out leave; either may be null. Element by element these are the same additions
+// in the same order as entering, then leaving, one row at a time, so the results are
+// bit-identical; one pass, with restrict pointers, which the compiler vectorises.
+void MoveColumnSums(int cols, const double* __restrict in, double y_in, const double* __restrict out, double y_out,
+                    double* __restrict a0, double* __restrict a0y, double* __restrict a0yy, double* __restrict a1,
+                    double* __restrict a1y, double* __restrict a2, double* __restrict b0, double* __restrict b0y,
+                    double* __restrict b1) {
+  if (!in || !out) {  // one row alone: the first and last rows of a strip
+    const double* r = in ? in : out;
+    if (!r) return;
+    const double sign = in ? 1.0 : -1.0, Y = in ? y_in : y_out;
+    for (int x = 0; x < cols; ++x) {
+      const double c0 = sign * r[x], c1 = sign * r[cols + x], c3 = sign * r[3 * cols + x];
+      a0[x] += c0;
+      a0y[x] += c0 * Y;
+      a0yy[x] += c0 * Y * Y;
+      a1[x] += c1;
+      a1y[x] += c1 * Y;
+      a2[x] += sign * r[2 * cols + x];
+      b0[x] += c3;
+      b0y[x] += c3 * Y;
+      b1[x] += sign * r[4 * cols + x];
+    }
+    return;
+  }
+  for (int x = 0; x < cols; ++x) {
+    const double c0 = in[x], c1 = in[cols + x], c3 = in[3 * cols + x];
+    const double e0 = -out[x], e1 = -out[cols + x], e3 = -out[3 * cols + x];
+    a0[x] = a0[x] + c0 + e0;
+    a0y[x] = a0y[x] + c0 * y_in + e0 * y_out;
+    a0yy[x] = a0yy[x] + c0 * y_in * y_in + e0 * y_out * y_out;
+    a1[x] = a1[x] + c1 + e1;
+    a1y[x] = a1y[x] + c1 * y_in + e1 * y_out;
+    a2[x] = a2[x] + in[2 * cols + x] + -out[2 * cols + x];
+    b0[x] = b0[x] + c3 + e3;
+    b0y[x] = b0y[x] + c3 * y_in + e3 * y_out;
+    b1[x] = b1[x] + in[4 * cols + x] + -out[4 * cols + x];
+  }
+}
+
 // One step of RefineSubpixel: with w = g^2 and h = g (g d - e) of each pixel q (at its own
 // disparity d; e and g the error and gradient there) and (u, v) its offset from the window's
 // centre (u from where its comparison lies, x + `offset`), the window's normal equations for
@@ -939,36 +995,19 @@ void PlaneWindowStep(const cv::Mat& w_all, const cv::Mat& h_all, const cv::Mat& 
   // times Y^2), over y - r .. y + r.
   std::vector<double> a0(cols, 0), a0y(cols, 0), a0yy(cols, 0), a1(cols, 0), a1y(cols, 0), a2(cols, 0), b0(cols, 0),
       b0y(cols, 0), b1(cols, 0);
-  auto add_row = [&](int y, double sign) {
-    const double Y = y;
-    const double* rw = row_at(y, 0);
-    const double* rwu = row_at(y, 1);
-    const double* rwuu = row_at(y, 2);
-    const double* rh = row_at(y, 3);
-    const double* rhu = row_at(y, 4);
-    for (int x = 0; x < cols; ++x) {
-      const double c0 = sign * rw[x], c1 = sign * rwu[x], c3 = sign * rh[x];
-      a0[x] += c0;
-      a0y[x] += c0 * Y;
-      a0yy[x] += c0 * Y * Y;
-      a1[x] += c1;
-      a1y[x] += c1 * Y;
-      a2[x] += sign * rwuu[x];
-      b0[x] += c3;
-      b0y[x] += c3 * Y;
-      b1[x] += sign * rhu[x];
-    }
+  auto move = [&](const double* in, int y_in, const double* out, int y_out) {
+    MoveColumnSums(cols, in, y_in, out, y_out, a0.data(), a0y.data(), a0yy.data(), a1.data(), a1y.data(), a2.data(),
+                   b0.data(), b0y.data(), b1.data());
   };
   for (int y = 0; y < std::min(radius, rows); ++y) {
     sum_row(y);
-    add_row(y, 1);
+    move(row_at(y, 0), y, nullptr, 0);
   }
   for (int y = 0; y < rows; ++y) {
-    if (y + radius < rows) {
-      sum_row(y + radius);
-      add_row(y + radius, 1);
-    }
-    if (y - radius - 1 >= 0) add_row(y - radius - 1, -1);
+    const bool enters = y + radius < rows, leaves = y - radius - 1 >= 0;
+    if (enters) sum_row(y + radius);
+    move(enters ? row_at(y + radius, 0) : nullptr, y + radius, leaves ? row_at(y - radius - 1, 0) : nullptr,
+         y - radius - 1);
     if (y < first_output || y >= end_output) continue;
     const double Y = y;
     float* d = band->ptr<float>(y);
@@ -1045,16 +1084,8 @@ void RefineSubpixel(const cv::Mat& left, const cv::Mat& right, int radius, int i
         const cv::Range rows_i = strip(i);
         WarpAtMirroredPhases(left_f, right_f, gradient, band, rows_i, &warped);
         for (int y = rows_i.start; y < rows_i.end; ++y) {
-          const float* d = band.ptr<float>(y);
-          const float* g = warped.gradient.ptr<float>(y);
-          const float* e = warped.error.ptr<float>(y);
-          float* wy = w.ptr<float>(y);
-          float* hy = h.ptr<float>(y);
-          for (int x = 0; x < band.cols; ++x) {
-            const bool known = std::isfinite(d[x]);
-            wy[x] = known ? g[x] * g[x] : 0.0f;
-            hy[x] = known ? g[x] * (g[x] * d[x] - e[x]) : 0.0f;
-          }
+          StepWeights(band.cols, band.ptr<float>(y), warped.gradient.ptr<float>(y), warped.error.ptr<float>(y),
+                      w.ptr<float>(y), h.ptr<float>(y));
         }
       }
     });
