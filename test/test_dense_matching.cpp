@@ -859,7 +859,8 @@ TEST(DenseMatching, SobelCostHoldsAcrossAGainAndOffsetBetweenTheViews) {
 // Every build of the ml_sgm kernel gives the scalar reference's result bit for bit: odd sizes, a
 // disparity range that is not a whole number of vectors, an offset range, a flat patch (ties
 // everywhere) with saturated texture beside it, P2 constant or following the image's edges, and
-// five paths or three.
+// five paths or three; with the sub-pixel steps, whose warp takes four pixels at a time but
+// one by one for the scalar reference (undefined lanes, the views' edges).
 TEST(DenseMatching, SemiGlobalKernelsAgreeBitForBitWithTheScalarReference) {
   cv::Mat left, right;
   ShiftedPair(9.5, kSeed + 3, &left, &right);
@@ -872,6 +873,7 @@ TEST(DenseMatching, SemiGlobalKernelsAgreeBitForBitWithTheScalarReference) {
     int min_disparity, disparities;
     double edge_dn;
     int paths;
+    int subpixel_iterations = 0;
   };
   std::vector<Case> cases;
   for (const auto& range :
@@ -882,6 +884,8 @@ TEST(DenseMatching, SemiGlobalKernelsAgreeBitForBitWithTheScalarReference) {
       for (const int paths : {5, 3}) cases.push_back({range.first, range.second, edge_dn, paths});
     }
   }
+  cases.push_back({0, 40, 12.0, 3, 3});
+  cases.push_back({1, 150, 0.0, 5, 2});
   std::vector<std::string> kernels = {"baseline", "auto"};
   if (cv::checkHardwareSupport(CV_CPU_AVX2)) kernels.push_back("avx2");
   if (cv::checkHardwareSupport(CV_CPU_SSE4_1)) kernels.push_back("sse41");
@@ -892,6 +896,7 @@ TEST(DenseMatching, SemiGlobalKernelsAgreeBitForBitWithTheScalarReference) {
     options.num_disparities = c.disparities;
     options.sgm_p2_edge_dn = c.edge_dn;
     options.sgm_paths = c.paths;
+    options.subpixel_iterations = c.subpixel_iterations;
     options.sgm_kernel = "scalar";
     const wbs::DisparityResult reference = wbs::ComputeDisparity(left, right, options);
     ASSERT_EQ(reference.error, "");
@@ -903,7 +908,8 @@ TEST(DenseMatching, SemiGlobalKernelsAgreeBitForBitWithTheScalarReference) {
       ASSERT_EQ(result.error, "") << kernel;
       SCOPED_TRACE(kernel + " (ran " + result.kernel + "), range " +
                    std::to_string(c.min_disparity) + "+" + std::to_string(c.disparities) +
-                   ", edge " + std::to_string(c.edge_dn) + ", paths " + std::to_string(c.paths));
+                   ", edge " + std::to_string(c.edge_dn) + ", paths " + std::to_string(c.paths) +
+                   ", sub-pixel steps " + std::to_string(c.subpixel_iterations));
       EXPECT_EQ(result.valid, reference.valid);
       EXPECT_EQ(std::memcmp(result.disparity.data, reference.disparity.data,
                             left.total() * sizeof(float)),

@@ -124,7 +124,8 @@ struct DenseMatchOptions {
   int sgm_sobel_cap = 15;           // ml_sgm: clip of the 3x3 Sobel derivative, DN per px x 8
   std::string sgm_kernel = "auto";  // ml_sgm: auto (AVX2, else SSE4.1, where the CPU has it) |
                                     // avx2 | sse41 | baseline (the compiler's: SSE2, NEON) |
-                                    // scalar (the reference; slow); all give identical results
+                                    // scalar (the reference; slow; the sub-pixel steps, too, one
+                                    // pixel at a time); all give identical results
   int sgm_guide_level = 0;          // ml_sgm: 0 = every row searches the whole range; L = an
                                     // ml_sgm pass at 1/2^L resolution first, and each band of
                                     // rows searches only the span it found there (plus margin)

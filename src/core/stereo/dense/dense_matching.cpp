@@ -845,9 +845,31 @@ WarpedRight WarpRight(const cv::Mat& left_f, const cv::Mat& right_f, const cv::M
 struct MirroredWarp {
   cv::Mat error, gradient, offset;  // e = L(x + s) - R(x + s - d), g = dR/dx there; CV_32F
 };
+#if CV_SIMD128
+// CubicWeights of four positions at once: the same float operations in the same order.
+inline void CubicWeights4(const cv::v_float32x4& t, cv::v_float32x4 weights[4]) {
+  constexpr float A = -0.5f;
+  const cv::v_float32x4 one = cv::v_setall_f32(1.0f), t1 = t + one, u = one - t;
+  weights[0] = ((cv::v_setall_f32(A) * t1 - cv::v_setall_f32(5 * A)) * t1 + cv::v_setall_f32(8 * A)) * t1 -
+               cv::v_setall_f32(4 * A);
+  weights[1] = (cv::v_setall_f32(A + 2) * t - cv::v_setall_f32(A + 3)) * t * t + one;
+  weights[2] = (cv::v_setall_f32(A + 2) * u - cv::v_setall_f32(A + 3)) * u * u + one;
+  weights[3] = one - weights[0] - weights[1] - weights[2];
+}
+
+// SampleRow of four lanes whose taps start at row + starts[i] - 1, all inside the row.
+inline cv::v_float32x4 SampleRow4(const float* row, const int starts[4], const cv::v_float32x4 weights[4]) {
+  cv::v_float32x4 tap0, tap1, tap2, tap3;
+  cv::v_transpose4x4(cv::v_load(row + starts[0] - 1), cv::v_load(row + starts[1] - 1), cv::v_load(row + starts[2] - 1),
+                     cv::v_load(row + starts[3] - 1), tap0, tap1, tap2, tap3);
+  return weights[0] * tap0 + weights[1] * tap1 + weights[2] * tap2 + weights[3] * tap3;
+}
+#endif
+
 // Rows [rows.start, rows.end) into `out`, whose buffers have the images' size.
+// `one_at_a_time`: no SIMD (the reference that the SIMD path must equal bit for bit).
 void WarpAtMirroredPhases(const cv::Mat& left_f, const cv::Mat& right_f, const cv::Mat& right_gradient,
-                          const cv::Mat& disparity, const cv::Range& rows, MirroredWarp* out) {
+                          const cv::Mat& disparity, const cv::Range& rows, bool one_at_a_time, MirroredWarp* out) {
   const int cols = left_f.cols;
   for (int y = rows.start; y < rows.end; ++y) {
     const float* d = disparity.ptr<float>(y);
@@ -857,9 +879,9 @@ void WarpAtMirroredPhases(const cv::Mat& left_f, const cv::Mat& right_f, const c
     float* error = out->error.ptr<float>(y);
     float* warped_gradient = out->gradient.ptr<float>(y);
     float* offset = out->offset.ptr<float>(y);
-    for (int x = 0; x < cols; ++x) {
+    auto warp = [&](int x) {
       error[x] = warped_gradient[x] = offset[x] = 0.0f;
-      if (!std::isfinite(d[x])) continue;
+      if (!std::isfinite(d[x])) return;
       int whole = static_cast<int>(d[x]);
       whole -= whole > d[x];  // the floor, for negative disparities too
       const float f = d[x] - whole;
@@ -872,14 +894,57 @@ void WarpAtMirroredPhases(const cv::Mat& left_f, const cv::Mat& right_f, const c
         phase += 1;
         --base;
       }
-      if (!(base + phase > -2 && base + phase < cols + 1)) continue;
+      if (!(base + phase > -2 && base + phase < cols + 1)) return;
       float left_weights[4], right_weights[4];
       CubicWeights(s, left_weights);
       CubicWeights(phase, right_weights);
       error[x] = SampleRow(left, cols, left_weights, x) - SampleRow(right, cols, right_weights, base);
       warped_gradient[x] = SampleRow(gradient, cols, right_weights, base);
       offset[x] = s;
+    };
+    int x = 0;
+#if CV_SIMD128
+    // Four pixels at once where every defined one's taps lie inside the row: the scalar code's
+    // float operations lane by lane, so the results are bit-identical. Else the four go one by
+    // one.
+    const cv::v_float32x4 quarter = cv::v_setall_f32(0.25f), half = cv::v_setall_f32(0.5f),
+                          one = cv::v_setall_f32(1.0f), zero = cv::v_setzero_f32(),
+                          largest = cv::v_setall_f32(std::numeric_limits<float>::max());
+    const cv::v_int32x4 lanes(0, 1, 2, 3), lowest_base = cv::v_setall_s32(1), highest_base = cv::v_setall_s32(cols - 3);
+    if (cols >= 2 && !one_at_a_time) warp(0);
+    for (x = cols >= 2 && !one_at_a_time ? 1 : 0; x + 6 <= cols && !one_at_a_time; x += 4) {  // left taps x - 1 .. x + 5
+      const cv::v_float32x4 dv = cv::v_load(d + x);
+      const cv::v_float32x4 defined = cv::v_abs(dv) <= largest;
+      cv::v_int32x4 whole = cv::v_trunc(dv);
+      whole += cv::v_reinterpret_as_s32(cv::v_cvt_f32(whole) > dv);  // the floor: -1 where truncation rose
+      const cv::v_float32x4 f = dv - cv::v_cvt_f32(whole);
+      const cv::v_float32x4 s = quarter + half * f;
+      cv::v_float32x4 phase = quarter - half * f;
+      const cv::v_float32x4 wraps = phase < zero;
+      phase = cv::v_select(wraps, phase + one, phase);
+      const cv::v_int32x4 base = cv::v_setall_s32(x) + lanes - whole + cv::v_reinterpret_as_s32(wraps);
+      // Undefined lanes give 0, as one by one; their taps are read at a harmless base.
+      const cv::v_int32x4 defined_lanes = cv::v_reinterpret_as_s32(defined);
+      const cv::v_int32x4 inside = (base >= lowest_base) & (base <= highest_base);
+      if (!cv::v_check_all(inside | ~defined_lanes)) {
+        for (int k = 0; k < 4; ++k) warp(x + k);
+        continue;
+      }
+      int starts[4];
+      cv::v_store(starts, cv::v_select(defined_lanes, base, lowest_base));
+      cv::v_float32x4 left_weights[4], right_weights[4];
+      CubicWeights4(s, left_weights);
+      CubicWeights4(phase, right_weights);
+      const cv::v_float32x4 left_sample = left_weights[0] * cv::v_load(left + x - 1) +
+                                          left_weights[1] * cv::v_load(left + x) +
+                                          left_weights[2] * cv::v_load(left + x + 1) +
+                                          left_weights[3] * cv::v_load(left + x + 2);
+      cv::v_store(error + x, cv::v_select(defined, left_sample - SampleRow4(right, starts, right_weights), zero));
+      cv::v_store(warped_gradient + x, cv::v_select(defined, SampleRow4(gradient, starts, right_weights), zero));
+      cv::v_store(offset + x, cv::v_select(defined, s, zero));
     }
+#endif
+    for (; x < cols; ++x) warp(x);
   }
 }
 
@@ -1043,8 +1108,9 @@ void PlaneWindowStep(const cv::Mat& w_all, const cv::Mat& h_all, const cv::Mat& 
 // bounds how far the steps may take a disparity from the parabola's: at occlusion edges the
 // window's plane blends two surfaces.
 constexpr int kSubpixelStrips = 4;
+// `one_at_a_time`: the warp without SIMD (sgm_kernel scalar, the reference).
 void RefineSubpixel(const cv::Mat& left, const cv::Mat& right, int radius, int iterations, double max_shift_px,
-                    cv::Mat* disparity) {
+                    bool one_at_a_time, cv::Mat* disparity) {
   // Only the rows that hold a disparity, and the window's reach around them: an undefined
   // disparity adds nothing to the sums (its gradient is 0), so outside the band counts as 0.
   int first = disparity->rows, last = -1;
@@ -1082,7 +1148,7 @@ void RefineSubpixel(const cv::Mat& left, const cv::Mat& right, int radius, int i
     ForEachBand(strips, [&](const cv::Range& range) {
       for (int i = range.start; i < range.end; ++i) {
         const cv::Range rows_i = strip(i);
-        WarpAtMirroredPhases(left_f, right_f, gradient, band, rows_i, &warped);
+        WarpAtMirroredPhases(left_f, right_f, gradient, band, rows_i, one_at_a_time, &warped);
         for (int y = rows_i.start; y < rows_i.end; ++y) {
           StepWeights(band.cols, band.ptr<float>(y), warped.gradient.ptr<float>(y), warped.error.ptr<float>(y),
                       w.ptr<float>(y), h.ptr<float>(y));
@@ -1863,7 +1929,7 @@ DisparityResult ComputeDisparity(const cv::Mat& left, const cv::Mat& right,
         options.algorithm == "ml" ? options.window_radius_px : options.sgm_subpixel_radius_px;
     if (options.subpixel_iterations > 0) {
       RefineSubpixel(left_filtered, right_filtered, fit_radius, options.subpixel_iterations,
-                     options.subpixel_max_shift_px, &result.disparity);
+                     options.subpixel_max_shift_px, options.sgm_kernel == "scalar", &result.disparity);
     }
     lap(&stages.subpixel_steps);
     if (options.min_centre_correlation > -1) {
