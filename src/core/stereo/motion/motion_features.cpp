@@ -226,17 +226,25 @@ std::string ForstnerOptions::Check() const {
 
 std::vector<Feature> DetectForstner(const cv::Mat& image, const ForstnerOptions& options) {
   CV_Assert(image.type() == CV_32FC1);
-  cv::Mat gx, gy;
+  // Image-sized buffers kept for the next call on this thread: the nodelet's dense refinement
+  // found fresh pages for them on some pairs (a heap the previous pair had left fragmented),
+  // and on this VM those page faults cost 40 ms, four times the detector's own work.
+  thread_local cv::Mat gx, gy, product, nxx, nyy, nxy, strength, roundness, dilated;
   // Sobel / 8: gradients in intensity units per pixel.
   cv::Sobel(image, gx, CV_32F, 1, 0, 3, 1.0 / 8.0);
   cv::Sobel(image, gy, CV_32F, 0, 1, 3, 1.0 / 8.0);
-  cv::Mat nxx, nyy, nxy;
   const int size = 2 * options.window_radius_px + 1;
-  cv::boxFilter(gx.mul(gx), nxx, CV_32F, {size, size}, {-1, -1}, false);
-  cv::boxFilter(gy.mul(gy), nyy, CV_32F, {size, size}, {-1, -1}, false);
-  cv::boxFilter(gx.mul(gy), nxy, CV_32F, {size, size}, {-1, -1}, false);
+  cv::multiply(gx, gx, product);
+  cv::boxFilter(product, nxx, CV_32F, {size, size}, {-1, -1}, false);
+  cv::multiply(gy, gy, product);
+  cv::boxFilter(product, nyy, CV_32F, {size, size}, {-1, -1}, false);
+  cv::multiply(gx, gy, product);
+  cv::boxFilter(product, nxy, CV_32F, {size, size}, {-1, -1}, false);
   const float area = static_cast<float>(size * size);
-  cv::Mat strength(image.size(), CV_32F, cv::Scalar(0)), roundness(image.size(), CV_32F, cv::Scalar(0));
+  strength.create(image.size(), CV_32F);
+  roundness.create(image.size(), CV_32F);
+  strength.setTo(0);
+  roundness.setTo(0);
   for (int r = 0; r < image.rows; ++r) {
     for (int c = 0; c < image.cols; ++c) {
       // Mean structure tensor N over the window.
@@ -249,7 +257,6 @@ std::vector<Feature> DetectForstner(const cv::Mat& image, const ForstnerOptions&
       roundness.at<float>(r, c) = 4.0f * det / (trace * trace);  // q
     }
   }
-  cv::Mat dilated;
   cv::dilate(strength, dilated, cv::Mat::ones(5, 5, CV_8U));
   const int border = std::max(options.border_px, options.window_radius_px + 1);
   const double cell_w = static_cast<double>(image.cols) / options.grid_columns;
