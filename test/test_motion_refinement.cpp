@@ -17,6 +17,7 @@
 
 #include <fstream>
 #include <random>
+#include <thread>
 
 namespace wbs = wide_baseline_stereo;
 using wbs::testing_geometry::Pose;
@@ -119,6 +120,30 @@ TEST(Forstner, SpreadsUpTo256FeaturesOverTheGrid) {
   for (const auto& f : features) left += f.position.x < 320;
   EXPECT_GT(left, static_cast<int>(features.size()) / 3);
   EXPECT_LT(left, 2 * static_cast<int>(features.size()) / 3);
+}
+
+// The detector keeps its image buffers between calls on a thread: a call after one on a
+// textured image of another size, or on a flat one, finds what a first call finds.
+TEST(Forstner, BuffersKeptBetweenCallsLeaveNoTrace) {
+  const cv::Mat textured = wbs::HighPass(wbs::testing_images::TexturedImage(640, 480, kSeed), wbs::HighPassOptions());
+  const cv::Mat other = wbs::HighPass(wbs::testing_images::TexturedImage(320, 200, kSeed + 1), wbs::HighPassOptions());
+  const cv::Mat flat = wbs::HighPass(cv::Mat(480, 640, CV_8UC1, cv::Scalar(90)), wbs::HighPassOptions());
+  const wbs::ForstnerOptions options;
+  std::vector<wbs::Feature> first;
+  std::thread([&] { first = wbs::DetectForstner(textured, options); }).join();  // a thread's first call
+  ASSERT_GT(first.size(), 150u);
+  auto same = [&](const std::vector<wbs::Feature>& features) {
+    if (features.size() != first.size()) return false;
+    for (size_t i = 0; i < first.size(); ++i) {
+      if (features[i].position != first[i].position || features[i].strength != first[i].strength) return false;
+    }
+    return true;
+  };
+  EXPECT_TRUE(same(wbs::DetectForstner(textured, options)));
+  EXPECT_FALSE(wbs::DetectForstner(other, options).empty());
+  EXPECT_TRUE(same(wbs::DetectForstner(textured, options)));
+  EXPECT_TRUE(wbs::DetectForstner(flat, options).empty());  // no strength left from before
+  EXPECT_TRUE(same(wbs::DetectForstner(textured, options)));
 }
 
 TEST(Matching, RecoversAKnownWarp) {
