@@ -43,8 +43,8 @@ int32 points
 float64 seconds_motion
 float64 seconds_rectify
 float64 seconds_disparity
-# Of seconds_disparity, ml_sgm's parts (0 for the other matchers): the prefilter and the
-# quarter-resolution guide, the matching (cost, aggregation, winner), the sub-pixel steps, the
+# Of seconds_disparity, the ml and ml_sgm matchers' parts (0 for sgbm and bm): the prefilter and
+# ml_sgm's quarter-resolution guide, the matching (cost, aggregation, winner), the sub-pixel steps, the
 # centre test, the speckle, isolation and occlusion filters, and sigma_d.
 float64 seconds_disparity_guide
 float64 seconds_disparity_matching

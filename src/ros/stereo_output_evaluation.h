@@ -99,8 +99,8 @@ struct PairEvaluation {
   double seconds_motion = 0, seconds_rectify = 0, seconds_disparity = 0, seconds_triangulate = 0;
   double seconds_motion_dense = 0;  // of seconds_motion, the dense refinement's
   int min_disparity_px = 0, max_disparity_px = 0;  // the searched range
-  // Of seconds_disparity (WideBaselineMotion's seconds_disparity_*): ml_sgm's guide, matching,
-  // sub-pixel steps, centre test, filters and sigma_d.
+  // Of seconds_disparity (WideBaselineMotion's seconds_disparity_*, ml and ml_sgm): the prefilter
+  // and guide, matching, sub-pixel steps, centre test, filters and sigma_d.
   double seconds_disparity_guide = 0, seconds_disparity_matching = 0, seconds_disparity_subpixel_steps = 0,
          seconds_disparity_centre_test = 0, seconds_disparity_filters = 0, seconds_disparity_sigma = 0;
   bool ok = false;

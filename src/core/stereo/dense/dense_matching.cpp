@@ -911,37 +911,39 @@ void WarpAtMirroredPhases(const cv::Mat& left_f, const cv::Mat& right_f, const c
                           one = cv::v_setall_f32(1.0f), zero = cv::v_setzero_f32(),
                           largest = cv::v_setall_f32(std::numeric_limits<float>::max());
     const cv::v_int32x4 lanes(0, 1, 2, 3), lowest_base = cv::v_setall_s32(1), highest_base = cv::v_setall_s32(cols - 3);
-    if (cols >= 2 && !one_at_a_time) warp(0);
-    for (x = cols >= 2 && !one_at_a_time ? 1 : 0; x + 6 <= cols && !one_at_a_time; x += 4) {  // left taps x - 1 .. x + 5
-      const cv::v_float32x4 dv = cv::v_load(d + x);
-      const cv::v_float32x4 defined = cv::v_abs(dv) <= largest;
-      cv::v_int32x4 whole = cv::v_trunc(dv);
-      whole += cv::v_reinterpret_as_s32(cv::v_cvt_f32(whole) > dv);  // the floor: -1 where truncation rose
-      const cv::v_float32x4 f = dv - cv::v_cvt_f32(whole);
-      const cv::v_float32x4 s = quarter + half * f;
-      cv::v_float32x4 phase = quarter - half * f;
-      const cv::v_float32x4 wraps = phase < zero;
-      phase = cv::v_select(wraps, phase + one, phase);
-      const cv::v_int32x4 base = cv::v_setall_s32(x) + lanes - whole + cv::v_reinterpret_as_s32(wraps);
-      // Undefined lanes give 0, as one by one; their taps are read at a harmless base.
-      const cv::v_int32x4 defined_lanes = cv::v_reinterpret_as_s32(defined);
-      const cv::v_int32x4 inside = (base >= lowest_base) & (base <= highest_base);
-      if (!cv::v_check_all(inside | ~defined_lanes)) {
-        for (int k = 0; k < 4; ++k) warp(x + k);
-        continue;
+    if (!one_at_a_time && cols >= 6) {  // lanes x .. x + 3, their left taps x - 1 .. x + 5
+      warp(0);
+      for (x = 1; x + 6 <= cols; x += 4) {
+        const cv::v_float32x4 dv = cv::v_load(d + x);
+        const cv::v_float32x4 defined = cv::v_abs(dv) <= largest;
+        cv::v_int32x4 whole = cv::v_trunc(dv);
+        whole += cv::v_reinterpret_as_s32(cv::v_cvt_f32(whole) > dv);  // the floor: -1 where truncation rose
+        const cv::v_float32x4 f = dv - cv::v_cvt_f32(whole);
+        const cv::v_float32x4 s = quarter + half * f;
+        cv::v_float32x4 phase = quarter - half * f;
+        const cv::v_float32x4 wraps = phase < zero;
+        phase = cv::v_select(wraps, phase + one, phase);
+        const cv::v_int32x4 base = cv::v_setall_s32(x) + lanes - whole + cv::v_reinterpret_as_s32(wraps);
+        // Undefined lanes give 0, as one by one; their taps are read at a harmless base.
+        const cv::v_int32x4 defined_lanes = cv::v_reinterpret_as_s32(defined);
+        const cv::v_int32x4 inside = (base >= lowest_base) & (base <= highest_base);
+        if (!cv::v_check_all(inside | ~defined_lanes)) {
+          for (int k = 0; k < 4; ++k) warp(x + k);
+          continue;
+        }
+        int starts[4];
+        cv::v_store(starts, cv::v_select(defined_lanes, base, lowest_base));
+        cv::v_float32x4 left_weights[4], right_weights[4];
+        CubicWeights4(s, left_weights);
+        CubicWeights4(phase, right_weights);
+        const cv::v_float32x4 left_sample = left_weights[0] * cv::v_load(left + x - 1) +
+                                            left_weights[1] * cv::v_load(left + x) +
+                                            left_weights[2] * cv::v_load(left + x + 1) +
+                                            left_weights[3] * cv::v_load(left + x + 2);
+        cv::v_store(error + x, cv::v_select(defined, left_sample - SampleRow4(right, starts, right_weights), zero));
+        cv::v_store(warped_gradient + x, cv::v_select(defined, SampleRow4(gradient, starts, right_weights), zero));
+        cv::v_store(offset + x, cv::v_select(defined, s, zero));
       }
-      int starts[4];
-      cv::v_store(starts, cv::v_select(defined_lanes, base, lowest_base));
-      cv::v_float32x4 left_weights[4], right_weights[4];
-      CubicWeights4(s, left_weights);
-      CubicWeights4(phase, right_weights);
-      const cv::v_float32x4 left_sample = left_weights[0] * cv::v_load(left + x - 1) +
-                                          left_weights[1] * cv::v_load(left + x) +
-                                          left_weights[2] * cv::v_load(left + x + 1) +
-                                          left_weights[3] * cv::v_load(left + x + 2);
-      cv::v_store(error + x, cv::v_select(defined, left_sample - SampleRow4(right, starts, right_weights), zero));
-      cv::v_store(warped_gradient + x, cv::v_select(defined, SampleRow4(gradient, starts, right_weights), zero));
-      cv::v_store(offset + x, cv::v_select(defined, s, zero));
     }
 #endif
     for (; x < cols; ++x) warp(x);
